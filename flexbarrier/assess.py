@@ -1,0 +1,88 @@
+"""Deterministic assessment of a scene: one row per requested mechanism, and the governing one."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from ._common import limit_names
+from .mechanisms import MECHANISMS, evaluate
+from .runup import energy_height
+from .scene import Scene
+
+__all__ = ["assess", "assessment_record"]
+
+COLUMNS = ["mechanism", "title", "equations", "energy_kJ", "duration_s", "runup_height_m",
+           "limited_by", "governing"]
+
+
+def _none_if_nan(x):
+    x = float(x)
+    return None if math.isnan(x) else x
+
+
+def assess(scene: Scene) -> pd.DataFrame:
+    """Evaluate the mechanisms the scene asks for.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per mechanism, in the scene's order, with ``energy_kJ``,
+        ``duration_s`` (None for the lumped mass), ``runup_height_m`` (the deposit
+        height of eq. 6.18 at the duration used; None where not applicable),
+        ``limited_by`` (None, "volume", "lumped-mass" or "barrier-height") and a
+        boolean ``governing`` (largest energy; the first on a tie). ``attrs`` holds
+        ``energy_height_m`` (U0^2/2g), ``held`` and the scene echo.
+
+    Examples
+    --------
+    >>> from flexbarrier import Scene, assess
+    >>> s = Scene(volume=300, density=1800, velocity=9, depth=0.5, discharge=13.5,
+    ...           basal_friction_angle=11, deposit_angle=11, path_angle=0)
+    >>> df = assess(s)
+    >>> df.loc[df.governing, "mechanism"].item(), round(df.loc[df.governing, "energy_kJ"].item())
+    ('pile-up-lo2000', 2322)
+    """
+    results = evaluate(scene.inputs(), scene.mechanisms)
+    rows = []
+    for mech_id, r in results.items():
+        rows.append({
+            "mechanism": mech_id,
+            "title": MECHANISMS[mech_id].title,
+            "equations": MECHANISMS[mech_id].equations,
+            "energy_kJ": float(r.energy) / 1e3,
+            "duration_s": _none_if_nan(r.duration),
+            "runup_height_m": None if r.runup_height is None else float(r.runup_height),
+            "limited_by": limit_names(r.limit),
+        })
+    df = pd.DataFrame(rows, columns=COLUMNS[:-1])
+    df["governing"] = False
+    df.loc[int(np.argmax(df["energy_kJ"].to_numpy())), "governing"] = True
+    df.attrs["energy_height_m"] = float(energy_height(scene.velocity))
+    df.attrs["held"] = scene.held
+    df.attrs["scene"] = scene.echo()
+    return df
+
+
+def _record(row) -> dict:
+    def clean(v):
+        if v is None or (isinstance(v, float) and math.isnan(v)):
+            return None
+        return v.item() if hasattr(v, "item") else v
+    return {k: clean(row[k]) for k in ("mechanism", "title", "equations", "energy_kJ",
+                                        "duration_s", "runup_height_m", "limited_by")}
+
+
+def assessment_record(df: pd.DataFrame) -> dict:
+    """The JSON form of :func:`assess`: mechanisms, governing record, energy height, scene."""
+    mechanisms = [_record(row) for _, row in df.iterrows()]
+    governing = mechanisms[int(np.flatnonzero(df["governing"].to_numpy())[0])]
+    return {
+        "mechanisms": mechanisms,
+        "governing": governing,
+        "energy_height_m": df.attrs["energy_height_m"],
+        "held": df.attrs["held"],
+        "scene": df.attrs["scene"],
+    }

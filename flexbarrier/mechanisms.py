@@ -1,0 +1,147 @@
+"""The mechanism registry: one id per method of the report, and one vectorised entry
+point that evaluates only the mechanisms asked for.
+
+``evaluate`` takes the canonical inputs of DESIGN.md as a mapping of names to scalars
+or arrays (one element per Monte Carlo sample) and returns, per mechanism id, a
+:class:`~flexbarrier.MechanismResult`. It is what every sample of a probabilistic
+study runs through, so it computes nothing that was not asked for.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Mapping
+
+import numpy as np
+
+from ._common import MechanismResult
+from .existing import lumped_mass, wartmann_salzmann
+from .pileup import pileup_hubl2009, pileup_lo2000
+from .runup import runup
+
+__all__ = ["Mechanism", "MECHANISMS", "DEFAULT_MECHANISMS", "evaluate", "governing",
+           "flow_discharge", "required_inputs"]
+
+
+@dataclass(frozen=True)
+class Mechanism:
+    """A method of the report: its id, title, equations and the inputs it reads."""
+
+    id: str
+    title: str
+    equations: str
+    inputs: tuple[str, ...]
+    function: Callable[[Mapping[str, np.ndarray]], MechanismResult]
+
+
+def _lumped(x):
+    return lumped_mass(x["volume"], x["density"], x["velocity"])
+
+
+def _ws(x):
+    return wartmann_salzmann(x["volume"], x["density"], x["velocity"], x["discharge"],
+                             x.get("wartmann_duration", 4.0))
+
+
+def _lo(x):
+    return pileup_lo2000(x["volume"], x["density"], x["velocity"], x["discharge"],
+                         x["basal_friction_angle"], x.get("path_angle", 0.0),
+                         x.get("pressure_coefficient", 1.0))
+
+
+def _hubl(x):
+    return pileup_hubl2009(x["volume"], x["density"], x["velocity"], x["depth"],
+                           x["discharge"], x["basal_friction_angle"], x.get("path_angle", 0.0))
+
+
+def _runup(x):
+    return runup(x["volume"], x["density"], x["velocity"], x["depth"], x["discharge"],
+                 x["deposit_angle"], x.get("path_angle", 0.0), x["ramp_friction_angle"],
+                 x.get("barrier_height", np.inf))
+
+
+_FLOW = ("volume", "density", "velocity")
+MECHANISMS: dict[str, Mechanism] = {
+    m.id: m
+    for m in (
+        Mechanism("lumped-mass", "Conventional lumped mass", "2.1", _FLOW, _lumped),
+        Mechanism("wartmann-salzmann", "Wartmann & Salzmann (2002)", "2.2, 6.12",
+                  _FLOW + ("discharge", "wartmann_duration"), _ws),
+        Mechanism("pile-up-lo2000", "Pile-up, impact force of Lo (2000)", "6.4a, 6.11a-6.13a",
+                  _FLOW + ("discharge", "basal_friction_angle", "path_angle",
+                           "pressure_coefficient"), _lo),
+        Mechanism("pile-up-hubl2009", "Pile-up, impact force of Hübl et al. (2009)",
+                  "6.3b, 6.11b-6.13b",
+                  _FLOW + ("depth", "discharge", "basal_friction_angle", "path_angle"), _hubl),
+        Mechanism("run-up", "Run-up", "6.16-6.24",
+                  _FLOW + ("depth", "discharge", "deposit_angle", "path_angle",
+                           "ramp_friction_angle", "barrier_height"), _runup),
+    )
+}
+
+#: The deposition mechanisms (Section 6): both pile-up forms and run-up. Lumped mass and
+#: Wartmann & Salzmann are the report's "existing methods", evaluated only when asked for.
+DEFAULT_MECHANISMS: tuple[str, ...] = ("pile-up-lo2000", "pile-up-hubl2009", "run-up")
+
+
+def required_inputs(mechanisms) -> set[str]:
+    """The canonical input names that the given mechanisms read."""
+    return set().union(*(MECHANISMS[m].inputs for m in mechanisms))
+
+
+def flow_discharge(inputs: Mapping[str, np.ndarray]) -> np.ndarray:
+    """Q0 of the inputs: the given discharge, or U0 h0 w where the width is held."""
+    if "discharge" in inputs:
+        return np.asarray(inputs["discharge"], dtype=float)
+    return np.asarray(inputs["velocity"]) * np.asarray(inputs["depth"]) * np.asarray(inputs["width"])
+
+
+def evaluate(inputs: Mapping[str, np.ndarray],
+             mechanisms=DEFAULT_MECHANISMS) -> dict[str, MechanismResult]:
+    """Evaluate the requested mechanisms on (arrays of) canonical inputs.
+
+    Parameters
+    ----------
+    inputs : mapping of str to array_like
+        Canonical inputs (DESIGN.md). Give ``discharge`` to hold it fixed, or
+        ``width`` to hold the width and derive Q0 = U0 h0 w per sample. A missing
+        ``ramp_friction_angle`` or ``deposit_angle`` follows ``basal_friction_angle``
+        element-wise (the tied defaults of DESIGN.md and Appendix A.2).
+    mechanisms : sequence of str
+        Mechanism ids of :data:`MECHANISMS`.
+
+    Returns
+    -------
+    dict of str to MechanismResult
+        In the order asked for.
+    """
+    unknown = [m for m in mechanisms if m not in MECHANISMS]
+    if unknown:
+        raise ValueError(f"mechanisms: unknown id {unknown[0]!r}; known: {', '.join(MECHANISMS)}")
+    x = dict(inputs)
+    if "discharge" not in x:
+        x["discharge"] = flow_discharge(x)
+    for tied in ("ramp_friction_angle", "deposit_angle"):
+        if tied not in x and "basal_friction_angle" in x:
+            x[tied] = x["basal_friction_angle"]
+    return {m: MECHANISMS[m].function(x) for m in mechanisms}
+
+
+def governing(results: Mapping[str, MechanismResult]):
+    """Largest energy over the mechanisms, and which one (index into ``results``).
+
+    Returns
+    -------
+    energy : float or ndarray
+        Governing E_B [J].
+    index : int or ndarray of int
+        Position in ``results`` of the governing mechanism (the first on a tie).
+    """
+    energies = [np.asarray(r.energy) for r in results.values()]
+    if len(energies) == 1:
+        e = energies[0]
+        return (e[()] if e.ndim == 0 else e), np.zeros(e.shape, dtype=np.intp)[()]
+    stack = np.stack(np.broadcast_arrays(*energies))
+    index = np.argmax(stack, axis=0)
+    energy = np.take_along_axis(stack, index[None], axis=0)[0]
+    return (energy[()] if energy.ndim == 0 else energy), (index[()] if index.ndim == 0 else index)
