@@ -176,15 +176,17 @@ def _pileup(volume, density, velocity, discharge, inv_duration):
     E = e_A T (1 - min(1, y)/2): this is e_A T_s/2 (6.13) when T_s binds and
     the integral of e_A(1 - t/T_s) to V/Q0 when the volume does. It needs no
     division by T_s, so T_s = inf (mu cos(theta) = sin(theta)) and T_s = 0 are exact.
+    Where y < 0 the integral exceeds e_A V/Q0 = rho V U0^2/2, the lumped mass.
     """
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+    with np.errstate(all="ignore"):
         volume_time = volume / discharge  # V/Q0, eq. (6.12)
         y = inv_duration * volume_time
         t = volume_time / np.maximum(1.0, y)
         energy = 0.5 * density * discharge * velocity**2 * t * (1.0 - 0.5 * np.minimum(1.0, y))
         lumped = 0.5 * density * volume * velocity**2  # E_B <= rho V U^2 / 2, Section 6.1
-    limit = np.where(energy > lumped, LUMPED_MASS, np.where(y < 1.0, VOLUME, NO_LIMIT))
-    energy = np.minimum(energy, lumped)
+    # y < 0: no net resistance, the integral to V/Q0 exceeds the lumped mass, which bounds it.
+    limit = np.where(y < 0.0, LUMPED_MASS, np.where(y < 1.0, VOLUME, NO_LIMIT))
+    energy = np.where(y < 0.0, lumped, np.minimum(energy, lumped))
     # No flow (U0 = 0): no impact at all. Documented in the public functions.
     still = velocity == 0
     if np.any(still):
@@ -250,7 +252,7 @@ def pileup_lo2000(volume, density, velocity, discharge, basal_friction_angle,
         *(np.asarray(a, dtype=float) for a in
           (volume, density, velocity, discharge, pressure_coefficient)))
     resistance = net_resistance_factor(basal_friction_angle, path_angle)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(all="ignore"):
         inv_duration = resistance * G / (gamma * velocity)  # 1 / eq. (6.11a)
     return _pileup(volume, density, velocity, discharge, inv_duration)
 
@@ -299,7 +301,7 @@ def pileup_hubl2009(volume, density, velocity, depth, discharge, basal_friction_
     volume, density, velocity, depth, discharge = np.broadcast_arrays(
         *(np.asarray(a, dtype=float) for a in (volume, density, velocity, depth, discharge)))
     resistance = net_resistance_factor(basal_friction_angle, path_angle)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(all="ignore"):
         # 1 / eq. (6.11b): (mu cos - sin) g^0.4 U0^0.2 / (5 h0^0.6)
         inv_duration = resistance * (G**0.4 / 5.0) * (velocity**0.2 / depth**0.6)
     return _pileup(volume, density, velocity, discharge, inv_duration)

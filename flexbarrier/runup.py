@@ -92,7 +92,7 @@ def runup_impact_velocity(t, velocity, depth, deposit_angle, path_angle=0.0,
     """
     ramp = np.deg2rad(np.add(deposit_angle, path_angle))
     height = runup_deposit_height(t, velocity, depth, deposit_angle, path_angle)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(all="ignore"):
         u2 = np.square(velocity) - 2.0 * G * height * runup_loss_factor(
             deposit_angle, ramp_friction_angle) / np.sin(ramp)
     return scalar_or_array(np.sqrt(np.maximum(u2, 0.0)))
@@ -186,10 +186,12 @@ def runup(volume, density, velocity, depth, discharge, deposit_angle, path_angle
     ramp = np.deg2rad(np.add(deposit_angle, path_angle))
     tan_ramp = np.tan(ramp)
     loss = runup_loss_factor(deposit_angle, ramp_friction_angle)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        # 1 / eq. (6.17); where the loss factor is 0, T_s = inf whatever the ramp.
-        inv_ts = np.where(loss == 0, 0.0,
-                          8.0 * depth * G**2 * loss**2 / (velocity**3 * np.sin(ramp) * np.cos(ramp)))
+    with np.errstate(all="ignore"):
+        # 1 / eq. (6.17); where the loss factor is 0 (or its square underflows), T_s = inf
+        # whatever the ramp: nothing slows the debris.
+        loss2 = loss**2
+        inv_ts = np.where(loss2 == 0, 0.0,
+                          8.0 * depth * G**2 * loss2 / (velocity**3 * np.sin(ramp) * np.cos(ramp)))
         t_s = 1.0 / inv_ts
         volume_time = volume / discharge  # V/Q0, eqs. (6.12), (6.17)
         t_f = barrier_height**2 / (2.0 * velocity * depth * tan_ramp)  # Eq. (6.22)

@@ -142,9 +142,7 @@ class Scene:
                 raise SceneError(where(name), "must be > 0", getattr(self, name))
         if self.barrier_height is not None and self.barrier_height <= 0:
             raise SceneError(where("barrier_height"), "must be > 0", self.barrier_height)
-        used = required_inputs(mech) | {"mechanisms", "ramp_friction_angle", "deposit_angle"}
-        if not {"run-up"} & set(mech):
-            used -= {"ramp_friction_angle", "deposit_angle"}
+        used = required_inputs(mech) | {"mechanisms"}
         set_(self, "defaults", tuple(d for d in defaults if d in used))
 
     def _check_flow(self):
