@@ -57,6 +57,6 @@ def tan_deg(angle):
 
 
 def scalar_or_array(x):
-    """A 0-d result becomes a Python-compatible float (``np.float64``)."""
+    """A 0-d result becomes a Python float (or int, for limit codes); arrays pass through."""
     x = np.asarray(x)
-    return x[()] if x.ndim == 0 else x
+    return x.item() if x.ndim == 0 else x

@@ -93,7 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("scene", help="scene file (TOML)")
     a.add_argument("--json", action="store_true", help="print JSON instead of a table")
     a.add_argument("--sheet", metavar="FILE.md", help="write a calculation sheet (Appendix A style)")
-    a.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
+    a.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     a.set_defaults(func=cmd_assess)
     return p
 

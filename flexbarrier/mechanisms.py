@@ -14,7 +14,7 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from ._common import MechanismResult
+from ._common import MechanismResult, scalar_or_array
 from .existing import lumped_mass, wartmann_salzmann
 from .pileup import pileup_hubl2009, pileup_lo2000
 from .runup import runup
@@ -139,9 +139,8 @@ def governing(results: Mapping[str, MechanismResult]):
     """
     energies = [np.asarray(r.energy) for r in results.values()]
     if len(energies) == 1:
-        e = energies[0]
-        return (e[()] if e.ndim == 0 else e), np.zeros(e.shape, dtype=np.intp)[()]
+        return scalar_or_array(energies[0]), scalar_or_array(np.zeros(energies[0].shape, dtype=np.intp))
     stack = np.stack(np.broadcast_arrays(*energies))
     index = np.argmax(stack, axis=0)
     energy = np.take_along_axis(stack, index[None], axis=0)[0]
-    return (energy[()] if energy.ndim == 0 else energy), (index[()] if index.ndim == 0 else index)
+    return scalar_or_array(energy), scalar_or_array(index)

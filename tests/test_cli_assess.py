@@ -1,0 +1,117 @@
+"""`flexbarrier assess` through a runner: table, JSON keys, sheet, and every bad-input class."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from flexbarrier.cli import main
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "flexbarrier" / "examples" / "a2.toml"
+
+
+def run(argv, capsys):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_table(capsys):
+    code, out, err = run(["assess", EXAMPLE], capsys)
+    assert code == 0 and err == ""
+    assert "pile-up-lo2000" in out and "2,322.5" in out and "run-up" in out
+    assert "governing (*): pile-up-lo2000" in out
+    assert "energy height U0^2/2g = 4.13 m" in out
+
+
+def test_json_keys_and_values(capsys):
+    code, out, _ = run(["assess", EXAMPLE, "--json"], capsys)
+    doc = json.loads(out)
+    assert code == 0
+    assert {"mechanisms", "governing", "energy_height_m"} <= set(doc)
+    for rec in doc["mechanisms"]:
+        assert {"mechanism", "energy_kJ", "duration_s", "runup_height_m", "limited_by"} <= set(rec)
+    by_id = {r["mechanism"]: r for r in doc["mechanisms"]}
+    assert by_id["pile-up-lo2000"]["runup_height_m"] is None
+    assert round(by_id["run-up"]["energy_kJ"]) == 799           # A.2, eq. 6.19
+    assert doc["governing"] == by_id["pile-up-lo2000"]
+    assert round(doc["energy_height_m"], 1) == 4.1               # A.2 "Run-up height"
+
+
+def test_sheet(tmp_path, capsys):
+    sheet = tmp_path / "a2.md"
+    code, out, _ = run(["assess", EXAMPLE, "--sheet", sheet], capsys)
+    text = sheet.read_text()
+    assert code == 0 and "calculation sheet written" in out
+    assert "eq. 6.11a" in text and "eq. 6.13a" in text and "eq. 6.17" in text
+    assert "T_s = gamma U0 / ((mu cos(theta) - sin(theta)) g)" in text
+    assert "= 4.72 s" in text.replace("4.720 s", "4.72 s")
+    assert "E_B = 2,322.5 kJ" in text and "Limit: no limit bound the result." in text
+    assert "rockfall" in text          # the rating caveat of Sections 3 and 8
+
+
+def scene_file(tmp_path, body):
+    p = tmp_path / "scene.toml"
+    p.write_text(body)
+    return p
+
+
+GOOD = """[debris]
+volume = {volume}
+density = {density}
+velocity = 9.0
+depth = 0.5
+discharge = 13.5
+{extra_debris}
+[site]
+basal_friction_angle = {phi}
+deposit_angle = 11.0
+{extra}
+"""
+
+
+def make(tmp_path, volume=300.0, density=1800.0, phi=11.0, extra="", extra_debris=""):
+    return scene_file(tmp_path, GOOD.format(volume=volume, density=density, phi=phi,
+                                            extra=extra, extra_debris=extra_debris))
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(volume=-300.0), "debris.volume: must be > 0 m^3, got -300.0"),
+    (dict(phi=120.0), "site.basal_friction_angle: must be within [0, 90) degrees, got 120.0"),
+    (dict(density=1.8), "1.8 Mg/m^3 = 1800 kg/m^3"),
+    (dict(extra_debris="width = 10.0"), "debris.discharge: must equal velocity x depth x width within 1 %"),
+    (dict(extra="frction = 3"), "site.frction: unknown key"),
+    (dict(extra="[model]\nmechanisms = ['pileup']"), "model.mechanisms: unknown mechanism id"),
+])
+def test_bad_input_one_line_exit_2(tmp_path, capsys, kwargs, message):
+    sheet = tmp_path / "sheet.md"
+    code, out, err = run(["assess", make(tmp_path, **kwargs), "--sheet", sheet], capsys)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and message in err and err.startswith("flexbarrier: error: ")
+    assert not sheet.exists() and not list(tmp_path.glob("*.part"))   # nothing half-written
+
+
+def test_missing_file_and_bad_toml(tmp_path, capsys):
+    code, _, err = run(["assess", tmp_path / "none.toml"], capsys)
+    assert code == 2 and "file not found" in err and err.count("\n") == 1
+    code, _, err = run(["assess", scene_file(tmp_path, "[debris\n")], capsys)
+    assert code == 2 and "invalid TOML" in err
+
+
+def test_subprocess_no_traceback_and_debug(tmp_path):
+    bad = make(tmp_path, volume=-1.0)
+    proc = subprocess.run([sys.executable, "-m", "flexbarrier", "assess", str(bad)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.stderr.strip() == "flexbarrier: error: debris.volume: must be > 0 m^3, got -1.0"
+    proc = subprocess.run([sys.executable, "-m", "flexbarrier", "--debug", "assess", str(bad)],
+                          capture_output=True, text=True)
+    assert proc.returncode != 0 and "Traceback" in proc.stderr
+
+
+def test_usage_error_exit_2(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["assess"])
+    assert exc.value.code == 2
