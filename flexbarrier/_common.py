@@ -60,3 +60,42 @@ def scalar_or_array(x):
     """A 0-d result becomes a Python float (or int, for limit codes); arrays pass through."""
     x = np.asarray(x)
     return x.item() if x.ndim == 0 else x
+
+
+def floats(*arrays):
+    """Each argument as a float ndarray (no copy for float arrays; no broadcasting)."""
+    return tuple(np.asarray(a, dtype=float) for a in arrays)
+
+
+class Flow(NamedTuple):
+    """What every mechanism needs of the approaching flow, computed once per evaluation."""
+
+    volume_time: np.ndarray   # V/Q0, the time for the whole volume to arrive [s] (eq. 6.12)
+    lumped: np.ndarray        # rho V U0^2 / 2, the lumped-mass bound [J] (eq. 2.1)
+    still: np.ndarray | None  # mask of U0 == 0 (no impact), None where U0 > 0 everywhere
+    shape: tuple              # broadcast shape of the flow inputs
+
+
+def prepare_flow(volume, density, velocity, discharge) -> Flow:
+    """Shared flow quantities of V, rho, U0 and Q0 (float arrays, not broadcast)."""
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        volume_time = volume / discharge
+        lumped = 0.5 * density * volume * (velocity * velocity)
+    still = None
+    if np.count_nonzero(velocity) < np.size(velocity):
+        still = velocity == 0
+    shape = np.broadcast_shapes(*(np.shape(a) for a in (volume, density, velocity, discharge)))
+    return Flow(volume_time, lumped, still, shape)
+
+
+def finish(shape, *arrays):
+    """Broadcast each result to ``shape`` (a view) and turn 0-d results into Python scalars."""
+    out = []
+    for a in arrays:
+        if a is None:
+            out.append(None)
+            continue
+        if np.shape(a) != shape:
+            a = np.broadcast_to(a, shape)
+        out.append(scalar_or_array(a))
+    return tuple(out)

@@ -14,10 +14,10 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from ._common import MechanismResult, scalar_or_array
+from ._common import MechanismResult, floats, prepare_flow, scalar_or_array, tan_deg
 from .existing import lumped_mass, wartmann_salzmann
-from .pileup import pileup_hubl2009, pileup_lo2000
-from .runup import runup
+from .pileup import _pileup_hubl2009, _pileup_lo2000
+from .runup import _runup as _runup_kernel
 
 __all__ = ["Mechanism", "MECHANISMS", "DEFAULT_MECHANISMS", "evaluate", "governing",
            "flow_discharge", "required_inputs"]
@@ -31,33 +31,71 @@ class Mechanism:
     title: str
     equations: str
     inputs: tuple[str, ...]
-    function: Callable[[Mapping[str, np.ndarray]], MechanismResult]
+    function: Callable[[Mapping[str, np.ndarray], "_Shared"], MechanismResult]
 
 
-def _lumped(x):
+class _Shared:
+    """Intermediates that several mechanisms of one :func:`evaluate` call share.
+
+    Computed on first use and kept only for that call (no state outlives it): with an
+    uncertain friction angle, tan(phi) is computed once for both pile-up forms and the
+    run-up ramp instead of three times.
+    """
+
+    def __init__(self, x):
+        self.x = x
+        self._tan = {}
+        self.velocity = np.asarray(x["velocity"], dtype=float)
+        self.depth = np.asarray(x["depth"], dtype=float) if "depth" in x else None
+        self._flow = None
+
+    @property
+    def flow(self):
+        if self._flow is None:
+            self._flow = prepare_flow(*floats(self.x["volume"], self.x["density"]), self.velocity,
+                                      np.asarray(self.x["discharge"], dtype=float))
+        return self._flow
+
+    def tan(self, name):
+        value = self.x[name]
+        key = id(value)  # tied inputs (ramp friction = basal friction) are the same object
+        if key not in self._tan:
+            self._tan[key] = (value, tan_deg(value))  # keep value alive: its id stays unique
+        return self._tan[key][1]
+
+    @property
+    def resistance(self):  # mu cos(theta) - sin(theta), eq. 6.2, theta = path_angle
+        if not hasattr(self, "_resistance"):
+            theta = np.deg2rad(self.x.get("path_angle", 0.0))
+            self._resistance = self.tan("basal_friction_angle") * np.cos(theta) - np.sin(theta)
+        return self._resistance
+
+
+def _lumped(x, shared):
     return lumped_mass(x["volume"], x["density"], x["velocity"])
 
 
-def _ws(x):
+def _ws(x, shared):
     return wartmann_salzmann(x["volume"], x["density"], x["velocity"], x["discharge"],
                              x.get("wartmann_duration", 4.0))
 
 
-def _lo(x):
-    return pileup_lo2000(x["volume"], x["density"], x["velocity"], x["discharge"],
-                         x["basal_friction_angle"], x.get("path_angle", 0.0),
-                         x.get("pressure_coefficient", 1.0))
+def _lo(x, shared):
+    return _pileup_lo2000(shared.flow, shared.velocity, shared.resistance,
+                          np.asarray(x.get("pressure_coefficient", 1.0), float))
 
 
-def _hubl(x):
-    return pileup_hubl2009(x["volume"], x["density"], x["velocity"], x["depth"],
-                           x["discharge"], x["basal_friction_angle"], x.get("path_angle", 0.0))
+def _hubl(x, shared):
+    return _pileup_hubl2009(shared.flow, shared.velocity, shared.depth, shared.resistance)
 
 
-def _runup(x):
-    return runup(x["volume"], x["density"], x["velocity"], x["depth"], x["discharge"],
-                 x["deposit_angle"], x.get("path_angle", 0.0), x["ramp_friction_angle"],
-                 x.get("barrier_height", np.inf))
+def _runup(x, shared):
+    theta = np.deg2rad(x["deposit_angle"])
+    loss = np.sin(theta) + shared.tan("ramp_friction_angle") * np.cos(theta)  # eq. 6.14
+    ramp = theta + np.deg2rad(x.get("path_angle", 0.0))
+    return _runup_kernel(shared.flow, shared.velocity, shared.depth,
+                         loss, np.sin(ramp), np.cos(ramp), np.tan(ramp),
+                         np.asarray(x.get("barrier_height", np.inf), dtype=float))
 
 
 _FLOW = ("volume", "density", "velocity")
@@ -124,7 +162,8 @@ def evaluate(inputs: Mapping[str, np.ndarray],
     for tied in ("ramp_friction_angle", "deposit_angle"):
         if tied not in x and "basal_friction_angle" in x:
             x[tied] = x["basal_friction_angle"]
-    return {m: MECHANISMS[m].function(x) for m in mechanisms}
+    shared = _Shared(x)
+    return {m: MECHANISMS[m].function(x, shared) for m in mechanisms}
 
 
 def governing(results: Mapping[str, MechanismResult]):
@@ -138,9 +177,8 @@ def governing(results: Mapping[str, MechanismResult]):
         Position in ``results`` of the governing mechanism (the first on a tie).
     """
     energies = [np.asarray(r.energy) for r in results.values()]
-    if len(energies) == 1:
-        return scalar_or_array(energies[0]), scalar_or_array(np.zeros(energies[0].shape, dtype=np.intp))
-    stack = np.stack(np.broadcast_arrays(*energies))
-    index = np.argmax(stack, axis=0)
-    energy = np.take_along_axis(stack, index[None], axis=0)[0]
+    energy, index = energies[0], np.zeros(energies[0].shape, dtype=np.intp)
+    for k, e in enumerate(energies[1:], start=1):
+        index = np.where(e > energy, k, index)
+        energy = np.maximum(energy, e)
     return scalar_or_array(energy), scalar_or_array(index)

@@ -40,9 +40,16 @@ from ._common import (
     NO_LIMIT,
     VOLUME,
     MechanismResult,
+    finish,
+    floats as _floats,
+    prepare_flow,
     scalar_or_array,
     tan_deg,
 )
+
+# _pileup adds the booleans (V/Q0 < T_s) + (no net resistance) to make these codes.
+if (VOLUME, LUMPED_MASS) != (1, 2):  # pragma: no cover
+    raise ImportError("pile-up limit codes must be VOLUME = 1, LUMPED_MASS = 2")
 
 __all__ = [
     "net_resistance_factor",
@@ -168,35 +175,49 @@ def pileup_energy_rate(t, density, velocity, discharge, basal_friction_angle,
     return scalar_or_array(rate_a - resistance * delta)  # Eq. (6.10a) of [1]
 
 
-def _pileup(volume, density, velocity, discharge, inv_duration):
+def _pileup(flow, inv_duration, extra_shape=()):
     """Energy of 6.10 integrated to min(T_s, V/Q0), capped at the lumped mass.
 
     ``inv_duration`` is 1/T_s from eq. 6.11 (<= 0 where the deposit never holds).
     With y = (V/Q0)/T_s the duration is T = (V/Q0)/max(1, y) and the energy
-    E = e_A T (1 - min(1, y)/2): this is e_A T_s/2 (6.13) when T_s binds and
-    the integral of e_A(1 - t/T_s) to V/Q0 when the volume does. It needs no
-    division by T_s, so T_s = inf (mu cos(theta) = sin(theta)) and T_s = 0 are exact.
-    Where y < 0 the integral exceeds e_A V/Q0 = rho V U0^2/2, the lumped mass.
+    E = e_A T (1 - min(1, y)/2) = (rho V U0^2/2) (1 - min(1, y)/2) / max(1, y):
+    this is e_A T_s/2 (6.13) when T_s binds and the integral of e_A(1 - t/T_s) to
+    V/Q0 when the volume does. It needs no division by T_s, so T_s = inf
+    (mu cos(theta) = sin(theta)) and T_s = 0 are exact. Where y < 0 the integral
+    exceeds rho V U0^2/2, the lumped mass, which bounds it.
     """
     with np.errstate(all="ignore"):
-        volume_time = volume / discharge  # V/Q0, eq. (6.12)
-        y = inv_duration * volume_time
-        t = volume_time / np.maximum(1.0, y)
-        energy = 0.5 * density * discharge * velocity**2 * t * (1.0 - 0.5 * np.minimum(1.0, y))
-        lumped = 0.5 * density * volume * velocity**2  # E_B <= rho V U^2 / 2, Section 6.1
-    # y < 0: no net resistance, the integral to V/Q0 exceeds the lumped mass, which bounds it.
-    limit = np.where(y < 0.0, LUMPED_MASS, np.where(y < 1.0, VOLUME, NO_LIMIT))
-    energy = np.where(y < 0.0, lumped, np.minimum(energy, lumped))
-    # No flow (U0 = 0): no impact at all. Documented in the public functions.
-    still = velocity == 0
-    if np.any(still):
-        energy = np.where(still, 0.0, energy)
-        t = np.where(still, 0.0, t)
-        limit = np.where(still, NO_LIMIT, limit)
-    return MechanismResult(
-        scalar_or_array(energy), scalar_or_array(t), None,
-        scalar_or_array(limit.astype(np.int8)),
-    )
+        y = inv_duration * flow.volume_time
+        stretch = np.maximum(1.0, y)
+        t = flow.volume_time / stretch
+        energy = flow.lumped * (1.0 - 0.5 * np.minimum(1.0, y)) / stretch
+        # Bounded by the lumped mass; fmin also resolves 0 x inf (U0^2 underflowing where
+        # y overflows to -inf) to the bound.
+        energy = np.fmin(energy, flow.lumped)
+    # Codes: VOLUME (1) where V/Q0 < T_s, LUMPED_MASS (2) where y < 0 (no net resistance).
+    limit = (y < 1.0).view(np.int8) + (y < 0.0).view(np.int8)
+    if flow.still is not None:  # U0 = 0: no impact at all (documented in the public functions)
+        energy = np.where(flow.still, 0.0, energy)
+        t = np.where(flow.still, 0.0, t)
+        limit = np.where(flow.still, NO_LIMIT, limit).astype(np.int8)
+    shape = np.broadcast_shapes(flow.shape, np.shape(inv_duration))
+    return MechanismResult(*finish(shape, energy, t, None, limit))
+
+
+def _pileup_lo2000(flow, velocity, resistance, pressure_coefficient):
+    """Kernel of :func:`pileup_lo2000` taking the flow and mu cos(theta) - sin(theta) precomputed."""
+    with np.errstate(all="ignore"):
+        inv_duration = resistance * (G / pressure_coefficient) / velocity  # 1 / eq. (6.11a)
+    return _pileup(flow, inv_duration)
+
+
+def _pileup_hubl2009(flow, velocity, depth, resistance):
+    """Kernel of :func:`pileup_hubl2009` taking the flow and mu cos(theta) - sin(theta) precomputed."""
+    with np.errstate(all="ignore"):
+        # 1 / eq. (6.11b): (mu cos - sin) g^0.4 U0^0.2 / (5 h0^0.6), as one power
+        # (U0/h0^3)^0.2 taken through exp/log, which numpy vectorises faster than pow.
+        inv_duration = resistance * (G**0.4 / 5.0) * np.exp(0.2 * np.log(velocity / (depth * depth * depth)))
+    return _pileup(flow, inv_duration)
 
 
 def pileup_lo2000(volume, density, velocity, discharge, basal_friction_angle,
@@ -248,13 +269,10 @@ def pileup_lo2000(volume, density, velocity, discharge, basal_friction_angle,
     >>> round(float(r.duration), 2), round(float(r.energy) / 1e3)
     (4.72, 2322)
     """
-    volume, density, velocity, discharge, gamma = np.broadcast_arrays(
-        *(np.asarray(a, dtype=float) for a in
-          (volume, density, velocity, discharge, pressure_coefficient)))
-    resistance = net_resistance_factor(basal_friction_angle, path_angle)
-    with np.errstate(all="ignore"):
-        inv_duration = resistance * G / (gamma * velocity)  # 1 / eq. (6.11a)
-    return _pileup(volume, density, velocity, discharge, inv_duration)
+    volume, density, velocity, discharge = _floats(volume, density, velocity, discharge)
+    return _pileup_lo2000(prepare_flow(volume, density, velocity, discharge), velocity,
+                          net_resistance_factor(basal_friction_angle, path_angle),
+                          np.asarray(pressure_coefficient, dtype=float))
 
 
 def pileup_hubl2009(volume, density, velocity, depth, discharge, basal_friction_angle,
@@ -298,10 +316,6 @@ def pileup_hubl2009(volume, density, velocity, depth, discharge, basal_friction_
     >>> round(float(r.duration), 2), round(float(r.energy) / 1e3, 1)
     (4.39, 2158.8)
     """
-    volume, density, velocity, depth, discharge = np.broadcast_arrays(
-        *(np.asarray(a, dtype=float) for a in (volume, density, velocity, depth, discharge)))
-    resistance = net_resistance_factor(basal_friction_angle, path_angle)
-    with np.errstate(all="ignore"):
-        # 1 / eq. (6.11b): (mu cos - sin) g^0.4 U0^0.2 / (5 h0^0.6)
-        inv_duration = resistance * (G**0.4 / 5.0) * (velocity**0.2 / depth**0.6)
-    return _pileup(volume, density, velocity, discharge, inv_duration)
+    volume, density, velocity, depth, discharge = _floats(volume, density, velocity, depth, discharge)
+    return _pileup_hubl2009(prepare_flow(volume, density, velocity, discharge), velocity, depth,
+                            net_resistance_factor(basal_friction_angle, path_angle))

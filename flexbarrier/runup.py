@@ -38,6 +38,9 @@ from ._common import (
     NO_LIMIT,
     VOLUME,
     MechanismResult,
+    finish,
+    floats,
+    prepare_flow,
     scalar_or_array,
     tan_deg,
 )
@@ -180,36 +183,48 @@ def runup(volume, density, velocity, depth, discharge, deposit_angle, path_angle
     (A.2 prints 2.0 m for the first height from the rounded T_s = 2.4 s; the
     unrounded T_s = 2.4357 s gives 2.064 m: docs/errata.md, E6.)
     """
-    volume, density, velocity, depth, discharge, barrier_height = np.broadcast_arrays(
-        *(np.asarray(a, dtype=float) for a in
-          (volume, density, velocity, depth, discharge, barrier_height)))
     ramp = np.deg2rad(np.add(deposit_angle, path_angle))
-    tan_ramp = np.tan(ramp)
-    loss = runup_loss_factor(deposit_angle, ramp_friction_angle)
+    volume, density, velocity, depth, discharge = floats(volume, density, velocity, depth, discharge)
+    return _runup(prepare_flow(volume, density, velocity, discharge), velocity, depth,
+                  runup_loss_factor(deposit_angle, ramp_friction_angle),
+                  np.sin(ramp), np.cos(ramp), np.tan(ramp),
+                  np.asarray(barrier_height, dtype=float))
+
+
+def _runup(flow, velocity, depth, loss, sin_ramp, cos_ramp, tan_ramp, barrier_height):
+    """Kernel of :func:`runup` taking the flow, the loss factor and the ramp trigonometry."""
+    tall = bool(np.all(np.isposinf(barrier_height)))  # no T_f to compute
+    volume_time = flow.volume_time
     with np.errstate(all="ignore"):
         # 1 / eq. (6.17); where the loss factor is 0 (or its square underflows), T_s = inf
         # whatever the ramp: nothing slows the debris.
-        loss2 = loss**2
-        inv_ts = np.where(loss2 == 0, 0.0,
-                          8.0 * depth * G**2 * loss2 / (velocity**3 * np.sin(ramp) * np.cos(ramp)))
+        loss2 = loss * loss
+        inv_ts = (8.0 * G**2) * depth * loss2 / ((velocity * velocity * velocity) * (sin_ramp * cos_ramp))
+        if np.count_nonzero(loss2) < np.size(loss2):
+            inv_ts = np.where(loss2 == 0, 0.0, inv_ts)
         t_s = 1.0 / inv_ts
-        volume_time = volume / discharge  # V/Q0, eqs. (6.12), (6.17)
-        t_f = barrier_height**2 / (2.0 * velocity * depth * tan_ramp)  # Eq. (6.22)
-        t = np.minimum(np.minimum(t_s, volume_time), t_f)
-        frac = np.where(t >= t_s, 1.0, t * inv_ts)  # T / T_s, exact at T_s = 0 and inf
-        energy = 0.5 * density * discharge * velocity**2 * t * (1.0 - (2.0 / 3.0) * np.sqrt(frac))
-        height = np.sqrt(2.0 * velocity * depth * t * tan_ramp)  # Eq. (6.18) at T
-    limit = np.where(t_f < np.minimum(t_s, volume_time), BARRIER_HEIGHT,
-                     np.where(volume_time < np.minimum(t_s, t_f), VOLUME, NO_LIMIT))
-    # The barrier-height case: at T_f the deposit is exactly H_B (6.22 inverts 6.18).
-    height = np.where(limit == BARRIER_HEIGHT, barrier_height, height)
-    still = velocity == 0
-    if np.any(still):
-        energy = np.where(still, 0.0, energy)
-        t = np.where(still, 0.0, t)
-        height = np.where(still, 0.0, height)
-        limit = np.where(still, NO_LIMIT, limit)
-    return MechanismResult(
-        scalar_or_array(energy), scalar_or_array(t), scalar_or_array(height),
-        scalar_or_array(limit.astype(np.int8)),
-    )
+        t = np.minimum(t_s, volume_time)
+        if not tall:
+            t_f = barrier_height**2 / (2.0 * velocity * depth * tan_ramp)  # Eq. (6.22)
+            t = np.minimum(t, t_f)
+        # T / T_s <= 1; where T_s = 0 (inv_ts = inf) T = 0 too and 0 x inf = NaN, which
+        # fmin resolves to 1 (np.where with scalars costs ten times more here).
+        frac = np.fmin(1.0, t * inv_ts)
+        # e0 T (1 - (2/3) sqrt(T/T_s)) with e0 T = (rho V U0^2/2) T / (V/Q0)
+        energy = flow.lumped * (t / volume_time) * (1.0 - (2.0 / 3.0) * np.sqrt(frac))
+        height = np.sqrt((2.0 * velocity * depth * tan_ramp) * t)  # Eq. (6.18) at T
+    if tall:
+        limit = (volume_time < t_s).view(np.int8) * np.int8(VOLUME)
+    else:
+        limit = np.where(t_f < np.minimum(t_s, volume_time), BARRIER_HEIGHT,
+                         np.where(volume_time < np.minimum(t_s, t_f), VOLUME, NO_LIMIT))
+        # The barrier-height case: at T_f the deposit is exactly H_B (6.22 inverts 6.18).
+        height = np.where(limit == BARRIER_HEIGHT, barrier_height, height)
+    if flow.still is not None:  # U0 = 0: no impact
+        energy = np.where(flow.still, 0.0, energy)
+        t = np.where(flow.still, 0.0, t)
+        height = np.where(flow.still, 0.0, height)
+        limit = np.where(flow.still, NO_LIMIT, limit)
+    shape = np.broadcast_shapes(flow.shape, *(np.shape(a) for a in
+                                              (depth, loss, sin_ramp, tan_ramp, barrier_height)))
+    return MechanismResult(*finish(shape, energy, t, height, np.asarray(limit, dtype=np.int8)))
