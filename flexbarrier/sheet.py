@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 from ._common import G
+from .mechanisms import required_inputs
 from .scene import Scene
 
 __all__ = ["calculation_sheet"]
@@ -34,7 +35,7 @@ def _section(scene: Scene, row) -> list[str]:
     rho, V, U, h = scene.density, scene.volume, scene.velocity, scene.depth
     Q = scene.flow_discharge
     mech = row["mechanism"]
-    lines = [f"## {row['title']} (`{mech}`, eq. {row['equations']})", ""]
+    lines = [f"## {row['title']} (`{mech}`, eq. {row['equations']})", "", "```"]
     if mech == "lumped-mass":
         lines += ["E_B = rho V U0^2 / 2  (eq. 2.1)",
                   f"    = {_f(rho)} kg/m^3 x {_f(V)} m^3 x ({_f(U)} m/s)^2 / 2"]
@@ -102,7 +103,7 @@ def _section(scene: Scene, row) -> list[str]:
         lines += ["E_B = integral of e_B (eq. 6.16) from 0 to T = e0 T (1 - (2/3) sqrt(T/T_s)), "
                   "e0 = rho Q0 U0^2 / 2",
                   f"H_D = sqrt(2 U0 h0 T tan(theta+alpha)) = {_f(row['runup_height_m'])} m  (eq. 6.18)"]
-    lines += [""]
+    lines += ["```", ""]
     if row["duration_s"] is not None and not (isinstance(row["duration_s"], float)
                                               and math.isnan(row["duration_s"])):
         lines += [f"Impact duration used: **T = {row['duration_s']:.2f} s**  "]
@@ -121,9 +122,11 @@ def calculation_sheet(scene: Scene, df) -> str:
              "discharge": "m^3/s", "basal_friction_angle": "deg", "ramp_friction_angle": "deg",
              "deposit_angle": "deg", "path_angle": "deg", "barrier_height": "m",
              "pressure_coefficient": "-", "wartmann_duration": "s"}
+    used = required_inputs(scene.mechanisms) | {"volume", "density", "velocity", "depth",
+                                                "width", "discharge"}
     for name, unit in units.items():
         value = e.get(name)
-        if value is None:
+        if value is None or name not in used:
             continue
         note = " (default)" if name in scene.defaults else ""
         note += " (derived)" if name in ("width", "discharge") and name != scene.held else ""
