@@ -148,6 +148,10 @@ class _Constant:
     def cumulative(self, t, idx=slice(None)):
         return self.q[idx] * t, self.u[idx] * self.h[idx] * t
 
+    def capped(self, t, t_stop):
+        """Cumulative volumes at min(t, t_stop): nothing arrives after the inflow stops."""
+        return self.cumulative(np.minimum(t, t_stop))
+
     def time_of(self, which, target):
         rate = self.q if which == 0 else self.u * self.h
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -166,13 +170,31 @@ class _Scaled:
         self.kq = self.kuh if hydrograph.held == "width" else np.ones_like(self.kuh)
         self.duration = hydrograph.duration
 
-    def rates(self, t, idx=slice(None)):
+    def prepare(self, grid):
+        """Evaluate the hydrograph once at every grid time (it is shared by all samples)."""
+        u, h, q = self.hyd.at(grid)
+        vq, va = self.hyd.cumulative(grid)
+        self._grid = {float(t): (u[k], h[k], q[k], vq[k], va[k]) for k, t in enumerate(grid)}
+
+    def _base(self, t):
+        if np.ndim(t) == 0 and float(t) in self._grid:
+            return self._grid[float(t)]
         u, h, q = self.hyd.at(t)
+        return (u, h, q) + tuple(self.hyd.cumulative(t))
+
+    def rates(self, t, idx=slice(None)):
+        u, h, q = self._base(t)[:3]
         return u * self.ku[idx], h * self.kh[idx], q * self.kq[idx]
 
     def cumulative(self, t, idx=slice(None)):
-        vq, va = self.hyd.cumulative(t)
+        vq, va = self._base(t)[3:]
         return vq * self.kq[idx], va * self.kuh[idx]
+
+    def capped(self, t, t_stop):
+        """Cumulative volumes at min(t, t_stop), from the grid cache where t_stop >= t."""
+        if np.all(t_stop >= t):
+            return self.cumulative(t)
+        return self.cumulative(np.minimum(t, t_stop))
 
     def time_of(self, which, target):
         scale = self.kq if which == 0 else self.kuh
@@ -326,6 +348,7 @@ def march(inputs: Mapping[str, np.ndarray], mechanism: str, *, dt: float, t_max:
         volume = p["volume"]
     else:
         inflow = _Scaled(hydrograph, flow["u"], flow["h"])
+        inflow.prepare(time)
         hyd_volume = hydrograph.total_volume * inflow.kq
         volume = np.minimum(p["volume"], hyd_volume)
         differs = np.abs(p["volume"] - hyd_volume) > 0.01 * np.maximum(p["volume"], hyd_volume)
@@ -454,12 +477,11 @@ class _PileUp:
         return bool(np.all(t >= t_stop))
 
     def row(self, t, t_stop, energy, s):
-        te = np.minimum(t, t_stop)
         if self.inflow.constant:
             _, c, f_a = self._const
         else:
             _, c, f_a = self._coefficients(*self.inflow.rates(t), slice(None))
-        va = self.inflow.cumulative(te)[0]
+        va = self.inflow.capped(t, t_stop)[0]
         f_d = self.d * self.rho * G * va                                  # eq. 6.6 with V_a(t)
         f_a = np.where(t <= t_stop, f_a, 0.0)
         return va, va * self.rho, f_d, np.broadcast_to(f_a, va.shape), energy.copy(), s["rate"].copy()
@@ -514,7 +536,7 @@ class _RunUp:
         return self._parts_from(u, h, q, ratio, idx)
 
     def height(self, t, t_stop):
-        return np.sqrt(2.0 * self.tan_c * self.inflow.cumulative(np.minimum(t, t_stop))[1])  # B.5
+        return np.sqrt(2.0 * self.tan_c * self.inflow.capped(t, t_stop)[1])  # B.5 with A(t)
 
     def height_at(self, t, t_stop):
         ht = self.height(t, t_stop)
