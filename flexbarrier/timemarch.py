@@ -133,72 +133,61 @@ class MarchResult:
 
 
 # ---------------------------------------------------------------------- inflow providers
-class _Constant:
-    """Constant inflow per sample (1-D arrays) until the debris is spent."""
+class _Inflow:
+    """Inflow per sample as a base history times per-sample factors.
 
-    constant = True
+    Every inflow here is separable: U(t) = k_U u_b(t), h(t) = k_h h_b(t), Q(t) = k_Q q_b(t),
+    so V_a(t) = k_Q v_b(t) and A(t) = k_U k_h a_b(t). Constant inflow is the base history
+    u_b = h_b = q_b = 1 (v_b = a_b = t) with the factors U0, h0, Q0; a hydrograph is its rows
+    with the factors of a probabilistic study (its sampled velocity and depth over the
+    nominal ones; Q scales with both where the width is held). Because the base history is
+    shared by all samples it is evaluated once per grid time, and each step costs a few
+    operations per sample.
+    """
 
-    def __init__(self, u, h, q):
-        self.u, self.h, self.q = u, h, q
-        self.duration = np.inf
-
-    def rates(self, t, idx=slice(None)):
-        return self.u[idx], self.h[idx], self.q[idx]
-
-    def cumulative(self, t, idx=slice(None)):
-        return self.q[idx] * t, self.u[idx] * self.h[idx] * t
-
-    def capped(self, t, t_stop):
-        """Cumulative volumes at min(t, t_stop): nothing arrives after the inflow stops."""
-        return self.cumulative(np.minimum(t, t_stop))
-
-    def time_of(self, which, target):
-        rate = self.q if which == 0 else self.u * self.h
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(target <= 0, 0.0, target / rate)
-
-
-class _Scaled:
-    """A hydrograph scaled per sample (uncertain velocity and depth scale it)."""
-
-    constant = False
-
-    def __init__(self, hydrograph: Hydrograph, ku, kh):
-        self.hyd = hydrograph
-        self.ku, self.kh = ku, kh
+    def __init__(self, ku, kh, kq, hydrograph: Hydrograph | None = None):
+        self.ku, self.kh, self.kq = ku, kh, kq
         self.kuh = ku * kh
-        self.kq = self.kuh if hydrograph.held == "width" else np.ones_like(self.kuh)
-        self.duration = hydrograph.duration
+        self.hyd = hydrograph
+        self.constant = hydrograph is None
+        self.duration = np.inf if hydrograph is None else hydrograph.duration
+        self._grid = {}
 
     def prepare(self, grid):
-        """Evaluate the hydrograph once at every grid time (it is shared by all samples)."""
-        u, h, q = self.hyd.at(grid)
-        vq, va = self.hyd.cumulative(grid)
-        self._grid = {float(t): (u[k], h[k], q[k], vq[k], va[k]) for k, t in enumerate(grid)}
+        if self.hyd is not None:
+            u, h, q = self.hyd.at(grid)
+            vq, va = self.hyd.cumulative(grid)
+            self._grid = {float(t): (u[k], h[k], q[k], vq[k], va[k]) for k, t in enumerate(grid)}
 
-    def _base(self, t):
+    def base(self, t):
+        """(u_b, h_b, q_b, v_b, a_b) at time(s) t, after the last row zero (cumulative held)."""
+        if self.hyd is None:
+            one = np.ones_like(t) if np.ndim(t) else 1.0
+            return one, one, one, t, t
         if np.ndim(t) == 0 and float(t) in self._grid:
             return self._grid[float(t)]
         u, h, q = self.hyd.at(t)
         return (u, h, q) + tuple(self.hyd.cumulative(t))
 
-    def rates(self, t, idx=slice(None)):
-        u, h, q = self._base(t)[:3]
-        return u * self.ku[idx], h * self.kh[idx], q * self.kq[idx]
-
-    def cumulative(self, t, idx=slice(None)):
-        vq, va = self._base(t)[3:]
-        return vq * self.kq[idx], va * self.kuh[idx]
-
-    def capped(self, t, t_stop):
-        """Cumulative volumes at min(t, t_stop), from the grid cache where t_stop >= t."""
-        if np.all(t_stop >= t):
-            return self.cumulative(t)
-        return self.cumulative(np.minimum(t, t_stop))
-
     def time_of(self, which, target):
+        """Earliest time at which V_a (which = 0) or A (which = 1) reaches target."""
         scale = self.kq if which == 0 else self.kuh
+        if self.hyd is None:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                return np.where(target <= 0, 0.0, target / scale)
         return self.hyd.time_of(which, target, scale=scale)
+
+    def cumulative(self, t, t_stop):
+        """V_a and A at min(t, t_stop): nothing arrives after the inflow stops."""
+        if np.all(t_stop >= t):
+            _, _, _, v, a = self.base(t)
+        else:
+            _, _, _, v, a = self.base(np.minimum(t, t_stop))
+        return self.kq * v, self.kuh * a
+
+    def rates(self, t):
+        u, h, q, _, _ = self.base(t)
+        return self.ku * u, self.kh * h, self.kq * q
 
 
 # ---------------------------------------------------------------------- integration helpers
@@ -238,20 +227,24 @@ def _product_step(a0, p0, a1, p1, t0, t1):
     """
     length = t1 - t0
     with np.errstate(all="ignore"):
-        dp = np.where(length > 0, (p1 - p0) / length, 0.0)
+        inv = np.where(length > 0, 1.0 / length, 0.0)
+        dp = (p1 - p0) * inv
     fa = a0 - p0 * np.sqrt(t0)
     fb = a1 - p1 * np.sqrt(t1)
     m1, m2 = _sqrt_moments(t0, t1)
-    # whole step positive: trapezoid of a (linear, exact) minus the exact psi sqrt(t) part
-    area = np.where((fa > 0) & (fb > 0), 0.5 * (a0 + a1) * length - ((p0 - dp * t0) * m1 + dp * m2), 0.0)
-    end = np.where(area > 0, t1, t0)
-    cross = (fa > 0) != (fb > 0)
+    # whole step positive: trapezoid of a (linear, exact) minus the exact psi sqrt(t) part,
+    # psi = p0 + dp (t - t0): its integral is p0 m1 + dp (m2 - t0 m1). Masks by arithmetic
+    # (np.where with scalar branches costs ten operations here).
+    ga, gb = fa > 0, fb > 0
+    area = (0.5 * (a0 + a1) * length - (p0 * m1 + dp * (m2 - t0 * m1))) * (ga & gb)
+    end = t0 + (t1 - t0) * (area > 0)
+    cross = ga ^ gb
     if np.any(cross):
         i = np.flatnonzero(cross)
         tb = np.broadcast_to(t1, cross.shape)[i]
         a_i, p_i, fa_i, fb_i = a0[i], p0[i], fa[i], fb[i]
-        da_i = (a1[i] - a_i) / (tb - t0)
-        dp_i = dp[i]
+        da_i = (np.broadcast_to(a1, cross.shape)[i] - a_i) / (tb - t0)
+        dp_i = np.broadcast_to(dp, cross.shape)[i]
         f = lambda t: a_i + da_i * (t - t0) - (p_i + dp_i * (t - t0)) * np.sqrt(t)  # noqa: E731
         tc = t0 + (tb - t0) * fa_i / (fa_i - fb_i)
         with np.errstate(all="ignore"):
@@ -344,10 +337,12 @@ def march(inputs: Mapping[str, np.ndarray], mechanism: str, *, dt: float, t_max:
     flow = {k: flat(v) for k, v in flow.items()}
     warnings = []
     if hydrograph is None:
-        inflow = _Constant(flow["u"], flow["h"], flow["q"])
+        inflow = _Inflow(flow["u"], flow["h"], flow["q"])
         volume = p["volume"]
     else:
-        inflow = _Scaled(hydrograph, flow["u"], flow["h"])
+        kuh = flow["u"] * flow["h"]
+        inflow = _Inflow(flow["u"], flow["h"], kuh if hydrograph.held == "width" else np.ones_like(kuh),
+                         hydrograph)
         inflow.prepare(time)
         hyd_volume = hydrograph.total_volume * inflow.kq
         volume = np.minimum(p["volume"], hyd_volume)
@@ -424,34 +419,42 @@ def march(inputs: Mapping[str, np.ndarray], mechanism: str, *, dt: float, t_max:
 
 
 class _PileUp:
-    """Pile-up rate r = rho Q U^2/2 - D rho g V_a U / (2 gamma), capped at rho Q U^2/2."""
+    """Pile-up rate r = rho Q U^2/2 - D rho g V_a U / (2 gamma), capped at rho Q U^2/2.
+
+    Separable: r = P alpha(t) - R beta(t), alpha = q_b u_b^2, beta = u_b v_b / gamma_b,
+    with the per-sample factors P = rho k_Q k_U^2 / 2 and R = D rho g k_U k_Q / (2 gamma_s);
+    gamma = gamma_s gamma_b(t) (Lo: the coefficient; Hübl: 5 (g h)^0.6 U^-1.2, which
+    separates into k_h^0.6 k_U^-1.2 and 5 (g h_b)^0.6 u_b^-1.2).
+    """
 
     def __init__(self, inflow, p, mechanism, scheme):
         self.inflow, self.rho, self.scheme = inflow, p["density"], scheme
         theta = np.deg2rad(p["path_angle"])
         self.d = tan_deg(p["basal_friction_angle"]) * np.cos(theta) - np.sin(theta)  # eq. 6.2
         self.hubl = mechanism == "pile-up-hubl2009"
-        self.gamma = None if self.hubl else p["pressure_coefficient"]
-        if inflow.constant:  # per-sample coefficients of r = a - c V_a, computed once
-            u, h, q = inflow.rates(0.0)
-            self._const = self._coefficients(u, h, q, slice(None))
-
-    def _coefficients(self, u, h, q, idx):
+        ku, kh, kq = inflow.ku, inflow.kh, inflow.kq
         with np.errstate(all="ignore"):
-            gamma = 5.0 * (G * h) ** 0.6 * u ** -1.2 if self.hubl else self.gamma[idx]
-            a = 0.5 * self.rho[idx] * q * u * u                       # e_A, eq. 6.7
-            c = np.where(u > 0, self.d[idx] * self.rho[idx] * G * u / (2.0 * gamma), 0.0)
-            f_a = np.where(u > 0, gamma * self.rho[idx] * q * u, 0.0)   # eq. 6.4a / 6.3b
-        return a, c, f_a
+            self.gamma_s = kh**0.6 * ku**-1.2 if self.hubl else p["pressure_coefficient"]
+            self.P = 0.5 * self.rho * kq * ku * ku                                 # e_A, eq. 6.7
+            self.R = np.where(ku > 0, self.d * self.rho * G * ku * kq / (2.0 * self.gamma_s), 0.0)
+
+    def _gamma_b(self, u, h):
+        if not self.hubl:
+            return 1.0
+        with np.errstate(all="ignore"):
+            return 5.0 * (G * h) ** 0.6 * u ** -1.2
+
+    def _time(self, t):
+        u, h, q, v, _ = self.inflow.base(t)
+        with np.errstate(all="ignore"):
+            beta = np.where(u > 0, u * v / self._gamma_b(u, h), 0.0)
+        return q * u * u, beta
 
     def rate_on(self, t, idx=slice(None)):
-        """Rate with the inflow on at time t (scalar, or per sample with idx)."""
-        if self.inflow.constant:
-            a, c, _ = (v[idx] for v in self._const)
-        else:
-            a, c, _ = self._coefficients(*self.inflow.rates(t, idx), idx)
-        va = self.inflow.cumulative(t, idx)[0]
-        return np.minimum(a - c * va, a)     # eq. 6.10; never more than the arriving e_A
+        """Rate with the inflow on at time t (scalar, or per sample with idx) -- eq. 6.10."""
+        alpha, beta = self._time(t)
+        a = self.P[idx] * alpha
+        return np.minimum(a - self.R[idx] * beta, a)      # never more than the arriving e_A
 
     def start(self, t_stop):
         return {"rate": np.where(t_stop > 0, self.rate_on(0.0), 0.0)}
@@ -459,13 +462,15 @@ class _PileUp:
     def step(self, s, t0, t1, t_stop):
         ra = s["rate"]
         rb = np.broadcast_to(self.rate_on(t1), ra.shape).copy()
-        b = np.full_like(ra, t1)
+        length = np.full_like(ra, t1 - t0)
         cut = (t_stop < t1) & (t_stop > t0)
         if np.any(cut):                       # the inflow stops inside this step
             i = np.flatnonzero(cut)
             rb[i] = self.rate_on(t_stop[i], i)
-            b[i] = t_stop[i]
-        length = np.where(t_stop > t0, b - t0, 0.0)
+            length[i] = t_stop[i] - t0
+        gone = t_stop <= t0
+        if np.any(gone):
+            length[gone] = 0.0
         area, frac = _positive_linear(ra, rb, length)
         report = 0.5 * (ra + rb) * length     # B.3 summed: B.4 at the grid points
         s["rate"] = np.where(t1 < t_stop, rb, 0.0)
@@ -477,14 +482,14 @@ class _PileUp:
         return bool(np.all(t >= t_stop))
 
     def row(self, t, t_stop, energy, s):
-        if self.inflow.constant:
-            _, c, f_a = self._const
-        else:
-            _, c, f_a = self._coefficients(*self.inflow.rates(t), slice(None))
-        va = self.inflow.capped(t, t_stop)[0]
+        u, h, q = self.inflow.rates(t)
+        va = self.inflow.cumulative(t, t_stop)[0]
+        u_b, h_b = self.inflow.base(t)[:2]
+        with np.errstate(all="ignore"):
+            gamma = self.gamma_s * self._gamma_b(u_b, h_b)
+            f_a = np.where((t <= t_stop) & (u > 0), gamma * self.rho * q * u, 0.0)   # eq. 6.4a / 6.3b
         f_d = self.d * self.rho * G * va                                  # eq. 6.6 with V_a(t)
-        f_a = np.where(t <= t_stop, f_a, 0.0)
-        return va, va * self.rho, f_d, np.broadcast_to(f_a, va.shape), energy.copy(), s["rate"].copy()
+        return va, va * self.rho, f_d, f_a, energy.copy(), s["rate"].copy()
 
     def columns(self, rows):
         va, mass, f_d, f_a, energy, rate = (np.stack(np.broadcast_arrays(*c), axis=-1) for c in zip(*rows))
@@ -501,7 +506,12 @@ class _PileUp:
 
 
 class _RunUp:
-    """Run-up rate r = rho Q U_t^2 / 2 with U_t from eq. 6.16, as a(t) - psi(t) sqrt(t)."""
+    """Run-up rate r = rho Q U_t^2 / 2 with U_t from eq. 6.16, as a(t) - psi(t) sqrt(t).
+
+    Separable: a = P alpha(t), alpha = q_b u_b^2, P = rho k_Q k_U^2 / 2, and
+    psi = rho Q k h_t / (2 sqrt t) = R beta(t), beta = q_b sqrt(a_b / t),
+    R = rho k k_Q sqrt(2 tan(c) k_U k_h) / 2, with k = 2 g (sin theta + mu cos theta)/sin c.
+    """
 
     def __init__(self, inflow, p, scheme):
         self.inflow, self.rho, self.scheme = inflow, p["density"], scheme
@@ -511,32 +521,24 @@ class _RunUp:
         loss = np.sin(theta) + tan_deg(p["ramp_friction_angle"]) * np.cos(theta)   # eq. 6.14
         with np.errstate(divide="ignore", invalid="ignore"):
             self.k = np.where(loss == 0, 0.0, 2.0 * G * loss / self.sin_c)  # U_t^2 = U^2 - k h_t
-        if inflow.constant:
-            u, h, q = inflow.rates(0.0)
-            self._const = self._parts_from(u, h, q, None, slice(None))
-
-    def _parts_from(self, u, h, q, area_over_t, idx):
-        """a = rho Q U^2/2 and psi = rho Q k h_t / (2 sqrt t); h_t/sqrt(t) = sqrt(2 tan c A/t)."""
-        if area_over_t is None:
-            area_over_t = u * h                      # A(t)/t, exact at constant inflow
+        ku, kq = inflow.ku, inflow.kq
+        self.P = 0.5 * self.rho * kq * ku * ku
         with np.errstate(all="ignore"):
-            a = 0.5 * self.rho[idx] * q * u * u
-            psi = 0.5 * self.rho[idx] * q * self.k[idx] * np.sqrt(2.0 * self.tan_c[idx] * area_over_t)
-        return a, np.where(self.k[idx] == 0, 0.0, psi)
+            self.R = np.where(self.k == 0, 0.0,
+                              0.5 * self.rho * self.k * kq * np.sqrt(2.0 * self.tan_c * inflow.kuh))
+
+    def _time(self, t):
+        u, h, q, _, a = self.inflow.base(t)
+        with np.errstate(all="ignore"):
+            ratio = u * h if (np.ndim(t) == 0 and t == 0) else np.where(t > 0, a / t, u * h)
+        return q * u * u, q * np.sqrt(ratio)
 
     def parts_on(self, t, idx=slice(None)):
-        if self.inflow.constant:
-            return tuple(v[idx] for v in self._const)
-        u, h, q = self.inflow.rates(t, idx)
-        if np.ndim(t) == 0 and t == 0:
-            ratio = u * h
-        else:
-            with np.errstate(all="ignore"):
-                ratio = self.inflow.cumulative(t, idx)[1] / t
-        return self._parts_from(u, h, q, ratio, idx)
+        alpha, beta = self._time(t)
+        return self.P[idx] * alpha, self.R[idx] * beta
 
     def height(self, t, t_stop):
-        return np.sqrt(2.0 * self.tan_c * self.inflow.capped(t, t_stop)[1])  # B.5 with A(t)
+        return np.sqrt(2.0 * self.tan_c * self.inflow.cumulative(t, t_stop)[1])   # B.5 with A(t)
 
     def height_at(self, t, t_stop):
         ht = self.height(t, t_stop)
@@ -547,10 +549,9 @@ class _RunUp:
         return ht
 
     def start(self, t_stop):
-        a, psi = self.parts_on(0.0)
+        a, psi = (np.broadcast_to(v, t_stop.shape) for v in self.parts_on(0.0))
         on = t_stop > 0
-        return {"a": np.where(on, a, 0.0), "psi": np.where(on, psi, 0.0),
-                "rate": np.where(on, a, 0.0)}
+        return {"a": np.where(on, a, 0.0), "psi": np.where(on, psi, 0.0), "rate": np.where(on, a, 0.0)}
 
     def step(self, s, t0, t1, t_stop):
         a1, p1 = (np.broadcast_to(v, s["a"].shape) for v in self.parts_on(t1))
@@ -580,8 +581,11 @@ class _RunUp:
         if np.any(gone):
             area = np.where(gone, 0.0, area)
         live = t1 < t_stop
-        s["a"], s["psi"] = np.where(live, a1, 0.0), np.where(live, p1, 0.0)
-        s["rate"] = np.where(live, rb, 0.0)
+        if np.all(live):
+            s["a"], s["psi"], s["rate"] = a1, p1, rb
+        else:
+            s["a"], s["psi"] = np.where(live, a1, 0.0), np.where(live, p1, 0.0)
+            s["rate"] = np.where(live, rb, 0.0)
         return area, end, area
 
     def finished(self, s, t, t_stop):
