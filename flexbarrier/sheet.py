@@ -55,7 +55,7 @@ def _section(scene: Scene, row) -> list[str]:
             lines += [f"gamma = {_f(gam)} (pressure coefficient, Lo 2000)"]
             if d > 0:
                 ts = gam * U / (d * G)
-                lines += [f"T_s = gamma U0 / ((mu cos(theta) - sin(theta)) g)  (eq. 6.11a)",
+                lines += ["T_s = gamma U0 / ((mu cos(theta) - sin(theta)) g)  (eq. 6.11a)",
                           f"    = {_f(gam)} x {_f(U)} / ({_f(d)} x {G}) = {_f(ts)} s",
                           "E_B = gamma rho Q0 U0^3 / (4 (mu cos(theta) - sin(theta)) g)  (eq. 6.13a)",
                           f"    = {_f(gam)} x {_f(rho)} x {_f(Q)} x {_f(U)}^3 / (4 x {_f(d)} x {G})"
