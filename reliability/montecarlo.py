@@ -1,0 +1,480 @@
+"""Chunked, reproducible Monte Carlo of a vectorised model, with honest error statements.
+
+The model is any ``f(inputs: dict[str, ndarray]) -> dict[str, ndarray]``. Samples are cut
+into fixed logical blocks; block j draws its uniforms from its own child seed
+``SeedSequence(seed, spawn_key=(j,))`` (what ``SeedSequence(seed).spawn`` gives as child j),
+so a block's numbers do not depend on how blocks are grouped into chunks, which process
+runs them, or in what order they finish. Per-block partial results (counts, Chan's running
+moments, a fixed histogram) are combined in block order, so the same seed gives the same
+numbers in one process, in many, and on Dask.
+
+Samplers: ``"mc"`` (plain), ``"lhs"`` (a Latin hypercube per block: stratified within each
+block, so chunk-invariant, but its variance depends on the block size -- LHS designs depend
+on N, and are exempt from the invariance across block sizes), ``"sobol"`` and ``"halton"``
+(scrambled, from ``scipy.stats.qmc``; chaospy's own QMC ignores the seed). Randomised QMC
+runs R >= 10 independent scrambles of 2^m points each and states its error from the scatter
+between them (Student t).
+
+Memory does not grow with the number of samples: quantiles come from a fixed fine histogram
+laid on the first block (its interpolation error, one bin, is stated with every quantile).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import pickle
+import platform
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Mapping
+
+import numpy as np
+import pandas as pd
+from scipy import special, stats
+from scipy.stats import qmc
+
+from .distributions import Joint
+
+__all__ = ["monte_carlo", "MCResult", "ModelError", "SAMPLERS", "block_uniforms"]
+
+SAMPLERS = ("mc", "lhs", "sobol", "halton")
+N_BINS = 8192
+
+
+class ModelError(RuntimeError):
+    """The model returned NaN or inf: the message names the output and the inputs."""
+
+
+def block_uniforms(sampler: str, d: int, seed: int, block: int, size: int, replicate: int = 0,
+                   offset: int = 0) -> np.ndarray:
+    """Uniforms (size, d) of one logical block.
+
+    mc/lhs: block ``block`` has child seed spawn_key (block,). sobol/halton: replicate
+    ``replicate`` is one scramble (child seed (replicate,)), and the block is its points
+    [offset, offset + size).
+    """
+    if sampler in ("mc", "lhs"):
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(block,)))
+        if sampler == "mc":
+            return rng.random((size, d))
+        return qmc.LatinHypercube(d, rng=rng).random(size)
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(replicate,)))
+    engine = qmc.Sobol(d, scramble=True, rng=rng) if sampler == "sobol" else qmc.Halton(d, scramble=True, rng=rng)
+    if offset:
+        engine.fast_forward(offset)
+    return engine.random(size)
+
+
+@dataclass
+class _Acc:
+    """Partial results of one output over some samples (combinable in block order)."""
+
+    n: int
+    mean: float
+    m2: float
+    lo: float
+    hi: float
+    counts: np.ndarray       # exceedances of the requested levels
+    hist: np.ndarray         # counts per bin of the fixed grid, with under/overflow at the ends
+
+    @classmethod
+    def of(cls, y, levels, edges):
+        y = np.asarray(y, dtype=float)
+        counts = np.count_nonzero(y[:, None] > levels[None, :], axis=0) if levels.size else np.zeros(0, int)
+        hist = np.bincount(np.searchsorted(edges, y, side="right"), minlength=edges.size + 1)
+        mean = float(y.mean())
+        return cls(y.size, mean, float(np.sum((y - mean) ** 2)), float(y.min()), float(y.max()),
+                   counts, hist)
+
+    def combine(self, other: "_Acc") -> "_Acc":
+        n = self.n + other.n
+        delta = other.mean - self.mean
+        mean = self.mean + delta * other.n / n
+        m2 = self.m2 + other.m2 + delta * delta * self.n * other.n / n   # Chan et al.
+        return _Acc(n, mean, m2, min(self.lo, other.lo), max(self.hi, other.hi),
+                    self.counts + other.counts, self.hist + other.hist)
+
+
+def _grid(y):
+    """Histogram edges for an output, laid on the first block (wide margins, fine bins)."""
+    y = np.asarray(y, dtype=float)
+    lo, hi = float(np.min(y)), float(np.max(y))
+    if lo > 0:
+        return np.geomspace(lo / 1e3, hi * 1e3, N_BINS + 1), "log"
+    span = max(hi - lo, abs(hi), 1e-300)
+    return np.linspace(lo - 10 * span, hi + 10 * span, N_BINS + 1), "linear"
+
+
+@dataclass(frozen=True)
+class _Plan:
+    sampler: str
+    seed: int
+    d: int
+    block: int
+    blocks: tuple           # (block index, replicate, offset, size)
+    replicates: int
+    samples: int
+
+
+def _plan(sampler, samples, seed, d, block, replicates):
+    if sampler not in SAMPLERS:
+        raise ValueError(f"sampler must be one of {', '.join(SAMPLERS)}, {sampler!r} was given")
+    if samples < 1:
+        raise ValueError(f"samples must be >= 1, {samples!r} was given")
+    if sampler in ("mc", "lhs"):
+        n_blocks = -(-samples // block)
+        sizes = [block] * (n_blocks - 1) + [samples - block * (n_blocks - 1)]
+        blocks = tuple((j, 0, 0, s) for j, s in enumerate(sizes))
+        return _Plan(sampler, seed, d, block, blocks, 1, samples)
+    if replicates < 10:
+        raise ValueError(f"randomised QMC needs at least 10 scrambles, {replicates} was given")
+    per = samples // replicates
+    if per < 2:
+        raise ValueError(f"{samples} samples give fewer than 2 points per scramble")
+    m = int(math.floor(math.log2(per)))
+    per = 2**m                                   # N = 2^m points per scramble
+    size = min(2 ** int(math.floor(math.log2(block))), per)
+    blocks, j = [], 0
+    for r in range(replicates):
+        for off in range(0, per, size):
+            blocks.append((j, r, off, size))
+            j += 1
+    return _Plan(sampler, seed, d, size, tuple(blocks), replicates, per * replicates)
+
+
+def _run_blocks(model, joint, plan, items, levels, edges):
+    """Evaluate some blocks; return [(block index, replicate, {output: _Acc})]."""
+    out = []
+    for j, r, off, size in items:
+        u = block_uniforms(plan.sampler, plan.d, plan.seed, j, size, r, off)
+        x = joint.from_uniform(u)
+        y = model(x)
+        accs = {}
+        for name, values in y.items():
+            values = np.broadcast_to(np.asarray(values, dtype=float), (size,))
+            bad = ~np.isfinite(values)
+            if bad.any():
+                k = int(np.argmax(bad))
+                at = {n: float(np.broadcast_to(v, (size,))[k]) for n, v in x.items()}
+                raise ModelError(f"model output {name!r} is {values[k]} at {at} (block {j}, sample {k})")
+            accs[name] = _Acc.of(values, levels.get(name, np.zeros(0)), edges[name][0])
+        out.append((j, r, accs))
+    return out
+
+
+def _chunks(items, n):
+    k = max(1, -(-len(items) // n))
+    return [items[i:i + k] for i in range(0, len(items), k)]
+
+
+def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndarray]], joint: Joint,
+                samples: int, *, seed: int, sampler: str = "mc", levels: Mapping | None = None,
+                block: int = 2**14, chunk_blocks: int = 8, replicates: int = 10, workers: int = 1,
+                executor: str = "local", scheduler=None, store=None, progress: bool | None = None
+                ) -> "MCResult":
+    """Monte Carlo (or randomised QMC) of ``model`` under ``joint``.
+
+    Parameters
+    ----------
+    model : callable
+        ``model(inputs) -> {output: array}``, vectorised over samples; must be picklable
+        (a module-level function) for the process and Dask executors.
+    joint : Joint
+    samples : int
+        Budget of model evaluations. QMC rounds it down to R x 2^m (echoed in the result).
+    seed : int
+        The only source of randomness.
+    sampler : {"mc", "lhs", "sobol", "halton"}
+    levels : mapping of output to levels, optional
+        Exceedance levels counted exactly; the curve between them comes from the histogram.
+    block : int
+        Samples per logical block (the unit of seeding and of combination).
+    chunk_blocks : int
+        Blocks per task for the parallel executors and per checkpoint with ``store``.
+    replicates : int
+        Independent scrambles for randomised QMC (>= 10).
+    workers, executor, scheduler
+        ``executor="local"`` (default), ``"processes"`` (a pool of ``workers``) or ``"dask"``
+        (``scheduler`` a ``distributed.Client`` or a scheduler address).
+    store : path, optional
+        A results folder: each finished chunk is kept there, and a rerun with the same
+        settings resumes where an interrupted run stopped (same numbers as uninterrupted).
+    progress : bool, optional
+        Progress bar (default: when stderr is a terminal).
+    """
+    t_start = time.perf_counter()
+    if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, {seed!r} was given")
+    plan = _plan(sampler, int(samples), int(seed), joint.dimension, int(block), int(replicates))
+    levels = {k: np.sort(np.atleast_1d(np.asarray(v, dtype=float))) for k, v in (levels or {}).items()}
+    # The histogram grid is laid on block 0 and fixed for every block (and every run).
+    j0 = plan.blocks[0]
+    y0 = model(joint.from_uniform(block_uniforms(plan.sampler, plan.d, plan.seed, j0[0], j0[3], j0[1], j0[2])))
+    edges = {name: _grid(np.broadcast_to(np.asarray(v, float), (j0[3],))) for name, v in y0.items()}
+    items = list(plan.blocks)
+    chunks = _chunks(items, max(1, len(items) // max(1, chunk_blocks)))
+    done: dict[int, list] = {}
+    store_dir = Path(store) if store is not None else None
+    key = None
+    if store_dir is not None:
+        store_dir.mkdir(parents=True, exist_ok=True)
+        key = repr((plan, {k: v.tolist() for k, v in levels.items()}, joint.describe(),
+                    getattr(model, "__qualname__", repr(model))))
+        manifest = store_dir / "manifest.txt"
+        if manifest.exists() and manifest.read_text() != key:
+            raise ValueError(f"{store_dir}: holds a run with other settings; use another folder")
+        manifest.write_text(key)
+        for k, _ in enumerate(chunks):
+            f = store_dir / f"chunk-{k:06d}.pkl"
+            if f.exists():
+                with f.open("rb") as fh:
+                    done[k] = pickle.load(fh)
+
+    def keep(k, result):
+        done[k] = result
+        if store_dir is not None:
+            tmp = store_dir / f".chunk-{k:06d}.pkl.part"
+            with tmp.open("wb") as fh:
+                pickle.dump(result, fh)
+            os.replace(tmp, store_dir / f"chunk-{k:06d}.pkl")
+
+    todo = [k for k in range(len(chunks)) if k not in done]
+    show = sys.stderr.isatty() if progress is None else progress
+    bar = None
+    if show:
+        from tqdm.auto import tqdm
+        bar = tqdm(total=len(chunks), initial=len(chunks) - len(todo), unit="chunk", desc="Monte Carlo")
+    try:
+        if executor == "local" or (executor == "processes" and workers == 1):
+            for k in todo:
+                keep(k, _run_blocks(model, joint, plan, chunks[k], levels, edges))
+                if bar:
+                    bar.update()
+        elif executor == "processes":
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                futures = {k: pool.submit(_run_blocks, model, joint, plan, chunks[k], levels, edges) for k in todo}
+                for k in todo:
+                    keep(k, futures[k].result())
+                    if bar:
+                        bar.update()
+        elif executor == "dask":
+            from distributed import Client
+            client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+            try:
+                futures = client.map(_run_blocks, [model] * len(todo), [joint] * len(todo),
+                                     [plan] * len(todo), [chunks[k] for k in todo],
+                                     [levels] * len(todo), [edges] * len(todo), pure=False)
+                for k, fut in zip(todo, futures):
+                    keep(k, fut.result())
+                    if bar:
+                        bar.update()
+            finally:
+                if client is not scheduler:
+                    client.close()
+        else:
+            raise ValueError(f"executor must be 'local', 'processes' or 'dask', {executor!r} was given")
+    finally:
+        if bar:
+            bar.close()
+
+    # Combine in block order: per replicate, then the replicates side by side.
+    per_rep: list[dict[str, _Acc]] = [dict() for _ in range(plan.replicates)]
+    for k in range(len(chunks)):
+        for j, r, accs in done[k]:
+            for name, acc in accs.items():
+                per_rep[r][name] = per_rep[r][name].combine(acc) if name in per_rep[r] else acc
+    provenance = {
+        "wall_time_s": time.perf_counter() - t_start, "executor": executor, "workers": workers,
+        "host": platform.node(), "python": platform.python_version(), "numpy": np.__version__,
+        "scipy": __import__("scipy").__version__, "resumed_chunks": len(chunks) - len(todo),
+    }
+    return MCResult(plan=plan, per_replicate=per_rep, levels=levels, edges=edges, provenance=provenance)
+
+
+# ---------------------------------------------------------------------- results
+def _cp(k, n, conf=0.95):
+    a = (1 - conf) / 2
+    lo = 0.0 if k == 0 else float(stats.beta.ppf(a, k, n - k + 1))
+    hi = 1.0 if k == n else float(stats.beta.ppf(1 - a, k + 1, n - k))
+    return lo, hi
+
+
+def _wilson(k, n, conf=0.95):
+    z = float(special.ndtri(0.5 + conf / 2))
+    p = k / n
+    c = (p + z * z / (2 * n)) / (1 + z * z / n)
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, c - h), min(1.0, c + h)
+
+
+def _beta_index(p):
+    return math.inf if p <= 0 else (-math.inf if p >= 1 else float(-special.ndtri(p)))
+
+
+@dataclass(frozen=True, eq=False)
+class MCResult:
+    """Partial sums of a Monte Carlo run, and the estimates they give with their errors."""
+
+    plan: _Plan
+    per_replicate: list
+    levels: dict
+    edges: dict
+    provenance: dict = field(default_factory=dict)
+
+    @property
+    def samples(self) -> int:
+        return self.plan.samples
+
+    @property
+    def outputs(self) -> list[str]:
+        return list(self.per_replicate[0])
+
+    @property
+    def qmc(self) -> bool:
+        return self.plan.sampler in ("sobol", "halton")
+
+    def _total(self, name) -> _Acc:
+        acc = self.per_replicate[0][name]
+        for rep in self.per_replicate[1:]:
+            acc = acc.combine(rep[name])
+        return acc
+
+    def moments(self, name, conf=0.95) -> dict:
+        """Mean (with its standard error and interval) and standard deviation."""
+        acc = self._total(name)
+        std = math.sqrt(acc.m2 / (acc.n - 1)) if acc.n > 1 else 0.0
+        if self.qmc:
+            means = np.array([rep[name].mean for rep in self.per_replicate])
+            se = float(means.std(ddof=1) / math.sqrt(means.size))
+            t = float(stats.t.ppf(0.5 + conf / 2, means.size - 1))
+            method = f"student-t over {means.size} scrambles"
+        else:
+            se = std / math.sqrt(acc.n)
+            t = float(special.ndtri(0.5 + conf / 2))
+            method = "normal (CLT)"
+        return {"output": name, "mean": acc.mean, "mean_se": se, "mean_ci_low": acc.mean - t * se,
+                "mean_ci_high": acc.mean + t * se, "std": std, "min": acc.lo, "max": acc.hi,
+                "n_calls": acc.n, "ci_method": method, "seed": self.plan.seed, "sampler": self.plan.sampler}
+
+    def exceedance(self, name, conf=0.95) -> pd.DataFrame:
+        """P(Y > level) at the requested levels, counted exactly, with intervals.
+
+        Plain MC/LHS: Clopper-Pearson (exact, conservative) and Wilson intervals, and the
+        half-width of the simultaneous DKW band for the whole curve. With no exceedance the
+        estimate is 0 but ``upper_bound`` is the exact one-sided bound 1 - (1 - conf)^(1/N)
+        (about 3/N at 95 %) and the reliability index is +inf with a finite lower bound.
+        QMC: Student t over the scrambles.
+        """
+        levels = self.levels.get(name, np.zeros(0))
+        n = self.samples
+        rows = []
+        dkw = math.sqrt(math.log(2 / (1 - conf)) / (2 * n))
+        for i, level in enumerate(levels):
+            k = int(sum(rep[name].counts[i] for rep in self.per_replicate))
+            p = k / n
+            if self.qmc:
+                ps = np.array([rep[name].counts[i] / rep[name].n for rep in self.per_replicate])
+                se = float(ps.std(ddof=1) / math.sqrt(ps.size))
+                t = float(stats.t.ppf(0.5 + conf / 2, ps.size - 1))
+                lo, hi, method = max(0.0, p - t * se), min(1.0, p + t * se), f"student-t over {ps.size} scrambles"
+                wl, wh = lo, hi
+            else:
+                se = math.sqrt(p * (1 - p) / n)
+                lo, hi = _cp(k, n, conf)
+                wl, wh = _wilson(k, n, conf)
+                method = "clopper-pearson"
+            upper = 1 - (1 - conf) ** (1 / n) if k == 0 else _cp(k, n, 2 * conf - 1)[1]
+            rows.append({"output": name, "level": float(level), "probability": p, "se": se,
+                         "ci_low": lo, "ci_high": hi, "ci_method": method, "wilson_low": wl,
+                         "wilson_high": wh, "upper_bound": upper, "exceedances": k,
+                         "beta": _beta_index(p), "beta_lower_bound": _beta_index(upper),
+                         "dkw_half_width": dkw, "n_calls": n, "seed": self.plan.seed})
+        return pd.DataFrame(rows)
+
+    def _cdf_points(self, name):
+        edges, _ = self.edges[name]
+        hist = sum(rep[name].hist for rep in self.per_replicate)
+        cdf = np.cumsum(hist) / hist.sum()   # cdf[i] = P(Y < edges[i]) for i < len(edges)
+        return edges, hist, cdf
+
+    def curve(self, name, points: int = 200) -> pd.DataFrame:
+        """The whole exceedance curve from the histogram, with the DKW simultaneous band."""
+        edges, hist, cdf = self._cdf_points(name)
+        acc = self._total(name)
+        inside = (edges >= acc.lo) & (edges <= acc.hi)
+        lv = edges[inside]
+        if lv.size > points:
+            lv = lv[np.linspace(0, lv.size - 1, points).astype(int)]
+        idx = np.searchsorted(edges, lv)
+        p = 1.0 - cdf[idx]
+        n = self.samples
+        eps = math.sqrt(math.log(2 / 0.05) / (2 * n))
+        return pd.DataFrame({"level": lv, "probability": p, "band_low": np.maximum(p - eps, 0.0),
+                             "band_high": np.minimum(p + eps, 1.0), "band": "DKW 95 % simultaneous"})
+
+    def quantiles(self, name, ps=(0.05, 0.5, 0.95), conf=0.95) -> pd.DataFrame:
+        """Quantiles from the histogram (error: one bin, stated) with distribution-free CIs."""
+        edges, hist, cdf = self._cdf_points(name)
+        acc = self._total(name)
+        n = self.samples
+        z = float(special.ndtri(0.5 + conf / 2))
+
+        def q(p):
+            p = min(max(p, 0.0), 1.0)
+            k = int(np.searchsorted(cdf, p, side="left"))  # cdf[k] >= p
+            if k == 0:
+                return acc.lo, np.nan
+            if k >= edges.size:
+                return acc.hi, np.nan
+            c0 = cdf[k - 1]
+            frac = (p - c0) / (cdf[k] - c0) if cdf[k] > c0 else 0.5
+            x = edges[k - 1] + frac * (edges[k] - edges[k - 1])
+            return float(min(max(x, acc.lo), acc.hi)), float(edges[k] - edges[k - 1])
+
+        rows = []
+        for p in ps:
+            x, width = q(p)
+            h = z * math.sqrt(p * (1 - p) / n)
+            lo, _ = q(p - h)
+            hi, _ = q(p + h)
+            rows.append({"output": name, "p": p, "quantile": x, "ci_low": lo, "ci_high": hi,
+                         "ci_method": "distribution-free (binomial order statistics)",
+                         "interpolation_error": width, "n_calls": n, "seed": self.plan.seed})
+        return pd.DataFrame(rows)
+
+    def to_dict(self) -> dict:
+        """Everything but the provenance: equal across runs with the same seed."""
+        return {"samples": self.samples, "sampler": self.plan.sampler, "seed": self.plan.seed,
+                "outputs": {n: {"moments": self.moments(n),
+                                "exceedance": self.exceedance(n).to_dict(orient="records"),
+                                "quantiles": self.quantiles(n).to_dict(orient="records")}
+                            for n in self.outputs}}
+
+    def save(self, folder, parquet: bool = True) -> list[Path]:
+        """Write moments, exceedance and quantile tables (CSV, and Parquet if pyarrow is there)."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        tables = {
+            "moments": pd.DataFrame([self.moments(n) for n in self.outputs]),
+            "exceedance": pd.concat([self.exceedance(n) for n in self.outputs], ignore_index=True),
+            "quantiles": pd.concat([self.quantiles(n) for n in self.outputs], ignore_index=True),
+        }
+        written = []
+        for name, df in tables.items():
+            for ext in ("csv", "parquet") if parquet else ("csv",):
+                path = folder / f"{name}.{ext}"
+                tmp = folder / f".{name}.{ext}.part"
+                if ext == "csv":
+                    df.to_csv(tmp, index=False)
+                else:
+                    try:
+                        df.to_parquet(tmp, index=False)
+                    except ImportError:
+                        continue
+                os.replace(tmp, path)
+                written.append(path)
+        return written

@@ -1,0 +1,91 @@
+"""Sobol sensitivity indices through SALib, with intervals that can be checked.
+
+SALib samples and analyses in its own unit hypercube; this adapter maps those points
+through the joint distribution (independent inputs only: Sobol indices of correlated inputs
+are not the same object), converts a budget of model evaluations into SALib's base N
+(N (d + 2) calls without second-order terms), and offers two intervals: SALib's bootstrap
+and the scatter over independent scrambles (``replicates``), which is the honest one where
+the bootstrap misleads.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+from SALib.analyze import sobol as sobol_analyze
+from SALib.sample import sobol as sobol_sample
+from scipy import stats
+
+from .distributions import Joint, SpecError
+
+__all__ = ["sobol_indices", "base_samples"]
+
+
+def base_samples(budget: int, d: int, second_order: bool = False) -> int:
+    """SALib's base N for a budget of model calls: the largest power of two that fits."""
+    per = 2 * d + 2 if second_order else d + 2
+    n = budget // per
+    if n < 2:
+        raise ValueError(f"a budget of {budget} calls is too small for {d} inputs (needs >= {2 * per})")
+    return 2 ** int(math.floor(math.log2(n)))
+
+
+def _one(model, output, joint, n, seed, second_order):
+    d = joint.dimension
+    problem = {"num_vars": d, "names": joint.uncertain, "bounds": [[0.0, 1.0]] * d}
+    u = sobol_sample.sample(problem, n, calc_second_order=second_order, scramble=True, seed=seed)
+    u = np.clip(u, 1e-12, 1 - 1e-12)   # SALib's points may touch 0 or 1 after scrambling
+    y = np.asarray(model(joint.from_uniform(u))[output], dtype=float)
+    if not np.all(np.isfinite(y)):
+        raise ValueError(f"model output {output!r} is not finite on the Sobol design")
+    return problem, y, u.shape[0]
+
+
+def sobol_indices(model, output: str, joint: Joint, budget: int, *, seed: int, replicates: int = 0,
+                  second_order: bool = False, conf: float = 0.95) -> pd.DataFrame:
+    """First-order and total Sobol indices of one output, with confidence intervals.
+
+    Parameters
+    ----------
+    budget : int
+        Model evaluations; the base N is derived from it (and echoed as ``base_N``).
+    replicates : int
+        0: SALib's bootstrap interval. R >= 2: R independent scrambles of budget/R calls
+        each; the estimate is their mean and the interval Student t over them.
+    """
+    if joint.correlated:
+        raise SpecError("sensitivity", "Sobol indices need independent inputs; this study has correlations")
+    if joint.dimension < 1:
+        raise SpecError("sensitivity", "no uncertain input")
+    d = joint.dimension
+    if replicates and replicates >= 2:
+        n = base_samples(budget // replicates, d, second_order)
+        s1, st, calls = [], [], 0
+        for r in range(replicates):
+            child = int(np.random.SeedSequence(seed, spawn_key=(r,)).generate_state(1)[0])
+            problem, y, c = _one(model, output, joint, n, child, second_order)
+            calls += c
+            res = sobol_analyze.analyze(problem, y, calc_second_order=second_order, seed=child,
+                                        num_resamples=10)
+            s1.append(res["S1"])
+            st.append(res["ST"])
+        s1, st = np.array(s1), np.array(st)
+        t = float(stats.t.ppf(0.5 + conf / 2, replicates - 1))
+        half = lambda a: t * a.std(axis=0, ddof=1) / math.sqrt(replicates)  # noqa: E731
+        out = pd.DataFrame({"input": joint.uncertain, "S1": s1.mean(0), "S1_conf": half(s1),
+                            "ST": st.mean(0), "ST_conf": half(st)})
+        method = f"student-t over {replicates} independent scrambles"
+    else:
+        n = base_samples(budget, d, second_order)
+        problem, y, calls = _one(model, output, joint, n, seed, second_order)
+        res = sobol_analyze.analyze(problem, y, calc_second_order=second_order, conf_level=conf, seed=seed)
+        out = pd.DataFrame({"input": joint.uncertain, "S1": res["S1"], "S1_conf": res["S1_conf"],
+                            "ST": res["ST"], "ST_conf": res["ST_conf"]})
+        method = "SALib bootstrap"
+    out["ci_method"] = method
+    out["base_N"] = n
+    out["n_calls"] = calls
+    out["seed"] = seed
+    return out
