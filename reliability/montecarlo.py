@@ -39,7 +39,7 @@ from scipy.stats import qmc
 
 from .distributions import Joint
 
-__all__ = ["monte_carlo", "MCResult", "ModelError", "SAMPLERS", "block_uniforms"]
+__all__ = ["monte_carlo", "MCResult", "ModelError", "SAMPLERS", "Stop", "block_uniforms"]
 
 SAMPLERS = ("mc", "lhs", "sobol", "halton")
 N_BINS = 8192
@@ -110,6 +110,43 @@ def _grid(y):
 
 
 @dataclass(frozen=True)
+class Stop:
+    """Adaptive stopping target for :func:`monte_carlo`.
+
+    ``level`` names an exceedance level of ``levels[output]`` (its probability's relative
+    standard error sqrt((1 - p)/(N p)) is checked), or ``quantile`` a probability p (the
+    relative half-width of its distribution-free 95 % interval, over 2 x 1.96, is checked).
+    """
+
+    output: str
+    rel_se: float
+    level: float | None = None
+    quantile: float | None = None
+    max_seconds: float | None = None
+    min_samples: int = 1000
+
+    def __post_init__(self):
+        if (self.level is None) == (self.quantile is None):
+            raise ValueError("Stop needs exactly one of level and quantile")
+        if not 0 < self.rel_se < 1:
+            raise ValueError(f"rel_se must be within (0, 1), {self.rel_se!r} was given")
+
+    def reached(self, accs, levels, edges) -> bool:
+        acc = accs.get(self.output)
+        if acc is None or acc.n < self.min_samples:
+            return False
+        if self.level is not None:
+            i = int(np.flatnonzero(levels[self.output] == self.level)[0])
+            k = acc.counts[i]
+            return k > 0 and math.sqrt((1 - k / acc.n) / k) <= self.rel_se
+        e = edges[self.output][0]
+        cdf = np.cumsum(acc.hist) / acc.n
+        h = 1.96 * math.sqrt(self.quantile * (1 - self.quantile) / acc.n)
+        lo, mid, hi = (np.interp(p, cdf[:-1], e) for p in (self.quantile - h, self.quantile, self.quantile + h))
+        return mid != 0 and (hi - lo) / (2 * 1.96 * abs(mid)) <= self.rel_se
+
+
+@dataclass(frozen=True)
 class _Plan:
     sampler: str
     seed: int
@@ -174,8 +211,8 @@ def _chunks(items, n):
 def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndarray]], joint: Joint,
                 samples: int, *, seed: int, sampler: str = "mc", levels: Mapping | None = None,
                 block: int = 2**14, chunk_blocks: int = 8, replicates: int = 10, workers: int = 1,
-                executor: str = "local", scheduler=None, store=None, progress: bool | None = None
-                ) -> "MCResult":
+                executor: str = "local", scheduler=None, store=None, progress: bool | None = None,
+                stop: "Stop | None" = None) -> "MCResult":
     """Monte Carlo (or randomised QMC) of ``model`` under ``joint``.
 
     Parameters
@@ -205,6 +242,11 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
         settings resumes where an interrupted run stopped (same numbers as uninterrupted).
     progress : bool, optional
         Progress bar (default: when stderr is a terminal).
+    stop : Stop, optional
+        Adaptive stopping: run until the relative standard error of a named exceedance
+        probability or quantile reaches a target, checked at every block boundary (so the
+        result does not depend on chunking), or until ``samples`` calls or
+        ``stop.max_seconds`` are spent; the result's ``stopped`` says which.
     """
     t_start = time.perf_counter()
     if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
@@ -243,56 +285,80 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
             os.replace(tmp, store_dir / f"chunk-{k:06d}.pkl")
 
     todo = [k for k in range(len(chunks)) if k not in done]
+    if stop is not None and plan.sampler not in ("mc", "lhs"):
+        raise ValueError("adaptive stopping needs sampler 'mc' or 'lhs' (QMC estimates need whole scrambles)")
     show = sys.stderr.isatty() if progress is None else progress
     bar = None
     if show:
         from tqdm.auto import tqdm
         bar = tqdm(total=len(chunks), initial=len(chunks) - len(todo), unit="chunk", desc="Monte Carlo")
-    try:
+
+    def results_in_order():
+        """(chunk index, blocks) for every chunk, in chunk order, from the chosen executor."""
         if executor == "local" or (executor == "processes" and workers == 1):
-            for k in todo:
-                keep(k, _run_blocks(model, joint, plan, chunks[k], levels, edges))
-                if bar:
-                    bar.update()
+            for k in range(len(chunks)):
+                yield k, done[k] if k in done else _run_blocks(model, joint, plan, chunks[k], levels, edges)
         elif executor == "processes":
             with ProcessPoolExecutor(max_workers=workers) as pool:
                 futures = {k: pool.submit(_run_blocks, model, joint, plan, chunks[k], levels, edges) for k in todo}
-                for k in todo:
-                    keep(k, futures[k].result())
-                    if bar:
-                        bar.update()
+                try:
+                    for k in range(len(chunks)):
+                        yield k, done[k] if k in done else futures[k].result()
+                finally:
+                    for f in futures.values():
+                        f.cancel()
         elif executor == "dask":
             from distributed import Client
             client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
             try:
-                futures = client.map(_run_blocks, [model] * len(todo), [joint] * len(todo),
-                                     [plan] * len(todo), [chunks[k] for k in todo],
-                                     [levels] * len(todo), [edges] * len(todo), pure=False)
-                for k, fut in zip(todo, futures):
-                    keep(k, fut.result())
-                    if bar:
-                        bar.update()
+                futures = dict(zip(todo, client.map(
+                    _run_blocks, [model] * len(todo), [joint] * len(todo), [plan] * len(todo),
+                    [chunks[k] for k in todo], [levels] * len(todo), [edges] * len(todo), pure=False)))
+                try:
+                    for k in range(len(chunks)):
+                        yield k, done[k] if k in done else futures[k].result()
+                finally:
+                    client.cancel(list(futures.values()))
             finally:
                 if client is not scheduler:
                     client.close()
         else:
             raise ValueError(f"executor must be 'local', 'processes' or 'dask', {executor!r} was given")
+
+    # Combine in block order: per replicate, then the replicates side by side. Adaptive
+    # stopping is checked after every block, so where it stops does not depend on chunking.
+    per_rep: list[dict[str, _Acc]] = [dict() for _ in range(plan.replicates)]
+    stopped = {"reason": "budget of calls spent", "samples": plan.samples}
+    t_loop = time.perf_counter()
+    try:
+        finished = False
+        for k, blocks in results_in_order():
+            if k not in done:
+                keep(k, blocks)
+            if bar:
+                bar.update()
+            for j, r, accs in blocks:
+                for name, acc in accs.items():
+                    per_rep[r][name] = per_rep[r][name].combine(acc) if name in per_rep[r] else acc
+                if stop is not None and stop.reached(per_rep[0], levels, edges):
+                    stopped = {"reason": "target reached", "samples": per_rep[0][stop.output].n}
+                    finished = True
+                    break
+            if finished:
+                break
+            if stop is not None and stop.max_seconds is not None and time.perf_counter() - t_loop > stop.max_seconds:
+                stopped = {"reason": "time budget spent", "samples": per_rep[0][next(iter(per_rep[0]))].n}
+                break
     finally:
         if bar:
             bar.close()
-
-    # Combine in block order: per replicate, then the replicates side by side.
-    per_rep: list[dict[str, _Acc]] = [dict() for _ in range(plan.replicates)]
-    for k in range(len(chunks)):
-        for j, r, accs in done[k]:
-            for name, acc in accs.items():
-                per_rep[r][name] = per_rep[r][name].combine(acc) if name in per_rep[r] else acc
     provenance = {
         "wall_time_s": time.perf_counter() - t_start, "executor": executor, "workers": workers,
         "host": platform.node(), "python": platform.python_version(), "numpy": np.__version__,
         "scipy": __import__("scipy").__version__, "resumed_chunks": len(chunks) - len(todo),
     }
-    return MCResult(plan=plan, per_replicate=per_rep, levels=levels, edges=edges, provenance=provenance)
+    return MCResult(plan=plan, per_replicate=per_rep, levels=levels, edges=edges,
+                    stopped=stopped if stop is not None else None, provenance=provenance)
 
 
 # ---------------------------------------------------------------------- results
@@ -323,11 +389,13 @@ class MCResult:
     per_replicate: list
     levels: dict
     edges: dict
+    stopped: dict | None = None
     provenance: dict = field(default_factory=dict)
 
     @property
     def samples(self) -> int:
-        return self.plan.samples
+        """Model evaluations actually made (fewer than the budget if a Stop target was met)."""
+        return sum(next(iter(rep.values())).n for rep in self.per_replicate)
 
     @property
     def outputs(self) -> list[str]:
@@ -449,6 +517,7 @@ class MCResult:
     def to_dict(self) -> dict:
         """Everything but the provenance: equal across runs with the same seed."""
         return {"samples": self.samples, "sampler": self.plan.sampler, "seed": self.plan.seed,
+                "stopped": self.stopped,
                 "outputs": {n: {"moments": self.moments(n),
                                 "exceedance": self.exceedance(n).to_dict(orient="records"),
                                 "quantiles": self.quantiles(n).to_dict(orient="records")}

@@ -16,7 +16,7 @@ from scipy import special
 
 from .distributions import Joint
 
-__all__ = ["form", "FORMResult", "importance_sampling", "ISResult"]
+__all__ = ["form", "FORMResult", "importance_sampling", "ISResult", "subset_simulation", "SubsetResult"]
 
 
 @dataclass(frozen=True)
@@ -133,3 +133,86 @@ def importance_sampling(g, joint: Joint, samples: int, *, seed: int, center=None
     se = math.sqrt(var)
     z = float(special.ndtri(0.5 + conf / 2))
     return ISResult(p, se, se / p if p > 0 else math.inf, max(p - z * se, 0.0), p + z * se, n, seed)
+
+
+@dataclass(frozen=True)
+class SubsetResult:
+    probability: float
+    cov: float                  # Au & Beck (2001) estimate, chain correlation included
+    levels: tuple               # intermediate thresholds of g
+    n_calls: int
+    seed: int
+    ci_method: str = "lognormal approximation from the Au-Beck coefficient of variation"
+
+    @property
+    def beta(self):
+        return float(-special.ndtri(self.probability)) if 0 < self.probability < 1 else math.inf
+
+
+def _chain_gamma(ind):
+    """Au & Beck's gamma_j from the indicator chains (n_chains, n_steps)."""
+    nc, ns = ind.shape
+    p = ind.mean()
+    var = p * (1 - p)
+    if ns < 2 or var == 0:
+        return 0.0
+    gamma = 0.0
+    for k in range(1, ns):
+        r = np.mean(ind[:, : ns - k] * ind[:, k:]) - p * p
+        gamma += 2 * (1 - k / ns) * r / var
+    return max(gamma, 0.0)
+
+
+def subset_simulation(g, joint: Joint, samples_per_level: int, *, seed: int, p0: float = 0.1,
+                      rho: float = 0.8, max_levels: int = 20) -> SubsetResult:
+    """Subset simulation (Au & Beck 2001) with conditional sampling in standard normal space.
+
+    Each level keeps the p0 N samples with the smallest g as seeds of Markov chains whose
+    proposal u' = rho u + sqrt(1 - rho^2) z leaves the standard normal invariant (Papaioannou
+    et al. 2015); a proposal is accepted if it stays in the current subset. The coefficient
+    of variation is Au & Beck's, with the correlation of the chains estimated from them.
+    """
+    d = joint.dimension
+    n = int(samples_per_level)
+    n_seed = int(round(p0 * n))
+    if n_seed < 1 or n % n_seed:
+        raise ValueError(f"p0 x samples_per_level must be a whole number dividing it ({p0} x {n})")
+    steps = n // n_seed
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    u = rng.standard_normal((n, d))
+    gv = np.asarray(g(joint.from_normal(u)), dtype=float)
+    calls = n
+    thresholds = []
+    prob, cov2 = 1.0, 0.0
+    gamma = 0.0                      # level 0: independent samples
+    for _ in range(max_levels):
+        order = np.argsort(gv)
+        b = gv[order[n_seed - 1]]
+        if b <= 0:                   # the last level: count the failures among these samples
+            pf = float(np.mean(gv <= 0))
+            prob *= pf
+            cov2 += (1 - pf) / (pf * n) * (1 + gamma)
+            thresholds.append(0.0)
+            break
+        thresholds.append(float(b))
+        prob *= p0
+        cov2 += (1 - p0) / (p0 * n) * (1 + gamma)
+        cu, cg = u[order[:n_seed]].copy(), gv[order[:n_seed]].copy()
+        chain_u = np.empty((n_seed, steps, d))
+        chain_g = np.empty((n_seed, steps))
+        s = math.sqrt(1 - rho * rho)
+        for k in range(steps):
+            cand = rho * cu + s * rng.standard_normal(cu.shape)
+            cand_g = np.asarray(g(joint.from_normal(cand)), dtype=float)
+            calls += n_seed
+            accept = cand_g <= b
+            cu = np.where(accept[:, None], cand, cu)
+            cg = np.where(accept, cand_g, cg)
+            chain_u[:, k], chain_g[:, k] = cu, cg
+        u, gv = chain_u.reshape(n, d), chain_g.reshape(n)
+        # correlation along the chains of the next level's indicator (Au & Beck's gamma)
+        nxt = max(float(np.sort(gv)[n_seed - 1]), 0.0)
+        gamma = _chain_gamma((chain_g <= nxt).astype(float))
+    else:
+        raise ValueError(f"subset simulation did not reach g <= 0 in {max_levels} levels")
+    return SubsetResult(float(prob), math.sqrt(cov2), tuple(thresholds), calls, seed)

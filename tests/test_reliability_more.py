@@ -1,0 +1,172 @@
+"""Adaptive stopping, PCE surrogates, subset simulation and the honesty checks.
+
+References: Ishigami indices (a = 7, b = 0.1), Sobol G-function indices
+V_i = 1/(3(1 + a_i)^2), S_i = V_i / (prod(1 + V_j) - 1), ST_i = V_i prod_{j != i}(1 + V_j) /
+(prod(1 + V_j) - 1); lognormal products: S_i = c_i^2 / (prod(1 + c_j^2) - 1), ST_i = 1 -
+(prod_{j != i}(1 + c_j^2) - 1) / (prod(1 + c_j^2) - 1) (c = coefficient of variation);
+exceedance of lognormal products from ln Y normal.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.stats import norm
+
+from reliability import (
+    Joint,
+    Stop,
+    fit_pce,
+    importance_sampling,
+    monte_carlo,
+    replicate,
+    sobol_indices,
+    subset_simulation,
+)
+from test_reliability import ISHIGAMI, LN, ishigami, ln_params, product
+
+UNIFORM3 = Joint({f"x{i}": {"distribution": "uniform", "lower": -math.pi, "upper": math.pi} for i in (1, 2, 3)})
+G_A = np.array([0.0, 1.0, 4.5, 9.0, 99.0, 99.0])
+
+
+def gfun(x):
+    y = 1.0
+    for i, ai in enumerate(G_A):
+        y = y * (np.abs(4 * x[f"x{i}"] - 2) + ai) / (1 + ai)
+    return {"y": y}
+
+
+def g_exact():
+    v = 1 / (3 * (1 + G_A) ** 2)
+    d = np.prod(1 + v) - 1
+    return v / d, v * np.prod(1 + v) / (1 + v) / d
+
+
+def product_sobol():
+    c2 = np.array([0.3, 0.2]) ** 2
+    d = np.prod(1 + c2) - 1
+    return c2 / d, 1 - (np.prod(1 + c2) / (1 + c2) - 1) / d
+
+
+def test_adaptive_stop_on_probability_target():
+    j = Joint(LN)
+    kw = dict(seed=2, levels={"y": [10.0]}, block=500, stop=Stop("y", rel_se=0.05, level=10.0))
+    a = monte_carlo(product, j, 10**6, chunk_blocks=1, **kw)
+    b = monte_carlo(product, j, 10**6, chunk_blocks=16, **kw)
+    assert a.stopped["reason"] == "target reached" and a.samples < 20_000
+    ex = a.exceedance("y").iloc[0]
+    assert ex.se / ex.probability <= 0.05
+    assert a.to_dict() == b.to_dict()                        # stops at the same block
+    c = monte_carlo(product, j, 5000, seed=2, levels={"y": [10.0]}, block=500,
+                    stop=Stop("y", rel_se=0.001, level=10.0))
+    assert c.stopped["reason"] == "budget of calls spent" and c.samples == 5000
+
+
+def test_adaptive_stop_on_quantile_target():
+    r = monte_carlo(product, Joint(LN), 10**6, seed=3, block=1000, stop=Stop("y", rel_se=0.002, quantile=0.95))
+    assert r.stopped["reason"] == "target reached"
+    q = r.quantiles("y", [0.95]).iloc[0]
+    mu, s = ln_params()
+    assert q.ci_low - q.interpolation_error <= math.exp(mu + s * norm.ppf(0.95)) <= q.ci_high + q.interpolation_error
+
+
+def test_pce_basis_matches_chaospy():
+    import chaospy
+    from reliability.surrogate import _basis
+    idx = np.asarray(chaospy.glexindex(start=0, stop=4, dimensions=2, graded=True, reverse=True, cross_truncation=1.0))
+    expansion = chaospy.generate_expansion(3, chaospy.J(chaospy.Uniform(-1, 1), chaospy.Normal(0, 1)), normed=True)
+    xi = np.random.default_rng(0).uniform(-1, 1, (50, 2))
+    np.testing.assert_allclose(_basis(xi, ("uniform", "normal"), idx), expansion(*xi.T).T, atol=1e-12)
+
+
+def test_pce_ishigami_indices_from_coefficients():
+    p = fit_pce(ishigami, "y", UNIFORM3, seed=1, samples=1024)
+    s = p.sobol()
+    assert p.corrected_loo_error < 1e-4 and p.q2 > 0.9999
+    for key in ("S1", "ST"):
+        np.testing.assert_allclose([s[key][f"x{i}"] for i in (1, 2, 3)], ISHIGAMI[key], atol=2e-4)
+    assert p.mean == pytest.approx(3.5, abs=1e-4)                 # E[Ishigami] = a/2
+    # evaluating the surrogate as a model
+    x = UNIFORM3.from_uniform(np.random.default_rng(5).random((2000, 3)))
+    assert np.max(np.abs(p(x)["y"] - ishigami(x)["y"])) < 0.05
+
+
+def test_pce_and_salib_agree_on_g_function():
+    jg = Joint({f"x{i}": {"distribution": "uniform", "lower": 0.0, "upper": 1.0} for i in range(6)})
+    s1, st = g_exact()
+    p = fit_pce(gfun, "y", jg, seed=2, samples=2048, max_order=6)
+    ps = p.sobol()
+    # the kink |4x - 2| slows the PCE: it states it (LOO ~ 3 %) and its indices are that good
+    assert p.corrected_loo_error < 0.05
+    np.testing.assert_allclose([ps["S1"][f"x{i}"] for i in range(6)], s1, atol=0.02)
+    np.testing.assert_allclose([ps["ST"][f"x{i}"] for i in range(6)], st, atol=0.02)
+    sal = sobol_indices(gfun, "y", jg, 8 * 2**13, seed=2)
+    assert np.all(np.abs(sal.S1 - s1) <= 3 * sal.S1_conf + 1e-3)
+    assert np.all(np.abs(sal.ST - st) <= 3 * sal.ST_conf + 1e-3)
+    assert np.all(np.abs(sal.S1.to_numpy() - [ps["S1"][f"x{i}"] for i in range(6)]) < 0.03)
+
+
+def test_lognormal_product_sobol_closed_form_both_ways():
+    s1, st = product_sobol()
+    j = Joint(LN)
+    p = fit_pce(product, "y", j, seed=3, samples=256)
+    ps = p.sobol()
+    np.testing.assert_allclose([ps["S1"]["a"], ps["S1"]["b"]], s1, atol=2e-3)
+    np.testing.assert_allclose([ps["ST"]["a"], ps["ST"]["b"]], st, atol=2e-3)
+    sal = sobol_indices(product, "y", j, 4 * 2**14, seed=3)
+    assert np.all(np.abs(sal.S1 - s1) <= 3 * sal.S1_conf + 1e-3)
+    assert np.all(np.abs(sal.ST - st) <= 3 * sal.ST_conf + 1e-3)
+
+
+def test_sobol_replicate_intervals_cover():
+    # Two-sided 95 % t intervals over 10 scrambles, on 40 independent studies: the exact
+    # first-order index of x1 must fall inside at least ~85 % (chance below that < 1e-2).
+    hits = 0
+    for seed in range(40):
+        r = sobol_indices(ishigami, "y", UNIFORM3, 10 * 5 * 2**8, seed=100 + seed, replicates=10)
+        row = r.set_index("input").loc["x1"]
+        hits += abs(row.S1 - ISHIGAMI["S1"][0]) <= row.S1_conf
+    assert hits / 40 >= 0.85
+
+
+def test_rqmc_intervals_cover():
+    mu, s = ln_params()
+    exact = norm.sf((math.log(9.0) - mu) / s)
+    hits = 0
+    for seed in range(60):
+        ex = monte_carlo(product, Joint(LN), 10 * 2**9, seed=seed, sampler="sobol", levels={"y": [9.0]})
+        e = ex.exceedance("y").iloc[0]
+        hits += e.ci_low <= exact <= e.ci_high
+    assert hits / 60 >= 0.85
+
+
+def test_importance_sampling_reported_error_is_honest():
+    mu, s = ln_params()
+    level = math.exp(mu + s * norm.isf(1e-5))
+    g = lambda x: level - product(x)["y"]  # noqa: E731
+    from reliability import form
+    f = form(g, Joint(LN))
+
+    def est(seed):
+        r = importance_sampling(g, Joint(LN), 2000, seed=seed, form_result=f)
+        return r.probability, r.se
+
+    check = replicate(est, range(40), reference=1e-5)
+    assert check["summary"]["honest"], check["summary"]
+    assert check["summary"]["coverage"] >= 0.85
+
+
+def test_subset_simulation_cov_confirmed_by_replication():
+    mu, s = ln_params()
+    level = math.exp(mu + s * norm.isf(1e-4))
+    g = lambda x: level - product(x)["y"]  # noqa: E731
+
+    def est(seed):
+        r = subset_simulation(g, Joint(LN), 2000, seed=seed)
+        return r.probability, r.cov * r.probability
+
+    check = replicate(est, range(30))
+    summary = check["summary"]
+    # Au-Beck's CoV is an approximation: the observed scatter must be within a factor 1.6 of it
+    assert 1 / 1.6 <= summary["ratio"] <= 1.6, summary
+    assert abs(summary["mean_estimate"] - 1e-4) <= 3 * summary["observed_std"] / math.sqrt(30)
