@@ -74,6 +74,17 @@ class Distribution:
     def cdf(self, x):
         return self.frozen.cdf(x)
 
+    def from_normal(self, z):
+        """The variable at standard normal z (x = F^-1(Phi(z))), directly for normal and lognormal."""
+        if self.kind == "normal":
+            mean, std = self.params[0][1], self.params[1][1]
+            return mean + std * z
+        if self.kind == "lognormal":
+            return self.frozen.kwds["scale"] * np.exp(self.frozen.kwds["s"] * z)
+        if self.fixed:
+            return np.full(np.shape(z), self.params[0][1])
+        return self.frozen.ppf(special.ndtr(z))
+
     @property
     def mean(self) -> float:
         return self.params[0][1] if self.fixed else float(self.frozen.mean())
@@ -243,7 +254,7 @@ class Joint:
         zc = z @ self._chol.T if self.correlated else z
         out = {}
         for k, n in enumerate(self.uncertain):
-            out[n] = self.marginals[n].ppf(special.ndtr(zc[:, k]))
+            out[n] = self.marginals[n].from_normal(zc[:, k])
         for n in self.names:
             if n not in out:
                 out[n] = self.marginals[n].params[0][1]

@@ -42,7 +42,6 @@ from .distributions import Joint
 __all__ = ["monte_carlo", "MCResult", "ModelError", "SAMPLERS", "Stop", "block_uniforms"]
 
 SAMPLERS = ("mc", "lhs", "sobol", "halton")
-N_BINS = 8192
 
 
 class ModelError(RuntimeError):
@@ -69,6 +68,65 @@ def block_uniforms(sampler: str, d: int, seed: int, block: int, size: int, repli
     return engine.random(size)
 
 
+class _Grid:
+    """Histogram bins of an output by the bits of its floats: 2^K bins per octave of |y|.
+
+    Bin keys are the top exponent and mantissa bits of |y| (``bits >> (52 - K)``), which are
+    monotone in |y|: relative bin width 2^-K (0.2 % at K = 9) whatever the scale, found with
+    a shift instead of a search. The window of octaves is laid on the first block with 20
+    octaves of margin either side; values beyond it fall in two overflow bins and one bin
+    around zero (their quantiles are then bounded by the observed min and max). Bins are in
+    value order: overflow below, negatives by decreasing magnitude, near zero, positives,
+    overflow above.
+    """
+
+    K = 9
+
+    def __init__(self, y):
+        a = np.abs(np.asarray(y, dtype=float))
+        pos = a[a > 0]
+        if pos.size:
+            e_lo, e_hi = int(np.floor(np.log2(pos.min()))) - 20, int(np.floor(np.log2(pos.max()))) + 21
+        else:
+            e_lo, e_hi = -30, 30
+        e_lo, e_hi = max(e_lo, -1022), min(e_hi, 1023)
+        self.kmin = (e_lo + 1023) << self.K
+        self.kmax = (e_hi + 1023) << self.K
+        self.width = self.kmax - self.kmin
+        self.size = 2 * self.width + 3
+
+    def key(self, v: float) -> int:
+        """Window-relative key of a positive scalar."""
+        return (int(np.float64(v).view(np.int64)) >> (52 - self.K)) - self.kmin
+
+    def index(self, y, lo=None, hi=None):
+        """Bin of every value. Fast path (a shift and a subtraction) when all of y is positive
+        and inside the window, which the 20-octave margins make the usual case."""
+        lo = float(y.min()) if lo is None else lo
+        hi = float(y.max()) if hi is None else hi
+        if lo > 0 and self.key(lo) >= 0 and self.key(hi) < self.width:
+            return (y.view(np.int64) >> (52 - self.K)) - (self.kmin - self.width - 2)
+        key = (np.abs(y).view(np.int64) >> (52 - self.K)) - self.kmin
+        c = np.minimum(np.maximum(key, -1), self.width)
+        return np.where(y > 0, self.width + 2 + c, self.width - c)
+
+    def _value(self, k):
+        """Lower end of the |y| range of key k (kmin-relative)."""
+        k = np.asarray(k) + self.kmin
+        return np.ldexp(1.0 + (k & ((1 << self.K) - 1)) / (1 << self.K), (k >> self.K) - 1023)
+
+    def bounds(self):
+        """(lower, upper) value of every bin, in value order."""
+        w = self.width
+        keys = np.arange(w)
+        v_lo, v_hi = self._value(keys), self._value(keys + 1)
+        edge = self._value(0)
+        top = self._value(w)
+        lower = np.concatenate([[-np.inf], -v_hi[::-1], [-edge], v_lo, [top]])
+        upper = np.concatenate([[-top], -v_lo[::-1], [edge], v_hi, [np.inf]])
+        return lower, upper
+
+
 @dataclass
 class _Acc:
     """Partial results of one output over some samples (combinable in block order)."""
@@ -79,16 +137,17 @@ class _Acc:
     lo: float
     hi: float
     counts: np.ndarray       # exceedances of the requested levels
-    hist: np.ndarray         # counts per bin of the fixed grid, with under/overflow at the ends
+    hist: np.ndarray         # counts per bin of the output's _Grid
 
     @classmethod
-    def of(cls, y, levels, edges):
-        y = np.asarray(y, dtype=float)
-        counts = np.count_nonzero(y[:, None] > levels[None, :], axis=0) if levels.size else np.zeros(0, int)
-        hist = np.bincount(np.searchsorted(edges, y, side="right"), minlength=edges.size + 1)
-        mean = float(y.mean())
-        return cls(y.size, mean, float(np.sum((y - mean) ** 2)), float(y.min()), float(y.max()),
-                   counts, hist)
+    def of(cls, y, total, levels, grid):
+        n = y.size
+        mean = total / n
+        d = y - mean
+        counts = np.array([np.count_nonzero(y > level) for level in levels], dtype=np.int64)
+        lo, hi = float(y.min()), float(y.max())
+        hist = np.bincount(grid.index(y, lo, hi), minlength=grid.size)
+        return cls(n, mean, float(d @ d), lo, hi, counts, hist)
 
     def combine(self, other: "_Acc") -> "_Acc":
         n = self.n + other.n
@@ -99,14 +158,24 @@ class _Acc:
                     self.counts + other.counts, self.hist + other.hist)
 
 
-def _grid(y):
-    """Histogram edges for an output, laid on the first block (wide margins, fine bins)."""
-    y = np.asarray(y, dtype=float)
-    lo, hi = float(np.min(y)), float(np.max(y))
-    if lo > 0:
-        return np.geomspace(lo / 1e3, hi * 1e3, N_BINS + 1), "log"
-    span = max(hi - lo, abs(hi), 1e-300)
-    return np.linspace(lo - 10 * span, hi + 10 * span, N_BINS + 1), "linear"
+def _cdf(acc: _Acc, grid: _Grid):
+    """Bin bounds and the cumulative share of samples up to each bin's upper end."""
+    lower, upper = grid.bounds()
+    lower = np.maximum(lower, acc.lo)
+    upper = np.minimum(upper, acc.hi)
+    return lower, upper, np.cumsum(acc.hist) / acc.n
+
+
+def _quantile(acc, grid, p):
+    """(value, bin width) of the p-quantile by interpolation inside its bin."""
+    lower, upper, cdf = _cdf(acc, grid)
+    p = min(max(p, 0.0), 1.0)
+    k = int(np.searchsorted(cdf, p, side="left"))
+    k = min(k, cdf.size - 1)
+    c0 = cdf[k - 1] if k else 0.0
+    frac = (p - c0) / (cdf[k] - c0) if cdf[k] > c0 else 0.5
+    a, b = lower[k], max(upper[k], lower[k])
+    return float(min(max(a + frac * (b - a), acc.lo), acc.hi)), float(b - a)
 
 
 @dataclass(frozen=True)
@@ -139,10 +208,9 @@ class Stop:
             i = int(np.flatnonzero(levels[self.output] == self.level)[0])
             k = acc.counts[i]
             return k > 0 and math.sqrt((1 - k / acc.n) / k) <= self.rel_se
-        e = edges[self.output][0]
-        cdf = np.cumsum(acc.hist) / acc.n
+        grid = edges[self.output]
         h = 1.96 * math.sqrt(self.quantile * (1 - self.quantile) / acc.n)
-        lo, mid, hi = (np.interp(p, cdf[:-1], e) for p in (self.quantile - h, self.quantile, self.quantile + h))
+        lo, mid, hi = (_quantile(acc, grid, p)[0] for p in (self.quantile - h, self.quantile, self.quantile + h))
         return mid != 0 and (hi - lo) / (2 * 1.96 * abs(mid)) <= self.rel_se
 
 
@@ -183,22 +251,35 @@ def _plan(sampler, samples, seed, d, block, replicates):
     return _Plan(sampler, seed, d, size, tuple(blocks), replicates, per * replicates)
 
 
-def _run_blocks(model, joint, plan, items, levels, edges):
+def _block_inputs(joint, plan, j, r, off, size):
+    """The physical inputs of one block: plain MC draws standard normals (fast paths for
+    normal and lognormal marginals), the other samplers map their uniforms."""
+    if plan.sampler == "mc":
+        rng = np.random.default_rng(np.random.SeedSequence(plan.seed, spawn_key=(j,)))
+        return joint.from_normal(rng.standard_normal((plan.d, size)).T)   # contiguous columns
+    return joint.from_uniform(block_uniforms(plan.sampler, plan.d, plan.seed, j, size, r, off))
+
+
+def _run_blocks(model, joint, plan, items, levels, grids):
     """Evaluate some blocks; return [(block index, replicate, {output: _Acc})]."""
     out = []
     for j, r, off, size in items:
-        u = block_uniforms(plan.sampler, plan.d, plan.seed, j, size, r, off)
-        x = joint.from_uniform(u)
+        x = _block_inputs(joint, plan, j, r, off, size)
         y = model(x)
         accs = {}
         for name, values in y.items():
-            values = np.broadcast_to(np.asarray(values, dtype=float), (size,))
-            bad = ~np.isfinite(values)
-            if bad.any():
-                k = int(np.argmax(bad))
-                at = {n: float(np.broadcast_to(v, (size,))[k]) for n, v in x.items()}
-                raise ModelError(f"model output {name!r} is {values[k]} at {at} (block {j}, sample {k})")
-            accs[name] = _Acc.of(values, levels.get(name, np.zeros(0)), edges[name][0])
+            values = np.asarray(values, dtype=float)
+            if values.shape != (size,):
+                values = np.broadcast_to(values, (size,))
+            total = float(values.sum())
+            if not math.isfinite(total):
+                bad = ~np.isfinite(values)
+                if bad.any():
+                    k = int(np.argmax(bad))
+                    at = {n: float(np.broadcast_to(v, (size,))[k]) for n, v in x.items()}
+                    raise ModelError(f"model output {name!r} is {values[k]} at {at} (block {j}, sample {k})")
+                total = float(np.sum(values / size)) * size      # the sum overflowed, not the values
+            accs[name] = _Acc.of(values, total, levels.get(name, ()), grids[name])
         out.append((j, r, accs))
     return out
 
@@ -255,8 +336,8 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
     levels = {k: np.sort(np.atleast_1d(np.asarray(v, dtype=float))) for k, v in (levels or {}).items()}
     # The histogram grid is laid on block 0 and fixed for every block (and every run).
     j0 = plan.blocks[0]
-    y0 = model(joint.from_uniform(block_uniforms(plan.sampler, plan.d, plan.seed, j0[0], j0[3], j0[1], j0[2])))
-    edges = {name: _grid(np.broadcast_to(np.asarray(v, float), (j0[3],))) for name, v in y0.items()}
+    y0 = model(_block_inputs(joint, plan, *j0))
+    edges = {name: _Grid(np.broadcast_to(np.asarray(v, float), (j0[3],))) for name, v in y0.items()}
     items = list(plan.blocks)
     chunks = _chunks(items, max(1, len(items) // max(1, chunk_blocks)))
     done: dict[int, list] = {}
@@ -277,7 +358,7 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
                     done[k] = pickle.load(fh)
 
     def keep(k, result):
-        done[k] = result
+        """Checkpoint a finished chunk (only with a results folder; never held in memory)."""
         if store_dir is not None:
             tmp = store_dir / f".chunk-{k:06d}.pkl.part"
             with tmp.open("wb") as fh:
@@ -463,53 +544,31 @@ class MCResult:
                          "dkw_half_width": dkw, "n_calls": n, "seed": self.plan.seed})
         return pd.DataFrame(rows)
 
-    def _cdf_points(self, name):
-        edges, _ = self.edges[name]
-        hist = sum(rep[name].hist for rep in self.per_replicate)
-        cdf = np.cumsum(hist) / hist.sum()   # cdf[i] = P(Y < edges[i]) for i < len(edges)
-        return edges, hist, cdf
-
     def curve(self, name, points: int = 200) -> pd.DataFrame:
         """The whole exceedance curve from the histogram, with the DKW simultaneous band."""
-        edges, hist, cdf = self._cdf_points(name)
         acc = self._total(name)
-        inside = (edges >= acc.lo) & (edges <= acc.hi)
-        lv = edges[inside]
+        lower, upper, cdf = _cdf(acc, self.edges[name])
+        keep = (self._total(name).hist > 0)
+        lv, p = upper[keep], 1.0 - cdf[keep]
         if lv.size > points:
-            lv = lv[np.linspace(0, lv.size - 1, points).astype(int)]
-        idx = np.searchsorted(edges, lv)
-        p = 1.0 - cdf[idx]
-        n = self.samples
-        eps = math.sqrt(math.log(2 / 0.05) / (2 * n))
+            pick = np.unique(np.linspace(0, lv.size - 1, points).astype(int))
+            lv, p = lv[pick], p[pick]
+        eps = math.sqrt(math.log(2 / 0.05) / (2 * self.samples))
         return pd.DataFrame({"level": lv, "probability": p, "band_low": np.maximum(p - eps, 0.0),
                              "band_high": np.minimum(p + eps, 1.0), "band": "DKW 95 % simultaneous"})
 
     def quantiles(self, name, ps=(0.05, 0.5, 0.95), conf=0.95) -> pd.DataFrame:
         """Quantiles from the histogram (error: one bin, stated) with distribution-free CIs."""
-        edges, hist, cdf = self._cdf_points(name)
         acc = self._total(name)
+        grid = self.edges[name]
         n = self.samples
         z = float(special.ndtri(0.5 + conf / 2))
-
-        def q(p):
-            p = min(max(p, 0.0), 1.0)
-            k = int(np.searchsorted(cdf, p, side="left"))  # cdf[k] >= p
-            if k == 0:
-                return acc.lo, np.nan
-            if k >= edges.size:
-                return acc.hi, np.nan
-            c0 = cdf[k - 1]
-            frac = (p - c0) / (cdf[k] - c0) if cdf[k] > c0 else 0.5
-            x = edges[k - 1] + frac * (edges[k] - edges[k - 1])
-            return float(min(max(x, acc.lo), acc.hi)), float(edges[k] - edges[k - 1])
-
         rows = []
         for p in ps:
-            x, width = q(p)
+            x, width = _quantile(acc, grid, p)
             h = z * math.sqrt(p * (1 - p) / n)
-            lo, _ = q(p - h)
-            hi, _ = q(p + h)
-            rows.append({"output": name, "p": p, "quantile": x, "ci_low": lo, "ci_high": hi,
+            rows.append({"output": name, "p": p, "quantile": x, "ci_low": _quantile(acc, grid, p - h)[0],
+                         "ci_high": _quantile(acc, grid, p + h)[0],
                          "ci_method": "distribution-free (binomial order statistics)",
                          "interpolation_error": width, "n_calls": n, "seed": self.plan.seed})
         return pd.DataFrame(rows)

@@ -110,13 +110,14 @@ def test_zero_exceedances_give_a_bound_not_zero():
 
 
 def test_same_seed_same_numbers_across_chunking_and_workers():
+    # chunks of 10^3 and 10^5 samples (blocks of 10^3), one process and two
     j = Joint(LN)
     kw = dict(seed=7, levels={"y": [8.0]}, block=1000)
-    a = monte_carlo(product, j, 50_000, chunk_blocks=1, **kw).to_dict()
-    b = monte_carlo(product, j, 50_000, chunk_blocks=50, **kw).to_dict()
-    c = monte_carlo(product, j, 50_000, chunk_blocks=5, workers=2, executor="processes", **kw).to_dict()
+    a = monte_carlo(product, j, 200_000, chunk_blocks=1, **kw).to_dict()
+    b = monte_carlo(product, j, 200_000, chunk_blocks=100, **kw).to_dict()
+    c = monte_carlo(product, j, 200_000, chunk_blocks=5, workers=2, executor="processes", **kw).to_dict()
     assert a == b == c
-    d = monte_carlo(product, j, 50_000, seed=8, levels={"y": [8.0]}, block=1000).to_dict()
+    d = monte_carlo(product, j, 200_000, seed=8, levels={"y": [8.0]}, block=1000).to_dict()
     assert d != a
 
 

@@ -170,3 +170,64 @@ def test_subset_simulation_cov_confirmed_by_replication():
     # Au-Beck's CoV is an approximation: the observed scatter must be within a factor 1.6 of it
     assert 1 / 1.6 <= summary["ratio"] <= 1.6, summary
     assert abs(summary["mean_estimate"] - 1e-4) <= 3 * summary["observed_std"] / math.sqrt(30)
+
+
+def test_speed_accuracy_report(tmp_path):
+    from reliability.speed_accuracy import plot_speed_accuracy, speed_accuracy
+    mu, s = ln_params()
+    level = math.exp(mu + s * norm.isf(1e-3))
+    df = speed_accuracy(product, Joint(LN), "y", level, 1e-3, [2**10, 2**13], seed=1)
+    assert set(df.estimator) == {"mc", "lhs", "sobol", "importance", "subset"}
+    assert (df.n_calls > 0).all() and (df.seconds > 0).all() and (df.stated_se > 0).all()
+    imp = df[df.estimator == "importance"]
+    assert (imp.relative_error <= 4 * imp.stated_relative_se).all()   # within its own error
+    plot_speed_accuracy(df, tmp_path / "sa.png")
+    assert (tmp_path / "sa.png").stat().st_size > 10_000
+
+
+R_S = {
+    "normal": (Joint({"R": {"distribution": "normal", "mean": 200, "std": 20},
+                      "S": {"distribution": "normal", "mean": 150, "std": 10}}), 1.267366e-2),
+    "lognormal": (Joint({"R": {"distribution": "lognormal", "mean": 500, "std": 50},
+                         "S": {"distribution": "lognormal", "mean": 300, "std": 60}}), 8.902280e-3),
+}
+
+
+def _margin(x):
+    return {"m": x["S"] - x["R"]}          # failure: m > 0
+
+
+@pytest.mark.parametrize("case", ["normal", "lognormal"])
+@pytest.mark.parametrize("sampler", ["mc", "lhs", "sobol", "halton"])
+def test_limit_states_every_sampler_within_its_error(case, sampler):
+    joint, exact = R_S[case]
+    r = monte_carlo(_margin, joint, 10 * 2**14, seed=21, sampler=sampler, levels={"m": [0.0]})
+    ex = r.exceedance("m").iloc[0]
+    assert ex.ci_low <= exact <= ex.ci_high, (sampler, ex)
+
+
+@pytest.mark.parametrize("case", ["normal", "lognormal"])
+def test_limit_states_rare_event_methods(case):
+    joint, exact = R_S[case]
+    g = lambda x: x["R"] - x["S"]  # noqa: E731
+    isr = importance_sampling(g, joint, 5000, seed=5)
+    assert abs(isr.probability - exact) <= 3 * isr.se
+    sus = subset_simulation(g, joint, 2000, seed=5)
+    assert abs(sus.probability - exact) <= 3 * sus.cov * sus.probability
+
+
+@pytest.mark.parametrize("p_target", [1e-5, 1e-6])
+def test_subset_simulation_rare_lognormal_product(p_target):
+    mu, s = ln_params()
+    level = math.exp(mu + s * norm.isf(p_target))
+    g = lambda x: level - product(x)["y"]  # noqa: E731
+    r = subset_simulation(g, Joint(LN), 4000, seed=12)
+    assert abs(r.probability - p_target) <= 3 * r.cov * r.probability
+    assert r.n_calls <= 4000 * 7
+
+
+def test_lhs_lognormal_product():
+    mu, s = ln_params()
+    r = monte_carlo(product, Joint(LN), 2 * 10**5, seed=13, sampler="lhs", levels={"y": [10.0]})
+    ex = r.exceedance("y").iloc[0]
+    assert ex.ci_low <= norm.sf((math.log(10) - mu) / s) <= ex.ci_high
