@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 
 from . import __version__
@@ -153,6 +154,128 @@ def cmd_march(args) -> int:
     return 0
 
 
+def _study_common(args):
+    from .study import Study
+    if args.samples is not None and args.samples < 1:
+        raise SceneError("--samples", "must be >= 1", args.samples)
+    if args.workers < 1:
+        raise SceneError("--workers", "must be >= 1", args.workers)
+    study = Study.from_toml(args.study)
+    executor = args.executor
+    if executor == "processes" and args.workers == 1:
+        executor = "local"
+    return study, dict(samples=args.samples, seed=args.seed)
+
+
+def _executor_kw(args):
+    return dict(workers=args.workers, executor=args.executor if not (args.executor == "processes" and args.workers == 1)
+                else "local", scheduler=args.scheduler)
+
+
+def _print_doc(args, doc, text):
+    if args.json:
+        print(dumps(doc))
+    else:
+        print(text)
+
+
+def cmd_simulate(args) -> int:
+    from .jobs import simulate
+    study, kw = _study_common(args)
+    doc = simulate(study, out=args.out, **kw, **_executor_kw(args))
+    e = doc["outputs"]["energy_kJ"]
+    lines = [f"{study.name or args.study}: {doc['samples']:,} samples, seed {doc['seed']}, {doc['held']} held",
+             f"governing E_B: mean {e['mean']:,.1f} kJ (s.e. {e['mean_se']:.2g}), std {e['std']:,.1f} kJ; "
+             f"nominal {doc['nominal_energy_kJ']:,.1f} kJ",
+             "quantiles [kJ]: " + ", ".join(f"{p}: {v:,.0f}" for p, v in e["quantiles"].items()),
+             "", "P(E_B > level)  [95 % Clopper-Pearson]"]
+    for r in e["exceedance"]:
+        lines.append(f"  {r['level']:>8,.0f} kJ  {r['probability']:.4g}  [{r['ci_low']:.3g}, {r['ci_high']:.3g}]"
+                     + ("  (none exceeded: P <= %.2g)" % r["upper_bound"] if r["probability"] == 0 else ""))
+    lines += ["", doc["caveat"]]
+    if args.out:
+        lines.append(f"tables and figure written to {args.out}")
+    _print_doc(args, doc, "\n".join(lines))
+    return 0
+
+
+def cmd_sensitivity(args) -> int:
+    from .jobs import sensitivity
+    study, kw = _study_common(args)
+    doc = sensitivity(study, output=args.output, out=args.out, **kw)
+    lines = [f"{study.name or args.study}: Sobol indices of {doc['output']}"]
+    if doc["indices"]:
+        lines.append(f"({doc['n_calls']:,} model runs, base N {doc['base_N']}, {doc['ci_method']})")
+        lines.append(f"{'input':24s} {'S1':>14s} {'ST':>14s}")
+        for r in doc["indices"]:
+            lines.append(f"{r['input']:24s} {r['S1']:6.3f} +- {r['S1_conf']:5.3f} {r['ST']:6.3f} +- {r['ST_conf']:5.3f}")
+    lines += ["", doc["summary"]]
+    _print_doc(args, doc, "\n".join(lines))
+    return 0
+
+
+def cmd_calibrate(args) -> int:
+    from .jobs import calibrate
+    study, kw = _study_common(args)
+    doc = calibrate(study, target=args.target, beta=args.beta, **kw, **_executor_kw(args))
+    text = (f"{study.name or args.study}: target P = {doc['target']:.3g} (beta = {doc['beta']:.3f}), "
+            f"{doc['samples']:,} samples\n"
+            f"nominal E_B {doc['nominal_energy_kJ']:,.1f} kJ; design E_B {doc['design_energy_kJ']:,.1f} kJ "
+            f"[{doc['design_energy_ci_kJ'][0]:,.1f}, {doc['design_energy_ci_kJ'][1]:,.1f}]\n"
+            f"design factor F = {doc['design_factor']:.3f} [{doc['ci'][0]:.3f}, {doc['ci'][1]:.3f}]; "
+            f"velocity factor k = {doc['velocity_factor']:.3f}" + (f"\nwarning: {doc['warning']}" if "warning" in doc else ""))
+    _print_doc(args, doc, text)
+    return 0
+
+
+def cmd_select(args) -> int:
+    from .jobs import select
+    study, kw = _study_common(args)
+    doc = select(study, target=args.target, beta=args.beta, catalogue=args.catalogue,
+                 open_rating_kJ=args.open_rating, **kw, **_executor_kw(args))
+    lines = [f"{study.name or args.study}: target P = {doc['target']:.3g}, judged on {doc['judged_on']}",
+             f"{'barrier':24s} {'MEL kJ':>8s} {'H m':>5s} {'P(fail)':>10s} {'upper 95%':>10s}"]
+    for r in doc["candidates"]:
+        h = f"{r['height_m']:.1f}" if r["height_m"] else "-"
+        lines.append(f"{r['name']:24s} {r['energy_rating_kJ']:8,.0f} {h:>5s} {r['probability']:10.3g} "
+                     f"{r['upper_bound_95']:10.3g}{'  <- selected' if doc['selected'] and r['name'] == doc['selected']['name'] else ''}")
+    lines.append("")
+    lines.append(f"selected: {doc['selected']['name']}" if doc["selected"] else doc["message"])
+    lines.append(doc["caveat"])
+    _print_doc(args, doc, "\n".join(lines))
+    return 0
+
+
+def cmd_catalogue(args) -> int:
+    from .study import load_catalogue, read_catalogue
+    rows = read_catalogue(args.file) if args.file else load_catalogue()
+    if args.json:
+        print(dumps([r.__dict__ for r in rows]))
+        return 0
+    for r in rows:
+        mel = f"{r.energy_rating_kJ:,.0f} kJ" if r.energy_rating_kJ else "open-ended"
+        h = f", height {r.height_m:g} m" if r.height_m else ""
+        print(f"{r.name:24s} {mel:>12s}{h}   {r.source}")
+    from .jobs import RATING_CAVEAT
+    print(RATING_CAVEAT)
+    return 0
+
+
+def _add_study_job(sub, name, func, help_):
+    j = sub.add_parser(name, help=help_)
+    j.add_argument("study", help="study file (TOML): a scene plus [uncertain.NAME] and [analysis]")
+    j.add_argument("--json", action="store_true", help="print JSON")
+    j.add_argument("--seed", type=int, help="random seed (overrides [analysis] seed)")
+    j.add_argument("--samples", type=int, help="model evaluations (overrides [analysis] samples)")
+    j.add_argument("--workers", type=int, default=1)
+    j.add_argument("--executor", choices=["local", "processes", "dask"], default="local")
+    j.add_argument("--scheduler", metavar="ADDRESS", help="dask scheduler address")
+    j.add_argument("--out", metavar="DIR", help="write tables (CSV, Parquet) and figures (PNG)")
+    j.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+    j.set_defaults(func=func)
+    return j
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="flexbarrier",
                 description="Impact energy of landslide debris on flexible barriers (GEO Report No. 309).")
@@ -180,6 +303,25 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--csv", metavar="FILE", help="write the rows as CSV")
     m.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     m.set_defaults(func=cmd_march)
+
+    _add_study_job(sub, "simulate", cmd_simulate, "exceedance curves of E_B and run-up height")
+    j = _add_study_job(sub, "sensitivity", cmd_sensitivity, "first-order and total Sobol indices")
+    j.add_argument("--output", default="energy_kJ", help="energy_kJ, runup_height_m or energy_height_m")
+    for name, func, help_ in (("calibrate", cmd_calibrate, "design factor for a target probability"),
+                              ("select", cmd_select, "smallest catalogue barrier meeting a target")):
+        j = _add_study_job(sub, name, func, help_)
+        g = j.add_mutually_exclusive_group()
+        g.add_argument("--target", type=float, help="target exceedance probability")
+        g.add_argument("--beta", type=float, help="target reliability index (P = Phi(-beta))")
+        if name == "select":
+            j.add_argument("--catalogue", metavar="FILE.csv", help="name, energy_rating_kJ[, height_m]")
+            j.add_argument("--open-rating", type=float, metavar="KJ",
+                           help="value to use for an open-ended class (> 4500 kJ)")
+    c = sub.add_parser("catalogue", help="list the barrier catalogue")
+    c.add_argument("file", nargs="?", help="a catalogue CSV (default: the shipped ETAG 027 classes)")
+    c.add_argument("--json", action="store_true")
+    c.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+    c.set_defaults(func=cmd_catalogue)
     return p
 
 
@@ -193,6 +335,9 @@ def main(argv=None) -> int:
             raise
         print(f"flexbarrier: error: {exc}", file=sys.stderr)
         return EXIT_USER_ERROR
+    except BrokenPipeError:  # output piped into head & co.: not an error
+        sys.stdout = open(os.devnull, "w")
+        return 0
     except OSError as exc:
         if args.debug:
             raise

@@ -1,0 +1,311 @@
+"""The probabilistic jobs on a study: simulate, sensitivity, calibrate, select.
+
+Each returns a JSON-ready dict whose content depends only on the study and the seed, with
+a separate ``provenance`` block; with ``out`` it also writes tables (CSV and Parquet) and
+figures (PNG) -- through temporary files renamed into place, so a failed job leaves nothing
+that looks complete.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy import special
+
+from reliability import monte_carlo, sobol_indices
+
+from . import __version__
+from .study import Study, load_catalogue
+
+__all__ = ["simulate", "sensitivity", "calibrate", "select", "RATING_CAVEAT"]
+
+RATING_CAVEAT = ("Ratings are kJ levels from rockfall (boulder) tests; GEO Report No. 309 "
+                 "(Sections 3 and 8) warns that they need not carry over to debris impact.")
+QUANTILES = (0.5, 0.9, 0.95, 0.99, 0.999)
+
+
+def _provenance(t0, executor, workers, extra=None):
+    import numpy
+    import scipy
+    d = {"wall_time_s": time.perf_counter() - t0, "flexbarrier": __version__, "numpy": numpy.__version__,
+         "scipy": scipy.__version__, "python": platform.python_version(), "executor": executor,
+         "workers": workers, "host": platform.node()}
+    d.update(extra or {})
+    return d
+
+
+def _write_tables(out: Path, tables: dict[str, pd.DataFrame]):
+    out.mkdir(parents=True, exist_ok=True)
+    for name, df in tables.items():
+        for ext in ("csv", "parquet"):
+            tmp = out / f".{name}.{ext}.part"
+            if ext == "csv":
+                df.to_csv(tmp, index=False)
+            else:
+                try:
+                    df.to_parquet(tmp, index=False)
+                except ImportError:
+                    continue
+            os.replace(tmp, out / f"{name}.{ext}")
+
+
+def _save_figure(fig, path: Path):
+    tmp = path.with_name(f".{path.stem}.part.png")
+    fig.savefig(tmp, dpi=120)
+    os.replace(tmp, path)
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _run(study, model, samples, seed, levels, workers, executor, scheduler, progress):
+    samples = int(samples or study.analysis.get("samples", 10**5))
+    sampler = study.analysis.get("sampler", "mc")
+    return monte_carlo(model, study.joint, samples, seed=seed, sampler=sampler, levels=levels,
+                       block=int(study.analysis.get("block", 2**14)), workers=workers,
+                       executor=executor, scheduler=scheduler, progress=progress)
+
+
+def _require_seed(study, seed):
+    seed = study.seed if seed is None else seed
+    if seed is None:
+        from .scene import SceneError
+        raise SceneError("analysis.seed", "is required (or give --seed): results depend on it")
+    return int(seed)
+
+
+def _output_record(res, name):
+    m = res.moments(name)
+    q = res.quantiles(name, QUANTILES)
+    rec = {"mean": m["mean"], "mean_se": m["mean_se"], "std": m["std"],
+           "quantiles": {f"{p:g}": v for p, v in zip(q.p, q["quantile"])},
+           "quantile_ci": {f"{p:g}": [lo, hi] for p, lo, hi in zip(q.p, q.ci_low, q.ci_high)},
+           "quantile_interpolation_error": {f"{p:g}": e for p, e in zip(q.p, q.interpolation_error)}}
+    ex = res.exceedance(name)
+    rec["exceedance"] = [{"level": r.level, "probability": r.probability, "ci_low": r.ci_low,
+                          "ci_high": r.ci_high, "upper_bound": r.upper_bound, "beta": r.beta,
+                          "ci_method": r.ci_method} for r in ex.itertuples()]
+    return rec
+
+
+def simulate(study: Study, *, samples=None, seed=None, workers=1, executor="local", scheduler=None,
+             out=None, progress=None) -> dict:
+    """Exceedance curves of the governing E_B and the heights, with confidence bands."""
+    t0 = time.perf_counter()
+    seed = _require_seed(study, seed)
+    catalogue = [b for b in load_catalogue() if b.energy_rating_kJ]
+    e_levels = study.analysis.get("energy_levels_kJ") or [b.energy_rating_kJ for b in catalogue]
+    hb = study.scene.barrier_height
+    h_levels = [hb] if hb else [2.0, 3.0, 4.0, 5.0, 6.0, 8.0]
+    model = study.model()
+    outputs = ["energy_kJ", "energy_height_m"] + (["runup_height_m"] if "run-up" in study.scene.mechanisms else [])
+    levels = {"energy_kJ": e_levels, "energy_height_m": h_levels, "runup_height_m": h_levels}
+    levels.update({f"energy_kJ:{m}": e_levels for m in study.scene.mechanisms})
+    res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress)
+    doc = {"study": study.name, "samples": res.samples, "seed": seed, "sampler": res.plan.sampler,
+           "held": study.scene.held,
+           "outputs": {name: _output_record(res, name) for name in outputs},
+           "mechanisms": {m: _output_record(res, f"energy_kJ:{m}") for m in study.scene.mechanisms},
+           "nominal_energy_kJ": study.nominal_energy_kJ(), "caveat": RATING_CAVEAT,
+           "inputs": study.echo()}
+    if out is not None:
+        out = Path(out)
+        tables = {"exceedance": pd.concat([res.exceedance(n) for n in outputs + [f"energy_kJ:{m}" for m in study.scene.mechanisms]], ignore_index=True),
+                  "quantiles": pd.concat([res.quantiles(n, QUANTILES) for n in outputs], ignore_index=True),
+                  "curve_energy": res.curve("energy_kJ")}
+        _write_tables(out, tables)
+        _figure_simulate(res, study, catalogue, out / "exceedance.png")
+    doc["provenance"] = _provenance(t0, executor, workers)
+    return doc
+
+
+def _figure_simulate(res, study, catalogue, path):
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.3), constrained_layout=True)
+    ax = axes[0]
+    c = res.curve("energy_kJ", points=400)
+    ax.semilogy(c.level, c.probability, color="C0", label="governing E_B")
+    ax.fill_between(c.level, np.maximum(c.band_low, 1e-12), c.band_high, color="C0", alpha=0.2,
+                    label="95 % DKW band")
+    for m in study.scene.mechanisms:
+        cm = res.curve(f"energy_kJ:{m}", points=200)
+        ax.semilogy(cm.level, cm.probability, lw=0.8, ls="--", label=m)
+    for b in catalogue:
+        ax.axvline(b.energy_rating_kJ, color="0.6", lw=0.6)
+        ax.text(b.energy_rating_kJ, 0.5, f" {b.energy_rating_kJ:g}", rotation=90, fontsize=6, color="0.4",
+                va="center")
+    ax.set_xlim(0, float(np.quantile(c.level, 0.999)) if len(c) else 1)
+    ax.set_ylim(max(1.0 / res.samples, 1e-7), 1.0)
+    ax.set_xlabel("impact energy E_B [kJ] (grey: ETAG 027 MEL classes)")
+    ax.set_ylabel("P(E_B > level)")
+    ax.legend(fontsize=7)
+    ax.set_title(f"{study.name or 'study'}: {res.samples:,} samples, seed {res.plan.seed}", fontsize=9)
+    ax = axes[1]
+    for name, col in (("energy_height_m", "C1"), ("runup_height_m", "C2")):
+        if name in res.outputs:
+            ch = res.curve(name, points=300)
+            ax.semilogy(ch.level, ch.probability, color=col, label=name)
+    if study.scene.barrier_height:
+        ax.axvline(study.scene.barrier_height, color="k", lw=1, label="barrier height")
+    ax.set_xlabel("height [m]")
+    ax.set_ylabel("P(height > level)")
+    ax.legend(fontsize=7)
+    fig.text(0.01, 0.005, RATING_CAVEAT, fontsize=6, color="0.3")
+    _save_figure(fig, path)
+    plt.close(fig)
+
+
+def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, out=None, replicates=None) -> dict:
+    """First-order and total Sobol indices of one output, with intervals."""
+    from .scene import SceneError
+    t0 = time.perf_counter()
+    seed = _require_seed(study, seed)
+    if study.joint.dimension == 0:
+        raise SceneError("uncertain", "sensitivity needs at least one uncertain input")
+    if output not in ("energy_kJ", "runup_height_m", "energy_height_m"):
+        raise SceneError("--output", "must be energy_kJ, runup_height_m or energy_height_m", output)
+    if output == "runup_height_m" and "run-up" not in study.scene.mechanisms:
+        raise SceneError("--output", "runup_height_m needs the run-up mechanism", output)
+    budget = int(samples or study.analysis.get("samples", 10**5))
+    reps = int(study.analysis.get("replicates", 10) if replicates is None else replicates)
+    model = study.model()
+    probe = model(study.joint.from_uniform(np.random.default_rng(seed).random((256, study.joint.dimension))))
+    doc = {"study": study.name, "output": output, "seed": seed}
+    if np.ptp(probe[output]) == 0:
+        doc.update({"indices": [], "variance": 0.0,
+                    "summary": f"{output} does not vary with the uncertain inputs: no sensitivity to report"})
+        doc["provenance"] = _provenance(t0, "local", 1)
+        return doc
+    df = sobol_indices(model, output, study.joint, budget, seed=seed, replicates=reps)
+    doc["indices"] = [{"input": r.input, "S1": r.S1, "S1_conf": r.S1_conf, "ST": r.ST, "ST_conf": r.ST_conf}
+                      for r in df.itertuples()]
+    doc["ci_method"] = df.ci_method.iloc[0]
+    doc["n_calls"] = int(df.n_calls.iloc[0])
+    doc["base_N"] = int(df.base_N.iloc[0])
+    top = df.sort_values("ST", ascending=False).iloc[0]
+    share = f"{top.ST:.0%}" if top.ST <= 1 else "all"
+    doc["summary"] = (f"{top.input} dominates {output}: it accounts for {share} of its variance with its "
+                      f"interactions (total index {top.ST:.2f} +- {top.ST_conf:.2f}) and "
+                      f"{top.S1:.0%} on its own (first-order {top.S1:.2f} +- {top.S1_conf:.2f}).")
+    if out is not None:
+        out = Path(out)
+        _write_tables(out, {f"sobol_{output}": df})
+        plt = _plt()
+        fig, ax = plt.subplots(figsize=(6, 3.5), constrained_layout=True)
+        x = np.arange(len(df))
+        ax.bar(x - 0.2, df.S1, 0.4, yerr=df.S1_conf, label="first order S1", capsize=3)
+        ax.bar(x + 0.2, df.ST, 0.4, yerr=df.ST_conf, label="total ST", capsize=3)
+        ax.set_xticks(x, df.input, rotation=20, fontsize=8)
+        ax.set_ylabel("Sobol index")
+        ax.set_title(f"Sensitivity of {output} ({doc['n_calls']:,} model runs, 95 % intervals)", fontsize=9)
+        ax.legend(fontsize=8)
+        _save_figure(fig, out / f"sobol_{output}.png")
+        plt.close(fig)
+    doc["provenance"] = _provenance(t0, "local", 1)
+    return doc
+
+
+def _target(target, beta):
+    from .scene import SceneError
+    if target is not None and beta is not None:
+        raise SceneError("--target/--beta", "give a probability or a reliability index, not both")
+    if beta is not None:
+        target = float(special.ndtr(-beta))
+    if target is None or not 0 < target < 1:
+        raise SceneError("--target", "must lie within (0, 1)", target)
+    return float(target), float(-special.ndtri(target))
+
+
+def calibrate(study: Study, *, target=None, beta=None, samples=None, seed=None, workers=1,
+              executor="local", scheduler=None, progress=None) -> dict:
+    """Design factor F with P(E_B > F E_nominal) = target, and the partial factor on velocity."""
+    t0 = time.perf_counter()
+    if target is None and beta is None:
+        targets = study.analysis.get("target_probabilities") or []
+        target = targets[0] if targets else None
+    p, b = _target(target, beta)
+    seed = _require_seed(study, seed)
+    res = _run(study, study.model(), samples, seed, {}, workers, executor, scheduler, progress)
+    q = res.quantiles("energy_kJ", [1 - p]).iloc[0]
+    nominal = study.nominal_energy_kJ()
+    design = float(q["quantile"])
+    doc = {"study": study.name, "target": p, "beta": b, "samples": res.samples, "seed": seed,
+           "nominal_energy_kJ": nominal, "design_energy_kJ": design,
+           "design_energy_ci_kJ": [float(q.ci_low), float(q.ci_high)],
+           "design_factor": design / nominal,
+           "ci": [float(q.ci_low) / nominal, float(q.ci_high) / nominal],
+           "ci_method": q.ci_method, "interpolation_error_kJ": float(q.interpolation_error),
+           "velocity_factor": study.velocity_factor(design),
+           "nominal": study.nominal()}
+    if res.samples * p < 10:
+        doc["warning"] = (f"only {res.samples * p:.1f} samples expected beyond the design energy: "
+                          "increase --samples for a meaningful factor")
+    doc["provenance"] = _provenance(t0, executor, workers)
+    return doc
+
+
+def select(study: Study, *, target=None, beta=None, catalogue=None, samples=None, seed=None, workers=1,
+           executor="local", scheduler=None, progress=None, open_rating_kJ=None) -> dict:
+    """The smallest-rated barrier whose failure probability (energy or overtopping) is <= target."""
+    from .scene import SceneError
+    from .study import Barrier, read_catalogue
+    t0 = time.perf_counter()
+    if target is None and beta is None:
+        targets = study.analysis.get("target_probabilities") or []
+        target = targets[0] if targets else None
+    p, b = _target(target, beta)
+    seed = _require_seed(study, seed)
+    barriers = read_catalogue(catalogue) if catalogue else load_catalogue()
+    usable = []
+    for c in barriers:
+        if c.energy_rating_kJ is None:
+            if open_rating_kJ is None:
+                continue          # an open-ended class is used only with a value the user gives
+            c = Barrier(c.name, float(open_rating_kJ), c.height_m, c.source)
+        if c.height_m is None and study.scene.barrier_height is not None:
+            c = Barrier(c.name, c.energy_rating_kJ, study.scene.barrier_height, c.source)
+        usable.append(c)
+    if not usable:
+        raise SceneError("--catalogue", "no barrier with an energy rating")
+    usable.sort(key=lambda c: (c.energy_rating_kJ, c.height_m or 0))
+    model = study.model(candidates=usable)
+    levels = {f"fail:{c.name}": [0.5] for c in usable}
+    levels["energy_kJ"] = [c.energy_rating_kJ for c in usable]
+    res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress)
+    rows = []
+    energy_ex = res.exceedance("energy_kJ").set_index("level")
+    for c in usable:
+        ex = res.exceedance(f"fail:{c.name}").iloc[0]
+        e = energy_ex.loc[c.energy_rating_kJ]
+        e = e.iloc[0] if isinstance(e, pd.DataFrame) else e
+        rows.append({"name": c.name, "energy_rating_kJ": c.energy_rating_kJ, "height_m": c.height_m,
+                     "probability": float(ex.probability), "ci_low": float(ex.ci_low),
+                     "ci_high": float(ex.ci_high), "upper_bound_95": float(ex.upper_bound),
+                     "energy_exceedance": float(e.probability),
+                     "overtopping_checked": c.height_m is not None, "qualifies": bool(ex.upper_bound <= p)})
+    chosen = next((r for r in rows if r["qualifies"]), None)
+    doc = {"study": study.name, "target": p, "beta": b, "samples": res.samples, "seed": seed,
+           "selected": None if chosen is None else {k: chosen[k] for k in ("name", "energy_rating_kJ", "height_m", "probability", "upper_bound_95")},
+           "candidates": rows, "judged_on": "one-sided 95 % upper bound of P(energy exceeded or overtopped)",
+           "overtopping_height": study.analysis.get("overtopping_height", "energy"),
+           "caveat": RATING_CAVEAT}
+    if chosen is None:
+        doc["message"] = (f"no barrier in the catalogue reaches P <= {p:g}: the largest, "
+                          f"{rows[-1]['name']}, has P = {rows[-1]['probability']:.3g} "
+                          f"(upper bound {rows[-1]['upper_bound_95']:.3g})")
+    doc["provenance"] = _provenance(t0, executor, workers)
+    return doc
+
+
+def _isfinite(x):
+    return isinstance(x, float) and math.isfinite(x)

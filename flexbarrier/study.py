@@ -1,0 +1,292 @@
+"""The study layer: a scene made probabilistic, and the jobs engineers run on it.
+
+This is the one module that knows both ``flexbarrier`` (the physics, the scene) and
+``reliability`` (the engine). A study file is a scene file plus ``[uncertain.NAME]`` tables
+(a distribution in physical space for any scene input), an optional ``[correlation]`` table
+and ``[analysis]`` settings. The rules of DESIGN.md hold: whichever of width and discharge the
+scene gives is held (both given are refused when velocity or depth is uncertain), tied
+defaults follow a sampled friction angle, the governing energy is the largest over the
+mechanisms asked for, nominal values are the scene's or the distribution's mean, and
+overtopping is judged on the energy height U0^2/2g unless the study asks for the deposit
+height of eq. 6.18.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+from scipy import optimize, special
+
+from reliability import Joint, SpecError, distribution
+
+from .mechanisms import MECHANISMS, evaluate, governing
+from .runup import energy_height
+from .scene import SCENE_KEYS, Scene, SceneError, read_toml, where
+
+__all__ = ["Study", "StudyModel", "Barrier", "load_catalogue", "read_catalogue", "UNCERTAIN_INPUTS"]
+
+#: Inputs a study may mark uncertain, with the rule their support must satisfy.
+UNCERTAIN_INPUTS = {
+    "volume": (0.0, math.inf, "open"), "density": (500.0, 3000.0, "closed"),
+    "velocity": (0.0, math.inf, "lower-closed"), "depth": (0.0, math.inf, "open"),
+    "width": (0.0, math.inf, "open"), "discharge": (0.0, math.inf, "open"),
+    "basal_friction_angle": (0.0, 90.0, "upper-open"), "ramp_friction_angle": (0.0, 90.0, "upper-open"),
+    "deposit_angle": (0.0, 90.0, "upper-open"), "path_angle": (0.0, 90.0, "upper-open"),
+    "pressure_coefficient": (0.0, math.inf, "open"), "barrier_height": (0.0, math.inf, "open"),
+    "wartmann_duration": (0.0, math.inf, "open"),
+}
+_ANALYSIS_KEYS = {"samples", "sampler", "seed", "energy_levels_kJ", "target_probabilities",
+                  "overtopping_height", "block", "replicates"}
+
+
+def _support_ok(name, dist):
+    """The distribution's support lies inside the field's rule (an end point itself has
+    probability zero, so a lognormal's support [0, inf) suits a field that must be > 0)."""
+    lo, hi = UNCERTAIN_INPUTS[name][:2]
+    s_lo, s_hi = dist.support
+    return s_lo >= lo and s_hi <= hi
+
+
+def _rule_text(name):
+    lo, hi = UNCERTAIN_INPUTS[name][:2]
+    return f"[{lo:g}, {hi:g}]"
+
+
+def _spec_error(exc: SpecError) -> SceneError:
+    field_name, _, rule = str(exc).partition(": ")
+    return SceneError(field_name, rule)
+
+
+@dataclass(frozen=True, eq=False)
+class StudyModel:
+    """The vectorised model of a study: sampled inputs in, barrier outputs out (picklable).
+
+    Outputs: ``energy_kJ`` (governing E_B), ``energy_height_m`` (U0^2/2g), ``runup_height_m``
+    (deposit height of eq. 6.18, where run-up is asked for), ``energy_kJ:<mechanism>`` for each
+    mechanism, and for each candidate barrier of ``candidates`` the failure indicator
+    ``fail:<name>`` (energy above the rating or overtopped, as one event).
+    """
+
+    fixed: dict
+    mechanisms: tuple
+    overtopping: str = "energy"
+    candidates: tuple = ()
+
+    def inputs(self, x: Mapping[str, np.ndarray]) -> dict:
+        full = dict(self.fixed)
+        full.update(x)
+        return full
+
+    def __call__(self, x):
+        full = self.inputs(x)
+        results = evaluate(full, self.mechanisms)
+        e, _ = governing(results)
+        out = {"energy_kJ": np.asarray(e) / 1e3, "energy_height_m": np.asarray(energy_height(full["velocity"]))}
+        for m, r in results.items():
+            out[f"energy_kJ:{m}"] = np.asarray(r.energy) / 1e3
+        if "run-up" in results:
+            out["runup_height_m"] = np.asarray(results["run-up"].runup_height)
+        n = max(np.size(v) for v in out.values())
+        out = {k: np.broadcast_to(v, (n,)) for k, v in out.items()}
+        for c in self.candidates:
+            if c.height_m is not None and "run-up" in self.mechanisms:
+                own = evaluate(dict(full, barrier_height=c.height_m), self.mechanisms)
+                energy = np.asarray(governing(own)[0]) / 1e3
+                h_deposit = np.asarray(own["run-up"].runup_height)
+            else:
+                energy, h_deposit = out["energy_kJ"], out.get("runup_height_m")
+            height = out["energy_height_m"] if self.overtopping == "energy" or h_deposit is None else h_deposit
+            over = (height > c.height_m) if c.height_m is not None else np.zeros(n, bool)
+            out[f"fail:{c.name}"] = ((energy > c.energy_rating_kJ) | over).astype(float)
+        return out
+
+
+@dataclass(frozen=True)
+class Barrier:
+    name: str
+    energy_rating_kJ: float | None
+    height_m: float | None
+    source: str = ""
+
+
+def read_catalogue(path) -> list[Barrier]:
+    """A barrier CSV with ``name, energy_rating_kJ`` and optional ``height_m`` (and ``source``)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SceneError(str(path), "file not found") from None
+    rows = list(csv.DictReader(line for line in text.splitlines() if line.strip() and not line.startswith("#")))
+    if not rows:
+        raise SceneError(str(path), "has no barriers (expected columns name, energy_rating_kJ, height_m)")
+    for need in ("name", "energy_rating_kJ"):
+        if need not in rows[0]:
+            raise SceneError(f"{path.name}", f"missing column {need!r}")
+    out = []
+    for i, r in enumerate(rows, start=2):
+        def num(key):
+            v = (r.get(key) or "").strip()
+            if not v:
+                return None
+            try:
+                x = float(v)
+            except ValueError:
+                raise SceneError(f"{path.name}: {key}, row {i}", "must be a number", v) from None
+            if not x > 0:
+                raise SceneError(f"{path.name}: {key}, row {i}", "must be > 0", x)
+            return x
+        out.append(Barrier(r["name"].strip(), num("energy_rating_kJ"), num("height_m"), (r.get("source") or "").strip()))
+    return out
+
+
+def load_catalogue() -> list[Barrier]:
+    """The shipped ETAG 027 energy classes (MEL)."""
+    ref = resources.files("flexbarrier") / "data" / "etag027_classes.csv"
+    with resources.as_file(ref) as p:
+        return read_catalogue(p)
+
+
+@dataclass(frozen=True, eq=False)
+class Study:
+    """A scene with uncertain inputs, validated on construction."""
+
+    scene: Scene
+    uncertain: dict
+    joint: Joint
+    analysis: dict = field(default_factory=dict)
+    name: str = ""
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "Study":
+        data = dict(data)
+        unc = data.pop("uncertain", {}) or {}
+        corr = data.pop("correlation", {}) or {}
+        analysis = data.pop("analysis", {}) or {}
+        if not isinstance(unc, Mapping):
+            raise SceneError("uncertain", "must be tables [uncertain.NAME]")
+        for key in analysis:
+            if key not in _ANALYSIS_KEYS:
+                raise SceneError(f"analysis.{key}", "unknown key", hint="known: " + ", ".join(sorted(_ANALYSIS_KEYS)))
+        scene = Scene.from_dict(data)
+        marginals = {}
+        for name, spec in unc.items():
+            if name not in UNCERTAIN_INPUTS:
+                known = ", ".join(UNCERTAIN_INPUTS)
+                raise SceneError(f"uncertain.{name}", "unknown input", hint=f"known: {known}")
+            try:
+                dist = distribution(spec, f"uncertain.{name}")
+            except SpecError as exc:
+                raise _spec_error(exc) from None
+            if not _support_ok(name, dist):
+                hint = None
+                if dist.kind == "normal":
+                    hint = "a normal distribution reaches outside it; use lognormal or truncated-normal"
+                raise SceneError(f"uncertain.{name}", f"support must lie within {_rule_text(name)} "
+                                 f"(the rule of {where(name)})", f"{dist.kind} with support {list(dist.support)}",
+                                 hint=hint)
+            marginals[name] = dist
+        if {"width", "discharge"} & set(unc) and scene.width is not None and scene.discharge is not None:
+            raise SceneError("uncertain", "the scene gives both width and discharge: give one, so that "
+                             "it is clear which is held")
+        if scene.width is not None and scene.discharge is not None and {"velocity", "depth"} & set(unc):
+            raise SceneError("debris.discharge", "width and discharge are both given while velocity or depth "
+                             "is uncertain: give the one to hold fixed")
+        if "width" in unc and scene.held == "discharge":
+            raise SceneError("uncertain.width", "the scene holds the discharge; make the discharge uncertain "
+                             "or give the width in the scene")
+        if "discharge" in unc and scene.held == "width":
+            raise SceneError("uncertain.discharge", "the scene holds the width; make the width uncertain "
+                             "or give the discharge in the scene")
+        pairs = {}
+        for a, inner in corr.items():
+            if a == "kind":
+                continue
+            if not isinstance(inner, Mapping):
+                raise SceneError(f"correlation.{a}", "must be a table of correlations, e.g. [correlation.velocity] depth = 0.5")
+            for b, rho in inner.items():
+                for n in (a, b):
+                    if n not in marginals:
+                        raise SceneError(f"correlation.{a}.{b}", f"{n!r} is not marked uncertain")
+                pairs[(a, b)] = rho
+        try:
+            joint = Joint(marginals, pairs, kind=corr.get("kind", "linear"))
+        except SpecError as exc:
+            raise _spec_error(exc) from None
+        for key in ("target_probabilities",):
+            for p in analysis.get(key, []) or []:
+                if not (isinstance(p, (int, float)) and 0 < p < 1):
+                    raise SceneError(f"analysis.{key}", "each target must lie within (0, 1)", p)
+        if analysis.get("overtopping_height", "energy") not in ("energy", "deposit"):
+            raise SceneError("analysis.overtopping_height", "must be 'energy' or 'deposit'",
+                             analysis["overtopping_height"])
+        if analysis.get("overtopping_height") == "deposit" and "run-up" not in scene.mechanisms:
+            raise SceneError("analysis.overtopping_height", "'deposit' needs the run-up mechanism")
+        return cls(scene, dict(unc), joint, dict(analysis), str(data.get("name", "")))
+
+    @classmethod
+    def from_toml(cls, path) -> "Study":
+        return cls.from_dict(read_toml(path))
+
+    # ----------------------------------------------------------------- views
+    def nominal(self) -> dict:
+        """Nominal inputs (design factors): the scene's value where given, else the mean."""
+        x = self.scene.inputs()
+        for n, d in self.joint.marginals.items():
+            given = getattr(self.scene, n, None)
+            x[n] = given if given is not None and n not in self.scene.defaults else d.mean
+        return x
+
+    def model(self, candidates=()) -> StudyModel:
+        fixed = {k: v for k, v in self.scene.inputs().items() if k not in self.joint.uncertain}
+        # a tied default must follow the sampled input, not stay at the scene's copy of it
+        for tied in ("ramp_friction_angle", "deposit_angle"):
+            if tied in self.scene.defaults and "basal_friction_angle" in self.joint.uncertain:
+                fixed.pop(tied, None)
+        return StudyModel(fixed, self.scene.mechanisms, self.analysis.get("overtopping_height", "energy"),
+                          tuple(candidates))
+
+    @property
+    def seed(self):
+        return self.analysis.get("seed")
+
+    def nominal_energy_kJ(self) -> float:
+        m = self.model()
+        nominal = {k: np.asarray([v], dtype=float) for k, v in self.nominal().items()
+                   if k in self.joint.uncertain}
+        return float(m(nominal)["energy_kJ"][0])
+
+    def velocity_factor(self, design_energy_kJ: float) -> float:
+        """k such that E_B(k U_nominal, others nominal) = design energy (brentq)."""
+        m = self.model()
+        base = {k: np.asarray([v], dtype=float) for k, v in self.nominal().items() if k in self.joint.uncertain}
+        u0 = self.nominal()["velocity"]
+
+        def f(k):
+            x = dict(base, velocity=np.asarray([k * u0]))
+            return float(m(x)["energy_kJ"][0]) - design_energy_kJ
+
+        hi = 1.0
+        while f(hi) < 0 and hi < 1e3:
+            hi *= 2.0
+        lo = 0.0 if f(0.0) < 0 else None
+        if lo is None or f(hi) < 0:
+            return math.nan
+        return float(optimize.brentq(f, lo, hi, xtol=1e-12, rtol=1e-12))
+
+    def echo(self) -> dict:
+        return {"scene": self.scene.echo(), "uncertain": self.joint.describe(),
+                "correlation": {f"{a}~{b}": r for (a, b), r in self.joint.correlation.items()},
+                "nominal": self.nominal(), "analysis": self.analysis}
+
+
+def beta_of(p: float) -> float:
+    return float(-special.ndtri(p))
+
+
+__all__ += ["beta_of", "SCENE_KEYS", "MECHANISMS"]

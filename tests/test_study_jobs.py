@@ -1,0 +1,152 @@
+"""Probabilistic jobs on a study whose answers have closed forms.
+
+tests/data/study_product.toml: E_B = C gamma U^3 with C = rho Q0 / (4 tan(phi) g) (eq. 6.13a,
+no limit binding), U and gamma lognormal, so ln E_B is normal with mean ln C + mu_g + 3 mu_U and
+variance s_g^2 + 9 s_U^2; Sobol indices of a product of lognormals, S_i = c_i^2 /
+(prod(1 + c_j^2) - 1), with c^2 = exp(s^2) - 1 of each factor (U^3: exp(9 s_U^2) - 1).
+"""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.stats import norm
+
+from flexbarrier.cli import main
+from flexbarrier.study import Study
+
+DATA = Path(__file__).parent / "data"
+STUDY = DATA / "study_product.toml"
+
+
+def lnparams(mean, std):
+    s2 = math.log1p((std / mean) ** 2)
+    return math.log(mean) - s2 / 2, s2
+
+
+MU_U, S2_U = lnparams(9.0, 1.35)
+MU_G, S2_G = lnparams(1.0, 0.3)
+C = 1800.0 * 13.5 / (4 * math.tan(math.radians(11.0)) * 9.81) / 1e3      # kJ per (m/s)^3
+MU_E, S_E = math.log(C) + MU_G + 3 * MU_U, math.sqrt(S2_G + 9 * S2_U)
+
+
+def run(argv, capsys):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_simulate_exceedance_and_quantiles(capsys, tmp_path):
+    code, out, _ = run(["simulate", STUDY, "--json", "--out", tmp_path], capsys)
+    doc = json.loads(out)
+    assert code == 0 and doc["samples"] == 200_000
+    e = doc["outputs"]["energy_kJ"]
+    for r in e["exceedance"]:
+        exact = norm.sf((math.log(r["level"]) - MU_E) / S_E)
+        assert r["ci_low"] <= exact <= r["ci_high"], r
+    for p, q in e["quantiles"].items():
+        lo, hi = e["quantile_ci"][p]
+        err = e["quantile_interpolation_error"][p]
+        assert lo - err <= math.exp(MU_E + S_E * norm.ppf(float(p))) <= hi + err
+    assert doc["nominal_energy_kJ"] == pytest.approx(C * 9.0**3, rel=1e-12)
+    for f in ("exceedance.csv", "quantiles.csv", "exceedance.png"):
+        assert (tmp_path / f).exists()
+    assert not list(tmp_path.glob(".*part*"))
+
+
+def test_sensitivity_closed_form(capsys, tmp_path):
+    code, out, _ = run(["sensitivity", STUDY, "--json", "--samples", "400000", "--out", tmp_path], capsys)
+    doc = json.loads(out)
+    c2u, c2g = math.expm1(9 * S2_U), math.expm1(S2_G)
+    d = (1 + c2u) * (1 + c2g) - 1
+    exact = {"velocity": (c2u / d, 1 - c2g / d), "pressure_coefficient": (c2g / d, 1 - c2u / d)}
+    for r in doc["indices"]:
+        s1, st = exact[r["input"]]
+        assert abs(r["S1"] - s1) <= 3 * r["S1_conf"] + 1e-3 and abs(r["ST"] - st) <= 3 * r["ST_conf"] + 1e-3
+    assert doc["summary"].startswith("velocity dominates")
+    assert (tmp_path / "sobol_energy_kJ.png").exists()
+
+
+def test_calibrate_closed_form(capsys):
+    code, out, _ = run(["calibrate", STUDY, "--json", "--target", "1e-2"], capsys)
+    doc = json.loads(out)
+    design = math.exp(MU_E + S_E * norm.isf(1e-2))
+    nominal = C * 9.0**3          # the scene's values are the nominal ones (velocity 9, gamma 1)
+    assert doc["nominal_energy_kJ"] == pytest.approx(nominal, rel=1e-12)
+    lo, hi = doc["design_energy_ci_kJ"]
+    assert lo - doc["interpolation_error_kJ"] <= design <= hi + doc["interpolation_error_kJ"]
+    assert doc["design_factor"] == pytest.approx(doc["design_energy_kJ"] / nominal, rel=1e-12)
+    assert doc["velocity_factor"] == pytest.approx((doc["design_energy_kJ"] / nominal) ** (1 / 3), rel=1e-9)
+    code, out2, _ = run(["calibrate", STUDY, "--json", "--beta", str(-norm.ppf(1e-2))], capsys)
+    assert json.loads(out2)["target"] == pytest.approx(1e-2, rel=1e-12)
+
+
+def test_select_closed_form(capsys, tmp_path):
+    cat = tmp_path / "cat.csv"
+    cat.write_text("name,energy_rating_kJ\nsmall,3000\nmid,6000\nbig,12000\nhuge,30000\n")
+    code, out, _ = run(["select", STUDY, "--json", "--target", "5e-3", "--catalogue", cat], capsys)
+    doc = json.loads(out)
+    exact = {r["name"]: norm.sf((math.log(r["energy_rating_kJ"]) - MU_E) / S_E) for r in doc["candidates"]}
+    for r in doc["candidates"]:
+        # four candidates at once: 4 standard errors each keeps the family-wise false alarm < 0.1 %
+        se = math.sqrt(exact[r["name"]] * (1 - exact[r["name"]]) / doc["samples"])
+        assert abs(r["probability"] - exact[r["name"]]) <= 4 * se, r
+    # the smallest rating whose exact P is below the target, judged on the upper bound
+    assert doc["selected"]["name"] == "big" and exact["big"] < 5e-3 < exact["mid"]
+
+
+def test_same_seed_same_json_across_executors(capsys):
+    from distributed import Client, LocalCluster
+    study = Study.from_toml(STUDY)
+    from flexbarrier.jobs import simulate
+    a = simulate(study, samples=30_000, workers=1)
+    b = simulate(study, samples=30_000, workers=2, executor="processes")
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cl, Client(cl) as c:
+        d = simulate(study, samples=30_000, executor="dask", scheduler=c)
+    for doc in (a, b, d):
+        doc.pop("provenance")
+    assert a == b == d
+    e = simulate(study, samples=30_000, seed=99)
+    e.pop("provenance")
+    assert e != a
+
+
+BAD = [
+    ("[uncertain.velocty]\ndistribution = 'lognormal'\nmean = 9.0\nstd = 1.0\n", "uncertain.velocty: unknown input"),
+    ("[uncertain.velocity]\ndistribution = 'normal'\nmean = 9.0\nstd = 3.0\n",
+     "uncertain.velocity: support must lie within [0, inf]"),
+    ("[uncertain.velocity]\ndistribution = 'lognormal'\nmean = 9.0\nstd = -1.0\n",
+     "uncertain.velocity.std: must be > 0, got -1.0"),
+    ("[uncertain.density]\ndistribution = 'uniform'\nlower = 1.5\nupper = 2.0\n",
+     "uncertain.density: support must lie within [500, 3000]"),
+]
+
+
+@pytest.mark.parametrize("extra, message", BAD)
+def test_bad_study_files(tmp_path, capsys, extra, message):
+    text = STUDY.read_text().split("[uncertain.velocity]")[0].replace("[analysis]", "") + extra
+    f = tmp_path / "s.toml"
+    f.write_text(text)
+    out_dir = tmp_path / "out"
+    code, out, err = run(["simulate", f, "--out", out_dir, "--seed", "1"], capsys)
+    assert code == 2 and out == "" and message in err and err.count("\n") == 1, err
+    assert not out_dir.exists() or not any(out_dir.iterdir())
+
+
+def test_sensitivity_needs_an_uncertain_input(tmp_path, capsys):
+    f = tmp_path / "s.toml"
+    f.write_text(STUDY.read_text().split("[uncertain.velocity]")[0] + "[analysis]\nseed = 1\n")
+    code, _, err = run(["sensitivity", f], capsys)
+    assert code == 2 and "sensitivity needs at least one uncertain input" in err
+
+
+def test_target_outside_unit_interval(capsys):
+    code, _, err = run(["calibrate", STUDY, "--target", "1.5"], capsys)
+    assert code == 2 and "--target: must lie within (0, 1), got 1.5" in err
+
+
+def test_catalogue_lists_etag_classes(capsys):
+    code, out, _ = run(["catalogue"], capsys)
+    assert code == 0 and "4,500 kJ" in out and "open-ended" in out and "rockfall" in out
