@@ -134,17 +134,19 @@ def _figure_simulate(res, study, catalogue, path):
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.3), constrained_layout=True)
     ax = axes[0]
     c = res.curve("energy_kJ", points=400)
-    ax.semilogy(c.level, c.probability, color="C0", label="governing E_B")
-    ax.fill_between(c.level, np.maximum(c.band_low, 1e-12), c.band_high, color="C0", alpha=0.2,
-                    label="95 % DKW band")
+    eps = math.sqrt(math.log(2 / 0.05) / (2 * res.samples))   # DKW half-width of the whole curve
+    ax.loglog(c.level, c.probability, color="C0", label="governing E_B")
+    ax.fill_between(c.level, np.maximum(c.ci_low, 1e-12), c.ci_high, color="C0", alpha=0.25,
+                    label=f"95 % pointwise (Wilson); whole curve +-{eps:.1e} (DKW)")
     for m in study.scene.mechanisms:
         cm = res.curve(f"energy_kJ:{m}", points=200)
-        ax.semilogy(cm.level, cm.probability, lw=0.8, ls="--", label=m)
+        ax.loglog(cm.level, cm.probability, lw=0.8, ls="--", label=m)
     for b in catalogue:
         ax.axvline(b.energy_rating_kJ, color="0.6", lw=0.6)
         ax.text(b.energy_rating_kJ, 0.5, f" {b.energy_rating_kJ:g}", rotation=90, fontsize=6, color="0.4",
                 va="center")
-    ax.set_xlim(0, float(np.quantile(c.level, 0.999)) if len(c) else 1)
+    if len(c):
+        ax.set_xlim(max(float(c.level.min()), 10.0), float(c.level.max()) * 1.5)
     ax.set_ylim(max(1.0 / res.samples, 1e-7), 1.0)
     ax.set_xlabel("impact energy E_B [kJ] (grey: ETAG 027 MEL classes)")
     ax.set_ylabel("P(E_B > level)")
@@ -160,7 +162,7 @@ def _figure_simulate(res, study, catalogue, path):
     ax.set_xlabel("height [m]")
     ax.set_ylabel("P(height > level)")
     ax.legend(fontsize=7)
-    fig.text(0.01, 0.005, RATING_CAVEAT, fontsize=6, color="0.3")
+    fig.suptitle(RATING_CAVEAT, fontsize=7, color="0.3")
     _save_figure(fig, path)
     plt.close(fig)
 
@@ -176,7 +178,9 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
         raise SceneError("--output", "must be energy_kJ, runup_height_m or energy_height_m", output)
     if output == "runup_height_m" and "run-up" not in study.scene.mechanisms:
         raise SceneError("--output", "runup_height_m needs the run-up mechanism", output)
-    budget = int(samples or study.analysis.get("samples", 10**5))
+    # Sobol designs need far more runs than a curve: default 2 x 10^6 calls (about 2 s on the
+    # closed forms, half-widths below 0.01 on the A.2 study; docs/performance.md)
+    budget = int(samples or study.analysis.get("sensitivity_samples", 2 * 10**6))
     reps = int(study.analysis.get("replicates", 10) if replicates is None else replicates)
     model = study.model()
     probe = model(study.joint.from_uniform(np.random.default_rng(seed).random((256, study.joint.dimension))))
@@ -195,8 +199,8 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
     top = df.sort_values("ST", ascending=False).iloc[0]
     share = f"{top.ST:.0%}" if top.ST <= 1 else "all"
     doc["summary"] = (f"{top.input} dominates {output}: it accounts for {share} of its variance with its "
-                      f"interactions (total index {top.ST:.2f} +- {top.ST_conf:.2f}) and "
-                      f"{top.S1:.0%} on its own (first-order {top.S1:.2f} +- {top.S1_conf:.2f}).")
+                      f"interactions (total index {top.ST:.3f} +- {top.ST_conf:.3f}) and "
+                      f"{top.S1:.0%} on its own (first-order {top.S1:.3f} +- {top.S1_conf:.3f}).")
     if out is not None:
         out = Path(out)
         _write_tables(out, {f"sobol_{output}": df})

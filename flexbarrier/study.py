@@ -42,7 +42,7 @@ UNCERTAIN_INPUTS = {
     "wartmann_duration": (0.0, math.inf, "open"),
 }
 _ANALYSIS_KEYS = {"samples", "sampler", "seed", "energy_levels_kJ", "target_probabilities",
-                  "overtopping_height", "block", "replicates"}
+                  "overtopping_height", "block", "replicates", "sensitivity_samples"}
 
 
 def _support_ok(name, dist):

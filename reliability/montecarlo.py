@@ -553,9 +553,16 @@ class MCResult:
         if lv.size > points:
             pick = np.unique(np.linspace(0, lv.size - 1, points).astype(int))
             lv, p = lv[pick], p[pick]
-        eps = math.sqrt(math.log(2 / 0.05) / (2 * self.samples))
-        return pd.DataFrame({"level": lv, "probability": p, "band_low": np.maximum(p - eps, 0.0),
-                             "band_high": np.minimum(p + eps, 1.0), "band": "DKW 95 % simultaneous"})
+        n = self.samples
+        eps = math.sqrt(math.log(2 / 0.05) / (2 * n))
+        z = 1.959963984540054
+        centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+        half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+        return pd.DataFrame({"level": lv, "probability": p,
+                             "ci_low": np.maximum(centre - half, 0.0), "ci_high": np.minimum(centre + half, 1.0),
+                             "ci_method": "Wilson 95 % pointwise",
+                             "band_low": np.maximum(p - eps, 0.0), "band_high": np.minimum(p + eps, 1.0),
+                             "band": "DKW 95 % simultaneous"})
 
     def quantiles(self, name, ps=(0.05, 0.5, 0.95), conf=0.95) -> pd.DataFrame:
         """Quantiles from the histogram (error: one bin, stated) with distribution-free CIs."""

@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 import pandas as pd
+import pytest
 
 STUDIES = Path(__file__).resolve().parents[1] / "studies"
 
@@ -31,3 +32,15 @@ def test_appendix_b_quick(tmp_path, monkeypatch, capsys):
     assert set(conv.scheme) == {"report", "trapezoid", "product"}
     assert (tmp_path / "convergence.png").stat().st_size > 10_000
     assert "376 of 376" in capsys.readouterr().out
+
+
+def test_a2_probabilistic_quick(tmp_path, monkeypatch, capsys):
+    import json
+    run_study(STUDIES / "a2_probabilistic" / "run.py", ["--out", tmp_path, "--quick"], monkeypatch)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["nominal_energy_kJ"] == pytest.approx(2322.48, abs=0.01)   # A.2, eq. 6.13a
+    assert summary["sobol"][0]["input"] == "velocity"
+    for f in ("exceedance.png", "sobol_energy_kJ.png", "design_factors.png", "design_factors.csv", "selection.csv"):
+        assert (tmp_path / f).exists()
+    factors = pd.read_csv(tmp_path / "design_factors.csv")
+    assert factors.design_factor.is_monotonic_increasing          # rarer target, larger factor
