@@ -246,6 +246,16 @@ def cmd_select(args) -> int:
     return 0
 
 
+def cmd_report(args) -> int:
+    from .jobs import report
+    if not args.out:
+        raise SceneError("--out", "is required: the folder for report.html")
+    study, kw = _study_common(args)
+    path = report(study, args.out, catalogue=args.catalogue, **kw, **_executor_kw(args))
+    _print_doc(args, {"report": str(path)}, f"report written to {path}")
+    return 0
+
+
 def cmd_catalogue(args) -> int:
     from .study import load_catalogue, read_catalogue
     rows = read_catalogue(args.file) if args.file else load_catalogue()
@@ -317,6 +327,8 @@ def build_parser() -> argparse.ArgumentParser:
             j.add_argument("--catalogue", metavar="FILE.csv", help="name, energy_rating_kJ[, height_m]")
             j.add_argument("--open-rating", type=float, metavar="KJ",
                            help="value to use for an open-ended class (> 4500 kJ)")
+    r = _add_study_job(sub, "report", cmd_report, "one self-contained HTML report of every job")
+    r.add_argument("--catalogue", metavar="FILE.csv")
     c = sub.add_parser("catalogue", help="list the barrier catalogue")
     c.add_argument("file", nargs="?", help="a catalogue CSV (default: the shipped ETAG 027 classes)")
     c.add_argument("--json", action="store_true")

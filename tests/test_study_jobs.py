@@ -150,3 +150,15 @@ def test_target_outside_unit_interval(capsys):
 def test_catalogue_lists_etag_classes(capsys):
     code, out, _ = run(["catalogue"], capsys)
     assert code == 0 and "4,500 kJ" in out and "open-ended" in out and "rockfall" in out
+
+
+def test_report_renders(tmp_path, capsys):
+    import re
+    code, out, _ = run(["report", STUDY, "--samples", "20000", "--out", tmp_path], capsys)
+    assert code == 0 and "report written" in out
+    text = (tmp_path / "report.html").read_text()
+    assert text.count("<img ") == 2 and text.count("data:image/png;base64,") == 2   # every figure embedded
+    stripped = re.sub(r"data:image/png;base64,[A-Za-z0-9+/=]+", "", text)
+    assert not re.search(r"\bnan\b", stripped, re.IGNORECASE)
+    assert "seed 4" in text and "rockfall" in text and "flexbarrier 0.1.0" in text
+    assert "<h2>Design factors</h2>" in text and "<h2>Barrier selection</h2>" in text
