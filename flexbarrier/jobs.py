@@ -131,7 +131,8 @@ def simulate(study: Study, *, samples=None, seed=None, workers=1, executor="loca
 
 def _figure_simulate(res, study, catalogue, path):
     plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.3), constrained_layout=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.3))
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.13, top=0.88, wspace=0.25)
     ax = axes[0]
     c = res.curve("energy_kJ", points=400)
     eps = math.sqrt(math.log(2 / 0.05) / (2 * res.samples))   # DKW half-width of the whole curve

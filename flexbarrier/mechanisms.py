@@ -91,10 +91,19 @@ def _hubl(x, shared):
 
 def _runup(x, shared):
     theta = np.deg2rad(x["deposit_angle"])
-    loss = np.sin(theta) + shared.tan("ramp_friction_angle") * np.cos(theta)  # eq. 6.14
-    ramp = theta + np.deg2rad(x.get("path_angle", 0.0))
-    return _runup_kernel(shared.flow, shared.velocity, shared.depth,
-                         loss, np.sin(ramp), np.cos(ramp), np.tan(ramp),
+    alpha = np.deg2rad(x.get("path_angle", 0.0))
+    s_t, c_t = np.sin(theta), np.cos(theta)
+    loss = s_t + shared.tan("ramp_friction_angle") * c_t  # eq. 6.14
+    if np.ndim(theta) and not np.ndim(alpha):
+        # sampled deposit angle, fixed path angle: the ramp's trigonometry by angle addition
+        # (two trig evaluations per sample instead of five; exact at alpha = 0)
+        s_a, c_a = np.sin(alpha), np.cos(alpha)
+        s_c, c_c = (s_t, c_t) if alpha == 0 else (s_t * c_a + c_t * s_a, c_t * c_a - s_t * s_a)
+        tan_c = s_c / c_c
+    else:
+        ramp = theta + alpha
+        s_c, c_c, tan_c = np.sin(ramp), np.cos(ramp), np.tan(ramp)
+    return _runup_kernel(shared.flow, shared.velocity, shared.depth, loss, s_c, c_c, tan_c,
                          np.asarray(x.get("barrier_height", np.inf), dtype=float))
 
 

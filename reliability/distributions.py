@@ -83,6 +83,15 @@ class Distribution:
             return self.frozen.kwds["scale"] * np.exp(self.frozen.kwds["s"] * z)
         if self.fixed:
             return np.full(np.shape(z), self.params[0][1])
+        p = dict(self.params)
+        if self.kind == "uniform":
+            return p["lower"] + (p["upper"] - p["lower"]) * special.ndtr(z)
+        if self.kind == "triangular":   # closed-form inverse CDF (scipy's generic ppf is slow)
+            a, c, b = p["lower"], p["mode"], p["upper"]
+            u = special.ndtr(z)
+            fc = (c - a) / (b - a)
+            return np.where(u < fc, a + np.sqrt(u * (b - a) * (c - a)),
+                            b - np.sqrt((1.0 - u) * (b - a) * (b - c)))
         return self.frozen.ppf(special.ndtr(z))
 
     @property

@@ -73,8 +73,8 @@ class _Grid:
 
     Bin keys are the top exponent and mantissa bits of |y| (``bits >> (52 - K)``), which are
     monotone in |y|: relative bin width 2^-K (0.2 % at K = 9) whatever the scale, found with
-    a shift instead of a search. The window of octaves is laid on the first block with 20
-    octaves of margin either side; values beyond it fall in two overflow bins and one bin
+    a shift instead of a search. The window of octaves is laid on the first block with 12
+    octaves (a factor of 4096) of margin either side; values beyond it fall in two overflow bins and one bin
     around zero (their quantiles are then bounded by the observed min and max). Bins are in
     value order: overflow below, negatives by decreasing magnitude, near zero, positives,
     overflow above.
@@ -86,7 +86,7 @@ class _Grid:
         a = np.abs(np.asarray(y, dtype=float))
         pos = a[a > 0]
         if pos.size:
-            e_lo, e_hi = int(np.floor(np.log2(pos.min()))) - 20, int(np.floor(np.log2(pos.max()))) + 21
+            e_lo, e_hi = int(np.floor(np.log2(pos.min()))) - 12, int(np.floor(np.log2(pos.max()))) + 13
         else:
             e_lo, e_hi = -30, 30
         e_lo, e_hi = max(e_lo, -1022), min(e_hi, 1023)
@@ -101,7 +101,7 @@ class _Grid:
 
     def index(self, y, lo=None, hi=None):
         """Bin of every value. Fast path (a shift and a subtraction) when all of y is positive
-        and inside the window, which the 20-octave margins make the usual case."""
+        and inside the window, which the 12-octave margins make the usual case."""
         lo = float(y.min()) if lo is None else lo
         hi = float(y.max()) if hi is None else hi
         if lo > 0 and self.key(lo) >= 0 and self.key(hi) < self.width:
@@ -147,15 +147,20 @@ class _Acc:
         counts = np.array([np.count_nonzero(y > level) for level in levels], dtype=np.int64)
         lo, hi = float(y.min()), float(y.max())
         hist = np.bincount(grid.index(y, lo, hi), minlength=grid.size)
-        return cls(n, mean, float(d @ d), lo, hi, counts, hist)
+        # np.sum(d * d), not d @ d: BLAS thread pools behave badly in forked workers
+        return cls(n, mean, float(np.sum(d * d)), lo, hi, counts, hist)
 
     def combine(self, other: "_Acc") -> "_Acc":
         n = self.n + other.n
         delta = other.mean - self.mean
         mean = self.mean + delta * other.n / n
         m2 = self.m2 + other.m2 + delta * delta * self.n * other.n / n   # Chan et al.
+        if self.hist is None or other.hist is None:
+            hist = other.hist if self.hist is None else self.hist
+        else:
+            hist = self.hist + other.hist
         return _Acc(n, mean, m2, min(self.lo, other.lo), max(self.hi, other.hi),
-                    self.counts + other.counts, self.hist + other.hist)
+                    self.counts + other.counts, hist)
 
 
 def _cdf(acc: _Acc, grid: _Grid):
@@ -281,12 +286,15 @@ def _run_blocks(model, joint, plan, items, levels, grids):
                 total = float(np.sum(values / size)) * size      # the sum overflowed, not the values
             accs[name] = _Acc.of(values, total, levels.get(name, ()), grids[name])
         out.append((j, r, accs))
-    return out
-
-
-def _chunks(items, n):
-    k = max(1, -(-len(items) // n))
-    return [items[i:i + k] for i in range(0, len(items), k)]
+    # Histograms are integers: summing them per chunk is exact in any order, and keeps what a
+    # worker sends back small; the floating-point moments stay per block (combined in order).
+    hists = {}
+    for j, r, accs in out:
+        for name, acc in accs.items():
+            key = (r, name)
+            hists[key] = acc.hist if key not in hists else hists[key] + acc.hist
+            acc.hist = None
+    return out, hists
 
 
 def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndarray]], joint: Joint,
@@ -339,7 +347,9 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
     y0 = model(_block_inputs(joint, plan, *j0))
     edges = {name: _Grid(np.broadcast_to(np.asarray(v, float), (j0[3],))) for name, v in y0.items()}
     items = list(plan.blocks)
-    chunks = _chunks(items, max(1, len(items) // max(1, chunk_blocks)))
+    if stop is not None:
+        chunk_blocks = 1   # adaptive stopping looks at every block boundary
+    chunks = [items[i:i + max(1, chunk_blocks)] for i in range(0, len(items), max(1, chunk_blocks))]
     done: dict[int, list] = {}
     store_dir = Path(store) if store is not None else None
     key = None
@@ -412,20 +422,21 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
     stopped = {"reason": "budget of calls spent", "samples": plan.samples}
     t_loop = time.perf_counter()
     try:
-        finished = False
-        for k, blocks in results_in_order():
+        for k, result in results_in_order():
             if k not in done:
-                keep(k, blocks)
+                keep(k, result)
             if bar:
                 bar.update()
+            blocks, hists = result
             for j, r, accs in blocks:
                 for name, acc in accs.items():
                     per_rep[r][name] = per_rep[r][name].combine(acc) if name in per_rep[r] else acc
-                if stop is not None and stop.reached(per_rep[0], levels, edges):
-                    stopped = {"reason": "target reached", "samples": per_rep[0][stop.output].n}
-                    finished = True
-                    break
-            if finished:
+            for (r, name), hist in hists.items():
+                acc = per_rep[r][name]
+                acc.hist = hist if acc.hist is None else acc.hist + hist
+            # with a Stop every chunk is one block, so this is a check at every block boundary
+            if stop is not None and stop.reached(per_rep[0], levels, edges):
+                stopped = {"reason": "target reached", "samples": per_rep[0][stop.output].n}
                 break
             if stop is not None and stop.max_seconds is not None and time.perf_counter() - t_loop > stop.max_seconds:
                 stopped = {"reason": "time budget spent", "samples": per_rep[0][next(iter(per_rep[0]))].n}
