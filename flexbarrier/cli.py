@@ -180,7 +180,15 @@ def _print_doc(args, doc, text):
 
 
 def cmd_simulate(args) -> int:
-    from .jobs import simulate
+    from .jobs import batch, simulate
+    if args.sites:
+        table = batch(args.study, args.sites, samples=args.samples, seed=args.seed, out=args.out,
+                      **_executor_kw(args))
+        if args.json:
+            print(dumps({"sites": table.to_dict(orient="records")}))
+        else:
+            print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+        return 0
     study, kw = _study_common(args)
     doc = simulate(study, out=args.out, **kw, **_executor_kw(args))
     e = doc["outputs"]["energy_kJ"]
@@ -314,7 +322,9 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     m.set_defaults(func=cmd_march)
 
-    _add_study_job(sub, "simulate", cmd_simulate, "exceedance curves of E_B and run-up height")
+    j = _add_study_job(sub, "simulate", cmd_simulate, "exceedance curves of E_B and run-up height")
+    j.add_argument("--sites", metavar="SITES.csv",
+                   help="batch: one scene per row (columns named as scene inputs), one results row per site")
     j = _add_study_job(sub, "sensitivity", cmd_sensitivity, "first-order and total Sobol indices")
     j.add_argument("--output", default="energy_kJ", help="energy_kJ, runup_height_m or energy_height_m")
     for name, func, help_ in (("calibrate", cmd_calibrate, "design factor for a target probability"),

@@ -386,3 +386,91 @@ quantiles: distribution-free 95 % intervals plus one histogram bin of interpolat
     tmp.write_text(body, encoding="utf-8")
     os.replace(tmp, path)
     return path
+
+
+def _site_study(base: dict, row: dict, index: int):
+    """The study of one site: the base study's tables with the row's scene inputs in them.
+
+    A row value for an input the study marks uncertain moves that distribution so that its
+    mean is the site's value with the same coefficient of variation (mean/std families only).
+    """
+    from .scene import SCENE_KEYS, SceneError
+    from .study import Study
+    where = {canon: (table, key) for table, keys in SCENE_KEYS.items() for key, canon in keys.items()}
+    data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in base.items()}
+    data["uncertain"] = {k: dict(v) for k, v in (base.get("uncertain") or {}).items()}
+    name = str(row.get("site", f"row {index}"))
+    for col, value in row.items():
+        if col == "site" or value in ("", None):
+            continue
+        if col not in where:
+            raise SceneError(f"sites: column {col!r}", "is not a scene input", hint="e.g. volume, velocity, depth")
+        try:
+            value = float(value)
+        except ValueError:
+            raise SceneError(f"sites: {col}, {name}", "must be a number", value) from None
+        table, key = where[col]
+        data.setdefault(table, {})[key] = value
+        spec = data["uncertain"].get(col)
+        if spec is not None:
+            if "mean" not in spec or "std" not in spec or spec.get("distribution") == "truncated-normal":
+                raise SceneError(f"sites: {col}, {name}", "a site value can move only a mean/std distribution "
+                                 "(normal, lognormal, gumbel) of the shared uncertainty spec")
+            cov = spec["std"] / spec["mean"]
+            spec["mean"], spec["std"] = value, abs(value * cov)
+    data["name"] = name
+    return name, Study.from_dict(data)
+
+
+def _site_row(name, study, samples, seed):
+    doc = simulate(study, samples=samples, seed=seed)
+    e = doc["outputs"]["energy_kJ"]
+    row = {"site": name, "nominal_energy_kJ": doc["nominal_energy_kJ"], "mean_energy_kJ": e["mean"],
+           "mean_se_kJ": e["mean_se"], "std_energy_kJ": e["std"]}
+    row.update({f"q{p}_kJ": v for p, v in e["quantiles"].items()})
+    for r in e["exceedance"]:
+        row[f"P(E>{r['level']:g}kJ)"] = r["probability"]
+        row[f"P(E>{r['level']:g}kJ)_upper"] = r["ci_high"] if r["probability"] else r["upper_bound"]
+    row["energy_height_q0.95_m"] = doc["outputs"]["energy_height_m"]["quantiles"]["0.95"]
+    row["samples"] = doc["samples"]
+    row["seed"] = seed
+    return row
+
+
+def batch(study_file, sites_csv, *, samples=None, seed=None, workers=1, executor="local", scheduler=None,
+          out=None) -> pd.DataFrame:
+    """One results row per site of a CSV (columns named as scene inputs, optional ``site``),
+    all sharing the study's uncertainty spec. Sites fan out over processes or Dask."""
+    import csv as _csv
+    from .scene import SceneError, read_toml
+    base = read_toml(study_file)
+    path = Path(sites_csv)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SceneError(str(path), "file not found") from None
+    rows = list(_csv.DictReader(line for line in text.splitlines() if line.strip() and not line.startswith("#")))
+    if not rows:
+        raise SceneError(str(path), "has no sites")
+    studies = [_site_study(base, r, i + 1) for i, r in enumerate(rows)]   # validate every site first
+    seed = _require_seed(studies[0][1], seed)
+    args = [(name, st, samples, seed) for name, st in studies]
+    if executor == "dask":
+        from distributed import Client
+        client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+        try:
+            futures = client.map(_site_row, *zip(*args), pure=False)
+            result = client.gather(futures)
+        finally:
+            if client is not scheduler:
+                client.close()
+    elif executor == "processes" and workers > 1:
+        from concurrent.futures import ProcessPoolExecutor
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            result = list(pool.map(_site_row, *zip(*args)))
+    else:
+        result = [_site_row(*a) for a in args]
+    table = pd.DataFrame(result)
+    if out is not None:
+        _write_tables(Path(out), {"site_results": table})
+    return table

@@ -162,3 +162,22 @@ def test_report_renders(tmp_path, capsys):
     assert not re.search(r"\bnan\b", stripped, re.IGNORECASE)
     assert "seed 4" in text and "rockfall" in text and "flexbarrier 0.1.0" in text
     assert "<h2>Design factors</h2>" in text and "<h2>Barrier selection</h2>" in text
+
+
+def test_batch_sites(tmp_path, capsys):
+    sites = tmp_path / "sites.csv"
+    sites.write_text("site,velocity,discharge\nA,9,13.5\nB,7,6\n")
+    code, out, _ = run(["simulate", STUDY, "--sites", sites, "--samples", "20000", "--json", "--out", tmp_path], capsys)
+    rows = json.loads(out)["sites"]
+    assert code == 0 and [r["site"] for r in rows] == ["A", "B"]
+    # eq. 6.13a at each site's nominal values: rho Q0 U0^3 / (4 tan(phi) g)
+    for r, (u, q) in zip(rows, [(9.0, 13.5), (7.0, 6.0)]):
+        assert r["nominal_energy_kJ"] == pytest.approx(1800 * q * u**3 / (4 * math.tan(math.radians(11)) * 9.81) / 1e3, rel=1e-12)
+    assert (tmp_path / "site_results.csv").exists() and sites.read_text().startswith("site,velocity")
+    code, out2, _ = run(["simulate", STUDY, "--sites", sites, "--samples", "20000", "--json",
+                         "--workers", "2", "--executor", "processes"], capsys)
+    assert json.loads(out2)["sites"] == rows                  # same numbers, sites fanned out
+    bad = tmp_path / "bad.csv"
+    bad.write_text("site,speed\nA,9\n")
+    code, _, err = run(["simulate", STUDY, "--sites", bad], capsys)
+    assert code == 2 and "sites: column 'speed': is not a scene input" in err
