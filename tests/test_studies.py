@@ -44,3 +44,20 @@ def test_a2_probabilistic_quick(tmp_path, monkeypatch, capsys):
         assert (tmp_path / f).exists()
     factors = pd.read_csv(tmp_path / "design_factors.csv")
     assert factors.design_factor.is_monotonic_increasing          # rarer target, larger factor
+
+
+def test_velocity_dominance_quick(tmp_path, monkeypatch, capsys):
+    run_study(STUDIES / "velocity_dominance" / "run.py", ["--out", tmp_path, "--quick"], monkeypatch)
+    df = pd.read_csv(tmp_path / "sweep.csv")
+    v = df[df.input == "velocity"].sort_values("velocity_cov")
+    for held, g in v.groupby("held"):
+        assert g.ST.is_monotonic_increasing, held            # more velocity scatter, more share
+    assert (tmp_path / "velocity_dominance.png").exists()
+
+
+def test_design_factors_quick(tmp_path, monkeypatch, capsys):
+    run_study(STUDIES / "design_factors_hk" / "run.py", ["--out", tmp_path, "--quick"], monkeypatch)
+    df = pd.read_csv(tmp_path / "design_factors.csv")
+    ch = df[df.event == "channelised"]
+    assert ch.nominal_kJ.iloc[0] == pytest.approx(2322.48, abs=0.01)       # A.2, eq. 6.13a
+    assert (df.F > 1).all() and (tmp_path / "design_factors.png").exists()
