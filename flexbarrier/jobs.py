@@ -19,6 +19,7 @@ import pandas as pd
 from scipy import special
 
 from reliability import monte_carlo, sobol_indices
+from reliability.montecarlo import write_tables
 
 from . import __version__
 from .study import Study, load_catalogue
@@ -41,18 +42,7 @@ def _provenance(t0, executor, workers, extra=None):
 
 
 def _write_tables(out: Path, tables: dict[str, pd.DataFrame]):
-    out.mkdir(parents=True, exist_ok=True)
-    for name, df in tables.items():
-        for ext in ("csv", "parquet"):
-            tmp = out / f".{name}.{ext}.part"
-            if ext == "csv":
-                df.to_csv(tmp, index=False)
-            else:
-                try:
-                    df.to_parquet(tmp, index=False)
-                except ImportError:
-                    continue
-            os.replace(tmp, out / f"{name}.{ext}")
+    write_tables(out, tables)
 
 
 def _save_figure(fig, path: Path):
@@ -220,8 +210,12 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
     return doc
 
 
-def _target(target, beta):
+def _target(target, beta, study=None):
+    """(P, beta) from --target or --beta, else the study's first target probability."""
     from .scene import SceneError
+    if target is None and beta is None and study is not None:
+        targets = study.analysis.get("target_probabilities") or []
+        target = targets[0] if targets else None
     if target is not None and beta is not None:
         raise SceneError("--target/--beta", "give a probability or a reliability index, not both")
     if beta is not None:
@@ -235,10 +229,7 @@ def calibrate(study: Study, *, target=None, beta=None, samples=None, seed=None, 
               executor="local", scheduler=None, progress=None) -> dict:
     """Design factor F with P(E_B > F E_nominal) = target, and the partial factor on velocity."""
     t0 = time.perf_counter()
-    if target is None and beta is None:
-        targets = study.analysis.get("target_probabilities") or []
-        target = targets[0] if targets else None
-    p, b = _target(target, beta)
+    p, b = _target(target, beta, study)
     seed = _require_seed(study, seed)
     res = _run(study, study.model(), samples, seed, {}, workers, executor, scheduler, progress)
     q = res.quantiles("energy_kJ", [1 - p]).iloc[0]
@@ -265,10 +256,7 @@ def select(study: Study, *, target=None, beta=None, catalogue=None, samples=None
     from .scene import SceneError
     from .study import Barrier, read_catalogue
     t0 = time.perf_counter()
-    if target is None and beta is None:
-        targets = study.analysis.get("target_probabilities") or []
-        target = targets[0] if targets else None
-    p, b = _target(target, beta)
+    p, b = _target(target, beta, study)
     seed = _require_seed(study, seed)
     barriers = read_catalogue(catalogue) if catalogue else load_catalogue()
     usable = []

@@ -39,7 +39,7 @@ from scipy.stats import qmc
 
 from .distributions import Joint
 
-__all__ = ["monte_carlo", "MCResult", "ModelError", "SAMPLERS", "Stop", "block_uniforms"]
+__all__ = ["monte_carlo", "MCResult", "ModelError", "SAMPLERS", "Stop", "block_uniforms", "write_tables"]
 
 SAMPLERS = ("mc", "lhs", "sobol", "halton")
 
@@ -609,18 +609,23 @@ class MCResult:
             "exceedance": pd.concat([self.exceedance(n) for n in self.outputs], ignore_index=True),
             "quantiles": pd.concat([self.quantiles(n) for n in self.outputs], ignore_index=True),
         }
-        written = []
-        for name, df in tables.items():
-            for ext in ("csv", "parquet") if parquet else ("csv",):
-                path = folder / f"{name}.{ext}"
-                tmp = folder / f".{name}.{ext}.part"
-                if ext == "csv":
-                    df.to_csv(tmp, index=False)
-                else:
-                    try:
-                        df.to_parquet(tmp, index=False)
-                    except ImportError:
-                        continue
-                os.replace(tmp, path)
-                written.append(path)
-        return written
+        return write_tables(folder, tables, parquet=parquet)
+
+
+def write_tables(folder, tables: dict, parquet: bool = True) -> list[Path]:
+    """Write each DataFrame as CSV (and Parquet where pyarrow is installed), each through a
+    temporary file renamed into place, so nothing half-written looks complete."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, df in tables.items():
+        for ext in ("csv", "parquet") if parquet else ("csv",):
+            path = folder / f"{name}.{ext}"
+            tmp = folder / f".{name}.{ext}.part"
+            try:
+                df.to_csv(tmp, index=False) if ext == "csv" else df.to_parquet(tmp, index=False)
+            except ImportError:
+                continue
+            os.replace(tmp, path)
+            written.append(path)
+    return written
