@@ -62,7 +62,7 @@ def _run(study, model, samples, seed, levels, workers, executor, scheduler, prog
     samples = int(samples or study.analysis.get("samples", 10**5))
     sampler = study.analysis.get("sampler", "mc")
     return monte_carlo(model, study.joint, samples, seed=seed, sampler=sampler, levels=levels,
-                       block=int(study.analysis.get("block", 2**14)), workers=workers,
+                       block=int(study.analysis.get("block", 2**16)), workers=workers,
                        executor=executor, scheduler=scheduler, progress=progress)
 
 
