@@ -128,7 +128,6 @@ class BarrierCurve:
 
     def energy(self, delta):
         """Area under the curve from 0 to delta [J]."""
-        d, f = self.deflection, self.force
         x = np.linspace(0.0, float(delta), 2001)
         y = self(x)
         return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(x)))

@@ -300,9 +300,6 @@ def select(study: Study, *, target=None, beta=None, catalogue=None, samples=None
     return doc
 
 
-def _isfinite(x):
-    return isinstance(x, float) and math.isfinite(x)
-
 
 def report(study: Study, out, *, samples=None, seed=None, workers=1, executor="local", scheduler=None,
            progress=None, catalogue=None) -> Path:

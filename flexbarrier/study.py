@@ -21,25 +21,25 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
-from scipy import optimize, special
+from scipy import optimize
 
 from reliability import Joint, SpecError, distribution
 
-from .mechanisms import MECHANISMS, evaluate, governing
+from .mechanisms import evaluate, governing
 from .runup import energy_height
-from .scene import SCENE_KEYS, Scene, SceneError, read_toml, where
+from .scene import Scene, SceneError, read_toml, where
 
 __all__ = ["Study", "StudyModel", "Barrier", "load_catalogue", "read_catalogue", "UNCERTAIN_INPUTS"]
 
-#: Inputs a study may mark uncertain, with the rule their support must satisfy.
+#: Inputs a study may mark uncertain, with the interval their support must lie in.
 UNCERTAIN_INPUTS = {
-    "volume": (0.0, math.inf, "open"), "density": (500.0, 3000.0, "closed"),
-    "velocity": (0.0, math.inf, "lower-closed"), "depth": (0.0, math.inf, "open"),
-    "width": (0.0, math.inf, "open"), "discharge": (0.0, math.inf, "open"),
-    "basal_friction_angle": (0.0, 90.0, "upper-open"), "ramp_friction_angle": (0.0, 90.0, "upper-open"),
-    "deposit_angle": (0.0, 90.0, "upper-open"), "path_angle": (0.0, 90.0, "upper-open"),
-    "pressure_coefficient": (0.0, math.inf, "open"), "barrier_height": (0.0, math.inf, "open"),
-    "wartmann_duration": (0.0, math.inf, "open"),
+    "volume": (0.0, math.inf), "density": (500.0, 3000.0),
+    "velocity": (0.0, math.inf), "depth": (0.0, math.inf),
+    "width": (0.0, math.inf), "discharge": (0.0, math.inf),
+    "basal_friction_angle": (0.0, 90.0), "ramp_friction_angle": (0.0, 90.0),
+    "deposit_angle": (0.0, 90.0), "path_angle": (0.0, 90.0),
+    "pressure_coefficient": (0.0, math.inf), "barrier_height": (0.0, math.inf),
+    "wartmann_duration": (0.0, math.inf),
 }
 _ANALYSIS_KEYS = {"samples", "sampler", "seed", "energy_levels_kJ", "target_probabilities",
                   "overtopping_height", "block", "replicates", "sensitivity_samples"}
@@ -48,13 +48,13 @@ _ANALYSIS_KEYS = {"samples", "sampler", "seed", "energy_levels_kJ", "target_prob
 def _support_ok(name, dist):
     """The distribution's support lies inside the field's rule (an end point itself has
     probability zero, so a lognormal's support [0, inf) suits a field that must be > 0)."""
-    lo, hi = UNCERTAIN_INPUTS[name][:2]
+    lo, hi = UNCERTAIN_INPUTS[name]
     s_lo, s_hi = dist.support
     return s_lo >= lo and s_hi <= hi
 
 
 def _rule_text(name):
-    lo, hi = UNCERTAIN_INPUTS[name][:2]
+    lo, hi = UNCERTAIN_INPUTS[name]
     return f"[{lo:g}, {hi:g}]"
 
 
@@ -284,9 +284,3 @@ class Study:
                 "correlation": {f"{a}~{b}": r for (a, b), r in self.joint.correlation.items()},
                 "nominal": self.nominal(), "analysis": self.analysis}
 
-
-def beta_of(p: float) -> float:
-    return float(-special.ndtri(p))
-
-
-__all__ += ["beta_of", "SCENE_KEYS", "MECHANISMS"]

@@ -8,7 +8,6 @@ figure plots error against calls on log-log axes.
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
