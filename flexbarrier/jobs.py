@@ -24,7 +24,8 @@ from reliability.montecarlo import write_tables
 from . import __version__
 from .study import Study, load_catalogue
 
-__all__ = ["simulate", "sensitivity", "calibrate", "select", "RATING_CAVEAT"]
+__all__ = ["simulate", "sensitivity", "calibrate", "calibrate_targets", "select", "select_targets",
+           "batch", "report", "RATING_CAVEAT"]
 
 RATING_CAVEAT = ("Ratings are kJ levels from rockfall (boulder) tests; GEO Report No. 309 "
                  "(Sections 3 and 8) warns that they need not carry over to debris impact.")
@@ -228,35 +229,55 @@ def _target(target, beta, study=None):
 def calibrate(study: Study, *, target=None, beta=None, samples=None, seed=None, workers=1,
               executor="local", scheduler=None, progress=None) -> dict:
     """Design factor F with P(E_B > F E_nominal) = target, and the partial factor on velocity."""
+    p, _ = _target(target, beta, study)
+    return calibrate_targets(study, [p], samples=samples, seed=seed, workers=workers, executor=executor,
+                             scheduler=scheduler, progress=progress)[0]
+
+
+def calibrate_targets(study: Study, targets, *, samples=None, seed=None, workers=1, executor="local",
+                      scheduler=None, progress=None) -> list[dict]:
+    """:func:`calibrate` for several targets from one Monte Carlo run (its quantiles)."""
     t0 = time.perf_counter()
-    p, b = _target(target, beta, study)
+    pbs = [_target(t, None) for t in targets]
     seed = _require_seed(study, seed)
     res = _run(study, study.model(), samples, seed, {}, workers, executor, scheduler, progress)
-    q = res.quantiles("energy_kJ", [1 - p]).iloc[0]
+    quantiles = res.quantiles("energy_kJ", [1 - p for p, _ in pbs])
     nominal = study.nominal_energy_kJ()
-    design = float(q["quantile"])
-    doc = {"study": study.name, "target": p, "beta": b, "samples": res.samples, "seed": seed,
-           "nominal_energy_kJ": nominal, "design_energy_kJ": design,
-           "design_energy_ci_kJ": [float(q.ci_low), float(q.ci_high)],
-           "design_factor": design / nominal,
-           "ci": [float(q.ci_low) / nominal, float(q.ci_high) / nominal],
-           "ci_method": q.ci_method, "interpolation_error_kJ": float(q.interpolation_error),
-           "velocity_factor": study.velocity_factor(design),
-           "nominal": study.nominal()}
-    if res.samples * p < 10:
-        doc["warning"] = (f"only {res.samples * p:.1f} samples expected beyond the design energy: "
-                          "increase --samples for a meaningful factor")
-    doc["provenance"] = _provenance(t0, executor, workers)
-    return doc
+    docs = []
+    for (p, b), q in zip(pbs, quantiles.itertuples()):
+        design = float(q.quantile)
+        doc = {"study": study.name, "target": p, "beta": b, "samples": res.samples, "seed": seed,
+               "nominal_energy_kJ": nominal, "design_energy_kJ": design,
+               "design_energy_ci_kJ": [float(q.ci_low), float(q.ci_high)],
+               "design_factor": design / nominal,
+               "ci": [float(q.ci_low) / nominal, float(q.ci_high) / nominal],
+               "ci_method": q.ci_method, "interpolation_error_kJ": float(q.interpolation_error),
+               "velocity_factor": study.velocity_factor(design),
+               "nominal": study.nominal()}
+        if res.samples * p < 10:
+            doc["warning"] = (f"only {res.samples * p:.1f} samples expected beyond the design energy: "
+                              "increase --samples for a meaningful factor")
+        doc["provenance"] = _provenance(t0, executor, workers)
+        docs.append(doc)
+    return docs
 
 
 def select(study: Study, *, target=None, beta=None, catalogue=None, samples=None, seed=None, workers=1,
            executor="local", scheduler=None, progress=None, open_rating_kJ=None) -> dict:
     """The smallest-rated barrier whose failure probability (energy or overtopping) is <= target."""
+    p, _ = _target(target, beta, study)
+    return select_targets(study, [p], catalogue=catalogue, samples=samples, seed=seed, workers=workers,
+                          executor=executor, scheduler=scheduler, progress=progress,
+                          open_rating_kJ=open_rating_kJ)[0]
+
+
+def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=None, workers=1,
+                   executor="local", scheduler=None, progress=None, open_rating_kJ=None) -> list[dict]:
+    """:func:`select` for several targets from one Monte Carlo run of every candidate."""
     from .scene import SceneError
     from .study import Barrier, read_catalogue
     t0 = time.perf_counter()
-    p, b = _target(target, beta, study)
+    pbs = [_target(t, None) for t in targets]
     seed = _require_seed(study, seed)
     barriers = read_catalogue(catalogue) if catalogue else load_catalogue()
     usable = []
@@ -285,19 +306,23 @@ def select(study: Study, *, target=None, beta=None, catalogue=None, samples=None
                      "probability": float(ex.probability), "ci_low": float(ex.ci_low),
                      "ci_high": float(ex.ci_high), "upper_bound_95": float(ex.upper_bound),
                      "energy_exceedance": float(e.probability),
-                     "overtopping_checked": c.height_m is not None, "qualifies": bool(ex.upper_bound <= p)})
-    chosen = next((r for r in rows if r["qualifies"]), None)
-    doc = {"study": study.name, "target": p, "beta": b, "samples": res.samples, "seed": seed,
-           "selected": None if chosen is None else {k: chosen[k] for k in ("name", "energy_rating_kJ", "height_m", "probability", "upper_bound_95")},
-           "candidates": rows, "judged_on": "one-sided 95 % upper bound of P(energy exceeded or overtopped)",
-           "overtopping_height": study.analysis.get("overtopping_height", "energy"),
-           "caveat": RATING_CAVEAT}
-    if chosen is None:
-        doc["message"] = (f"no barrier in the catalogue reaches P <= {p:g}: the largest, "
-                          f"{rows[-1]['name']}, has P = {rows[-1]['probability']:.3g} "
-                          f"(upper bound {rows[-1]['upper_bound_95']:.3g})")
-    doc["provenance"] = _provenance(t0, executor, workers)
-    return doc
+                     "overtopping_checked": c.height_m is not None})
+    docs = []
+    for p, b in pbs:
+        judged = [dict(r, qualifies=bool(r["upper_bound_95"] <= p)) for r in rows]
+        chosen = next((r for r in judged if r["qualifies"]), None)
+        doc = {"study": study.name, "target": p, "beta": b, "samples": res.samples, "seed": seed,
+               "selected": None if chosen is None else {k: chosen[k] for k in ("name", "energy_rating_kJ", "height_m", "probability", "upper_bound_95")},
+               "candidates": judged, "judged_on": "one-sided 95 % upper bound of P(energy exceeded or overtopped)",
+               "overtopping_height": study.analysis.get("overtopping_height", "energy"),
+               "caveat": RATING_CAVEAT}
+        if chosen is None:
+            doc["message"] = (f"no barrier in the catalogue reaches P <= {p:g}: the largest, "
+                              f"{judged[-1]['name']}, has P = {judged[-1]['probability']:.3g} "
+                              f"(upper bound {judged[-1]['upper_bound_95']:.3g})")
+        doc["provenance"] = _provenance(t0, executor, workers)
+        docs.append(doc)
+    return docs
 
 
 
@@ -316,8 +341,8 @@ def report(study: Study, out, *, samples=None, seed=None, workers=1, executor="l
     sim = simulate(study, out=out, progress=progress, **kw)
     sens = sensitivity(study, seed=seed, out=out)
     targets = study.analysis.get("target_probabilities") or [1e-2, 1e-3]
-    cal = [calibrate(study, target=t, progress=progress, **kw) for t in targets]
-    sel = [select(study, target=t, catalogue=catalogue, progress=progress, **kw) for t in targets]
+    cal = calibrate_targets(study, targets, progress=progress, **kw)
+    sel = select_targets(study, targets, catalogue=catalogue, progress=progress, **kw)
 
     def img(name):
         data = base64.b64encode((out / name).read_bytes()).decode()
@@ -426,17 +451,10 @@ def batch(study_file, sites_csv, *, samples=None, seed=None, workers=1, executor
           out=None) -> pd.DataFrame:
     """One results row per site of a CSV (columns named as scene inputs, optional ``site``),
     all sharing the study's uncertainty spec. Sites fan out over processes or Dask."""
-    import csv as _csv
-    from .scene import SceneError, read_toml
+    from .scene import read_toml
+    from .study import read_csv_rows
     base = read_toml(study_file)
-    path = Path(sites_csv)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SceneError(str(path), "file not found") from None
-    rows = list(_csv.DictReader(line for line in text.splitlines() if line.strip() and not line.startswith("#")))
-    if not rows:
-        raise SceneError(str(path), "has no sites")
+    rows = read_csv_rows(sites_csv, "has no sites")
     studies = [_site_study(base, r, i + 1) for i, r in enumerate(rows)]   # validate every site first
     seed = _require_seed(studies[0][1], seed)
     args = [(name, st, samples, seed) for name, st in studies]

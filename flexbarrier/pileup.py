@@ -175,7 +175,7 @@ def pileup_energy_rate(t, density, velocity, discharge, basal_friction_angle,
     return scalar_or_array(rate_a - resistance * delta)  # Eq. (6.10a) of [1]
 
 
-def _pileup(flow, inv_duration, extra_shape=()):
+def _pileup(flow, inv_duration):
     """Energy of 6.10 integrated to min(T_s, V/Q0), capped at the lumped mass.
 
     ``inv_duration`` is 1/T_s from eq. 6.11 (<= 0 where the deposit never holds).

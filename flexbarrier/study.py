@@ -115,8 +115,8 @@ class Barrier:
     source: str = ""
 
 
-def read_catalogue(path) -> list[Barrier]:
-    """A barrier CSV with ``name, energy_rating_kJ`` and optional ``height_m`` (and ``source``)."""
+def read_csv_rows(path, empty: str) -> list[dict]:
+    """The rows of a CSV with a header (blank and '#' lines skipped); one-line errors."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -124,7 +124,14 @@ def read_catalogue(path) -> list[Barrier]:
         raise SceneError(str(path), "file not found") from None
     rows = list(csv.DictReader(line for line in text.splitlines() if line.strip() and not line.startswith("#")))
     if not rows:
-        raise SceneError(str(path), "has no barriers (expected columns name, energy_rating_kJ, height_m)")
+        raise SceneError(str(path), empty)
+    return rows
+
+
+def read_catalogue(path) -> list[Barrier]:
+    """A barrier CSV with ``name, energy_rating_kJ`` and optional ``height_m`` (and ``source``)."""
+    path = Path(path)
+    rows = read_csv_rows(path, "has no barriers (expected columns name, energy_rating_kJ, height_m)")
     for need in ("name", "energy_rating_kJ"):
         if need not in rows[0]:
             raise SceneError(f"{path.name}", f"missing column {need!r}")

@@ -116,7 +116,12 @@ class _Grid:
         return np.ldexp(1.0 + (k & ((1 << self.K) - 1)) / (1 << self.K), (k >> self.K) - 1023)
 
     def bounds(self):
-        """(lower, upper) value of every bin, in value order."""
+        """(lower, upper) value of every bin, in value order (computed once per grid)."""
+        if getattr(self, "_bounds", None) is None:
+            self._bounds = self._make_bounds()
+        return self._bounds
+
+    def _make_bounds(self):
         w = self.width
         keys = np.arange(w)
         v_lo, v_hi = self._value(keys), self._value(keys + 1)
@@ -469,7 +474,8 @@ def _wilson(k, n, conf=0.95):
     return max(0.0, c - h), min(1.0, c + h)
 
 
-def _beta_index(p):
+def reliability_index(p: float) -> float:
+    """beta = -Phi^-1(p): +inf for p = 0 (never -- or 0 -- for no failure), -inf for p = 1."""
     return math.inf if p <= 0 else (-math.inf if p >= 1 else float(-special.ndtri(p)))
 
 
@@ -551,7 +557,7 @@ class MCResult:
             rows.append({"output": name, "level": float(level), "probability": p, "se": se,
                          "ci_low": lo, "ci_high": hi, "ci_method": method, "wilson_low": wl,
                          "wilson_high": wh, "upper_bound": upper, "exceedances": k,
-                         "beta": _beta_index(p), "beta_lower_bound": _beta_index(upper),
+                         "beta": reliability_index(p), "beta_lower_bound": reliability_index(upper),
                          "dkw_half_width": dkw, "n_calls": n, "seed": self.plan.seed})
         return pd.DataFrame(rows)
 

@@ -15,6 +15,7 @@ import numpy as np
 from scipy import special
 
 from .distributions import Joint
+from .montecarlo import reliability_index
 
 __all__ = ["form", "FORMResult", "importance_sampling", "ISResult", "subset_simulation", "SubsetResult"]
 
@@ -101,7 +102,7 @@ class ISResult:
 
     @property
     def beta(self):
-        return float(-special.ndtri(self.probability)) if 0 < self.probability < 1 else math.inf
+        return reliability_index(self.probability)
 
 
 def importance_sampling(g, joint: Joint, samples: int, *, seed: int, center=None, form_result=None,
@@ -142,11 +143,11 @@ class SubsetResult:
     levels: tuple               # intermediate thresholds of g
     n_calls: int
     seed: int
-    ci_method: str = "lognormal approximation from the Au-Beck coefficient of variation"
+    cov_method: str = "Au & Beck (2001), chain correlation estimated from the chains"
 
     @property
     def beta(self):
-        return float(-special.ndtri(self.probability)) if 0 < self.probability < 1 else math.inf
+        return reliability_index(self.probability)
 
 
 def _chain_gamma(ind):

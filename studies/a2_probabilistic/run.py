@@ -19,7 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from flexbarrier.jobs import RATING_CAVEAT, calibrate, select, sensitivity, simulate  # noqa: E402
+from flexbarrier.jobs import RATING_CAVEAT, calibrate_targets, select_targets, sensitivity, simulate  # noqa: E402
 from flexbarrier.study import Study  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
@@ -37,15 +37,14 @@ def main(argv=None):
     sens = sensitivity(study, samples=n_sobol, out=args.out)
     targets = [1e-2, 3e-3, 1e-3] if args.quick else [1e-2, 3e-3, 1e-3, 3e-4, 1e-4]
     n_cal = n or 4 * 10**6
-    rows, sel_rows = [], []
-    for t in targets:
-        c = calibrate(study, target=t, samples=n_cal, progress=False)
-        rows.append({k: c[k] for k in ("target", "beta", "nominal_energy_kJ", "design_energy_kJ",
-                                        "design_factor", "velocity_factor")} | {"F_ci_low": c["ci"][0], "F_ci_high": c["ci"][1]})
-        s = select(study, target=t, samples=n_cal, progress=False)
-        sel_rows.append({"target": t, "selected": s["selected"]["name"] if s["selected"] else "none",
-                         "rating_kJ": s["selected"]["energy_rating_kJ"] if s["selected"] else None,
-                         "message": s.get("message", "")})
+    # one Monte Carlo run serves every target (calibration; selection)
+    rows = [{k: c[k] for k in ("target", "beta", "nominal_energy_kJ", "design_energy_kJ", "design_factor",
+                               "velocity_factor")} | {"F_ci_low": c["ci"][0], "F_ci_high": c["ci"][1]}
+            for c in calibrate_targets(study, targets, samples=n_cal, progress=False)]
+    sel_rows = [{"target": s["target"], "selected": s["selected"]["name"] if s["selected"] else "none",
+                 "rating_kJ": s["selected"]["energy_rating_kJ"] if s["selected"] else None,
+                 "message": s.get("message", "")}
+                for s in select_targets(study, targets, samples=n_cal, progress=False)]
     factors = pd.DataFrame(rows)
     factors.to_csv(args.out / "design_factors.csv", index=False)
     pd.DataFrame(sel_rows).to_csv(args.out / "selection.csv", index=False)

@@ -18,7 +18,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from flexbarrier.jobs import calibrate  # noqa: E402
+from flexbarrier.jobs import calibrate_targets  # noqa: E402
 from flexbarrier.scene import read_toml  # noqa: E402
 from flexbarrier.study import Study  # noqa: E402
 
@@ -37,9 +37,8 @@ def main(argv=None):
     rows = []
     for name, tables in events.items():
         study = Study.from_dict(dict(tables, name=name))
-        for t in targets:
-            c = calibrate(study, target=t, samples=samples, seed=182, progress=False)
-            rows.append({"event": name, "target": t, "beta": c["beta"], "nominal_kJ": c["nominal_energy_kJ"],
+        for c in calibrate_targets(study, targets, samples=samples, seed=182, progress=False):   # one run
+            rows.append({"event": name, "target": c["target"], "beta": c["beta"], "nominal_kJ": c["nominal_energy_kJ"],
                          "design_kJ": c["design_energy_kJ"], "F": c["design_factor"], "F_low": c["ci"][0],
                          "F_high": c["ci"][1], "velocity_factor": c["velocity_factor"]})
     df = pd.DataFrame(rows)
