@@ -13,7 +13,11 @@ F_D = min(mu cos(theta) m_d g, F_a + m_d g sin(theta)) s(v) is the basal resista
 deposit, mobilised against the push of the arriving debris up to its Coulomb limit as in the
 report's balance (6.1, 6.6) -- never more than the push, so it never pushes the barrier
 upstream -- and released as the deposit moves upstream, s(v) = clip(1 + v/v_reg, 0, 1) with
-v_reg = 0.01 m/s (a regularised Coulomb law), F_B = f(Delta) is the barrier's force-deflection characteristic (7.1) and
+v_reg = 0.01 m/s (a regularised Coulomb law); moving upstream, on the barrier's rebound, the
+deposit meets the full Coulomb resistance mu cos(theta) m_d g acting downstream (ramped in over
+the same band), so friction only ever dissipates. F_B = f(Delta, Delta_p) is the barrier's
+force-deflection characteristic (7.1), loading along the curve and, for brake elements,
+unloading plastically from the largest deflection so far Delta_p, and
 C v the viscous damping of the barrier and deposit (7.4). Gravity along the channel (theta the
 path angle) drives the deposit downstream.
 
@@ -33,6 +37,7 @@ Two integrators: :func:`interaction_ivp` (``scipy.integrate.solve_ivp`` with eve
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -41,7 +46,7 @@ from scipy.integrate import solve_ivp
 from ._common import G, tan_deg
 from .scene import SceneError
 
-__all__ = ["BarrierCurve", "InteractionResult", "interaction_ivp", "interaction_fixed_step"]
+__all__ = ["BarrierCurve", "InteractionResult", "interaction_ivp", "interaction_fixed_step", "residual_height"]
 
 
 class BarrierCurveError(SceneError):
@@ -61,12 +66,18 @@ class BarrierCurve:
         continues with its last slope (lock-up).
     capacity : float, optional
         Deflection at which the barrier's capacity is exceeded [m] (default: the last point).
+    unloading_stiffness : float, optional
+        Slope [N/m] of unloading from the largest deflection reached so far, Delta_p: the
+        force on unloading and reloading is min(f(Delta), f(Delta_p) - k_u (Delta_p - Delta)),
+        never below 0 -- brake elements and stretched rings do not give back what they took.
+        ``None`` (default) unloads along the curve itself (nonlinear elastic).
     """
 
     deflection: np.ndarray
     force: np.ndarray
     capacity: float | None = None
     name: str = "barrier"
+    unloading_stiffness: float | None = None
 
     def __post_init__(self):
         d = np.asarray(self.deflection, dtype=float)
@@ -83,22 +94,35 @@ class BarrierCurve:
         if np.any(f < 0):
             k = int(np.argmax(f < 0))
             raise BarrierCurveError("barrier.curve.force", f"must be >= 0 (point {k + 1})", float(f[k]))
+        if np.any(np.diff(f) < 0):
+            k = int(np.argmax(np.diff(f) < 0)) + 1
+            raise BarrierCurveError("barrier.curve.force", f"must not decrease with deflection (point {k + 1})",
+                                    float(f[k]), hint="a softening barrier has no unique response in this model")
+        if f[-1] <= 0:
+            raise BarrierCurveError("barrier.curve.force", "must rise above 0 somewhere", float(f[-1]))
         cap = float(d[-1]) if self.capacity is None else float(self.capacity)
-        if not cap > 0:
+        if not (math.isfinite(cap) and cap > 0):
             raise BarrierCurveError("barrier.curve.capacity", "must be > 0 m", cap)
+        ku = self.unloading_stiffness
+        if ku is not None:
+            ku = float(ku)
+            if not (math.isfinite(ku) and ku > 0):
+                raise BarrierCurveError("barrier.unloading_stiffness", "must be > 0 N/m", ku)
         object.__setattr__(self, "deflection", d)
         object.__setattr__(self, "force", f)
         object.__setattr__(self, "capacity", cap)
+        object.__setattr__(self, "unloading_stiffness", ku)
 
     @classmethod
     def from_rating(cls, kind: str, energy_rating_kJ: float, max_deflection: float, *,
                     elastic_fraction: float = 0.1, lockup_factor: float = 20.0) -> "BarrierCurve":
         """A parametric family whose area up to ``max_deflection`` is the energy rating.
 
-        ``"elastic"``: F = k Delta. ``"brake"``: elastic up to ``elastic_fraction`` of the
-        maximum deflection, then a plateau (brake elements) to the maximum deflection, then
-        lock-up with ``lockup_factor`` times the elastic stiffness. ``"lockup"``: the same
-        curve; kept as a separate name for barriers whose lock-up branch matters.
+        ``"elastic"``: F = k Delta, unloading along itself. ``"brake"``: elastic up to
+        ``elastic_fraction`` of the maximum deflection, then a plateau (brake elements) to
+        the maximum deflection, then lock-up with ``lockup_factor`` times the elastic
+        stiffness; unloads plastically with the elastic stiffness. ``"lockup"``: the same
+        loading curve, unloading along itself (the lock-up branch as a stiff spring).
         """
         e = float(energy_rating_kJ) * 1e3
         dm = float(max_deflection)
@@ -113,24 +137,46 @@ class BarrierCurve:
             fp = e / (dm - de / 2)                        # area: fp de/2 + fp (dm - de) = e
             k = fp / de
             return cls([0.0, de, dm, dm * 1.05], [0.0, fp, fp, fp + lockup_factor * k * 0.05 * dm],
-                       capacity=dm, name=f"{kind} {energy_rating_kJ:g} kJ")
-        raise BarrierCurveError("barrier.kind", "must be 'elastic', 'brake' or 'lockup'", kind)
+                       capacity=dm, name=f"{kind} {energy_rating_kJ:g} kJ",
+                       unloading_stiffness=k if kind == "brake" else None)
+        raise BarrierCurveError("barrier.curve", "must be 'elastic', 'brake' or 'lockup'", kind)
 
-    def __call__(self, delta):
+    def __call__(self, delta, peak=None):
+        """F_B at deflection ``delta``; with ``peak`` (largest deflection so far) on unloading."""
         d, f = self.deflection, self.force
         delta = np.asarray(delta, dtype=float)
-        slope_end = (f[-1] - f[-2]) / (d[-1] - d[-2])
-        inside = np.interp(delta, d, f)
-        beyond = f[-1] + slope_end * (delta - d[-1])
-        out = np.where(delta > d[-1], beyond, inside)
+        out = self._loading(delta)
+        if peak is not None and self.unloading_stiffness is not None:
+            peak = np.maximum(np.asarray(peak, dtype=float), delta)
+            out = np.minimum(out, self._loading(peak) - self.unloading_stiffness * (peak - delta))
         # an upstream (negative) deflection: the net goes slack, no reaction
-        return np.where(delta < 0, 0.0, out)
+        return np.where(delta < 0, 0.0, np.maximum(out, 0.0))
+
+    def _loading(self, delta):
+        d, f = self.deflection, self.force
+        slope_end = (f[-1] - f[-2]) / (d[-1] - d[-2])
+        return np.where(delta > d[-1], f[-1] + slope_end * (delta - d[-1]), np.interp(delta, d, f))
 
     def energy(self, delta):
-        """Area under the curve from 0 to delta [J]."""
-        x = np.linspace(0.0, float(delta), 2001)
-        y = self(x)
+        """Area under the loading curve from 0 to delta [J] (exact for the piecewise-linear curve)."""
+        delta = float(delta)
+        x = np.union1d(self.deflection[self.deflection < delta], [0.0, delta])
+        y = self._loading(x)
         return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(x)))
+
+
+def residual_height(barrier_height, deflection):
+    """Residual height of a barrier of height H deflected by Delta [m].
+
+    A documented geometric model, not a result of the report: the net is taken as a panel of
+    height H rotating about its foot, its top displaced downstream by the residual
+    deflection, so h_r = sqrt(H^2 - Delta^2) (0 once Delta >= H). ETAG 027 declares the
+    measured residual height of a kit after its MEL test; where a manufacturer gives it, use
+    that instead.
+    """
+    h = np.asarray(barrier_height, dtype=float)
+    d = np.maximum(np.asarray(deflection, dtype=float), 0.0)
+    return np.sqrt(np.maximum(h * h - d * d, 0.0))
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,85 +196,141 @@ class InteractionResult:
     capacity_exceeded: np.ndarray     # bool
     time_capacity: np.ndarray         # first time Delta >= capacity [s] (nan if never)
     duration: np.ndarray              # end of the integration [s]
+    final_deflection: np.ndarray      # Delta at the end [m]
+    residual_height: np.ndarray       # residual_height(barrier_height, final_deflection) [m] (nan without a height)
     status: str
     message: str
     history: dict = field(default_factory=dict)
 
 
-def _forces(inputs):
-    """Per-sample constants of the model."""
-    rho, h, w = inputs["density"], inputs["depth"], inputs["width"]
+class _Inflow:
+    """Debris arriving at the barrier: constant (the scene) or from a hydrograph.
+
+    ``at(t)`` gives the approach velocity U0, the depth h and the flow area h w per sample.
+    With a hydrograph, per-sample factors on velocity and depth scale it as in
+    :func:`flexbarrier.timemarch.march` (the discharge scales with both where the hydrograph
+    holds the width, and the width follows where it holds the discharge).
+    """
+
+    def __init__(self, x, n, hydrograph=None, velocity_scale=1.0, depth_scale=1.0):
+        self.hydrograph = hydrograph
+        if hydrograph is None:
+            u0 = x["velocity"]
+            h = x["depth"]
+            w = np.asarray(x["width"]) if "width" in x else np.asarray(x["discharge"]) / (u0 * h)
+            self.u0, self.h, self.hw = (np.broadcast_to(np.asarray(a, dtype=float), (n,)) if n else
+                                        np.asarray(a, dtype=float) for a in (u0, h, h * w))
+            self.duration = math.inf
+        else:
+            shape = (n,) if n else ()
+            self.ku = np.broadcast_to(np.asarray(velocity_scale, dtype=float), shape)
+            self.kh = np.broadcast_to(np.asarray(depth_scale, dtype=float), shape)
+            self.duration = hydrograph.duration
+
+    def at(self, t):
+        if self.hydrograph is None:
+            return self.u0, self.h, self.hw
+        hy = self.hydrograph
+        u, h, q = hy.at(t)
+        if hy.held == "width":
+            hw = h * np.interp(t, hy.time, hy.width, right=0.0)
+        else:
+            hw = np.where(u > 0, q / np.where(u > 0, u, 1.0), 0.0)
+        return self.ku * u, self.kh * h, (self.kh * hw if hy.held == "width" else hw / self.ku)
+
+
+def _rhs_factory(inputs, curve, barrier_mass, damping, form, v_reg, inflow):
+    rho = inputs["density"]
     theta = np.deg2rad(inputs.get("path_angle", 0.0))
-    mu = tan_deg(inputs["basal_friction_angle"])
-    return rho, h, w, mu * np.cos(theta), np.sin(theta)
-
-
-def _rhs_factory(inputs, curve, barrier_mass, damping, form, v_reg):
-    rho, h, w, mu_c, s_t = _forces(inputs)
-    u0 = np.asarray(inputs["velocity"], dtype=float)
-    volume = np.asarray(inputs["volume"], dtype=float)
+    mu_c = tan_deg(inputs["basal_friction_angle"]) * np.cos(theta)
+    s_t = np.sin(theta)
+    volume = inputs["volume"]
     gamma = np.asarray(inputs.get("pressure_coefficient", 1.0), dtype=float)
 
-    def impact(u_rel):
+    def impact(u_rel, h, hw):
         if form == "lo2000":
-            return gamma * rho * h * w * u_rel * u_rel                                  # eq. 6.3a
-        return 5.0 * rho * G**0.6 * w * h**1.6 * np.power(u_rel, 0.8)                   # eq. 6.3b
+            return gamma * rho * hw * u_rel * u_rel                                      # eq. 6.3a
+        return 5.0 * rho * G**0.6 * hw * np.power(h, 0.6) * np.power(u_rel, 0.8)          # eq. 6.3b
 
-    def rhs(y, inflow=None):
-        delta, v, va = y[0], y[1], y[2]
-        arriving = (va < volume) if inflow is None else inflow
+    def rhs(t, y, arriving=None):
+        delta, v, va, peak = y[0], y[1], y[2], y[3]
+        u0, h, hw = inflow.at(t)
+        on = (va < volume) if arriving is None else arriving
         u_rel = np.maximum(u0 - v, 0.0)
-        qdot = np.where(arriving, h * w * u_rel, 0.0)                # volume rate joining the deposit
-        f_a = np.where(arriving, impact(u_rel), 0.0)
+        qdot = np.where(on, hw * u_rel, 0.0)                         # volume rate joining the deposit
+        f_a = np.where(on, impact(u_rel, h, hw), 0.0)
         md = rho * np.minimum(va, volume)
-        f_b = curve(delta)
+        f_b = curve(delta, peak)
         f_c = damping * v
         f_g = md * G * s_t
         # Basal resistance mobilised against the push of the arriving debris and gravity, up to
         # mu cos(theta) m_d g (the report's F_D, 6.2/6.6), never more than that push (so it never
-        # pushes the barrier upstream), and released smoothly when the deposit moves upstream
-        # (so it does no negative work beyond the regularisation band v_reg).
+        # pushes the barrier upstream), released smoothly as the deposit starts to move upstream.
+        # Moving upstream (on the barrier's rebound) the deposit meets the full Coulomb
+        # resistance, acting downstream: friction always opposes sliding, so it only dissipates.
         push = f_a + f_g
-        f_d = np.minimum(mu_c * md * G, np.maximum(push, 0.0)) * np.clip(1.0 + v / v_reg, 0.0, 1.0)
-        mass = barrier_mass + md
-        dv = (f_a - f_d - f_b - f_c + f_g) / mass
+        limit = mu_c * md * G
+        f_d = (np.minimum(limit, np.maximum(push, 0.0)) * np.clip(1.0 + v / v_reg, 0.0, 1.0)
+               - limit * np.clip(-v / v_reg, 0.0, 1.0))
+        dv = (f_a - f_d - f_b - f_c + f_g) / (barrier_mass + md)
         mdot = rho * qdot
         return np.stack([
             v, dv, qdot,
+            np.where((delta >= peak) & (v > 0), v, 0.0),   # largest deflection so far
             f_b * v,                                  # work on the barrier
             f_c * v,                                  # damping
             f_d * v,                                  # basal friction
             f_g * v,                                  # gravity
             0.5 * mdot * u_rel * u_rel,               # merge loss
             0.5 * mdot * u0 * u0,                     # kinetic energy arriving
-        ]), f_b
-    return rhs, barrier_mass
+        ])
+    return rhs
 
 
-def _result(y, t_end, curve, barrier_mass, rho, peak_f, peak_d, wb_at_peak, cap_time, status, message, history):
+_N_STATE = 10
+
+
+def _result(y, t_end, curve, barrier_mass, rho, barrier_height, peak_f, peak_d, wb_at_peak, cap_time,
+            status, message, history):
     md = rho * y[2]
     ke = 0.5 * (barrier_mass + md) * y[1] ** 2
-    wb, wc, wf, wg, loss, kin = y[3], y[4], y[5], y[6], y[7], y[8]
+    wb, wc, wf, wg, loss, kin = y[4], y[5], y[6], y[7], y[8], y[9]
     with np.errstate(divide="ignore", invalid="ignore"):
         resid = (kin - (wb + wc + wf - wg + loss + ke)) / np.where(kin > 0, kin, 1.0)
     exceeded = (np.asarray(peak_d) >= curve.capacity * (1 - 1e-9)) | ~np.isnan(np.asarray(cap_time, dtype=float))
+    h_res = residual_height(np.nan if barrier_height is None else barrier_height, y[0])
     return InteractionResult(peak_f, peak_d, wb_at_peak, wc, wf, loss, wg, kin, ke, resid,
-                             exceeded if np.ndim(exceeded) else bool(exceeded), cap_time, t_end, status,
-                             message, history)
+                             exceeded if np.ndim(exceeded) else bool(exceeded), cap_time, t_end,
+                             y[0], h_res if np.ndim(h_res) else float(h_res), status, message, history)
+
+
+def _check(barrier_mass, damping, t_max):
+    if not np.all(np.asarray(barrier_mass) > 0):
+        raise BarrierCurveError("barrier.mass", "must be > 0 kg (the deposit starts empty)", barrier_mass)
+    if not np.all(np.asarray(damping) >= 0):
+        raise BarrierCurveError("barrier.damping", "must be >= 0 N s/m", damping)
+    if not (math.isfinite(t_max) and t_max > 0):
+        raise BarrierCurveError("model.duration", "must be > 0 s", t_max)
 
 
 def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping: float,
                     form: str = "lo2000", t_max: float = 120.0, rtol: float = 1e-8, atol=None,
                     method: str = "LSODA", v_reg: float = 0.01, v_rest: float = 1e-3,
-                    stop_at_capacity: bool = False, max_step: float = np.inf) -> InteractionResult:
+                    stop_at_capacity: bool = False, max_step: float = np.inf, hydrograph=None,
+                    velocity_scale: float = 1.0, depth_scale: float = 1.0,
+                    barrier_height: float | None = None) -> InteractionResult:
     """One sample with ``solve_ivp``: events for capacity exceeded and debris at rest.
 
-    ``inputs`` holds scalars: volume, density, velocity, depth, width, basal_friction_angle,
-    path_angle, pressure_coefficient. The integration ends when all debris has arrived and the
-    deposit has come to rest (v falls through 0), or at ``t_max`` (status says which).
+    ``inputs`` holds scalars: volume, density, velocity, depth, width (or discharge),
+    basal_friction_angle, path_angle, pressure_coefficient; with a ``hydrograph`` the inflow
+    comes from it (velocity and depth scaled by ``velocity_scale``, ``depth_scale``). The
+    integration ends when all debris has arrived (or the hydrograph has ended) and the
+    deposit has come to rest (|v| falls below ``v_rest``), or at ``t_max`` (status says which).
     """
-    x = {k: float(v) for k, v in inputs.items()}
-    rhs, mb = _rhs_factory(x, curve, barrier_mass, damping, form, v_reg)
+    _check(barrier_mass, damping, t_max)
+    x = {k: float(v) for k, v in inputs.items() if v is not None and np.ndim(v) == 0}
+    inflow = _Inflow(x, 0, hydrograph, velocity_scale, depth_scale)
+    rhs = _rhs_factory(x, curve, barrier_mass, damping, form, v_reg, inflow)
     volume = x["volume"]
 
     def capacity(t, y):
@@ -246,23 +348,28 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
     at_rest.terminal = True
     at_rest.direction = -1
 
-    if atol is None:   # metres, m/s, m^3, then joules
-        atol = np.array([1e-9, 1e-9, 1e-9] + [1e-3] * 6)
+    if atol is None:   # metres, m/s, m^3, m, then joules
+        atol = np.array([1e-9, 1e-9, 1e-9, 1e-9] + [1e-3] * 6)
     opts = dict(method=method, rtol=rtol, atol=atol, max_step=max_step)
-    # Phase 1, debris arriving, until it is spent; phase 2 without inflow, until at rest.
-    # Splitting at the switch keeps the integrator off the discontinuity of the inflow.
-    sol1 = solve_ivp(lambda t, y: rhs(y, True)[0], (0.0, t_max), np.zeros(9), events=[capacity, spent], **opts)
+    if hydrograph is not None:   # keep steps inside the hydrograph's rows, whose kinks it must see
+        opts["max_step"] = min(max_step, float(np.min(np.diff(hydrograph.time))))
+    # Phase 1, debris arriving, until it is spent (or the hydrograph ends); phase 2 without
+    # inflow, until at rest. Splitting at the switch keeps the integrator off its discontinuity.
+    t1 = min(t_max, inflow.duration)
+    sol1 = solve_ivp(lambda t, y: rhs(t, y, True), (0.0, t1), np.zeros(_N_STATE),
+                     events=[capacity, spent], **opts)
     if not sol1.success:
         raise RuntimeError(f"solve_ivp failed: {sol1.message}")
     parts, cap_times, rested = [sol1], list(sol1.t_events[0]), []
     halted = capacity.terminal and len(sol1.t_events[0]) > 0
-    if len(sol1.t_events[1]) and not halted:
+    if (len(sol1.t_events[1]) or sol1.t[-1] < t_max) and not halted:
         y0 = sol1.y[:, -1].copy()
-        y0[2] = volume
+        y0[2] = min(y0[2], volume)
+        opts["max_step"] = max_step
         if abs(y0[1]) <= v_rest:
             rested = [float(sol1.t[-1])]
         else:
-            sol2 = solve_ivp(lambda t, y: rhs(y, False)[0], (sol1.t[-1], t_max), y0,
+            sol2 = solve_ivp(lambda t, y: rhs(t, y, False), (sol1.t[-1], t_max), y0,
                              events=[capacity, at_rest], **opts)
             if not sol2.success:
                 raise RuntimeError(f"solve_ivp failed: {sol2.message}")
@@ -271,7 +378,7 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
             rested = list(sol2.t_events[1])
     t_all = np.concatenate([q.t for q in parts])
     y_all = np.concatenate([q.y for q in parts], axis=1)
-    forces = curve(y_all[0])
+    forces = curve(y_all[0], y_all[3])
     k = int(np.argmax(y_all[0]))
     cap_t = float(cap_times[0]) if cap_times else np.nan
     if rested:
@@ -282,25 +389,37 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
         status, message = "t_max reached", f"still moving at t_max = {t_max:g} s: increase t_max"
     history = {"time_s": t_all, "deflection_m": y_all[0], "velocity_m_s": y_all[1],
                "deposit_volume_m3": y_all[2], "barrier_force_kN": forces / 1e3,
-               "barrier_energy_kJ": y_all[3] / 1e3}
-    return _result(y_all[:, -1], float(t_all[-1]), curve, mb, x["density"], float(forces.max()),
-                   float(y_all[0].max()), float(y_all[3][k]), cap_t, status, message, history)
+               "barrier_energy_kJ": y_all[4] / 1e3}
+    return _result(y_all[:, -1], float(t_all[-1]), curve, barrier_mass, x["density"], barrier_height,
+                   float(forces.max()), float(y_all[0].max()), float(y_all[4][k]), cap_t, status, message,
+                   history)
 
 
 def interaction_fixed_step(inputs, curve: BarrierCurve, *, barrier_mass, damping, dt: float, t_max: float,
-                           form: str = "lo2000", v_reg: float = 0.01, v_rest: float = 1e-3) -> InteractionResult:
+                           form: str = "lo2000", v_reg: float = 0.01, v_rest: float = 1e-3,
+                           until: str = "rest", hydrograph=None, velocity_scale=1.0, depth_scale=1.0,
+                           barrier_height=None) -> InteractionResult:
     """Classical Runge-Kutta on a fixed step, vectorised over samples (Monte Carlo).
 
-    Samples whose deposit has come to rest after all debris arrived are frozen; memory holds
-    O(samples), not the time history.
+    A sample is frozen once all its debris has arrived (or the hydrograph has ended) and its
+    deposit is at rest (``until="rest"``) or its deflection has passed its peak, v <= 0
+    (``until="peak"``: after inflow no energy enters, so the first peak is the largest; the
+    peak outputs are final, the residual height is not). Memory holds O(samples), not the time
+    history.
     """
-    x = {k: np.asarray(v, dtype=float) for k, v in inputs.items()}
-    n = np.broadcast(*x.values()).size
+    if until not in ("rest", "peak"):
+        raise ValueError(f"until must be 'rest' or 'peak', {until!r} was given")
+    _check(barrier_mass, damping, t_max)
+    if not (math.isfinite(dt) and dt > 0):
+        raise BarrierCurveError("model.time_step", "must be > 0 s", dt)
+    x = {k: np.asarray(v, dtype=float) for k, v in inputs.items() if v is not None}
+    n = np.broadcast(*x.values(), np.asarray(velocity_scale), np.asarray(depth_scale)).size
     x = {k: np.broadcast_to(v, (n,)).astype(float) for k, v in x.items()}
     mb = np.broadcast_to(np.asarray(barrier_mass, dtype=float), (n,))
     c = np.broadcast_to(np.asarray(damping, dtype=float), (n,))
-    rhs, _ = _rhs_factory(x, curve, mb, c, form, v_reg)
-    y = np.zeros((9, n))
+    inflow = _Inflow(x, n, hydrograph, velocity_scale, depth_scale)
+    rhs = _rhs_factory(x, curve, mb, c, form, v_reg, inflow)
+    y = np.zeros((_N_STATE, n))
     peak_f = np.zeros(n)
     peak_d = np.zeros(n)
     wb_peak = np.zeros(n)
@@ -308,30 +427,36 @@ def interaction_fixed_step(inputs, curve: BarrierCurve, *, barrier_mass, damping
     t_end = np.full(n, np.nan)
     done = np.zeros(n, bool)
     steps = int(np.ceil(t_max / dt - 1e-9))
+    volume = x["volume"]
     t = 0.0
     for _ in range(steps):
-        k1, _f = rhs(y)
-        k2, _ = rhs(y + 0.5 * dt * k1)
-        k3, _ = rhs(y + 0.5 * dt * k2)
-        k4, _ = rhs(y + dt * k3)
+        k1 = rhs(t, y)
+        k2 = rhs(t + 0.5 * dt, y + 0.5 * dt * k1)
+        k3 = rhs(t + 0.5 * dt, y + 0.5 * dt * k2)
+        k4 = rhs(t + dt, y + dt * k3)
         new = y + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
         new = np.where(done[None, :], y, new)
         t += dt
-        f_b = curve(new[0])
+        f_b = curve(new[0], new[3])
         better = new[0] > peak_d
-        wb_peak = np.where(better, new[3], wb_peak)
+        wb_peak = np.where(better, new[4], wb_peak)
         peak_d = np.maximum(peak_d, new[0])
         peak_f = np.maximum(peak_f, f_b)
         crossed = np.isnan(cap_t) & (new[0] >= curve.capacity)
         cap_t = np.where(crossed, t, cap_t)
-        rest = ~done & (new[2] >= x["volume"] * (1 - 1e-9)) & (np.abs(new[1]) < v_rest)
+        arrived = (new[2] >= volume * (1 - 1e-9)) | (t >= inflow.duration)
+        stop = (np.abs(new[1]) < v_rest) if until == "rest" else (new[1] <= 0)
+        rest = ~done & arrived & stop
         t_end = np.where(rest, t, t_end)
         done |= rest
         y = new
         if done.all():
             break
+    word = "came to rest" if until == "rest" else "passed their peak deflection"
     status = "at rest" if done.all() else "t_max reached"
-    message = (f"all {n} samples came to rest" if done.all() else
+    message = (f"all {n} samples {word}" if done.all() else
                f"{int((~done).sum())} of {n} samples still moving at t_max = {t_max:g} s: increase t_max")
     t_end = np.where(np.isnan(t_end), t, t_end)
-    return _result(y, t_end, curve, mb, x["density"], peak_f, peak_d, wb_peak, cap_t, status, message, {})
+    res = _result(y, t_end, curve, mb, x["density"], barrier_height, peak_f, peak_d, wb_peak, cap_t,
+                  status, message, {"done": done})
+    return res
