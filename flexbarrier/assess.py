@@ -8,7 +8,8 @@ import numpy as np
 import pandas as pd
 
 from ._common import limit_names
-from .mechanisms import MECHANISMS, evaluate
+from .fidelity import Level, evaluate_level
+from .mechanisms import MECHANISMS
 from .runup import energy_height
 from .scene import Scene
 
@@ -16,6 +17,7 @@ __all__ = ["assess", "assessment_record"]
 
 COLUMNS = ["mechanism", "title", "equations", "energy_kJ", "duration_s", "runup_height_m",
            "limited_by", "governing"]
+DYNAMIC_COLUMNS = ["peak_force_kN", "max_deflection_m", "capacity_exceeded"]
 
 
 def _none_if_nan(x):
@@ -33,8 +35,11 @@ def assess(scene: Scene) -> pd.DataFrame:
         ``duration_s`` (None for the lumped mass), ``runup_height_m`` (the deposit
         height of eq. 6.18 at the duration used; None where not applicable),
         ``limited_by`` (None, "volume", "lumped-mass" or "barrier-height") and a
-        boolean ``governing`` (largest energy; the first on a tie). ``attrs`` holds
-        ``energy_height_m`` (U0^2/2g), ``held`` and the scene echo.
+        boolean ``governing`` (largest energy; the first on a tie). At the dynamic level
+        the pile-up rows also carry ``peak_force_kN``, ``max_deflection_m`` and
+        ``capacity_exceeded``, and E_B is the work the barrier absorbs (Section 7).
+        ``attrs`` holds ``energy_height_m`` (U0^2/2g), ``held``, ``fidelity`` (the level of
+        the ladder used, and why) and the scene echo.
 
     Examples
     --------
@@ -45,23 +50,29 @@ def assess(scene: Scene) -> pd.DataFrame:
     >>> df.loc[df.governing, "mechanism"].item(), round(df.loc[df.governing, "energy_kJ"].item())
     ('pile-up-lo2000', 2322)
     """
-    results = evaluate(scene.inputs(), scene.mechanisms)
+    level = Level.of(scene)
+    results, extras = evaluate_level(scene.inputs(), scene.mechanisms, level)
     rows = []
     for mech_id, r in results.items():
-        rows.append({
+        dyn = {k: float(np.asarray(v).reshape(-1)[0]) for k, v in extras.get(mech_id, {}).items()}
+        if "capacity_exceeded" in dyn:
+            dyn["capacity_exceeded"] = bool(dyn["capacity_exceeded"])
+        rows.append({**dyn,
             "mechanism": mech_id,
             "title": MECHANISMS[mech_id].title,
             "equations": MECHANISMS[mech_id].equations,
-            "energy_kJ": float(r.energy) / 1e3,
-            "duration_s": _none_if_nan(r.duration),
-            "runup_height_m": None if r.runup_height is None else float(r.runup_height),
+            "energy_kJ": float(np.asarray(r.energy).reshape(-1)[0]) / 1e3,
+            "duration_s": _none_if_nan(np.asarray(r.duration).reshape(-1)[0]),
+            "runup_height_m": None if r.runup_height is None else float(np.asarray(r.runup_height).reshape(-1)[0]),
             "limited_by": limit_names(r.limit),
         })
-    df = pd.DataFrame(rows, columns=COLUMNS[:-1])
+    cols = COLUMNS[:-1] + (DYNAMIC_COLUMNS if extras else [])
+    df = pd.DataFrame(rows, columns=cols)
     df["governing"] = False
     df.loc[int(np.argmax(df["energy_kJ"].to_numpy())), "governing"] = True
     df.attrs["energy_height_m"] = float(energy_height(scene.velocity))
     df.attrs["held"] = scene.held
+    df.attrs["fidelity"] = {**level.describe(), "reason": scene.fidelity_reason}
     df.attrs["scene"] = scene.echo()
     return df
 
@@ -71,8 +82,13 @@ def _record(row) -> dict:
         if v is None or (isinstance(v, float) and math.isnan(v)):
             return None
         return v.item() if hasattr(v, "item") else v
-    return {k: clean(row[k]) for k in ("mechanism", "title", "equations", "energy_kJ",
-                                        "duration_s", "runup_height_m", "limited_by")}
+    keys = ["mechanism", "title", "equations", "energy_kJ", "duration_s", "runup_height_m", "limited_by"]
+    keys += [k for k in DYNAMIC_COLUMNS if k in row.index and not _missing(row[k])]
+    return {k: clean(row[k]) for k in keys}
+
+
+def _missing(v):
+    return v is None or (isinstance(v, float) and math.isnan(v))
 
 
 def assessment_record(df: pd.DataFrame) -> dict:
@@ -84,5 +100,6 @@ def assessment_record(df: pd.DataFrame) -> dict:
         "governing": governing,
         "energy_height_m": df.attrs["energy_height_m"],
         "held": df.attrs["held"],
+        "fidelity": df.attrs["fidelity"],
         "scene": df.attrs["scene"],
     }

@@ -48,7 +48,8 @@ def dumps(obj) -> str:
 
 
 def _table(df) -> str:
-    shown = df[["mechanism", "energy_kJ", "duration_s", "runup_height_m", "limited_by"]].copy()
+    extra = [c for c in ("peak_force_kN", "max_deflection_m", "capacity_exceeded") if c in df.columns]
+    shown = df[["mechanism", "energy_kJ", "duration_s", "runup_height_m", "limited_by"] + extra].copy()
     shown.insert(0, " ", ["*" if g else "" for g in df["governing"]])
 
     def fmt(v, spec):
@@ -57,6 +58,11 @@ def _table(df) -> str:
     shown["duration_s"] = [fmt(v, ".2f") for v in shown["duration_s"]]
     shown["runup_height_m"] = [fmt(v, ".2f") for v in shown["runup_height_m"]]
     shown["limited_by"] = [v if isinstance(v, str) else "-" for v in shown["limited_by"]]
+    for c in extra[:2]:
+        shown[c] = [fmt(v, ",.2f") for v in shown[c]]
+    if "capacity_exceeded" in extra:
+        shown["capacity_exceeded"] = ["-" if not isinstance(v, bool) else ("yes" if v else "no")
+                                      for v in shown["capacity_exceeded"]]
     return shown.to_string(index=False)
 
 
@@ -71,6 +77,7 @@ def cmd_assess(args) -> int:
     gov = df[df["governing"]].iloc[0]
     title = f"Scene {scene.name!r}" if scene.name else f"Scene {args.scene}"
     print(f"{title}: {scene.held} held, Q0 = {scene.flow_discharge:g} m^3/s")
+    print(f"fidelity: {scene.fidelity} ({scene.fidelity_reason})")
     if scene.defaults:
         print("defaults used: " + ", ".join(f"{d} = {scene.echo()[d]}" for d in scene.defaults))
     print()

@@ -78,6 +78,7 @@ class BarrierCurve:
     capacity: float | None = None
     name: str = "barrier"
     unloading_stiffness: float | None = None
+    kind: str = "table"               # or the parametric family of :meth:`from_rating`
 
     def __post_init__(self):
         d = np.asarray(self.deflection, dtype=float)
@@ -131,14 +132,14 @@ class BarrierCurve:
                                     (energy_rating_kJ, max_deflection))
         if kind == "elastic":
             k = 2 * e / dm**2
-            return cls([0.0, dm], [0.0, k * dm], capacity=dm, name=f"elastic {energy_rating_kJ:g} kJ")
+            return cls([0.0, dm], [0.0, k * dm], capacity=dm, name=f"elastic {energy_rating_kJ:g} kJ", kind=kind)
         if kind in ("brake", "lockup"):
             de = elastic_fraction * dm
             fp = e / (dm - de / 2)                        # area: fp de/2 + fp (dm - de) = e
             k = fp / de
             return cls([0.0, de, dm, dm * 1.05], [0.0, fp, fp, fp + lockup_factor * k * 0.05 * dm],
                        capacity=dm, name=f"{kind} {energy_rating_kJ:g} kJ",
-                       unloading_stiffness=k if kind == "brake" else None)
+                       unloading_stiffness=k if kind == "brake" else None, kind=kind)
         raise BarrierCurveError("barrier.curve", "must be 'elastic', 'brake' or 'lockup'", kind)
 
     def __call__(self, delta, peak=None):
@@ -445,7 +446,12 @@ def interaction_fixed_step(inputs, curve: BarrierCurve, *, barrier_mass, damping
         crossed = np.isnan(cap_t) & (new[0] >= curve.capacity)
         cap_t = np.where(crossed, t, cap_t)
         arrived = (new[2] >= volume * (1 - 1e-9)) | (t >= inflow.duration)
-        stop = (np.abs(new[1]) < v_rest) if until == "rest" else (new[1] <= 0)
+        # (with friction high enough the stuck deposit chatters at micro-m/s around v = 0: the
+        # band's stiffness 2 mu g / v_reg exceeds RK4's stability bound 2.78/dt, bounded by the
+        # clip; so "past the peak" also counts a deposit that creeps slower than v_rest)
+        stop = np.abs(new[1]) < v_rest
+        if until == "peak":
+            stop |= new[1] <= 0
         rest = ~done & arrived & stop
         t_end = np.where(rest, t, t_end)
         done |= rest

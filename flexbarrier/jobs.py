@@ -42,6 +42,14 @@ def _provenance(t0, executor, workers, extra=None):
     return d
 
 
+def _fidelity(study, model) -> dict:
+    """The level of the ladder a job ran at, why, and what stood in for the model."""
+    d = {**model.level.describe(), "reason": study.scene.fidelity_reason}
+    if model.surrogates:
+        d["surrogate"] = {k: p.summary() for k, p in model.surrogates.items()}
+    return d
+
+
 def _write_tables(out: Path, tables: dict[str, pd.DataFrame]):
     write_tables(out, tables)
 
@@ -98,13 +106,13 @@ def simulate(study: Study, *, samples=None, seed=None, workers=1, executor="loca
     e_levels = study.analysis.get("energy_levels_kJ") or [b.energy_rating_kJ for b in catalogue]
     hb = study.scene.barrier_height
     h_levels = [hb] if hb else [2.0, 3.0, 4.0, 5.0, 6.0, 8.0]
-    model = study.model()
+    model = study.job_model(seed=seed)
     outputs = ["energy_kJ", "energy_height_m"] + (["runup_height_m"] if "run-up" in study.scene.mechanisms else [])
     levels = {"energy_kJ": e_levels, "energy_height_m": h_levels, "runup_height_m": h_levels}
     levels.update({f"energy_kJ:{m}": e_levels for m in study.scene.mechanisms})
     res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress)
     doc = {"study": study.name, "samples": res.samples, "seed": seed, "sampler": res.plan.sampler,
-           "held": study.scene.held,
+           "held": study.scene.held, "fidelity": _fidelity(study, model),
            "outputs": {name: _output_record(res, name) for name in outputs},
            "mechanisms": {m: _output_record(res, f"energy_kJ:{m}") for m in study.scene.mechanisms},
            "nominal_energy_kJ": study.nominal_energy_kJ(), "caveat": RATING_CAVEAT,
@@ -174,9 +182,9 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
     # closed forms, half-widths below 0.01 on the A.2 study; docs/performance.md)
     budget = int(samples or study.analysis.get("sensitivity_samples", 2 * 10**6))
     reps = int(study.analysis.get("replicates", 10) if replicates is None else replicates)
-    model = study.model()
+    model = study.job_model(seed=seed)
     probe = model(study.joint.from_uniform(np.random.default_rng(seed).random((256, study.joint.dimension))))
-    doc = {"study": study.name, "output": output, "seed": seed}
+    doc = {"study": study.name, "output": output, "seed": seed, "fidelity": _fidelity(study, model)}
     if np.ptp(probe[output]) == 0:
         doc.update({"indices": [], "variance": 0.0,
                     "summary": f"{output} does not vary with the uncertain inputs: no sensitivity to report"})
@@ -240,7 +248,8 @@ def calibrate_targets(study: Study, targets, *, samples=None, seed=None, workers
     t0 = time.perf_counter()
     pbs = [_target(t, None) for t in targets]
     seed = _require_seed(study, seed)
-    res = _run(study, study.model(), samples, seed, {}, workers, executor, scheduler, progress)
+    model = study.job_model(seed=seed)
+    res = _run(study, model, samples, seed, {}, workers, executor, scheduler, progress)
     quantiles = res.quantiles("energy_kJ", [1 - p for p, _ in pbs])
     nominal = study.nominal_energy_kJ()
     docs = []
@@ -253,7 +262,7 @@ def calibrate_targets(study: Study, targets, *, samples=None, seed=None, workers
                "ci": [float(q.ci_low) / nominal, float(q.ci_high) / nominal],
                "ci_method": q.ci_method, "interpolation_error_kJ": float(q.interpolation_error),
                "velocity_factor": study.velocity_factor(design),
-               "nominal": study.nominal()}
+               "nominal": study.nominal(), "fidelity": _fidelity(study, model)}
         if res.samples * p < 10:
             doc["warning"] = (f"only {res.samples * p:.1f} samples expected beyond the design energy: "
                               "increase --samples for a meaningful factor")
@@ -292,7 +301,7 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
     if not usable:
         raise SceneError("--catalogue", "no barrier with an energy rating")
     usable.sort(key=lambda c: (c.energy_rating_kJ, c.height_m or 0))
-    model = study.model(candidates=usable)
+    model = study.job_model(usable, seed=seed)
     levels = {f"fail:{c.name}": [0.5] for c in usable}
     levels["energy_kJ"] = [c.energy_rating_kJ for c in usable]
     res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress)
@@ -315,7 +324,7 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
                "selected": None if chosen is None else {k: chosen[k] for k in ("name", "energy_rating_kJ", "height_m", "probability", "upper_bound_95")},
                "candidates": judged, "judged_on": "one-sided 95 % upper bound of P(energy exceeded or overtopped)",
                "overtopping_height": study.analysis.get("overtopping_height", "energy"),
-               "caveat": RATING_CAVEAT}
+               "fidelity": _fidelity(study, model), "caveat": RATING_CAVEAT}
         if chosen is None:
             doc["message"] = (f"no barrier in the catalogue reaches P <= {p:g}: the largest, "
                               f"{judged[-1]['name']}, has P = {judged[-1]['probability']:.3g} "

@@ -17,7 +17,12 @@ from typing import Any, Mapping
 
 from .mechanisms import DEFAULT_MECHANISMS, MECHANISMS, required_inputs
 
-__all__ = ["Scene", "SceneError", "SCENE_KEYS"]
+__all__ = ["Scene", "SceneError", "SCENE_KEYS", "FIDELITY_LEVELS"]
+
+#: The fidelity ladder, cheapest first (docs/decisions.md, "Fidelity ladder").
+FIDELITY_LEVELS = ("closed-form", "time-marching", "dynamic")
+_DEFAULT_TIME_STEP = {"time-marching": 0.05, "dynamic": 0.005}
+_DEFAULT_DURATION = 600.0
 
 
 class SceneError(ValueError):
@@ -37,12 +42,18 @@ class SceneError(ValueError):
 
 #: Scene file layout: table -> key -> canonical name.
 SCENE_KEYS: dict[str, dict[str, str]] = {
-    "debris": {k: k for k in ("volume", "density", "velocity", "depth", "width", "discharge")},
+    "debris": {k: k for k in ("volume", "density", "velocity", "depth", "width", "discharge",
+                              "hydrograph")},
     "site": {k: k for k in ("basal_friction_angle", "ramp_friction_angle", "deposit_angle",
                             "path_angle")},
-    "barrier": {"height": "barrier_height"},
-    "model": {k: k for k in ("pressure_coefficient", "mechanisms", "wartmann_duration")},
+    "barrier": {"height": "barrier_height", "curve": "barrier_curve", "mass": "barrier_mass",
+                "damping": "barrier_damping", "energy_rating_kJ": "barrier_rating_kJ",
+                "max_deflection": "barrier_max_deflection"},
+    "model": {k: k for k in ("pressure_coefficient", "mechanisms", "wartmann_duration", "fidelity",
+                             "time_step", "duration")},
 }
+_OBJECT_FIELDS = ("mechanisms", "name", "defaults", "hydrograph", "barrier_curve", "fidelity",
+                  "fidelity_reason")
 _WHERE = {canon: f"{table}.{key}" for table, keys in SCENE_KEYS.items() for key, canon in keys.items()}
 _ALLOWED_TOP = set(SCENE_KEYS) | {"name", "description"}
 
@@ -96,8 +107,16 @@ class Scene:
     pressure_coefficient: float | None = None
     mechanisms: tuple[str, ...] | None = None
     wartmann_duration: float | None = None
+    hydrograph: Any = None
+    barrier_curve: Any = None
+    barrier_mass: float | None = None
+    barrier_damping: float | None = None
+    fidelity: str | None = None
+    time_step: float | None = None
+    duration: float | None = None
     name: str = ""
     defaults: tuple[str, ...] = field(default=(), compare=False)
+    fidelity_reason: str = field(default="", compare=False)
 
     # ---------------------------------------------------------------- construction
     def __post_init__(self):
@@ -107,7 +126,7 @@ class Scene:
             if getattr(self, required) is None:
                 raise SceneError(where(required), "is required")
         for f in fields(self):
-            if f.name in ("mechanisms", "name", "defaults"):
+            if f.name in _OBJECT_FIELDS:
                 continue
             value = getattr(self, f.name)
             if value is not None:
@@ -142,8 +161,76 @@ class Scene:
                 raise SceneError(where(name), "must be > 0", getattr(self, name))
         if self.barrier_height is not None and self.barrier_height <= 0:
             raise SceneError(where("barrier_height"), "must be > 0", self.barrier_height)
-        used = required_inputs(mech) | {"mechanisms"}
+        self._check_fidelity(mech, defaults)
+        used = required_inputs(mech) | {"mechanisms", "fidelity", "time_step", "duration", "barrier_damping"}
         set_(self, "defaults", tuple(d for d in defaults if d in used))
+
+    def _check_fidelity(self, mech, defaults):
+        """Pick the level of the ladder the scene calls for, or check the one it asks for."""
+        set_ = object.__setattr__
+        from .interaction import BarrierCurve
+        from .timemarch import MARCH_MECHANISMS
+        if self.hydrograph is not None and not hasattr(self.hydrograph, "cumulative"):
+            raise SceneError("debris.hydrograph", "must be a hydrograph CSV file name", self.hydrograph)
+        if self.barrier_curve is not None and not isinstance(self.barrier_curve, BarrierCurve):
+            raise SceneError("barrier.curve", "must be a force-deflection table or 'elastic', 'brake', 'lockup'",
+                             self.barrier_curve)
+        pileup = [m for m in mech if m.startswith("pile-up")]
+        asked = self.fidelity
+        if asked is not None and asked not in FIDELITY_LEVELS + ("auto",):
+            raise SceneError("model.fidelity", "must be 'closed-form', 'time-marching', 'dynamic' or 'auto'", asked)
+        if asked in (None, "auto"):
+            if self.barrier_curve is not None and pileup:
+                level, why = "dynamic", "the scene gives a barrier curve (barrier.curve)"
+            elif self.hydrograph is not None:
+                level, why = "time-marching", "the scene gives a hydrograph (debris.hydrograph)"
+            else:
+                level, why = "closed-form", "the scene gives neither a hydrograph nor a barrier curve"
+            if self.barrier_curve is not None and not pileup:
+                why += "; its barrier curve is not used: the dynamic model is of the pile-up mechanisms"
+            why = f"auto: {why}"
+            if asked is None:
+                defaults.append("fidelity")
+        else:
+            level, why = asked, "asked for (model.fidelity)"
+            if level == "closed-form" and self.hydrograph is not None:
+                raise SceneError("model.fidelity", "'closed-form' cannot follow the hydrograph of "
+                                 "debris.hydrograph", level, hint="use 'time-marching' or leave it to the tool")
+            if level == "dynamic" and self.barrier_curve is None:
+                raise SceneError("model.fidelity", "'dynamic' needs a barrier curve (barrier.curve)", level)
+            if level == "dynamic" and not pileup:
+                raise SceneError("model.fidelity", "'dynamic' models the pile-up mechanisms (Section 7); "
+                                 "model.mechanisms asks for none", level)
+            if level == "time-marching" and not any(m in MARCH_MECHANISMS for m in mech):
+                raise SceneError("model.fidelity", "'time-marching' marches pile-up and run-up; "
+                                 "model.mechanisms asks for neither", level)
+            if level != "dynamic" and self.barrier_curve is not None:
+                why += "; the barrier curve is not used at this level"
+        set_(self, "fidelity", level)
+        set_(self, "fidelity_reason", why)
+        if level == "dynamic":
+            if self.barrier_mass is None:
+                raise SceneError("barrier.mass", "is required by the dynamic model (kg of net, ropes and posts "
+                                 "that move with the deposit)")
+            if self.barrier_mass <= 0:
+                raise SceneError("barrier.mass", "must be > 0 kg", self.barrier_mass)
+            if self.barrier_damping is None:
+                set_(self, "barrier_damping", 0.0)
+                defaults.append("barrier_damping")
+            elif self.barrier_damping < 0:
+                raise SceneError("barrier.damping", "must be >= 0 N s/m", self.barrier_damping)
+        if level != "closed-form":
+            if self.time_step is None:
+                set_(self, "time_step", _DEFAULT_TIME_STEP[level])
+                defaults.append("time_step")
+            if self.duration is None:
+                set_(self, "duration", _DEFAULT_DURATION)
+                defaults.append("duration")
+            for name in ("time_step", "duration"):
+                if getattr(self, name) <= 0:
+                    raise SceneError(where(name), "must be > 0 s", getattr(self, name))
+            if self.time_step >= self.duration:
+                raise SceneError("model.time_step", "must be smaller than model.duration", self.time_step)
 
     def _check_flow(self):
         if self.volume <= 0:
@@ -195,8 +282,12 @@ class Scene:
                              self.deposit_angle + self.path_angle)
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> "Scene":
-        """Build a scene from the nested tables of a scene file (unknown keys refused)."""
+    def from_dict(cls, data: Mapping[str, Any], base=None) -> "Scene":
+        """Build a scene from the nested tables of a scene file (unknown keys refused).
+
+        ``base`` is the folder that a hydrograph file name is relative to (the scene
+        file's folder when read with :meth:`from_toml`; the working folder otherwise).
+        """
         if not isinstance(data, Mapping):
             raise SceneError("scene", "must be a table of tables", type(data).__name__)
         kwargs: dict[str, Any] = {}
@@ -216,12 +307,19 @@ class Scene:
         for required in ("volume", "density", "velocity", "depth"):
             if required not in kwargs:
                 raise SceneError(where(required), "is required")
+        if isinstance(kwargs.get("hydrograph"), str):
+            from .hydrograph import read_hydrograph
+            path = Path(kwargs["hydrograph"])
+            kwargs["hydrograph"] = read_hydrograph(path if base is None or path.is_absolute() else Path(base) / path)
+        rating, dmax = kwargs.pop("barrier_rating_kJ", None), kwargs.pop("barrier_max_deflection", None)
+        if "barrier_curve" in kwargs or rating is not None or dmax is not None:
+            kwargs["barrier_curve"] = _barrier_curve(kwargs.get("barrier_curve"), rating, dmax)
         return cls(**kwargs)
 
     @classmethod
     def from_toml(cls, path) -> "Scene":
         """Read and validate a scene file; file and syntax errors become :class:`SceneError`."""
-        return cls.from_dict(read_toml(path))
+        return cls.from_dict(read_toml(path), base=Path(path).parent)
 
     # ---------------------------------------------------------------- views
     @property
@@ -258,13 +356,67 @@ class Scene:
 
     def echo(self) -> dict[str, Any]:
         """Every input as used, with the derived flow quantity and the defaults named."""
-        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("defaults",)}
+        out = {f.name: getattr(self, f.name) for f in fields(self)
+               if f.name not in ("defaults", "hydrograph", "barrier_curve")}
         out["mechanisms"] = list(self.mechanisms)
+        if self.hydrograph is not None:
+            out["hydrograph"] = {"rows": len(self.hydrograph.time), "duration_s": self.hydrograph.duration,
+                                 "volume_m3": self.hydrograph.total_volume, "held": self.hydrograph.held}
+        if self.barrier_curve is not None:
+            c = self.barrier_curve
+            out["barrier_curve"] = {"name": c.name, "kind": c.kind, "deflection_m": c.deflection.tolist(),
+                                    "force_kN": (c.force / 1e3).tolist(), "capacity_m": c.capacity,
+                                    "unloading": "elastic" if c.unloading_stiffness is None else "plastic",
+                                    "energy_to_capacity_kJ": c.energy(c.capacity) / 1e3}
         out["width"] = self.flow_width if self.velocity > 0 else self.width
         out["discharge"] = self.flow_discharge
         out["held"] = self.held
         out["defaults"] = list(self.defaults)
         return out
+
+
+_CURVE_KEYS = ("deflection_m", "force_kN", "capacity_m", "unloading_stiffness_kN_m")
+
+
+def _barrier_curve(curve, rating, max_deflection):
+    """``barrier.curve``: a table of points, or a parametric kind with a rating and a deflection."""
+    from .interaction import BarrierCurve
+    if isinstance(curve, BarrierCurve):
+        return curve
+    if isinstance(curve, Mapping):
+        for key in curve:
+            if key not in _CURVE_KEYS:
+                raise _unknown(key, _CURVE_KEYS, "barrier.curve.")
+        for need in ("deflection_m", "force_kN"):
+            if need not in curve:
+                raise SceneError(f"barrier.curve.{need}", "is required (a list of numbers)")
+        for key in ("energy_rating_kJ", "max_deflection"):
+            if (rating if key == "energy_rating_kJ" else max_deflection) is not None:
+                raise SceneError(f"barrier.{key}", "is for a parametric curve ('elastic', 'brake', 'lockup'); "
+                                 "a table of points carries its own")
+        def numbers(key):
+            v = curve[key]
+            if not isinstance(v, list) or not all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in v):
+                raise SceneError(f"barrier.curve.{key}", "must be a list of numbers", v)
+            return [float(a) for a in v]
+        ku = curve.get("unloading_stiffness_kN_m")
+        cap = curve.get("capacity_m")
+        for key, v in (("capacity_m", cap), ("unloading_stiffness_kN_m", ku)):
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))):
+                raise SceneError(f"barrier.curve.{key}", "must be a number", v)
+        return BarrierCurve(numbers("deflection_m"), [1e3 * f for f in numbers("force_kN")], capacity=cap,
+                            name="barrier.curve", unloading_stiffness=None if ku is None else 1e3 * float(ku))
+    if curve is None:
+        raise SceneError("barrier.curve", "is required with barrier.energy_rating_kJ and barrier.max_deflection "
+                         "('elastic', 'brake' or 'lockup', or a table of points)")
+    if not isinstance(curve, str):
+        raise SceneError("barrier.curve", "must be 'elastic', 'brake', 'lockup' or a table of points", curve)
+    for key, v in (("energy_rating_kJ", rating), ("max_deflection", max_deflection)):
+        if v is None:
+            raise SceneError(f"barrier.{key}", f"is required by the parametric curve {curve!r}")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
+            raise SceneError(f"barrier.{key}", "must be a number > 0", v)
+    return BarrierCurve.from_rating(curve, float(rating), float(max_deflection))
 
 
 def read_toml(path) -> dict:

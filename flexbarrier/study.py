@@ -14,6 +14,7 @@ height of eq. 6.18.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from importlib import resources
@@ -25,7 +26,8 @@ from scipy import optimize
 
 from reliability import Joint, SpecError, distribution
 
-from .mechanisms import evaluate, governing
+from .fidelity import Level, evaluate_level
+from .interaction import BarrierCurve
 from .runup import energy_height
 from .scene import Scene, SceneError, read_toml, where
 
@@ -42,7 +44,8 @@ UNCERTAIN_INPUTS = {
     "wartmann_duration": (0.0, math.inf),
 }
 _ANALYSIS_KEYS = {"samples", "sampler", "seed", "energy_levels_kJ", "target_probabilities",
-                  "overtopping_height", "block", "replicates", "sensitivity_samples"}
+                  "overtopping_height", "block", "replicates", "sensitivity_samples",
+                  "surrogate", "surrogate_samples", "surrogate_validation"}
 
 
 def _support_ok(name, dist):
@@ -71,40 +74,178 @@ class StudyModel:
     (deposit height of eq. 6.18, where run-up is asked for), ``energy_kJ:<mechanism>`` for each
     mechanism, and for each candidate barrier of ``candidates`` the failure indicator
     ``fail:<name>`` (energy above the rating or overtopped, as one event).
+
+    At the dynamic level (:mod:`flexbarrier.fidelity`) also ``peak_force_kN``,
+    ``max_deflection_m`` and ``capacity_exceeded`` (largest over the pile-up mechanisms, and
+    per mechanism with ``:<mechanism>``). A candidate is then judged with its own barrier
+    curve where the scene's curve is parametric (same kind and maximum deflection, its own
+    rating): it fails when its capacity is exceeded or it is overtopped. With a table curve
+    the scene's barrier is the only one modelled, and candidates are compared by the energy
+    it absorbs against their ratings (as practice compares energies).
+
+    ``surrogates`` maps the smooth dynamic outputs (see :meth:`dynamic_outputs`) to fitted
+    PCEs that stand in for the dynamic model; maxima, limits and capacity indicators are
+    applied to their predictions afterwards.
     """
 
     fixed: dict
     mechanisms: tuple
     overtopping: str = "energy"
     candidates: tuple = ()
+    level: Level = field(default_factory=Level)
+    parametric: tuple | None = None        # (kind, max_deflection) of a parametric barrier curve
+    surrogates: dict | None = None
 
     def inputs(self, x: Mapping[str, np.ndarray]) -> dict:
         full = dict(self.fixed)
         full.update(x)
         return full
 
+    # ----------------------------------------------------------------- dynamic parts
+    def _own_curves(self):
+        if self.level.name != "dynamic" or self.parametric is None:
+            return {}
+        kind, dmax = self.parametric
+        return {c.name: BarrierCurve.from_rating(kind, c.energy_rating_kJ, dmax) for c in self.candidates
+                if c.energy_rating_kJ}
+
+    def dynamic_outputs(self) -> list[str]:
+        """Names of the smooth outputs of the dynamic model (what a surrogate is fitted to)."""
+        dyn = [m for m in self.mechanisms if self.level.dynamic(m)]
+        names = [f"{q}:{m}" for m in dyn for q in ("energy_kJ", "peak_force_kN", "max_deflection_m")]
+        names += [f"max_deflection_m:{m}@{c}" for c in self._own_curves() for m in dyn]
+        return names
+
+    def _dynamic_raw(self, full) -> dict:
+        """The dynamic model itself: the smooth outputs of :meth:`dynamic_outputs`."""
+        out = {}
+        dyn = tuple(m for m in self.mechanisms if self.level.dynamic(m))
+        results, extras = evaluate_level(full, dyn, self.level)
+        for m in dyn:
+            out[f"energy_kJ:{m}"] = np.asarray(results[m].energy) / 1e3
+            out[f"peak_force_kN:{m}"] = extras[m]["peak_force_kN"]
+            out[f"max_deflection_m:{m}"] = extras[m]["max_deflection_m"]
+        for name, curve in self._own_curves().items():
+            _, ex = evaluate_level(full, dyn, self.level, curve=curve)
+            for m in dyn:
+                out[f"max_deflection_m:{m}@{name}"] = ex[m]["max_deflection_m"]
+        return out
+
+    def raw(self, x) -> dict:
+        """The smooth dynamic outputs at sampled inputs (for fitting surrogates)."""
+        return self._dynamic_raw(self.inputs(x))
+
+    def _dynamic(self, full):
+        if self.surrogates:
+            x = {k: np.asarray(full[k], dtype=float) for k in next(iter(self.surrogates.values())).joint.uncertain}
+            return {k: np.asarray(p(x)[p.output]) for k, p in self.surrogates.items()}
+        return self._dynamic_raw(full)
+
+    # ----------------------------------------------------------------- the model
     def __call__(self, x):
         full = self.inputs(x)
-        results = evaluate(full, self.mechanisms)
-        e, _ = governing(results)
-        out = {"energy_kJ": np.asarray(e) / 1e3, "energy_height_m": np.asarray(energy_height(full["velocity"]))}
-        for m, r in results.items():
-            out[f"energy_kJ:{m}"] = np.asarray(r.energy) / 1e3
+        lower = tuple(m for m in self.mechanisms if not self.level.dynamic(m))
+        results = evaluate_level(full, lower, self.level)[0] if lower else {}
+        dyn = [m for m in self.mechanisms if self.level.dynamic(m)]
+        raw = self._dynamic(full) if dyn else {}
+        energies = {}
+        for m in self.mechanisms:
+            energies[m] = (raw[f"energy_kJ:{m}"] if m in dyn else np.asarray(results[m].energy) / 1e3)
+        e = energies[self.mechanisms[0]]
+        for m in self.mechanisms[1:]:
+            e = np.maximum(e, energies[m])
+        out = {"energy_kJ": np.asarray(e), "energy_height_m": np.asarray(energy_height(full["velocity"]))}
+        for m in self.mechanisms:
+            out[f"energy_kJ:{m}"] = np.asarray(energies[m])
         if "run-up" in results:
             out["runup_height_m"] = np.asarray(results["run-up"].runup_height)
+        if dyn:
+            cap = self.level.curve.capacity
+            for q in ("peak_force_kN", "max_deflection_m"):
+                for m in dyn:
+                    out[f"{q}:{m}"] = raw[f"{q}:{m}"]
+                out[q] = np.max([raw[f"{q}:{m}"] for m in dyn], axis=0)
+            for m in dyn:
+                out[f"capacity_exceeded:{m}"] = _exceeded(raw[f"max_deflection_m:{m}"], cap)
+            out["capacity_exceeded"] = _exceeded(out["max_deflection_m"], cap)
         n = max(np.size(v) for v in out.values())
         out = {k: np.broadcast_to(v, (n,)) for k, v in out.items()}
+        own = self._own_curves()
         for c in self.candidates:
             if c.height_m is not None and "run-up" in self.mechanisms:
-                own = evaluate(dict(full, barrier_height=c.height_m), self.mechanisms)
-                energy = np.asarray(governing(own)[0]) / 1e3
-                h_deposit = np.asarray(own["run-up"].runup_height)
+                lo = evaluate_level(dict(full, barrier_height=c.height_m), lower, self.level)[0]
+                h_deposit = np.asarray(lo["run-up"].runup_height)
+                others = [np.asarray(r.energy) / 1e3 for r in lo.values()]
             else:
-                energy, h_deposit = out["energy_kJ"], out.get("runup_height_m")
+                h_deposit = out.get("runup_height_m")
+                others = [out[f"energy_kJ:{m}"] for m in lower]
+            if c.name in own:
+                # the candidate's own curve: it fails when its capacity is exceeded
+                dmax = self.parametric[1]
+                dyn_fail = np.max([_exceeded(raw[f"max_deflection_m:{m}@{c.name}"], dmax) for m in dyn], axis=0)
+            elif dyn:
+                dyn_fail = (np.max([out[f"energy_kJ:{m}"] for m in dyn], axis=0) > c.energy_rating_kJ)
+            else:
+                dyn_fail = np.zeros(n, bool)
+            energy = np.max(others, axis=0) if others else np.zeros(n)
             height = out["energy_height_m"] if self.overtopping == "energy" or h_deposit is None else h_deposit
             over = (height > c.height_m) if c.height_m is not None else np.zeros(n, bool)
-            out[f"fail:{c.name}"] = ((energy > c.energy_rating_kJ) | over).astype(float)
+            fail = (energy > c.energy_rating_kJ) | over | (np.asarray(dyn_fail) > 0)
+            if dyn:   # a sample the dynamic model could not finish stays NaN
+                fail = np.where(np.isnan(out["energy_kJ"]), np.nan, fail.astype(float))
+            out[f"fail:{c.name}"] = np.broadcast_to(np.asarray(fail, dtype=float), (n,))
         return out
+
+
+class _Memo:
+    """One run of the dynamic model per design, shared by the PCEs of all its outputs."""
+
+    def __init__(self, f):
+        self.f, self.cache = f, {}
+
+    def __call__(self, x):
+        key = tuple((k, np.asarray(v).tobytes()) for k, v in sorted(x.items()))
+        if key not in self.cache:
+            self.cache[key] = self.f(x)
+        return self.cache[key]
+
+
+class _Log:
+    """The logarithm of a positive output: energies, forces and deflections span decades and
+    grow like powers of the velocity, which a polynomial in the log follows far better."""
+
+    def __init__(self, f, name):
+        self.f, self.name = f, name
+
+    def __call__(self, x):
+        y = np.asarray(self.f(x)[self.name], dtype=float)
+        return {self.name: np.log(np.maximum(y, 1e-300))}
+
+
+@dataclass(frozen=True, eq=False)
+class _LogPCE:
+    """exp of a PCE of the log; its error statements are of the log (relative errors)."""
+
+    pce: Any
+
+    @property
+    def joint(self):
+        return self.pce.joint
+
+    @property
+    def output(self):
+        return self.pce.output
+
+    def __call__(self, x):
+        return {self.output: np.exp(self.pce(x)[self.output])}
+
+    def summary(self) -> dict:
+        return {**self.pce.summary(), "fitted_to": "log of the output (errors are of the log)"}
+
+
+def _exceeded(deflection, capacity):
+    d = np.asarray(deflection, dtype=float)
+    return np.where(np.isnan(d), np.nan, (d >= capacity * (1 - 1e-9)).astype(float))
 
 
 @dataclass(frozen=True)
@@ -255,8 +396,41 @@ class Study:
         for tied in ("ramp_friction_angle", "deposit_angle"):
             if tied in self.scene.defaults and "basal_friction_angle" in self.joint.uncertain:
                 fixed.pop(tied, None)
-        return StudyModel(fixed, self.scene.mechanisms, self.analysis.get("overtopping_height", "energy"),
-                          tuple(candidates))
+        scene = self.scene
+        curve = scene.barrier_curve
+        parametric = (curve.kind, curve.capacity) if curve is not None and curve.kind != "table" else None
+        return StudyModel(fixed, scene.mechanisms, self.analysis.get("overtopping_height", "energy"),
+                          tuple(candidates), Level.of(scene), parametric)
+
+    def job_model(self, candidates=(), *, seed: int) -> StudyModel:
+        """The model a job runs: :meth:`model`, or its PCE stand-in where the study asks for one."""
+        if self.analysis.get("surrogate") == "pce":
+            return self.surrogate_model(candidates, seed=seed)
+        return self.model(candidates)
+
+    def surrogate_model(self, candidates=(), *, seed: int, samples=None, validation=None) -> StudyModel:
+        """:meth:`model` with PCEs fitted to its smooth dynamic outputs (Section 7 level only).
+
+        One design of ``samples`` dynamic runs (a scrambled Sobol design; default
+        ``[analysis] surrogate_samples`` or 256) serves every output, and ``validation``
+        independent runs (default 256) give each PCE's hold-out Q^2; the corrected
+        leave-one-out error picks the degree. Their summaries are in ``model.surrogates``.
+        """
+        from reliability import fit_pce
+        base = self.model(candidates)
+        if base.level.name != "dynamic":
+            raise SceneError("analysis.surrogate", "a surrogate pays only at the dynamic level: the closed forms "
+                             "and the time-marching solver are cheaper than a PCE (docs/performance.md)",
+                             base.level.name)
+        if self.joint.dimension == 0:
+            raise SceneError("analysis.surrogate", "needs at least one uncertain input")
+        samples = int(samples or self.analysis.get("surrogate_samples", 256))
+        validation = int(self.analysis.get("surrogate_validation", 256) if validation is None else validation)
+        memo = _Memo(base.raw)
+        pces = {name: _LogPCE(fit_pce(_Log(memo, name), name, self.joint, seed=seed, samples=samples,
+                                      validation=validation))
+                for name in base.dynamic_outputs()}
+        return dataclasses.replace(base, surrogates=pces)
 
     @property
     def seed(self):

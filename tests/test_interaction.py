@@ -230,3 +230,16 @@ def test_bad_barrier_parameters_one_line(kw, message):
 def test_softening_curve_refused():
     with pytest.raises(BarrierCurveError, match="must not decrease with deflection"):
         BarrierCurve([0.0, 1.0, 2.0], [0.0, 2e5, 1e5])
+
+
+def test_high_friction_sample_finishes_and_matches_solve_ivp():
+    # phi = 31.7 deg: the stuck deposit's friction band is stiffer than RK4's stability bound at
+    # dt = 5 ms; the sample must still finish, with the peaks of solve_ivp
+    x = dict(A2, velocity=9.66, depth=0.568, width=13.5 / (9.66 * 0.568), basal_friction_angle=31.7,
+             pressure_coefficient=0.741)
+    curve = BarrierCurve.from_rating("brake", 3000, 6.0)
+    fs = interaction_fixed_step(x, curve, barrier_mass=2000.0, damping=2e4, dt=5e-3, t_max=120.0, until="peak")
+    assert fs.status == "at rest"
+    ivp = interaction_ivp(x, curve, barrier_mass=2000.0, damping=2e4, t_max=120.0)
+    assert fs.max_deflection[0] == pytest.approx(ivp.max_deflection, rel=1e-4)
+    assert fs.barrier_energy[0] == pytest.approx(ivp.barrier_energy, rel=1e-3)

@@ -1,0 +1,123 @@
+"""The fidelity ladder: evaluate a scene's mechanisms at the level it calls for.
+
+Three levels, cheapest first:
+
+``closed-form``
+    The closed forms of Sections 2 and 6 (:func:`flexbarrier.evaluate`); constant inflow.
+``time-marching``
+    Pile-up and run-up marched in time (Appendix B, :func:`flexbarrier.timemarch.march`),
+    with the scene's constant inflow or its hydrograph. The lumped-mass and Wartmann &
+    Salzmann methods have no rate equation and stay closed-form.
+``dynamic``
+    The pile-up mechanisms through the Section 7 balance of forces against the scene's
+    barrier curve (:func:`flexbarrier.interaction.interaction_fixed_step`); E_B is then the
+    work the barrier absorbs up to its largest deflection. Run-up is marched with a
+    hydrograph and closed-form without one (the march reproduces the closed form exactly at
+    constant inflow, at a cost); the lumped-mass and W&S methods stay closed-form.
+
+With a hydrograph, the scene's velocity and depth are the nominal values of the hydrograph: a
+sample's velocity and depth scale the hydrograph's columns by sample / nominal (so a study can
+make the flow uncertain without a hydrograph per sample).
+
+A sample whose impact is still under way at the level's ``duration`` gets NaN (the Monte Carlo
+engine stops there and names the inputs): a longer duration is the fix, never a silent value.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+from ._common import MechanismResult
+from .mechanisms import evaluate
+from .timemarch import MARCH_MECHANISMS, T_MAX, march
+
+__all__ = ["Level", "evaluate_level", "DYNAMIC_OUTPUTS"]
+
+#: Outputs of the dynamic model per pile-up mechanism, besides the energy.
+DYNAMIC_OUTPUTS = ("peak_force_kN", "max_deflection_m")
+
+
+@dataclass(frozen=True, eq=False)
+class Level:
+    """A rung of the ladder with what it needs (picklable; no file handles)."""
+
+    name: str = "closed-form"
+    time_step: float | None = None
+    duration: float | None = None
+    hydrograph: Any = None
+    nominal_velocity: float | None = None
+    nominal_depth: float | None = None
+    curve: Any = None
+    barrier_mass: float | None = None
+    damping: float = 0.0
+    scheme: str = "product"
+
+    @classmethod
+    def of(cls, scene) -> "Level":
+        return cls(scene.fidelity, scene.time_step, scene.duration, scene.hydrograph, scene.velocity,
+                   scene.depth, scene.barrier_curve, scene.barrier_mass, scene.barrier_damping or 0.0)
+
+    def marched(self, mechanism: str) -> bool:
+        if mechanism not in MARCH_MECHANISMS or self.name == "closed-form":
+            return False
+        if self.name == "dynamic":   # run-up: marched only to follow a hydrograph (else exact as closed form)
+            return mechanism == "run-up" and self.hydrograph is not None
+        return True
+
+    def dynamic(self, mechanism: str) -> bool:
+        return self.name == "dynamic" and mechanism.startswith("pile-up")
+
+    def describe(self) -> dict:
+        d = {"level": self.name}
+        if self.name != "closed-form":
+            d.update(time_step_s=self.time_step, duration_s=self.duration,
+                     hydrograph=self.hydrograph is not None)
+        if self.name == "dynamic":
+            d.update(barrier_curve=self.curve.name, barrier_mass_kg=self.barrier_mass, damping_N_s_m=self.damping)
+        return d
+
+
+def _scales(x, level):
+    if level.hydrograph is None:
+        return 1.0, 1.0
+    return (np.asarray(x["velocity"], dtype=float) / level.nominal_velocity,
+            np.asarray(x["depth"], dtype=float) / level.nominal_depth)
+
+
+def evaluate_level(inputs: Mapping[str, np.ndarray], mechanisms, level: Level, *, curve=None):
+    """Per mechanism a :class:`~flexbarrier.MechanismResult`, and the dynamic extras.
+
+    Returns ``(results, extras)``: ``results`` maps each mechanism to its result in the
+    scene's order; ``extras`` maps each dynamically modelled mechanism to a dict of
+    ``peak_force_kN``, ``max_deflection_m`` and ``capacity_exceeded`` (0/1). ``curve``
+    overrides the level's barrier curve (a candidate barrier's own).
+    """
+    closed = [m for m in mechanisms if not (level.marched(m) or level.dynamic(m))]
+    results = dict(evaluate(inputs, closed)) if closed else {}
+    extras = {}
+    ku, kh = _scales(inputs, level)
+    for m in mechanisms:
+        if level.marched(m):
+            r = march(inputs, m, dt=level.time_step, t_max=level.duration, hydrograph=level.hydrograph,
+                      scheme=level.scheme, series=False, velocity_scale=ku, depth_scale=kh)
+            bad = np.asarray(r.status) == T_MAX
+            energy = np.where(bad, np.nan, r.design_energy)
+            height = None if r.runup_height is None else np.where(bad, np.nan, r.runup_height)
+            results[m] = MechanismResult(energy, np.asarray(r.duration), height, np.zeros(np.shape(energy), np.int8))
+        elif level.dynamic(m):
+            from .interaction import interaction_fixed_step
+            form = "lo2000" if m == "pile-up-lo2000" else "hubl2009"
+            c = curve if curve is not None else level.curve
+            r = interaction_fixed_step(inputs, c, barrier_mass=level.barrier_mass, damping=level.damping,
+                                       dt=level.time_step, t_max=level.duration, form=form, until="peak",
+                                       hydrograph=level.hydrograph, velocity_scale=ku, depth_scale=kh)
+            bad = ~r.history["done"]
+            nan = lambda a: np.where(bad, np.nan, a)  # noqa: E731
+            results[m] = MechanismResult(nan(r.barrier_energy), nan(r.duration), None,
+                                         np.zeros(np.shape(r.barrier_energy), np.int8))
+            extras[m] = {"peak_force_kN": nan(r.peak_force / 1e3), "max_deflection_m": nan(r.max_deflection),
+                         "capacity_exceeded": nan(np.asarray(r.capacity_exceeded, dtype=float))}
+    return {m: results[m] for m in mechanisms}, extras
