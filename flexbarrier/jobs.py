@@ -25,7 +25,7 @@ from . import __version__
 from .study import Study, load_catalogue
 
 __all__ = ["simulate", "sensitivity", "calibrate", "calibrate_targets", "select", "select_targets",
-           "batch", "report", "RATING_CAVEAT"]
+           "batch", "report", "confirm_tail", "RATING_CAVEAT"]
 
 RATING_CAVEAT = ("Ratings are kJ levels from rockfall (boulder) tests; GEO Report No. 309 "
                  "(Sections 3 and 8) warns that they need not carry over to debris impact.")
@@ -216,6 +216,33 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
         _save_figure(fig, out / f"sobol_{output}.png")
         plt.close(fig)
     doc["provenance"] = _provenance(t0, "local", 1)
+    return doc
+
+
+def confirm_tail(study: Study, output: str, level: float, *, surrogate_model, samples: int, seed: int,
+                 surrogate_probability: float | None = None) -> dict:
+    """Confirm a surrogate's tail probability P(output > level) by importance sampling of the model itself.
+
+    FORM on the surrogate (cheap) finds the design point; ``samples`` runs of the direct
+    model, drawn from a unit normal centred there, estimate the probability with its
+    coefficient of variation and 95 % interval. ``surrogate_probability`` (e.g. from a Monte
+    Carlo run on the surrogate) is compared with that interval.
+    """
+    from reliability import form, importance_sampling
+    direct = study.model(surrogate_model.candidates)
+    f = form(lambda x: level - np.asarray(surrogate_model(x)[output]), study.joint)
+    t0 = time.perf_counter()
+    isr = importance_sampling(lambda x: level - np.asarray(direct(x)[output]), study.joint, samples, seed=seed,
+                              center=f.design_point_u, block=samples)
+    doc = {"output": output, "level": float(level), "form_beta_on_surrogate": f.beta,
+           "form_probability_on_surrogate": f.probability, "is_probability": isr.probability,
+           "is_cov": isr.cov, "is_ci": [isr.ci_low, isr.ci_high], "is_model_runs": isr.n_calls,
+           "is_wall_time_s": time.perf_counter() - t0}
+    if surrogate_probability is not None:
+        doc["surrogate_probability"] = float(surrogate_probability)
+        doc["surrogate_within_is_ci"] = bool(isr.ci_low <= surrogate_probability <= isr.ci_high)
+        doc["ratio_surrogate_to_is"] = (float(surrogate_probability) / isr.probability
+                                        if isr.probability > 0 else math.inf)
     return doc
 
 

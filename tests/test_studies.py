@@ -61,3 +61,22 @@ def test_design_factors_quick(tmp_path, monkeypatch, capsys):
     ch = df[df.event == "channelised"]
     assert ch.nominal_kJ.iloc[0] == pytest.approx(2322.48, abs=0.01)       # A.2, eq. 6.13a
     assert (df.F > 1).all() and (tmp_path / "design_factors.png").exists()
+
+
+def test_fidelity_ladder_quick(tmp_path, monkeypatch, capsys):
+    import json
+    run_study(STUDIES / "fidelity_ladder" / "run.py", ["--out", tmp_path, "--quick"], monkeypatch)
+    ladder = pd.read_csv(tmp_path / "ladder.csv")
+    assert list(ladder.level) == ["closed-form", "time-marching", "time-marching + surge", "dynamic (direct)",
+                                  "dynamic (PCE)"]
+    # every rung costs more than the closed forms, and the dynamic model most of all
+    cost = ladder.set_index("level").cost_per_sample_ms
+    assert cost["closed-form"] < cost["time-marching"] < cost["dynamic (direct)"]
+    # the barrier of Section 7 absorbs far less than the closed-form pile-up energy (the report's
+    # conservatism, Section 7): median below a fifth
+    lo = ladder.set_index("level").pileup_lo_median_kJ
+    assert lo["dynamic (direct)"] < 0.2 * lo["closed-form"]
+    tail = json.loads((tmp_path / "tail_check.json").read_text())
+    assert tail["is_model_runs"] == 100 and 0 < tail["is_probability"] < 1
+    for f in ("ladder.png", "exceedance.png", "surrogate.csv", "selection.csv", "summary.json"):
+        assert (tmp_path / f).exists()

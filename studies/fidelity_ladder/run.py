@@ -1,0 +1,198 @@
+"""The fidelity ladder on the A.2 study: what each level costs per sample, how far it moves
+the governing E_B and the selected barrier, and whether the dynamic level's PCE surrogate can
+be trusted (hold-out check against direct runs, importance sampling of a tail).
+
+    python studies/fidelity_ladder/run.py [--quick] [--out DIR]
+
+Levels: closed-form; time-marching at constant inflow; time-marching with a triangular surge of
+the same volume (a2_hydrograph.csv); dynamic (Section 7) against a 3000 kJ brake-element barrier,
+sampled directly and through its PCE surrogate. The uncertain inputs are those of
+studies/a2_probabilistic (velocity, depth, friction angle, pressure coefficient).
+
+Writes ladder.csv, selection.csv, surrogate.csv, tail_check.json, summary.json and the figures
+ladder.png (cost per sample, E_B quantiles) and exceedance.png.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import time
+import tomllib
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from flexbarrier.jobs import RATING_CAVEAT, confirm_tail, select_targets, simulate  # noqa: E402
+from flexbarrier.study import Study  # noqa: E402
+from reliability import monte_carlo  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+A2 = HERE.parent / "a2_probabilistic" / "a2_study.toml"
+#: The barrier of the dynamic level: a 3000 kJ (MEL class 6) ring net with brake elements,
+#: 6 m maximum deflection; mass and damping are illustrative (docs/decisions.md).
+BARRIER = {"curve": "brake", "energy_rating_kJ": 3000.0, "max_deflection": 6.0, "mass": 2000.0, "damping": 2.0e4}
+TARGETS = (1e-2, 1e-3)
+
+
+def study_at(level, *, surrogate=False, quick=False):
+    data = tomllib.loads(A2.read_text())
+    data = copy.deepcopy(data)
+    data["name"] = f"A.2 at {level}"
+    if level.startswith("time-marching"):
+        data["model"]["fidelity"] = "time-marching"
+    if level == "time-marching + surge":
+        data["debris"]["hydrograph"] = str(HERE / "a2_hydrograph.csv")
+    if level.startswith("dynamic"):
+        data["barrier"] = dict(BARRIER)
+    if surrogate:
+        data["analysis"].update(surrogate="pce", surrogate_samples=128 if quick else 256,
+                                surrogate_validation=64 if quick else 256)
+    return Study.from_dict(data)
+
+
+def run_level(name, study, n, seed, with_selection):
+    t0 = time.perf_counter()
+    model = study.job_model(seed=seed)
+    fit_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    res = monte_carlo(model, study.joint, n, seed=seed, levels={"energy_kJ": [3000.0],
+                      "energy_kJ:pile-up-lo2000": [3000.0]}, progress=False)
+    mc_s = time.perf_counter() - t0
+    q = res.quantiles("energy_kJ", (0.5, 0.99))
+    ql = res.quantiles("energy_kJ:pile-up-lo2000", (0.5, 0.99))
+    ex = res.exceedance("energy_kJ").iloc[0]
+    row = {"level": name, "samples": res.samples, "cost_per_sample_ms": mc_s / res.samples * 1e3,
+           "surrogate_fit_s": fit_s if model.surrogates else 0.0,
+           "governing_median_kJ": float(q["quantile"].iloc[0]), "governing_q99_kJ": float(q["quantile"].iloc[1]),
+           "governing_q99_ci_kJ": [float(q.ci_low.iloc[1]), float(q.ci_high.iloc[1])],
+           "pileup_lo_median_kJ": float(ql["quantile"].iloc[0]), "pileup_lo_q99_kJ": float(ql["quantile"].iloc[1]),
+           "P_governing_gt_3000kJ": float(ex.probability), "P_ci": [float(ex.ci_low), float(ex.ci_high)]}
+    if "capacity_exceeded" in res.outputs:
+        m = res.moments("capacity_exceeded")
+        row["P_capacity_3000kJ_barrier"] = m["mean"]
+        row["P_capacity_se"] = m["mean_se"]
+    curve = res.curve("energy_kJ")
+    sel = []
+    if with_selection:
+        t0 = time.perf_counter()
+        for s in select_targets(study, list(TARGETS), samples=n, seed=seed, progress=False):
+            sel.append({"level": name, "target": s["target"], "samples": s["samples"],
+                        "selected": s["selected"]["name"] if s["selected"] else "none",
+                        "upper_bound_95": s["selected"]["upper_bound_95"] if s["selected"] else None})
+        for r in sel:
+            r["wall_s"] = time.perf_counter() - t0
+    return row, curve, sel, model, res
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="small sample counts (the test suite runs this)")
+    p.add_argument("--out", type=Path, default=HERE / "output")
+    p.add_argument("--seed", type=int, default=309)
+    args = p.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    q = args.quick
+    plan = [("closed-form", dict(), 10**5 if q else 10**6),
+            ("time-marching", dict(), 2000 if q else 2 * 10**4),
+            ("time-marching + surge", dict(), 2000 if q else 2 * 10**4),
+            ("dynamic (direct)", dict(), 200 if q else 2000),
+            ("dynamic (PCE)", dict(surrogate=True), 10**4 if q else 10**6)]
+    rows, curves, sels, kept = [], {}, [], {}
+    for name, kw, n in plan:
+        study = study_at(name.split(" (")[0], quick=q, **kw)
+        direct_dynamic = name == "dynamic (direct)"
+        # (the PCE selection fits one surrogate per candidate barrier curve: full runs only)
+        selection = not direct_dynamic and not (q and name == "dynamic (PCE)")
+        row, curve, sel, model, res = run_level(name, study, n, args.seed, with_selection=selection)
+        row["fidelity_reason"] = study.scene.fidelity_reason
+        rows.append(row)
+        curves[name] = curve
+        sels += sel
+        kept[name] = (study, model, res)
+        print(f"{name:24s} {row['cost_per_sample_ms']:10.4f} ms/sample  q99 = {row['governing_q99_kJ']:8.1f} kJ  "
+              f"pile-up q99 = {row['pileup_lo_q99_kJ']:8.1f} kJ")
+    ladder = pd.DataFrame(rows)
+    base = ladder.cost_per_sample_ms.iloc[0]
+    ladder["cost_vs_closed_form"] = ladder.cost_per_sample_ms / base
+    ladder.to_csv(args.out / "ladder.csv", index=False)
+    pd.DataFrame(sels).to_csv(args.out / "selection.csv", index=False)
+
+    # The surrogate against direct runs: hold-out Q^2 of every PCE, and the direct sample's
+    # quantiles of the dynamic pile-up energy against the surrogate's.
+    study_pce, model_pce, res_pce = kept["dynamic (PCE)"]
+    surr = pd.DataFrame([{"output": k, **v.summary()} for k, v in model_pce.surrogates.items()])
+    surr.to_csv(args.out / "surrogate.csv", index=False)
+    _, _, res_direct = kept["dynamic (direct)"]
+    compare = {}
+    for out in ("energy_kJ:pile-up-lo2000", "energy_kJ:pile-up-hubl2009", "max_deflection_m"):
+        qd = res_direct.quantiles(out, (0.5, 0.9))
+        qs = res_pce.quantiles(out, (0.5, 0.9))
+        compare[out] = {"direct": qd["quantile"].tolist(), "direct_ci": [qd.ci_low.tolist(), qd.ci_high.tolist()],
+                        "surrogate": qs["quantile"].tolist(), "p": [0.5, 0.9]}
+
+    # A tail the direct check cannot see: the deflection the surrogate exceeds with P = 1e-4,
+    # confirmed by importance sampling of the dynamic model around the surrogate's FORM point.
+    out = "max_deflection_m:pile-up-lo2000"
+    big = monte_carlo(model_pce, study_pce.joint, 10**5 if q else 10**6, seed=args.seed + 1, progress=False)
+    p_tail = 1e-3 if q else 1e-4
+    d_star = float(big.quantiles(out, (1 - p_tail,))["quantile"].iloc[0])
+    ex = monte_carlo(model_pce, study_pce.joint, 10**5 if q else 10**6, seed=args.seed + 2,
+                     levels={out: [d_star]}, progress=False).exceedance(out).iloc[0]
+    p_sur = float(ex.probability)
+    tail = confirm_tail(study_pce, out, d_star, surrogate_model=model_pce, samples=100 if q else 400,
+                        seed=args.seed + 3, surrogate_probability=p_sur)
+    tail["surrogate_mc_samples"] = 10**5 if q else 10**6
+    (args.out / "tail_check.json").write_text(json.dumps(tail, indent=2, default=float))
+
+    _figures(ladder, curves, args.out)
+    summary = {"seed": args.seed, "quick": q, "barrier": BARRIER, "ladder": rows, "selection": sels,
+               "surrogate_vs_direct": compare, "tail_check": tail, "caveat": RATING_CAVEAT}
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    print(ladder[["level", "samples", "cost_per_sample_ms", "cost_vs_closed_form", "governing_q99_kJ",
+                  "pileup_lo_q99_kJ", "P_governing_gt_3000kJ"]].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    print(pd.DataFrame(sels).to_string(index=False))
+    print(json.dumps(tail, indent=1, default=float))
+    print(f"written: {args.out}")
+    return summary
+
+
+def _figures(ladder, curves, out):
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    a.bar(range(len(ladder)), ladder.cost_per_sample_ms, color="C0")
+    a.set_yscale("log")
+    a.set_xticks(range(len(ladder)), ladder.level, rotation=20, fontsize=7)
+    a.set_ylabel("cost per sample [ms] (log)")
+    a.set_title("What each level costs", fontsize=9)
+    x = np.arange(len(ladder))
+    b.plot(x, ladder.governing_q99_kJ, "o-", label="governing E_B, 99th percentile")
+    b.plot(x, ladder.pileup_lo_q99_kJ, "s--", label="pile-up (Lo 2000) E_B, 99th percentile")
+    b.plot(x, ladder.governing_median_kJ, "^:", label="governing E_B, median")
+    b.set_xticks(x, ladder.level, rotation=20, fontsize=7)
+    b.set_yscale("log")
+    b.set_ylabel("E_B [kJ] (log)")
+    b.set_title("What each level says", fontsize=9)
+    b.legend(fontsize=7)
+    fig.savefig(out / "ladder.png", dpi=120)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(6.5, 4.2), constrained_layout=True)
+    for name, c in curves.items():
+        ax.loglog(c.level, c.probability, label=name)
+    ax.axvline(3000, color="k", ls=":", lw=1, label="3000 kJ (MEL class 6)")
+    ax.set_xlabel("governing E_B [kJ]")
+    ax.set_ylabel("P(E_B > e)")
+    ax.set_title("A.2 study: exceedance of the governing E_B at each level", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.text(0.01, 0.005, RATING_CAVEAT, fontsize=5, color="0.3")
+    fig.savefig(out / "exceedance.png", dpi=120)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,109 @@
+"""The fidelity ladder: which level a scene calls for, and that each level agrees with the one
+below it where it must.
+
+References: Appendix B's time-marching reproduces the closed forms at constant inflow (the
+product scheme is exact there, docs/timemarch.md); the dynamic level is the Section 7 model of
+flexbarrier.interaction, checked against solve_ivp in tests/test_interaction.py.
+"""
+
+import copy
+
+import numpy as np
+import pytest
+
+from flexbarrier import Scene
+from flexbarrier.assess import assess
+from flexbarrier.interaction import BarrierCurve, interaction_fixed_step
+from flexbarrier.scene import SceneError
+from flexbarrier.study import Study
+
+EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[1] / "flexbarrier" / "examples"
+A2 = {"debris": dict(volume=300.0, density=1800.0, velocity=9.0, depth=0.5, discharge=13.5),
+      "site": dict(basal_friction_angle=11.0), "model": dict(mechanisms=["pile-up-lo2000", "run-up"])}
+BARRIER = dict(curve="brake", energy_rating_kJ=3000.0, max_deflection=6.0, mass=2000.0, damping=2e4)
+
+
+def scene(**tables):
+    d = copy.deepcopy(A2)
+    for k, v in tables.items():
+        d.setdefault(k, {}).update(v)
+    return Scene.from_dict(d)
+
+
+def test_auto_picks_the_cheapest_level_the_inputs_call_for():
+    assert scene().fidelity == "closed-form"
+    s = scene(debris=dict(hydrograph=str(EXAMPLES / "surge.csv")))
+    assert s.fidelity == "time-marching" and "hydrograph" in s.fidelity_reason
+    s = scene(barrier=BARRIER)
+    assert s.fidelity == "dynamic" and "barrier curve" in s.fidelity_reason and s.time_step == 0.005
+    # a curve with no pile-up mechanism: nothing to model dynamically, and it says so
+    s = scene(barrier=BARRIER, model=dict(mechanisms=["run-up"]))
+    assert s.fidelity == "closed-form" and "not used" in s.fidelity_reason
+
+
+@pytest.mark.parametrize("tables, message", [
+    (dict(model=dict(fidelity="closed-form"), debris=dict(hydrograph=str(EXAMPLES / "surge.csv"))),
+     "model.fidelity: 'closed-form' cannot follow the hydrograph"),
+    (dict(model=dict(fidelity="dynamic")), "model.fidelity: 'dynamic' needs a barrier curve"),
+    (dict(model=dict(fidelity="exact")), "model.fidelity: must be"),
+    (dict(barrier=dict(curve="brake", energy_rating_kJ=3000.0, max_deflection=6.0)), "barrier.mass: is required"),
+    (dict(barrier=dict(curve="brake", max_deflection=6.0, mass=1.0)), "barrier.energy_rating_kJ: is required"),
+    (dict(barrier=dict(curve={"deflection_m": [0, 1, 0.5], "force_kN": [0, 1, 2]}, mass=1.0)),
+     "barrier.curve.deflection: must increase strictly"),
+    (dict(barrier=dict(curve={"deflection_m": [0, 1], "force": [0, 1]}, mass=1.0)), "barrier.curve.force: unknown key"),
+    (dict(barrier=BARRIER, model=dict(time_step=0.0)), "model.time_step: must be > 0 s"),
+])
+def test_bad_ladder_inputs_one_line(tables, message):
+    with pytest.raises(SceneError) as exc:
+        scene(**tables)
+    assert message in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_time_marching_at_constant_inflow_is_the_closed_form():
+    closed = assess(scene()).set_index("mechanism").energy_kJ
+    marched = assess(scene(model=dict(fidelity="time-marching"))).set_index("mechanism").energy_kJ
+    np.testing.assert_allclose(marched.to_numpy(), closed.to_numpy(), rtol=1e-9)
+
+
+def test_table_curve_from_the_scene_file_in_kN():
+    s = scene(barrier=dict(curve={"deflection_m": [0.0, 0.5, 4.0], "force_kN": [0.0, 400.0, 400.0],
+                                  "unloading_stiffness_kN_m": 800.0}, mass=1500.0))
+    c = s.barrier_curve
+    assert c.kind == "table" and c.force[-1] == 4e5 and c.unloading_stiffness == 8e5 and c.capacity == 4.0
+
+
+def test_dynamic_study_model_is_the_interaction_model():
+    # the study's dynamic output is interaction_fixed_step's barrier work for the same inputs
+    study = Study.from_dict(dict(copy.deepcopy(A2), barrier=BARRIER, uncertain={
+        "velocity": dict(distribution="lognormal", mean=9.0, std=1.8)}, analysis=dict(seed=1)))
+    m = study.model()
+    u = np.array([7.0, 9.0, 11.0])
+    out = m({"velocity": u})
+    r = interaction_fixed_step(dict(volume=300.0, density=1800.0, velocity=u, depth=0.5, discharge=13.5,
+                                    basal_friction_angle=11.0, path_angle=0.0, pressure_coefficient=1.0),
+                               BarrierCurve.from_rating("brake", 3000.0, 6.0), barrier_mass=2000.0, damping=2e4,
+                               dt=0.005, t_max=600.0, until="peak")
+    np.testing.assert_allclose(out["energy_kJ:pile-up-lo2000"], r.barrier_energy / 1e3)
+    np.testing.assert_allclose(out["max_deflection_m"], r.max_deflection)
+    # governing: the largest over pile-up (dynamic) and run-up (closed-form)
+    np.testing.assert_allclose(out["energy_kJ"], np.maximum(out["energy_kJ:pile-up-lo2000"], out["energy_kJ:run-up"]))
+
+
+def test_surrogate_refused_below_the_dynamic_level():
+    study = Study.from_dict(dict(copy.deepcopy(A2), uncertain={
+        "velocity": dict(distribution="lognormal", mean=9.0, std=1.8)}, analysis=dict(seed=1, surrogate="pce")))
+    with pytest.raises(SceneError, match="a surrogate pays only at the dynamic level"):
+        study.job_model(seed=1)
+
+
+def test_surrogate_of_a_one_input_dynamic_study_is_accurate():
+    # one uncertain input: a PCE of the log of the barrier work follows it closely; checked on
+    # direct runs at points off the design
+    study = Study.from_dict(dict(copy.deepcopy(A2), barrier=BARRIER, uncertain={
+        "velocity": dict(distribution="lognormal", mean=9.0, std=0.9)}, analysis=dict(seed=1)))
+    sur = study.surrogate_model(seed=4, samples=32, validation=16)
+    direct = study.model()
+    u = {"velocity": np.array([7.3, 8.6, 10.2])}
+    np.testing.assert_allclose(sur(u)["energy_kJ:pile-up-lo2000"], direct(u)["energy_kJ:pile-up-lo2000"], rtol=0.02)
+    summary = sur.surrogates["energy_kJ:pile-up-lo2000"].summary()
+    assert summary["q2_holdout"] > 0.99 and "log" in summary["fitted_to"]
