@@ -216,11 +216,14 @@ class _Inflow:
     def __init__(self, x, n, hydrograph=None, velocity_scale=1.0, depth_scale=1.0):
         self.hydrograph = hydrograph
         if hydrograph is None:
-            u0 = x["velocity"]
-            h = x["depth"]
-            w = np.asarray(x["width"]) if "width" in x else np.asarray(x["discharge"]) / (u0 * h)
-            self.u0, self.h, self.hw = (np.broadcast_to(np.asarray(a, dtype=float), (n,)) if n else
-                                        np.asarray(a, dtype=float) for a in (u0, h, h * w))
+            u0 = np.asarray(x["velocity"], dtype=float)
+            h = np.asarray(x["depth"], dtype=float)
+            if "width" in x:
+                hw = h * np.asarray(x["width"], dtype=float)
+            else:   # the held discharge: flow area Q0 / U0 (no flow at U0 = 0)
+                q = np.asarray(x["discharge"], dtype=float)
+                hw = np.where(u0 > 0, q / np.where(u0 > 0, u0, 1.0), 0.0)
+            self.u0, self.h, self.hw = (np.broadcast_to(a, (n,)) if n else a for a in (u0, h, hw))
             self.duration = math.inf
         else:
             shape = (n,) if n else ()

@@ -107,3 +107,28 @@ def test_surrogate_of_a_one_input_dynamic_study_is_accurate():
     np.testing.assert_allclose(sur(u)["energy_kJ:pile-up-lo2000"], direct(u)["energy_kJ:pile-up-lo2000"], rtol=0.02)
     summary = sur.surrogates["energy_kJ:pile-up-lo2000"].summary()
     assert summary["q2_holdout"] > 0.99 and "log" in summary["fitted_to"]
+
+
+def test_jobs_run_at_every_level_and_say_which(tmp_path):
+    from flexbarrier import jobs
+    base = dict(copy.deepcopy(A2), uncertain={"velocity": dict(distribution="lognormal", mean=9.0, std=1.8)},
+                analysis=dict(seed=5))
+    closed = jobs.simulate(Study.from_dict(base), samples=400)
+    tm = jobs.simulate(Study.from_dict(dict(base, model=dict(A2["model"], fidelity="time-marching"))), samples=400)
+    assert closed["fidelity"]["level"] == "closed-form" and tm["fidelity"]["level"] == "time-marching"
+    # the same samples through the exact march: the same numbers (constant inflow)
+    assert tm["outputs"]["energy_kJ"]["mean"] == pytest.approx(closed["outputs"]["energy_kJ"]["mean"], rel=1e-9)
+    dyn = Study.from_dict(dict(copy.deepcopy(base), barrier=BARRIER))
+    doc = jobs.simulate(dyn, samples=64)
+    assert doc["fidelity"]["level"] == "dynamic" and doc["fidelity"]["barrier_curve"] == "brake 3000 kJ"
+    assert doc["mechanisms"]["pile-up-lo2000"]["mean"] > 0 and doc["nominal_energy_kJ"] > 0
+
+
+def test_cli_assess_says_the_level(capsys):
+    from flexbarrier.cli import main
+    assert main(["assess", str(EXAMPLES / "a2_dynamic.toml"), "--json"]) == 0
+    import json
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["fidelity"]["level"] == "dynamic" and doc["fidelity"]["reason"].startswith("auto:")
+    lo = next(m for m in doc["mechanisms"] if m["mechanism"] == "pile-up-lo2000")
+    assert lo["capacity_exceeded"] is False and lo["peak_force_kN"] > 0 and 0 < lo["max_deflection_m"] < 6

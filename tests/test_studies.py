@@ -77,6 +77,7 @@ def test_fidelity_ladder_quick(tmp_path, monkeypatch, capsys):
     lo = ladder.set_index("level").pileup_lo_median_kJ
     assert lo["dynamic (direct)"] < 0.2 * lo["closed-form"]
     tail = json.loads((tmp_path / "tail_check.json").read_text())
-    assert tail["is_model_runs"] == 100 and 0 < tail["is_probability"] < 1
+    for check in tail.values():
+        assert check["is_model_runs"] == 100 and 0 <= check["is_probability"] < 1
     for f in ("ladder.png", "exceedance.png", "surrogate.csv", "selection.csv", "summary.json"):
         assert (tmp_path / f).exists()

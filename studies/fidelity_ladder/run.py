@@ -38,7 +38,7 @@ A2 = HERE.parent / "a2_probabilistic" / "a2_study.toml"
 #: The barrier of the dynamic level: a 3000 kJ (MEL class 6) ring net with brake elements,
 #: 6 m maximum deflection; mass and damping are illustrative (docs/decisions.md).
 BARRIER = {"curve": "brake", "energy_rating_kJ": 3000.0, "max_deflection": 6.0, "mass": 2000.0, "damping": 2.0e4}
-TARGETS = (1e-2, 1e-3)
+TARGETS = (1e-1, 5e-2, 1e-2, 1e-3)
 
 
 def study_at(level, *, surrogate=False, quick=False):
@@ -149,6 +149,12 @@ def main(argv=None):
     tail = confirm_tail(study_pce, out, d_star, surrogate_model=model_pce, samples=100 if q else 400,
                         seed=args.seed + 3, surrogate_probability=p_sur)
     tail["surrogate_mc_samples"] = 10**5 if q else 10**6
+    # and the event that matters for the barrier: its capacity (6 m) exceeded under Lo's force
+    ex_cap = monte_carlo(model_pce, study_pce.joint, 10**5 if q else 10**6, seed=args.seed + 2,
+                         levels={out: [BARRIER["max_deflection"]]}, progress=False).exceedance(out).iloc[0]
+    cap = confirm_tail(study_pce, out, BARRIER["max_deflection"], surrogate_model=model_pce,
+                       samples=100 if q else 400, seed=args.seed + 4, surrogate_probability=float(ex_cap.probability))
+    tail = {"quantile_1_minus_p_tail": tail, "capacity_exceeded": cap}
     (args.out / "tail_check.json").write_text(json.dumps(tail, indent=2, default=float))
 
     _figures(ladder, curves, args.out)
