@@ -34,10 +34,7 @@ from ._common import MechanismResult
 from .mechanisms import evaluate
 from .timemarch import MARCH_MECHANISMS, T_MAX, march
 
-__all__ = ["Level", "evaluate_level", "DYNAMIC_OUTPUTS"]
-
-#: Outputs of the dynamic model per pile-up mechanism, besides the energy.
-DYNAMIC_OUTPUTS = ("peak_force_kN", "max_deflection_m")
+__all__ = ["Level", "evaluate_level"]
 
 
 @dataclass(frozen=True, eq=False)

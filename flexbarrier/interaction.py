@@ -144,7 +144,6 @@ class BarrierCurve:
 
     def __call__(self, delta, peak=None):
         """F_B at deflection ``delta``; with ``peak`` (largest deflection so far) on unloading."""
-        d, f = self.deflection, self.force
         delta = np.asarray(delta, dtype=float)
         out = self._loading(delta)
         if peak is not None and self.unloading_stiffness is not None:

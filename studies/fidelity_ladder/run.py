@@ -29,7 +29,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from flexbarrier.jobs import RATING_CAVEAT, confirm_tail, select_targets, simulate  # noqa: E402
+from flexbarrier.jobs import RATING_CAVEAT, confirm_tail, select_targets  # noqa: E402
 from flexbarrier.study import Study  # noqa: E402
 from reliability import monte_carlo  # noqa: E402
 
