@@ -311,7 +311,8 @@ class Study:
     name: str = ""
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> "Study":
+    def from_dict(cls, data: Mapping[str, Any], base=None) -> "Study":
+        """``base``: the folder a hydrograph file name is relative to (see Scene.from_dict)."""
         data = dict(data)
         unc = data.pop("uncertain", {}) or {}
         corr = data.pop("correlation", {}) or {}
@@ -321,7 +322,7 @@ class Study:
         for key in analysis:
             if key not in _ANALYSIS_KEYS:
                 raise SceneError(f"analysis.{key}", "unknown key", hint="known: " + ", ".join(sorted(_ANALYSIS_KEYS)))
-        scene = Scene.from_dict(data)
+        scene = Scene.from_dict(data, base=base)
         marginals = {}
         for name, spec in unc.items():
             if name not in UNCERTAIN_INPUTS:
@@ -379,7 +380,7 @@ class Study:
 
     @classmethod
     def from_toml(cls, path) -> "Study":
-        return cls.from_dict(read_toml(path))
+        return cls.from_dict(read_toml(path), base=Path(path).parent)
 
     # ----------------------------------------------------------------- views
     def nominal(self) -> dict:

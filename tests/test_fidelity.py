@@ -132,3 +132,15 @@ def test_cli_assess_says_the_level(capsys):
     assert doc["fidelity"]["level"] == "dynamic" and doc["fidelity"]["reason"].startswith("auto:")
     lo = next(m for m in doc["mechanisms"] if m["mechanism"] == "pile-up-lo2000")
     assert lo["capacity_exceeded"] is False and lo["peak_force_kN"] > 0 and 0 < lo["max_deflection_m"] < 6
+
+
+def test_study_file_hydrograph_is_relative_to_the_study_file(tmp_path, monkeypatch):
+    import shutil
+    shutil.copy(EXAMPLES / "surge.csv", tmp_path / "surge.csv")
+    (tmp_path / "study.toml").write_text(
+        '[debris]\nvolume = 100.0\ndensity = 1800.0\nvelocity = 9.0\ndepth = 0.5\ndischarge = 13.5\n'
+        'hydrograph = "surge.csv"\n[site]\nbasal_friction_angle = 11.0\n'
+        '[uncertain.velocity]\ndistribution = "lognormal"\nmean = 9.0\nstd = 1.8\n[analysis]\nseed = 1\n')
+    monkeypatch.chdir(EXAMPLES.parent)          # not the study's folder
+    study = Study.from_toml(tmp_path / "study.toml")
+    assert study.scene.fidelity == "time-marching" and study.scene.hydrograph is not None
