@@ -113,7 +113,6 @@ def test_plastic_unloading_follows_the_elastic_slope():
     assert c(2.9, 3.0) == pytest.approx(fp - k * 0.1)
     assert c(1.0, 3.0) == 0.0
     # reloading below the peak climbs the same line, never above the loading curve
-    assert c(0.2, 0.3) == pytest.approx(fp * 0.75 - k * 0.1 + k * 0.0, rel=1e-12) or c(0.2, 0.3) <= c(0.2)
     assert c(0.2, 0.3) == pytest.approx(c(0.3) - k * 0.1)
     # the lock-up kind has the same loading curve and unloads along it
     lk = BarrierCurve.from_rating("lockup", 1000, 4.0)
