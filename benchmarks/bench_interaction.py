@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flexbarrier.interaction import BarrierCurve, interaction_fixed_step, interaction_ivp
+from flexbarrier import BarrierCurve, interaction_fixed_step, interaction_ivp
 
 A2 = dict(volume=300.0, density=1800.0, velocity=9.0, depth=0.5, width=3.0, basal_friction_angle=11.0,
           path_angle=0.0, pressure_coefficient=1.0)

@@ -1,14 +1,30 @@
 """flexbarrier: landslide debris impact on flexible barriers, after GEO Report No. 309.
 
 Pure, vectorised physics (SI units, angles in degrees): every function takes arrays of
-Monte Carlo samples and returns arrays, or floats for scalar input.
+Monte Carlo samples and returns arrays, or floats for scalar input. Above the physics: scenes,
+the fidelity ladder, studies and the jobs engineers run (docs/architecture.md).
+
+The study layer and the jobs are imported on first use (PEP 562): they pull in the
+uncertainty engine, which a deterministic assessment does not need.
 """
 
-from ._common import G, LIMITS, MechanismResult, limit_names
+from importlib import import_module
+from importlib.metadata import PackageNotFoundError, version
+
 from .assess import assess, assessment_record
-from .existing import lumped_mass, lumped_mass_energy, wartmann_salzmann
-from .mechanisms import DEFAULT_MECHANISMS, MECHANISMS, evaluate, governing
-from .pileup import (
+from .errors import CostNotice, InputError, SceneError
+from .physics._common import G, LIMITS, MechanismResult, limit_names
+from .physics.existing import lumped_mass, lumped_mass_energy, wartmann_salzmann
+from .physics.hydrograph import Hydrograph
+from .physics.interaction import (
+    BarrierCurve,
+    InteractionResult,
+    interaction_fixed_step,
+    interaction_ivp,
+    residual_height,
+)
+from .physics.mechanisms import DEFAULT_MECHANISMS, MECHANISMS, evaluate, governing
+from .physics.pileup import (
     hubl2009_coefficient,
     impact_force_hubl2009,
     impact_force_lo2000,
@@ -17,7 +33,7 @@ from .pileup import (
     pileup_hubl2009,
     pileup_lo2000,
 )
-from .runup import (
+from .physics.runup import (
     energy_height,
     runup,
     runup_deposit_height,
@@ -25,9 +41,25 @@ from .runup import (
     runup_impact_velocity,
     runup_loss_factor,
 )
-from .scene import Scene, SceneError
+from .physics.timemarch import SCHEMES, MarchResult, march
+from .scene import Scene
 
-__version__ = "0.1.0"
+try:
+    __version__ = version("flexbarrier")
+except PackageNotFoundError:  # pragma: no cover - a source tree that was never installed
+    __version__ = "0+unknown"
+
+#: Names imported on first use, and the module that holds each.
+_LAZY = {
+    "Study": "study", "StudyModel": "study",
+    "Level": "fidelity", "evaluate_level": "fidelity",
+    "read_toml": "io", "read_hydrograph": "io", "read_catalogue": "io", "load_catalogue": "io",
+    "Barrier": "io", "write_text_atomic": "io",
+    "simulate": "jobs", "sensitivity": "jobs", "calibrate": "jobs", "calibrate_targets": "jobs",
+    "select": "jobs", "select_targets": "jobs", "report": "jobs", "batch": "jobs",
+    "confirm_tail": "jobs", "RATING_CAVEAT": "jobs",
+    "calculation_sheet": "sheet",
+}
 
 __all__ = [
     "G", "LIMITS", "MechanismResult", "limit_names",
@@ -38,6 +70,21 @@ __all__ = [
     "net_resistance_factor", "pileup_energy_rate", "pileup_hubl2009", "pileup_lo2000",
     "energy_height", "runup", "runup_deposit_height", "runup_energy_rate",
     "runup_impact_velocity", "runup_loss_factor",
-    "Scene", "SceneError",
+    "Hydrograph", "SCHEMES", "MarchResult", "march",
+    "BarrierCurve", "InteractionResult", "interaction_fixed_step", "interaction_ivp", "residual_height",
+    "Scene", "SceneError", "InputError", "CostNotice",
+    *_LAZY,
     "__version__",
 ]
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        value = getattr(import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

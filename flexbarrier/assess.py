@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pandas as pd
 
-from ._common import limit_names
+from .physics._common import limit_names
 from .fidelity import Level, evaluate_level
-from .mechanisms import MECHANISMS
-from .runup import energy_height
+from .physics.mechanisms import MECHANISMS
+from .physics.runup import energy_height
 from .scene import Scene
 
 __all__ = ["assess", "assessment_record"]

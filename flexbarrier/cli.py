@@ -14,9 +14,10 @@ import sys
 import warnings
 
 from . import __version__
-from ._io import write_text_atomic
+from .io import write_text_atomic
 from .assess import assess, assessment_record
-from .scene import CostNotice, Scene, SceneError
+from .errors import CostNotice, InputError, SceneError
+from .scene import Scene
 from .sheet import calculation_sheet
 
 EXIT_USER_ERROR = 2
@@ -110,8 +111,8 @@ def _march_frame(result):
 
 
 def cmd_march(args) -> int:
-    from .hydrograph import read_hydrograph
-    from .timemarch import march
+    from .io import read_hydrograph
+    from .physics.timemarch import march
 
     for name, value in (("--dt", args.dt), ("--t-max", args.t_max)):
         if not (math.isfinite(value) and value > 0):
@@ -276,7 +277,7 @@ def cmd_report(args) -> int:
 
 
 def cmd_catalogue(args) -> int:
-    from .study import load_catalogue, read_catalogue
+    from .io import load_catalogue, read_catalogue
     rows = read_catalogue(args.file) if args.file else load_catalogue()
     if args.json:
         print(dumps([r.__dict__ for r in rows]))
@@ -381,7 +382,7 @@ def main(argv=None) -> int:
             warnings.simplefilter("always", CostNotice)
             warnings.showwarning = note
             return args.func(args)
-    except SceneError as exc:
+    except InputError as exc:
         if args.debug:
             raise
         print(f"flexbarrier: error: {exc}", file=sys.stderr)

@@ -30,9 +30,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ._common import MechanismResult
-from .mechanisms import evaluate
-from .timemarch import MARCH_MECHANISMS, T_MAX, march
+from .physics._common import MechanismResult
+from .physics.mechanisms import evaluate
+from .physics.timemarch import MARCH_MECHANISMS, T_MAX, march
 
 __all__ = ["Level", "evaluate_level"]
 
@@ -105,7 +105,7 @@ def evaluate_level(inputs: Mapping[str, np.ndarray], mechanisms, level: Level, *
             height = None if r.runup_height is None else np.where(bad, np.nan, r.runup_height)
             results[m] = MechanismResult(energy, np.asarray(r.duration), height, np.zeros(np.shape(energy), np.int8))
         elif level.dynamic(m):
-            from .interaction import interaction_fixed_step
+            from .physics.interaction import interaction_fixed_step
             form = "lo2000" if m == "pile-up-lo2000" else "hubl2009"
             c = curve if curve is not None else level.curve
             r = interaction_fixed_step(inputs, c, barrier_mass=level.barrier_mass, damping=level.damping,

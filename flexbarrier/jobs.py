@@ -26,8 +26,9 @@ from reliability.executors import ordered_map, with_progress
 from reliability.montecarlo import write_tables
 
 from . import __version__
-from .scene import CostNotice
-from .study import Study, load_catalogue
+from .errors import CostNotice, SceneError
+from .io import load_catalogue
+from .study import Study
 
 __all__ = ["CostNotice", "simulate", "sensitivity", "calibrate", "calibrate_targets", "select", "select_targets",
            "batch", "report", "confirm_tail", "RATING_CAVEAT"]
@@ -147,7 +148,6 @@ def _run(study, model, samples, seed, levels, workers, executor, scheduler, prog
 def _require_seed(study, seed):
     seed = study.seed if seed is None else seed
     if seed is None:
-        from .scene import SceneError
         raise SceneError("analysis.seed", "is required (or give --seed): results depend on it")
     return int(seed)
 
@@ -250,7 +250,6 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
                 workers=1, executor="local", scheduler=None, progress=None) -> dict:
     """First-order and total Sobol indices of one output, with intervals (the independent
     scrambles run on the executor given)."""
-    from .scene import SceneError
     t0 = time.perf_counter()
     seed = _require_seed(study, seed)
     if study.joint.dimension == 0:
@@ -355,7 +354,6 @@ def confirm_tail(study: Study, output: str, level: float, *, surrogate_model, sa
 
 def _target(target, beta, study=None):
     """(P, beta) from --target or --beta, else the study's first target probability."""
-    from .scene import SceneError
     if target is None and beta is None and study is not None:
         targets = study.analysis.get("target_probabilities") or []
         target = targets[0] if targets else None
@@ -466,8 +464,7 @@ def select(study: Study, *, target=None, beta=None, catalogue=None, samples=None
 def _rated(barriers, rating, open_rating_kJ, study):
     """The candidates with the rating compared (MEL or SEL) as ``energy_rating_kJ``, and the
     names of those left out for want of one."""
-    from .scene import SceneError
-    from .study import Barrier
+    from .io import Barrier
     if rating not in ("mel", "sel"):
         raise SceneError("--rating", "must be mel or sel", rating)
     if rating == "sel":
@@ -499,7 +496,7 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
                    rating="mel", out=None) -> list[dict]:
     """:func:`select` for several targets from one Monte Carlo run of every candidate; with
     ``out``, the tables ``candidates`` and ``selection`` and the figure ``selection.png``."""
-    from .study import read_catalogue
+    from .io import read_catalogue
     t0 = time.perf_counter()
     pbs = [_target(t, None) for t in targets]
     seed = _require_seed(study, seed)
@@ -665,7 +662,7 @@ def _site_study(base: dict, row: dict, index: int):
     A row value for an input the study marks uncertain moves that distribution so that its
     mean is the site's value with the same coefficient of variation (mean/std families only).
     """
-    from .scene import SCENE_KEYS, SceneError
+    from .scene import SCENE_KEYS
     from .study import Study
     where = {canon: (table, key) for table, keys in SCENE_KEYS.items() for key, canon in keys.items()}
     data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in base.items()}
@@ -713,8 +710,7 @@ def batch(study_file, sites_csv, *, samples=None, seed=None, workers=1, executor
     """One results row per site of a CSV (columns named as scene inputs, optional ``site``),
     all sharing the study's uncertainty spec. Sites fan out over processes or Dask, with a
     progress bar over the sites (default: when stderr is a terminal)."""
-    from .scene import read_toml
-    from .study import read_csv_rows
+    from .io import read_csv_rows, read_toml
     base = read_toml(study_file)
     rows = read_csv_rows(sites_csv, "has no sites")
     studies = [_site_study(base, r, i + 1) for i, r in enumerate(rows)]   # validate every site first

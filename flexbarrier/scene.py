@@ -10,12 +10,15 @@ from __future__ import annotations
 
 import difflib
 import math
-import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Mapping
 
-from .mechanisms import DEFAULT_MECHANISMS, MECHANISMS, required_inputs
+from .errors import CostNotice, SceneError
+from .io import read_hydrograph, read_toml
+from .physics.interaction import BarrierCurve
+from .physics.mechanisms import DEFAULT_MECHANISMS, MECHANISMS, required_inputs
+from .physics.timemarch import MARCH_MECHANISMS
 
 __all__ = ["Scene", "SceneError", "CostNotice", "SCENE_KEYS", "FIDELITY_LEVELS"]
 
@@ -23,26 +26,6 @@ __all__ = ["Scene", "SceneError", "CostNotice", "SCENE_KEYS", "FIDELITY_LEVELS"]
 FIDELITY_LEVELS = ("closed-form", "time-marching", "dynamic")
 _DEFAULT_TIME_STEP = {"time-marching": 0.05, "dynamic": 0.005}
 _DEFAULT_DURATION = 600.0
-
-
-class SceneError(ValueError):
-    """A user error in a scene or study: one line naming the field, the rule and the value."""
-
-    def __init__(self, field_name: str, rule: str, value: Any = None, hint: str | None = None):
-        self.field = field_name
-        self.rule = rule
-        self.value = value
-        text = f"{field_name}: {rule}"
-        if value is not None:
-            text += f", got {value!r}"
-        if hint:
-            text += f" ({hint})"
-        super().__init__(text)
-
-
-class CostNotice(UserWarning):
-    """A job is about to spend more than a minute or two: what it will cost and how to cut it
-    (the command line prints it as one ``note:`` line)."""
 
 
 #: Scene file layout: table -> key -> canonical name.
@@ -173,8 +156,6 @@ class Scene:
     def _check_fidelity(self, mech, defaults):
         """Pick the level of the ladder the scene calls for, or check the one it asks for."""
         set_ = object.__setattr__
-        from .interaction import BarrierCurve
-        from .timemarch import MARCH_MECHANISMS
         if self.hydrograph is not None and not hasattr(self.hydrograph, "cumulative"):
             raise SceneError("debris.hydrograph", "must be a hydrograph CSV file name", self.hydrograph)
         if self.barrier_curve is not None and not isinstance(self.barrier_curve, BarrierCurve):
@@ -313,7 +294,6 @@ class Scene:
             if required not in kwargs:
                 raise SceneError(where(required), "is required")
         if isinstance(kwargs.get("hydrograph"), str):
-            from .hydrograph import read_hydrograph
             path = Path(kwargs["hydrograph"])
             kwargs["hydrograph"] = read_hydrograph(path if base is None or path.is_absolute() else Path(base) / path)
         rating, dmax = kwargs.pop("barrier_rating_kJ", None), kwargs.pop("barrier_max_deflection", None)
@@ -385,7 +365,6 @@ _CURVE_KEYS = ("deflection_m", "force_kN", "capacity_m", "unloading_stiffness_kN
 
 def _barrier_curve(curve, rating, max_deflection):
     """``barrier.curve``: a table of points, or a parametric kind with a rating and a deflection."""
-    from .interaction import BarrierCurve
     if isinstance(curve, BarrierCurve):
         return curve
     if isinstance(curve, Mapping):
@@ -422,19 +401,3 @@ def _barrier_curve(curve, rating, max_deflection):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
             raise SceneError(f"barrier.{key}", "must be a number > 0", v)
     return BarrierCurve.from_rating(curve, float(rating), float(max_deflection))
-
-
-def read_toml(path) -> dict:
-    """Read a TOML file; a missing file or a syntax error is a :class:`SceneError`."""
-    path = Path(path)
-    try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
-        raise SceneError(str(path), "file not found") from None
-    except IsADirectoryError:
-        raise SceneError(str(path), "is a directory, not a TOML file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SceneError(str(path), f"invalid TOML: {exc}") from None
-    except UnicodeDecodeError:
-        raise SceneError(str(path), "is not a UTF-8 text file") from None

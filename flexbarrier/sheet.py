@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import math
 
-from ._common import G
-from .mechanisms import required_inputs
+from .physics._common import G
+from .physics.mechanisms import required_inputs
 from .scene import Scene
 
 __all__ = ["calculation_sheet"]

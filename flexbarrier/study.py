@@ -13,11 +13,9 @@ height of eq. 6.18.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -26,11 +24,15 @@ import numpy as np
 from reliability import Joint, SpecError, distribution
 
 from .fidelity import Level, evaluate_level
-from .interaction import BarrierCurve
-from .runup import energy_height
-from .scene import Scene, SceneError, read_toml, where
+from .io import Barrier, load_catalogue, read_catalogue, read_csv_rows, read_toml
+from .physics.interaction import BarrierCurve
+from .physics.runup import energy_height
+from .scene import Scene, SceneError, where
 
-__all__ = ["Study", "StudyModel", "Barrier", "load_catalogue", "read_catalogue", "UNCERTAIN_INPUTS"]
+__all__ = ["Study", "StudyModel", "UNCERTAIN_INPUTS"]
+# Barrier, load_catalogue, read_catalogue and read_csv_rows moved to flexbarrier.io; the names
+# stay importable from here for the scripts that took them from this module.
+_MOVED = (Barrier, load_catalogue, read_catalogue, read_csv_rows)
 
 #: Inputs a study may mark uncertain, with the interval their support must lie in.
 UNCERTAIN_INPUTS = {
@@ -255,67 +257,6 @@ class _LogPCE:
 def _exceeded(deflection, capacity):
     d = np.asarray(deflection, dtype=float)
     return np.where(np.isnan(d), np.nan, (d >= capacity * (1 - 1e-9)).astype(float))
-
-
-@dataclass(frozen=True)
-class Barrier:
-    """A catalogue product: its maximum energy level (MEL) ``energy_rating_kJ``, its height,
-    and its service energy level ``sel_kJ`` where the catalogue declares one."""
-
-    name: str
-    energy_rating_kJ: float | None
-    height_m: float | None
-    source: str = ""
-    sel_kJ: float | None = None
-
-
-def read_csv_rows(path, empty: str) -> list[dict]:
-    """The rows of a CSV with a header (blank and '#' lines skipped); one-line errors."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SceneError(str(path), "file not found") from None
-    rows = list(csv.DictReader(line for line in text.splitlines() if line.strip() and not line.startswith("#")))
-    if not rows:
-        raise SceneError(str(path), empty)
-    return rows
-
-
-def read_catalogue(path) -> list[Barrier]:
-    """A barrier CSV with ``name, energy_rating_kJ`` (MEL) and optional ``height_m``, ``sel_kJ``
-    (the service energy level, for ``select --rating sel``) and ``source``."""
-    path = Path(path)
-    rows = read_csv_rows(path, "has no barriers (expected columns name, energy_rating_kJ, height_m)")
-    for need in ("name", "energy_rating_kJ"):
-        if need not in rows[0]:
-            raise SceneError(f"{path.name}", f"missing column {need!r}")
-    out = []
-    for i, r in enumerate(rows, start=2):
-        def num(key):
-            v = (r.get(key) or "").strip()
-            if not v:
-                return None
-            try:
-                x = float(v)
-            except ValueError:
-                raise SceneError(f"{path.name}: {key}, row {i}", "must be a number", v) from None
-            if not x > 0:
-                raise SceneError(f"{path.name}: {key}, row {i}", "must be > 0", x)
-            return x
-        b = Barrier(r["name"].strip(), num("energy_rating_kJ"), num("height_m"), (r.get("source") or "").strip(),
-                    num("sel_kJ"))
-        if b.sel_kJ is not None and b.energy_rating_kJ is not None and b.sel_kJ > b.energy_rating_kJ:
-            raise SceneError(f"{path.name}: sel_kJ, row {i}", "must not exceed energy_rating_kJ (the MEL)", b.sel_kJ)
-        out.append(b)
-    return out
-
-
-def load_catalogue() -> list[Barrier]:
-    """The shipped ETAG 027 energy classes (MEL)."""
-    ref = resources.files("flexbarrier") / "data" / "etag027_classes.csv"
-    with resources.as_file(ref) as p:
-        return read_catalogue(p)
 
 
 @dataclass(frozen=True, eq=False)

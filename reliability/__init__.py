@@ -11,7 +11,8 @@ plain Monte Carlo job does not need.
 
 from importlib import import_module
 
-from .distributions import PARAMETERS, Distribution, Joint, SpecError, distribution
+from .distributions import PARAMETERS, Distribution, Joint, distribution
+from .errors import InputError, SpecError
 from .montecarlo import SAMPLERS, MCResult, ModelError, Stop, block_uniforms, monte_carlo
 
 _LAZY = {
@@ -23,7 +24,7 @@ _LAZY = {
 }
 
 __all__ = [
-    "PARAMETERS", "Distribution", "Joint", "SpecError", "distribution",
+    "InputError", "PARAMETERS", "Distribution", "Joint", "SpecError", "distribution",
     "SAMPLERS", "MCResult", "ModelError", "Stop", "block_uniforms", "monte_carlo",
     "FORMResult", "ISResult", "SubsetResult", "form", "importance_sampling", "subset_simulation",
     "replicate", "PCE", "fit_pce",

@@ -27,22 +27,11 @@ from typing import Mapping
 import numpy as np
 from scipy import special
 
+from .errors import SpecError
+
 __all__ = ["SpecError", "Distribution", "distribution", "Joint", "PARAMETERS"]
 
 EULER_GAMMA = 0.5772156649015329
-
-
-class SpecError(ValueError):
-    """A bad distribution or correlation specification: one line."""
-
-    def __init__(self, field_name, rule, value=None, hint=None):
-        text = f"{field_name}: {rule}"
-        if value is not None:
-            text += f", got {value!r}"
-        if hint:
-            text += f" ({hint})"
-        super().__init__(text)
-        self.field = field_name
 
 
 #: Parameters each distribution takes, in physical space.

@@ -21,7 +21,7 @@ from flexbarrier import (
     runup_deposit_height,
     runup_energy_rate,
 )
-from flexbarrier._common import BARRIER_HEIGHT, LUMPED_MASS, NO_LIMIT, VOLUME
+from flexbarrier.physics._common import BARRIER_HEIGHT, LUMPED_MASS, NO_LIMIT, VOLUME
 
 RHO = 1800.0
 

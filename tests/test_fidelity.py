@@ -3,7 +3,7 @@ below it where it must.
 
 References: Appendix B's time-marching reproduces the closed forms at constant inflow (the
 product scheme is exact there, docs/timemarch.md); the dynamic level is the Section 7 model of
-flexbarrier.interaction, checked against solve_ivp in tests/test_interaction.py.
+flexbarrier.physics.interaction, checked against solve_ivp in tests/test_interaction.py.
 """
 
 import copy
@@ -13,8 +13,8 @@ import pytest
 
 from flexbarrier import Scene
 from flexbarrier.assess import assess
-from flexbarrier.interaction import BarrierCurve, interaction_fixed_step
-from flexbarrier.scene import SceneError
+from flexbarrier.physics.interaction import BarrierCurve, interaction_fixed_step
+from flexbarrier.errors import SceneError
 from flexbarrier.study import Study
 
 EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[1] / "flexbarrier" / "examples"
@@ -72,6 +72,7 @@ def test_table_curve_from_the_scene_file_in_kN():
     assert c.kind == "table" and c.force[-1] == 4e5 and c.unloading_stiffness == 8e5 and c.capacity == 4.0
 
 
+@pytest.mark.slow
 def test_dynamic_study_model_is_the_interaction_model():
     # the study's dynamic output is interaction_fixed_step's barrier work for the same inputs
     study = Study.from_dict(dict(copy.deepcopy(A2), barrier=BARRIER, uncertain={
@@ -96,6 +97,7 @@ def test_surrogate_refused_below_the_dynamic_level():
         study.job_model(seed=1)
 
 
+@pytest.mark.slow
 def test_surrogate_of_a_one_input_dynamic_study_is_accurate():
     # one uncertain input: a PCE of the log of the barrier work follows it closely; checked on
     # direct runs at points off the design
@@ -109,6 +111,7 @@ def test_surrogate_of_a_one_input_dynamic_study_is_accurate():
     assert summary["q2_holdout"] > 0.99 and "log" in summary["fitted_to"]
 
 
+@pytest.mark.slow
 def test_jobs_run_at_every_level_and_say_which(tmp_path):
     from flexbarrier import jobs
     base = dict(copy.deepcopy(A2), uncertain={"velocity": dict(distribution="lognormal", mean=9.0, std=1.8)},
@@ -124,6 +127,7 @@ def test_jobs_run_at_every_level_and_say_which(tmp_path):
     assert doc["mechanisms"]["pile-up-lo2000"]["mean"] > 0 and doc["nominal_energy_kJ"] > 0
 
 
+@pytest.mark.slow
 def test_cli_assess_says_the_level(capsys):
     from flexbarrier.cli import main
     assert main(["assess", str(EXAMPLES / "a2_dynamic.toml"), "--json"]) == 0
@@ -146,6 +150,7 @@ def test_study_file_hydrograph_is_relative_to_the_study_file(tmp_path, monkeypat
     assert study.scene.fidelity == "time-marching" and study.scene.hydrograph is not None
 
 
+@pytest.mark.slow
 def test_sensitivity_at_the_dynamic_level():
     # Lo's pile-up only, velocity fixed: the barrier work depends on gamma and not at all on the
     # ramp friction (read by run-up alone), so the ramp's indices are exactly 0 (Saltelli's S1
@@ -153,7 +158,7 @@ def test_sensitivity_at_the_dynamic_level():
     import warnings
 
     from flexbarrier import jobs
-    from flexbarrier.scene import CostNotice
+    from flexbarrier.errors import CostNotice
     d = dict(copy.deepcopy(A2), barrier=BARRIER, uncertain={
         "pressure_coefficient": dict(distribution="triangular", lower=0.5, mode=1.0, upper=3.0),
         "ramp_friction_angle": dict(distribution="uniform", lower=8.0, upper=20.0)}, analysis=dict(seed=1))
@@ -172,6 +177,7 @@ def test_sensitivity_at_the_dynamic_level():
     assert abs(g["ST"] - 1.0) <= g["ST_conf"] + 1e-9 and abs(g["S1"] - 1.0) <= g["S1_conf"] + 1e-9
 
 
+@pytest.mark.slow
 def test_velocity_factor_at_the_dynamic_level():
     # k with E_B(k U0) = the design energy, found on the dynamic model: checked by running the
     # dynamic model at k U0 (an independent call), for two targets found in one search. It used

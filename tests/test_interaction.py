@@ -2,7 +2,7 @@
 bad curves.
 
 References: the energy identity of the model at gamma = 1 (module notes of
-flexbarrier.interaction: every term integrated alongside the state); the report's quasi-static
+flexbarrier.physics.interaction: every term integrated alongside the state); the report's quasi-static
 balance F_B = F_A - F_D (Section 6.1, eqs. 6.3a and 6.6) for a very stiff barrier; the
 solve_ivp solution for the fixed-step integrator.
 """
@@ -12,7 +12,8 @@ import math
 import numpy as np
 import pytest
 
-from flexbarrier.interaction import BarrierCurve, BarrierCurveError, interaction_fixed_step, interaction_ivp
+from flexbarrier.errors import BarrierCurveError
+from flexbarrier.physics.interaction import BarrierCurve, interaction_fixed_step, interaction_ivp
 
 A2 = dict(volume=300.0, density=1800.0, velocity=9.0, depth=0.5, width=3.0, basal_friction_angle=11.0,
           path_angle=0.0, pressure_coefficient=1.0)
@@ -56,6 +57,7 @@ def test_rigid_limit_tends_to_quasi_static_balance():
     assert works[2] < works[1] < works[0] and works[2] < 1e-4 * 2322e3
 
 
+@pytest.mark.slow
 def test_fixed_step_matches_solve_ivp():
     rng = np.random.default_rng(2)
     n = 4
@@ -99,8 +101,8 @@ def test_bad_curves_one_line(d, f, message):
 
 
 # --------------------------------------------------------------------------- issue 6, part 2
-from flexbarrier.hydrograph import Hydrograph  # noqa: E402
-from flexbarrier.interaction import residual_height  # noqa: E402
+from flexbarrier.physics.hydrograph import Hydrograph  # noqa: E402
+from flexbarrier.physics.interaction import residual_height  # noqa: E402
 
 
 def test_plastic_unloading_follows_the_elastic_slope():
@@ -163,6 +165,7 @@ def test_constant_hydrograph_equals_constant_inflow():
     assert d.barrier_energy == pytest.approx(c.barrier_energy, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_two_surges_fixed_step_against_solve_ivp_and_energy_balance():
     # two surges of 150 m^3 each, 20 s apart; gamma = 1 so the balance closes
     hyd = Hydrograph(time=[0, 1, 10, 11, 20, 21, 30, 31, 40], velocity=[0, 9, 9, 0, 0, 11, 11, 0, 0],
@@ -182,6 +185,7 @@ def test_two_surges_fixed_step_against_solve_ivp_and_energy_balance():
     assert fs.peak_force[0] == pytest.approx(ivp.peak_force, rel=1e-3)
 
 
+@pytest.mark.slow
 def test_hubl_form_rigid_limit_and_integrators():
     # A stiff barrier: F_B -> F_A - F_D with Hübl's F_A = 5 rho g^0.6 w h^1.6 U^0.8 (6.3b)
     # and F_D = mu rho g Q0 t (6.6), until the deposit holds.
@@ -203,6 +207,7 @@ def test_hubl_form_rigid_limit_and_integrators():
     assert fs.peak_force[0] == pytest.approx(ivp.peak_force, rel=1e-4)
 
 
+@pytest.mark.slow
 def test_until_peak_gives_the_same_peaks_sooner():
     rng = np.random.default_rng(5)
     x = dict(A2, velocity=rng.uniform(6, 12, 6), basal_friction_angle=rng.uniform(8, 30, 6))
@@ -231,6 +236,7 @@ def test_softening_curve_refused():
         BarrierCurve([0.0, 1.0, 2.0], [0.0, 2e5, 1e5])
 
 
+@pytest.mark.slow
 def test_high_friction_sample_finishes_and_matches_solve_ivp():
     # phi = 31.7 deg: the stuck deposit's friction band is stiffer than RK4's stability bound at
     # dt = 5 ms; the sample must still finish, with the peaks of solve_ivp
@@ -263,6 +269,7 @@ def test_no_approach_velocity_no_impact(held):
     assert ivp.status == "at rest" and ivp.barrier_energy == 0.0 and ivp.max_deflection == 0.0
 
 
+@pytest.mark.slow
 def test_unstable_fixed_step_samples_are_integrated_again():
     # Hubl's force with the discharge held at U0 -> 0: the flow width Q0/(U0 h0) makes the
     # inflow terms so stiff that RK4 at dt = 5 ms goes unstable. Reference: solve_ivp per sample.

@@ -7,6 +7,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+#: Every study runs whole scripts: the full suite (CI) runs them, the edit-test loop does not.
+pytestmark = pytest.mark.slow
+
 STUDIES = Path(__file__).resolve().parents[1] / "studies"
 
 

@@ -209,6 +209,7 @@ def test_catalogue_lists_etag_classes(capsys):
     assert code == 0 and "4,500 kJ" in out and "open-ended" in out and "rockfall" in out
 
 
+@pytest.mark.slow
 def test_report_renders(tmp_path, capsys):
     import re
     code, out, _ = run(["report", STUDY, "--samples", "20000", "--out", tmp_path], capsys)
@@ -272,7 +273,7 @@ def test_select_judges_each_candidate_with_its_own_height(capsys, tmp_path):
     # seed), which must give the job's probabilities exactly.
     import numpy as np
 
-    from flexbarrier.runup import runup
+    from flexbarrier.physics.runup import runup
     study_file = tmp_path / "s.toml"
     study_file.write_text('''
 [debris]
@@ -327,7 +328,7 @@ def test_a_long_monte_carlo_run_is_announced_from_its_first_block():
     import warnings
 
     from flexbarrier import jobs
-    from flexbarrier.scene import CostNotice
+    from flexbarrier.errors import CostNotice
     study = Study.from_toml(STUDY)
     with warnings.catch_warnings():
         warnings.simplefilter("error", CostNotice)

@@ -2,7 +2,7 @@
 
 Reference values: tests/data/table_b1.csv and table_b2.csv are Tables B1 and B2 of the
 report copied verbatim (lines cited in their headers), compared at the printed precision;
-the closed forms of Section 6 (flexbarrier.pileup_lo2000, flexbarrier.runup, themselves
+the closed forms of Section 6 (flexbarrier.pileup_lo2000, flexbarrier.physics.runup, themselves
 checked against quad in test_closed_forms_vs_quad.py); and an independent solve_ivp
 integration of the generalised rate equations for a non-constant hydrograph.
 """
@@ -16,8 +16,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from flexbarrier import pileup_hubl2009, pileup_lo2000, runup, runup_impact_velocity
-from flexbarrier.hydrograph import Hydrograph, HydrographError, read_hydrograph
-from flexbarrier.timemarch import march
+from flexbarrier.errors import HydrographError
+from flexbarrier.io import read_hydrograph
+from flexbarrier.physics.hydrograph import Hydrograph
+from flexbarrier.physics.timemarch import march
 
 DATA = Path(__file__).parent / "data"
 A2 = dict(volume=300.0, density=1800.0, velocity=9.0, depth=0.5, discharge=13.5,

@@ -19,8 +19,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from flexbarrier.jobs import RATING_CAVEAT, calibrate_targets, select_targets, sensitivity, simulate  # noqa: E402
-from flexbarrier.study import Study  # noqa: E402
+from flexbarrier import RATING_CAVEAT, calibrate_targets, select_targets, sensitivity, simulate  # noqa: E402
+from flexbarrier import Study  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 

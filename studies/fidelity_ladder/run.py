@@ -29,8 +29,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from flexbarrier.jobs import RATING_CAVEAT, confirm_tail, select_targets  # noqa: E402
-from flexbarrier.study import Study  # noqa: E402
+from flexbarrier import RATING_CAVEAT, confirm_tail, select_targets  # noqa: E402
+from flexbarrier import Study  # noqa: E402
 from reliability import monte_carlo  # noqa: E402
 
 HERE = Path(__file__).resolve().parent

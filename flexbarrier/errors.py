@@ -1,0 +1,29 @@
+"""Errors and notices of ``flexbarrier``: every user error is a :class:`reliability.InputError`.
+
+This module imports nothing of ``flexbarrier`` (every layer may import it) and only the
+error base of ``reliability``.
+"""
+
+from __future__ import annotations
+
+from reliability.errors import InputError
+
+__all__ = ["InputError", "SceneError", "HydrographError", "BarrierCurveError", "CostNotice"]
+
+
+class SceneError(InputError):
+    """A user error in a scene, a study or a file they name: one line naming the field, the rule
+    and the value."""
+
+
+class HydrographError(SceneError):
+    """A defect in a hydrograph: one line naming the column, the rule and the value."""
+
+
+class BarrierCurveError(SceneError):
+    """A bad force-deflection curve: one line."""
+
+
+class CostNotice(UserWarning):
+    """A job is about to spend more than a minute or two: what it will cost and how to cut it
+    (the command line prints it as one ``note:`` line)."""

@@ -1,0 +1,165 @@
+"""Every file the tool reads or writes, in one place: scene and study TOML, hydrograph and
+catalogue CSVs, and writes that never leave a half-written file looking complete.
+
+Each reader turns a defect of the file into one :class:`~flexbarrier.errors.SceneError` line
+(file, column, row, rule, value); the physics never sees a file.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import tempfile
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from .errors import HydrographError, SceneError
+from .physics.hydrograph import Hydrograph
+
+__all__ = ["write_text_atomic", "read_toml", "read_hydrograph", "read_csv_rows", "read_catalogue",
+           "load_catalogue", "Barrier"]
+
+
+def write_text_atomic(path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file renamed into place."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def read_toml(path) -> dict:
+    """Read a TOML file; a missing file or a syntax error is a :class:`SceneError`."""
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise SceneError(str(path), "file not found") from None
+    except IsADirectoryError:
+        raise SceneError(str(path), "is a directory, not a TOML file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(str(path), f"invalid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise SceneError(str(path), "is not a UTF-8 text file") from None
+
+
+_COLUMNS = ("time_s", "velocity", "depth", "width", "discharge")
+
+
+def read_hydrograph(path) -> Hydrograph:
+    """Read a hydrograph CSV (header ``time_s, velocity, depth`` and ``width`` or ``discharge``).
+
+    Every defect -- missing file, empty file, missing or unknown column, a value that is
+    not a number, non-monotonic time, a negative depth -- raises :class:`HydrographError`
+    with one line.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise HydrographError(str(path), "file not found") from None
+    except (IsADirectoryError, UnicodeDecodeError):
+        raise HydrographError(str(path), "is not a UTF-8 CSV file") from None
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise HydrographError(str(path), "is empty (expected a header time_s, velocity, depth, "
+                                         "width or discharge)")
+    reader = csv.reader(lines)
+    header = [h.strip() for h in next(reader)]
+    for h in header:
+        if h not in _COLUMNS:
+            raise HydrographError(f"{path.name}: column {h!r}", "unknown column",
+                                  hint="expected time_s, velocity, depth and width or discharge")
+    for need in ("time_s", "velocity", "depth"):
+        if need not in header:
+            raise HydrographError(f"{path.name}", f"missing column {need!r}")
+    if ("width" in header) == ("discharge" in header):
+        raise HydrographError(f"{path.name}", "needs exactly one of the columns 'width' and 'discharge'")
+    data = {h: [] for h in header}
+    for lineno, row in enumerate(reader, start=2):
+        if len(row) != len(header):
+            raise HydrographError(f"{path.name}: row {lineno}", f"must have {len(header)} values", len(row))
+        for h, cell in zip(header, row):
+            try:
+                value = float(cell)
+            except ValueError:
+                raise HydrographError(f"{path.name}: {h}, row {lineno}", "must be a number",
+                                      cell.strip()) from None
+            if not math.isfinite(value):
+                raise HydrographError(f"{path.name}: {h}, row {lineno}", "must be finite", cell.strip())
+            data[h].append(value)
+    if not data["time_s"]:
+        raise HydrographError(str(path), "has a header but no rows")
+    return Hydrograph(time=data["time_s"], velocity=data["velocity"], depth=data["depth"],
+                      width=data.get("width"), discharge=data.get("discharge"))
+
+
+@dataclass(frozen=True)
+class Barrier:
+    """A catalogue product: its maximum energy level (MEL) ``energy_rating_kJ``, its height,
+    and its service energy level ``sel_kJ`` where the catalogue declares one."""
+
+    name: str
+    energy_rating_kJ: float | None
+    height_m: float | None
+    source: str = ""
+    sel_kJ: float | None = None
+
+
+def read_csv_rows(path, empty: str) -> list[dict]:
+    """The rows of a CSV with a header (blank and '#' lines skipped); one-line errors."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SceneError(str(path), "file not found") from None
+    rows = list(csv.DictReader(line for line in text.splitlines() if line.strip() and not line.startswith("#")))
+    if not rows:
+        raise SceneError(str(path), empty)
+    return rows
+
+
+def read_catalogue(path) -> list[Barrier]:
+    """A barrier CSV with ``name, energy_rating_kJ`` (MEL) and optional ``height_m``, ``sel_kJ``
+    (the service energy level, for ``select --rating sel``) and ``source``."""
+    path = Path(path)
+    rows = read_csv_rows(path, "has no barriers (expected columns name, energy_rating_kJ, height_m)")
+    for need in ("name", "energy_rating_kJ"):
+        if need not in rows[0]:
+            raise SceneError(f"{path.name}", f"missing column {need!r}")
+    out = []
+    for i, r in enumerate(rows, start=2):
+        def num(key):
+            v = (r.get(key) or "").strip()
+            if not v:
+                return None
+            try:
+                x = float(v)
+            except ValueError:
+                raise SceneError(f"{path.name}: {key}, row {i}", "must be a number", v) from None
+            if not x > 0:
+                raise SceneError(f"{path.name}: {key}, row {i}", "must be > 0", x)
+            return x
+        b = Barrier(r["name"].strip(), num("energy_rating_kJ"), num("height_m"), (r.get("source") or "").strip(),
+                    num("sel_kJ"))
+        if b.sel_kJ is not None and b.energy_rating_kJ is not None and b.sel_kJ > b.energy_rating_kJ:
+            raise SceneError(f"{path.name}: sel_kJ, row {i}", "must not exceed energy_rating_kJ (the MEL)", b.sel_kJ)
+        out.append(b)
+    return out
+
+
+def load_catalogue() -> list[Barrier]:
+    """The shipped ETAG 027 energy classes (MEL)."""
+    ref = resources.files("flexbarrier") / "data" / "etag027_classes.csv"
+    with resources.as_file(ref) as p:
+        return read_catalogue(p)

@@ -1,0 +1,46 @@
+"""The one error class for a user's mistake, shared by the engine and everything above it.
+
+``reliability`` imports nothing of ``flexbarrier``; ``flexbarrier.errors`` subclasses
+:class:`InputError`, so that a command line catches one class and prints one line.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ["InputError", "SpecError"]
+
+
+class InputError(ValueError):
+    """A user error: one line naming the field, the rule and the value.
+
+    Parameters
+    ----------
+    field_name : str
+        Where the value came from (``debris.volume``, ``uncertain.velocity.std``, a column).
+    rule : str
+        The rule it breaks (``must be > 0 m^3``).
+    value : object, optional
+        The offending value, shown with ``repr``; ``None`` shows none.
+    hint : str, optional
+        How to put it right, in parentheses after the rest.
+    """
+
+    def __init__(self, field_name: str, rule: str, value: Any = None, hint: str | None = None):
+        self.field = field_name
+        self.rule = rule
+        self.value = value
+        self.hint = hint
+        text = f"{field_name}: {rule}"
+        if value is not None:
+            text += f", got {value!r}"
+        if hint:
+            text += f" ({hint})"
+        super().__init__(text)
+
+    def __reduce__(self):   # picklable across worker processes with its fields
+        return (type(self), (self.field, self.rule, self.value, self.hint))
+
+
+class SpecError(InputError):
+    """A bad distribution, correlation or analysis specification."""

@@ -1,0 +1,145 @@
+"""The layers run one way (docs/architecture.md): a module imports only modules of its own
+layer or below it. Walks the AST of every module, function-local imports included, so that a
+cycle cannot hide inside a function."""
+
+from __future__ import annotations
+
+import ast
+import importlib
+import sys
+import warnings
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: Layer of each module, bottom first; a module may import its own layer and those below.
+LAYERS = [
+    ("reliability", "reliability"),
+    ("errors", "flexbarrier.errors"),
+    ("physics", "flexbarrier.physics"),
+    ("io", "flexbarrier.io"),
+    ("scene", "flexbarrier.scene"),
+    ("fidelity", "flexbarrier.fidelity"),
+    ("study", ("flexbarrier.study", "flexbarrier.assess", "flexbarrier.sheet")),
+    ("jobs", ("flexbarrier.jobs", "flexbarrier.plots")),
+    ("cli", ("flexbarrier.cli", "flexbarrier.__main__")),
+]
+#: Third-party packages the physics may use (besides the standard library).
+PHYSICS_THIRD_PARTY = {"numpy", "scipy", "numba"}
+#: The package facades and the deprecated shims are exempt: they only re-export.
+EXEMPT = {"flexbarrier", "flexbarrier._deprecated", "reliability"}
+
+
+def layer_of(module: str) -> int | None:
+    for rank, (_, prefixes) in enumerate(LAYERS):
+        for p in (prefixes,) if isinstance(prefixes, str) else prefixes:
+            if module == p or module.startswith(p + "."):
+                return rank
+    return None
+
+
+def module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def imports(source: str, module: str, is_package: bool):
+    """(imported module, line) for every import statement in ``source``."""
+    package = module if is_package else module.rpartition(".")[0]
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                yield a.name, node.lineno
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[:len(base) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module
+            names = [f"{target}.{a.name}" for a in node.names]
+            # "from . import x" names a module x when x is one
+            for full in names:
+                yield (full if layer_of(full) is not None and not node.module else target), node.lineno
+
+
+def violations(source: str, module: str, is_package: bool = False) -> list[str]:
+    own = layer_of(module)
+    out = []
+    if own is None or module in EXEMPT:
+        return out
+    for target, line in imports(source, module, is_package):
+        top = target.split(".")[0]
+        rank = layer_of(target)
+        if module.startswith("reliability") and top == "flexbarrier":
+            out.append(f"{module}:{line} imports {target}: reliability never imports flexbarrier")
+        elif rank is not None and rank > own and target not in EXEMPT:
+            out.append(f"{module}:{line} imports {target} (layer {LAYERS[rank][0]} above {LAYERS[own][0]})")
+        elif LAYERS[own][0] == "physics" and rank is None and top not in sys.stdlib_module_names \
+                and top not in PHYSICS_THIRD_PARTY and top != "flexbarrier":
+            out.append(f"{module}:{line} imports {target}: physics uses numpy and scipy only")
+        elif LAYERS[own][0] in ("errors", "physics") and top == "flexbarrier" and target in EXEMPT:
+            out.append(f"{module}:{line} imports the package facade {target}")
+    return out
+
+
+def sources():
+    for pkg in ("flexbarrier", "reliability"):
+        for path in sorted((ROOT / pkg).rglob("*.py")):
+            yield path
+
+
+def test_every_module_imports_only_its_layer_or_below():
+    found = []
+    for path in sources():
+        found += violations(path.read_text(), module_name(path), path.name == "__init__.py")
+    assert not found, "\n".join(found)
+
+
+def test_every_module_has_a_layer():
+    missing = [module_name(p) for p in sources()
+               if layer_of(module_name(p)) is None and module_name(p) not in EXEMPT]
+    shims = {m for m in importlib.import_module("flexbarrier._deprecated").MOVED}
+    assert set(missing) <= shims, sorted(set(missing) - shims)
+
+
+@pytest.mark.parametrize("line", ["from ..scene import Scene", "from flexbarrier.study import Study",
+                                  "def f():\n    from .. import jobs", "import pandas"])
+def test_the_check_fails_when_physics_imports_upward(line):
+    assert violations(line, "flexbarrier.physics.pileup")
+
+
+def test_the_check_fails_when_reliability_imports_flexbarrier():
+    assert violations("from flexbarrier.physics import pileup", "reliability.montecarlo")
+    assert not violations("from .errors import InputError", "reliability.distributions")
+
+
+def test_errors_import_nothing_of_flexbarrier():
+    src = (ROOT / "flexbarrier" / "errors.py").read_text()
+    assert [t for t, _ in imports(src, "flexbarrier.errors", False) if t.startswith("flexbarrier")] == []
+
+
+@pytest.mark.parametrize("old", sorted(importlib.import_module("flexbarrier._deprecated").MOVED))
+def test_old_module_paths_warn_and_give_the_new_module(old):
+    new = importlib.import_module("flexbarrier._deprecated").MOVED[old]
+    sys.modules.pop(old, None)
+    with pytest.warns(DeprecationWarning, match=new.replace(".", r"\.")):
+        mod = importlib.import_module(old)
+    assert mod is importlib.import_module(new)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        importlib.import_module(new)
+
+
+def test_user_errors_share_one_base():
+    from flexbarrier.errors import BarrierCurveError, HydrographError, SceneError
+    from reliability import InputError, SpecError
+    for cls in (SceneError, HydrographError, BarrierCurveError, SpecError):
+        assert issubclass(cls, InputError) and issubclass(cls, ValueError)
+    e = SceneError("debris.volume", "must be > 0 m^3", -3.0)
+    assert (e.field, e.rule, e.value, str(e)) == ("debris.volume", "must be > 0 m^3", -3.0,
+                                                   "debris.volume: must be > 0 m^3, got -3.0")
