@@ -16,7 +16,10 @@ import warnings
 from . import __version__
 from .io import write_text_atomic
 from .assess import assess, assessment_record
+from reliability.executors import EXECUTORS
+
 from .errors import CostNotice, InputError, SceneError
+from .physics.timemarch import MARCH_MECHANISMS, SCHEMES
 from .scene import Scene
 from .sheet import calculation_sheet
 
@@ -299,7 +302,7 @@ def _add_study_job(sub, name, func, help_):
     j.add_argument("--seed", type=int, help="random seed (overrides [analysis] seed)")
     j.add_argument("--samples", type=int, help="model evaluations (overrides [analysis] samples)")
     j.add_argument("--workers", type=int, default=1, help="worker processes (or Dask workers to use)")
-    j.add_argument("--executor", choices=["local", "processes", "dask"],
+    j.add_argument("--executor", choices=EXECUTORS,
                    help="where the work runs (default: processes when --workers > 1, else here)")
     j.add_argument("--scheduler", metavar="ADDRESS", help="dask scheduler address")
     j.add_argument("--out", metavar="DIR", help="write tables (CSV, Parquet) and figures (PNG)")
@@ -324,12 +327,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     m = sub.add_parser("march", help="time-marching solution of Appendix B (optionally with a hydrograph)")
     m.add_argument("scene", help="scene file (TOML)")
-    m.add_argument("--mechanism", required=True, choices=["pile-up-lo2000", "pile-up-hubl2009", "run-up"])
+    m.add_argument("--mechanism", required=True, choices=MARCH_MECHANISMS)
     m.add_argument("--dt", type=float, required=True, help="time step [s]")
     m.add_argument("--t-max", type=float, required=True, help="end of the grid [s]")
     m.add_argument("--hydrograph", metavar="FILE.csv",
                    help="inflow: time_s, velocity, depth and width or discharge")
-    m.add_argument("--scheme", choices=["product", "trapezoid", "report"], default="product",
+    m.add_argument("--scheme", choices=SCHEMES, default=SCHEMES[0],
                    help="'report' reproduces Tables B1/B2; default 'product' (exact at constant inflow)")
     m.add_argument("--json", action="store_true", help="print JSON instead of a table")
     m.add_argument("--csv", metavar="FILE", help="write the rows as CSV")

@@ -63,8 +63,7 @@ def _rule_text(name):
 
 
 def _spec_error(exc: SpecError) -> SceneError:
-    field_name, _, rule = str(exc).partition(": ")
-    return SceneError(field_name, rule)
+    return SceneError(exc.field, exc.rule, exc.value, exc.hint)
 
 
 @dataclass(frozen=True, eq=False)
