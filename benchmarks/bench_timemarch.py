@@ -23,8 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flexbarrier import Hydrograph
-from flexbarrier import march
+from flexbarrier import Hydrograph, march
 
 SURGE = Hydrograph(time=[0.0, 3.0, 8.0, 30.0], velocity=[6.0, 11.0, 8.0, 3.0],
                    depth=[0.3, 0.9, 0.6, 0.3], discharge=[5.0, 22.0, 14.0, 2.0])

@@ -13,7 +13,7 @@ from importlib.metadata import PackageNotFoundError, version
 
 from .assess import assess, assessment_record
 from .errors import CostNotice, InputError, SceneError
-from .physics._common import G, LIMITS, MechanismResult, limit_names
+from .physics._common import LIMITS, G, MechanismResult, limit_names
 from .physics.existing import lumped_mass, lumped_mass_energy, wartmann_salzmann
 from .physics.hydrograph import Hydrograph
 from .physics.interaction import (

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pandas as pd
 
-from .physics._common import limit_names
 from .fidelity import Level, evaluate_level
+from .physics._common import limit_names
 from .physics.mechanisms import MECHANISMS
 from .physics.runup import energy_height
 from .scene import Scene

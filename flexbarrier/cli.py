@@ -13,12 +13,12 @@ import os
 import sys
 import warnings
 
-from . import __version__
-from .io import write_text_atomic
-from .assess import assess, assessment_record
 from reliability.executors import EXECUTORS
 
+from . import __version__
+from .assess import assess, assessment_record
 from .errors import CostNotice, InputError, SceneError
+from .io import write_text_atomic
 from .physics.timemarch import MARCH_MECHANISMS, SCHEMES
 from .scene import Scene
 from .sheet import calculation_sheet

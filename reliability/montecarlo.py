@@ -55,7 +55,7 @@ def block_uniforms(sampler: str, d: int, seed: int, block: int, size: int, repli
     ``replicate`` is one scramble (child seed (replicate,)), and the block is its points
     [offset, offset + size).
     """
-    from scipy.stats import qmc   # imported here: scipy.stats costs ~0.7 s to import
+    from scipy.stats import qmc  # imported here: scipy.stats costs ~0.7 s to import
     if sampler in ("mc", "lhs"):
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(block,)))
         if sampler == "mc":

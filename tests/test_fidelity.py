@@ -13,8 +13,8 @@ import pytest
 
 from flexbarrier import Scene
 from flexbarrier.assess import assess
-from flexbarrier.physics.interaction import BarrierCurve, interaction_fixed_step
 from flexbarrier.errors import SceneError
+from flexbarrier.physics.interaction import BarrierCurve, interaction_fixed_step
 from flexbarrier.study import Study
 
 EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[1] / "flexbarrier" / "examples"

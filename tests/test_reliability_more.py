@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pytest
 from scipy.stats import norm
+from test_reliability import ISHIGAMI, LN, ishigami, ln_params, product
 
 from reliability import (
     Joint,
@@ -23,7 +24,6 @@ from reliability import (
     sobol_indices,
     subset_simulation,
 )
-from test_reliability import ISHIGAMI, LN, ishigami, ln_params, product
 
 UNIFORM3 = Joint({f"x{i}": {"distribution": "uniform", "lower": -math.pi, "upper": math.pi} for i in (1, 2, 3)})
 G_A = np.array([0.0, 1.0, 4.5, 9.0, 99.0, 99.0])
@@ -72,6 +72,7 @@ def test_adaptive_stop_on_quantile_target():
 
 def test_pce_basis_matches_chaospy():
     import chaospy
+
     from reliability.surrogate import _basis
     idx = np.asarray(chaospy.glexindex(start=0, stop=4, dimensions=2, graded=True, reverse=True, cross_truncation=1.0))
     expansion = chaospy.generate_expansion(3, chaospy.J(chaospy.Uniform(-1, 1), chaospy.Normal(0, 1)), normed=True)

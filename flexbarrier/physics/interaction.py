@@ -368,7 +368,7 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
         opts["max_step"] = min(max_step, float(np.min(np.diff(hydrograph.time))))
     # Phase 1, debris arriving, until it is spent (or the hydrograph ends); phase 2 without
     # inflow, until at rest. Splitting at the switch keeps the integrator off its discontinuity.
-    from scipy.integrate import solve_ivp   # here: scipy.integrate (and scipy.optimize) cost ~0.1 s to import
+    from scipy.integrate import solve_ivp  # here: scipy.integrate (and scipy.optimize) cost ~0.1 s to import
     t1 = min(t_max, inflow.duration)
     sol1 = solve_ivp(lambda t, y: rhs(t, y, True), (0.0, t1), np.zeros(_N_STATE),
                      events=[capacity, spent], **opts)

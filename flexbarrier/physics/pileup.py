@@ -35,17 +35,17 @@ from __future__ import annotations
 import numpy as np
 
 from ._common import (
-    G,
     LUMPED_MASS,
     NO_LIMIT,
     VOLUME,
+    G,
     MechanismResult,
     finish,
-    floats as _floats,
     prepare_flow,
     scalar_or_array,
     tan_deg,
 )
+from ._common import floats as _floats
 
 # _pileup adds the booleans (V/Q0 < T_s) + (no net resistance) to make these codes.
 if (VOLUME, LUMPED_MASS) != (1, 2):  # pragma: no cover

@@ -34,9 +34,9 @@ import numpy as np
 
 from ._common import (
     BARRIER_HEIGHT,
-    G,
     NO_LIMIT,
     VOLUME,
+    G,
     MechanismResult,
     finish,
     floats,

@@ -19,8 +19,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from flexbarrier import RATING_CAVEAT, calibrate_targets, select_targets, sensitivity, simulate  # noqa: E402
-from flexbarrier import Study  # noqa: E402
+from flexbarrier import (  # noqa: E402
+    RATING_CAVEAT,
+    Study,  # noqa: E402
+    calibrate_targets,
+    select_targets,
+    sensitivity,
+    simulate,
+)
 
 HERE = Path(__file__).resolve().parent
 

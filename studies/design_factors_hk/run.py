@@ -18,9 +18,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from flexbarrier import calibrate_targets  # noqa: E402
-from flexbarrier import read_toml  # noqa: E402
-from flexbarrier import Study  # noqa: E402
+from flexbarrier import (
+    Study,  # noqa: E402
+    calibrate_targets,  # noqa: E402
+    read_toml,  # noqa: E402
+)
 
 HERE = Path(__file__).resolve().parent
 PRACTICE = 3000.0 / 2322.48   # A.2: 2,322 kJ rounded up to 3,000 kJ

@@ -29,8 +29,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from flexbarrier import RATING_CAVEAT, confirm_tail, select_targets  # noqa: E402
-from flexbarrier import Study  # noqa: E402
+from flexbarrier import (  # noqa: E402
+    RATING_CAVEAT,
+    Study,  # noqa: E402
+    confirm_tail,
+    select_targets,
+)
 from reliability import monte_carlo  # noqa: E402
 
 HERE = Path(__file__).resolve().parent

@@ -23,8 +23,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from flexbarrier import pileup_lo2000, runup  # noqa: E402
-from flexbarrier import SCHEMES, march  # noqa: E402
+from flexbarrier import SCHEMES, march, pileup_lo2000, runup  # noqa: E402  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 A2 = dict(volume=300.0, density=1800.0, velocity=9.0, depth=0.5, discharge=13.5,

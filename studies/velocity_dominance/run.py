@@ -20,9 +20,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from flexbarrier import sensitivity  # noqa: E402
-from flexbarrier import read_toml  # noqa: E402
-from flexbarrier import Study  # noqa: E402
+from flexbarrier import (
+    Study,  # noqa: E402
+    read_toml,  # noqa: E402
+    sensitivity,  # noqa: E402
+)
 
 HERE = Path(__file__).resolve().parent
 BASE = HERE.parent / "a2_probabilistic" / "a2_study.toml"
