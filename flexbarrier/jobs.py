@@ -505,13 +505,13 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
     usable, skipped = _rated(barriers, rating, open_rating_kJ, study)
     usable.sort(key=lambda c: (c.energy_rating_kJ, c.height_m or 0))
     model = study.job_model(usable, seed=seed)
-    levels = {f"fail:{c.name}": [0.5] for c in usable}
+    levels = {model.failure_output(i): [0.5] for i in range(len(usable))}
     levels["energy_kJ"] = [c.energy_rating_kJ for c in usable]
     res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress)
     rows = []
     energy_ex = res.exceedance("energy_kJ").set_index("level")
-    for c in usable:
-        ex = res.exceedance(f"fail:{c.name}").iloc[0]
+    for i, c in enumerate(usable):
+        ex = res.exceedance(model.failure_output(i)).iloc[0]
         e = energy_ex.loc[c.energy_rating_kJ]
         e = e.iloc[0] if isinstance(e, pd.DataFrame) else e
         rows.append({"name": c.name, "energy_rating_kJ": c.energy_rating_kJ, "height_m": c.height_m,

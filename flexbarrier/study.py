@@ -73,7 +73,8 @@ class StudyModel:
     Outputs: ``energy_kJ`` (governing E_B), ``energy_height_m`` (U0^2/2g), ``runup_height_m``
     (deposit height of eq. 6.18, where run-up is asked for), ``energy_kJ:<mechanism>`` for each
     mechanism, and for each candidate barrier of ``candidates`` the failure indicator
-    ``fail:<name>`` (energy above the rating or overtopped, as one event).
+    ``fail:<i>:<name>`` (energy above the rating or overtopped, as one event; see
+    :meth:`failure_output`).
 
     At the dynamic level (:mod:`flexbarrier.fidelity`) also ``peak_force_kN``,
     ``max_deflection_m`` and ``capacity_exceeded`` (largest over the pile-up mechanisms, and
@@ -114,8 +115,17 @@ class StudyModel:
         if self.parametric is None:
             return {}
         kind, dmax = self.parametric
-        return {c.name: BarrierCurve.from_rating(kind, c.energy_rating_kJ, dmax) for c in self.candidates
-                if c.energy_rating_kJ}
+        return {self.candidate_key(i): BarrierCurve.from_rating(kind, c.energy_rating_kJ, dmax)
+                for i, c in enumerate(self.candidates) if c.energy_rating_kJ}
+
+    def candidate_key(self, index: int) -> str:
+        """The key of candidate ``index`` in output names: its position and its name, so that one
+        product listed at two heights (the same name twice) gives two outputs, not one."""
+        return f"{index}:{self.candidates[index].name}"
+
+    def failure_output(self, index: int) -> str:
+        """The output that indicates failure of candidate ``index`` (energy or overtopping)."""
+        return f"fail:{self.candidate_key(index)}"
 
     def dynamic_outputs(self) -> list[str]:
         """Names of the smooth outputs of the dynamic model (what a surrogate is fitted to)."""
@@ -179,7 +189,8 @@ class StudyModel:
         n = max(np.size(v) for v in out.values())
         out = {k: np.broadcast_to(v, (n,)) for k, v in out.items()}
         own = self._own_curves()
-        for c in self.candidates:
+        for i, c in enumerate(self.candidates):
+            key = self.candidate_key(i)
             if c.height_m is not None and "run-up" in lower:
                 # only the run-up reads the barrier height (6.19/6.22-6.24): it alone is
                 # evaluated again, with this candidate's height
@@ -189,10 +200,10 @@ class StudyModel:
             else:
                 h_deposit = out.get("runup_height_m")
                 others = [out[f"energy_kJ:{m}"] for m in lower]
-            if c.name in own:
+            if key in own:
                 # the candidate's own curve: it fails when its capacity is exceeded
                 dmax = self.parametric[1]
-                dyn_fail = np.max([_exceeded(raw[f"max_deflection_m:{m}@{c.name}"], dmax) for m in dyn], axis=0)
+                dyn_fail = np.max([_exceeded(raw[f"max_deflection_m:{m}@{key}"], dmax) for m in dyn], axis=0)
             elif dyn:
                 dyn_fail = (np.max([out[f"energy_kJ:{m}"] for m in dyn], axis=0) > c.energy_rating_kJ)
             else:
@@ -203,7 +214,7 @@ class StudyModel:
             fail = (energy > c.energy_rating_kJ) | over | (np.asarray(dyn_fail) > 0)
             if dyn:   # a sample the dynamic model could not finish stays NaN
                 fail = np.where(np.isnan(out["energy_kJ"]), np.nan, fail.astype(float))
-            out[f"fail:{c.name}"] = np.broadcast_to(np.asarray(fail, dtype=float), (n,))
+            out[self.failure_output(i)] = np.broadcast_to(np.asarray(fail, dtype=float), (n,))
         return out
 
 

@@ -335,3 +335,19 @@ def test_a_long_monte_carlo_run_is_announced_from_its_first_block():
         jobs.simulate(study, samples=20_000)                       # a fraction of a second: no notice
         with pytest.raises(CostNotice, match=r"Monte Carlo: 10,000,000,000 runs of the closed-form model"):
             jobs.simulate(study, samples=10**10)
+
+
+def test_one_product_at_two_heights_is_judged_twice(capsys, tmp_path):
+    """Issue 14, item 1: the same name at two heights collided on one output, and the 3 m barrier
+    took the 8 m barrier's probability. Reference: overtopping on the energy height U0^2/2g > H,
+    so P = P(U0 > sqrt(2 g H)) of the lognormal velocity (energy never exceeded at 10^9 kJ)."""
+    cat = tmp_path / "cat.csv"
+    cat.write_text("name,energy_rating_kJ,height_m\nX,1e9,3\nX,1e9,8\n")
+    code, out, _ = run(["select", STUDY, "--json", "--target", "1e-2", "--catalogue", cat], capsys)
+    doc = json.loads(out)
+    assert code == 0 and [r["height_m"] for r in doc["candidates"]] == [3.0, 8.0]
+    for r in doc["candidates"]:
+        exact = norm.sf((math.log(math.sqrt(2 * 9.81 * r["height_m"])) - MU_U) / math.sqrt(S2_U))
+        se = math.sqrt(exact * (1 - exact) / doc["samples"])
+        assert abs(r["probability"] - exact) <= 4 * se, (r, exact)
+    assert doc["candidates"][0]["probability"] > 0.5 > doc["candidates"][1]["probability"]
