@@ -55,8 +55,9 @@ def assess(scene: Scene) -> pd.DataFrame:
     rows = []
     for mech_id, r in results.items():
         dyn = {k: float(np.asarray(v).reshape(-1)[0]) for k, v in extras.get(mech_id, {}).items()}
-        if "capacity_exceeded" in dyn:
-            dyn["capacity_exceeded"] = bool(dyn["capacity_exceeded"])
+        if "capacity_exceeded" in dyn:   # NaN (not finished) is neither yes nor no
+            v = dyn["capacity_exceeded"]
+            dyn["capacity_exceeded"] = None if math.isnan(v) else bool(v)
         rows.append({**dyn,
             "mechanism": mech_id,
             "title": MECHANISMS[mech_id].title,
@@ -69,7 +70,11 @@ def assess(scene: Scene) -> pd.DataFrame:
     cols = COLUMNS[:-1] + (DYNAMIC_COLUMNS if extras else [])
     df = pd.DataFrame(rows, columns=cols)
     df["governing"] = False
-    df.loc[int(np.argmax(df["energy_kJ"].to_numpy())), "governing"] = True
+    energies = df["energy_kJ"].to_numpy(dtype=float)
+    unfinished = [m for m, e in zip(df["mechanism"], energies) if math.isnan(e)]
+    if not unfinished:   # a NaN is not smaller than anything: no governing mechanism without all
+        df.loc[int(np.argmax(energies)), "governing"] = True
+    df.attrs["unfinished"] = unfinished
     df.attrs["energy_height_m"] = float(energy_height(scene.velocity))
     df.attrs["held"] = scene.held
     df.attrs["fidelity"] = {**level.describe(), "reason": scene.fidelity_reason}
@@ -94,12 +99,17 @@ def _missing(v):
 def assessment_record(df: pd.DataFrame) -> dict:
     """The JSON form of :func:`assess`: mechanisms, governing record, energy height, scene."""
     mechanisms = [_record(row) for _, row in df.iterrows()]
-    governing = mechanisms[int(np.flatnonzero(df["governing"].to_numpy())[0])]
-    return {
+    gov = np.flatnonzero(df["governing"].to_numpy())
+    out = {
         "mechanisms": mechanisms,
-        "governing": governing,
+        "governing": mechanisms[int(gov[0])] if gov.size else None,
         "energy_height_m": df.attrs["energy_height_m"],
         "held": df.attrs["held"],
         "fidelity": df.attrs["fidelity"],
         "scene": df.attrs["scene"],
     }
+    if df.attrs.get("unfinished"):
+        out["unfinished"] = list(df.attrs["unfinished"])
+        out["message"] = (f"{', '.join(df.attrs['unfinished'])} did not finish within model.duration = "
+                          f"{df.attrs['scene']['duration']:g} s: no governing mechanism (raise model.duration)")
+    return out

@@ -24,11 +24,57 @@ from .scene import Scene
 from .sheet import calculation_sheet
 
 EXIT_USER_ERROR = 2
+#: The job ran, but a result it owes is missing (a mechanism did not finish): said in its output.
+EXIT_INCOMPLETE = 3
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line and exit 2, as argparse does, without the usage block
         self.exit(EXIT_USER_ERROR, f"{self.prog}: error: {message}\n")
+
+
+def count(text: str) -> int:
+    """A whole number >= 1, also written as 1e6 or 1_000_000 (sample counts)."""
+    try:
+        value = float(text.replace("_", ""))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}") from None
+    if not (math.isfinite(value) and value >= 1 and value == int(value)):
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}")
+    return int(value)
+
+
+def seed_value(text: str) -> int:
+    """A seed for numpy's SeedSequence: a whole number >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text!r}")
+    return value
+
+
+def positive(text: str) -> float:
+    """A finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return value
+
+
+def finite(text: str) -> float:
+    """A finite number."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return value
 
 
 def _json_default(o):
@@ -78,8 +124,7 @@ def cmd_assess(args) -> int:
         write_text_atomic(args.sheet, calculation_sheet(scene, df))
     if args.json:
         print(dumps(assessment_record(df)))
-        return 0
-    gov = df[df["governing"]].iloc[0]
+        return EXIT_INCOMPLETE if df.attrs.get("unfinished") else 0
     title = f"Scene {scene.name!r}" if scene.name else f"Scene {args.scene}"
     print(f"{title}: {scene.held} held, Q0 = {scene.flow_discharge:g} m^3/s")
     print(f"fidelity: {scene.fidelity} ({scene.fidelity_reason})")
@@ -88,11 +133,16 @@ def cmd_assess(args) -> int:
     print()
     print(_table(df))
     print()
-    print(f"governing (*): {gov['mechanism']}, E_B = {gov['energy_kJ']:,.1f} kJ")
+    if df.attrs.get("unfinished"):
+        print(f"governing: none -- {', '.join(df.attrs['unfinished'])} did not finish within model.duration = "
+              f"{scene.duration:g} s (raise model.duration)")
+    else:
+        gov = df[df["governing"]].iloc[0]
+        print(f"governing (*): {gov['mechanism']}, E_B = {gov['energy_kJ']:,.1f} kJ")
     print(f"energy height U0^2/2g = {df.attrs['energy_height_m']:.2f} m")
     if args.sheet:
         print(f"calculation sheet written to {args.sheet}")
-    return 0
+    return EXIT_INCOMPLETE if df.attrs.get("unfinished") else 0
 
 
 _MARCH_COLUMNS = {
@@ -299,8 +349,8 @@ def _add_study_job(sub, name, func, help_):
     j = sub.add_parser(name, help=help_)
     j.add_argument("study", help="study file (TOML): a scene plus [uncertain.NAME] and [analysis]")
     j.add_argument("--json", action="store_true", help="print JSON")
-    j.add_argument("--seed", type=int, help="random seed (overrides [analysis] seed)")
-    j.add_argument("--samples", type=int, help="model evaluations (overrides [analysis] samples)")
+    j.add_argument("--seed", type=seed_value, help="random seed, >= 0 (overrides [analysis] seed)")
+    j.add_argument("--samples", type=count, help="model evaluations, e.g. 1e6 (overrides [analysis] samples)")
     j.add_argument("--workers", type=int, default=1, help="worker processes (or Dask workers to use)")
     j.add_argument("--executor", choices=EXECUTORS,
                    help="where the work runs (default: processes when --workers > 1, else here)")
@@ -348,14 +398,14 @@ def build_parser() -> argparse.ArgumentParser:
                               ("select", cmd_select, "smallest catalogue barrier meeting a target")):
         j = _add_study_job(sub, name, func, help_)
         g = j.add_mutually_exclusive_group()
-        g.add_argument("--target", type=float, help="target exceedance probability")
-        g.add_argument("--beta", type=float, help="target reliability index (P = Phi(-beta))")
+        g.add_argument("--target", type=finite, help="target exceedance probability")
+        g.add_argument("--beta", type=finite, help="target reliability index (P = Phi(-beta))")
         if name == "select":
             j.add_argument("--catalogue", metavar="FILE.csv", help="name, energy_rating_kJ[, height_m, sel_kJ]")
             j.add_argument("--rating", choices=["mel", "sel"], default="mel",
                            help="compare energies with the maximum (default) or the service energy level "
                                 "(needs a catalogue with sel_kJ)")
-            j.add_argument("--open-rating", type=float, metavar="KJ",
+            j.add_argument("--open-rating", type=positive, metavar="KJ",
                            help="value to use for an open-ended class (> 4500 kJ)")
     r = _add_study_job(sub, "report", cmd_report, "one self-contained HTML report of every job")
     r.add_argument("--catalogue", metavar="FILE.csv")

@@ -64,12 +64,7 @@ def read_hydrograph(path) -> Hydrograph:
     with one line.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise HydrographError(str(path), "file not found") from None
-    except (IsADirectoryError, UnicodeDecodeError):
-        raise HydrographError(str(path), "is not a UTF-8 CSV file") from None
+    text = _read_text(path, HydrographError)
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise HydrographError(str(path), "is empty (expected a header time_s, velocity, depth, "
@@ -116,14 +111,40 @@ class Barrier:
     sel_kJ: float | None = None
 
 
-def read_csv_rows(path, empty: str) -> list[dict]:
-    """The rows of a CSV with a header (blank and '#' lines skipped); one-line errors."""
-    path = Path(path)
+def _read_text(path: Path, error=SceneError) -> str:
+    """A text file as UTF-8, a byte-order mark (as spreadsheets write) removed; one-line errors."""
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
-        raise SceneError(str(path), "file not found") from None
-    rows = list(csv.DictReader(line for line in text.splitlines() if line.strip() and not line.startswith("#")))
+        raise error(str(path), "file not found") from None
+    except IsADirectoryError:
+        raise error(str(path), "is a directory, not a CSV file") from None
+    except UnicodeDecodeError as exc:
+        raise error(str(path), f"is not UTF-8 text (byte {exc.start + 1})",
+                    hint="save it as UTF-8 ('CSV UTF-8' in a spreadsheet)") from None
+
+
+def read_csv_rows(path, empty: str) -> list[dict]:
+    """The rows of a CSV with a header (blank and '#' lines skipped), each a dict of stripped
+    cells; one-line errors for a missing or non-UTF-8 file, a repeated or blank column name and a
+    row with more or fewer cells than the header."""
+    path = Path(path)
+    lines = [line for line in _read_text(path).splitlines() if line.strip() and not line.lstrip().startswith("#")]
+    if not lines:
+        raise SceneError(str(path), empty)
+    reader = csv.reader(lines)
+    header = [h.strip() for h in next(reader)]
+    for k, h in enumerate(header):
+        if not h:
+            raise SceneError(f"{path.name}: column {k + 1}", "has no name")
+        if h in header[:k]:
+            raise SceneError(f"{path.name}: column {h!r}", "appears twice")
+    rows = []
+    for lineno, cells in enumerate(reader, start=2):
+        if len(cells) != len(header):
+            raise SceneError(f"{path.name}: row {lineno}", f"must have {len(header)} cells like the header",
+                             len(cells))
+        rows.append({h: c.strip() for h, c in zip(header, cells)})
     if not rows:
         raise SceneError(str(path), empty)
     return rows
@@ -137,25 +158,42 @@ def read_catalogue(path) -> list[Barrier]:
     for need in ("name", "energy_rating_kJ"):
         if need not in rows[0]:
             raise SceneError(f"{path.name}", f"missing column {need!r}")
-    out = []
+    unknown = sorted(set(rows[0]) - set(CATALOGUE_COLUMNS))
+    if unknown:
+        raise SceneError(f"{path.name}: column {unknown[0]!r}", "unknown column",
+                         hint="known: " + ", ".join(CATALOGUE_COLUMNS))
+    out, seen = [], {}
     for i, r in enumerate(rows, start=2):
-        def num(key):
-            v = (r.get(key) or "").strip()
-            if not v:
-                return None
-            try:
-                x = float(v)
-            except ValueError:
-                raise SceneError(f"{path.name}: {key}, row {i}", "must be a number", v) from None
-            if not x > 0:
-                raise SceneError(f"{path.name}: {key}, row {i}", "must be > 0", x)
-            return x
-        b = Barrier(r["name"].strip(), num("energy_rating_kJ"), num("height_m"), (r.get("source") or "").strip(),
-                    num("sel_kJ"))
+        if not r["name"]:
+            raise SceneError(f"{path.name}: name, row {i}", "must not be blank")
+        b = Barrier(r["name"], _positive(r, "energy_rating_kJ", path, i), _positive(r, "height_m", path, i),
+                    r.get("source", ""), _positive(r, "sel_kJ", path, i))
         if b.sel_kJ is not None and b.energy_rating_kJ is not None and b.sel_kJ > b.energy_rating_kJ:
             raise SceneError(f"{path.name}: sel_kJ, row {i}", "must not exceed energy_rating_kJ (the MEL)", b.sel_kJ)
+        key = (b.name, b.height_m)
+        if key in seen:
+            raise SceneError(f"{path.name}: row {i}", f"repeats row {seen[key]} (same name and height)", b.name)
+        seen[key] = i
         out.append(b)
     return out
+
+
+#: Columns a catalogue CSV may have.
+CATALOGUE_COLUMNS = ("name", "energy_rating_kJ", "height_m", "sel_kJ", "source")
+
+
+def _positive(row, key, path, lineno):
+    """A cell that must be a finite number > 0, or blank (None)."""
+    v = row.get(key, "")
+    if not v:
+        return None
+    try:
+        x = float(v)
+    except ValueError:
+        raise SceneError(f"{path.name}: {key}, row {lineno}", "must be a number", v) from None
+    if not (math.isfinite(x) and x > 0):
+        raise SceneError(f"{path.name}: {key}, row {lineno}", "must be a finite number > 0", v)
+    return x
 
 
 def load_catalogue() -> list[Barrier]:

@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 from scipy import special
 
-from reliability import monte_carlo
+from reliability import ModelError, monte_carlo
 from reliability.executors import ordered_map, with_progress
 from reliability.montecarlo import write_tables
 
@@ -140,9 +140,17 @@ def _run(study, model, samples, seed, levels, workers, executor, scheduler, prog
     def announce(seconds, blocks):   # block 0, timed at the run's own block size
         _announce_cost("Monte Carlo", samples, seconds * blocks / samples, parallel, model, upper=False)
 
-    return monte_carlo(model, study.joint, samples, seed=seed, sampler=sampler, levels=levels,
-                       block=block, workers=workers, executor=executor, scheduler=scheduler,
-                       progress=progress, on_first_block=announce)
+    try:
+        return monte_carlo(model, study.joint, samples, seed=seed, sampler=sampler, levels=levels,
+                           block=block, workers=workers, executor=executor, scheduler=scheduler,
+                           progress=progress, on_first_block=announce)
+    except ModelError as exc:
+        if model.level.name == "closed-form":
+            raise
+        # above the closed forms a NaN is a sample still under way at model.duration (fidelity.py)
+        raise SceneError("model.duration", f"too short for a sample: {exc}",
+                         hint=f"{model.level.name} level, duration {model.level.duration:g} s: raise "
+                              "model.duration (a larger volume or a slower flow arrives for longer)") from None
 
 
 def _require_seed(study, seed):

@@ -209,12 +209,19 @@ class Scene:
             if self.time_step is None:
                 set_(self, "time_step", _DEFAULT_TIME_STEP[level])
                 defaults.append("time_step")
+            inflow = self.inflow_time
             if self.duration is None:
-                set_(self, "duration", _DEFAULT_DURATION)
+                # long enough for the whole inflow and the motion after it, whatever the volume
+                set_(self, "duration", max(_DEFAULT_DURATION, 2.0 * inflow))
                 defaults.append("duration")
             for name in ("time_step", "duration"):
                 if getattr(self, name) <= 0:
                     raise SceneError(where(name), "must be > 0 s", getattr(self, name))
+            if self.duration <= inflow:
+                raise SceneError("model.duration", f"must outlast the inflow ({inflow:.4g} s, "
+                                 + ("the hydrograph's last row)" if self.hydrograph is not None else
+                                    "V/Q0)") + ", or the impact is cut off while debris still arrives",
+                                 self.duration, hint=f"raise it above {inflow:.4g} s, or leave it out")
             if self.time_step >= self.duration:
                 raise SceneError("model.time_step", "must be smaller than model.duration", self.time_step)
 
@@ -321,6 +328,13 @@ class Scene:
     def flow_width(self) -> float:
         """w [m], given or derived as Q0 / (U0 h0)."""
         return self.width if self.width is not None else self.discharge / (self.velocity * self.depth)
+
+    @property
+    def inflow_time(self) -> float:
+        """How long debris arrives [s]: the hydrograph's last row, or V/Q0 at constant inflow."""
+        if self.hydrograph is not None:
+            return float(self.hydrograph.duration)
+        return self.volume / self.flow_discharge if self.flow_discharge > 0 else 0.0
 
     def inputs(self) -> dict[str, float]:
         """Canonical inputs for :func:`flexbarrier.evaluate`, tied defaults resolved.

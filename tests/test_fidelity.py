@@ -52,6 +52,9 @@ def test_auto_picks_the_cheapest_level_the_inputs_call_for():
      "barrier.curve.deflection: must increase strictly"),
     (dict(barrier=dict(curve={"deflection_m": [0, 1], "force": [0, 1]}, mass=1.0)), "barrier.curve.force: unknown key"),
     (dict(barrier=BARRIER, model=dict(time_step=0.0)), "model.time_step: must be > 0 s"),
+    # issue 14, item 2: 20,000 m^3 at 13.5 m^3/s arrive for 1,481 s; a 600 s run cut it off
+    (dict(barrier=BARRIER, debris=dict(volume=2e4), model=dict(duration=600.0)),
+     "model.duration: must outlast the inflow (1481 s, V/Q0)"),
 ])
 def test_bad_ladder_inputs_one_line(tables, message):
     with pytest.raises(SceneError) as exc:
@@ -190,3 +193,25 @@ def test_velocity_factor_at_the_dynamic_level():
     assert np.all(np.isfinite(ks)) and np.all(ks > 1)
     e = study.model()({"velocity": ks * 9.0})["energy_kJ"]
     np.testing.assert_allclose(e, design, rtol=1e-6)
+
+
+def test_default_duration_outlasts_the_inflow():
+    """Issue 14, item 2: the default model.duration is 600 s or twice the inflow time V/Q0,
+    whichever is longer (20,000 m^3 / 13.5 m^3/s = 1,481.5 s)."""
+    s = scene(barrier=BARRIER, debris=dict(volume=2e4))
+    assert s.duration == pytest.approx(2 * 2e4 / 13.5) and "duration" in s.defaults
+    assert scene(barrier=BARRIER).duration == 600.0
+
+
+def test_an_unfinished_mechanism_is_neither_governing_nor_a_yes():
+    """Issue 14, item 2: NaN energy picked by argmax and bool(NaN) printed 'capacity exceeded: yes'."""
+    from flexbarrier.assess import assessment_record
+    df = assess(scene(barrier=BARRIER))
+    df.loc[0, "energy_kJ"] = float("nan")
+    df.loc[0, "capacity_exceeded"] = None
+    df["governing"] = False
+    df.attrs["unfinished"] = [df.loc[0, "mechanism"]]
+    rec = assessment_record(df)
+    assert rec["governing"] is None and rec["unfinished"] == ["pile-up-lo2000"]
+    assert "raise model.duration" in rec["message"]
+    assert "capacity_exceeded" not in rec["mechanisms"][0]

@@ -1,0 +1,77 @@
+"""Bad input gets one line naming the field, the rule and the value, a non-zero exit, no
+traceback and nothing written (issue 14): one table of cases, run through the command line."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from flexbarrier.cli import main
+
+DATA = Path(__file__).parent / "data"
+STUDY = DATA / "study_product.toml"
+
+
+def run(argv, capsys):
+    try:
+        code = main([str(a) for a in argv])
+    except SystemExit as exc:     # argparse's own one-line errors
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+#: (catalogue text or bytes, what the one line must say)
+CATALOGUES = [
+    ("name,energy_rating_kJ\nbig,inf\n", "energy_rating_kJ, row 2: must be a finite number > 0, got 'inf'"),
+    ("name,energy_rating_kJ\nbig,nan\n", "energy_rating_kJ, row 2: must be a finite number > 0, got 'nan'"),
+    ("name,energy_rating_kJ\nbig,-5\n", "energy_rating_kJ, row 2: must be a finite number > 0, got '-5'"),
+    ("name,energy_rating_kJ\n ,3000\n", "name, row 2: must not be blank"),
+    ("name,energy_rating_kJ\nbig,3000,5\n", "row 2: must have 2 cells like the header, got 3"),
+    ("name,energy_rating_kJ,height_m\nA,3000,5\nA,3000,5\n", "row 3: repeats row 2 (same name and height)"),
+    ("name,energy_rating_kJ,heigth_m\nA,3000,5\n", "column 'heigth_m': unknown column"),
+    ("name,energy_rating_kJ,name\nA,3000,B\n", "column 'name': appears twice"),
+    ("name,energy_rating_kJ\n".encode() + "Gaspé,3000\n".encode("latin-1"), "is not UTF-8 text"),
+]
+
+
+@pytest.mark.parametrize("text, message", CATALOGUES)
+def test_bad_catalogue_one_line(tmp_path, capsys, text, message):
+    cat = tmp_path / "cat.csv"
+    cat.write_bytes(text if isinstance(text, bytes) else text.encode())
+    out_dir = tmp_path / "out"
+    code, out, err = run(["select", STUDY, "--target", "1e-2", "--catalogue", cat, "--out", out_dir], capsys)
+    assert code == 2 and message in err, err
+    assert err.count("\n") == 1 and "Traceback" not in err and out == ""
+    assert not out_dir.exists()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["select", STUDY, "--open-rating", "nan"], "--open-rating: must be a finite number > 0, got 'nan'"),
+    (["select", STUDY, "--open-rating", "inf"], "--open-rating: must be a finite number > 0, got 'inf'"),
+    (["select", STUDY, "--open-rating", "-5"], "--open-rating: must be a finite number > 0, got '-5'"),
+    (["simulate", STUDY, "--samples", "0"], "--samples: must be a whole number >= 1, got '0'"),
+    (["simulate", STUDY, "--samples", "many"], "--samples: must be a whole number >= 1, got 'many'"),
+    (["simulate", STUDY, "--samples", "1.5e3"], None),
+    (["simulate", STUDY, "--samples", "2.5"], "--samples: must be a whole number >= 1, got '2.5'"),
+    (["simulate", STUDY, "--seed", "-5"], "--seed: must be a whole number >= 0, got '-5'"),
+    (["calibrate", STUDY, "--target", "nan"], "--target: must be a finite number, got 'nan'"),
+])
+def test_bad_flags_one_line(capsys, argv, message):
+    code, out, err = run(argv + ["--json"], capsys)
+    if message is None:   # 1e6 notation is a sample count
+        assert code == 0 and json.loads(out)["samples"] == 1500
+        return
+    assert code == 2 and message in err, err
+    assert err.count("\n") == 1 and "Traceback" not in err and out == ""
+
+
+def test_a_byte_order_mark_is_read(tmp_path, capsys):
+    """Spreadsheets write a UTF-8 byte-order mark before the header; it is not part of 'name'."""
+    cat = tmp_path / "cat.csv"
+    cat.write_bytes("\ufeffname,energy_rating_kJ\nhuge,1e9\n".encode("utf-8"))
+    code, out, err = run(["select", STUDY, "--json", "--target", "1e-2", "--catalogue", cat], capsys)
+    assert code == 0, err
+    assert json.loads(out)["selected"]["name"] == "huge"
