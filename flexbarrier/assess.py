@@ -65,7 +65,7 @@ def assess(scene: Scene) -> pd.DataFrame:
             "energy_kJ": float(np.asarray(r.energy).reshape(-1)[0]) / 1e3,
             "duration_s": _none_if_nan(np.asarray(r.duration).reshape(-1)[0]),
             "runup_height_m": None if r.runup_height is None else float(np.asarray(r.runup_height).reshape(-1)[0]),
-            "limited_by": limit_names(r.limit),
+            "limited_by": limit_names(np.asarray(r.limit).reshape(-1)[0]),
         })
     cols = COLUMNS[:-1] + (DYNAMIC_COLUMNS if extras else [])
     df = pd.DataFrame(rows, columns=cols)

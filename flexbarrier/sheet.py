@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+from .fidelity import Level
 from .physics._common import G
 from .physics.mechanisms import required_inputs
 from .scene import Scene
@@ -31,11 +32,28 @@ def _limit_text(limited_by):
     }[limited_by]
 
 
+def _basis(scene: Scene, mech: str) -> str | None:
+    """What the row's result is, where it is not the closed form written out above it."""
+    level = Level.of(scene)
+    if level.dynamic(mech):
+        return (f"the Section 7 dynamic model against the barrier curve {level.curve.name!r} "
+                f"(time step {level.time_step:g} s): the work done on the barrier, not the closed form")
+    if level.marched(mech):
+        inflow = "the scene's hydrograph" if scene.hydrograph is not None else "constant inflow"
+        return f"the time-marching solution (Appendix B) with {inflow}, time step {level.time_step:g} s"
+    return None
+
+
 def _section(scene: Scene, row) -> list[str]:
     rho, V, U, h = scene.density, scene.volume, scene.velocity, scene.depth
     Q = scene.flow_discharge
     mech = row["mechanism"]
-    lines = [f"## {row['title']} (`{mech}`, eq. {row['equations']})", "", "```"]
+    basis = _basis(scene, mech)
+    lines = [f"## {row['title']} (`{mech}`, eq. {row['equations']})", ""]
+    if basis:
+        lines += [f"The closed form below is shown for reference (constant inflow, the scene's nominal "
+                  f"values); the result of this section is from {basis}.", ""]
+    lines += ["```"]
     if mech == "lumped-mass":
         lines += ["E_B = rho V U0^2 / 2  (eq. 2.1)",
                   f"    = {_f(rho)} kg/m^3 x {_f(V)} m^3 x ({_f(U)} m/s)^2 / 2"]
@@ -107,7 +125,8 @@ def _section(scene: Scene, row) -> list[str]:
     if row["duration_s"] is not None and not (isinstance(row["duration_s"], float)
                                               and math.isnan(row["duration_s"])):
         lines += [f"Impact duration used: **T = {row['duration_s']:.2f} s**  "]
-    lines += [f"Impact energy: **E_B = {row['energy_kJ']:,.1f} kJ**  ",
+    label = "Impact energy" if basis is None else f"Impact energy ({basis.split(':')[0]})"
+    lines += [f"{label}: **E_B = {row['energy_kJ']:,.1f} kJ**  ",
               f"Limit: {_limit_text(row['limited_by'])}", ""]
     return lines
 
@@ -134,10 +153,15 @@ def calculation_sheet(scene: Scene, df) -> str:
     lines += ["", f"Held fixed: {scene.held}.", ""]
     for _, row in df.iterrows():
         lines += _section(scene, row)
-    gov = df[df["governing"]].iloc[0]
-    lines += ["## Governing mechanism", "",
-              f"The largest impact energy is **{gov['energy_kJ']:,.1f} kJ** from {gov['title']} "
-              f"(`{gov['mechanism']}`).", "",
+    lines += ["## Governing mechanism", ""]
+    if df["governing"].any():
+        gov = df[df["governing"]].iloc[0]
+        lines += [f"The largest impact energy is **{gov['energy_kJ']:,.1f} kJ** from {gov['title']} "
+                  f"(`{gov['mechanism']}`).", ""]
+    else:
+        lines += [f"None: {', '.join(df.attrs.get('unfinished', []))} did not finish within model.duration "
+                  f"= {scene.duration:g} s.", ""]
+    lines += [
               f"Energy height for sizing the barrier (Appendix A): H = U0^2 / 2g = "
               f"{_f(scene.velocity)}^2 / (2 x {G}) = {df.attrs['energy_height_m']:.2f} m.", "",
               "These energies are compared by practice with kJ ratings from rockfall (boulder) tests; "

@@ -115,3 +115,26 @@ def test_usage_error_exit_2(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["assess"])
     assert exc.value.code == 2
+
+
+@pytest.mark.slow
+def test_sheet_at_the_dynamic_level_says_what_each_number_is(tmp_path, capsys):
+    """Issue 14, items 6-7: the documented dynamic example crashed the sheet, and a marched or
+    dynamic result was printed under the closed form's derivation as if it were its result."""
+    sheet = tmp_path / "a2_dynamic.md"
+    code, out, err = run(["assess", EXAMPLE.with_name("a2_dynamic.toml"), "--sheet", sheet], capsys)
+    assert code == 0, err
+    text = sheet.read_text()
+    pile = text.split("## ")[2]                      # the first mechanism: pile-up (Lo), dynamic
+    assert "shown for reference" in pile and "Impact energy (the Section 7 dynamic model" in pile
+    runup = [s for s in text.split("## ") if "`run-up`" in s][0]   # closed form at this level
+    assert "shown for reference" not in runup and "Impact energy: **E_B" in runup
+
+
+def test_sheet_at_the_time_marching_level(tmp_path, capsys):
+    scene = tmp_path / "s.toml"
+    scene.write_text(EXAMPLE.read_text().replace("[model]", "[model]\nfidelity = \"time-marching\""))
+    sheet = tmp_path / "s.md"
+    code, _, err = run(["assess", scene, "--sheet", sheet], capsys)
+    assert code == 0, err
+    assert sheet.read_text().count("Impact energy (the time-marching solution (Appendix B) with constant inflow") == 3
