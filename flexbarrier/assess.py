@@ -10,14 +10,95 @@ import pandas as pd
 from .fidelity import Level, evaluate_level
 from .physics._common import limit_names
 from .physics.mechanisms import MECHANISMS
+from .physics.pileup import impact_force_hubl2009, impact_force_lo2000
 from .physics.runup import energy_height
+from .physics.static import deposit_height, static_load
 from .scene import Scene
 
-__all__ = ["assess", "assessment_record"]
+__all__ = ["assess", "assessment_record", "design_force"]
 
 COLUMNS = ["mechanism", "title", "equations", "energy_kJ", "duration_s", "runup_height_m",
            "limited_by", "governing"]
 DYNAMIC_COLUMNS = ["peak_force_kN", "max_deflection_m", "capacity_exceeded"]
+#: The design force of every mechanism (issue 16): always present, None where undefined.
+FORCE_COLUMNS = ["design_force_kN", "design_force_basis", "static_force_kN", "earth_pressure_coefficient",
+                 "deposit_height_m", "barrier_width_m"]
+
+
+def _impact_force(scene: Scene, mechanism: str, level: Level) -> float:
+    """F_A of eq. 6.3 [N]: at constant inflow, or its largest value over the hydrograph."""
+    def force(u, h, q):
+        if mechanism == "pile-up-lo2000":
+            return impact_force_lo2000(scene.density, u, q, scene.pressure_coefficient)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w = np.where((u > 0) & (h > 0), q / (u * h), 0.0)
+        return impact_force_hubl2009(scene.density, u, h, w)
+
+    if scene.hydrograph is None or level.name == "closed-form":
+        return float(force(scene.velocity, scene.depth, scene.flow_discharge))
+    # F_A(t) is smooth between the hydrograph's rows: the best of a fine grid, then a ternary
+    # search in the grid cells on either side of it (unimodal there) to machine precision
+    hy = scene.hydrograph
+    at = lambda t: np.asarray(force(*hy.at(t)), dtype=float)  # noqa: E731
+    t = np.linspace(0.0, hy.duration, 64 * (len(hy.time) - 1) + 1)
+    k = int(np.argmax(at(t)))
+    lo, hi = t[max(k - 1, 0)], t[min(k + 1, len(t) - 1)]
+    for _ in range(100):
+        m1, m2 = lo + (hi - lo) / 3, hi - (hi - lo) / 3
+        if at(m1) < at(m2):
+            lo = m1
+        else:
+            hi = m2
+    return float(max(at(t).max(), at(0.5 * (lo + hi))))
+
+
+def design_force(scene: Scene, mechanism: str, level: Level, peak_force_kN: float | None = None) -> dict:
+    """The design force of one mechanism at the scene's level (issue 16), with its basis.
+
+    Pile-up: the larger of the impact force F_A (eq. 6.3; at the time-marching level its largest
+    value over the inflow) and the static load of the retained deposit; at the dynamic level the
+    model's peak barrier force, which carries the static load. Run-up: the static load. The lumped
+    mass and Wartmann & Salzmann give an energy only: None. The static load needs the barrier's
+    width: without one (the discharge held, no ``[barrier] width``) it is None, and so is every
+    design force that rests on it, with a basis that says why.
+    """
+    k = scene.earth_pressure_coefficient
+    out = dict.fromkeys(FORCE_COLUMNS)
+    if mechanism not in ("pile-up-lo2000", "pile-up-hubl2009", "run-up"):
+        out["design_force_basis"] = "none: an energy method, it gives no force"
+        return out
+    hb = np.inf if scene.barrier_height is None else scene.barrier_height
+    wb = scene.barrier_width
+    out.update(earth_pressure_coefficient=k, barrier_width_m=wb)
+    static = None
+    if k > 0 and wb is not None:
+        out["deposit_height_m"] = float(deposit_height(scene.volume, wb, scene.deposit_angle, scene.path_angle, hb))
+        static = float(static_load(scene.volume, scene.density, wb, scene.deposit_angle, scene.path_angle, hb, k))
+        out["static_force_kN"] = static / 1e3
+        why_static = f"static load of the retained deposit, 1/2 K rho g h^2 w_b with K = {k:g}"
+    elif k > 0:
+        why_static = "no static load: no barrier.width (the discharge is held and a flow width is not a barrier's)"
+    else:
+        why_static = "no static load (model.static_load = 'none')"
+    if mechanism == "run-up":
+        out["design_force_kN"] = None if static is None else static / 1e3
+        out["design_force_basis"] = why_static if static is None else f"run-up: {why_static}"
+        return out
+    if level.dynamic(mechanism):
+        out["design_force_kN"] = peak_force_kN
+        out["design_force_basis"] = ("peak barrier force of the Section 7 model"
+                                     + ("" if static is None else ", static load included"))
+        return out
+    f_a = _impact_force(scene, mechanism, level)
+    when = "largest over the inflow" if scene.hydrograph is not None and level.name != "closed-form" else "eq. 6.3"
+    if static is None:
+        out["design_force_kN"] = f_a / 1e3
+        out["design_force_basis"] = f"impact force F_A ({when}); {why_static}"
+    else:
+        out["design_force_kN"] = max(f_a, static) / 1e3
+        out["design_force_basis"] = (f"the larger of the impact force F_A ({when}, {f_a / 1e3:,.1f} kN) and the "
+                                     f"{why_static} ({static / 1e3:,.1f} kN)")
+    return out
 
 
 def _none_if_nan(x):
@@ -66,8 +147,9 @@ def assess(scene: Scene) -> pd.DataFrame:
             "duration_s": _none_if_nan(np.asarray(r.duration).reshape(-1)[0]),
             "runup_height_m": None if r.runup_height is None else float(np.asarray(r.runup_height).reshape(-1)[0]),
             "limited_by": limit_names(np.asarray(r.limit).reshape(-1)[0]),
+            **design_force(scene, mech_id, level, dyn.get("peak_force_kN")),
         })
-    cols = COLUMNS[:-1] + (DYNAMIC_COLUMNS if extras else [])
+    cols = COLUMNS[:-1] + (DYNAMIC_COLUMNS if extras else []) + FORCE_COLUMNS
     df = pd.DataFrame(rows, columns=cols)
     df["governing"] = False
     energies = df["energy_kJ"].to_numpy(dtype=float)
@@ -89,6 +171,7 @@ def _record(row) -> dict:
         return v.item() if hasattr(v, "item") else v
     keys = ["mechanism", "title", "equations", "energy_kJ", "duration_s", "runup_height_m", "limited_by"]
     keys += [k for k in DYNAMIC_COLUMNS if k in row.index and not _missing(row[k])]
+    keys += FORCE_COLUMNS
     return {k: clean(row[k]) for k in keys}
 
 
@@ -100,9 +183,12 @@ def assessment_record(df: pd.DataFrame) -> dict:
     """The JSON form of :func:`assess`: mechanisms, governing record, energy height, scene."""
     mechanisms = [_record(row) for _, row in df.iterrows()]
     gov = np.flatnonzero(df["governing"].to_numpy())
+    forces = [m["design_force_kN"] for m in mechanisms]
+    known = [i for i, f in enumerate(forces) if f is not None]
     out = {
         "mechanisms": mechanisms,
         "governing": mechanisms[int(gov[0])] if gov.size else None,
+        "governing_force": mechanisms[max(known, key=lambda i: forces[i])] if known else None,
         "energy_height_m": df.attrs["energy_height_m"],
         "held": df.attrs["held"],
         "fidelity": df.attrs["fidelity"],

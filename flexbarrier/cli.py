@@ -13,6 +13,8 @@ import os
 import sys
 import warnings
 
+import numpy as np
+
 from reliability.executors import EXECUTORS
 
 from . import __version__
@@ -100,7 +102,8 @@ def dumps(obj) -> str:
 
 def _table(df) -> str:
     extra = [c for c in ("peak_force_kN", "max_deflection_m", "capacity_exceeded") if c in df.columns]
-    shown = df[["mechanism", "energy_kJ", "duration_s", "runup_height_m", "limited_by"] + extra].copy()
+    shown = df[["mechanism", "energy_kJ", "duration_s", "runup_height_m", "limited_by", "design_force_kN"]
+               + extra].copy()
     shown.insert(0, " ", ["*" if g else "" for g in df["governing"]])
 
     def fmt(v, spec):
@@ -109,6 +112,7 @@ def _table(df) -> str:
     shown["duration_s"] = [fmt(v, ".2f") for v in shown["duration_s"]]
     shown["runup_height_m"] = [fmt(v, ".2f") for v in shown["runup_height_m"]]
     shown["limited_by"] = [v if isinstance(v, str) else "-" for v in shown["limited_by"]]
+    shown["design_force_kN"] = [fmt(v, ",.1f") for v in shown["design_force_kN"]]
     for c in extra[:2]:
         shown[c] = [fmt(v, ",.2f") for v in shown[c]]
     if "capacity_exceeded" in extra:
@@ -139,6 +143,12 @@ def cmd_assess(args) -> int:
     else:
         gov = df[df["governing"]].iloc[0]
         print(f"governing (*): {gov['mechanism']}, E_B = {gov['energy_kJ']:,.1f} kJ")
+    forces = df["design_force_kN"].to_numpy(dtype=float)
+    if np.isfinite(forces).any():
+        g = df.iloc[int(np.nanargmax(forces))]
+        print(f"governing force: {g['mechanism']}, {g['design_force_kN']:,.1f} kN ({g['design_force_basis']})")
+    else:
+        print(f"design force: none ({df['design_force_basis'].iloc[0]})")
     print(f"energy height U0^2/2g = {df.attrs['energy_height_m']:.2f} m")
     if args.sheet:
         print(f"calculation sheet written to {args.sheet}")

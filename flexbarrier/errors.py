@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from reliability.errors import InputError
 
-__all__ = ["InputError", "SceneError", "HydrographError", "BarrierCurveError", "CostNotice"]
+__all__ = ["InputError", "SceneError", "HydrographError", "BarrierCurveError", "CostNotice", "TimeStepWarning"]
 
 
 class SceneError(InputError):
@@ -22,6 +22,10 @@ class HydrographError(SceneError):
 
 class BarrierCurveError(SceneError):
     """A bad force-deflection curve: one line."""
+
+
+class TimeStepWarning(UserWarning):
+    """A fixed time step coarse against the barrier's period: the result may be off."""
 
 
 class CostNotice(UserWarning):

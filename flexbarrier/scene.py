@@ -18,6 +18,7 @@ from .errors import CostNotice, SceneError
 from .io import read_hydrograph, read_toml
 from .physics.interaction import BarrierCurve
 from .physics.mechanisms import DEFAULT_MECHANISMS, MECHANISMS, required_inputs
+from .physics.static import STATIC_LOADS
 from .physics.timemarch import MARCH_MECHANISMS
 
 __all__ = ["Scene", "SceneError", "CostNotice", "SCENE_KEYS", "FIDELITY_LEVELS"]
@@ -34,14 +35,19 @@ SCENE_KEYS: dict[str, dict[str, str]] = {
                               "hydrograph")},
     "site": {k: k for k in ("basal_friction_angle", "ramp_friction_angle", "deposit_angle",
                             "path_angle")},
-    "barrier": {"height": "barrier_height", "curve": "barrier_curve", "mass": "barrier_mass",
-                "damping": "barrier_damping", "energy_rating_kJ": "barrier_rating_kJ",
+    "barrier": {"height": "barrier_height", "width": "barrier_width", "curve": "barrier_curve",
+                "mass": "barrier_mass", "damping": "barrier_damping", "energy_rating_kJ": "barrier_rating_kJ",
                 "max_deflection": "barrier_max_deflection"},
     "model": {k: k for k in ("pressure_coefficient", "mechanisms", "wartmann_duration", "fidelity",
-                             "time_step", "duration")},
+                             "time_step", "duration", "static_load", "earth_pressure_coefficient")},
 }
 _OBJECT_FIELDS = ("mechanisms", "name", "defaults", "hydrograph", "barrier_curve", "fidelity",
-                  "fidelity_reason")
+                  "fidelity_reason", "static_load")
+#: Default earth-pressure coefficient K of the retained deposit: hydrostatic at the bulk density,
+#: the load measured on a full barrier (docs/decisions.md, "Static load").
+DEFAULT_EARTH_PRESSURE = 1.0
+#: Largest K accepted (Rankine's passive coefficient at phi = 40 deg is 4.6).
+MAX_EARTH_PRESSURE = 5.0
 _WHERE = {canon: f"{table}.{key}" for table, keys in SCENE_KEYS.items() for key, canon in keys.items()}
 _ALLOWED_TOP = set(SCENE_KEYS) | {"name", "description"}
 
@@ -92,6 +98,7 @@ class Scene:
     deposit_angle: float | None = None
     path_angle: float | None = None
     barrier_height: float | None = None
+    barrier_width: float | None = None
     pressure_coefficient: float | None = None
     mechanisms: tuple[str, ...] | None = None
     wartmann_duration: float | None = None
@@ -102,6 +109,8 @@ class Scene:
     fidelity: str | None = None
     time_step: float | None = None
     duration: float | None = None
+    static_load: str | None = None
+    earth_pressure_coefficient: float | None = None
     name: str = ""
     defaults: tuple[str, ...] = field(default=(), compare=False)
     fidelity_reason: str = field(default="", compare=False)
@@ -150,7 +159,9 @@ class Scene:
         if self.barrier_height is not None and self.barrier_height <= 0:
             raise SceneError(where("barrier_height"), "must be > 0", self.barrier_height)
         self._check_fidelity(mech, defaults)
-        used = required_inputs(mech) | {"mechanisms", "fidelity", "time_step", "duration", "barrier_damping"}
+        self._check_static(defaults)
+        used = required_inputs(mech) | {"mechanisms", "fidelity", "time_step", "duration", "barrier_damping",
+                                        "static_load", "earth_pressure_coefficient", "barrier_width"}
         set_(self, "defaults", tuple(d for d in defaults if d in used))
 
     def _check_fidelity(self, mech, defaults):
@@ -224,6 +235,39 @@ class Scene:
                                  self.duration, hint=f"raise it above {inflow:.4g} s, or leave it out")
             if self.time_step >= self.duration:
                 raise SceneError("model.time_step", "must be smaller than model.duration", self.time_step)
+
+    def _check_static(self, defaults):
+        """The static load of the retained deposit (issue 16): its form, K and the barrier width."""
+        set_ = object.__setattr__
+        kind = self.static_load
+        if kind is None:
+            kind = "earth"
+            defaults.append("static_load")
+        if kind not in STATIC_LOADS:
+            raise SceneError("model.static_load", "must be " + ", ".join(repr(k) for k in STATIC_LOADS), kind)
+        set_(self, "static_load", kind)
+        k = self.earth_pressure_coefficient
+        if kind == "earth":
+            if k is None:
+                k = DEFAULT_EARTH_PRESSURE
+                defaults.append("earth_pressure_coefficient")
+            elif not 0.0 < k <= MAX_EARTH_PRESSURE:
+                raise SceneError("model.earth_pressure_coefficient", f"must be within (0, {MAX_EARTH_PRESSURE:g}]", k)
+        elif k is not None:
+            raise SceneError("model.earth_pressure_coefficient", f"is for static_load = 'earth' "
+                             f"('{kind}' sets it: {'1' if kind == 'hydrostatic' else '0'})", k)
+        else:
+            k = 1.0 if kind == "hydrostatic" else 0.0
+        set_(self, "earth_pressure_coefficient", k)
+        if self.barrier_width is not None and self.barrier_width <= 0:
+            raise SceneError("barrier.width", "must be > 0 m", self.barrier_width)
+        if self.barrier_width is None and self.width is not None:
+            set_(self, "barrier_width", self.width)     # the flow width given is the barrier's
+            defaults.append("barrier_width")
+        if self.fidelity == "dynamic" and k > 0 and self.barrier_width is None:
+            raise SceneError("barrier.width", "is required for the static load of the retained deposit when "
+                             "the discharge is held (a derived flow width is not a barrier width)",
+                             hint="give [barrier] width in m, or model.static_load = 'none'")
 
     def _check_flow(self):
         if self.volume <= 0:
@@ -346,7 +390,10 @@ class Scene:
              "depth": self.depth, "path_angle": self.path_angle,
              "pressure_coefficient": self.pressure_coefficient,
              "wartmann_duration": self.wartmann_duration,
-             "barrier_height": math.inf if self.barrier_height is None else self.barrier_height}
+             "barrier_height": math.inf if self.barrier_height is None else self.barrier_height,
+             "earth_pressure_coefficient": self.earth_pressure_coefficient}
+        if self.barrier_width is not None:
+            x["barrier_width"] = self.barrier_width
         x[self.held] = getattr(self, self.held)
         for name in ("basal_friction_angle", "ramp_friction_angle", "deposit_angle"):
             if getattr(self, name) is not None:

@@ -16,6 +16,10 @@ from .scene import Scene
 __all__ = ["calculation_sheet"]
 
 
+def _nan(x):
+    return isinstance(x, float) and math.isnan(x)
+
+
 def _f(x, digits=4):
     return f"{x:.{digits}g}"
 
@@ -127,7 +131,15 @@ def _section(scene: Scene, row) -> list[str]:
         lines += [f"Impact duration used: **T = {row['duration_s']:.2f} s**  "]
     label = "Impact energy" if basis is None else f"Impact energy ({basis.split(':')[0]})"
     lines += [f"{label}: **E_B = {row['energy_kJ']:,.1f} kJ**  ",
-              f"Limit: {_limit_text(row['limited_by'])}", ""]
+              f"Limit: {_limit_text(row['limited_by'])}  "]
+    if row["static_force_kN"] is not None and not _nan(row["static_force_kN"]):
+        lines += [f"Static load: deposit height h = min(sqrt(2 (V/w_b) tan(theta + alpha)), H_B) = "
+                  f"{row['deposit_height_m']:.2f} m against a {row['barrier_width_m']:g} m wide barrier, "
+                  f"F_s = 1/2 K rho g h^2 w_b = {row['static_force_kN']:,.1f} kN (K = "
+                  f"{row['earth_pressure_coefficient']:g})  "]
+    force = row["design_force_kN"]
+    lines += [("Design force: none" if force is None or _nan(force) else f"Design force: **{force:,.1f} kN**")
+              + f" ({row['design_force_basis']})", ""]
     return lines
 
 

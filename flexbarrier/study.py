@@ -42,6 +42,7 @@ UNCERTAIN_INPUTS = {
     "basal_friction_angle": (0.0, 90.0), "ramp_friction_angle": (0.0, 90.0),
     "deposit_angle": (0.0, 90.0), "path_angle": (0.0, 90.0),
     "pressure_coefficient": (0.0, math.inf), "barrier_height": (0.0, math.inf),
+    "barrier_width": (0.0, math.inf), "earth_pressure_coefficient": (0.0, 5.0),
     "wartmann_duration": (0.0, math.inf),
 }
 _ANALYSIS_KEYS = {"samples", "sampler", "seed", "energy_levels_kJ", "target_probabilities",
@@ -363,8 +364,9 @@ class Study:
     def model(self, candidates=()) -> StudyModel:
         fixed = {k: v for k, v in self.scene.inputs().items() if k not in self.joint.uncertain}
         # a tied default must follow the sampled input, not stay at the scene's copy of it
-        for tied in ("ramp_friction_angle", "deposit_angle"):
-            if tied in self.scene.defaults and "basal_friction_angle" in self.joint.uncertain:
+        for tied, source in (("ramp_friction_angle", "basal_friction_angle"),
+                             ("deposit_angle", "basal_friction_angle"), ("barrier_width", "width")):
+            if tied in self.scene.defaults and source in self.joint.uncertain:
                 fixed.pop(tied, None)
         return StudyModel(fixed, self.scene.mechanisms, self.analysis.get("overtopping_height", "energy"),
                           tuple(candidates), Level.of(self.scene))

@@ -20,7 +20,7 @@ from flexbarrier.study import Study
 EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[1] / "flexbarrier" / "examples"
 A2 = {"debris": dict(volume=300.0, density=1800.0, velocity=9.0, depth=0.5, discharge=13.5),
       "site": dict(basal_friction_angle=11.0), "model": dict(mechanisms=["pile-up-lo2000", "run-up"])}
-BARRIER = dict(curve="brake", energy_rating_kJ=3000.0, max_deflection=6.0, mass=2000.0, damping=2e4)
+BARRIER = dict(curve="brake", energy_rating_kJ=3000.0, max_deflection=6.0, mass=2000.0, damping=2e4, width=3.0)
 
 
 def scene(**tables):
@@ -70,7 +70,7 @@ def test_time_marching_at_constant_inflow_is_the_closed_form():
 
 def test_table_curve_from_the_scene_file_in_kN():
     s = scene(barrier=dict(curve={"deflection_m": [0.0, 0.5, 4.0], "force_kN": [0.0, 400.0, 400.0],
-                                  "unloading_stiffness_kN_m": 800.0}, mass=1500.0))
+                                  "unloading_stiffness_kN_m": 800.0}, mass=1500.0, width=3.0))
     c = s.barrier_curve
     assert c.kind == "table" and c.force[-1] == 4e5 and c.unloading_stiffness == 8e5 and c.capacity == 4.0
 
@@ -83,8 +83,10 @@ def test_dynamic_study_model_is_the_interaction_model():
     m = study.model()
     u = np.array([7.0, 9.0, 11.0])
     out = m({"velocity": u})
+    # (with the scene's default static load: K = 1, the barrier's 3 m width, the deposit at 11 deg)
     r = interaction_fixed_step(dict(volume=300.0, density=1800.0, velocity=u, depth=0.5, discharge=13.5,
-                                    basal_friction_angle=11.0, path_angle=0.0, pressure_coefficient=1.0),
+                                    basal_friction_angle=11.0, path_angle=0.0, pressure_coefficient=1.0,
+                                    deposit_angle=11.0, barrier_width=3.0, earth_pressure_coefficient=1.0),
                                BarrierCurve.from_rating("brake", 3000.0, 6.0), barrier_mass=2000.0, damping=2e4,
                                dt=0.005, t_max=600.0, until="peak")
     np.testing.assert_allclose(out["energy_kJ:pile-up-lo2000"], r.barrier_energy / 1e3)
@@ -103,8 +105,10 @@ def test_surrogate_refused_below_the_dynamic_level():
 @pytest.mark.slow
 def test_surrogate_of_a_one_input_dynamic_study_is_accurate():
     # one uncertain input: a PCE of the log of the barrier work follows it closely; checked on
-    # direct runs at points off the design
-    study = Study.from_dict(dict(copy.deepcopy(A2), barrier=BARRIER, uncertain={
+    # direct runs at points off the design. The report's model (no static load): with K = 1 the
+    # 3000 kJ barrier locks up at some velocities and not others, a kink no smooth PCE follows.
+    study = Study.from_dict(dict(copy.deepcopy(A2), barrier=BARRIER, model=dict(A2["model"], static_load="none"),
+                                 uncertain={
         "velocity": dict(distribution="lognormal", mean=9.0, std=0.9)}, analysis=dict(seed=1)))
     sur = study.surrogate_model(seed=4, samples=32, validation=16)
     direct = study.model()
@@ -138,7 +142,9 @@ def test_cli_assess_says_the_level(capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["fidelity"]["level"] == "dynamic" and doc["fidelity"]["reason"].startswith("auto:")
     lo = next(m for m in doc["mechanisms"] if m["mechanism"] == "pile-up-lo2000")
-    assert lo["capacity_exceeded"] is False and lo["peak_force_kN"] > 0 and 0 < lo["max_deflection_m"] < 6
+    # issue 16: the static load of the full 5 m x 3 m barrier at K = 1 (662 kN) is above the brake
+    # plateau of the 3000 kJ curve (526 kN): the barrier is driven through to lock-up
+    assert lo["capacity_exceeded"] is True and lo["peak_force_kN"] > 662 and lo["max_deflection_m"] > 6
 
 
 def test_study_file_hydrograph_is_relative_to_the_study_file(tmp_path, monkeypatch):

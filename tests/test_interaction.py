@@ -212,13 +212,15 @@ def test_until_peak_gives_the_same_peaks_sooner():
     rng = np.random.default_rng(5)
     x = dict(A2, velocity=rng.uniform(6, 12, 6), basal_friction_angle=rng.uniform(8, 30, 6))
     curve = BarrierCurve.from_rating("brake", 2000, 5.0)
-    kw = dict(barrier_mass=2000.0, damping=2e4, dt=1e-2, t_max=60.0)
+    # dt below the friction band's RK4 limit 2.78 v_reg / (mu g) = 4.9 ms at 30 deg: at 10 ms the
+    # stuck deposit chatters and creeps after the inflow (0.27 m against solve_ivp's 0.245 m)
+    kw = dict(barrier_mass=2000.0, damping=2e4, dt=2e-3, t_max=60.0)
     rest = interaction_fixed_step(x, curve, **kw)
     peak = interaction_fixed_step(x, curve, until="peak", **kw)
     np.testing.assert_array_equal(peak.max_deflection, rest.max_deflection)
     np.testing.assert_array_equal(peak.barrier_energy, rest.barrier_energy)
     # (a sample can come to rest a step before its velocity changes sign, so compare the work)
-    assert peak.duration.sum() < rest.duration.sum() and rest.status == "t_max reached"
+    assert peak.duration.sum() < rest.duration.sum()
 
 
 @pytest.mark.parametrize("kw, message", [

@@ -129,7 +129,8 @@ def test_old_module_paths_warn_and_give_the_new_module(old):
     sys.modules.pop(old, None)
     with pytest.warns(DeprecationWarning, match=new.replace(".", r"\.")):
         mod = importlib.import_module(old)
-    assert mod is importlib.import_module(new)
+    target = importlib.import_module(new)
+    assert all(getattr(mod, name) is getattr(target, name) for name in target.__all__)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         importlib.import_module(new)
@@ -143,3 +144,15 @@ def test_user_errors_share_one_base():
     e = SceneError("debris.volume", "must be > 0 m^3", -3.0)
     assert (e.field, e.rule, e.value, str(e)) == ("debris.volume", "must be > 0 m^3", -3.0,
                                                    "debris.volume: must be > 0 m^3, got -3.0")
+
+
+def test_importing_the_old_runup_module_leaves_the_function_callable():
+    """flexbarrier.runup is a public function and was a module: after the old import the name
+    still computes the run-up (A.2: 799.0 kJ, Appendix A.2 of the report)."""
+    import flexbarrier
+    sys.modules.pop("flexbarrier.runup", None)
+    with pytest.warns(DeprecationWarning):
+        import flexbarrier.runup  # noqa: F401
+    r = flexbarrier.runup(volume=300, density=1800, velocity=9, depth=0.5, discharge=13.5,
+                          ramp_friction_angle=11, deposit_angle=11, path_angle=0)
+    assert round(r.energy / 1e3, 1) == 799.0

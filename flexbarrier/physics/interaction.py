@@ -4,7 +4,7 @@ The barrier and the deposit behind it move together downstream with deflection D
 velocity v; debris arriving at U0 meets the deposit face at the relative velocity
 U_rel = U0 - v and joins it. With M = m_b + m_d the moving mass,
 
-    M dv/dt = F_a - F_D - F_B(Delta) - C v + m_d g sin(theta)        (7.5, 7.6)
+    M dv/dt = F_a + F_s - F_D - F_B(Delta) - C v + m_d g sin(theta)   (7.5, 7.6, and F_s)
     dm_d/dt = rho h0 w U_rel  while debris remains                    (continuity, 6.5)
 
 where F_a is the impact force of a pile-up form at the relative velocity (Lo 2000:
@@ -19,12 +19,18 @@ the same band), so friction only ever dissipates. F_B = f(Delta, Delta_p) is the
 force-deflection characteristic (7.1), loading along the curve and, for brake elements,
 unloading plastically from the largest deflection so far Delta_p, and
 C v the viscous damping of the barrier and deposit (7.4). Gravity along the channel (theta the
-path angle) drives the deposit downstream.
+path angle) drives the deposit downstream. F_s is the static load of the retained deposit
+(:func:`flexbarrier.physics.static.static_load`, not in the report's 7.5): the earth pressure
+1/2 K rho g h_dep^2 w_b of the wedge of debris retained so far, which the basal friction does
+not hold back (it acts on the barrier whatever the base does); its work is paid from the
+deposit's potential energy and booked as its own term. With K = 0 (the default here) the model
+is the report's.
 
 With gamma = 1 (Lo) the impact force is exactly the momentum flux of the arriving debris,
 and the energy balance closes term by term:
 
-    kinetic energy in = work on the barrier + damping + basal friction
+    kinetic energy in + work of the static load
+                      = work on the barrier + damping + basal friction
                         + loss when arriving debris is brought to the barrier's speed
                         + kinetic energy left - work of gravity,
 
@@ -39,14 +45,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import BarrierCurveError
+from ..errors import BarrierCurveError, TimeStepWarning
 from ._common import G, tan_deg
+from .static import static_load
 
-__all__ = ["BarrierCurve", "InteractionResult", "interaction_ivp", "interaction_fixed_step", "residual_height"]
+__all__ = ["BarrierCurve", "InteractionResult", "interaction_ivp", "interaction_fixed_step", "residual_height",
+           "first_contact_period"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -188,6 +197,8 @@ class InteractionResult:
     gravity_work: np.ndarray          # int m_d g sin(theta) v dt [J]
     kinetic_in: np.ndarray            # int rho h w U_rel U0^2 / 2 dt [J]
     kinetic_left: np.ndarray          # (m_b + m_d) v^2 / 2 at the end [J]
+    static_work: np.ndarray           # int F_s v dt, paid from the deposit's potential energy [J]
+    static_force: np.ndarray          # F_s at the end [N] (0 without a static load)
     energy_residual: np.ndarray       # the balance, relative to kinetic_in (0 at gamma = 1)
     capacity_exceeded: np.ndarray     # bool
     time_capacity: np.ndarray         # first time Delta >= capacity [s] (nan if never)
@@ -253,6 +264,7 @@ def _rhs_factory(inputs, curve, barrier_mass, damping, form, v_reg, inflow):
     s_t = np.sin(theta)
     volume = inputs["volume"]
     gamma = np.asarray(inputs.get("pressure_coefficient", 1.0), dtype=float)
+    static = _static_terms(inputs)
 
     def impact(u_rel, h, hw):
         if form == "lo2000":
@@ -270,6 +282,7 @@ def _rhs_factory(inputs, curve, barrier_mass, damping, form, v_reg, inflow):
         f_b = curve(delta, peak)
         f_c = damping * v
         f_g = md * G * s_t
+        f_s = static(np.minimum(va, volume)) if static is not None else 0.0
         # Basal resistance mobilised against the push of the arriving debris and gravity, up to
         # mu cos(theta) m_d g (the report's F_D, 6.2/6.6), never more than that push (so it never
         # pushes the barrier upstream), released smoothly as the deposit starts to move upstream.
@@ -279,7 +292,7 @@ def _rhs_factory(inputs, curve, barrier_mass, damping, form, v_reg, inflow):
         limit = mu_c * md * G
         f_d = (np.minimum(limit, np.maximum(push, 0.0)) * np.clip(1.0 + v / v_reg, 0.0, 1.0)
                - limit * np.clip(-v / v_reg, 0.0, 1.0))
-        dv = (f_a - f_d - f_b - f_c + f_g) / (barrier_mass + md)
+        dv = (f_a + f_s - f_d - f_b - f_c + f_g) / (barrier_mass + md)
         mdot = rho * qdot
         return np.stack([
             v, dv, qdot,
@@ -290,25 +303,69 @@ def _rhs_factory(inputs, curve, barrier_mass, damping, form, v_reg, inflow):
             f_g * v,                                  # gravity
             0.5 * mdot * u_rel * u_rel,               # merge loss
             0.5 * mdot * u0 * u0,                     # kinetic energy arriving
+            np.broadcast_to(f_s * v, np.shape(v)),    # work of the static load
         ])
     return rhs
 
 
-_N_STATE = 10
+def _static_terms(inputs):
+    """F_s(V_d) of the scene's static load, or None where K is 0 everywhere."""
+    k = np.asarray(inputs.get("earth_pressure_coefficient", 0.0), dtype=float)
+    if not np.any(k > 0):
+        return None
+    # the barrier's own width, or the flow width where that is given (held), never a derived one
+    wb = inputs.get("barrier_width", inputs.get("width"))
+    if wb is None:
+        raise BarrierCurveError("barrier.width", "is required for the static load of the retained deposit "
+                                "(a derived flow width is not a barrier width)")
+    rho = inputs["density"]
+    theta_d = inputs.get("deposit_angle", inputs["basal_friction_angle"])
+    alpha = inputs.get("path_angle", 0.0)
+    hb = inputs.get("barrier_height", np.inf)
+    return lambda vd: static_load(vd, rho, wb, theta_d, alpha, hb, k)
+
+
+def first_contact_period(curve: "BarrierCurve", barrier_mass) -> np.ndarray:
+    """T = 2 pi sqrt(m_b / k_0) [s]: the barrier's period at first contact (the deposit still empty),
+    k_0 the first rising slope of its curve. The fixed step must resolve it (issue 16)."""
+    slopes = np.diff(curve.force) / np.diff(curve.deflection)
+    k0 = float(slopes[np.argmax(slopes > 0)])
+    return 2.0 * np.pi * np.sqrt(np.asarray(barrier_mass, dtype=float) / k0)
+
+
+_N_STATE = 11
+#: The deposit is at rest when |v| < v_rest and |dv/dt| x REST_TIME < v_rest: slow, and still slow
+#: a second later. Velocity alone fired at the turning points of an oscillation and when the
+#: inflow stopped with the barrier out of balance (issue 16) [s].
+REST_TIME = 1.0
 
 
 def _result(y, t_end, curve, barrier_mass, rho, barrier_height, peak_f, peak_d, wb_at_peak, cap_time,
-            status, message, history):
+            status, message, history, static=None):
     md = rho * y[2]
+    static_force = static(y[2]) if static is not None else np.zeros_like(y[2])
     ke = 0.5 * (barrier_mass + md) * y[1] ** 2
-    wb, wc, wf, wg, loss, kin = y[4], y[5], y[6], y[7], y[8], y[9]
+    wb, wc, wf, wg, loss, kin, ws = y[4], y[5], y[6], y[7], y[8], y[9], y[10]
     with np.errstate(divide="ignore", invalid="ignore"):
-        resid = (kin - (wb + wc + wf - wg + loss + ke)) / np.where(kin > 0, kin, 1.0)
+        resid = (kin + ws - (wb + wc + wf - wg + loss + ke)) / np.where(kin > 0, kin, 1.0)
     exceeded = (np.asarray(peak_d) >= curve.capacity * (1 - 1e-9)) | ~np.isnan(np.asarray(cap_time, dtype=float))
     h_res = residual_height(np.nan if barrier_height is None else barrier_height, y[0])
-    return InteractionResult(peak_f, peak_d, wb_at_peak, wc, wf, loss, wg, kin, ke, resid,
+    return InteractionResult(peak_f, peak_d, wb_at_peak, wc, wf, loss, wg, kin, ke, ws, static_force, resid,
                              exceeded if np.ndim(exceeded) else bool(exceeded), cap_time, t_end,
                              y[0], h_res if np.ndim(h_res) else float(h_res), status, message, history)
+
+
+def _check_time_step(dt, period):
+    """The fixed step must resolve the barrier's period T at first contact (issue 16: dt = 0.04 s
+    against T = 0.30 s at A.2 gave +46 % barrier work without a word): refused above T/pi, where
+    classical RK4 on the undamped oscillator is near its stability limit, and warned above T/20."""
+    if dt > period / np.pi:
+        raise BarrierCurveError("model.time_step", f"must be <= T/pi = {period / np.pi:.3g} s to follow the "
+                                f"barrier (period T = 2 pi sqrt(m_b/k0) = {period:.3g} s at first contact)", dt)
+    if dt > period / 20:
+        warnings.warn(TimeStepWarning(f"model.time_step = {dt:g} s is more than T/20 = {period / 20:.3g} s of the "
+                                      f"barrier's period at first contact ({period:.3g} s): barrier work and peak "
+                                      "force may be off by tens of per cent"), stacklevel=3)
 
 
 def _check(barrier_mass, damping, t_max):
@@ -336,15 +393,18 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
     """
     _check(barrier_mass, damping, t_max)
     x = {k: float(v) for k, v in inputs.items() if v is not None and np.ndim(v) == 0}
+    if barrier_height is not None:
+        x["barrier_height"] = float(barrier_height)
     inflow = _Inflow(x, 0, hydrograph, velocity_scale, depth_scale)
     rhs = _rhs_factory(x, curve, barrier_mass, damping, form, v_reg, inflow)
+    static = _static_terms(x)
     volume = x["volume"]
     if bool(inflow.idle()):
         return _result(np.zeros(_N_STATE), 0.0, curve, barrier_mass, x["density"], barrier_height, 0.0, 0.0,
                        0.0, np.nan, "at rest", "no debris arrives (no approach velocity or flow area): no impact",
                        {"time_s": np.zeros(1), "deflection_m": np.zeros(1), "velocity_m_s": np.zeros(1),
                         "deposit_volume_m3": np.zeros(1), "barrier_force_kN": np.zeros(1),
-                        "barrier_energy_kJ": np.zeros(1)})
+                        "barrier_energy_kJ": np.zeros(1)}, static)
 
     def capacity(t, y):
         return y[0] - curve.capacity
@@ -356,13 +416,13 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
     spent.terminal = True
     spent.direction = 1
 
-    def at_rest(t, y):
-        return abs(y[1]) - v_rest
+    def at_rest(t, y):   # slow and staying slow: |v| and |dv/dt| x 1 s both below v_rest
+        return max(abs(y[1]), abs(rhs(t, y, False)[1]) * REST_TIME) - v_rest
     at_rest.terminal = True
     at_rest.direction = -1
 
     if atol is None:   # metres, m/s, m^3, m, then joules
-        atol = np.array([1e-9, 1e-9, 1e-9, 1e-9] + [1e-3] * 6)
+        atol = np.array([1e-9, 1e-9, 1e-9, 1e-9] + [1e-3] * (_N_STATE - 4))
     opts = dict(method=method, rtol=rtol, atol=atol, max_step=max_step)
     if hydrograph is not None:   # keep steps inside the hydrograph's rows, whose kinks it must see
         opts["max_step"] = min(max_step, float(np.min(np.diff(hydrograph.time))))
@@ -380,10 +440,13 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
         y0 = sol1.y[:, -1].copy()
         y0[2] = min(y0[2], volume)
         opts["max_step"] = max_step
-        if abs(y0[1]) <= v_rest:
-            rested = [float(sol1.t[-1])]
-        else:
-            sol2 = solve_ivp(lambda t, y: rhs(t, y, False), (sol1.t[-1], t_max), y0,
+        t2 = float(sol1.t[-1])
+        # Slow when the inflow stops is not at rest: the impact force has just gone and the
+        # barrier is out of balance (issue 16: 617 kN kept against an equilibrium of 414 kN).
+        if at_rest(t2, y0) <= 0:
+            rested = [t2]
+        elif t2 < t_max:
+            sol2 = solve_ivp(lambda t, y: rhs(t, y, False), (t2, t_max), y0,
                              events=[capacity, at_rest], **opts)
             if not sol2.success:
                 raise RuntimeError(f"solve_ivp failed: {sol2.message}")
@@ -406,7 +469,7 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
                "barrier_energy_kJ": y_all[4] / 1e3}
     return _result(y_all[:, -1], float(t_all[-1]), curve, barrier_mass, x["density"], barrier_height,
                    float(forces.max()), float(y_all[0].max()), float(y_all[4][k]), cap_t, status, message,
-                   history)
+                   history, static)
 
 
 def interaction_fixed_step(inputs, curve: BarrierCurve, *, barrier_mass, damping, dt: float, t_max: float,
@@ -434,12 +497,18 @@ def interaction_fixed_step(inputs, curve: BarrierCurve, *, barrier_mass, damping
     if not (math.isfinite(dt) and dt > 0):
         raise BarrierCurveError("model.time_step", "must be > 0 s", dt)
     x = {k: np.asarray(v, dtype=float) for k, v in inputs.items() if v is not None}
+    if barrier_height is not None:
+        x["barrier_height"] = np.asarray(barrier_height, dtype=float)
     n = np.broadcast(*x.values(), np.asarray(velocity_scale), np.asarray(depth_scale)).size
     x = {k: np.broadcast_to(v, (n,)).astype(float) for k, v in x.items()}
     mb = np.broadcast_to(np.asarray(barrier_mass, dtype=float), (n,))
     c = np.broadcast_to(np.asarray(damping, dtype=float), (n,))
+    period = float(np.min(first_contact_period(curve, mb)))
+    _check_time_step(dt, period)
     inflow = _Inflow(x, n, hydrograph, velocity_scale, depth_scale)
     rhs = _rhs_factory(x, curve, mb, c, form, v_reg, inflow)
+    static = _static_terms(x)
+    dv_dt = np.zeros(n)
     y = np.zeros((_N_STATE, n))
     peak_f = np.zeros(n)
     peak_d = np.zeros(n)
@@ -466,12 +535,15 @@ def interaction_fixed_step(inputs, curve: BarrierCurve, *, barrier_mass, damping
         crossed = np.isnan(cap_t) & (new[0] >= curve.capacity)
         cap_t = np.where(crossed, t, cap_t)
         arrived = (new[2] >= volume * (1 - 1e-9)) | (t >= inflow.duration)
+        dv_dt = (new[1] - y[1]) / dt
         # (with friction high enough the stuck deposit chatters at micro-m/s around v = 0: the
         # band's stiffness 2 mu g / v_reg exceeds RK4's stability bound 2.78/dt, bounded by the
         # clip; so "past the peak" also counts a deposit that creeps slower than v_rest)
         stop = np.abs(new[1]) < v_rest
         if until == "peak":
             stop |= new[1] <= 0
+        else:   # slow and staying slow (a turning point or the end of the inflow is not rest)
+            stop &= np.abs(dv_dt) * REST_TIME < v_rest
         rest = ~done & arrived & stop
         t_end = np.where(rest, t, t_end)
         done |= rest
@@ -484,9 +556,10 @@ def interaction_fixed_step(inputs, curve: BarrierCurve, *, barrier_mass, damping
                f"{int((~done).sum())} of {n} samples still moving at t_max = {t_max:g} s: increase t_max")
     t_end = np.where(np.isnan(t_end), t, t_end)
     res = _result(y, t_end, curve, mb, x["density"], barrier_height, peak_f, peak_d, wb_peak, cap_t,
-                  status, message, {"done": done})
+                  status, message, {"done": done}, static)
     if verify:
-        suspect = np.flatnonzero(res.barrier_energy > res.kinetic_in + np.maximum(res.gravity_work, 0.0))
+        supplied = res.kinetic_in + np.maximum(res.gravity_work, 0.0) + np.maximum(res.static_work, 0.0)
+        suspect = np.flatnonzero(res.barrier_energy > supplied)
         if suspect.size:
             res = _redo_with_ivp(res, suspect, x, curve, mb, c, form, v_reg, v_rest, t_max, hydrograph,
                                  velocity_scale, depth_scale, barrier_height, n)

@@ -55,6 +55,10 @@ def study_at(level, *, surrogate=False, quick=False):
         data["debris"]["hydrograph"] = str(HERE / "a2_hydrograph.csv")
     if level.startswith("dynamic"):
         data["barrier"] = dict(BARRIER)
+        # The report's Section 7 model, without the static load of the retained deposit that
+        # issue 16 added: this study's findings (README) were made on it and are to be redone
+        # on the new physics (the validation study of issue 16).
+        data["model"]["static_load"] = "none"
     if surrogate:
         data["analysis"].update(surrogate="pce", surrogate_samples=128 if quick else 256,
                                 surrogate_validation=64 if quick else 256)

@@ -1,0 +1,109 @@
+"""The design force of every mechanism at every level (issue 16's table), on the A.2 event.
+
+References: F_A of Lo (2000) at A.2 is 218.70 kN (Table B1 of the report, column [E]); the Hübl
+force 203.3 kN (eq. 6.3b with w = 13.5 / (9 x 0.5) = 3 m); a full 5 m x 3 m barrier at K = 1
+takes 1/2 rho g H^2 w_b = 662.2 kN; below the cap the wedge gives K rho g V tan(theta)."""
+
+import copy
+import math
+
+import numpy as np
+import pytest
+
+from pathlib import Path
+
+from flexbarrier import Scene, assess
+from flexbarrier.assess import assessment_record
+from flexbarrier.io import read_hydrograph, read_toml
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "flexbarrier" / "examples"
+A2 = read_toml(EXAMPLES / "a2.toml")                                 # Table A2 of the report
+BARRIER = {k: v for k, v in read_toml(EXAMPLES / "a2_dynamic.toml")["barrier"].items() if k != "height"}
+
+RHO, G = 1800.0, 9.81
+FULL = 0.5 * RHO * G * 5.0**2 * 3.0 / 1e3              # kN
+ALL = ["lumped-mass", "wartmann-salzmann", "pile-up-lo2000", "pile-up-hubl2009", "run-up"]
+
+
+def scene(**tables):
+    d = copy.deepcopy(A2)
+    d["model"]["mechanisms"] = ALL
+    for k, v in tables.items():
+        d.setdefault(k, {}).update(v)
+    return Scene.from_dict(d)
+
+
+class _Row(dict):
+    __getattr__ = dict.__getitem__
+
+
+def forces(s):
+    """The JSON records of assess, by mechanism (None where a value does not apply)."""
+    return {m["mechanism"]: _Row(m) for m in assessment_record(assess(s))["mechanisms"]}
+
+
+def test_closed_form_full_barrier():
+    f = forces(scene(barrier=dict(height=5.0, width=3.0)))
+    assert f["pile-up-lo2000"].design_force_kN == pytest.approx(max(218.70, FULL), rel=1e-4)
+    assert f["pile-up-hubl2009"].design_force_kN == pytest.approx(FULL, rel=1e-12)
+    assert f["run-up"].design_force_kN == pytest.approx(FULL, rel=1e-12)
+    assert f["run-up"].deposit_height_m == 5.0 and f["run-up"].static_force_kN == pytest.approx(FULL, rel=1e-12)
+    for m in ("lumped-mass", "wartmann-salzmann"):
+        assert f[m].design_force_kN is None and f[m].static_force_kN is None
+
+
+def test_closed_form_impact_force_governs_a_part_full_barrier():
+    # K = 0.1 against a 10 m barrier: h = sqrt(2 x 100 x tan 11) = 6.24 m, below the cap;
+    # F_s = 0.1 rho g V tan(11 deg) = 103.0 kN, so Lo's 218.70 kN governs the pile-up
+    static = 0.1 * RHO * G * 300.0 * math.tan(math.radians(11.0)) / 1e3
+    f = forces(scene(barrier=dict(height=10.0, width=3.0), model=dict(earth_pressure_coefficient=0.1)))
+    assert f["run-up"].design_force_kN == pytest.approx(static, rel=1e-12)
+    assert f["pile-up-lo2000"].design_force_kN == pytest.approx(218.70, rel=1e-4)
+    assert f["pile-up-hubl2009"].design_force_kN == pytest.approx(203.3, rel=1e-3)
+    assert "impact force F_A" in f["pile-up-lo2000"].design_force_basis
+
+
+def test_without_a_barrier_width_the_static_load_is_not_invented():
+    f = forces(scene())           # the discharge is held; no [barrier] width
+    assert f["pile-up-lo2000"].design_force_kN == pytest.approx(218.70, rel=1e-4)
+    assert f["run-up"].design_force_kN is None and "no barrier.width" in f["run-up"].design_force_basis
+    rec = assessment_record(assess(scene()))
+    assert rec["governing_force"]["mechanism"] == "pile-up-lo2000"
+    for m in rec["mechanisms"]:   # the fields are always present
+        assert {"design_force_kN", "design_force_basis", "static_force_kN", "earth_pressure_coefficient",
+                "deposit_height_m", "barrier_width_m"} <= set(m)
+
+
+def test_time_marching_constant_inflow_equals_closed_form():
+    closed = forces(scene(barrier=dict(height=5.0, width=3.0), model=dict(earth_pressure_coefficient=0.1)))
+    marched = forces(scene(barrier=dict(height=5.0, width=3.0),
+                           model=dict(earth_pressure_coefficient=0.1, fidelity="time-marching")))
+    for m in ALL:
+        assert marched[m].design_force_kN == closed[m].design_force_kN
+
+
+def test_time_marching_hydrograph_takes_the_largest_impact_force():
+    """Reference: the largest gamma rho Q(t) U(t) over the surge, each segment maximised by scipy
+    (Q and U are linear between rows, so their product is a quadratic)."""
+    from scipy.optimize import minimize_scalar
+    hy = read_hydrograph(EXAMPLES / "surge.csv")
+    best = 0.0
+    for a, b in zip(hy.time[:-1], hy.time[1:]):
+        r = minimize_scalar(lambda t: -float(np.prod(hy.at(t)[::2])), bounds=(a, b), method="bounded",
+                            options={"xatol": 1e-10})
+        best = max(best, -r.fun, *(float(np.prod(hy.at(t)[::2])) for t in (a, b)))
+    s = scene(debris=dict(hydrograph=str(EXAMPLES / "surge.csv"), volume=100.0),
+              model=dict(earth_pressure_coefficient=0.01), barrier=dict(width=3.0))
+    f = forces(s)
+    assert f["pile-up-lo2000"].design_force_kN == pytest.approx(RHO * best / 1e3, rel=1e-4)
+    assert "largest over the inflow" in f["pile-up-lo2000"].design_force_basis
+
+
+@pytest.mark.slow
+def test_dynamic_design_force_is_the_peak_barrier_force():
+    s = scene(barrier=dict(BARRIER, height=5.0), model=dict(mechanisms=["pile-up-lo2000", "run-up"],
+                                                            earth_pressure_coefficient=0.5))
+    f = forces(s)
+    lo = f["pile-up-lo2000"]
+    assert lo.design_force_kN == lo.peak_force_kN and lo.peak_force_kN > 0.5 * FULL
+    assert f["run-up"].design_force_kN == pytest.approx(0.5 * FULL, rel=1e-12)
