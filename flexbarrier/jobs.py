@@ -132,9 +132,9 @@ def _announce_cost(job, runs, seconds_per_run, workers, model, threshold_s=120.0
 
 
 def _run(study, model, samples, seed, levels, workers, executor, scheduler, progress):
-    samples = int(samples or study.analysis.get("samples", 10**5))
-    sampler = study.analysis.get("sampler", "mc")
-    block = int(study.analysis.get("block", 2**16))
+    samples = int(samples or study.settings.samples)
+    sampler = study.settings.sampler
+    block = study.settings.block
     parallel = workers if executor != "local" else 1
 
     def announce(seconds, blocks):   # block 0, timed at the run's own block size
@@ -187,7 +187,7 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
     t0 = time.perf_counter()
     seed = _require_seed(study, seed)
     catalogue = [b for b in load_catalogue() if b.energy_rating_kJ]
-    e_levels = study.analysis.get("energy_levels_kJ") or [b.energy_rating_kJ for b in catalogue]
+    e_levels = list(study.settings.energy_levels_kJ or [b.energy_rating_kJ for b in catalogue])
     hb = study.scene.barrier_height
     h_levels = [hb] if hb else [2.0, 3.0, 4.0, 5.0, 6.0, 8.0]
     _preload_figures(out)
@@ -268,8 +268,8 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
         raise SceneError("--output", "runup_height_m needs the run-up mechanism", output)
     # Sobol designs need far more runs than a curve: default 2 x 10^6 calls (about 2 s on the
     # closed forms, half-widths below 0.01 on the A.2 study; docs/performance.md)
-    budget = int(samples or study.analysis.get("sensitivity_samples", 2 * 10**6))
-    reps = int(study.analysis.get("replicates", 10) if replicates is None else replicates)
+    budget = int(samples or study.settings.sensitivity_samples)
+    reps = int(study.settings.replicates if replicates is None else replicates)
     _preload_figures(out)
     model = study.job_model(seed=seed)
     t_probe = time.perf_counter()
@@ -363,7 +363,7 @@ def confirm_tail(study: Study, output: str, level: float, *, surrogate_model, sa
 def _target(target, beta, study=None):
     """(P, beta) from --target or --beta, else the study's first target probability."""
     if target is None and beta is None and study is not None:
-        targets = study.analysis.get("target_probabilities") or []
+        targets = list(study.settings.target_probabilities or [])
         target = targets[0] if targets else None
     if target is not None and beta is not None:
         raise SceneError("--target/--beta", "give a probability or a reliability index, not both")
@@ -528,15 +528,20 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
                      "energy_exceedance": float(e.probability),
                      "overtopping_checked": c.height_m is not None})
     fidelity = _fidelity(study, model)
+    checked = [r["overtopping_checked"] for r in rows]
+    event = ("energy exceeded or overtopped" if all(checked) else
+             "energy exceeded; overtopping not checked: no barrier height (give [barrier] height or a "
+             "catalogue height_m)" if not any(checked) else
+             "energy exceeded, or overtopped where the candidate has a height")
     docs = []
     for p, b in pbs:
         judged = [dict(r, qualifies=bool(r["upper_bound_95"] <= p)) for r in rows]
         chosen = next((r for r in judged if r["qualifies"]), None)
         doc = {"study": study.name, "target": p, "beta": b, "samples": res.samples, "seed": seed,
                "selected": None if chosen is None else {k: chosen[k] for k in ("name", "energy_rating_kJ", "height_m", "probability", "upper_bound_95")},
-               "candidates": judged, "judged_on": "one-sided 95 % upper bound of P(energy exceeded or overtopped)",
+               "candidates": judged, "judged_on": f"one-sided 95 % upper bound of P({event})",
                "rating": rating.upper(), "skipped": skipped,
-               "overtopping_height": study.analysis.get("overtopping_height", "energy"),
+               "overtopping_height": study.settings.overtopping_height,
                "fidelity": dict(fidelity), "caveat": RATING_CAVEAT}
         if chosen is None:
             doc["message"] = (f"no barrier in the catalogue reaches P <= {p:g}: the largest, "
@@ -603,7 +608,7 @@ def report(study: Study, out, *, samples=None, seed=None, workers=1, executor="l
     sim, res, model = _simulate(study, out=out, progress=progress, **kw)
     sens = sensitivity(study, seed=seed, out=out, workers=workers, executor=executor, scheduler=scheduler,
                        progress=progress)
-    targets = study.analysis.get("target_probabilities") or [1e-2, 1e-3]
+    targets = list(study.settings.target_probabilities or [1e-2, 1e-3])
     # the design factors are quantiles of the run simulate just made: read them off it
     cal = _calibration(study, model, res, [_target(t, None) for t in targets], seed, t0, executor, workers, out)
     sel = select_targets(study, targets, catalogue=catalogue, progress=progress, rating=rating, out=out, **kw)

@@ -1,7 +1,7 @@
 """A scene: one site assessment -- the design event, the site, the barrier, and what is asked.
 
 A scene file is TOML with the tables ``[debris]``, ``[site]``, ``[barrier]`` and
-``[model]``; every key is a canonical input of DESIGN.md. The scene is validated on
+``[model]``; every key is a canonical input of docs/inputs.md. The scene is validated on
 construction: a bad value raises :class:`SceneError` with one line naming the field,
 the rule and the value.
 """
@@ -78,10 +78,10 @@ def _number(name: str, value) -> float:
 class Scene:
     """One site assessment, validated on construction.
 
-    Parameters are the canonical inputs of DESIGN.md, in SI units and degrees.
+    Parameters are the canonical inputs of docs/inputs.md, in SI units and degrees.
     Give ``width`` or ``discharge`` (both only if Q0 = U0 h0 w within 1 %): the one
     given is held fixed and the other derived. ``ramp_friction_angle`` and
-    ``deposit_angle`` default to ``basal_friction_angle`` (DESIGN.md; Appendix A.2
+    ``deposit_angle`` default to ``basal_friction_angle`` (docs/inputs.md; Appendix A.2
     takes theta and the ramp friction equal to the friction angle of the debris
     mobility analysis); ``path_angle`` defaults to 0 (Appendix B.1). Defaults are
     listed in :attr:`defaults`.

@@ -3,7 +3,7 @@
 This is the one module that knows both ``flexbarrier`` (the physics, the scene) and
 ``reliability`` (the engine). A study file is a scene file plus ``[uncertain.NAME]`` tables
 (a distribution in physical space for any scene input), an optional ``[correlation]`` table
-and ``[analysis]`` settings. The rules of DESIGN.md hold: whichever of width and discharge the
+and ``[analysis]`` settings. The rules of docs/inputs.md hold: whichever of width and discharge the
 scene gives is held (both given are refused when velocity or depth is uncertain), tied
 defaults follow a sampled friction angle, the governing energy is the largest over the
 mechanisms asked for, nominal values are the scene's or the distribution's mean, and
@@ -23,6 +23,7 @@ import numpy as np
 
 from reliability import Joint, SpecError, distribution
 
+from .analysis import AnalysisSettings
 from .fidelity import Level, evaluate_level
 from .io import Barrier, load_catalogue, read_catalogue, read_csv_rows, read_toml
 from .physics.interaction import BarrierCurve
@@ -45,9 +46,6 @@ UNCERTAIN_INPUTS = {
     "barrier_width": (0.0, math.inf), "earth_pressure_coefficient": (0.0, 5.0),
     "wartmann_duration": (0.0, math.inf),
 }
-_ANALYSIS_KEYS = {"samples", "sampler", "seed", "energy_levels_kJ", "target_probabilities",
-                  "overtopping_height", "block", "replicates", "sensitivity_samples",
-                  "surrogate", "surrogate_samples", "surrogate_validation"}
 
 
 def _support_ok(name, dist):
@@ -277,8 +275,9 @@ class Study:
     scene: Scene
     uncertain: dict
     joint: Joint
-    analysis: dict = field(default_factory=dict)
+    analysis: dict = field(default_factory=dict)     # the table as given (echoed in outputs)
     name: str = ""
+    settings: AnalysisSettings = field(default_factory=AnalysisSettings)   # the table, validated
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], base=None) -> "Study":
@@ -289,9 +288,9 @@ class Study:
         analysis = data.pop("analysis", {}) or {}
         if not isinstance(unc, Mapping):
             raise SceneError("uncertain", "must be tables [uncertain.NAME]")
-        for key in analysis:
-            if key not in _ANALYSIS_KEYS:
-                raise SceneError(f"analysis.{key}", "unknown key", hint="known: " + ", ".join(sorted(_ANALYSIS_KEYS)))
+        if not isinstance(corr, Mapping):
+            raise SceneError("correlation", "must be a table of tables, e.g. [correlation.velocity] depth = 0.5")
+        settings = AnalysisSettings.from_dict(analysis)
         scene = Scene.from_dict(data, base=base)
         marginals = {}
         for name, spec in unc.items():
@@ -332,21 +331,16 @@ class Study:
                 for n in (a, b):
                     if n not in marginals:
                         raise SceneError(f"correlation.{a}.{b}", f"{n!r} is not marked uncertain")
-                pairs[(a, b)] = rho
+                if isinstance(rho, bool) or not isinstance(rho, (int, float)) or not math.isfinite(rho):
+                    raise SceneError(f"correlation.{a}.{b}", "must be a number within (-1, 1)", rho)
+                pairs[(a, b)] = float(rho)
         try:
             joint = Joint(marginals, pairs, kind=corr.get("kind", "linear"))
         except SpecError as exc:
             raise _spec_error(exc) from None
-        for key in ("target_probabilities",):
-            for p in analysis.get(key, []) or []:
-                if not (isinstance(p, (int, float)) and 0 < p < 1):
-                    raise SceneError(f"analysis.{key}", "each target must lie within (0, 1)", p)
-        if analysis.get("overtopping_height", "energy") not in ("energy", "deposit"):
-            raise SceneError("analysis.overtopping_height", "must be 'energy' or 'deposit'",
-                             analysis["overtopping_height"])
-        if analysis.get("overtopping_height") == "deposit" and "run-up" not in scene.mechanisms:
+        if settings.overtopping_height == "deposit" and "run-up" not in scene.mechanisms:
             raise SceneError("analysis.overtopping_height", "'deposit' needs the run-up mechanism")
-        return cls(scene, dict(unc), joint, dict(analysis), str(data.get("name", "")))
+        return cls(scene, dict(unc), joint, dict(analysis), str(data.get("name", "")), settings)
 
     @classmethod
     def from_toml(cls, path) -> "Study":
@@ -368,12 +362,12 @@ class Study:
                              ("deposit_angle", "basal_friction_angle"), ("barrier_width", "width")):
             if tied in self.scene.defaults and source in self.joint.uncertain:
                 fixed.pop(tied, None)
-        return StudyModel(fixed, self.scene.mechanisms, self.analysis.get("overtopping_height", "energy"),
+        return StudyModel(fixed, self.scene.mechanisms, self.settings.overtopping_height,
                           tuple(candidates), Level.of(self.scene))
 
     def job_model(self, candidates=(), *, seed: int) -> StudyModel:
         """The model a job runs: :meth:`model`, or its PCE stand-in where the study asks for one."""
-        if self.analysis.get("surrogate") == "pce":
+        if self.settings.surrogate == "pce":
             return self.surrogate_model(candidates, seed=seed)
         return self.model(candidates)
 
@@ -393,8 +387,8 @@ class Study:
                              base.level.name)
         if self.joint.dimension == 0:
             raise SceneError("analysis.surrogate", "needs at least one uncertain input")
-        samples = int(samples or self.analysis.get("surrogate_samples", 256))
-        validation = int(self.analysis.get("surrogate_validation", 256) if validation is None else validation)
+        samples = int(samples or self.settings.surrogate_samples)
+        validation = int(self.settings.surrogate_validation if validation is None else validation)
         memo = _Memo(base.raw)
         pces = {name: _LogPCE(fit_pce(_Log(memo, name), name, self.joint, seed=seed, samples=samples,
                                       validation=validation))
@@ -403,7 +397,7 @@ class Study:
 
     @property
     def seed(self):
-        return self.analysis.get("seed")
+        return self.settings.seed
 
     def nominal_energy_kJ(self) -> float:
         m = self.model()

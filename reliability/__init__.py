@@ -2,7 +2,7 @@
 
 It evaluates any model ``f(dict[str, ndarray]) -> dict[str, ndarray]`` under uncertain
 inputs and says how accurate every answer is and what it cost. It knows nothing about
-barriers (DESIGN.md).
+barriers (docs/architecture.md).
 
 The rare-event, sensitivity, surrogate and replication parts are imported on first use
 (PEP 562): they pull in scipy.stats, SALib and chaospy, about a second of start-up that a

@@ -75,3 +75,60 @@ def test_a_byte_order_mark_is_read(tmp_path, capsys):
     code, out, err = run(["select", STUDY, "--json", "--target", "1e-2", "--catalogue", cat], capsys)
     assert code == 0, err
     assert json.loads(out)["selected"]["name"] == "huge"
+
+
+# ---------------------------------------------------------------- [analysis] and [correlation]
+from flexbarrier.analysis import _SCHEMA  # noqa: E402  (the schema the cases are generated from)
+
+#: A value of the wrong kind for each kind of key, and one that breaks each key's range.
+_WRONG = {int: ["many", 3.7, -1, True], str: [3, "nonsense"], tuple: [0.5, ["x"], []]}
+
+
+def _analysis_cases():
+    cases = []
+    for key, (default, _) in _SCHEMA.items():
+        kind = tuple if key in ("energy_levels_kJ", "target_probabilities") else (
+            str if key in ("sampler", "overtopping_height", "surrogate") else int)
+        for bad in _WRONG[kind]:
+            cases.append((key, bad))
+    cases += [("samples", 0), ("block", 0), ("replicates", 1), ("target_probabilities", [0.0]),
+              ("target_probabilities", [1.5]), ("energy_levels_kJ", [-5.0]), ("surrogate", "gp"),
+              ("sampler", "quasi")]
+    return cases
+
+
+def _toml(value):
+    return json.dumps(value)    # JSON scalars and lists are TOML values too
+
+
+@pytest.mark.parametrize("key, bad", _analysis_cases())
+def test_every_analysis_key_refuses_a_bad_value_in_one_line(tmp_path, capsys, key, bad):
+    # the study's own line for the key is dropped, the bad one put first in [analysis]
+    lines = [line for line in STUDY.read_text().splitlines() if not line.startswith(f"{key} =")]
+    text = "\n".join(lines).replace("[analysis]", f"[analysis]\n{key} = {_toml(bad)}", 1)
+    f = tmp_path / "s.toml"
+    f.write_text(text)
+    out_dir = tmp_path / "out"
+    code, out, err = run(["simulate", f, "--out", out_dir], capsys)
+    assert code == 2 and f"analysis.{key}:" in err and err.count("\n") == 1 and "Traceback" not in err, err
+    assert out == "" and not out_dir.exists()
+
+
+def test_unknown_analysis_key_names_the_nearest(tmp_path, capsys):
+    f = tmp_path / "s.toml"
+    f.write_text(STUDY.read_text().replace("[analysis]", "[analysis]\nsampels = 10"))
+    code, _, err = run(["simulate", f], capsys)
+    assert code == 2 and "analysis.sampels: unknown key (did you mean 'samples'?)" in err
+
+
+def test_a_whole_float_sample_count_is_a_count():
+    from flexbarrier.analysis import AnalysisSettings
+    assert AnalysisSettings.from_dict({"samples": 1e6}).samples == 1_000_000
+
+
+@pytest.mark.parametrize("value", ['"high"', "true", "nan"])
+def test_a_correlation_must_be_a_number(tmp_path, capsys, value):
+    f = tmp_path / "s.toml"
+    f.write_text(STUDY.read_text() + f"\n[correlation.velocity]\npressure_coefficient = {value}\n")
+    code, _, err = run(["simulate", f], capsys)
+    assert code == 2 and "correlation.velocity.pressure_coefficient: must be a number" in err, err

@@ -20,7 +20,7 @@ LAYERS = [
     ("errors", "flexbarrier.errors"),
     ("physics", "flexbarrier.physics"),
     ("io", "flexbarrier.io"),
-    ("scene", "flexbarrier.scene"),
+    ("scene", ("flexbarrier.scene", "flexbarrier.analysis")),
     ("fidelity", "flexbarrier.fidelity"),
     ("study", ("flexbarrier.study", "flexbarrier.assess", "flexbarrier.sheet")),
     ("jobs", ("flexbarrier.jobs", "flexbarrier.plots")),

@@ -351,3 +351,15 @@ def test_one_product_at_two_heights_is_judged_twice(capsys, tmp_path):
         se = math.sqrt(exact * (1 - exact) / doc["samples"])
         assert abs(r["probability"] - exact) <= 4 * se, (r, exact)
     assert doc["candidates"][0]["probability"] > 0.5 > doc["candidates"][1]["probability"]
+
+
+def test_select_says_when_overtopping_was_not_checked(capsys, tmp_path):
+    """Issue 14, item 9: with no height anywhere, the text said 'energy exceeded or overtopped'."""
+    cat = tmp_path / "cat.csv"
+    cat.write_text("name,energy_rating_kJ\nbig,1e9\n")
+    code, out, _ = run(["select", STUDY, "--json", "--target", "1e-2", "--catalogue", cat], capsys)
+    doc = json.loads(out)
+    assert "overtopping not checked" in doc["judged_on"] and not doc["candidates"][0]["overtopping_checked"]
+    cat.write_text("name,energy_rating_kJ,height_m\nbig,1e9,20\n")
+    code, out, _ = run(["select", STUDY, "--json", "--target", "1e-2", "--catalogue", cat], capsys)
+    assert json.loads(out)["judged_on"].endswith("P(energy exceeded or overtopped)")

@@ -15,7 +15,7 @@ G = 9.81
 
 #: Codes of the limit that bound a result, as stored in ``MechanismResult.limit``.
 #: Index 0 means no limit bound. The strings are the ``limited_by`` vocabulary of
-#: DESIGN.md.
+#: docs/inputs.md.
 LIMITS: tuple[str | None, ...] = (None, "volume", "lumped-mass", "barrier-height")
 NO_LIMIT, VOLUME, LUMPED_MASS, BARRIER_HEIGHT = 0, 1, 2, 3
 

@@ -1,7 +1,7 @@
 """The mechanism registry: one id per method of the report, and one vectorised entry
 point that evaluates only the mechanisms asked for.
 
-``evaluate`` takes the canonical inputs of DESIGN.md as a mapping of names to scalars
+``evaluate`` takes the canonical inputs of docs/inputs.md as a mapping of names to scalars
 or arrays (one element per Monte Carlo sample) and returns, per mechanism id, a
 :class:`~flexbarrier.MechanismResult`. It is what every sample of a probabilistic
 study runs through, so it computes nothing that was not asked for.
@@ -158,10 +158,10 @@ def evaluate(inputs: Mapping[str, np.ndarray],
     Parameters
     ----------
     inputs : mapping of str to array_like
-        Canonical inputs (DESIGN.md). Give ``discharge`` to hold it fixed, or
+        Canonical inputs (docs/inputs.md). Give ``discharge`` to hold it fixed, or
         ``width`` to hold the width and derive Q0 = U0 h0 w per sample. A missing
         ``ramp_friction_angle`` or ``deposit_angle`` follows ``basal_friction_angle``
-        element-wise (the tied defaults of DESIGN.md and Appendix A.2).
+        element-wise (the tied defaults of docs/inputs.md and Appendix A.2).
     mechanisms : sequence of str
         Mechanism ids of :data:`MECHANISMS`.
 

@@ -1,0 +1,100 @@
+"""The ``[analysis]`` table of a study, validated once into :class:`AnalysisSettings`.
+
+Every key a user may set is here, with its type, its rule and its default, each written once;
+the jobs read the settings, never the raw table. A bad value is one
+:class:`~flexbarrier.errors.SceneError` line naming the key, the rule and the value.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass, fields
+from typing import Any, Mapping
+
+from reliability.montecarlo import SAMPLERS
+
+from .errors import SceneError
+
+__all__ = ["AnalysisSettings", "ANALYSIS_KEYS"]
+
+
+def _whole(key, value, minimum):
+    """A whole number >= minimum; 1e6 written as a float is accepted when it is whole."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or value != int(value) or value < minimum:
+        raise SceneError(f"analysis.{key}", f"must be a whole number >= {minimum}", value)
+    return int(value)
+
+
+def _numbers(key, value, rule, ok):
+    if not isinstance(value, list) or not value:
+        raise SceneError(f"analysis.{key}", "must be a non-empty list of numbers", value)
+    for v in value:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not ok(v):
+            raise SceneError(f"analysis.{key}", f"each value must be {rule}", v)
+    return tuple(float(v) for v in value)
+
+
+def _choice(key, value, choices):
+    if value not in choices:
+        raise SceneError(f"analysis.{key}", "must be one of " + ", ".join(repr(c) for c in choices), value)
+    return value
+
+
+#: key -> (default, parser of a given value). The default is what the jobs use when the key is absent.
+_SCHEMA = {
+    "samples": (10**5, lambda v: _whole("samples", v, 1)),
+    "sampler": ("mc", lambda v: _choice("sampler", v, SAMPLERS)),
+    "seed": (None, lambda v: _whole("seed", v, 0)),
+    "energy_levels_kJ": (None, lambda v: _numbers("energy_levels_kJ", v, "a finite number > 0 kJ",
+                                                  lambda x: math.isfinite(x) and x > 0)),
+    "target_probabilities": (None, lambda v: _numbers("target_probabilities", v, "within (0, 1)",
+                                                      lambda x: 0 < x < 1)),
+    "overtopping_height": ("energy", lambda v: _choice("overtopping_height", v, ("energy", "deposit"))),
+    # 2^16 samples a block: the study's default (docs/decisions.md), beside the engine's own 2^14
+    "block": (2**16, lambda v: _whole("block", v, 1)),
+    "replicates": (10, lambda v: _whole("replicates", v, 2)),
+    "sensitivity_samples": (2 * 10**6, lambda v: _whole("sensitivity_samples", v, 1)),
+    "surrogate": (None, lambda v: _choice("surrogate", v, ("pce",))),
+    "surrogate_samples": (256, lambda v: _whole("surrogate_samples", v, 2)),
+    "surrogate_validation": (256, lambda v: _whole("surrogate_validation", v, 0)),
+}
+ANALYSIS_KEYS = tuple(_SCHEMA)
+
+
+@dataclass(frozen=True)
+class AnalysisSettings:
+    """The ``[analysis]`` settings of a study, validated (see the module's table for the rules)."""
+
+    samples: int = _SCHEMA["samples"][0]
+    sampler: str = _SCHEMA["sampler"][0]
+    seed: int | None = _SCHEMA["seed"][0]
+    energy_levels_kJ: tuple | None = _SCHEMA["energy_levels_kJ"][0]
+    target_probabilities: tuple | None = _SCHEMA["target_probabilities"][0]
+    overtopping_height: str = _SCHEMA["overtopping_height"][0]
+    block: int = _SCHEMA["block"][0]
+    replicates: int = _SCHEMA["replicates"][0]
+    sensitivity_samples: int = _SCHEMA["sensitivity_samples"][0]
+    surrogate: str | None = _SCHEMA["surrogate"][0]
+    surrogate_samples: int = _SCHEMA["surrogate_samples"][0]
+    surrogate_validation: int = _SCHEMA["surrogate_validation"][0]
+
+    @classmethod
+    def from_dict(cls, table: Mapping[str, Any] | None) -> "AnalysisSettings":
+        """Validate an ``[analysis]`` table; unknown keys are refused with the nearest known one."""
+        table = {} if table is None else table
+        if not isinstance(table, Mapping):
+            raise SceneError("analysis", "must be a table", table)
+        kwargs = {}
+        for key, value in table.items():
+            if key not in _SCHEMA:
+                close = difflib.get_close_matches(key, ANALYSIS_KEYS, n=1)
+                hint = f"did you mean {close[0]!r}?" if close else "known: " + ", ".join(ANALYSIS_KEYS)
+                raise SceneError(f"analysis.{key}", "unknown key", hint=hint)
+            kwargs[key] = _SCHEMA[key][1](value)
+        return cls(**kwargs)
+
+    def given(self) -> dict:
+        """The settings that differ from their defaults."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if getattr(self, f.name) != f.default}
