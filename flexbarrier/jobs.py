@@ -138,7 +138,9 @@ def _run(study, model, samples, seed, levels, workers, executor, scheduler, prog
     parallel = workers if executor != "local" else 1
 
     def announce(seconds, blocks):   # block 0, timed at the run's own block size
-        _announce_cost("Monte Carlo", samples, seconds * blocks / samples, parallel, model, upper=False)
+        # block 0 is done; the other blocks are shared out, so no more workers help than blocks remain
+        busy = max(1, min(parallel, blocks - 1))
+        _announce_cost("Monte Carlo", samples, seconds * blocks / samples, busy, model, upper=False)
 
     try:
         return monte_carlo(model, study.joint, samples, seed=seed, sampler=sampler, levels=levels,

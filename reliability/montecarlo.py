@@ -272,27 +272,39 @@ def _block_inputs(joint, plan, j, r, off, size):
     return joint.from_uniform(block_uniforms(plan.sampler, plan.d, plan.seed, j, size, r, off))
 
 
-def _run_blocks(model, joint, plan, items, levels, grids):
-    """Evaluate some blocks; return [(block index, replicate, {output: _Acc})]."""
+def _accumulate(j, size, x, y, levels, grids) -> dict:
+    """The accumulators of one evaluated block: {output: _Acc}."""
+    accs = {}
+    for name, values in y.items():
+        values = np.asarray(values, dtype=float)
+        if values.shape != (size,):
+            values = np.broadcast_to(values, (size,))
+        total = float(values.sum())
+        if not math.isfinite(total):
+            bad = ~np.isfinite(values)
+            if bad.any():
+                k = int(np.argmax(bad))
+                at = {n: float(np.broadcast_to(v, (size,))[k]) for n, v in x.items()}
+                raise ModelError(f"model output {name!r} is {values[k]} at {at} (block {j}, sample {k})")
+            total = float(np.sum(values / size)) * size      # the sum overflowed, not the values
+        accs[name] = _Acc.of(values, total, levels.get(name, ()), grids[name])
+    return accs
+
+
+def _run_blocks(model, joint, plan, items, levels, grids, evaluated=None):
+    """Evaluate some blocks; return ([(block index, replicate, {output: _Acc})], histograms).
+
+    ``evaluated`` is ``(x, y)`` of the first item where the caller has already evaluated it
+    (block 0, which lays the histogram grid): it is not evaluated again.
+    """
     out = []
-    for j, r, off, size in items:
-        x = _block_inputs(joint, plan, j, r, off, size)
-        y = model(x)
-        accs = {}
-        for name, values in y.items():
-            values = np.asarray(values, dtype=float)
-            if values.shape != (size,):
-                values = np.broadcast_to(values, (size,))
-            total = float(values.sum())
-            if not math.isfinite(total):
-                bad = ~np.isfinite(values)
-                if bad.any():
-                    k = int(np.argmax(bad))
-                    at = {n: float(np.broadcast_to(v, (size,))[k]) for n, v in x.items()}
-                    raise ModelError(f"model output {name!r} is {values[k]} at {at} (block {j}, sample {k})")
-                total = float(np.sum(values / size)) * size      # the sum overflowed, not the values
-            accs[name] = _Acc.of(values, total, levels.get(name, ()), grids[name])
-        out.append((j, r, accs))
+    for i, (j, r, off, size) in enumerate(items):
+        if i == 0 and evaluated is not None:
+            x, y = evaluated
+        else:
+            x = _block_inputs(joint, plan, j, r, off, size)
+            y = model(x)
+        out.append((j, r, _accumulate(j, size, x, y, levels, grids)))
     # Histograms are integers: summing them per chunk is exact in any order, and keeps what a
     # worker sends back small; the floating-point moments stay per block (combined in order).
     hists = {}
@@ -356,16 +368,21 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
     plan = _plan(sampler, int(samples), int(seed), joint.dimension, int(block), int(replicates))
     levels = {k: np.sort(np.atleast_1d(np.asarray(v, dtype=float))) for k, v in (levels or {}).items()}
     # The histogram grid is laid on block 0 and fixed for every block (and every run).
+    # Block 0 is evaluated once, here: it lays the grid and is the first chunk by itself.
     j0 = plan.blocks[0]
     t_first = time.perf_counter()
-    y0 = model(_block_inputs(joint, plan, *j0))
+    x0 = _block_inputs(joint, plan, *j0)
+    y0 = model(x0)
     if on_first_block is not None:
         on_first_block(time.perf_counter() - t_first, len(plan.blocks))
     edges = {name: _Grid(np.broadcast_to(np.asarray(v, float), (j0[3],))) for name, v in y0.items()}
     items = list(plan.blocks)
     if stop is not None:
         chunk_blocks = 1   # adaptive stopping looks at every block boundary
-    chunks = [items[i:i + max(1, chunk_blocks)] for i in range(0, len(items), max(1, chunk_blocks))]
+    # Chunks of at most chunk_blocks blocks, and small enough that every worker gets some.
+    parallel = workers if executor != "local" else 1
+    per = max(1, min(int(chunk_blocks), -(-(len(items) - 1) // max(1, parallel))))
+    chunks = [items[:1]] + [items[i:i + per] for i in range(1, len(items), per)]
     done: dict[int, list] = {}
     store_dir = Path(store) if store is not None else None
     key = None
@@ -391,6 +408,10 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
                 pickle.dump(result, fh)
             os.replace(tmp, store_dir / f"chunk-{k:06d}.pkl")
 
+    resumed = len(done)
+    if 0 not in done:      # block 0 was just evaluated: fold it in without running it again
+        done[0] = _run_blocks(model, joint, plan, chunks[0], levels, edges, evaluated=(x0, y0))
+        keep(0, done[0])
     todo = [k for k in range(len(chunks)) if k not in done]
     if stop is not None and plan.sampler not in ("mc", "lhs"):
         raise ValueError("adaptive stopping needs sampler 'mc' or 'lhs' (QMC estimates need whole scrambles)")
@@ -441,7 +462,7 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
     provenance = {
         "wall_time_s": time.perf_counter() - t_start, "executor": executor, "workers": workers,
         "host": platform.node(), "python": platform.python_version(), "numpy": np.__version__,
-        "scipy": __import__("scipy").__version__, "resumed_chunks": len(chunks) - len(todo),
+        "scipy": __import__("scipy").__version__, "resumed_chunks": resumed,
     }
     return MCResult(plan=plan, per_replicate=per_rep, levels=levels, edges=edges,
                     stopped=stopped if stop is not None else None, provenance=provenance)

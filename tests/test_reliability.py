@@ -206,6 +206,28 @@ def test_resume_gives_the_uninterrupted_result(tmp_path):
     assert resumed.to_dict() == full
 
 
+class Counting:
+    def __init__(self):
+        self.calls = 0
+        self.__qualname__ = "product"
+
+    def __call__(self, x):
+        self.calls += 1
+        return product(x)
+
+
+def test_block_zero_is_evaluated_once():
+    """Issue 14, item 10: block 0 was evaluated twice (once to lay the histogram grid), so a run
+    of one block cost two; the numbers are those of a run that evaluates each block once."""
+    j = Joint(LN)
+    for samples, blocks in ((500, 1), (3_500, 4)):
+        m = Counting()
+        res = monte_carlo(m, j, samples, seed=3, levels={"y": [8.0]}, block=1000)
+        assert m.calls == blocks
+        assert res.to_dict() == monte_carlo(product, j, samples, seed=3, levels={"y": [8.0]}, block=1000,
+                                            chunk_blocks=1).to_dict()
+
+
 def test_nan_output_stops_with_the_inputs():
     def bad(x):
         y = x["a"] * 1.0
