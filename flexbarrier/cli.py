@@ -79,6 +79,11 @@ def finite(text: str) -> float:
     return value
 
 
+def _bound(x, spec=".3f") -> str:
+    """An interval's end; an infinite one is open (the samples cannot see that far)."""
+    return "open" if x is None or not math.isfinite(x) else format(x, spec)
+
+
 def _json_default(o):
     if hasattr(o, "item"):
         return o.item()
@@ -301,8 +306,8 @@ def cmd_calibrate(args) -> int:
     text = (f"{study.name or args.study}: target P = {doc['target']:.3g} (beta = {doc['beta']:.3f}), "
             f"{doc['samples']:,} samples\n"
             f"nominal E_B {doc['nominal_energy_kJ']:,.1f} kJ; design E_B {doc['design_energy_kJ']:,.1f} kJ "
-            f"[{doc['design_energy_ci_kJ'][0]:,.1f}, {doc['design_energy_ci_kJ'][1]:,.1f}]\n"
-            f"design factor F = {doc['design_factor']:.3f} [{doc['ci'][0]:.3f}, {doc['ci'][1]:.3f}]; "
+            f"[{doc['design_energy_ci_kJ'][0]:,.1f}, {_bound(doc['design_energy_ci_kJ'][1], ',.1f')}]\n"
+            f"design factor F = {doc['design_factor']:.3f} [{doc['ci'][0]:.3f}, {_bound(doc['ci'][1])}]; "
             f"velocity factor k = {doc['velocity_factor']:.3f}" + (f"\nwarning: {doc['warning']}" if "warning" in doc else ""))
     _print_doc(args, doc, text)
     return 0

@@ -415,6 +415,9 @@ def _calibration(study, model, res, pbs, seed, t0, executor, workers, out):
                "ci_method": q.ci_method, "interpolation_error_kJ": float(q.interpolation_error),
                "velocity_factor": float(k_u),
                "nominal": dict(nominal_inputs), "fidelity": dict(fidelity)}
+        if not math.isfinite(doc["ci"][1]):
+            doc["ci_note"] = ("the upper end of the interval is open (null): the samples cannot see that far "
+                              "into the tail; increase --samples")
         if res.samples * p < 10:
             doc["warning"] = (f"only {res.samples * p:.1f} samples expected beyond the design energy: "
                               "increase --samples for a meaningful factor")

@@ -605,8 +605,11 @@ class MCResult:
         for p in ps:
             x, width = _quantile(acc, grid, p, cdf)
             h = z * math.sqrt(p * (1 - p) / n)
-            rows.append({"output": name, "p": p, "quantile": x, "ci_low": _quantile(acc, grid, p - h, cdf)[0],
-                         "ci_high": _quantile(acc, grid, p + h, cdf)[0],
+            # the bounds are the order statistics of ranks n (p -/+ h); a rank beyond the sample
+            # (above its largest value or below its smallest) leaves that end of the interval open
+            lo = -math.inf if n * (p - h) < 1 else _quantile(acc, grid, p - h, cdf)[0]
+            hi = math.inf if n * (p + h) > n - 1 else _quantile(acc, grid, p + h, cdf)[0]
+            rows.append({"output": name, "p": p, "quantile": x, "ci_low": lo, "ci_high": hi,
                          "ci_method": "distribution-free (binomial order statistics)",
                          "interpolation_error": width, "n_calls": n, "seed": self.plan.seed})
         return pd.DataFrame(rows)

@@ -363,3 +363,17 @@ def test_select_says_when_overtopping_was_not_checked(capsys, tmp_path):
     cat.write_text("name,energy_rating_kJ,height_m\nbig,1e9,20\n")
     code, out, _ = run(["select", STUDY, "--json", "--target", "1e-2", "--catalogue", cat], capsys)
     assert json.loads(out)["judged_on"].endswith("P(energy exceeded or overtopped)")
+
+
+def test_calibrate_beyond_the_samples_leaves_the_upper_end_open(capsys):
+    """Issue 14, item 4: at P = 1e-4 with 2,000 samples the upper order statistic of the
+    distribution-free interval, rank n (p + 1.96 sqrt(p (1 - p) / n)) > n, does not exist: the
+    interval was printed as [9.304, 9.304]."""
+    code, out, _ = run(["calibrate", STUDY, "--target", "1e-4", "--samples", "2000"], capsys)
+    assert code == 0 and "open]" in out
+    code, out, _ = run(["calibrate", STUDY, "--target", "1e-4", "--samples", "2000", "--json"], capsys)
+    doc = json.loads(out)
+    assert doc["ci"][1] is None and doc["design_energy_ci_kJ"][1] is None and "open" in doc["ci_note"]
+    code, out, _ = run(["calibrate", STUDY, "--target", "1e-2", "--samples", "20000", "--json"], capsys)
+    doc = json.loads(out)
+    assert doc["ci"][0] < doc["design_factor"] < doc["ci"][1] and "ci_note" not in doc
