@@ -11,6 +11,8 @@ import math
 from .fidelity import Level
 from .physics._common import G
 from .physics.mechanisms import required_inputs
+from .physics.pileup import hubl2009_coefficient, net_resistance_factor
+from .physics.runup import runup_loss_factor
 from .scene import Scene
 
 __all__ = ["calculation_sheet"]
@@ -67,9 +69,7 @@ def _section(scene: Scene, row) -> list[str]:
                   "E_B = rho Q0 T U0^2 / 2  (eq. 2.2)",
                   f"    = {_f(rho)} x {_f(Q)} x {_f(row['duration_s'])} x {_f(U)}^2 / 2"]
     elif mech.startswith("pile-up"):
-        mu = math.tan(math.radians(scene.basal_friction_angle))
-        th = math.radians(scene.path_angle)
-        d = mu * math.cos(th) - math.sin(th)
+        d = float(net_resistance_factor(scene.basal_friction_angle, scene.path_angle))   # eq. 6.2
         lines += [f"mu cos(theta) - sin(theta) = tan({_f(scene.basal_friction_angle)} deg) x "
                   f"cos({_f(scene.path_angle)} deg) - sin({_f(scene.path_angle)} deg) = {_f(d)}"]
         if mech == "pile-up-lo2000":
@@ -83,7 +83,7 @@ def _section(scene: Scene, row) -> list[str]:
                           f"    = {_f(gam)} x {_f(rho)} x {_f(Q)} x {_f(U)}^3 / (4 x {_f(d)} x {G})"
                           f" = {_f(gam * rho * Q * U**3 / (4 * d * G) / 1e3, 6)} kJ (before limits)"]
         else:
-            gh = 5 * (G * h) ** 0.6 / U**1.2 if U > 0 else math.inf
+            gh = float(hubl2009_coefficient(U, h)) if U > 0 else math.inf   # eq. 6.3b
             lines += [f"gamma_H = 5 (g h0)^0.6 U0^-1.2 = 5 x ({G} x {_f(h)})^0.6 x {_f(U)}^-1.2"
                       f" = {_f(gh)}  (eq. 6.3b)"]
             if d > 0 and U > 0:
@@ -100,8 +100,7 @@ def _section(scene: Scene, row) -> list[str]:
     elif mech == "run-up":
         th, al = scene.deposit_angle, scene.path_angle
         phr = scene.ramp_friction_angle
-        mu = math.tan(math.radians(phr))
-        s = math.sin(math.radians(th)) + mu * math.cos(math.radians(th))
+        s = float(runup_loss_factor(th, phr))   # eq. 6.14
         c = math.radians(th + al)
         lines += [f"sin(theta) + mu cos(theta) = sin({_f(th)} deg) + tan({_f(phr)} deg) x cos({_f(th)} deg)"
                   f" = {_f(s)}  (ramp friction {_f(phr)} deg)"]

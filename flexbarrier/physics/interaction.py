@@ -52,6 +52,7 @@ import numpy as np
 
 from ..errors import BarrierCurveError, TimeStepWarning
 from ._common import G, tan_deg
+from .pileup import hubl2009_pressure
 from .static import static_load
 
 __all__ = ["BarrierCurve", "InteractionResult", "interaction_ivp", "interaction_fixed_step", "residual_height",
@@ -269,7 +270,7 @@ def _rhs_factory(inputs, curve, barrier_mass, damping, form, v_reg, inflow):
     def impact(u_rel, h, hw):
         if form == "lo2000":
             return gamma * rho * hw * u_rel * u_rel                                      # eq. 6.3a
-        return 5.0 * rho * G**0.6 * hw * np.power(h, 0.6) * np.power(u_rel, 0.8)          # eq. 6.3b
+        return hw * hubl2009_pressure(rho, u_rel, h)                                      # eq. 6.3b
 
     def rhs(t, y, arriving=None):
         delta, v, va, peak = y[0], y[1], y[2], y[3]

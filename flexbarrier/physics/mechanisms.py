@@ -16,7 +16,8 @@ import numpy as np
 
 from ._common import MechanismResult, floats, prepare_flow, scalar_or_array, tan_deg
 from .existing import lumped_mass, wartmann_salzmann
-from .pileup import _pileup_hubl2009, _pileup_lo2000
+from .pileup import _net_resistance, _pileup_hubl2009, _pileup_lo2000
+from .runup import _loss
 from .runup import _runup as _runup_kernel
 
 __all__ = ["Mechanism", "MECHANISMS", "DEFAULT_MECHANISMS", "evaluate", "governing",
@@ -67,7 +68,7 @@ class _Shared:
     def resistance(self):  # mu cos(theta) - sin(theta), eq. 6.2, theta = path_angle
         if not hasattr(self, "_resistance"):
             theta = np.deg2rad(self.x.get("path_angle", 0.0))
-            self._resistance = self.tan("basal_friction_angle") * np.cos(theta) - np.sin(theta)
+            self._resistance = _net_resistance(self.tan("basal_friction_angle"), theta)
         return self._resistance
 
 
@@ -110,7 +111,7 @@ def _runup(x, shared):
         s_t, c_t = np.sin(theta), np.cos(theta)
         ramp = theta + alpha
         s_c, c_c, tan_c = np.sin(ramp), np.cos(ramp), np.tan(ramp)
-    loss = s_t + shared.tan("ramp_friction_angle") * c_t  # eq. 6.14
+    loss = _loss(shared.tan("ramp_friction_angle"), s_t, c_t)  # eq. 6.14
     return _runup_kernel(shared.flow, shared.velocity, shared.depth, loss, s_c, c_c, tan_c,
                          np.asarray(x.get("barrier_height", np.inf), dtype=float))
 

@@ -56,6 +56,7 @@ __all__ = [
     "impact_force_lo2000",
     "impact_force_hubl2009",
     "hubl2009_coefficient",
+    "hubl2009_pressure",
     "pileup_energy_rate",
     "pileup_lo2000",
     "pileup_hubl2009",
@@ -75,8 +76,27 @@ def net_resistance_factor(basal_friction_angle, path_angle):
     path_angle : array_like
         Inclination theta of the channel bed behind the barrier [deg].
     """
-    theta = np.deg2rad(path_angle)
-    return tan_deg(basal_friction_angle) * np.cos(theta) - np.sin(theta)  # Eq. (6.2) of [1]
+    return _net_resistance(tan_deg(basal_friction_angle), np.deg2rad(path_angle))
+
+
+def _net_resistance(mu, theta):
+    """mu cos(theta) - sin(theta) of a friction coefficient and an angle in radians (eq. 6.2);
+    the one place the expression is written (the solvers pass a tan they have computed)."""
+    return mu * np.cos(theta) - np.sin(theta)  # Eq. (6.2) of [1]
+
+
+def hubl2009_pressure(density, velocity, depth):
+    r"""Force per unit flow area of the Hübl et al. (2009) form, :math:`5 \rho (g h_0)^{0.6} U_0^{0.8}` [Pa].
+
+    Eq. 6.3b of [1]_ divided by the flow area h0 w: finite (zero) at U0 = 0, where the
+    equivalent coefficient :func:`hubl2009_coefficient` is infinite. The Section 7 model applies
+    it to the relative velocity of the arriving debris.
+
+    >>> round(hubl2009_pressure(1800.0, 9.0, 0.5) / 1e3, 2)   # A.2: 203.29 kN over 1.5 m^2
+    135.53
+    """
+    return scalar_or_array(np.asarray(density, dtype=float) * _hubl_depth_term(depth)
+                           * np.power(velocity, 0.8))  # Eq. (6.3b) of [1], per unit h0 w
 
 
 def impact_force_lo2000(density, velocity, discharge, pressure_coefficient=1.0):
@@ -124,8 +144,12 @@ def hubl2009_coefficient(velocity, depth):
         Approach flow depth h0 [m].
     """
     with np.errstate(divide="ignore"):
-        return scalar_or_array(5.0 * (G * np.asarray(depth, dtype=float)) ** 0.6
-                               * np.asarray(velocity, dtype=float) ** -1.2)
+        return scalar_or_array(_hubl_depth_term(depth) * np.asarray(velocity, dtype=float) ** -1.2)
+
+
+def _hubl_depth_term(depth):
+    """5 (g h0)^0.6, the depth factor of eq. 6.3b: the one place it is written."""
+    return 5.0 * (G * np.asarray(depth, dtype=float)) ** 0.6  # Eq. (6.3b) of [1]
 
 
 def impact_force_hubl2009(density, velocity, depth, width):
@@ -155,9 +179,8 @@ def impact_force_hubl2009(density, velocity, depth, width):
     >>> round(impact_force_hubl2009(1800.0, 9.0, 0.5, 3.0) / 1e3, 1)
     203.3
     """
-    return scalar_or_array(
-        5.0 * np.multiply(density, width) * G**0.6 * np.power(depth, 1.6) * np.power(velocity, 0.8)
-    )  # Eq. (6.3b) of [1]
+    return scalar_or_array(np.asarray(hubl2009_pressure(density, velocity, depth))
+                           * np.multiply(width, depth))  # Eq. (6.3b) of [1]
 
 
 def pileup_energy_rate(t, density, velocity, discharge, basal_friction_angle,
@@ -170,7 +193,8 @@ def pileup_energy_rate(t, density, velocity, discharge, basal_friction_angle,
     :func:`pileup_lo2000` and :func:`pileup_hubl2009` do.
     """
     rate_a = 0.5 * np.multiply(density, discharge) * np.square(velocity)  # e_A, eq. (6.7)
-    resistance = net_resistance_factor(basal_friction_angle, path_angle) * G * np.asarray(discharge) * np.asarray(t) * density
+    resistance = (net_resistance_factor(basal_friction_angle, path_angle) * G * np.asarray(discharge)
+                  * np.asarray(t) * density)
     delta = np.asarray(velocity) / (2.0 * np.asarray(pressure_coefficient))  # Eq. (6.8a)
     return scalar_or_array(rate_a - resistance * delta)  # Eq. (6.10a) of [1]
 

@@ -71,7 +71,12 @@ def energy_height(velocity):
 def runup_loss_factor(deposit_angle, ramp_friction_angle):
     r"""Energy lost per unit rise and path length, :math:`\sin\theta + \mu\cos\theta` (6.14)."""
     theta = np.deg2rad(deposit_angle)
-    return np.sin(theta) + tan_deg(ramp_friction_angle) * np.cos(theta)
+    return _loss(tan_deg(ramp_friction_angle), np.sin(theta), np.cos(theta))
+
+
+def _loss(mu, sin_theta, cos_theta):
+    """sin(theta) + mu cos(theta) (eq. 6.14): the one place it is written."""
+    return sin_theta + mu * cos_theta  # Eq. (6.14) of [1]
 
 
 def runup_deposit_height(t, velocity, depth, deposit_angle, path_angle=0.0):

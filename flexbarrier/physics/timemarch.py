@@ -70,9 +70,11 @@ from typing import Mapping
 
 import numpy as np
 
-from ._common import G, tan_deg
+from ._common import G
 from .hydrograph import Hydrograph
 from .mechanisms import flow_discharge
+from .pileup import hubl2009_coefficient, net_resistance_factor
+from .runup import runup_loss_factor
 
 __all__ = ["march", "MarchResult", "SCHEMES", "MARCH_MECHANISMS"]
 
@@ -429,8 +431,7 @@ class _PileUp:
 
     def __init__(self, inflow, p, mechanism, scheme):
         self.inflow, self.rho, self.scheme = inflow, p["density"], scheme
-        theta = np.deg2rad(p["path_angle"])
-        self.d = tan_deg(p["basal_friction_angle"]) * np.cos(theta) - np.sin(theta)  # eq. 6.2
+        self.d = net_resistance_factor(p["basal_friction_angle"], p["path_angle"])  # eq. 6.2
         self.hubl = mechanism == "pile-up-hubl2009"
         ku, kh, kq = inflow.ku, inflow.kh, inflow.kq
         with np.errstate(all="ignore"):
@@ -442,7 +443,7 @@ class _PileUp:
         if not self.hubl:
             return 1.0
         with np.errstate(all="ignore"):
-            return 5.0 * (G * h) ** 0.6 * u ** -1.2
+            return hubl2009_coefficient(u, h)
 
     def _time(self, t):
         u, h, q, v, _ = self.inflow.base(t)
@@ -517,8 +518,7 @@ class _RunUp:
         self.inflow, self.rho, self.scheme = inflow, p["density"], scheme
         c = np.deg2rad(p["deposit_angle"] + p["path_angle"])
         self.tan_c, self.sin_c = np.tan(c), np.sin(c)
-        theta = np.deg2rad(p["deposit_angle"])
-        loss = np.sin(theta) + tan_deg(p["ramp_friction_angle"]) * np.cos(theta)   # eq. 6.14
+        loss = runup_loss_factor(p["deposit_angle"], p["ramp_friction_angle"])   # eq. 6.14
         with np.errstate(divide="ignore", invalid="ignore"):
             self.k = np.where(loss == 0, 0.0, 2.0 * G * loss / self.sin_c)  # U_t^2 = U^2 - k h_t
         ku, kq = inflow.ku, inflow.kq
