@@ -10,6 +10,7 @@ import argparse
 import json
 import math
 import os
+import signal
 import sys
 import warnings
 
@@ -28,6 +29,8 @@ from .sheet import calculation_sheet
 EXIT_USER_ERROR = 2
 #: The job ran, but a result it owes is missing (a mechanism did not finish): said in its output.
 EXIT_INCOMPLETE = 3
+#: Stopped by Ctrl-C or SIGTERM (128 + SIGINT, as shells report it).
+EXIT_INTERRUPTED = 130
 
 
 class _Parser(argparse.ArgumentParser):
@@ -433,6 +436,15 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _end_children() -> None:
+    """End every worker process this one started (the executors end theirs; this is for one an
+    interrupt caught between the pool's steps), so that none is left computing."""
+    import multiprocessing
+    for p in multiprocessing.active_children():
+        p.kill()
+        p.join(timeout=5)
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -445,11 +457,22 @@ def main(argv=None) -> int:
         else:
             shown(message, category, *rest, **kw)
 
+    def terminated(signum, frame):   # SIGTERM ends the job as Ctrl-C does: workers stopped, one line
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, terminated)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("always", CostNotice)
             warnings.showwarning = note
             return args.func(args)
+    except KeyboardInterrupt:
+        if args.debug:
+            raise
+        print("flexbarrier: interrupted: stopped before the end; no output of this run was completed",
+              file=sys.stderr)
+        _end_children()
+        return EXIT_INTERRUPTED
     except InputError as exc:
         if args.debug:
             raise
@@ -463,7 +486,24 @@ def main(argv=None) -> int:
             raise
         print(f"flexbarrier: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_USER_ERROR
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def run() -> None:
+    """The console script: :func:`main`, and after an interrupt an exit that does not wait.
+
+    The interpreter's exit joins the process pool's manager thread, which can wait for ever on
+    the half-sent result of a worker that the interrupt ended; every worker is ended and every
+    output is written atomically by then, so nothing is lost by not waiting.
+    """
+    code = main()
+    if code == EXIT_INTERRUPTED:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run()

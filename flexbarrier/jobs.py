@@ -15,6 +15,7 @@ import sys
 import threading
 import time
 import warnings
+from contextlib import closing
 from pathlib import Path
 
 import numpy as np
@@ -734,8 +735,8 @@ def batch(study_file, sites_csv, *, samples=None, seed=None, workers=1, executor
     studies = [_site_study(base, r, i + 1) for i, r in enumerate(rows)]   # validate every site first
     seed = _require_seed(studies[0][1], seed)
     args = [(name, st, samples, seed) for name, st in studies]
-    runs = ordered_map(_site_row, args, workers=workers, executor=executor, scheduler=scheduler)
-    result = list(with_progress(runs, total=len(args), unit="site", desc="Sites", show=progress))
+    with closing(ordered_map(_site_row, args, workers=workers, executor=executor, scheduler=scheduler)) as runs:
+        result = list(with_progress(runs, total=len(args), unit="site", desc="Sites", show=progress))
     table = pd.DataFrame(result)
     if out is not None:
         write_tables(Path(out), {"site_results": table})

@@ -8,7 +8,9 @@ order gets the same numbers on every executor.
 
 from __future__ import annotations
 
+import signal
 import sys
+from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 from typing import Callable, Iterable, Iterator
 
@@ -24,8 +26,10 @@ def ordered_map(fn: Callable, items: Iterable[tuple], *, workers: int = 1, execu
     ``executor="local"`` (or ``"processes"`` with one worker) runs them here, one after the
     other, as they are asked for; ``"processes"`` submits them all to a pool of ``workers``;
     ``"dask"`` maps them on ``scheduler`` (a ``distributed.Client`` or an address). ``fn`` and
-    the items must be picklable for the last two. Closing the iterator early cancels what has
-    not started.
+    the items must be picklable for the last two. At most ``2 x workers`` items are in flight at
+    once (results wait only for those before them), so memory stays flat however many items
+    there are. Closing the iterator early, an error or an interrupt cancels what has not
+    started and ends the worker processes: none is left computing.
     """
     if executor not in EXECUTORS:
         raise ValueError(f"executor must be 'local', 'processes' or 'dask', {executor!r} was given")
@@ -34,14 +38,7 @@ def ordered_map(fn: Callable, items: Iterable[tuple], *, workers: int = 1, execu
         for item in items:
             yield fn(*item)
     elif executor == "processes":
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = [pool.submit(fn, *item) for item in items]
-            try:
-                for f in futures:
-                    yield f.result()
-            finally:
-                for f in futures:
-                    f.cancel()
+        yield from _pool_map(fn, items, workers)
     else:
         if not items:
             return
@@ -57,6 +54,60 @@ def ordered_map(fn: Callable, items: Iterable[tuple], *, workers: int = 1, execu
         finally:
             if client is not scheduler:
                 client.close()
+
+
+_STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
+def _ignore_interrupts():
+    """In a worker: Ctrl-C is the parent's to handle (one line, not a traceback per process), and
+    SIGTERM ends the worker outright, whatever handler the parent had when it forked. The worker
+    was forked with both signals blocked (see :func:`_submit`): a SIGTERM sent before this ran
+    was held, and is delivered, with its default action, on the unblock."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+
+
+def _submit(pool, fn, item):
+    """``pool.submit`` with Ctrl-C and SIGTERM held until it returns: an interrupt in the middle
+    of it (a worker half-forked, not yet registered with the pool) would leave a worker that
+    nothing ends."""
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+    try:
+        return pool.submit(fn, *item)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _pool_map(fn, items, workers):
+    """``fn(*item)`` on a pool, a bounded window in flight, yielded in order."""
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts)
+    pending, it, finished = deque(), iter(items), False
+    try:
+        for item in it:
+            pending.append(_submit(pool, fn, item))
+            if len(pending) >= 2 * workers:
+                break
+        while pending:
+            result = pending.popleft().result()
+            for item in it:                     # keep the window full
+                pending.append(_submit(pool, fn, item))
+                break
+            yield result
+        finished = True
+    finally:
+        if not finished:                        # an error, an interrupt or an early close
+            for f in pending:
+                f.cancel()
+            for p in list(getattr(pool, "_processes", {}).values()):
+                p.terminate()
+            # Work still in the pipe to the (now ended) workers would block the queue's feeder
+            # thread, and the interpreter's exit with it: let the queue drop it.
+            queue = getattr(pool, "_call_queue", None)
+            if queue is not None:
+                queue.cancel_join_thread()
+        pool.shutdown(wait=finished, cancel_futures=not finished)
 
 
 def with_progress(iterable: Iterable, *, total: int, unit: str, desc: str, show: bool | None = None) -> Iterable:

@@ -27,6 +27,7 @@ import pickle
 import platform
 import sys
 import time
+from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping
@@ -436,26 +437,29 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
     per_rep: list[dict[str, _Acc]] = [dict() for _ in range(plan.replicates)]
     stopped = {"reason": "budget of calls spent", "samples": plan.samples}
     t_loop = time.perf_counter()
+    # closing(): an error or an interrupt here ends the workers now, not when the generator is
+    # collected (which may be never before the interpreter waits for them at exit)
     try:
-        for k, result in results_in_order():
-            if k not in done:
-                keep(k, result)
-            if bar:
-                bar.update()
-            blocks, hists = result
-            for j, r, accs in blocks:
-                for name, acc in accs.items():
-                    per_rep[r][name] = per_rep[r][name].combine(acc) if name in per_rep[r] else acc
-            for (r, name), hist in hists.items():
-                acc = per_rep[r][name]
-                acc.hist = hist if acc.hist is None else acc.hist + hist
-            # with a Stop every chunk is one block, so this is a check at every block boundary
-            if stop is not None and stop.reached(per_rep[0], levels, edges):
-                stopped = {"reason": "target reached", "samples": per_rep[0][stop.output].n}
-                break
-            if stop is not None and stop.max_seconds is not None and time.perf_counter() - t_loop > stop.max_seconds:
-                stopped = {"reason": "time budget spent", "samples": per_rep[0][next(iter(per_rep[0]))].n}
-                break
+        with closing(results_in_order()) as ordered:
+            for k, result in ordered:
+                if k not in done:
+                    keep(k, result)
+                if bar:
+                    bar.update()
+                blocks, hists = result
+                for j, r, accs in blocks:
+                    for name, acc in accs.items():
+                        per_rep[r][name] = per_rep[r][name].combine(acc) if name in per_rep[r] else acc
+                for (r, name), hist in hists.items():
+                    acc = per_rep[r][name]
+                    acc.hist = hist if acc.hist is None else acc.hist + hist
+                # with a Stop every chunk is one block, so this is a check at every block boundary
+                if stop is not None and stop.reached(per_rep[0], levels, edges):
+                    stopped = {"reason": "target reached", "samples": per_rep[0][stop.output].n}
+                    break
+                if stop is not None and stop.max_seconds is not None and time.perf_counter() - t_loop > stop.max_seconds:
+                    stopped = {"reason": "time budget spent", "samples": per_rep[0][next(iter(per_rep[0]))].n}
+                    break
     finally:
         if bar:
             bar.close()

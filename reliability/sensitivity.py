@@ -11,6 +11,7 @@ the bootstrap misleads.
 from __future__ import annotations
 
 import math
+from contextlib import closing
 
 import numpy as np
 import pandas as pd
@@ -77,13 +78,14 @@ def sobol_indices(model, output: str, joint: Joint, budget: int, *, seed: int, r
     if replicates and replicates >= 2:
         n = base_samples(budget // replicates, d, second_order)
         children = [int(np.random.SeedSequence(seed, spawn_key=(r,)).generate_state(1)[0]) for r in range(replicates)]
-        runs = ordered_map(_scramble, [(model, output, joint, n, c, second_order) for c in children],
-                           workers=workers, executor=executor, scheduler=scheduler)
         s1, st, calls = [], [], 0
-        for a, b, c in with_progress(runs, total=replicates, unit="scramble", desc="Sobol indices", show=progress):
-            s1.append(a)
-            st.append(b)
-            calls += c
+        with closing(ordered_map(_scramble, [(model, output, joint, n, c, second_order) for c in children],
+                                 workers=workers, executor=executor, scheduler=scheduler)) as runs:
+            for a, b, c in with_progress(runs, total=replicates, unit="scramble", desc="Sobol indices",
+                                         show=progress):
+                s1.append(a)
+                st.append(b)
+                calls += c
         s1, st = np.array(s1), np.array(st)
         t = float(special.stdtrit(replicates - 1, 0.5 + conf / 2))   # Student t quantile
         half = lambda a: t * a.std(axis=0, ddof=1) / math.sqrt(replicates)  # noqa: E731

@@ -132,3 +132,50 @@ def test_a_correlation_must_be_a_number(tmp_path, capsys, value):
     f.write_text(STUDY.read_text() + f"\n[correlation.velocity]\npressure_coefficient = {value}\n")
     code, _, err = run(["simulate", f], capsys)
     assert code == 2 and "correlation.velocity.pressure_coefficient: must be a number" in err, err
+
+
+# ---------------------------------------------------------------- interruptions
+def _children(pid):
+    import subprocess
+    out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
+    return [int(p) for p in out.split()]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
+def test_a_signal_stops_a_parallel_job_in_one_line_and_leaves_no_worker(tmp_path, sig):
+    """Issue 14, item 14: SIGTERM left both workers computing, re-parented to init; Ctrl-C gave a
+    30-line KeyboardInterrupt."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    out_dir = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "flexbarrier", "simulate", str(STUDY), "--samples", "5e7",
+                             "--workers", "2", "--out", str(out_dir)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    workers = []
+    for _ in range(200):               # wait until the pool has started its workers
+        workers = [w for c in _children(proc.pid) for w in [c, *_children(c)]]
+        if len(workers) >= 2:
+            break
+        time.sleep(0.05)
+    assert len(workers) >= 2, "the pool never started"
+    time.sleep(0.5)
+    proc.send_signal(getattr(signal, sig))
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and err.strip().startswith("flexbarrier: interrupted"), err
+    assert err.strip().count("\n") == 0 and "Traceback" not in err
+    time.sleep(0.5)
+    alive = []
+    for w in workers:
+        try:
+            os.kill(w, 0)
+            with open(f"/proc/{w}/stat") as fh:
+                if fh.read().split()[2] != "Z":
+                    alive.append(w)
+        except (ProcessLookupError, FileNotFoundError):
+            pass
+    assert not alive, f"workers still running: {alive}"
+    assert not (out_dir / "exceedance.png").exists()
