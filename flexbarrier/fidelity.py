@@ -112,7 +112,8 @@ def evaluate_level(inputs: Mapping[str, np.ndarray], mechanisms, level: Level, *
                                        dt=level.time_step, t_max=level.duration, form=form, until="peak",
                                        hydrograph=level.hydrograph, velocity_scale=ku, depth_scale=kh)
             bad = ~r.history["done"]
-            nan = lambda a: np.where(bad, np.nan, a)  # noqa: E731
+            def nan(a, bad=bad):
+                return np.where(bad, np.nan, a)
             results[m] = MechanismResult(nan(r.barrier_energy), nan(r.duration), None,
                                          np.zeros(np.shape(r.barrier_energy), np.int8))
             extras[m] = {"peak_force_kN": nan(r.peak_force / 1e3), "max_deflection_m": nan(r.max_deflection),

@@ -309,7 +309,7 @@ def _run_blocks(model, joint, plan, items, levels, grids, evaluated=None):
     # Histograms are integers: summing them per chunk is exact in any order, and keeps what a
     # worker sends back small; the floating-point moments stay per block (combined in order).
     hists = {}
-    for j, r, accs in out:
+    for _j, r, accs in out:
         for name, acc in accs.items():
             key = (r, name)
             hists[key] = acc.hist if key not in hists else hists[key] + acc.hist
@@ -447,7 +447,7 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
                 if bar:
                     bar.update()
                 blocks, hists = result
-                for j, r, accs in blocks:
+                for _j, r, accs in blocks:
                     for name, acc in accs.items():
                         per_rep[r][name] = per_rep[r][name].combine(acc) if name in per_rep[r] else acc
                 for (r, name), hist in hists.items():

@@ -86,7 +86,7 @@ _WRONG = {int: ["many", 3.7, -1, True], str: [3, "nonsense"], tuple: [0.5, ["x"]
 
 def _analysis_cases():
     cases = []
-    for key, (default, _) in _SCHEMA.items():
+    for key in _SCHEMA:
         kind = tuple if key in ("energy_levels_kJ", "target_probabilities") else (
             str if key in ("sampler", "overtopping_height", "surrogate") else int)
         for bad in _WRONG[kind]:

@@ -158,9 +158,9 @@ def test_runup_volume_bound_erratum_e7():
 def test_vectorised_equals_scalar():
     rng = np.random.default_rng(1)
     n = 50
-    V = rng.uniform(20, 500, n); U = rng.uniform(0.5, 15, n); h = rng.uniform(0.2, 2, n)
-    Q = rng.uniform(2, 40, n); phi = rng.uniform(5, 35, n); th = rng.uniform(0, 20, n)
-    al = rng.uniform(0, 20, n); hb = rng.uniform(1, 8, n)
+    V, U, h = rng.uniform(20, 500, n), rng.uniform(0.5, 15, n), rng.uniform(0.2, 2, n)
+    Q, phi, th = rng.uniform(2, 40, n), rng.uniform(5, 35, n), rng.uniform(0, 20, n)
+    al, hb = rng.uniform(0, 20, n), rng.uniform(1, 8, n)
     rv = runup(V, RHO, U, h, Q, th, al, phi, hb)
     pv = pileup_lo2000(V, RHO, U, Q, phi, al, 1.3)
     for i in range(n):

@@ -6,11 +6,10 @@ takes 1/2 rho g H^2 w_b = 662.2 kN; below the cap the wedge gives K rho g V tan(
 
 import copy
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
-
-from pathlib import Path
 
 from flexbarrier import Scene, assess
 from flexbarrier.assess import assessment_record

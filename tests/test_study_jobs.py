@@ -45,7 +45,7 @@ def test_simulate_exceedance_and_quantiles(capsys, tmp_path):
     for r in e["exceedance"]:
         exact = norm.sf((math.log(r["level"]) - MU_E) / S_E)
         assert r["ci_low"] <= exact <= r["ci_high"], r
-    for p, q in e["quantiles"].items():
+    for p in e["quantiles"]:
         lo, hi = e["quantile_ci"][p]
         err = e["quantile_interpolation_error"][p]
         assert lo - err <= math.exp(MU_E + S_E * norm.ppf(float(p))) <= hi + err
