@@ -19,7 +19,7 @@ __all__ = ["assess", "assessment_record", "design_force"]
 
 COLUMNS = ["mechanism", "title", "equations", "energy_kJ", "duration_s", "runup_height_m",
            "limited_by", "governing"]
-DYNAMIC_COLUMNS = ["peak_force_kN", "max_deflection_m", "capacity_exceeded"]
+DYNAMIC_COLUMNS = ["barrier_work_kJ", "peak_force_kN", "max_deflection_m", "capacity_exceeded"]
 #: The design force of every mechanism (issue 16): always present, None where undefined.
 FORCE_COLUMNS = ["design_force_kN", "design_force_basis", "static_force_kN", "earth_pressure_coefficient",
                  "deposit_height_m", "barrier_width_m"]
@@ -117,8 +117,9 @@ def assess(scene: Scene) -> pd.DataFrame:
         height of eq. 6.18 at the duration used; None where not applicable),
         ``limited_by`` (None, "volume", "lumped-mass" or "barrier-height") and a
         boolean ``governing`` (largest energy; the first on a tie). At the dynamic level
-        the pile-up rows also carry ``peak_force_kN``, ``max_deflection_m`` and
-        ``capacity_exceeded``, and E_B is the work the barrier absorbs (Section 7).
+        the pile-up rows also carry ``barrier_work_kJ`` (the work the barrier absorbs in the
+        Section 7 model), ``peak_force_kN``, ``max_deflection_m`` and ``capacity_exceeded``;
+        ``energy_kJ`` stays the report's E_B, so that ``governing`` compares like with like.
         ``attrs`` holds ``energy_height_m`` (U0^2/2g), ``held``, ``fidelity`` (the level of
         the ladder used, and why) and the scene echo.
 
@@ -153,8 +154,10 @@ def assess(scene: Scene) -> pd.DataFrame:
     df = pd.DataFrame(rows, columns=cols)
     df["governing"] = False
     energies = df["energy_kJ"].to_numpy(dtype=float)
-    unfinished = [m for m, e in zip(df["mechanism"], energies) if math.isnan(e)]
-    if not unfinished:   # a NaN is not smaller than anything: no governing mechanism without all
+    work = df["barrier_work_kJ"].to_numpy(dtype=float) if extras else np.zeros(len(df))
+    unfinished = [m for m, e, w in zip(df["mechanism"], energies, work)
+                  if math.isnan(e) or (m in extras and math.isnan(w))]
+    if not np.isnan(energies).any():   # a NaN is not smaller than anything: no governing without all
         df.loc[int(np.argmax(energies)), "governing"] = True
     df.attrs["unfinished"] = unfinished
     df.attrs["energy_height_m"] = float(energy_height(scene.velocity))

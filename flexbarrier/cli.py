@@ -109,7 +109,8 @@ def dumps(obj) -> str:
 
 
 def _table(df) -> str:
-    extra = [c for c in ("peak_force_kN", "max_deflection_m", "capacity_exceeded") if c in df.columns]
+    extra = [c for c in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m", "capacity_exceeded")
+             if c in df.columns]
     shown = df[["mechanism", "energy_kJ", "duration_s", "runup_height_m", "limited_by", "design_force_kN"]
                + extra].copy()
     shown.insert(0, " ", ["*" if g else "" for g in df["governing"]])
@@ -121,7 +122,7 @@ def _table(df) -> str:
     shown["runup_height_m"] = [fmt(v, ".2f") for v in shown["runup_height_m"]]
     shown["limited_by"] = [v if isinstance(v, str) else "-" for v in shown["limited_by"]]
     shown["design_force_kN"] = [fmt(v, ",.1f") for v in shown["design_force_kN"]]
-    for c in extra[:2]:
+    for c in extra[:3]:
         shown[c] = [fmt(v, ",.2f") for v in shown[c]]
     if "capacity_exceeded" in extra:
         shown["capacity_exceeded"] = ["-" if not isinstance(v, bool) else ("yes" if v else "no")

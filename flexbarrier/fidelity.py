@@ -5,15 +5,16 @@ Three levels, cheapest first:
 ``closed-form``
     The closed forms of Sections 2 and 6 (:func:`flexbarrier.evaluate`); constant inflow.
 ``time-marching``
-    Pile-up and run-up marched in time (Appendix B, :func:`flexbarrier.timemarch.march`),
+    Pile-up and run-up marched in time (Appendix B, :func:`flexbarrier.march`),
     with the scene's constant inflow or its hydrograph. The lumped-mass and Wartmann &
     Salzmann methods have no rate equation and stay closed-form.
 ``dynamic``
-    The pile-up mechanisms through the Section 7 balance of forces against the scene's
-    barrier curve (:func:`flexbarrier.interaction.interaction_fixed_step`); E_B is then the
-    work the barrier absorbs up to its largest deflection. Run-up is marched with a
-    hydrograph and closed-form without one (the march reproduces the closed form exactly at
-    constant inflow, at a cost); the lumped-mass and W&S methods stay closed-form.
+    The pile-up mechanisms also through the Section 7 balance of forces against the scene's
+    barrier curve (:func:`flexbarrier.interaction_fixed_step`): the work done on the barrier
+    (``barrier_work_kJ``), its peak force, deflection and capacity check, beside -- never
+    instead of -- the report's E_B, which stays the closed form (marched with a hydrograph: the
+    march reproduces the closed form exactly at constant inflow) so that energies compare like
+    with like at every level (issue 16).
 
 With a hydrograph, the scene's velocity and depth are the nominal values of the hydrograph: a
 sample's velocity and depth scale the hydrograph's columns by sample / nominal (so a study can
@@ -60,8 +61,8 @@ class Level:
     def marched(self, mechanism: str) -> bool:
         if mechanism not in MARCH_MECHANISMS or self.name == "closed-form":
             return False
-        if self.name == "dynamic":   # run-up: marched only to follow a hydrograph (else exact as closed form)
-            return mechanism == "run-up" and self.hydrograph is not None
+        if self.name == "dynamic":   # marched only to follow a hydrograph (else exact as closed form)
+            return self.hydrograph is not None
         return True
 
     def dynamic(self, mechanism: str) -> bool:
@@ -84,38 +85,51 @@ def _scales(x, level):
             np.asarray(x["depth"], dtype=float) / level.nominal_depth)
 
 
-def evaluate_level(inputs: Mapping[str, np.ndarray], mechanisms, level: Level, *, curve=None):
+def evaluate_level(inputs: Mapping[str, np.ndarray], mechanisms, level: Level, *, curve=None,
+                   only_dynamic: bool = False, dynamic: bool = True):
     """Per mechanism a :class:`~flexbarrier.MechanismResult`, and the dynamic extras.
 
     Returns ``(results, extras)``: ``results`` maps each mechanism to its result in the
-    scene's order; ``extras`` maps each dynamically modelled mechanism to a dict of
-    ``peak_force_kN``, ``max_deflection_m`` and ``capacity_exceeded`` (0/1). ``curve``
-    overrides the level's barrier curve (a candidate barrier's own).
+    scene's order -- always the report's E_B (closed form, or marched with a hydrograph), the
+    one quantity every level can compare; ``extras`` maps each dynamically modelled mechanism to
+    a dict of ``barrier_work_kJ`` (the work done on the barrier up to its largest deflection: a
+    different quantity, never compared with E_B), ``peak_force_kN``, ``max_deflection_m`` and
+    ``capacity_exceeded`` (0/1). ``curve`` overrides the level's barrier curve (a candidate
+    barrier's own). ``only_dynamic`` skips the E_B (``results`` is empty), ``dynamic=False``
+    the Section 7 model (``extras`` is empty): a caller that has the one from elsewhere (a
+    surrogate) does not pay for it twice.
     """
-    closed = [m for m in mechanisms if not (level.marched(m) or level.dynamic(m))]
-    results = dict(evaluate(inputs, closed)) if closed else {}
-    extras = {}
+    results, extras = {}, {}
     ku, kh = _scales(inputs, level)
+    if not only_dynamic:
+        closed = [m for m in mechanisms if not level.marched(m)]
+        results = dict(evaluate(inputs, closed)) if closed else {}
+        for m in mechanisms:
+            if level.marched(m):
+                r = march(inputs, m, dt=level.time_step, t_max=level.duration, hydrograph=level.hydrograph,
+                          scheme=level.scheme, series=False, velocity_scale=ku, depth_scale=kh)
+                bad = np.asarray(r.status) == T_MAX
+                energy = np.where(bad, np.nan, r.design_energy)
+                height = None if r.runup_height is None else np.where(bad, np.nan, r.runup_height)
+                results[m] = MechanismResult(energy, np.asarray(r.duration), height,
+                                             np.zeros(np.shape(energy), np.int8))
     for m in mechanisms:
-        if level.marched(m):
-            r = march(inputs, m, dt=level.time_step, t_max=level.duration, hydrograph=level.hydrograph,
-                      scheme=level.scheme, series=False, velocity_scale=ku, depth_scale=kh)
-            bad = np.asarray(r.status) == T_MAX
-            energy = np.where(bad, np.nan, r.design_energy)
-            height = None if r.runup_height is None else np.where(bad, np.nan, r.runup_height)
-            results[m] = MechanismResult(energy, np.asarray(r.duration), height, np.zeros(np.shape(energy), np.int8))
-        elif level.dynamic(m):
-            from .physics.interaction import interaction_fixed_step
-            form = "lo2000" if m == "pile-up-lo2000" else "hubl2009"
-            c = curve if curve is not None else level.curve
-            r = interaction_fixed_step(inputs, c, barrier_mass=level.barrier_mass, damping=level.damping,
-                                       dt=level.time_step, t_max=level.duration, form=form, until="peak",
-                                       hydrograph=level.hydrograph, velocity_scale=ku, depth_scale=kh)
-            bad = ~r.history["done"]
-            def nan(a, bad=bad):
-                return np.where(bad, np.nan, a)
-            results[m] = MechanismResult(nan(r.barrier_energy), nan(r.duration), None,
-                                         np.zeros(np.shape(r.barrier_energy), np.int8))
-            extras[m] = {"peak_force_kN": nan(r.peak_force / 1e3), "max_deflection_m": nan(r.max_deflection),
-                         "capacity_exceeded": nan(np.asarray(r.capacity_exceeded, dtype=float))}
-    return {m: results[m] for m in mechanisms}, extras
+        if dynamic and level.dynamic(m):
+            extras[m] = _dynamic(inputs, m, level, curve if curve is not None else level.curve, ku, kh)
+    return ({} if only_dynamic else {m: results[m] for m in mechanisms}), extras
+
+
+def _dynamic(inputs, mechanism, level, curve, ku, kh) -> dict:
+    """The Section 7 model of one pile-up form: its outputs, NaN where a sample did not finish."""
+    from .physics.interaction import interaction_fixed_step
+    form = "lo2000" if mechanism == "pile-up-lo2000" else "hubl2009"
+    r = interaction_fixed_step(inputs, curve, barrier_mass=level.barrier_mass, damping=level.damping,
+                               dt=level.time_step, t_max=level.duration, form=form, until="peak",
+                               hydrograph=level.hydrograph, velocity_scale=ku, depth_scale=kh)
+    bad = ~r.history["done"]
+
+    def nan(a):
+        return np.where(bad, np.nan, a)
+    return {"barrier_work_kJ": nan(r.barrier_energy / 1e3), "peak_force_kN": nan(r.peak_force / 1e3),
+            "max_deflection_m": nan(r.max_deflection),
+            "capacity_exceeded": nan(np.asarray(r.capacity_exceeded, dtype=float))}

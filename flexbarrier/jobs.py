@@ -197,6 +197,10 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
     model = study.job_model(seed=seed)
     outputs = ["energy_kJ", "energy_height_m"] + (["runup_height_m"] if "run-up" in study.scene.mechanisms else [])
     levels = {"energy_kJ": e_levels, "energy_height_m": h_levels, "runup_height_m": h_levels}
+    if model.level.name == "dynamic":   # the Section 7 model's own outputs, beside E_B
+        outputs += ["barrier_work_kJ", "peak_force_kN", "max_deflection_m", "capacity_exceeded"]
+        levels.update(barrier_work_kJ=e_levels, max_deflection_m=[model.level.curve.capacity],
+                      capacity_exceeded=[0.5])
     levels.update({f"energy_kJ:{m}": e_levels for m in study.scene.mechanisms})
     res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress)
     doc = {"study": study.name, "samples": res.samples, "seed": seed, "sampler": res.plan.sampler,

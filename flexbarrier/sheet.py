@@ -41,9 +41,6 @@ def _limit_text(limited_by):
 def _basis(scene: Scene, mech: str) -> str | None:
     """What the row's result is, where it is not the closed form written out above it."""
     level = Level.of(scene)
-    if level.dynamic(mech):
-        return (f"the Section 7 dynamic model against the barrier curve {level.curve.name!r} "
-                f"(time step {level.time_step:g} s): the work done on the barrier, not the closed form")
     if level.marched(mech):
         inflow = "the scene's hydrograph" if scene.hydrograph is not None else "constant inflow"
         return f"the time-marching solution (Appendix B) with {inflow}, time step {level.time_step:g} s"
@@ -136,6 +133,13 @@ def _section(scene: Scene, row) -> list[str]:
                   f"{row['deposit_height_m']:.2f} m against a {row['barrier_width_m']:g} m wide barrier, "
                   f"F_s = 1/2 K rho g h^2 w_b = {row['static_force_kN']:,.1f} kN (K = "
                   f"{row['earth_pressure_coefficient']:g})  "]
+    work = row.get("barrier_work_kJ")
+    if work is not None and not _nan(work):
+        level = Level.of(scene)
+        lines += [f"Barrier work (Section 7 model against {level.curve.name!r}, time step {level.time_step:g} s; "
+                  f"a different quantity from E_B, not compared with it): **{work:,.1f} kJ**; peak force "
+                  f"{row['peak_force_kN']:,.1f} kN, largest deflection {row['max_deflection_m']:.2f} m, capacity "
+                  f"{'exceeded' if row['capacity_exceeded'] else 'not exceeded'}  "]
     force = row["design_force_kN"]
     lines += [("Design force: none" if force is None or _nan(force) else f"Design force: **{force:,.1f} kN**")
               + f" ({row['design_force_basis']})", ""]

@@ -75,13 +75,15 @@ class StudyModel:
     ``fail:<i>:<name>`` (energy above the rating or overtopped, as one event; see
     :meth:`failure_output`).
 
-    At the dynamic level (:mod:`flexbarrier.fidelity`) also ``peak_force_kN``,
+    ``energy_kJ`` is the report's E_B at every level. At the dynamic level
+    (:mod:`flexbarrier.fidelity`) also ``barrier_work_kJ``, ``peak_force_kN``,
     ``max_deflection_m`` and ``capacity_exceeded`` (largest over the pile-up mechanisms, and
-    per mechanism with ``:<mechanism>``). A candidate is then judged with its own barrier
-    curve where the scene's curve is parametric (same kind and maximum deflection, its own
-    rating): it fails when its capacity is exceeded or it is overtopped. With a table curve
-    the scene's barrier is the only one modelled, and candidates are compared by the energy
-    it absorbs against their ratings (as practice compares energies).
+    per mechanism with ``:<mechanism>``), never maximised with an E_B. A candidate is judged
+    with its own barrier curve where the scene's curve is parametric (same kind and maximum
+    deflection, its own rating): its pile-up fails when its capacity is exceeded, its other
+    mechanisms when their E_B exceeds its rating. With a table curve the scene's barrier is
+    the only one modelled, and candidates are judged as at the closed-form level (E_B against
+    rating): the scene barrier's work says nothing about another product.
 
     ``surrogates`` maps the smooth dynamic outputs (see :meth:`dynamic_outputs`) to fitted
     PCEs that stand in for the dynamic model; maxima, limits and capacity indicators are
@@ -129,7 +131,7 @@ class StudyModel:
     def dynamic_outputs(self) -> list[str]:
         """Names of the smooth outputs of the dynamic model (what a surrogate is fitted to)."""
         dyn = [m for m in self.mechanisms if self.level.dynamic(m)]
-        names = [f"{q}:{m}" for m in dyn for q in ("energy_kJ", "peak_force_kN", "max_deflection_m")]
+        names = [f"{q}:{m}" for m in dyn for q in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m")]
         names += [f"max_deflection_m:{m}@{c}" for c in self._own_curves() for m in dyn]
         return names
 
@@ -137,13 +139,12 @@ class StudyModel:
         """The dynamic model itself: the smooth outputs of :meth:`dynamic_outputs`."""
         out = {}
         dyn = tuple(m for m in self.mechanisms if self.level.dynamic(m))
-        results, extras = evaluate_level(full, dyn, self.level)
+        _, extras = evaluate_level(full, dyn, self.level, only_dynamic=True)
         for m in dyn:
-            out[f"energy_kJ:{m}"] = np.asarray(results[m].energy) / 1e3
-            out[f"peak_force_kN:{m}"] = extras[m]["peak_force_kN"]
-            out[f"max_deflection_m:{m}"] = extras[m]["max_deflection_m"]
+            for q in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m"):
+                out[f"{q}:{m}"] = extras[m][q]
         for name, curve in self._own_curves().items():
-            _, ex = evaluate_level(full, dyn, self.level, curve=curve)
+            _, ex = evaluate_level(full, dyn, self.level, curve=curve, only_dynamic=True)
             for m in dyn:
                 out[f"max_deflection_m:{m}@{name}"] = ex[m]["max_deflection_m"]
         return out
@@ -161,24 +162,20 @@ class StudyModel:
     # ----------------------------------------------------------------- the model
     def __call__(self, x):
         full = self.inputs(x)
-        lower = tuple(m for m in self.mechanisms if not self.level.dynamic(m))
-        results = evaluate_level(full, lower, self.level)[0] if lower else {}
+        # E_B of every mechanism, at every level the report's (closed form, or marched)
+        results = evaluate_level(full, self.mechanisms, self.level, dynamic=False)[0]
         dyn = [m for m in self.mechanisms if self.level.dynamic(m)]
         raw = self._dynamic(full) if dyn else {}
-        energies = {}
+        energies = {m: np.asarray(results[m].energy) / 1e3 for m in self.mechanisms}
+        out = {"energy_kJ": np.asarray(np.max([energies[m] for m in self.mechanisms], axis=0)),
+               "energy_height_m": np.asarray(energy_height(full["velocity"]))}
         for m in self.mechanisms:
-            energies[m] = (raw[f"energy_kJ:{m}"] if m in dyn else np.asarray(results[m].energy) / 1e3)
-        e = energies[self.mechanisms[0]]
-        for m in self.mechanisms[1:]:
-            e = np.maximum(e, energies[m])
-        out = {"energy_kJ": np.asarray(e), "energy_height_m": np.asarray(energy_height(full["velocity"]))}
-        for m in self.mechanisms:
-            out[f"energy_kJ:{m}"] = np.asarray(energies[m])
+            out[f"energy_kJ:{m}"] = energies[m]
         if "run-up" in results:
             out["runup_height_m"] = np.asarray(results["run-up"].runup_height)
-        if dyn:
+        if dyn:   # the Section 7 model's own quantities, beside E_B (never maximised with it)
             cap = self.level.curve.capacity
-            for q in ("peak_force_kN", "max_deflection_m"):
+            for q in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m"):
                 for m in dyn:
                     out[f"{q}:{m}"] = raw[f"{q}:{m}"]
                 out[q] = np.max([raw[f"{q}:{m}"] for m in dyn], axis=0)
@@ -190,29 +187,31 @@ class StudyModel:
         own = self._own_curves()
         for i, c in enumerate(self.candidates):
             key = self.candidate_key(i)
-            if c.height_m is not None and "run-up" in lower:
+            # With its own curve a candidate's pile-up is judged by the dynamic model (capacity
+            # exceeded), its other mechanisms by E_B against its rating; without one (a table
+            # curve is the scene's barrier alone) every mechanism by E_B against the rating,
+            # as at the closed-form level: a barrier work is never compared with a rating.
+            judged = [m for m in self.mechanisms if not (key in own and m in dyn)]
+            if c.height_m is not None and "run-up" in judged:
                 # only the run-up reads the barrier height (6.19/6.22-6.24): it alone is
                 # evaluated again, with this candidate's height
                 ru = evaluate_level(dict(full, barrier_height=c.height_m), ("run-up",), self.level)[0]["run-up"]
                 h_deposit = np.asarray(ru.runup_height)
-                others = [np.asarray(ru.energy) / 1e3] + [out[f"energy_kJ:{m}"] for m in lower if m != "run-up"]
+                others = [np.asarray(ru.energy) / 1e3] + [out[f"energy_kJ:{m}"] for m in judged if m != "run-up"]
             else:
                 h_deposit = out.get("runup_height_m")
-                others = [out[f"energy_kJ:{m}"] for m in lower]
+                others = [out[f"energy_kJ:{m}"] for m in judged]
             if key in own:
-                # the candidate's own curve: it fails when its capacity is exceeded
                 dmax = self.parametric[1]
                 dyn_fail = np.max([_exceeded(raw[f"max_deflection_m:{m}@{key}"], dmax) for m in dyn], axis=0)
-            elif dyn:
-                dyn_fail = (np.max([out[f"energy_kJ:{m}"] for m in dyn], axis=0) > c.energy_rating_kJ)
             else:
-                dyn_fail = np.zeros(n, bool)
+                dyn_fail = np.zeros(n)
             energy = np.max(others, axis=0) if others else np.zeros(n)
             height = out["energy_height_m"] if self.overtopping == "energy" or h_deposit is None else h_deposit
             over = (height > c.height_m) if c.height_m is not None else np.zeros(n, bool)
-            fail = (energy > c.energy_rating_kJ) | over | (np.asarray(dyn_fail) > 0)
-            if dyn:   # a sample the dynamic model could not finish stays NaN
-                fail = np.where(np.isnan(out["energy_kJ"]), np.nan, fail.astype(float))
+            fail = ((energy > c.energy_rating_kJ) | over | (np.asarray(dyn_fail) > 0)).astype(float)
+            if key in own:   # a sample the dynamic model could not finish stays NaN
+                fail = np.where(np.isnan(dyn_fail), np.nan, fail)
             out[self.failure_output(i)] = np.broadcast_to(np.asarray(fail, dtype=float), (n,))
         return out
 

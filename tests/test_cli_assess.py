@@ -126,9 +126,10 @@ def test_sheet_at_the_dynamic_level_says_what_each_number_is(tmp_path, capsys):
     assert code == 0, err
     text = sheet.read_text()
     pile = text.split("## ")[2]                      # the first mechanism: pile-up (Lo), dynamic
-    assert "shown for reference" in pile and "Impact energy (the Section 7 dynamic model" in pile
+    # E_B stays the closed form (issue 16: like with like), the barrier work is its own line
+    assert "Impact energy: **E_B = 2,322.5 kJ**" in pile and "Barrier work (Section 7 model" in pile
     runup = [s for s in text.split("## ") if "`run-up`" in s][0]   # closed form at this level
-    assert "shown for reference" not in runup and "Impact energy: **E_B" in runup
+    assert "shown for reference" not in runup and "Impact energy: **E_B" in runup and "Barrier work" not in runup
 
 
 def test_sheet_at_the_time_marching_level(tmp_path, capsys):

@@ -89,10 +89,14 @@ def test_dynamic_study_model_is_the_interaction_model():
                                     deposit_angle=11.0, barrier_width=3.0, earth_pressure_coefficient=1.0),
                                BarrierCurve.from_rating("brake", 3000.0, 6.0), barrier_mass=2000.0, damping=2e4,
                                dt=0.005, t_max=600.0, until="peak")
-    np.testing.assert_allclose(out["energy_kJ:pile-up-lo2000"], r.barrier_energy / 1e3)
+    np.testing.assert_allclose(out["barrier_work_kJ:pile-up-lo2000"], r.barrier_energy / 1e3)
     np.testing.assert_allclose(out["max_deflection_m"], r.max_deflection)
-    # governing: the largest over pile-up (dynamic) and run-up (closed-form)
+    # E_B stays the report's at the dynamic level (issue 16: like with like): the closed form,
+    # E = gamma rho Q0 U0^3 / (4 mu g) for pile-up (eq. 6.13a, V/Q0 not binding at these U0)
+    closed = 1800.0 * 13.5 * u**3 / (4 * np.tan(np.radians(11.0)) * 9.81) / 1e3
+    np.testing.assert_allclose(out["energy_kJ:pile-up-lo2000"], closed, rtol=1e-12)
     np.testing.assert_allclose(out["energy_kJ"], np.maximum(out["energy_kJ:pile-up-lo2000"], out["energy_kJ:run-up"]))
+    assert not np.allclose(out["energy_kJ:pile-up-lo2000"], out["barrier_work_kJ:pile-up-lo2000"])
 
 
 def test_surrogate_refused_below_the_dynamic_level():
@@ -113,8 +117,9 @@ def test_surrogate_of_a_one_input_dynamic_study_is_accurate():
     sur = study.surrogate_model(seed=4, samples=32, validation=16)
     direct = study.model()
     u = {"velocity": np.array([7.3, 8.6, 10.2])}
-    np.testing.assert_allclose(sur(u)["energy_kJ:pile-up-lo2000"], direct(u)["energy_kJ:pile-up-lo2000"], rtol=0.02)
-    summary = sur.surrogates["energy_kJ:pile-up-lo2000"].summary()
+    np.testing.assert_allclose(sur(u)["barrier_work_kJ:pile-up-lo2000"], direct(u)["barrier_work_kJ:pile-up-lo2000"],
+                               rtol=0.02)
+    summary = sur.surrogates["barrier_work_kJ:pile-up-lo2000"].summary()
     assert summary["q2_holdout"] > 0.99 and "log" in summary["fitted_to"]
 
 

@@ -70,11 +70,14 @@ def run_level(name, study, n, seed, with_selection):
     model = study.job_model(seed=seed)
     fit_s = time.perf_counter() - t0
     t0 = time.perf_counter()
-    res = monte_carlo(model, study.joint, n, seed=seed, levels={"energy_kJ": [3000.0],
-                      "energy_kJ:pile-up-lo2000": [3000.0]}, progress=False)
+    # at the dynamic level the pile-up column is the Section 7 model's barrier work (issue 16:
+    # E_B stays the closed form there, and the two are different quantities)
+    pile = "barrier_work_kJ:pile-up-lo2000" if study.scene.fidelity == "dynamic" else "energy_kJ:pile-up-lo2000"
+    res = monte_carlo(model, study.joint, n, seed=seed, levels={"energy_kJ": [3000.0], pile: [3000.0]},
+                      progress=False)
     mc_s = time.perf_counter() - t0
     q = res.quantiles("energy_kJ", (0.5, 0.99))
-    ql = res.quantiles("energy_kJ:pile-up-lo2000", (0.5, 0.99))
+    ql = res.quantiles(pile, (0.5, 0.99))
     ex = res.exceedance("energy_kJ").iloc[0]
     row = {"level": name, "samples": res.samples, "cost_per_sample_ms": mc_s / res.samples * 1e3,
            "surrogate_fit_s": fit_s if model.surrogates else 0.0,
@@ -139,7 +142,7 @@ def main(argv=None):
     surr.to_csv(args.out / "surrogate.csv", index=False)
     _, _, res_direct = kept["dynamic (direct)"]
     compare = {}
-    for out in ("energy_kJ:pile-up-lo2000", "energy_kJ:pile-up-hubl2009", "max_deflection_m"):
+    for out in ("barrier_work_kJ:pile-up-lo2000", "barrier_work_kJ:pile-up-hubl2009", "max_deflection_m"):
         qd = res_direct.quantiles(out, (0.5, 0.9))
         qs = res_pce.quantiles(out, (0.5, 0.9))
         compare[out] = {"direct": qd["quantile"].tolist(), "direct_ci": [qd.ci_low.tolist(), qd.ci_high.tolist()],
