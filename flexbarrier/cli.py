@@ -13,6 +13,7 @@ import os
 import signal
 import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 
@@ -20,8 +21,8 @@ from reliability.executors import EXECUTORS
 
 from . import __version__
 from .assess import assess, assessment_record
-from .errors import CostNotice, InputError, SceneError
-from .io import write_text_atomic
+from .errors import InputError, Notice, SceneError
+from .io import finish_output, start_output, write_text_atomic
 from .physics.timemarch import MARCH_MECHANISMS, SCHEMES
 from .scene import Scene
 from .sheet import calculation_sheet
@@ -432,6 +433,22 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _manifest_record(args, argv) -> dict:
+    """What run produced an output folder: the command, the input file and its hash, the seed."""
+    import hashlib
+    import platform
+    source = getattr(args, "study", None) or getattr(args, "scene", None)
+    record = {"command": ["flexbarrier", *(sys.argv[1:] if argv is None else argv)],
+              "flexbarrier": __version__, "python": platform.python_version(), "seed": getattr(args, "seed", None)}
+    if source:
+        record["input"] = {"path": os.path.abspath(source),
+                           "sha256": hashlib.sha256(Path(source).read_bytes()).hexdigest()}
+        if record["seed"] is None and getattr(args, "study", None):
+            from .study import Study
+            record["seed"] = Study.from_toml(source).seed
+    return record
+
+
 def _end_children() -> None:
     """End every worker process this one started (the executors end theirs; this is for one an
     interrupt caught between the pool's steps), so that none is left computing."""
@@ -447,8 +464,8 @@ def main(argv=None) -> int:
 
     shown = warnings.showwarning
 
-    def note(message, category, *rest, **kw):   # a CostNotice is one line on stderr; others as usual
-        if issubclass(category, CostNotice):
+    def note(message, category, *rest, **kw):   # a Notice is one line on stderr; others as usual
+        if issubclass(category, Notice):
             print(f"flexbarrier: note: {message}", file=sys.stderr)
         else:
             shown(message, category, *rest, **kw)
@@ -457,11 +474,17 @@ def main(argv=None) -> int:
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, terminated)
+    out = getattr(args, "out", None)
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("always", CostNotice)
+            warnings.simplefilter("always", Notice)
             warnings.showwarning = note
-            return args.func(args)
+            if out:
+                start_output(out)
+            code = args.func(args)
+            if out and code == 0 and os.path.isdir(out):
+                finish_output(out, _manifest_record(args, argv))
+            return code
     except KeyboardInterrupt:
         if args.debug:
             raise

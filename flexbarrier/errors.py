@@ -6,9 +6,10 @@ error base of ``reliability``.
 
 from __future__ import annotations
 
-from reliability.errors import InputError
+from reliability.errors import InputError, Notice
 
-__all__ = ["InputError", "SceneError", "HydrographError", "BarrierCurveError", "CostNotice", "TimeStepWarning"]
+__all__ = ["InputError", "SceneError", "HydrographError", "BarrierCurveError", "Notice", "CostNotice",
+           "TimeStepWarning"]
 
 
 class SceneError(InputError):
@@ -28,6 +29,6 @@ class TimeStepWarning(UserWarning):
     """A fixed time step coarse against the barrier's period: the result may be off."""
 
 
-class CostNotice(UserWarning):
+class CostNotice(Notice):
     """A job is about to spend more than a minute or two: what it will cost and how to cut it
     (the command line prints it as one ``note:`` line)."""

@@ -19,7 +19,7 @@ from pathlib import Path
 from .errors import HydrographError, SceneError
 from .physics.hydrograph import Hydrograph
 
-__all__ = ["write_text_atomic", "read_toml", "read_hydrograph", "read_csv_rows", "read_catalogue",
+__all__ = ["write_text_atomic", "start_output", "finish_output", "MANIFEST", "read_toml", "read_hydrograph", "read_csv_rows", "read_catalogue",
            "load_catalogue", "Barrier"]
 
 
@@ -35,6 +35,31 @@ def write_text_atomic(path, text: str) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+MANIFEST = "MANIFEST.json"
+
+
+def start_output(folder) -> None:
+    """Mark an output folder as being written: its manifest (if any, from an earlier run) goes
+    first, so a folder without one is visibly incomplete until :func:`finish_output`."""
+    Path(folder, MANIFEST).unlink(missing_ok=True)
+
+
+def finish_output(folder, record: dict) -> Path:
+    """Write ``MANIFEST.json`` last: ``record`` (what run produced the folder) and every file in
+    it with its size and SHA-256. Its presence says the folder is complete."""
+    import hashlib
+    import json
+    folder = Path(folder)
+    files = {}
+    for p in sorted(folder.rglob("*")):
+        if p.is_file() and p.name != MANIFEST and not p.name.startswith("."):
+            files[str(p.relative_to(folder))] = {"bytes": p.stat().st_size,
+                                                 "sha256": hashlib.sha256(p.read_bytes()).hexdigest()}
+    path = folder / MANIFEST
+    write_text_atomic(path, json.dumps({**record, "files": files}, indent=2, default=str) + "\n")
+    return path
 
 
 def read_toml(path) -> dict:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["InputError", "SpecError"]
+__all__ = ["InputError", "SpecError", "Notice"]
 
 
 class InputError(ValueError):
@@ -44,3 +44,8 @@ class InputError(ValueError):
 
 class SpecError(InputError):
     """A bad distribution, correlation or analysis specification."""
+
+
+class Notice(UserWarning):
+    """Something the user should know about a run that is not an error (a cost, an output left
+    out): a command line prints it as one ``note:`` line."""

@@ -37,6 +37,7 @@ import pandas as pd
 from scipy import special
 
 from .distributions import Joint
+from .errors import Notice
 from .executors import EXECUTORS, ordered_map
 
 __all__ = ["monte_carlo", "MCResult", "ModelError", "SAMPLERS", "Stop", "block_uniforms", "write_tables"]
@@ -644,7 +645,7 @@ def write_tables(folder, tables: dict, parquet: bool = True) -> list[Path]:
     temporary file renamed into place, so nothing half-written looks complete."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    written = []
+    written, skipped = [], []
     for name, df in tables.items():
         for ext in ("csv", "parquet") if parquet else ("csv",):
             path = folder / f"{name}.{ext}"
@@ -652,7 +653,13 @@ def write_tables(folder, tables: dict, parquet: bool = True) -> list[Path]:
             try:
                 df.to_csv(tmp, index=False) if ext == "csv" else df.to_parquet(tmp, index=False)
             except ImportError:
+                skipped.append(path.name)
+                tmp.unlink(missing_ok=True)
                 continue
             os.replace(tmp, path)
             written.append(path)
+    if skipped:
+        import warnings
+        warnings.warn(Notice(f"Parquet not written ({', '.join(skipped)}): pyarrow is not installed; "
+                             "the CSV tables are (pip install 'flexbarrier[parquet]' for Parquet)"), stacklevel=2)
     return written

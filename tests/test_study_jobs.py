@@ -377,3 +377,36 @@ def test_calibrate_beyond_the_samples_leaves_the_upper_end_open(capsys):
     code, out, _ = run(["calibrate", STUDY, "--target", "1e-2", "--samples", "20000", "--json"], capsys)
     doc = json.loads(out)
     assert doc["ci"][0] < doc["design_factor"] < doc["ci"][1] and "ci_note" not in doc
+
+
+def test_an_output_folder_is_complete_only_with_its_manifest(tmp_path, capsys):
+    """Issue 14, item 13: MANIFEST.json (command, input hash, seed, version, every file with its
+    SHA-256) is written last; a later run into the folder removes it first, so a run that fails
+    leaves a folder that visibly is not complete."""
+    import hashlib
+    out_dir = tmp_path / "out"
+    code, _, _ = run(["simulate", STUDY, "--samples", "1e4", "--out", out_dir], capsys)
+    man = json.loads((out_dir / "MANIFEST.json").read_text())
+    assert code == 0 and man["seed"] == 4 and man["command"][:2] == ["flexbarrier", "simulate"]
+    assert man["input"]["sha256"] == hashlib.sha256(STUDY.read_bytes()).hexdigest()
+    assert set(man["files"]) == {p.name for p in out_dir.iterdir() if p.name != "MANIFEST.json"}
+    for name, f in man["files"].items():
+        assert f["sha256"] == hashlib.sha256((out_dir / name).read_bytes()).hexdigest()
+    bad = tmp_path / "cat.csv"
+    bad.write_text("name,energy_rating_kJ\nx,-1\n")
+    code, _, err = run(["select", STUDY, "--target", "1e-2", "--catalogue", bad, "--out", out_dir], capsys)
+    assert code == 2 and not (out_dir / "MANIFEST.json").exists()
+
+
+def test_parquet_left_out_is_said(tmp_path, capsys, monkeypatch):
+    """Issue 14, item 12: without pyarrow the Parquet tables were silently not written."""
+    import pandas as pd
+
+    def no_pyarrow(self, *a, **k):
+        raise ImportError("pyarrow")
+    monkeypatch.setattr(pd.DataFrame, "to_parquet", no_pyarrow)
+    out_dir = tmp_path / "out"
+    code, _, err = run(["simulate", STUDY, "--samples", "1e4", "--out", out_dir], capsys)
+    assert code == 0 and "note: Parquet not written" in err and err.count("Parquet not written") == 1
+    assert (out_dir / "exceedance.csv").exists() and not list(out_dir.glob("*.parquet"))
+    assert not list(out_dir.glob(".*.part"))
