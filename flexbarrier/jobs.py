@@ -610,14 +610,18 @@ def report(study: Study, out, *, samples=None, seed=None, workers=1, executor="l
     import html
     import json as _json
 
+    seed = _require_seed(study, seed)
+    if catalogue:   # read first: a bad catalogue must stop the report before any job writes
+        from .io import read_catalogue
+        read_catalogue(catalogue)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    seed = _require_seed(study, seed)
     kw = dict(samples=samples, seed=seed, workers=workers, executor=executor, scheduler=scheduler)
     t0 = time.perf_counter()
     sim, res, model = _simulate(study, out=out, progress=progress, **kw)
-    sens = sensitivity(study, seed=seed, out=out, workers=workers, executor=executor, scheduler=scheduler,
-                       progress=progress)
+    # --samples is the budget of every part, the Sobol indices' included (issue 14, item 8)
+    sens = sensitivity(study, seed=seed, samples=samples, out=out, workers=workers, executor=executor,
+                       scheduler=scheduler, progress=progress)
     targets = list(study.settings.target_probabilities or [1e-2, 1e-3])
     # the design factors are quantiles of the run simulate just made: read them off it
     cal = _calibration(study, model, res, [_target(t, None) for t in targets], seed, t0, executor, workers, out)

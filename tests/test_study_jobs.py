@@ -222,6 +222,20 @@ def test_report_renders(tmp_path, capsys):
     assert "seed 4" in text and "rockfall" in text and "flexbarrier 0.1.0" in text
     assert "<h2>Design factors</h2>" in text and "<h2>Barrier selection</h2>" in text
     assert "maximum energy level (MEL)" in text and "MEL [kJ]" in text       # the basis compared
+    # issue 14, item 8: --samples is the Sobol budget too (it was always 2 x 10^6): 20,000 runs
+    # in 10 scrambles of a power-of-two base N over 2 inputs, N (d + 2) each, at most the budget
+    sobol = re.search(r"([\d,]+) model runs for the Sobol indices", text)
+    assert sobol and 0 < int(sobol.group(1).replace(",", "")) <= 20000
+
+
+def test_a_bad_catalogue_stops_the_report_before_anything_is_written(tmp_path, capsys):
+    """Issue 14, item 13: the catalogue was read after three jobs had written their tables."""
+    cat = tmp_path / "cat.csv"
+    cat.write_text("name,energy_rating_kJ\nx,nan\n")
+    out_dir = tmp_path / "out"
+    code, _, err = run(["report", STUDY, "--samples", "2000", "--catalogue", cat, "--out", out_dir], capsys)
+    assert code == 2 and "energy_rating_kJ, row 2" in err
+    assert not out_dir.exists() or not any(out_dir.iterdir())
 
 
 def test_batch_sites(tmp_path, capsys):
