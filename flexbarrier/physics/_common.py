@@ -76,11 +76,29 @@ class Flow(NamedTuple):
     shape: tuple              # broadcast shape of the flow inputs
 
 
+def outside_flow_domain(volume, density, velocity, discharge=0.0):
+    """Mask of the elements outside the flow's domain (V < 0, rho <= 0, U0 < 0, Q0 < 0, or NaN),
+    or None where every element is inside (checked by cheap reductions first: the mask is built
+    only when one is needed)."""
+    checks = ((volume, 0.0, False), (density, 0.0, True), (velocity, 0.0, False), (discharge, 0.0, False))
+    if all(np.size(a) and (np.min(a) > lo if strict else np.min(a) >= lo) for a, lo, strict in checks):
+        return None
+    with np.errstate(invalid="ignore"):
+        bad = ~((np.asarray(volume) >= 0) & (np.asarray(density) > 0) & (np.asarray(velocity) >= 0)
+                & (np.asarray(discharge) >= 0))
+    return bad
+
+
 def prepare_flow(volume, density, velocity, discharge) -> Flow:
-    """Shared flow quantities of V, rho, U0 and Q0 (float arrays, not broadcast)."""
+    """Shared flow quantities of V, rho, U0 and Q0 (float arrays, not broadcast). Outside the
+    flow's domain (:func:`outside_flow_domain`) both are NaN, and so is every result built on
+    them: a negative volume gives no energy at all, not a negative one."""
     with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
         volume_time = volume / discharge
         lumped = 0.5 * density * volume * (velocity * velocity)
+    bad = outside_flow_domain(volume, density, velocity, discharge)
+    if bad is not None:
+        volume_time, lumped = np.where(bad, np.nan, volume_time), np.where(bad, np.nan, lumped)
     still = None
     if np.count_nonzero(velocity) < np.size(velocity):
         still = velocity == 0

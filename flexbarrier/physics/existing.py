@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._common import NO_LIMIT, VOLUME, MechanismResult, scalar_or_array
+from ._common import NO_LIMIT, VOLUME, MechanismResult, outside_flow_domain, scalar_or_array
 
 __all__ = ["lumped_mass_energy", "lumped_mass", "wartmann_salzmann"]
 
@@ -46,7 +46,9 @@ def lumped_mass_energy(volume, density, velocity):
     The report prints 12,150 kJ, having left the density out (docs/errata.md, E1).
     """
     volume, density, velocity = np.broadcast_arrays(volume, density, velocity)
-    return scalar_or_array(0.5 * density * volume * velocity**2)  # Eq. (2.1) of [1]
+    energy = 0.5 * density * volume * velocity**2  # Eq. (2.1) of [1]
+    bad = outside_flow_domain(volume, density, velocity)
+    return scalar_or_array(energy if bad is None else np.where(bad, np.nan, energy))
 
 
 def lumped_mass(volume, density, velocity) -> MechanismResult:
@@ -99,6 +101,9 @@ def wartmann_salzmann(volume, density, velocity, discharge, duration=4.0) -> Mec
     )
     with np.errstate(divide="ignore"):
         volume_time = volume / discharge  # V/Q0, eq. 6.12 of [1]
+    bad = outside_flow_domain(volume, density, velocity, discharge)
+    if bad is not None:
+        volume_time = np.where(bad, np.nan, volume_time)
     t = np.minimum(duration, volume_time)
     energy = 0.5 * density * discharge * t * velocity**2  # Eq. (2.2) of [1]
     limit = np.where(volume_time < duration, VOLUME, NO_LIMIT).astype(np.int8)
