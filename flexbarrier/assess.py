@@ -9,6 +9,7 @@ import pandas as pd
 
 from .fidelity import Level, evaluate_level
 from .physics._common import limit_names
+from .physics.existing import lumped_mass_energy
 from .physics.mechanisms import MECHANISMS
 from .physics.pileup import impact_force_hubl2009, impact_force_lo2000
 from .physics.runup import energy_height
@@ -19,7 +20,8 @@ __all__ = ["assess", "assessment_record", "design_force"]
 
 COLUMNS = ["mechanism", "title", "equations", "energy_kJ", "duration_s", "runup_height_m",
            "limited_by", "governing"]
-DYNAMIC_COLUMNS = ["barrier_work_kJ", "peak_force_kN", "max_deflection_m", "capacity_exceeded"]
+DYNAMIC_COLUMNS = ["barrier_work_kJ", "barrier_work_share_of_flow_energy", "peak_force_kN", "max_deflection_m",
+                   "capacity_exceeded"]
 #: The design force of every mechanism (issue 16): always present, None where undefined.
 FORCE_COLUMNS = ["design_force_kN", "design_force_basis", "static_force_kN", "earth_pressure_coefficient",
                  "deposit_height_m", "barrier_width_m"]
@@ -137,6 +139,9 @@ def assess(scene: Scene) -> pd.DataFrame:
     rows = []
     for mech_id, r in results.items():
         dyn = {k: float(np.asarray(v).reshape(-1)[0]) for k, v in extras.get(mech_id, {}).items()}
+        if "barrier_work_kJ" in dyn:   # against what the measurements divide by: 1/2 rho V U0^2
+            dyn["barrier_work_share_of_flow_energy"] = dyn["barrier_work_kJ"] * 1e3 / float(
+                lumped_mass_energy(scene.volume, scene.density, scene.velocity))
         if "capacity_exceeded" in dyn:   # NaN (not finished) is neither yes nor no
             v = dyn["capacity_exceeded"]
             dyn["capacity_exceeded"] = None if math.isnan(v) else bool(v)

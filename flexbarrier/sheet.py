@@ -137,7 +137,9 @@ def _section(scene: Scene, row) -> list[str]:
     if work is not None and not _nan(work):
         level = Level.of(scene)
         lines += [f"Barrier work (Section 7 model against {level.curve.name!r}, time step {level.time_step:g} s; "
-                  f"a different quantity from E_B, not compared with it): **{work:,.1f} kJ**; peak force "
+                  f"a different quantity from E_B, not compared with it): **{work:,.1f} kJ**, "
+                  f"{100 * row['barrier_work_share_of_flow_energy']:.2f} % of the flow's kinetic energy rho V U0^2 / 2 "
+                  f"(what measured shares divide by); peak force "
                   f"{row['peak_force_kN']:,.1f} kN, largest deflection {row['max_deflection_m']:.2f} m, capacity "
                   f"{'exceeded' if row['capacity_exceeded'] else 'not exceeded'}  "]
     force = row["design_force_kN"]

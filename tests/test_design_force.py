@@ -106,3 +106,14 @@ def test_dynamic_design_force_is_the_peak_barrier_force():
     lo = f["pile-up-lo2000"]
     assert lo.design_force_kN == lo.peak_force_kN and lo.peak_force_kN > 0.5 * FULL
     assert f["run-up"].design_force_kN == pytest.approx(0.5 * FULL, rel=1e-12)
+
+
+@pytest.mark.slow
+def test_barrier_work_is_stated_against_the_flow_energy():
+    """Issue 16: the measured shares (2.5 % in the centrifuge, < 10 % in flumes) divide the barrier's
+    work by the flow's kinetic energy 1/2 rho V U0^2 (21,870 kJ at A.2), not by E_B; the report's
+    model without a static load gives 0.17 % at A.2 (the issue's own number)."""
+    s = scene(barrier=dict(BARRIER, height=5.0), model=dict(mechanisms=["pile-up-lo2000"], static_load="none"))
+    lo = forces(s)["pile-up-lo2000"]
+    assert lo.barrier_work_share_of_flow_energy == pytest.approx(lo.barrier_work_kJ / 21870.0, rel=1e-12)
+    assert round(100 * lo.barrier_work_share_of_flow_energy, 2) == 0.17
