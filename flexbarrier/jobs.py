@@ -540,16 +540,17 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
     fidelity = _fidelity(study, model)
     checked = [r["overtopping_checked"] for r in rows]
     event = ("energy exceeded or overtopped" if all(checked) else
-             "energy exceeded; overtopping not checked: no barrier height (give [barrier] height or a "
-             "catalogue height_m)" if not any(checked) else
+             "energy exceeded; overtopping not checked" if not any(checked) else
              "energy exceeded, or overtopped where the candidate has a height")
+    judged_on = f"one-sided 95 % upper bound of P({event})" + (
+        "" if any(checked) else ": no barrier height (give [barrier] height or a catalogue height_m)")
     docs = []
     for p, b in pbs:
         judged = [dict(r, qualifies=bool(r["upper_bound_95"] <= p)) for r in rows]
         chosen = next((r for r in judged if r["qualifies"]), None)
         doc = {"study": study.name, "target": p, "beta": b, "samples": res.samples, "seed": seed,
                "selected": None if chosen is None else {k: chosen[k] for k in ("name", "energy_rating_kJ", "height_m", "probability", "upper_bound_95")},
-               "candidates": judged, "judged_on": f"one-sided 95 % upper bound of P({event})",
+               "candidates": judged, "judged_on": judged_on, "failure_event": event,
                "rating": rating.upper(), "skipped": skipped,
                "overtopping_height": study.settings.overtopping_height,
                "fidelity": dict(fidelity), "caveat": RATING_CAVEAT}
@@ -580,7 +581,7 @@ def _figure_select(rows, docs, rating, samples, study, path):
     hi = np.array([max(r["ci_high"], floor) for r in rows])
     shown = np.maximum(p, floor)
     ax.errorbar(x, shown, yerr=[shown - lo, hi - shown], fmt="o", color="C0", capsize=3,
-                label="P(energy exceeded or overtopped), 95 % interval")
+                label=f"P({docs[0]['failure_event']}), 95 % interval")
     ax.scatter(x, [max(r["upper_bound_95"], floor) for r in rows], marker="v", color="C3", zorder=3,
                label="one-sided 95 % upper bound (judged on)")
     for d in docs:
@@ -669,7 +670,7 @@ table.t{{border-collapse:collapse;font-size:0.85em}} table.t td,table.t th{{padd
 {table(ex)}<h3>Quantiles</h3>{table(q)}
 <h2>Sensitivity</h2>{img('sobol_energy_kJ.png') if sens['indices'] else ''}<p>{html.escape(sens['summary'])}</p>{table(sobol)}
 <h2>Design factors</h2>{img('design_factor.png')}{table(calt)}
-<h2>Barrier selection</h2><p>Judged on the one-sided 95 % upper bound of P(energy exceeded or overtopped), the energy
+<h2>Barrier selection</h2><p>Judged on the {html.escape(sel[0]['judged_on'])}, the energy
 compared with each barrier's {'service' if rating == 'sel' else 'maximum'} energy level ({rating.upper()}).</p>
 {img('selection.png')}{table(selt)}
 {''.join(f'<p>{html.escape(s["message"])}</p>' for s in sel if s.get('message'))}
