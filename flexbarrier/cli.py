@@ -236,6 +236,7 @@ def _study_common(args):
     if args.samples is not None and args.samples < 1:
         raise SceneError("--samples", "must be >= 1", args.samples)
     study = Study.from_toml(args.study)
+    args.seed_used = study.seed if args.seed is None else args.seed    # for the output's manifest
     return study, dict(samples=args.samples, seed=args.seed)
 
 
@@ -439,13 +440,11 @@ def _manifest_record(args, argv) -> dict:
     import platform
     source = getattr(args, "study", None) or getattr(args, "scene", None)
     record = {"command": ["flexbarrier", *(sys.argv[1:] if argv is None else argv)],
-              "flexbarrier": __version__, "python": platform.python_version(), "seed": getattr(args, "seed", None)}
+              "flexbarrier": __version__, "python": platform.python_version(),
+              "seed": getattr(args, "seed_used", getattr(args, "seed", None))}
     if source:
         record["input"] = {"path": os.path.abspath(source),
                            "sha256": hashlib.sha256(Path(source).read_bytes()).hexdigest()}
-        if record["seed"] is None and getattr(args, "study", None):
-            from .study import Study
-            record["seed"] = Study.from_toml(source).seed
     return record
 
 

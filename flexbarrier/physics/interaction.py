@@ -258,14 +258,13 @@ class _Inflow:
         return self.ku * u, self.kh * h, (self.kh * hw if hy.held == "width" else hw / self.ku)
 
 
-def _rhs_factory(inputs, curve, barrier_mass, damping, form, v_reg, inflow):
+def _rhs_factory(inputs, curve, barrier_mass, damping, form, v_reg, inflow, static):
     rho = inputs["density"]
     theta = np.deg2rad(inputs.get("path_angle", 0.0))
     mu_c = tan_deg(inputs["basal_friction_angle"]) * np.cos(theta)
     s_t = np.sin(theta)
     volume = inputs["volume"]
     gamma = np.asarray(inputs.get("pressure_coefficient", 1.0), dtype=float)
-    static = _static_terms(inputs)
 
     def impact(u_rel, h, hw):
         if form == "lo2000":
@@ -283,7 +282,7 @@ def _rhs_factory(inputs, curve, barrier_mass, damping, form, v_reg, inflow):
         f_b = curve(delta, peak)
         f_c = damping * v
         f_g = md * G * s_t
-        f_s = static(np.minimum(va, volume)) if static is not None else 0.0
+        f_s = static(va) if static is not None else 0.0
         # Basal resistance mobilised against the push of the arriving debris and gravity, up to
         # mu cos(theta) m_d g (the report's F_D, 6.2/6.6), never more than that push (so it never
         # pushes the barrier upstream), released smoothly as the deposit starts to move upstream.
@@ -310,7 +309,8 @@ def _rhs_factory(inputs, curve, barrier_mass, damping, form, v_reg, inflow):
 
 
 def _static_terms(inputs):
-    """F_s(V_d) of the scene's static load, or None where K is 0 everywhere."""
+    """F_s(V_d) of the scene's static load (the retained volume capped at the volume, so that a
+    fixed step's overshoot of the last inflow adds nothing), or None where K is 0 everywhere."""
     k = np.asarray(inputs.get("earth_pressure_coefficient", 0.0), dtype=float)
     if not np.any(k > 0):
         return None
@@ -323,7 +323,8 @@ def _static_terms(inputs):
     theta_d = inputs.get("deposit_angle", inputs["basal_friction_angle"])
     alpha = inputs.get("path_angle", 0.0)
     hb = inputs.get("barrier_height", np.inf)
-    return lambda vd: static_load(vd, rho, wb, theta_d, alpha, hb, k)
+    volume = inputs["volume"]
+    return lambda vd: static_load(np.minimum(vd, volume), rho, wb, theta_d, alpha, hb, k)
 
 
 def first_contact_period(curve: "BarrierCurve", barrier_mass) -> np.ndarray:
@@ -397,8 +398,8 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
     if barrier_height is not None:
         x["barrier_height"] = float(barrier_height)
     inflow = _Inflow(x, 0, hydrograph, velocity_scale, depth_scale)
-    rhs = _rhs_factory(x, curve, barrier_mass, damping, form, v_reg, inflow)
     static = _static_terms(x)
+    rhs = _rhs_factory(x, curve, barrier_mass, damping, form, v_reg, inflow, static)
     volume = x["volume"]
     if bool(inflow.idle()):
         return _result(np.zeros(_N_STATE), 0.0, curve, barrier_mass, x["density"], barrier_height, 0.0, 0.0,
@@ -507,8 +508,8 @@ def interaction_fixed_step(inputs, curve: BarrierCurve, *, barrier_mass, damping
     period = float(np.min(first_contact_period(curve, mb)))
     _check_time_step(dt, period)
     inflow = _Inflow(x, n, hydrograph, velocity_scale, depth_scale)
-    rhs = _rhs_factory(x, curve, mb, c, form, v_reg, inflow)
     static = _static_terms(x)
+    rhs = _rhs_factory(x, curve, mb, c, form, v_reg, inflow, static)
     dv_dt = np.zeros(n)
     y = np.zeros((_N_STATE, n))
     peak_f = np.zeros(n)
