@@ -8,8 +8,9 @@ The study layer and the jobs are imported on first use (PEP 562): they pull in t
 uncertainty engine, which a deterministic assessment does not need.
 """
 
-from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
+
+from reliability._lazy import lazy_attributes
 
 from .assess import assess, assessment_record
 from .errors import CostNotice, InputError, SceneError
@@ -78,13 +79,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name):
-    if name in _LAZY:
-        value = getattr(import_module(f".{_LAZY[name]}", __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, __all__)

@@ -9,8 +9,8 @@ The rare-event, sensitivity, surrogate and replication parts are imported on fir
 plain Monte Carlo job does not need.
 """
 
-from importlib import import_module
 
+from ._lazy import lazy_attributes
 from .distributions import PARAMETERS, Distribution, Joint, distribution
 from .errors import InputError, SpecError
 from .montecarlo import SAMPLERS, MCResult, ModelError, Stop, block_uniforms, monte_carlo
@@ -32,13 +32,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name):
-    if name in _LAZY:
-        value = getattr(import_module(f".{_LAZY[name]}", __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, __all__)

@@ -12,6 +12,7 @@ import signal
 import sys
 from collections import deque
 from concurrent.futures import ProcessPoolExecutor
+from itertools import islice
 from typing import Callable, Iterable, Iterator
 
 __all__ = ["EXECUTORS", "ordered_map", "with_progress"]
@@ -85,15 +86,10 @@ def _pool_map(fn, items, workers):
     pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts)
     pending, it, finished = deque(), iter(items), False
     try:
-        for item in it:
-            pending.append(_submit(pool, fn, item))
-            if len(pending) >= 2 * workers:
-                break
+        pending.extend(_submit(pool, fn, item) for item in islice(it, 2 * workers))
         while pending:
             result = pending.popleft().result()
-            for item in it:                     # keep the window full
-                pending.append(_submit(pool, fn, item))
-                break
+            pending.extend(_submit(pool, fn, item) for item in islice(it, 1))   # keep the window full
             yield result
         finished = True
     finally:
