@@ -214,14 +214,26 @@ def test_default_duration_outlasts_the_inflow():
     assert scene(barrier=BARRIER).duration == 600.0
 
 
-def test_an_unfinished_mechanism_is_neither_governing_nor_a_yes():
-    """Issue 14, item 2: NaN energy picked by argmax and bool(NaN) printed 'capacity exceeded: yes'."""
+def test_an_unfinished_mechanism_is_neither_governing_nor_a_yes(monkeypatch):
+    """Issue 14, item 2: NaN energy picked by argmax and bool(NaN) printed 'capacity exceeded: yes'.
+    The level's evaluation is made to return what an unfinished run returns (NaN energy and a NaN
+    capacity indicator for pile-up), and assess itself must not turn it into a governing row or a yes."""
+    import sys
+    assess_module = sys.modules["flexbarrier.assess"]   # (flexbarrier.assess is also the function)
     from flexbarrier.assess import assessment_record
+    from flexbarrier.physics._common import MechanismResult
+    real = assess_module.evaluate_level
+
+    def unfinished(*args, **kwargs):
+        results, extras = real(*args, **kwargs)
+        r = results["pile-up-lo2000"]
+        results["pile-up-lo2000"] = MechanismResult(np.full_like(np.asarray(r.energy, dtype=float), np.nan),
+                                                    r.duration, r.runup_height, r.limit)
+        extras["pile-up-lo2000"] = dict(extras["pile-up-lo2000"], capacity_exceeded=np.array([np.nan]))
+        return results, extras
+    monkeypatch.setattr(assess_module, "evaluate_level", unfinished)
     df = assess(scene(barrier=BARRIER))
-    df.loc[0, "energy_kJ"] = float("nan")
-    df.loc[0, "capacity_exceeded"] = None
-    df["governing"] = False
-    df.attrs["unfinished"] = [df.loc[0, "mechanism"]]
+    assert not df["governing"].any()
     rec = assessment_record(df)
     assert rec["governing"] is None and rec["unfinished"] == ["pile-up-lo2000"]
     assert "raise model.duration" in rec["message"]

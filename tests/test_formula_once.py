@@ -39,11 +39,10 @@ def test_each_formula_is_written_once(name):
     assert places == {home: 1}, places
 
 
-def test_the_check_finds_a_copy():
-    import tempfile
-    with tempfile.NamedTemporaryFile("w", suffix=".py", delete=False) as fh:
-        fh.write("d = mu * np.cos(theta) - np.sin(theta)\nk = 5.0 * (G * h) ** 0.6\n"
-                 "loss = sin_theta + mu * cos_theta\n")
-    text = code_only(Path(fh.name))
+def test_the_check_finds_a_copy(tmp_path):
+    copy = tmp_path / "copy.py"
+    copy.write_text("d = mu * np.cos(theta) - np.sin(theta)\nk = 5.0 * (G * h) ** 0.6\n"
+                    "loss = sin_theta + mu * cos_theta\n")
+    text = code_only(copy)
     for pattern, _ in FORMULAS.values():
         assert re.search(pattern, text)
