@@ -20,6 +20,7 @@ from .physics.hydrograph import Hydrograph
 from .physics.interaction import (
     BarrierCurve,
     InteractionResult,
+    interaction_batch,
     interaction_fixed_step,
     interaction_ivp,
     residual_height,
@@ -72,7 +73,7 @@ __all__ = [
     "energy_height", "runup", "runup_deposit_height", "runup_energy_rate",
     "runup_impact_velocity", "runup_loss_factor",
     "Hydrograph", "SCHEMES", "MarchResult", "march",
-    "BarrierCurve", "InteractionResult", "interaction_fixed_step", "interaction_ivp", "residual_height",
+    "BarrierCurve", "InteractionResult", "interaction_batch", "interaction_fixed_step", "interaction_ivp", "residual_height",
     "Scene", "SceneError", "InputError", "CostNotice",
     *_LAZY,
     "__version__",

@@ -26,6 +26,8 @@ engine stops there and names the inputs): a longer duration is the fix, never a 
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 from typing import Any, Mapping
 
@@ -52,11 +54,16 @@ class Level:
     barrier_mass: float | None = None
     damping: float = 0.0
     scheme: str = "product"
+    #: the dynamic model's largest step: the scene's time_step where it gives one, else none (the
+    #: compiled core is adaptive; its error control sets the step, issue 12)
+    max_step: float = math.inf
 
     @classmethod
     def of(cls, scene) -> "Level":
+        given = "time_step" not in scene.defaults and scene.time_step is not None
         return cls(scene.fidelity, scene.time_step, scene.duration, scene.hydrograph, scene.velocity,
-                   scene.depth, scene.barrier_curve, scene.barrier_mass, scene.barrier_damping or 0.0)
+                   scene.depth, scene.barrier_curve, scene.barrier_mass, scene.barrier_damping or 0.0,
+                   max_step=scene.time_step if given else math.inf)
 
     def marched(self, mechanism: str) -> bool:
         if mechanism not in MARCH_MECHANISMS or self.name == "closed-form":
@@ -74,7 +81,9 @@ class Level:
             d.update(time_step_s=self.time_step, duration_s=self.duration,
                      hydrograph=self.hydrograph is not None)
         if self.name == "dynamic":
-            d.update(barrier_curve=self.curve.name, barrier_mass_kg=self.barrier_mass, damping_N_s_m=self.damping)
+            d.update(barrier_curve=self.curve.name, barrier_mass_kg=self.barrier_mass, damping_N_s_m=self.damping,
+                     dynamic_integrator="adaptive Dormand-Prince 5(4), rtol 1e-7",
+                     dynamic_max_step_s=None if math.isinf(self.max_step) else self.max_step)
         return d
 
 
@@ -121,11 +130,11 @@ def evaluate_level(inputs: Mapping[str, np.ndarray], mechanisms, level: Level, *
 
 def _dynamic(inputs, mechanism, level, curve, ku, kh) -> dict:
     """The Section 7 model of one pile-up form: its outputs, NaN where a sample did not finish."""
-    from .physics.interaction import interaction_fixed_step
+    from .physics.interaction import interaction_batch
     form = "lo2000" if mechanism == "pile-up-lo2000" else "hubl2009"
-    r = interaction_fixed_step(inputs, curve, barrier_mass=level.barrier_mass, damping=level.damping,
-                               dt=level.time_step, t_max=level.duration, form=form, until="peak",
-                               hydrograph=level.hydrograph, velocity_scale=ku, depth_scale=kh)
+    r = interaction_batch(inputs, curve, barrier_mass=level.barrier_mass, damping=level.damping,
+                          max_step=level.max_step, t_max=level.duration, form=form, until="peak",
+                          hydrograph=level.hydrograph, velocity_scale=ku, depth_scale=kh)
     bad = ~r.history["done"]
 
     def nan(a):

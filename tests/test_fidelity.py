@@ -14,7 +14,7 @@ import pytest
 from flexbarrier import Scene
 from flexbarrier.assess import assess
 from flexbarrier.errors import SceneError
-from flexbarrier.physics.interaction import BarrierCurve, interaction_fixed_step
+from flexbarrier.physics.interaction import BarrierCurve, interaction_ivp
 from flexbarrier.study import Study
 
 EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[1] / "flexbarrier" / "examples"
@@ -77,20 +77,22 @@ def test_table_curve_from_the_scene_file_in_kN():
 
 @pytest.mark.slow
 def test_dynamic_study_model_is_the_interaction_model():
-    # the study's dynamic output is interaction_fixed_step's barrier work for the same inputs
+    # the study's dynamic output is the barrier work of solve_ivp on the same inputs (to 1e-4, the
+    # compiled core's agreement with it)
     study = Study.from_dict(dict(copy.deepcopy(A2), barrier=BARRIER, uncertain={
         "velocity": dict(distribution="lognormal", mean=9.0, std=1.8)}, analysis=dict(seed=1)))
     m = study.model()
     u = np.array([7.0, 9.0, 11.0])
     out = m({"velocity": u})
     # (with the scene's default static load: K = 1, the barrier's 3 m width, the deposit at 11 deg)
-    r = interaction_fixed_step(dict(volume=300.0, density=1800.0, velocity=u, depth=0.5, discharge=13.5,
-                                    basal_friction_angle=11.0, path_angle=0.0, pressure_coefficient=1.0,
-                                    deposit_angle=11.0, barrier_width=3.0, earth_pressure_coefficient=1.0),
-                               BarrierCurve.from_rating("brake", 3000.0, 6.0), barrier_mass=2000.0, damping=2e4,
-                               dt=0.005, t_max=600.0, until="peak")
-    np.testing.assert_allclose(out["barrier_work_kJ:pile-up-lo2000"], r.barrier_energy / 1e3)
-    np.testing.assert_allclose(out["max_deflection_m"], r.max_deflection)
+    for i, ui in enumerate(u):
+        r = interaction_ivp(dict(volume=300.0, density=1800.0, velocity=ui, depth=0.5, discharge=13.5,
+                                 basal_friction_angle=11.0, path_angle=0.0, pressure_coefficient=1.0,
+                                 deposit_angle=11.0, barrier_width=3.0, earth_pressure_coefficient=1.0),
+                            BarrierCurve.from_rating("brake", 3000.0, 6.0), barrier_mass=2000.0, damping=2e4,
+                            t_max=600.0)
+        assert out["barrier_work_kJ:pile-up-lo2000"][i] == pytest.approx(r.barrier_energy / 1e3, rel=1e-4)
+        assert out["max_deflection_m"][i] == pytest.approx(r.max_deflection, rel=1e-4)
     # E_B stays the report's at the dynamic level (issue 16: like with like): the closed form,
     # E = gamma rho Q0 U0^3 / (4 mu g) for pile-up (eq. 6.13a, V/Q0 not binding at these U0)
     closed = 1800.0 * 13.5 * u**3 / (4 * np.tan(np.radians(11.0)) * 9.81) / 1e3

@@ -14,7 +14,8 @@ ROOT = Path(__file__).resolve().parents[1] / "flexbarrier"
 #: equation -> (pattern of its expression in code, the one file allowed to hold it)
 FORMULAS = {
     "6.2  mu cos(theta) - sin(theta)": (r"\*\s*(np|math)\.cos\([^)]*\)\s*-\s*(np|math)\.sin\(", "physics/pileup.py"),
-    "6.3b (g h)^0.6 of Hübl": (r"\(\s*G\s*\*.*?\)\s*\*\*\s*0\.6|G\s*\*\*\s*0\.6", "physics/pileup.py"),
+    "6.3b (g h)^0.6 of Hübl": (r"\(\s*G\s*\*.*?\)\s*\*\*\s*0\.6|G\s*\*\*\s*(0\.6|HUBL_DEPTH_EXPONENT)",
+                               "physics/pileup.py"),
     "6.14 sin(theta) + mu cos(theta)": (r"sin\w*\s*\+\s*\w+\s*\*\s*(np\.cos\(|cos_theta)", "physics/runup.py"),
 }
 

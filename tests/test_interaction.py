@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from flexbarrier.errors import BarrierCurveError
-from flexbarrier.physics.interaction import BarrierCurve, interaction_fixed_step, interaction_ivp
+from flexbarrier.physics.interaction import BarrierCurve, interaction_batch, interaction_ivp
 
 A2 = dict(volume=300.0, density=1800.0, velocity=9.0, depth=0.5, width=3.0, basal_friction_angle=11.0,
           path_angle=0.0, pressure_coefficient=1.0)
@@ -30,47 +30,56 @@ def test_energy_balance_closes_at_gamma_one(path_angle, damping):
     assert r.barrier_energy > 0 and r.merge_loss > 0
 
 
-def test_rigid_limit_tends_to_quasi_static_balance():
-    # As the barrier stiffens, F_B(t) -> F_A - F_D(t) = rho Q U - mu rho g Q t until T_s
-    # (6.3a, 6.6). The gap is the friction released while the stiff barrier springs back at
-    # v = dF_B/dt / k: it must shrink as k grows.
-    mu = math.tan(math.radians(11.0))
-    ts = 9.0 / (mu * 9.81)                                   # eq. 6.11a: 4.72 s
-    probes = np.array([1.0, 2.0, 3.0, 4.0])
-    quasi = 1800 * 13.5 * 9 - mu * 1800 * 9.81 * 13.5 * probes
+def test_rigid_limit_carries_the_impact_force():
+    # As the barrier stiffens, its peak force tends to Lo's F_A = gamma rho Q0 U0 (6.3a: 218.70 kN,
+    # Table B1 column [E]) -- the closed-form design force of the pile-up (issue 16) -- and the
+    # work done on it to 0 (a rigid barrier absorbs nothing: the closed-form 2,322 kJ of 6.13a is a
+    # statement of conservatism). The deposit, held by Coulomb friction, keeps that force locked in:
+    # the report's F_B = F_A - F_D (6.6) is not a limit of an energy-consistent rigid block (see
+    # docs/decisions.md, "Stick-slip friction").
+    f_a = 1800 * 13.5 * 9.0
     gaps, works = [], []
     for k in (5e7, 5e8, 5e9):
         m_b = 2000.0
         r = interaction_ivp(A2, BarrierCurve([0.0, 1.0], [0.0, k], capacity=1.0), barrier_mass=m_b,
                             damping=1.4 * 2 * math.sqrt(k * m_b), t_max=30.0, max_step=0.01)
-        h = r.history
-        f = np.interp(probes, h["time_s"], h["barrier_force_kN"] * 1e3)
-        gaps.append(np.max(np.abs(f - quasi)))
+        gaps.append(abs(r.peak_force - f_a))
         works.append(r.barrier_energy)
-        if k >= 5e8:
-            # held by the deposit after T_s. (A softer spring keeps part of its force locked in by
-            # the deposit's friction and sheds it by creep in the regularisation band, at a rate
-            # k / (mu N / v_reg + C): ~1/s at k = 5e7, so the check is made for the stiff ones.)
-            assert np.interp(ts + 2.0, h["time_s"], h["barrier_force_kN"] * 1e3) < 0.01 * 218.7e3
-    assert gaps[1] < 0.2 * gaps[0] and gaps[2] < 0.2 * gaps[1] and gaps[2] < 0.005 * 218.7e3
-    # a rigid barrier does no work: the closed-form 2,322 kJ (6.13a) is a statement of conservatism
+        h = r.history
+        held = np.interp(10.0, h["time_s"], h["barrier_force_kN"] * 1e3)
+        assert held == pytest.approx(r.peak_force, rel=1e-3)       # locked in while the deposit grows
+        assert r.status == "at rest" and abs(r.energy_residual) < 1e-6
+    # the gap is the friction mobilised, at mu rho g Q0 = 46 kN/s, while the barrier responds, in a
+    # time ~ c/k ~ sqrt(m/k): it shrinks as k^-1/2 (a factor 0.32 per decade)
+    assert gaps[1] < 0.4 * gaps[0] and gaps[2] < 0.4 * gaps[1] and gaps[2] < 3e-3 * f_a
     assert works[2] < works[1] < works[0] and works[2] < 1e-4 * 2322e3
 
 
-@pytest.mark.slow
-def test_fixed_step_matches_solve_ivp():
+def test_friction_never_does_positive_work():
+    # Issue 16: the regularised band added 22.9 kJ at a 5 deg path angle (int F_D v dt < 0). With the
+    # stick-slip law, F_D v >= 0 at every instant, so its integral is >= 0 over any run; checked on
+    # the history of runs that stop, rebound and slide (low and high friction, slopes).
+    curve = BarrierCurve.from_rating("brake", 1000, 4.0)
+    for phi, alpha in [(11.0, 5.0), (1.0, 0.0), (30.0, 20.0), (0.1, 10.0)]:
+        r = interaction_ivp(dict(A2, basal_friction_angle=phi, path_angle=alpha), curve, barrier_mass=2000.0,
+                            damping=2e4, t_max=200.0)
+        assert r.friction_energy >= 0.0, (phi, alpha)
+        assert abs(r.energy_residual) < 1e-6
+
+
+def test_batch_matches_solve_ivp():
     rng = np.random.default_rng(2)
     n = 4
     x = dict(A2, velocity=rng.uniform(6, 12, n), basal_friction_angle=rng.uniform(8, 30, n),
              pressure_coefficient=rng.uniform(0.5, 2.5, n))
     curve = BarrierCurve.from_rating("brake", 2000, 5.0)
-    fs = interaction_fixed_step(x, curve, barrier_mass=2000.0, damping=2e4, dt=2e-3, t_max=40.0)
+    fs = interaction_batch(x, curve, barrier_mass=2000.0, damping=2e4, t_max=40.0)
     for i in range(n):
         xi = {k: (v[i] if np.ndim(v) else v) for k, v in x.items()}
         ivp = interaction_ivp(xi, curve, barrier_mass=2000.0, damping=2e4, t_max=40.0)
         assert fs.peak_force[i] == pytest.approx(ivp.peak_force, rel=1e-4)
         assert fs.max_deflection[i] == pytest.approx(ivp.max_deflection, rel=1e-4)
-        assert fs.barrier_energy[i] == pytest.approx(ivp.barrier_energy, rel=1e-3)
+        assert fs.barrier_energy[i] == pytest.approx(ivp.barrier_energy, rel=1e-4)
 
 
 def test_capacity_exceeded_event():
@@ -134,9 +143,18 @@ def test_plastic_barrier_keeps_its_deflection():
     # net that unloads along its curve springs further back
     assert plastic.status == "at rest"
     assert plastic.final_deflection >= plastic.max_deflection - 0.6
-    assert plastic.final_deflection > elastic.final_deflection
+    # at 11 deg the deposit's friction (mu m_d g = 1,029 kN) holds the net's 175 kN: neither springs back
+    assert plastic.final_deflection == pytest.approx(plastic.max_deflection, rel=1e-9)
+    assert elastic.final_deflection == pytest.approx(elastic.max_deflection, rel=1e-9)
     assert abs(plastic.energy_residual) < 1e-6 and abs(elastic.energy_residual) < 1e-6
     assert plastic.residual_height == pytest.approx(math.sqrt(25.0 - plastic.final_deflection**2))
+    # at 1 deg (mu m_d g = 92 kN) the net that unloads along its curve springs back further
+    slick = dict(A2, basal_friction_angle=1.0)
+    plastic = interaction_ivp(slick, BarrierCurve.from_rating("brake", 1000, 6.0), **kw)
+    elastic = interaction_ivp(slick, BarrierCurve.from_rating("lockup", 1000, 6.0), **kw)
+    assert plastic.final_deflection >= plastic.max_deflection - 0.6
+    assert plastic.final_deflection > elastic.final_deflection + 0.1
+    assert abs(plastic.energy_residual) < 1e-6 and abs(elastic.energy_residual) < 1e-6
 
 
 def test_residual_height_geometry():
@@ -165,8 +183,7 @@ def test_constant_hydrograph_equals_constant_inflow():
     assert d.barrier_energy == pytest.approx(c.barrier_energy, rel=1e-6)
 
 
-@pytest.mark.slow
-def test_two_surges_fixed_step_against_solve_ivp_and_energy_balance():
+def test_two_surges_batch_against_solve_ivp_and_energy_balance():
     # two surges of 150 m^3 each, 20 s apart; gamma = 1 so the balance closes
     hyd = Hydrograph(time=[0, 1, 10, 11, 20, 21, 30, 31, 40], velocity=[0, 9, 9, 0, 0, 11, 11, 0, 0],
                      depth=[0, 0.5, 0.5, 0, 0, 0.5, 0.5, 0, 0], width=[3.0] * 9)
@@ -178,49 +195,40 @@ def test_two_surges_fixed_step_against_solve_ivp_and_energy_balance():
     # position but had not caught up with its deflected face, h w Delta at most (flux h w U_rel)
     taken = ivp.history["deposit_volume_m3"][-1]
     assert hyd.total_volume - 3.0 * 0.5 * ivp.max_deflection <= taken <= hyd.total_volume
-    fs = interaction_fixed_step(x, curve, barrier_mass=2000.0, damping=2e4, dt=4e-3, t_max=80.0,
-                                hydrograph=hyd, until="peak")
-    assert fs.barrier_energy[0] == pytest.approx(ivp.barrier_energy, rel=1e-3)
-    assert fs.max_deflection[0] == pytest.approx(ivp.max_deflection, rel=1e-3)
-    assert fs.peak_force[0] == pytest.approx(ivp.peak_force, rel=1e-3)
-
-
-@pytest.mark.slow
-def test_hubl_form_rigid_limit_and_integrators():
-    # A stiff barrier: F_B -> F_A - F_D with Hübl's F_A = 5 rho g^0.6 w h^1.6 U^0.8 (6.3b)
-    # and F_D = mu rho g Q0 t (6.6), until the deposit holds.
-    mu = math.tan(math.radians(11.0))
-    f_a = 5 * 1800 * 9.81**0.6 * 3.0 * 0.5**1.6 * 9.0**0.8
-    probes = np.array([1.0, 2.0])
-    quasi = f_a - mu * 1800 * 9.81 * 13.5 * probes
-    k, m_b = 5e9, 2000.0
-    r = interaction_ivp(A2, BarrierCurve([0.0, 1.0], [0.0, k], capacity=1.0), barrier_mass=m_b, form="hubl2009",
-                        damping=1.4 * 2 * math.sqrt(k * m_b), t_max=20.0, max_step=0.01)
-    f = np.interp(probes, r.history["time_s"], r.history["barrier_force_kN"] * 1e3)
-    np.testing.assert_allclose(f, quasi, rtol=5e-3)
-    # the relative velocity enters: a soft barrier sees a smaller impact force than the stiff one
-    curve = BarrierCurve.from_rating("brake", 2000, 5.0)
-    ivp = interaction_ivp(A2, curve, barrier_mass=2000.0, damping=2e4, form="hubl2009", t_max=40.0)
-    fs = interaction_fixed_step(A2, curve, barrier_mass=2000.0, damping=2e4, form="hubl2009", dt=2e-3, t_max=40.0,
-                                until="peak")
-    assert fs.barrier_energy[0] == pytest.approx(ivp.barrier_energy, rel=1e-3)
+    fs = interaction_batch(x, curve, barrier_mass=2000.0, damping=2e4, t_max=80.0, hydrograph=hyd, until="peak")
+    assert fs.barrier_energy[0] == pytest.approx(ivp.barrier_energy, rel=1e-4)
+    assert fs.max_deflection[0] == pytest.approx(ivp.max_deflection, rel=1e-4)
     assert fs.peak_force[0] == pytest.approx(ivp.peak_force, rel=1e-4)
 
 
 @pytest.mark.slow
+def test_hubl_form_rigid_limit_and_integrators():
+    # A stiff barrier carries Hübl's F_A = 5 rho g^0.6 w h^1.6 U^0.8 (6.3b; 203.29 kN at A.2)
+    f_a = 5 * 1800 * 9.81**0.6 * 3.0 * 0.5**1.6 * 9.0**0.8
+    k, m_b = 5e9, 2000.0
+    r = interaction_ivp(A2, BarrierCurve([0.0, 1.0], [0.0, k], capacity=1.0), barrier_mass=m_b, form="hubl2009",
+                        damping=1.4 * 2 * math.sqrt(k * m_b), t_max=20.0, max_step=0.01)
+    # below F_A by the friction mobilised (46 kN/s) in the barrier's response time, as for Lo's form
+    assert f_a * (1 - 3e-3) < r.peak_force < f_a
+    # a brake barrier: the compiled core against solve_ivp
+    curve = BarrierCurve.from_rating("brake", 2000, 5.0)
+    ivp = interaction_ivp(A2, curve, barrier_mass=2000.0, damping=2e4, form="hubl2009", t_max=40.0)
+    fs = interaction_batch(A2, curve, barrier_mass=2000.0, damping=2e4, form="hubl2009", t_max=40.0, until="peak")
+    assert fs.barrier_energy[0] == pytest.approx(ivp.barrier_energy, rel=1e-4)
+    assert fs.peak_force[0] == pytest.approx(ivp.peak_force, rel=1e-4)
+
+
 def test_until_peak_gives_the_same_peaks_sooner():
     rng = np.random.default_rng(5)
-    x = dict(A2, velocity=rng.uniform(6, 12, 6), basal_friction_angle=rng.uniform(8, 30, 6))
+    # low friction angles among them: those deposits rebound after the inflow, so rest comes later
+    x = dict(A2, velocity=rng.uniform(6, 12, 6), basal_friction_angle=rng.uniform(0.5, 30, 6))
     curve = BarrierCurve.from_rating("brake", 2000, 5.0)
-    # dt below the friction band's RK4 limit 2.78 v_reg / (mu g) = 4.9 ms at 30 deg: at 10 ms the
-    # stuck deposit chatters and creeps after the inflow (0.27 m against solve_ivp's 0.245 m)
-    kw = dict(barrier_mass=2000.0, damping=2e4, dt=2e-3, t_max=60.0)
-    rest = interaction_fixed_step(x, curve, **kw)
-    peak = interaction_fixed_step(x, curve, until="peak", **kw)
+    kw = dict(barrier_mass=2000.0, damping=2e4, t_max=120.0)
+    rest = interaction_batch(x, curve, **kw)
+    peak = interaction_batch(x, curve, until="peak", **kw)
     np.testing.assert_array_equal(peak.max_deflection, rest.max_deflection)
     np.testing.assert_array_equal(peak.barrier_energy, rest.barrier_energy)
-    # (a sample can come to rest a step before its velocity changes sign, so compare the work)
-    assert peak.duration.sum() < rest.duration.sum()
+    assert np.all(peak.duration <= rest.duration) and peak.duration.sum() < rest.duration.sum()
 
 
 @pytest.mark.parametrize("kw, message", [
@@ -245,7 +253,7 @@ def test_high_friction_sample_finishes_and_matches_solve_ivp():
     x = dict(A2, velocity=9.66, depth=0.568, width=13.5 / (9.66 * 0.568), basal_friction_angle=31.7,
              pressure_coefficient=0.741)
     curve = BarrierCurve.from_rating("brake", 3000, 6.0)
-    fs = interaction_fixed_step(x, curve, barrier_mass=2000.0, damping=2e4, dt=5e-3, t_max=120.0, until="peak")
+    fs = interaction_batch(x, curve, barrier_mass=2000.0, damping=2e4, t_max=120.0, until="peak")
     assert fs.status == "at rest"
     ivp = interaction_ivp(x, curve, barrier_mass=2000.0, damping=2e4, t_max=120.0)
     assert fs.max_deflection[0] == pytest.approx(ivp.max_deflection, rel=1e-4)
@@ -262,7 +270,7 @@ def test_no_approach_velocity_no_impact(held):
         x.pop("width")
         x["discharge"] = 13.5
     curve = BarrierCurve.from_rating("brake", 3000, 6.0)
-    fs = interaction_fixed_step(x, curve, barrier_mass=2000.0, damping=2e4, dt=5e-3, t_max=600.0, until="peak")
+    fs = interaction_batch(x, curve, barrier_mass=2000.0, damping=2e4, t_max=600.0, until="peak")
     assert fs.status == "at rest"
     assert fs.barrier_energy[0] == 0.0 and fs.peak_force[0] == 0.0 and fs.max_deflection[0] == 0.0
     assert fs.barrier_energy[1] > 0 and fs.duration[0] == 0.0
@@ -271,24 +279,18 @@ def test_no_approach_velocity_no_impact(held):
     assert ivp.status == "at rest" and ivp.barrier_energy == 0.0 and ivp.max_deflection == 0.0
 
 
-@pytest.mark.slow
-def test_unstable_fixed_step_samples_are_integrated_again():
-    # Hubl's force with the discharge held at U0 -> 0: the flow width Q0/(U0 h0) makes the
-    # inflow terms so stiff that RK4 at dt = 5 ms goes unstable. Reference: solve_ivp per sample.
-    # Without the check the fixed step is off by orders of magnitude (so this test can fail).
+def test_stiff_inflow_at_vanishing_velocity_is_integrated_right():
+    # Hubl's force with the discharge held at U0 -> 0: the flow width Q0/(U0 h0) makes the inflow
+    # terms stiff; RK4 at dt = 5 ms went unstable there (7.3 MJ of barrier work against solve_ivp's
+    # 6.9 kJ at U0 = 1 mm/s). The adaptive core's error control follows them. Reference: solve_ivp.
     x = dict(A2, velocity=np.array([1e-3, 1e-2, 9.0]))
     x.pop("width")
     x["discharge"] = 13.5
     curve = BarrierCurve.from_rating("brake", 3000, 6.0)
-    kw = dict(barrier_mass=2000.0, damping=2e4, dt=5e-3, t_max=600.0, form="hubl2009", until="peak")
-    raw = interaction_fixed_step(x, curve, verify=False, **kw)
-    fs = interaction_fixed_step(x, curve, **kw)
-    assert "2 sample(s)" in fs.message and "solve_ivp" in fs.message
-    assert fs.history["done"].all()        # the fidelity level reads this to mark unfinished samples
+    b = interaction_batch(x, curve, barrier_mass=2000.0, damping=2e4, t_max=600.0, form="hubl2009", until="peak")
+    assert b.history["done"].all()        # the fidelity level reads this to mark unfinished samples
     for i, u in enumerate(x["velocity"]):
         ivp = interaction_ivp(dict(x, velocity=float(u)), curve, barrier_mass=2000.0, damping=2e4, t_max=600.0,
-                              form="hubl2009")
-        assert fs.barrier_energy[i] == pytest.approx(ivp.barrier_energy, rel=1e-3)
-        assert fs.max_deflection[i] == pytest.approx(ivp.max_deflection, rel=1e-3)
-    assert raw.barrier_energy[0] > 100 * fs.barrier_energy[0]        # what the check catches
-    assert raw.barrier_energy[2] == fs.barrier_energy[2]              # a sound sample is left alone
+                              form="hubl2009", method="LSODA")
+        assert b.barrier_energy[i] == pytest.approx(ivp.barrier_energy, rel=1e-4)
+        assert b.max_deflection[i] == pytest.approx(ivp.max_deflection, rel=1e-4)

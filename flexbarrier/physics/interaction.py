@@ -9,13 +9,13 @@ U_rel = U0 - v and joins it. With M = m_b + m_d the moving mass,
 
 where F_a is the impact force of a pile-up form at the relative velocity (Lo 2000:
 gamma rho h0 w U_rel^2, eq. 6.3a; Hübl et al. 2009: 5 rho g^0.6 w h0^1.6 U_rel^0.8, eq. 6.3b),
-F_D = min(mu cos(theta) m_d g, F_a + m_d g sin(theta)) s(v) is the basal resistance of the
-deposit, mobilised against the push of the arriving debris up to its Coulomb limit as in the
-report's balance (6.1, 6.6) -- never more than the push, so it never pushes the barrier
-upstream -- and released as the deposit moves upstream, s(v) = clip(1 + v/v_reg, 0, 1) with
-v_reg = 0.01 m/s (a regularised Coulomb law); moving upstream, on the barrier's rebound, the
-deposit meets the full Coulomb resistance mu cos(theta) m_d g acting downstream (ramped in over
-the same band), so friction only ever dissipates. F_B = f(Delta, Delta_p) is the barrier's
+F_D is the basal resistance of the deposit, a Coulomb law with stick (no regularisation band since
+issue 12; ``physics._kernel`` states it): sliding downstream it is the resistance mobilised against
+the push of the arriving debris and gravity, min(mu cos(theta) m_d g, F_a + m_d g sin(theta)), as in
+the report's balance (6.1, 6.6) -- never more than the push; sliding upstream, on the barrier's
+rebound, the full mu cos(theta) m_d g acting downstream; at v = 0 whatever holds the deposit, within
+those two. So friction only ever dissipates, and a deposit held with nothing arriving is at rest.
+F_B = f(Delta, Delta_p) is the barrier's
 force-deflection characteristic (7.1), loading along the curve and, for brake elements,
 unloading plastically from the largest deflection so far Delta_p, and
 C v the viscous damping of the barrier and deposit (7.4). Gravity along the channel (theta the
@@ -36,27 +36,26 @@ and the energy balance closes term by term:
 
 which the integrators track and :class:`InteractionResult` reports (``energy_residual``).
 
-Two integrators: :func:`interaction_ivp` (``scipy.integrate.solve_ivp`` with events for
-"capacity exceeded" and "debris at rest") for one sample, and :func:`interaction_fixed_step`
-(classical Runge-Kutta on a fixed step, vectorised over samples) for Monte Carlo.
+Two drivers of one compiled right-hand side (``physics._kernel``): :func:`interaction_ivp`
+(``scipy.integrate.solve_ivp``, one sample, its history kept, the friction mode switched at located
+events) and :func:`interaction_batch` (an adaptive Dormand-Prince 5(4) step compiled with numba,
+one sample per loop iteration, parallel over samples) for Monte Carlo; they agree to 1e-4.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import BarrierCurveError, TimeStepWarning
+from ..errors import BarrierCurveError
 from ._common import G, tan_deg
-from .pileup import hubl2009_pressure
 from .static import static_load
 
-__all__ = ["BarrierCurve", "InteractionResult", "interaction_ivp", "interaction_fixed_step", "residual_height",
-           "first_contact_period"]
+__all__ = ["BarrierCurve", "InteractionResult", "interaction_ivp", "interaction_batch", "interaction_fixed_step",
+           "residual_height", "first_contact_period"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -211,103 +210,6 @@ class InteractionResult:
     history: dict = field(default_factory=dict)
 
 
-class _Inflow:
-    """Debris arriving at the barrier: constant (the scene) or from a hydrograph.
-
-    ``at(t)`` gives the approach velocity U0, the depth h and the flow area h w per sample.
-    With a hydrograph, per-sample factors on velocity and depth scale it as in
-    :func:`flexbarrier.timemarch.march` (the discharge scales with both where the hydrograph
-    holds the width, and the width follows where it holds the discharge).
-    """
-
-    def __init__(self, x, n, hydrograph=None, velocity_scale=1.0, depth_scale=1.0):
-        self.hydrograph = hydrograph
-        if hydrograph is None:
-            u0 = np.asarray(x["velocity"], dtype=float)
-            h = np.asarray(x["depth"], dtype=float)
-            if "width" in x:
-                hw = h * np.asarray(x["width"], dtype=float)
-            else:   # the held discharge: flow area Q0 / U0 (no flow at U0 = 0)
-                q = np.asarray(x["discharge"], dtype=float)
-                hw = np.where(u0 > 0, q / np.where(u0 > 0, u0, 1.0), 0.0)
-            self.u0, self.h, self.hw = (np.broadcast_to(a, (n,)) if n else a for a in (u0, h, hw))
-            self.duration = math.inf
-        else:
-            shape = (n,) if n else ()
-            self.ku = np.broadcast_to(np.asarray(velocity_scale, dtype=float), shape)
-            self.kh = np.broadcast_to(np.asarray(depth_scale, dtype=float), shape)
-            self.duration = hydrograph.duration
-
-    def idle(self):
-        """Samples to which no debris ever arrives (U0 = 0, or no flow area): no impact, as
-        at U0 = 0 in the closed forms. Integrating them would wait for a volume that never
-        comes until t_max."""
-        if self.hydrograph is None:
-            return (self.u0 <= 0) | (self.hw <= 0) | (self.h <= 0)
-        return (self.ku <= 0) | (self.kh <= 0)
-
-    def at(self, t):
-        if self.hydrograph is None:
-            return self.u0, self.h, self.hw
-        hy = self.hydrograph
-        u, h, q = hy.at(t)
-        if hy.held == "width":
-            hw = h * np.interp(t, hy.time, hy.width, right=0.0)
-        else:
-            hw = np.where(u > 0, q / np.where(u > 0, u, 1.0), 0.0)
-        return self.ku * u, self.kh * h, (self.kh * hw if hy.held == "width" else hw / self.ku)
-
-
-def _rhs_factory(inputs, curve, barrier_mass, damping, form, v_reg, inflow, static):
-    rho = inputs["density"]
-    theta = np.deg2rad(inputs.get("path_angle", 0.0))
-    mu_c = tan_deg(inputs["basal_friction_angle"]) * np.cos(theta)
-    s_t = np.sin(theta)
-    volume = inputs["volume"]
-    gamma = np.asarray(inputs.get("pressure_coefficient", 1.0), dtype=float)
-
-    def impact(u_rel, h, hw):
-        if form == "lo2000":
-            return gamma * rho * hw * u_rel * u_rel                                      # eq. 6.3a
-        return hw * hubl2009_pressure(rho, u_rel, h)                                      # eq. 6.3b
-
-    def rhs(t, y, arriving=None):
-        delta, v, va, peak = y[0], y[1], y[2], y[3]
-        u0, h, hw = inflow.at(t)
-        on = (va < volume) if arriving is None else arriving
-        u_rel = np.maximum(u0 - v, 0.0)
-        qdot = np.where(on, hw * u_rel, 0.0)                         # volume rate joining the deposit
-        f_a = np.where(on, impact(u_rel, h, hw), 0.0)
-        md = rho * np.minimum(va, volume)
-        f_b = curve(delta, peak)
-        f_c = damping * v
-        f_g = md * G * s_t
-        f_s = static(va) if static is not None else 0.0
-        # Basal resistance mobilised against the push of the arriving debris and gravity, up to
-        # mu cos(theta) m_d g (the report's F_D, 6.2/6.6), never more than that push (so it never
-        # pushes the barrier upstream), released smoothly as the deposit starts to move upstream.
-        # Moving upstream (on the barrier's rebound) the deposit meets the full Coulomb
-        # resistance, acting downstream: friction always opposes sliding, so it only dissipates.
-        push = f_a + f_g
-        limit = mu_c * md * G
-        f_d = (np.minimum(limit, np.maximum(push, 0.0)) * np.clip(1.0 + v / v_reg, 0.0, 1.0)
-               - limit * np.clip(-v / v_reg, 0.0, 1.0))
-        dv = (f_a + f_s - f_d - f_b - f_c + f_g) / (barrier_mass + md)
-        mdot = rho * qdot
-        return np.stack([
-            v, dv, qdot,
-            np.where((delta >= peak) & (v > 0), v, 0.0),   # largest deflection so far
-            f_b * v,                                  # work on the barrier
-            f_c * v,                                  # damping
-            f_d * v,                                  # basal friction
-            f_g * v,                                  # gravity
-            0.5 * mdot * u_rel * u_rel,               # merge loss
-            0.5 * mdot * u0 * u0,                     # kinetic energy arriving
-            np.broadcast_to(f_s * v, np.shape(v)),    # work of the static load
-        ])
-    return rhs
-
-
 def _static_terms(inputs):
     """F_s(V_d) of the scene's static load (the retained volume capped at the volume, so that a
     fixed step's overshoot of the last inflow adds nothing), or None where K is 0 everywhere."""
@@ -327,6 +229,7 @@ def _static_terms(inputs):
     return lambda vd: static_load(np.minimum(vd, volume), rho, wb, theta_d, alpha, hb, k)
 
 
+
 def first_contact_period(curve: "BarrierCurve", barrier_mass) -> np.ndarray:
     """T = 2 pi sqrt(m_b / k_0) [s]: the barrier's period at first contact (the deposit still empty),
     k_0 the first rising slope of its curve. The fixed step must resolve it (issue 16)."""
@@ -335,11 +238,16 @@ def first_contact_period(curve: "BarrierCurve", barrier_mass) -> np.ndarray:
     return 2.0 * np.pi * np.sqrt(np.asarray(barrier_mass, dtype=float) / k0)
 
 
+
 _N_STATE = 11
-#: The deposit is at rest when |v| < v_rest and |dv/dt| x REST_TIME < v_rest: slow, and still slow
-#: a second later. Velocity alone fired at the turning points of an oscillation and when the
-#: inflow stopped with the barrier out of balance (issue 16) [s].
+#: Without friction to hold it, the deposit is at rest when |v| < v_rest and |dv/dt| x REST_TIME
+#: < v_rest: slow, and still slow a second later (velocity alone fired at the turning points of an
+#: oscillation, issue 16). With friction, "held with nothing arriving" is rest, exactly [s].
 REST_TIME = 1.0
+#: steps after which the compiled core gives a sample up as stiff (A.2 takes about 60); solve_ivp's
+#: LSODA takes it over (the Hubl force with the discharge held at U0 -> 0, issue 12)
+MAX_STEPS = 200_000
+_STATUS = {0: "at rest", 1: "past its peak", 2: "capacity exceeded", 3: "t_max reached", 4: "failed"}
 
 
 def _result(y, t_end, curve, barrier_mass, rho, barrier_height, peak_f, peak_d, wb_at_peak, cap_time,
@@ -357,19 +265,6 @@ def _result(y, t_end, curve, barrier_mass, rho, barrier_height, peak_f, peak_d, 
                              y[0], h_res if np.ndim(h_res) else float(h_res), status, message, history)
 
 
-def _check_time_step(dt, period):
-    """The fixed step must resolve the barrier's period T at first contact (issue 16: dt = 0.04 s
-    against T = 0.30 s at A.2 gave +46 % barrier work without a word): refused above T/pi, where
-    classical RK4 on the undamped oscillator is near its stability limit, and warned above T/20."""
-    if dt > period / np.pi:
-        raise BarrierCurveError("model.time_step", f"must be <= T/pi = {period / np.pi:.3g} s to follow the "
-                                f"barrier (period T = 2 pi sqrt(m_b/k0) = {period:.3g} s at first contact)", dt)
-    if dt > period / 20:
-        warnings.warn(TimeStepWarning(f"model.time_step = {dt:g} s is more than T/20 = {period / 20:.3g} s of the "
-                                      f"barrier's period at first contact ({period:.3g} s): barrier work and peak "
-                                      "force may be off by tens of per cent"), stacklevel=3)
-
-
 def _check(barrier_mass, damping, t_max):
     if not np.all(np.asarray(barrier_mass) > 0):
         raise BarrierCurveError("barrier.mass", "must be > 0 kg (the deposit starts empty)", barrier_mass)
@@ -379,212 +274,311 @@ def _check(barrier_mass, damping, t_max):
         raise BarrierCurveError("model.duration", "must be > 0 s", t_max)
 
 
+def _kernel():
+    """The compiled core (numba is imported here, on first use: it costs ~0.5 s to import)."""
+    from . import _kernel as K
+    return K
+
+
+@dataclass(frozen=True)
+class _Setup:
+    """What the compiled core takes: one row of parameters per sample, and the arrays shared by
+    the samples of a call (the barrier curve and the hydrograph)."""
+
+    params: np.ndarray
+    shared: tuple          # cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b
+    capacity: float
+    duration: float
+    idle: np.ndarray
+
+
+def _setup(x, n, curve, barrier_mass, damping, form, hydrograph, velocity_scale, depth_scale) -> _Setup:
+    """Pack the inputs ``x`` (arrays of n, or scalars with n = 0) into the core's rows."""
+    K = _kernel()
+    from .pileup import HUBL_DEPTH_EXPONENT, HUBL_FACTOR, HUBL_VELOCITY_EXPONENT
+    if form not in ("lo2000", "hubl2009"):
+        raise ValueError(f"form must be 'lo2000' or 'hubl2009', {form!r} was given")
+    shape = (max(n, 1),)
+
+    def col(a):
+        return np.broadcast_to(np.asarray(a, dtype=float), shape)
+    p = np.zeros(shape + (K.N_PARAM,))
+    theta = np.deg2rad(col(x.get("path_angle", 0.0)))
+    p[:, K.RHO] = col(x["density"])
+    p[:, K.SIN_T] = np.sin(theta)
+    p[:, K.MU_C] = tan_deg(col(x["basal_friction_angle"])) * np.cos(theta)
+    p[:, K.VOLUME] = col(x["volume"])
+    p[:, K.GAMMA] = col(x.get("pressure_coefficient", 1.0))
+    p[:, K.MB] = col(barrier_mass)
+    p[:, K.DAMP] = col(damping)
+    k_static = col(x.get("earth_pressure_coefficient", 0.0))
+    if np.any(k_static > 0):
+        wb = x.get("barrier_width", x.get("width"))
+        if wb is None:
+            raise BarrierCurveError("barrier.width", "is required for the static load of the retained deposit "
+                                    "(a derived flow width is not a barrier width)")
+        p[:, K.KSTAT] = k_static
+        p[:, K.WB] = col(wb)
+        p[:, K.TAN_D] = tan_deg(col(x.get("deposit_angle", x["basal_friction_angle"])) + np.rad2deg(theta))
+    p[:, K.HB] = col(x.get("barrier_height", np.inf))
+    p[:, K.FORM] = 0.0 if form == "lo2000" else 1.0
+    if hydrograph is None:
+        u0, h = col(x["velocity"]), col(x["depth"])
+        if "width" in x:
+            hw = h * col(x["width"])
+        else:   # the held discharge: flow area Q0 / U0 (no flow at U0 = 0)
+            q = col(x["discharge"])
+            hw = np.where(u0 > 0, q / np.where(u0 > 0, u0, 1.0), 0.0)
+        p[:, K.U0], p[:, K.H0], p[:, K.HW] = u0, h, hw
+        idle = (u0 <= 0) | (hw <= 0) | (h <= 0)
+        held, duration = K.CONSTANT, math.inf
+        ht = hu = hh = hx = np.zeros(2)
+    else:
+        p[:, K.KU], p[:, K.KH] = col(velocity_scale), col(depth_scale)
+        idle = (p[:, K.KU] <= 0) | (p[:, K.KH] <= 0)
+        hy = hydrograph
+        held = K.HELD_WIDTH if hy.held == "width" else K.HELD_DISCHARGE
+        duration = hy.duration
+        ht, hu, hh = (np.ascontiguousarray(a, dtype=float) for a in (hy.time, hy.velocity, hy.depth))
+        hx = np.ascontiguousarray(hy.width if hy.held == "width" else hy.discharge, dtype=float)
+    ku = curve.unloading_stiffness or 0.0
+    shared = (curve.deflection, curve.force, float(ku), held, ht, hu, hh, hx,
+              float(HUBL_FACTOR), float(HUBL_DEPTH_EXPONENT), float(HUBL_VELOCITY_EXPONENT))
+    return _Setup(p, shared, float(curve.capacity), float(duration), idle)
+
+
+def _atol(atol):
+    if atol is None:   # metres, m/s, m^3, m, then joules
+        return np.array([1e-9, 1e-9, 1e-9, 1e-9] + [1e-3] * (_N_STATE - 4))
+    return np.broadcast_to(np.asarray(atol, dtype=float), (_N_STATE,)).copy()
+
+
 def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping: float,
                     form: str = "lo2000", t_max: float = 120.0, rtol: float = 1e-8, atol=None,
-                    method: str = "LSODA", v_reg: float = 0.01, v_rest: float = 1e-3,
+                    method: str = "DOP853", v_reg=None, v_rest: float = 1e-3,
                     stop_at_capacity: bool = False, max_step: float = np.inf, hydrograph=None,
                     velocity_scale: float = 1.0, depth_scale: float = 1.0,
                     barrier_height: float | None = None) -> InteractionResult:
-    """One sample with ``solve_ivp``: events for capacity exceeded and debris at rest.
+    """One sample with ``solve_ivp``, its history kept: the reference for :func:`interaction_batch`.
 
     ``inputs`` holds scalars: volume, density, velocity, depth, width (or discharge),
-    basal_friction_angle, path_angle, pressure_coefficient; with a ``hydrograph`` the inflow
-    comes from it (velocity and depth scaled by ``velocity_scale``, ``depth_scale``). The
-    integration ends when all debris has arrived (or the hydrograph has ended) and the
-    deposit has come to rest (|v| falls below ``v_rest``), or at ``t_max`` (status says which).
+    basal_friction_angle, path_angle, pressure_coefficient (and earth_pressure_coefficient,
+    barrier_width, deposit_angle for the static load); with a ``hydrograph`` the inflow comes
+    from it (velocity and depth scaled by ``velocity_scale``, ``depth_scale``). The right-hand
+    side and the stick-slip law are the compiled core's (``physics._kernel``); ``solve_ivp``
+    integrates each stretch of one friction mode and locates its end (the deposit stops or lets
+    go, the inflow is spent, capacity is exceeded) as an event. The integration ends when nothing
+    arrives and the deposit is held (or, without friction, is slow and staying slow), or at
+    ``t_max`` (status says which). ``v_reg`` is accepted and ignored: friction has no
+    regularisation band since issue 12. ``method`` is solve_ivp's: DOP853 (default) is explicit;
+    for a stiff inflow (Hübl's force with the discharge held at U0 -> 0) pass ``"LSODA"``, which
+    :func:`interaction_batch` also falls back to there.
     """
     _check(barrier_mass, damping, t_max)
     x = {k: float(v) for k, v in inputs.items() if v is not None and np.ndim(v) == 0}
     if barrier_height is not None:
         x["barrier_height"] = float(barrier_height)
-    inflow = _Inflow(x, 0, hydrograph, velocity_scale, depth_scale)
     static = _static_terms(x)
-    rhs = _rhs_factory(x, curve, barrier_mass, damping, form, v_reg, inflow, static)
-    volume = x["volume"]
-    if bool(inflow.idle()):
+    zero = {"time_s": np.zeros(1), "deflection_m": np.zeros(1), "velocity_m_s": np.zeros(1),
+            "deposit_volume_m3": np.zeros(1), "barrier_force_kN": np.zeros(1), "barrier_energy_kJ": np.zeros(1)}
+    s = _setup(x, 0, curve, barrier_mass, damping, form, hydrograph, velocity_scale, depth_scale)
+    if bool(s.idle[0]):
         return _result(np.zeros(_N_STATE), 0.0, curve, barrier_mass, x["density"], barrier_height, 0.0, 0.0,
                        0.0, np.nan, "at rest", "no debris arrives (no approach velocity or flow area): no impact",
-                       {"time_s": np.zeros(1), "deflection_m": np.zeros(1), "velocity_m_s": np.zeros(1),
-                        "deposit_volume_m3": np.zeros(1), "barrier_force_kN": np.zeros(1),
-                        "barrier_energy_kJ": np.zeros(1)}, static)
-
-    def capacity(t, y):
-        return y[0] - curve.capacity
-    capacity.terminal = bool(stop_at_capacity)
-    capacity.direction = 1
-
-    def spent(t, y):
-        return y[2] - volume
-    spent.terminal = True
-    spent.direction = 1
-
-    def at_rest(t, y):   # slow and staying slow: |v| and |dv/dt| x 1 s both below v_rest
-        return max(abs(y[1]), abs(rhs(t, y, False)[1]) * REST_TIME) - v_rest
-    at_rest.terminal = True
-    at_rest.direction = -1
-
-    if atol is None:   # metres, m/s, m^3, m, then joules
-        atol = np.array([1e-9, 1e-9, 1e-9, 1e-9] + [1e-3] * (_N_STATE - 4))
-    opts = dict(method=method, rtol=rtol, atol=atol, max_step=max_step)
+                       zero, static)
+    from scipy.integrate import solve_ivp  # here: scipy.integrate (and scipy.optimize) cost ~0.1 s to import
+    K = _kernel()
+    p, sh = s.params[0], s.shared
+    volume = x["volume"]
+    opts = dict(method=method, rtol=rtol, atol=_atol(atol), max_step=max_step)
     if hydrograph is not None:   # keep steps inside the hydrograph's rows, whose kinks it must see
         opts["max_step"] = min(max_step, float(np.min(np.diff(hydrograph.time))))
-    # Phase 1, debris arriving, until it is spent (or the hydrograph ends); phase 2 without
-    # inflow, until at rest. Splitting at the switch keeps the integrator off its discontinuity.
-    from scipy.integrate import solve_ivp  # here: scipy.integrate (and scipy.optimize) cost ~0.1 s to import
-    t1 = min(t_max, inflow.duration)
-    sol1 = solve_ivp(lambda t, y: rhs(t, y, True), (0.0, t1), np.zeros(_N_STATE),
-                     events=[capacity, spent], **opts)
-    if not sol1.success:
-        raise RuntimeError(f"solve_ivp failed: {sol1.message}")
-    parts, cap_times, rested = [sol1], list(sol1.t_events[0]), []
-    halted = capacity.terminal and len(sol1.t_events[0]) > 0
-    if (len(sol1.t_events[1]) or sol1.t[-1] < t_max) and not halted:
-        y0 = sol1.y[:, -1].copy()
-        y0[2] = min(y0[2], volume)
-        opts["max_step"] = max_step
-        t2 = float(sol1.t[-1])
-        # Slow when the inflow stops is not at rest: the impact force has just gone and the
-        # barrier is out of balance (issue 16: 617 kN kept against an equilibrium of 414 kN).
-        if at_rest(t2, y0) <= 0:
-            rested = [t2]
-        elif t2 < t_max:
-            sol2 = solve_ivp(lambda t, y: rhs(t, y, False), (t2, t_max), y0,
-                             events=[capacity, at_rest], **opts)
-            if not sol2.success:
-                raise RuntimeError(f"solve_ivp failed: {sol2.message}")
-            parts.append(sol2)
-            cap_times += list(sol2.t_events[0])
-            rested = list(sol2.t_events[1])
-    t_all = np.concatenate([q.t for q in parts])
-    y_all = np.concatenate([q.y for q in parts], axis=1)
+    scale_f = max(x["density"] * G * volume, 1.0)
+
+    t, y, arriving = 0.0, np.zeros(_N_STATE), True
+    mode = K.next_mode(t, y, arriving, p, *sh)
+    ts, ys, cap_times, status = [np.zeros(1)], [y[:, None].copy()], [], "t_max reached"
+    for _ in range(100_000):
+        if not arriving and mode == 0:
+            status = "at rest"
+            break
+        if t >= t_max:
+            break
+        md, arr = mode, arriving
+
+        def f(t_, y_):
+            dy = np.empty(_N_STATE)
+            K.rhs(t_, y_, md, arr, p, *sh, dy)
+            return dy
+
+        events = []
+
+        def capacity(t_, y_):
+            return y_[0] - s.capacity
+        capacity.terminal, capacity.direction = bool(stop_at_capacity), 1
+        events.append(capacity)
+        if arr:
+            def spent(t_, y_):
+                return (y_[2] - volume) / volume
+            spent.terminal, spent.direction = True, 1
+            events.append(spent)
+        if md != 0:
+            def stops(t_, y_):
+                return y_[1]
+            stops.terminal, stops.direction = True, -md
+            events.append(stops)
+        else:
+            def lets_go(t_, y_):
+                return max(K.slip(t_, y_, arr, p, *sh)) / scale_f
+            lets_go.terminal, lets_go.direction = True, 1
+            events.append(lets_go)
+        if not arr and md != 0:
+            def at_rest(t_, y_):   # slow and staying slow: |v| and |dv/dt| x 1 s both below v_rest
+                return max(abs(y_[1]), abs(f(t_, y_)[1]) * REST_TIME) - v_rest
+            at_rest.terminal, at_rest.direction = True, -1
+            events.append(at_rest)
+        end = min(t_max, s.duration) if arr else t_max
+        sol = solve_ivp(f, (t, end), y, events=events, **opts)
+        if not sol.success:
+            raise RuntimeError(f"solve_ivp failed: {sol.message}")
+        ts.append(sol.t[1:])
+        ys.append(sol.y[:, 1:])
+        cap_times += list(sol.t_events[0])
+        t, y = float(sol.t[-1]), sol.y[:, -1].copy()
+        fired = [ev.__name__ for ev, te in zip(events, sol.t_events) if len(te) and ev.terminal
+                 and te[-1] >= t - 1e-12 * max(1.0, t)]
+        if "capacity" in fired:
+            status = "capacity exceeded"
+            break
+        if "at_rest" in fired:
+            status = "at rest"
+            break
+        if "spent" in fired or (arr and not fired and t >= s.duration):
+            arriving = False
+            y[2] = min(y[2], volume)
+        if "stops" in fired:
+            y[1] = 0.0
+            mode = 0
+        if "lets_go" in fired:   # located where the stick test crosses 0: slip the way it points
+            g_down, g_up = K.slip(t, y, arriving, p, *sh)
+            mode = 1 if g_down >= g_up else -1
+        elif mode == 0 and ("stops" in fired or not arriving):
+            mode = K.next_mode(t, y, arriving, p, *sh)
+        if not fired and not (arr and t >= s.duration):
+            break                                   # reached t_max
+    t_all = np.concatenate(ts)
+    y_all = np.concatenate(ys, axis=1)
     forces = curve(y_all[0], y_all[3])
     k = int(np.argmax(y_all[0]))
     cap_t = float(cap_times[0]) if cap_times else np.nan
-    if rested:
-        status, message = "at rest", f"the deposit came to rest at t = {rested[0]:.3f} s"
-    elif halted:
-        status, message = "capacity exceeded", f"capacity exceeded at t = {cap_t:.3f} s"
+    if status == "at rest":
+        message = f"the deposit came to rest at t = {t:.3f} s"
+    elif status == "capacity exceeded":
+        message = f"capacity exceeded at t = {cap_t:.3f} s"
     else:
-        status, message = "t_max reached", f"still moving at t_max = {t_max:g} s: increase t_max"
+        message = f"still moving at t_max = {t_max:g} s: increase t_max"
     history = {"time_s": t_all, "deflection_m": y_all[0], "velocity_m_s": y_all[1],
                "deposit_volume_m3": y_all[2], "barrier_force_kN": forces / 1e3,
                "barrier_energy_kJ": y_all[4] / 1e3}
-    return _result(y_all[:, -1], float(t_all[-1]), curve, barrier_mass, x["density"], barrier_height,
-                   float(forces.max()), float(y_all[0].max()), float(y_all[4][k]), cap_t, status, message,
-                   history, static)
+    return _result(y, t, curve, barrier_mass, x["density"], barrier_height, float(forces.max()),
+                   float(y_all[0].max()), float(y_all[4][k]), cap_t, status, message, history, static)
 
 
-def interaction_fixed_step(inputs, curve: BarrierCurve, *, barrier_mass, damping, dt: float, t_max: float,
-                           form: str = "lo2000", v_reg: float = 0.01, v_rest: float = 1e-3,
-                           until: str = "rest", hydrograph=None, velocity_scale=1.0, depth_scale=1.0,
-                           barrier_height=None, verify: bool = True) -> InteractionResult:
-    """Classical Runge-Kutta on a fixed step, vectorised over samples (Monte Carlo).
+def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_max: float,
+                      form: str = "lo2000", until: str = "rest", max_step: float = np.inf,
+                      rtol: float = 1e-7, atol=None, v_rest: float = 1e-3, stop_at_capacity: bool = False,
+                      hydrograph=None, velocity_scale=1.0, depth_scale=1.0, barrier_height=None,
+                      threads: int | None = None) -> InteractionResult:
+    """Every sample of ``inputs`` (arrays, broadcast together) with the compiled core, in parallel.
 
-    A sample is frozen once all its debris has arrived (or the hydrograph has ended) and its
-    deposit is at rest (``until="rest"``) or its deflection has passed its peak, v <= 0
-    (``until="peak"``: after inflow no energy enters, so the first peak is the largest; the
-    peak outputs are final, the residual height is not). Memory holds O(samples), not the time
-    history.
-
-    With ``verify`` (default), a sample whose barrier work exceeds the kinetic energy that
-    arrived plus the work of gravity -- which the stable solution does only at extreme inflow,
-    e.g. U0 -> 0 with the discharge held, where the flow width Q0/(U0 h0) and the impact
-    force's stiffness grow without limit and the fixed step goes unstable (1,000 times the
-    true barrier work at U0 = 1 mm/s) -- is integrated again with :func:`interaction_ivp`, and
-    the message says how many were.
+    Each sample is integrated on its own by an adaptive Dormand-Prince 5(4) step with error
+    control (``rtol``, ``atol``; ``max_step`` the largest step), its events located by regula
+    falsi, as :func:`interaction_ivp` does one sample with ``solve_ivp``; the two agree to 1e-4
+    in barrier work, peak force and deflection (tests/physics/test_kernel.py). ``until="rest"``
+    runs to rest; ``until="peak"`` stops a sample once nothing arrives and its deflection has
+    passed its peak (after inflow no energy enters, so the first peak is the largest; the peak
+    outputs are final, the residual height is not). Memory holds O(samples), no history.
+    ``threads`` caps numba's threads for this call (default: all; one inside a worker process,
+    whose pool is the parallelism).
     """
     if until not in ("rest", "peak"):
         raise ValueError(f"until must be 'rest' or 'peak', {until!r} was given")
     _check(barrier_mass, damping, t_max)
-    if not (math.isfinite(dt) and dt > 0):
-        raise BarrierCurveError("model.time_step", "must be > 0 s", dt)
+    if not (max_step > 0):
+        raise BarrierCurveError("model.time_step", "must be > 0 s", max_step)
     x = {k: np.asarray(v, dtype=float) for k, v in inputs.items() if v is not None}
     if barrier_height is not None:
         x["barrier_height"] = np.asarray(barrier_height, dtype=float)
-    n = np.broadcast(*x.values(), np.asarray(velocity_scale), np.asarray(depth_scale)).size
-    x = {k: np.broadcast_to(v, (n,)).astype(float) for k, v in x.items()}
+    n = np.broadcast(*x.values(), np.asarray(velocity_scale), np.asarray(depth_scale),
+                     np.asarray(barrier_mass), np.asarray(damping)).size
+    x = {k: np.broadcast_to(v, (n,)) for k, v in x.items()}
     mb = np.broadcast_to(np.asarray(barrier_mass, dtype=float), (n,))
-    c = np.broadcast_to(np.asarray(damping, dtype=float), (n,))
-    period = float(np.min(first_contact_period(curve, mb)))
-    _check_time_step(dt, period)
-    inflow = _Inflow(x, n, hydrograph, velocity_scale, depth_scale)
-    static = _static_terms(x)
-    rhs = _rhs_factory(x, curve, mb, c, form, v_reg, inflow, static)
-    dv_dt = np.zeros(n)
-    y = np.zeros((_N_STATE, n))
-    peak_f = np.zeros(n)
-    peak_d = np.zeros(n)
-    wb_peak = np.zeros(n)
-    cap_t = np.full(n, np.nan)
-    done = np.broadcast_to(inflow.idle(), (n,)).copy()     # nothing arrives: at rest from t = 0
-    t_end = np.where(done, 0.0, np.nan)
-    steps = int(np.ceil(t_max / dt - 1e-9)) if not done.all() else 0
-    volume = x["volume"]
-    t = 0.0
-    for _ in range(steps):
-        k1 = rhs(t, y)
-        k2 = rhs(t + 0.5 * dt, y + 0.5 * dt * k1)
-        k3 = rhs(t + 0.5 * dt, y + 0.5 * dt * k2)
-        k4 = rhs(t + dt, y + dt * k3)
-        new = y + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-        new = np.where(done[None, :], y, new)
-        t += dt
-        f_b = curve(new[0], new[3])
-        better = new[0] > peak_d
-        wb_peak = np.where(better, new[4], wb_peak)
-        peak_d = np.maximum(peak_d, new[0])
-        peak_f = np.maximum(peak_f, f_b)
-        crossed = np.isnan(cap_t) & (new[0] >= curve.capacity)
-        cap_t = np.where(crossed, t, cap_t)
-        arrived = (new[2] >= volume * (1 - 1e-9)) | (t >= inflow.duration)
-        dv_dt = (new[1] - y[1]) / dt
-        # (with friction high enough the stuck deposit chatters at micro-m/s around v = 0: the
-        # band's stiffness 2 mu g / v_reg exceeds RK4's stability bound 2.78/dt, bounded by the
-        # clip; so "past the peak" also counts a deposit that creeps slower than v_rest)
-        stop = np.abs(new[1]) < v_rest
-        if until == "peak":
-            stop |= new[1] <= 0
-        else:   # slow and staying slow (a turning point or the end of the inflow is not rest)
-            stop &= np.abs(dv_dt) * REST_TIME < v_rest
-        rest = ~done & arrived & stop
-        t_end = np.where(rest, t, t_end)
-        done |= rest
-        y = new
-        if done.all():
-            break
-    word = "came to rest" if until == "rest" else "passed their peak deflection"
-    status = "at rest" if done.all() else "t_max reached"
+    s = _setup(x, n, curve, mb, damping, form, hydrograph, velocity_scale, depth_scale)
+    K = _kernel()
+    y = np.zeros((n, _N_STATE))
+    out = np.zeros((n, K.N_OUT))
+    import multiprocessing
+
+    import numba
+    args = (s.params, *s.shared[:3], s.capacity, *s.shared[3:], s.duration, float(t_max), float(max_step),
+            float(rtol), _atol(atol), 1 if until == "peak" else 0, bool(stop_at_capacity), float(v_rest),
+            REST_TIME, MAX_STEPS, y, out)
+    if threads == 1 or n == 1 or multiprocessing.parent_process() is not None:
+        K.integrate_serial(*args)          # in a worker process the pool is the parallelism
+    else:
+        old = numba.get_num_threads()
+        if threads:
+            numba.set_num_threads(max(1, min(int(threads), old)))
+        try:
+            K.integrate_batch(*args)
+        finally:
+            numba.set_num_threads(old)
+    code = out[:, K.STATUS].astype(int)
+    stiff = np.flatnonzero(code == K.FAILED)
+    for i in stiff:   # too stiff for the explicit step: solve_ivp's LSODA, on the same right-hand side
+        xi = {k: float(v[i]) for k, v in x.items()}
+        r = interaction_ivp(xi, curve, barrier_mass=float(mb[i]), damping=float(np.broadcast_to(damping, (n,))[i]),
+                            form=form, t_max=t_max, method="LSODA", rtol=1e-8, v_rest=v_rest,
+                            stop_at_capacity=stop_at_capacity, max_step=max_step, hydrograph=hydrograph,
+                            velocity_scale=float(np.broadcast_to(velocity_scale, (n,))[i]),
+                            depth_scale=float(np.broadcast_to(depth_scale, (n,))[i]))
+        hist = r.history
+        y[i] = [r.final_deflection, hist["velocity_m_s"][-1], hist["deposit_volume_m3"][-1], r.max_deflection,
+                hist["barrier_energy_kJ"][-1] * 1e3, r.damping_energy, r.friction_energy, r.gravity_work,
+                r.merge_loss, r.kinetic_in, r.static_work]
+        out[i, K.PEAK_F], out[i, K.PEAK_D], out[i, K.WB_PEAK] = r.peak_force, r.max_deflection, r.barrier_energy
+        out[i, K.CAP_T], out[i, K.T_END] = r.time_capacity, r.duration
+        out[i, K.STATUS] = {"at rest": K.AT_REST, "capacity exceeded": K.CAPACITY}.get(r.status, K.T_MAX)
+    code = out[:, K.STATUS].astype(int)
+    done = (code == K.AT_REST) | (code == K.PAST_PEAK) | (code == K.CAPACITY)
+    counts = {_STATUS[c]: int((code == c).sum()) for c in np.unique(code)}
+    status = "at rest" if done.all() else ("failed" if (code == K.FAILED).any() else "t_max reached")
+    word = "came to rest" if until == "rest" else "passed their peak deflection or came to rest"
     message = (f"all {n} samples {word}" if done.all() else
-               f"{int((~done).sum())} of {n} samples still moving at t_max = {t_max:g} s: increase t_max")
-    t_end = np.where(np.isnan(t_end), t, t_end)
-    res = _result(y, t_end, curve, mb, x["density"], barrier_height, peak_f, peak_d, wb_peak, cap_t,
-                  status, message, {"done": done}, static)
-    if verify:
-        supplied = res.kinetic_in + np.maximum(res.gravity_work, 0.0) + np.maximum(res.static_work, 0.0)
-        suspect = np.flatnonzero(res.barrier_energy > supplied)
-        if suspect.size:
-            res = _redo_with_ivp(res, suspect, x, curve, mb, c, form, v_reg, v_rest, t_max, hydrograph,
-                                 velocity_scale, depth_scale, barrier_height, n)
-    return res
+               f"{int((~done).sum())} of {n} samples did not finish ({counts}): increase t_max")
+    if stiff.size:
+        message += (f"; {stiff.size} sample(s) too stiff for the explicit step (more than {MAX_STEPS:,} steps) "
+                    "were integrated with solve_ivp's LSODA")
+    static = _static_terms(x)
+    return _result(y.T, out[:, K.T_END], curve, mb, x["density"], barrier_height, out[:, K.PEAK_F],
+                   out[:, K.PEAK_D], out[:, K.WB_PEAK], out[:, K.CAP_T], status, message,
+                   {"done": done, "status_code": code, "steps": out[:, K.STEPS].astype(np.int64)}, static)
 
 
-def _redo_with_ivp(res, idx, x, curve, mb, c, form, v_reg, v_rest, t_max, hydrograph, velocity_scale,
-                   depth_scale, barrier_height, n):
-    """The fixed-step result with samples ``idx`` replaced by their solve_ivp solutions."""
-    fields = {f: np.array(getattr(res, f), copy=True) for f in res.__dataclass_fields__
-              if isinstance(getattr(res, f), np.ndarray) and np.shape(getattr(res, f)) == (n,)}
-    ku = np.broadcast_to(np.asarray(velocity_scale, dtype=float), (n,))
-    kh = np.broadcast_to(np.asarray(depth_scale, dtype=float), (n,))
-    hb = None if barrier_height is None else np.broadcast_to(np.asarray(barrier_height, dtype=float), (n,))
-    done = np.array(res.history["done"], copy=True)
-    for i in idx:
-        r = interaction_ivp({k: float(v[i]) for k, v in x.items()}, curve, barrier_mass=float(mb[i]),
-                            damping=float(c[i]), form=form, t_max=t_max, v_reg=v_reg, v_rest=v_rest,
-                            hydrograph=hydrograph, velocity_scale=float(ku[i]), depth_scale=float(kh[i]),
-                            barrier_height=None if hb is None else float(hb[i]))
-        for f, arr in fields.items():
-            arr[i] = getattr(r, f)
-        done[i] = r.status != "t_max reached"     # finished or not by the solution that replaced it
-    message = res.message + (f"; {idx.size} sample(s) whose fixed-step barrier work exceeded the energy "
-                             "that arrived were integrated again with solve_ivp")
-    return dataclasses.replace(res, **fields, message=message, history=dict(res.history, done=done))
+def interaction_fixed_step(inputs, curve: BarrierCurve, *, barrier_mass, damping, dt: float, t_max: float,
+                           form: str = "lo2000", v_reg=None, v_rest: float = 1e-3,
+                           until: str = "rest", hydrograph=None, velocity_scale=1.0, depth_scale=1.0,
+                           barrier_height=None, verify: bool = True) -> InteractionResult:
+    """Deprecated since 0.6: :func:`interaction_batch` (adaptive, compiled) with ``max_step=dt``.
+
+    The fixed-step numpy integrator it named is gone (issue 12): the compiled core is 20-100x
+    cheaper, has no stability limit to warn about, and needs no solve_ivp fallback (``verify``
+    is accepted and ignored).
+    """
+    warnings.warn("interaction_fixed_step is deprecated: use interaction_batch (dt becomes max_step)",
+                  DeprecationWarning, stacklevel=2)
+    if not (math.isfinite(dt) and dt > 0):
+        raise BarrierCurveError("model.time_step", "must be > 0 s", dt)
+    return interaction_batch(inputs, curve, barrier_mass=barrier_mass, damping=damping, t_max=t_max, form=form,
+                             until=until, max_step=dt, v_rest=v_rest, hydrograph=hydrograph,
+                             velocity_scale=velocity_scale, depth_scale=depth_scale, barrier_height=barrier_height)

@@ -96,7 +96,7 @@ def hubl2009_pressure(density, velocity, depth):
     135.53
     """
     return scalar_or_array(np.asarray(density, dtype=float) * _hubl_depth_term(depth)
-                           * np.power(velocity, 0.8))  # Eq. (6.3b) of [1], per unit h0 w
+                           * np.power(velocity, HUBL_VELOCITY_EXPONENT))  # Eq. (6.3b) of [1], per unit h0 w
 
 
 def impact_force_lo2000(density, velocity, discharge, pressure_coefficient=1.0):
@@ -147,9 +147,16 @@ def hubl2009_coefficient(velocity, depth):
         return scalar_or_array(_hubl_depth_term(depth) * np.asarray(velocity, dtype=float) ** -1.2)
 
 
+#: Eq. 6.3b of [1] as F = HUBL_FACTOR rho h0 w h0^HUBL_DEPTH_EXPONENT U0^HUBL_VELOCITY_EXPONENT:
+#: the one place its constants are written (the compiled dynamic core takes them from here).
+HUBL_DEPTH_EXPONENT = 0.6
+HUBL_VELOCITY_EXPONENT = 0.8
+HUBL_FACTOR = 5.0 * G ** HUBL_DEPTH_EXPONENT  # 5 g^0.6, Eq. (6.3b) of [1]
+
+
 def _hubl_depth_term(depth):
-    """5 (g h0)^0.6, the depth factor of eq. 6.3b: the one place it is written."""
-    return 5.0 * (G * np.asarray(depth, dtype=float)) ** 0.6  # Eq. (6.3b) of [1]
+    """5 (g h0)^0.6, the depth factor of eq. 6.3b."""
+    return HUBL_FACTOR * np.asarray(depth, dtype=float) ** HUBL_DEPTH_EXPONENT  # Eq. (6.3b) of [1]
 
 
 def impact_force_hubl2009(density, velocity, depth, width):

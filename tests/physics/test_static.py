@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from flexbarrier import BarrierCurve, interaction_fixed_step, interaction_ivp
+from flexbarrier import BarrierCurve, interaction_batch, interaction_fixed_step, interaction_ivp
 from flexbarrier.physics.static import deposit_height, static_load
 
 RHO, G = 1800.0, 9.81
@@ -68,26 +68,34 @@ def test_without_k_the_model_is_the_reports():
         interaction_ivp(dict(x, earth_pressure_coefficient=1.0), curve, barrier_mass=2000.0, damping=2e4)
 
 
-@pytest.mark.slow
-def test_fixed_step_agrees_with_solve_ivp_with_a_static_load():
+def test_batch_agrees_with_solve_ivp_with_a_static_load():
+    """The compiled core against solve_ivp on the same right-hand side, to issue 12's 1e-4."""
     x = dict(volume=300.0, density=RHO, velocity=9.0, depth=0.5, discharge=13.5, basal_friction_angle=11.0,
              deposit_angle=11.0, path_angle=0.0, barrier_width=3.0, earth_pressure_coefficient=0.5)
     curve = BarrierCurve.from_rating("brake", 3000, 6.0)
     ref = interaction_ivp(x, curve, barrier_mass=2000.0, damping=2e4, barrier_height=5.0)
-    fs = interaction_fixed_step(x, curve, barrier_mass=2000.0, damping=2e4, dt=1e-3, t_max=120.0,
-                                barrier_height=5.0)
-    for f in ("peak_force", "max_deflection", "barrier_energy", "static_work"):
-        assert float(getattr(fs, f)[0]) == pytest.approx(float(getattr(ref, f)), rel=2e-3), f
+    b = interaction_batch(x, curve, barrier_mass=2000.0, damping=2e4, t_max=120.0, barrier_height=5.0)
+    for f in ("peak_force", "max_deflection", "barrier_energy", "static_work", "static_force"):
+        assert float(getattr(b, f)[0]) == pytest.approx(float(getattr(ref, f)), rel=1e-4), f
 
 
-def test_a_coarse_time_step_is_refused_or_warned():
-    """Issue 16: T = 2 pi sqrt(m_b / k0) = 0.30 s at A.2; dt = 0.04 s (> T/20) gave +46 % barrier
-    work silently. Refused above T/pi, warned above T/20."""
-    from flexbarrier.errors import TimeStepWarning
+def test_the_largest_step_does_not_change_the_answer():
+    """Issue 16 found dt = 0.04 s (T/8 of the barrier's 0.30 s period at A.2) gave +46 % barrier work
+    with the fixed-step integrator. The adaptive core takes time_step as its largest step only, and
+    its error control holds the answer whatever that is."""
     x = dict(volume=300.0, density=RHO, velocity=9.0, depth=0.5, discharge=13.5, basal_friction_angle=11.0,
              path_angle=0.0)
     curve = BarrierCurve.from_rating("brake", 3000, 6.0)
-    with pytest.warns(TimeStepWarning, match="T/20"):
-        interaction_fixed_step(x, curve, barrier_mass=2000.0, damping=2e4, dt=0.04, t_max=30.0)
-    with pytest.raises(ValueError, match="model.time_step: must be <= T/pi = 0.095"):
-        interaction_fixed_step(x, curve, barrier_mass=2000.0, damping=2e4, dt=0.1, t_max=30.0)
+    ref = interaction_ivp(x, curve, barrier_mass=2000.0, damping=2e4)
+    for dt in (0.04, 0.1, np.inf):
+        b = interaction_batch(x, curve, barrier_mass=2000.0, damping=2e4, t_max=60.0, max_step=dt)
+        assert float(b.barrier_energy[0]) == pytest.approx(ref.barrier_energy, rel=1e-4), dt
+
+
+def test_the_fixed_step_name_is_deprecated_and_forwards():
+    x = dict(volume=300.0, density=RHO, velocity=9.0, depth=0.5, discharge=13.5, basal_friction_angle=11.0)
+    curve = BarrierCurve.from_rating("brake", 3000, 6.0)
+    with pytest.warns(DeprecationWarning, match="use interaction_batch"):
+        old = interaction_fixed_step(x, curve, barrier_mass=2000.0, damping=2e4, dt=0.005, t_max=60.0)
+    new = interaction_batch(x, curve, barrier_mass=2000.0, damping=2e4, t_max=60.0, max_step=0.005)
+    assert float(old.barrier_energy[0]) == float(new.barrier_energy[0])

@@ -1,0 +1,409 @@
+r"""The compiled core of the Section 7 model: one scalar right-hand side, one inflow, one
+stick-slip law of basal friction, shared by :func:`~flexbarrier.physics.interaction.interaction_ivp`
+(``scipy.integrate.solve_ivp`` drives it) and :func:`~flexbarrier.physics.interaction.interaction_batch`
+(an adaptive Dormand-Prince 5(4) integrator compiled here, one sample per loop iteration,
+parallel over samples). Issue 12.
+
+Everything here is compiled by numba (imported only when the dynamic model runs; compiled once
+and cached on disk). The functions are scalar: a sample's parameters are one row ``p`` of
+floats, indexed by the constants below; the barrier curve and the hydrograph are arrays shared
+by the samples of a call.
+
+Basal friction is set-valued (Coulomb with stick), with no regularisation band:
+
+- sliding downstream (v > 0): F_D = min(mu cos(theta) m_d g, max(F_a + m_d g sin(theta), 0)),
+  the resistance mobilised against the push and never more than it (docs/decisions.md);
+- sliding upstream (v < 0): F_D = -mu cos(theta) m_d g, the full Coulomb resistance, downstream;
+- stuck (v = 0): whatever holds the deposit, F_D = N_0 = F_a + F_s + m_d g sin(theta) - F_B,
+  as long as -mu cos(theta) m_d g <= N_0 <= the sliding value; outside that interval the
+  deposit slips in the direction of N_0.
+
+So friction never does positive work (the band it replaces added 22.9 kJ at a 5 deg path angle,
+issue 16), a deposit at rest stays at rest exactly, and the integration has no stiff band: the
+mode (+1, 0, -1) is a state of the integration, switched at located events (v = 0 while sliding,
+N_0 leaving its interval while stuck).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ._common import G
+
+# --------------------------------------------------------------------------- the row of a sample
+RHO, SIN_T, MU_C, VOLUME, GAMMA, MB, DAMP, KSTAT, WB, TAN_D, HB, U0, H0, HW, KU, KH, FORM = range(17)
+N_PARAM = 17
+#: the state: deflection, velocity, retained volume, largest deflection so far, then the work of
+#: the barrier, damping, friction, gravity, the merge loss, the kinetic energy in, the static load
+N_STATE = 11
+#: ``held`` of the inflow: constant (the scene), a hydrograph holding the width, or the discharge
+CONSTANT, HELD_WIDTH, HELD_DISCHARGE = 0, 1, 2
+#: outcome of one sample
+AT_REST, PAST_PEAK, CAPACITY, T_MAX, FAILED = 0, 1, 2, 3, 4
+#: outputs per sample besides the state
+PEAK_F, PEAK_D, WB_PEAK, CAP_T, T_END, STATUS, STEPS, MODE = range(8)
+N_OUT = 8
+
+
+@njit(cache=True)
+def _interp(t, xs, ys):
+    """np.interp with 0 outside the table."""
+    n = xs.shape[0]
+    if t < xs[0] or t > xs[n - 1]:
+        return 0.0
+    lo, hi = 0, n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if xs[mid] <= t:
+            lo = mid
+        else:
+            hi = mid
+    if xs[hi] == xs[lo]:
+        return ys[lo]
+    return ys[lo] + (ys[hi] - ys[lo]) * (t - xs[lo]) / (xs[hi] - xs[lo])
+
+
+@njit(cache=True)
+def inflow(t, p, held, ht, hu, hh, hx):
+    """U0, h and the flow area h w arriving at time t (as ``interaction._Inflow``)."""
+    if held == CONSTANT:
+        return p[U0], p[H0], p[HW]
+    u = _interp(t, ht, hu)
+    h = _interp(t, ht, hh)
+    x = _interp(t, ht, hx)
+    if held == HELD_WIDTH:
+        return p[KU] * u, p[KH] * h, p[KH] * h * x
+    hw = x / u if u > 0 else 0.0
+    return p[KU] * u, p[KH] * h, hw / p[KU]
+
+
+@njit(cache=True)
+def _loading(x, cd, cf):
+    n = cd.shape[0]
+    if x >= cd[n - 1]:
+        return cf[n - 1] + (cf[n - 1] - cf[n - 2]) / (cd[n - 1] - cd[n - 2]) * (x - cd[n - 1])
+    if x <= cd[0]:
+        return cf[0]
+    for i in range(1, n):
+        if x <= cd[i]:
+            return cf[i - 1] + (cf[i] - cf[i - 1]) * (x - cd[i - 1]) / (cd[i] - cd[i - 1])
+    return cf[n - 1]
+
+
+@njit(cache=True)
+def barrier_force(delta, peak, cd, cf, ku):
+    """F_B(Delta, Delta_p) of :class:`~flexbarrier.physics.interaction.BarrierCurve` (ku <= 0: none)."""
+    if delta < 0:
+        return 0.0
+    f = _loading(delta, cd, cf)
+    if ku > 0:
+        pk = max(peak, delta)
+        g = _loading(pk, cd, cf) - ku * (pk - delta)
+        if g < f:
+            f = g
+    return max(f, 0.0)
+
+
+@njit(cache=True)
+def static_force(va, p):
+    """F_s = 1/2 K rho g h_dep^2 w_b of the retained volume (``physics.static.static_load``)."""
+    if p[KSTAT] <= 0:
+        return 0.0
+    v = min(va, p[VOLUME])
+    h = math.sqrt(max(2.0 * v / p[WB] * p[TAN_D], 0.0))
+    h = min(h, p[HB])
+    return 0.5 * p[KSTAT] * p[RHO] * G * h * h * p[WB]
+
+
+@njit(cache=True)
+def forces(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b):
+    """The terms of the balance at (t, y): F_a, F_s, F_g, F_B, the Coulomb limit and the
+    downstream sliding value of F_D, the flow rate joining the deposit, U0 and U_rel."""
+    u0, h, hw = inflow(t, p, held, ht, hu, hh, hx)
+    u_rel = max(u0 - y[1], 0.0)
+    fa = 0.0
+    qdot = 0.0
+    if arriving:
+        qdot = hw * u_rel
+        if p[FORM] == 0.0:
+            fa = p[GAMMA] * p[RHO] * hw * u_rel * u_rel                          # eq. 6.3a
+        elif u_rel > 0 and h > 0:
+            fa = hw * p[RHO] * hubl_c * h ** hubl_a * u_rel ** hubl_b            # eq. 6.3b
+    md = p[RHO] * min(y[2], p[VOLUME])
+    fg = md * G * p[SIN_T]
+    fs = static_force(y[2], p)
+    fb = barrier_force(y[0], y[3], cd, cf, ku)
+    limit = p[MU_C] * md * G
+    down = min(limit, max(fa + fg, 0.0))
+    return fa, fs, fg, fb, limit, down, qdot, u0, u_rel, md
+
+
+@njit(cache=True)
+def slip(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b):
+    """The stick test at v = 0: (N_0 - sliding value, -limit - N_0); the deposit slips
+    downstream where the first is > 0, upstream where the second is, and is held otherwise."""
+    fa, fs, fg, fb, limit, down, qdot, u0, u_rel, md = forces(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh,
+                                                              hx, hubl_c, hubl_a, hubl_b)
+    n0 = fa + fs + fg - fb
+    return n0 - down, -limit - n0
+
+
+@njit(cache=True)
+def next_mode(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b):
+    """+1 (slides downstream), -1 (upstream) or 0 (held) of a deposit at v = 0."""
+    g_down, g_up = slip(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
+    if g_down > 0:
+        return 1
+    if g_up > 0:
+        return -1
+    return 0
+
+
+@njit(cache=True)
+def rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, dy):
+    """dy/dt of the 11 states in friction mode ``mode`` (written into ``dy``)."""
+    fa, fs, fg, fb, limit, down, qdot, u0, u_rel, md = forces(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh,
+                                                              hx, hubl_c, hubl_a, hubl_b)
+    v = y[1] if mode != 0 else 0.0
+    fc = p[DAMP] * v
+    if mode > 0:
+        fd = down
+    elif mode < 0:
+        fd = -limit
+    else:
+        fd = fa + fs + fg - fb          # held: whatever keeps it at rest
+    dy[0] = v
+    dy[1] = 0.0 if mode == 0 else (fa + fs - fd - fb - fc + fg) / (p[MB] + md)
+    dy[2] = qdot
+    dy[3] = v if (y[0] >= y[3] and v > 0) else 0.0
+    dy[4] = fb * v
+    dy[5] = fc * v
+    dy[6] = fd * v
+    dy[7] = fg * v
+    mdot = p[RHO] * qdot
+    dy[8] = 0.5 * mdot * u_rel * u_rel
+    dy[9] = 0.5 * mdot * u0 * u0
+    dy[10] = fs * v
+
+
+# --------------------------------------------------------------------------- Dormand-Prince 5(4)
+_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
+_A = np.array([
+    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [1 / 5, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [3 / 40, 9 / 40, 0.0, 0.0, 0.0, 0.0],
+    [44 / 45, -56 / 15, 32 / 9, 0.0, 0.0, 0.0],
+    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0.0, 0.0],
+    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656, 0.0],
+    [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84],
+])
+_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0])
+_E = np.array([71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])   # b - b*
+
+
+@njit(cache=True)
+def _step(t, y, h, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
+          k, ytmp, ynew, rtol, atol):
+    """One Dormand-Prince step of size h from (t, y): ynew, and the error norm (<= 1 accepts)."""
+    rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, k[0])
+    for s in range(1, 7):
+        for i in range(N_STATE):
+            acc = 0.0
+            for j in range(s):
+                acc += _A[s, j] * k[j, i]
+            ytmp[i] = y[i] + h * acc
+        rhs(t + _C[s] * h, ytmp, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
+            k[s])
+    err = 0.0
+    for i in range(N_STATE):
+        acc = 0.0
+        for j in range(7):
+            acc += _B[j] * k[j, i]
+        ynew[i] = y[i] + h * acc
+        e = 0.0
+        for j in range(7):
+            e += _E[j] * k[j, i]
+        sc = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
+        r = h * e / sc
+        err += r * r
+    return math.sqrt(err / N_STATE)
+
+
+@njit(cache=True)
+def _event(y, mode, arriving, t, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, scale):
+    """The largest of the active event functions, each made dimensionless: < 0 before every event.
+    Arriving: V_d - V (the inflow is spent). Sliding: -mode v (v reaches 0). Held: the stick test."""
+    g = -math.inf
+    if arriving:
+        g = (y[2] - p[VOLUME]) / p[VOLUME]
+    if mode != 0:
+        g = max(g, -mode * y[1] / scale[1])
+    else:
+        a, b = slip(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
+        g = max(g, max(a, b) / scale[0])
+    return g
+
+
+@njit(cache=True)
+def integrate(p, cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, duration, t_max, max_step,
+              rtol, atol, until, stop_at_capacity, v_rest, rest_time, max_steps, y, out):
+    """One sample from t = 0 to rest, past its peak (``until`` = 1), capacity (when asked) or t_max.
+
+    ``y`` (N_STATE) receives the final state, ``out`` (N_OUT) the peaks, times and outcome."""
+    k = np.zeros((7, N_STATE))
+    ytmp = np.zeros(N_STATE)
+    ynew = np.zeros(N_STATE)
+    dy = np.zeros(N_STATE)
+    scale = np.array([max(p[RHO] * G * p[VOLUME], 1.0), 1e-3])      # newtons, m/s
+    for i in range(N_STATE):
+        y[i] = 0.0
+    for i in range(N_OUT):
+        out[i] = 0.0
+    out[CAP_T] = math.nan
+    t = 0.0
+    arriving = True
+    u0, h0, hw0 = inflow(0.0, p, held, ht, hu, hh, hx)
+    if held == CONSTANT and (u0 <= 0 or hw0 <= 0 or h0 <= 0):
+        out[STATUS] = AT_REST            # nothing arrives: no impact
+        return
+    if held != CONSTANT and (p[KU] <= 0 or p[KH] <= 0):
+        out[STATUS] = AT_REST
+        return
+    mode = next_mode(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
+    h = min(1e-3, max_step)
+    steps = 0
+    status = T_MAX
+    while t < t_max:
+        if not arriving and mode == 0:
+            status = AT_REST              # held with nothing arriving: at rest for good
+            break
+        end = t_max if not arriving else min(t_max, duration)
+        h = min(h, max_step, end - t)
+        if h <= 1e-14 * max(1.0, t):
+            if arriving and t >= duration:    # the hydrograph has ended before the volume
+                arriving = False
+                y[2] = min(y[2], p[VOLUME])
+                if mode == 0:
+                    mode = next_mode(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
+                h = min(1e-3, max_step)
+                continue
+            if end >= t_max:
+                break
+            status = FAILED
+            break
+        err = _step(t, y, h, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
+                    k, ytmp, ynew, rtol, atol)
+        steps += 1
+        if steps > max_steps:
+            status = FAILED
+            break
+        if not (err <= 1.0):              # rejected (or NaN): smaller step
+            h *= max(0.2, 0.9 * err ** -0.2) if err == err else 0.2
+            continue
+        g1 = _event(ynew, mode, arriving, t + h, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
+                    scale)
+        fired = g1 > 0
+        h_acc = h
+        if fired:   # locate the first event by regula falsi (Illinois) on the step size
+            g0 = _event(y, mode, arriving, t, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, scale)
+            g0 = min(g0, 0.0)
+            lo, hi, glo, ghi = 0.0, h, g0, g1
+            side = 0
+            for _ in range(60):
+                if hi - lo <= 1e-12 * max(1.0, t) + 1e-9 * h:
+                    break
+                hm = (lo * ghi - hi * glo) / (ghi - glo) if ghi != glo else 0.5 * (lo + hi)
+                if not (lo < hm < hi):
+                    hm = 0.5 * (lo + hi)
+                _step(t, y, hm, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
+                      k, ytmp, ynew, rtol, atol)
+                gm = _event(ynew, mode, arriving, t + hm, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a,
+                            hubl_b, scale)
+                if gm > 0:
+                    hi, ghi = hm, gm
+                    if side == 1:
+                        glo *= 0.5
+                    side = 1
+                else:
+                    lo, glo = hm, gm
+                    if side == -1:
+                        ghi *= 0.5
+                    side = -1
+            h_acc = hi
+            _step(t, y, h_acc, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
+                  k, ytmp, ynew, rtol, atol)
+        # accept ynew at t + h_acc
+        d_old = y[0]
+        for i in range(N_STATE):
+            y[i] = ynew[i]
+        t_old = t
+        t = t + h_acc
+        fb = barrier_force(y[0], y[3], cd, cf, ku)
+        if y[0] > out[PEAK_D]:
+            out[PEAK_D] = y[0]
+            out[WB_PEAK] = y[4]
+        if fb > out[PEAK_F]:
+            out[PEAK_F] = fb
+        if out[CAP_T] != out[CAP_T] and y[0] >= cap:
+            out[CAP_T] = t_old + (t - t_old) * (cap - d_old) / (y[0] - d_old) if y[0] > d_old else t
+            if stop_at_capacity:
+                status = CAPACITY
+                break
+        if fired:   # which event: the inflow spent, v = 0, or the held deposit let go
+            was = mode
+            if arriving and y[2] >= p[VOLUME] * (1 - 1e-12):
+                y[2] = p[VOLUME]
+                arriving = False
+            if mode != 0 and -mode * y[1] >= -1e-12:
+                y[1] = 0.0
+                mode = 0
+            if mode == 0:
+                mode = next_mode(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
+            if until == 1 and not arriving and was > 0 and mode <= 0:
+                status = PAST_PEAK        # after inflow no energy enters: this peak is the largest
+                break
+        elif arriving and t >= duration:
+            arriving = False
+            y[2] = min(y[2], p[VOLUME])
+            if mode == 0:
+                mode = next_mode(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
+        if until == 1 and not arriving and y[1] <= 0:
+            status = PAST_PEAK            # past the peak with nothing arriving
+            break
+        if not arriving and mode != 0:
+            # frictionless or slipping with nothing arriving: at rest once slow and staying slow
+            rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, dy)
+            if abs(y[1]) < v_rest and abs(dy[1]) * rest_time < v_rest:
+                status = AT_REST if until == 0 else PAST_PEAK
+                break
+        # next step size from the error of the accepted one
+        if not fired:
+            h = h * min(5.0, max(0.2, 0.9 * err ** -0.2)) if err > 0 else h * 5.0
+        else:
+            h = min(1e-3, max_step)
+    out[T_END] = t
+    out[STATUS] = status
+    out[STEPS] = steps
+    out[MODE] = mode
+
+
+@njit(cache=True, parallel=True)
+def integrate_batch(params, cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, duration, t_max,
+                    max_step, rtol, atol, until, stop_at_capacity, v_rest, rest_time, max_steps, y, out):
+    """:func:`integrate` for every row of ``params``, in parallel."""
+    for i in prange(params.shape[0]):
+        integrate(params[i], cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, duration, t_max,
+                  max_step, rtol, atol, until, stop_at_capacity, v_rest, rest_time, max_steps, y[i], out[i])
+
+
+@njit(cache=True)
+def integrate_serial(params, cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, duration, t_max,
+                     max_step, rtol, atol, until, stop_at_capacity, v_rest, rest_time, max_steps, y, out):
+    """:func:`integrate_batch` on one thread: inside a worker process, where the pool is the
+    parallelism (and no threading layer is started after a fork)."""
+    for i in range(params.shape[0]):
+        integrate(params[i], cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, duration, t_max,
+                  max_step, rtol, atol, until, stop_at_capacity, v_rest, rest_time, max_steps, y[i], out[i])
