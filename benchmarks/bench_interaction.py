@@ -53,8 +53,8 @@ def main(argv=None):
     for form in ("lo2000", "hubl2009"):
         x = draws(n)
         for threads in (1, None):
-            r, cpu, wall = timed(lambda: interaction_batch(x, curve, t_max=600.0, form=form, until="peak",
-                                                           threads=threads, **KW))
+            r, cpu, wall = timed(lambda x=x, form=form, threads=threads: interaction_batch(
+                x, curve, t_max=600.0, form=form, until="peak", threads=threads, **KW))
             key = f"{form}_{'1_thread' if threads == 1 else 'all_threads'}"
             doc[key] = {"cpu_us_per_sample": cpu / n * 1e6, "wall_us_per_sample": wall / n * 1e6,
                         "steps_mean": float(np.mean(r.history["steps"])),

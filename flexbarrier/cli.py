@@ -345,6 +345,55 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_dem(args) -> int:
+    """Section 4 with the DEM engine: the diagnosed mechanism, forces, volumes (issue 15)."""
+    from . import dem
+    from .io import read_toml
+    raw = read_toml(args.scene)
+    table = raw.get("dem", {})
+    if not isinstance(table, dict):
+        raise SceneError("dem", "must be a table", table)
+    scene = Scene.from_toml(args.scene)
+    dem.dem_spec(scene, table, material=args.material, particles=args.particles, barrier=args.barrier,
+                 seed=args.seed, time_limit=args.time_limit)          # bad input refused before the engine
+    dem.engine()
+    bar = None if args.json else dem.main_progress()
+    try:
+        doc = dem.run(scene, table, material=args.material, particles=args.particles, barrier=args.barrier,
+                      seed=args.seed, out=args.out, time_limit=args.time_limit, progress=bar,
+                      threads=args.threads)
+    finally:
+        if bar is not None:
+            bar.close()
+    if args.out:
+        from .dem.figure import dem_figure
+        write_text_atomic(os.path.join(args.out, "dem.json"), dumps(doc) + "\n")
+        dem_figure(doc, os.path.join(args.out, "dem.png"))
+    if args.json:
+        print(dumps(doc))
+    else:
+        mech = doc["diagnosed_mechanism"] or "none (no deposit to judge)"
+        print(f"diagnosed mechanism: {mech} (deposit surface {doc['deposit_surface_angle_deg'] if doc['deposit_surface_angle_deg'] is None else round(doc['deposit_surface_angle_deg'], 1)} deg from the horizontal; {doc['criterion']})")
+        print(f"status: {doc['status']}; {doc['particles']} particles of {doc['material']} debris, seed {doc['seed']}, "
+              f"{doc['provenance']['wall_time_s']:.0f} s of wall time")
+        u, h = doc["front_velocity_m_s"], doc["front_depth_m"]
+        print(f"front at the gauge: U = {u if u is None else round(u, 2)} m/s, h = {h if h is None else round(h, 2)} m")
+        print(f"barrier force: peak {doc['peak_force_kN']:,.1f} kN, at the end {doc['final_force_kN']:,.1f} kN "
+              f"({doc['force_filter']})")
+        pr = doc["predictions"]
+        if pr:
+            dyn = pr.get("dynamic_peak_force_kN")
+            print(f"for the same front: Lo (gamma 1) {pr['lo2000_gamma1_kN']:,.1f} kN, Hubl {pr['hubl2009_kN']:,.1f} kN, "
+                  f"dynamic model {'n/a' if dyn is None else f'{dyn:,.1f} kN'}")
+        print(f"volumes (bulk): released {doc['released_volume_m3']:.1f} m^3, retained {doc['retained_volume_m3']:.1f}, "
+              f"overtopped {doc['overtopped_volume_m3']:.1f}, in flight {doc['in_flight_volume_m3']:.1f}")
+        if doc["max_deflection_m"] is not None:
+            print(f"barrier: max deflection {doc['max_deflection_m']:.3f} m, work {doc['barrier_work_kJ']:,.1f} kJ")
+        if args.out:
+            print(f"written to {args.out}: dem.json, dem.png, engine/")
+    return 0 if doc["status"].startswith("finished") else EXIT_INCOMPLETE
+
+
 def cmd_catalogue(args) -> int:
     from .io import load_catalogue, read_catalogue
     rows = read_catalogue(args.file) if args.file else load_catalogue()
@@ -426,6 +475,20 @@ def build_parser() -> argparse.ArgumentParser:
     r = _add_study_job(sub, "report", cmd_report, "one self-contained HTML report of every job")
     r.add_argument("--catalogue", metavar="FILE.csv")
     r.add_argument("--rating", choices=["mel", "sel"], default="mel", help="as for select")
+    d = sub.add_parser("dem", help="Section 4 with a DEM engine (Yade): which mechanism, and the force")
+    d.add_argument("scene", help="scene file (TOML), with an optional [dem] table")
+    d.add_argument("--material", choices=["viscous", "frictional", "custom"],
+                   help="Table 4.1's materials (default: dem.material, else viscous)")
+    d.add_argument("--particles", type=count, help="number of spheres (default: dem.particles, else 8,000)")
+    d.add_argument("--barrier", choices=["rigid", "curve"], default="rigid",
+                   help="a rigid wall (default) or a wall on the scene's force-deflection curve")
+    d.add_argument("--seed", type=seed_value, help="seed of the packing (default: dem.seed, else 309)")
+    d.add_argument("--time-limit", type=positive, metavar="S", help="wall time the engine may take [s]")
+    d.add_argument("--threads", type=count, default=1, help="engine threads (OpenMP)")
+    d.add_argument("--out", metavar="DIR", help="write dem.json, dem.png and the engine's files here")
+    d.add_argument("--json", action="store_true", help="print JSON instead of a summary")
+    d.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+    d.set_defaults(func=cmd_dem)
     c = sub.add_parser("catalogue", help="list the barrier catalogue")
     c.add_argument("file", nargs="?", help="a catalogue CSV (default: the shipped ETAG 027 classes)")
     c.add_argument("--json", action="store_true")

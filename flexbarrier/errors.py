@@ -9,7 +9,7 @@ from __future__ import annotations
 from reliability.errors import InputError, Notice
 
 __all__ = ["InputError", "SceneError", "HydrographError", "BarrierCurveError", "Notice", "CostNotice",
-           "TimeStepWarning"]
+           "TimeStepWarning", "EngineMissing"]
 
 
 class SceneError(InputError):
@@ -23,6 +23,10 @@ class HydrographError(SceneError):
 
 class BarrierCurveError(SceneError):
     """A bad force-deflection curve: one line."""
+
+
+class EngineMissing(InputError):
+    """An optional engine (the DEM's Yade) is not installed: one line saying how to install it."""
 
 
 class TimeStepWarning(UserWarning):

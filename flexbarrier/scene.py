@@ -49,7 +49,7 @@ DEFAULT_EARTH_PRESSURE = 1.0
 #: Largest K accepted (Rankine's passive coefficient at phi = 40 deg is 4.6).
 MAX_EARTH_PRESSURE = 5.0
 _WHERE = {canon: f"{table}.{key}" for table, keys in SCENE_KEYS.items() for key, canon in keys.items()}
-_ALLOWED_TOP = set(SCENE_KEYS) | {"name", "description"}
+_ALLOWED_TOP = set(SCENE_KEYS) | {"name", "description", "dem"}
 
 _PILEUP_OR_RUNUP = {"pile-up-lo2000", "pile-up-hubl2009", "run-up"}
 
@@ -331,6 +331,8 @@ class Scene:
         for table, content in data.items():
             if table not in _ALLOWED_TOP:
                 raise _unknown(table, _ALLOWED_TOP, "")
+            if table == "dem":          # the DEM job's own table, validated by `flexbarrier dem`
+                continue
             if table in ("name", "description"):
                 if table == "name":
                     kwargs["name"] = str(content)

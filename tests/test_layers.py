@@ -22,6 +22,7 @@ LAYERS = [
     ("io", "flexbarrier.io"),
     ("scene", ("flexbarrier.scene", "flexbarrier.analysis")),
     ("fidelity", "flexbarrier.fidelity"),
+    ("dem", "flexbarrier.dem"),          # the DEM job's driver, figure and the engine's own script
     ("study", ("flexbarrier.study", "flexbarrier.assess", "flexbarrier.sheet")),
     ("jobs", ("flexbarrier.jobs", "flexbarrier.plots")),
     ("cli", ("flexbarrier.cli", "flexbarrier.__main__")),

@@ -44,11 +44,11 @@ CONSTANT, HELD_WIDTH, HELD_DISCHARGE = 0, 1, 2
 #: outcome of one sample
 AT_REST, PAST_PEAK, CAPACITY, T_MAX, FAILED = 0, 1, 2, 3, 4
 #: outputs per sample besides the state
-PEAK_F, PEAK_D, WB_PEAK, CAP_T, T_END, STATUS, STEPS, MODE = range(8)
-N_OUT = 8
+PEAK_F, PEAK_D, WB_PEAK, CAP_T, T_END, STATUS, STEPS, MODE, WORK = range(9)
+N_OUT = 9
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _interp(t, xs, ys):
     """np.interp with 0 outside the table."""
     n = xs.shape[0]
@@ -66,7 +66,7 @@ def _interp(t, xs, ys):
     return ys[lo] + (ys[hi] - ys[lo]) * (t - xs[lo]) / (xs[hi] - xs[lo])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def inflow(t, p, held, ht, hu, hh, hx):
     """U0, h and the flow area h w arriving at time t (as ``interaction._Inflow``)."""
     if held == CONSTANT:
@@ -80,7 +80,7 @@ def inflow(t, p, held, ht, hu, hh, hx):
     return p[KU] * u, p[KH] * h, hw / p[KU]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _loading(x, cd, cf):
     n = cd.shape[0]
     if x >= cd[n - 1]:
@@ -93,7 +93,7 @@ def _loading(x, cd, cf):
     return cf[n - 1]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def barrier_force(delta, peak, cd, cf, ku):
     """F_B(Delta, Delta_p) of :class:`~flexbarrier.physics.interaction.BarrierCurve` (ku <= 0: none)."""
     if delta < 0:
@@ -107,7 +107,7 @@ def barrier_force(delta, peak, cd, cf, ku):
     return max(f, 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def static_force(va, p):
     """F_s = 1/2 K rho g h_dep^2 w_b of the retained volume (``physics.static.static_load``)."""
     if p[KSTAT] <= 0:
@@ -118,7 +118,7 @@ def static_force(va, p):
     return 0.5 * p[KSTAT] * p[RHO] * G * h * h * p[WB]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def forces(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b):
     """The terms of the balance at (t, y): F_a, F_s, F_g, F_B, the Coulomb limit and the
     downstream sliding value of F_D, the flow rate joining the deposit, U0 and U_rel."""
@@ -275,6 +275,7 @@ def integrate(p, cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, 
     mode = next_mode(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
     h = min(1e-3, max_step)
     steps = 0
+    work = 0
     status = T_MAX
     while t < t_max:
         if not arriving and mode == 0:
@@ -294,6 +295,7 @@ def integrate(p, cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, 
                 break
             status = FAILED
             break
+        work += 1
         err = _step(t, y, h, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
                     k, ytmp, ynew, rtol, atol)
         steps += 1
@@ -313,11 +315,12 @@ def integrate(p, cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, 
             lo, hi, glo, ghi = 0.0, h, g0, g1
             side = 0
             for _ in range(60):
-                if hi - lo <= 1e-12 * max(1.0, t) + 1e-9 * h:
+                if hi - lo <= 1e-12 * max(1.0, t) + 1e-8 * h:
                     break
                 hm = (lo * ghi - hi * glo) / (ghi - glo) if ghi != glo else 0.5 * (lo + hi)
                 if not (lo < hm < hi):
                     hm = 0.5 * (lo + hi)
+                work += 1
                 _step(t, y, hm, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
                       k, ytmp, ynew, rtol, atol)
                 gm = _event(ynew, mode, arriving, t + hm, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a,
@@ -382,12 +385,13 @@ def integrate(p, cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, 
         # next step size from the error of the accepted one
         if not fired:
             h = h * min(5.0, max(0.2, 0.9 * err ** -0.2)) if err > 0 else h * 5.0
-        else:
-            h = min(1e-3, max_step)
+        else:   # a new stretch starts where the force balance has just changed: a step of the same order
+            h = max(h_acc, 1e-6)
     out[T_END] = t
     out[STATUS] = status
     out[STEPS] = steps
     out[MODE] = mode
+    out[WORK] = work
 
 
 @njit(cache=True, parallel=True)

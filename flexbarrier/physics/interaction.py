@@ -398,15 +398,21 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
     t, y, arriving = 0.0, np.zeros(_N_STATE), True
     mode = K.next_mode(t, y, arriving, p, *sh)
     ts, ys, cap_times, status = [np.zeros(1)], [y[:, None].copy()], [], "t_max reached"
+    stalled = 0
     for _ in range(100_000):
         if not arriving and mode == 0:
             status = "at rest"
             break
         if t >= t_max:
             break
+        hold = stalled >= 2
+        if hold:
+            # at the stick boundary to round-off (N_0 = the sliding value) the events fire where they
+            # start; held for a microsecond, the forces move off it
+            mode, stalled = 0, 0
         md, arr = mode, arriving
 
-        def f(t_, y_):
+        def f(t_, y_, md=md, arr=arr):
             dy = np.empty(_N_STATE)
             K.rhs(t_, y_, md, arr, p, *sh, dy)
             return dy
@@ -428,7 +434,7 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
             stops.terminal, stops.direction = True, -md
             events.append(stops)
         else:
-            def lets_go(t_, y_):
+            def lets_go(t_, y_, arr=arr):
                 return max(K.slip(t_, y_, arr, p, *sh)) / scale_f
             lets_go.terminal, lets_go.direction = True, 1
             events.append(lets_go)
@@ -438,12 +444,15 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
             at_rest.terminal, at_rest.direction = True, -1
             events.append(at_rest)
         end = min(t_max, s.duration) if arr else t_max
+        if hold:
+            events, end = [capacity], min(end, t + 1e-6)
         sol = solve_ivp(f, (t, end), y, events=events, **opts)
         if not sol.success:
             raise RuntimeError(f"solve_ivp failed: {sol.message}")
         ts.append(sol.t[1:])
         ys.append(sol.y[:, 1:])
         cap_times += list(sol.t_events[0])
+        stalled = stalled + 1 if float(sol.t[-1]) <= t + 1e-12 * max(1.0, t) else 0
         t, y = float(sol.t[-1]), sol.y[:, -1].copy()
         fired = [ev.__name__ for ev, te in zip(events, sol.t_events) if len(te) and ev.terminal
                  and te[-1] >= t - 1e-12 * max(1.0, t)]
@@ -464,7 +473,7 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
             mode = 1 if g_down >= g_up else -1
         elif mode == 0 and ("stops" in fired or not arriving):
             mode = K.next_mode(t, y, arriving, p, *sh)
-        if not fired and not (arr and t >= s.duration):
+        if not fired and not hold and not (arr and t >= s.duration):
             break                                   # reached t_max
     t_all = np.concatenate(ts)
     y_all = np.concatenate(ys, axis=1)
@@ -562,7 +571,8 @@ def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_m
     static = _static_terms(x)
     return _result(y.T, out[:, K.T_END], curve, mb, x["density"], barrier_height, out[:, K.PEAK_F],
                    out[:, K.PEAK_D], out[:, K.WB_PEAK], out[:, K.CAP_T], status, message,
-                   {"done": done, "status_code": code, "steps": out[:, K.STEPS].astype(np.int64)}, static)
+                   {"done": done, "status_code": code, "steps": out[:, K.STEPS].astype(np.int64),
+                    "step_evaluations": out[:, K.WORK].astype(np.int64)}, static)
 
 
 def interaction_fixed_step(inputs, curve: BarrierCurve, *, barrier_mass, damping, dt: float, t_max: float,
