@@ -391,7 +391,7 @@ def cmd_dem(args) -> int:
             print(f"barrier: max deflection {doc['max_deflection_m']:.3f} m, work {doc['barrier_work_kJ']:,.1f} kJ")
         if args.out:
             print(f"written to {args.out}: dem.json, dem.png, engine/")
-    return 0 if doc["status"].startswith("finished") else EXIT_INCOMPLETE
+    return 0 if doc["status"] == "finished" else EXIT_INCOMPLETE
 
 
 def cmd_catalogue(args) -> int:

@@ -187,7 +187,8 @@ def chute(spec, out_dir):
             k = int(inwin.sum())
             u = float(vel[inwin, 0].mean()) if k else 0.0
             h = float(np.percentile(pos[inwin, 2], 95) + r) if k >= 5 else 0.0
-            ke = float(0.5 * np.sum(masses * np.sum(vel * vel, axis=1)))
+            behind = pos[:, 0] <= x_b + barrier.deflection()   # what overtops falls on, for ever
+            ke = float(0.5 * np.sum(masses[behind] * np.sum(vel[behind] ** 2, axis=1)))
             front = float(pos[:, 0].max())
             coarse.append((O.time, k, u, h, ke, front))
             ke_peak = max(ke_peak, ke)
@@ -196,22 +197,23 @@ def chute(spec, out_dir):
             if not math.isnan(t_hit):
                 while snap_times and O.time >= t_hit + snap_times[0]:
                     snapshots[f"{snap_times.pop(0):g}"] = profile(pos)
-                if O.time > t_hit + spec["settle_s"] and ke < spec["rest_ke_fraction"] * ke_peak:
-                    status = "finished"           # at rest: nothing more will happen
+                slowest = float(np.sqrt(np.max(np.sum(vel[behind] ** 2, axis=1)))) if behind.any() else 0.0
+                if O.time > t_hit + spec["settle_s"] and slowest < spec["rest_speed"]:
+                    status = "finished"           # at rest: every sphere behind the barrier is slow
                     break
             print(f"PROGRESS {O.time:.3f} {t_end:.3f}", flush=True)
         if time.time() - t0 > budget:
             status = "wall-time budget spent"
             break
     wall, cpu = time.time() - t0, time.process_time() - c0
-    if status == "finished" and O.time >= t_end and not (coarse and coarse[-1][4] < spec["rest_ke_fraction"] * ke_peak):
-        status = "finished (t_end reached before rest)"
+    if status == "finished" and O.time >= t_end - 0.5 * O.dt:
+        status = "t_end reached before rest"
 
     pos, vel = positions()
     face = x_b + barrier.deflection()
     speed = np.sqrt(np.sum(vel * vel, axis=1))
-    lost = (pos[:, 1] < -2 * r) | (pos[:, 1] > w + 2 * r) | (pos[:, 2] < -2 * r) | (pos[:, 0] < -2.0)
-    over = ~lost & (pos[:, 0] > face)
+    over = pos[:, 0] > face                       # past the barrier (over it, or beyond the floor's end)
+    lost = ~over & ((pos[:, 1] < -2 * r) | (pos[:, 1] > w + 2 * r) | (pos[:, 2] < -2 * r) | (pos[:, 0] < -2.0))
     retained = ~lost & ~over & (speed < spec["rest_speed"]) & (pos[:, 0] > face - spec["profile_length"])
     flight = ~lost & ~over & ~retained
     vol = 4.0 / 3.0 * math.pi * radii ** 3

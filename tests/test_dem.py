@@ -1,0 +1,189 @@
+"""Section 4 with the DEM engine (issue 15): the contact law, conservation, the force at rest, the
+two mechanisms, and bad input.
+
+References: the restitution of a linear spring-dashpot contact cut at zero force (an independent
+integration, :func:`flexbarrier.dem.no_tension_restitution`); the down-slope weight less the base
+friction of the retained mass, m g (sin a - tan phi cos a), for a deposit at rest on a rigid wall
+(statics); Figure 4.2 of the report for the mechanisms.
+
+The engine is optional (Debian's ``yade``). Its tests skip where it is absent -- and fail when
+CI=true, so that CI, which installs it (.ci/run), always runs them.
+"""
+
+import json
+import math
+import os
+import subprocess
+import sys
+
+import pytest
+
+from flexbarrier import dem
+from flexbarrier.errors import EngineMissing
+from flexbarrier.scene import Scene
+
+try:
+    dem.engine()
+    HAVE_ENGINE = True
+except EngineMissing:
+    HAVE_ENGINE = False
+
+if not HAVE_ENGINE and os.environ.get("CI") == "true":
+    pytest.fail("the DEM engine (Yade) is not installed, but CI=true: .ci/run installs it", pytrace=False)
+needs_engine = pytest.mark.skipif(not HAVE_ENGINE, reason="Yade is not installed "
+                                  "(apt-get install -y --no-install-recommends yade)")
+
+SCENE = dict(debris=dict(volume=60.0, density=1800.0, velocity=6.0, depth=0.5, width=2.0),
+             site=dict(basal_friction_angle=11.0), barrier=dict(height=4.0, width=2.0))
+
+
+def scene():
+    return Scene.from_dict(SCENE)
+
+
+# --------------------------------------------------------------------------- without the engine
+def test_the_spec_follows_the_scene_and_the_report():
+    s = dem.dem_spec(scene(), {"particles": 500})
+    assert s["friction_deg"] == 0.1 and s["damping_ratio"] == 0.4          # Table 4.1, viscous
+    assert s["radius"] == 0.135 and s["contact_time"] == 0.010 and s["local_damping"] == 0.05
+    assert s["particle_density"] == pytest.approx(1800.0 / 0.6)            # bulk / solid fraction
+    assert s["channel_width"] == 2.0 and s["barrier_height"] == 4.0        # the scene's barrier
+    # approach: a block reaches U0 = 6 m/s after U0^2 / (2 g (sin 30 - tan 0.1 cos 30)) = 3.68 m
+    a = math.radians(30.0)
+    assert s["approach_length"] == pytest.approx(36 / (2 * 9.81 * (math.sin(a) - math.tan(math.radians(0.1))
+                                                                     * math.cos(a))))
+    f = dem.dem_spec(scene(), {"material": "frictional"})
+    assert (f["friction_deg"], f["damping_ratio"]) == (14.0, 0.2)
+
+
+@pytest.mark.parametrize("table, message", [
+    ({"material": "sand"}, "dem.material: must be 'viscous', 'frictional' or 'custom', got 'sand'"),
+    ({"particles": 1}, "dem.particles: must be a whole number from 2 to 200,000, got 1"),
+    ({"particles": 2.5}, "dem.particles: must be a whole number"),
+    ({"slope": 95.0}, "dem.slope: must be <= 60.0, got 95.0"),
+    ({"solid_fraction": 0.9}, "dem.solid_fraction: must be <= 0.74"),
+    ({"material": "custom", "friction_angle": 20.0}, "'custom' needs dem.friction_angle and dem.damping_ratio"),
+    ({"material": "frictional", "slope": 10.0}, "dem.slope: must exceed the friction angle (14 deg)"),
+    ({"particle_radius": -0.1}, "dem.particle_radius: must be > 0.0"),
+    ({"partcles": 10}, "dem.partcles: is not a [dem] key"),
+])
+def test_bad_dem_tables_one_line(table, message):
+    with pytest.raises(ValueError) as exc:
+        dem.dem_spec(scene(), table)
+    assert message in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_a_curve_barrier_needs_the_scenes_curve():
+    with pytest.raises(ValueError, match="barrier.curve: is required by --barrier curve"):
+        dem.dem_spec(scene(), {}, barrier="curve")
+
+
+def test_the_diagnosis_criterion():
+    assert dem.diagnose(-11.2, 14.0) == "run-up"         # the probe's frictional wedge
+    assert dem.diagnose(0.8, 0.1) == "pile-up"           # its viscous pool
+    assert dem.diagnose(-2.0, 0.1) == "pile-up" and dem.diagnose(-4.0, 0.1) == "run-up"
+    assert dem.diagnose(float("nan"), 14.0) is None       # no deposit: no verdict, never a guess
+
+
+def test_surface_angle_of_known_profiles():
+    # profiles in the channel frame (x down a 30 deg bed, height normal to it): a surface parallel
+    # to the bed falls toward the barrier at 30 deg; a horizontal one rises in the channel frame
+    # at tan 30, and is 0 deg from the horizontal
+    r = 0.135
+    xs = [float(x) for x in range(10)]
+    parallel = [[x, 1.0] for x in xs]
+    level = [[x, 1.0 + x * math.tan(math.radians(30))] for x in xs]
+    assert dem.surface_angle(parallel, 30.0, r) == pytest.approx(-30.0)
+    assert dem.surface_angle(level, 30.0, r) == pytest.approx(0.0, abs=1e-9)
+    assert math.isnan(dem.surface_angle([[0.0, 1.0]], 30.0, r))
+
+
+def test_without_the_engine_the_job_says_how_to_install_it(tmp_path, monkeypatch):
+    monkeypatch.setenv("PATH", str(tmp_path))             # no yade on the PATH
+    path = tmp_path / "s.toml"
+    path.write_text('[debris]\nvolume = 60.0\ndensity = 1800.0\nvelocity = 6.0\ndepth = 0.5\nwidth = 2.0\n'
+                    '[site]\nbasal_friction_angle = 11.0\n')
+    p = subprocess.run([sys.executable, "-m", "flexbarrier", "dem", str(path)], capture_output=True, text=True,
+                       env=dict(os.environ, PATH=str(tmp_path)))
+    assert p.returncode == 2
+    assert p.stderr.strip().splitlines() == [
+        "flexbarrier: error: dem.engine: Yade is not installed (install it with: "
+        "apt-get install -y --no-install-recommends yade)"]
+
+
+# --------------------------------------------------------------------------- with the engine
+@needs_engine
+@pytest.mark.parametrize("beta", [0.4, 0.2])
+def test_contact_law_restitution_of_two_spheres(beta):
+    """Yade's ViscElMat cuts the contact force at zero (no tension), so the restitution is not the
+    nominal exp(-pi beta / sqrt(1 - beta^2)) it is given (0.25 at the report's 0.4) but that of
+    the cut oscillator (0.36): the independent integration is the reference."""
+    r = dem.collision_restitution(beta)
+    assert r["restitution"] == pytest.approx(dem.no_tension_restitution(beta), rel=5e-3)
+    assert r["restitution"] > r["expected_restitution"]
+
+
+@pytest.fixture(scope="module")
+def viscous_small(tmp_path_factory):
+    """A few hundred viscous spheres in a narrow channel onto a rigid wall, run to rest."""
+    out = tmp_path_factory.mktemp("dem")
+    table = {"particles": 400, "particle_density": 1800.0, "channel_width": 1.0, "barrier_height": 3.0,
+             "approach_length": 3.0, "duration": 30.0, "time_limit": 240.0}
+    return dem.run(scene(), table, out=out, seed=1)
+
+
+@needs_engine
+@pytest.mark.slow
+def test_mass_is_conserved(viscous_small):
+    d = viscous_small
+    assert d["lost_volume_m3"] == 0.0
+    parts = d["retained_volume_m3"] + d["overtopped_volume_m3"] + d["in_flight_volume_m3"]
+    assert parts == pytest.approx(d["released_volume_m3"], rel=1e-12)
+    assert d["retained_volume_m3"] > 0.9 * d["released_volume_m3"]
+
+
+@needs_engine
+@pytest.mark.slow
+def test_force_at_rest_on_a_rigid_wall_is_the_net_downslope_weight(viscous_small):
+    d = viscous_small
+    assert d["status"] == "finished", d["status"]
+    a, phi = math.radians(30.0), math.radians(0.1)
+    expected = d["retained_mass_kg"] * 9.81 * (math.sin(a) - math.tan(phi) * math.cos(a)) / 1e3
+    assert d["final_force_kN"] == pytest.approx(expected, rel=0.05)
+
+
+@needs_engine
+@pytest.mark.slow
+def test_the_two_materials_give_the_two_mechanisms(tmp_path):
+    """Figure 4.2: viscous debris piles up (a level pool), frictional debris runs up a wedge.
+    2,000 spheres: a few hundred are one layer and cannot tell a wedge from a pool."""
+    got = {}
+    for material in ("viscous", "frictional"):
+        table = {"particles": 2000, "particle_density": 1800.0, "channel_width": 2.0, "barrier_height": 4.0,
+                 "approach_length": 6.0, "duration": 14.0, "time_limit": 300.0}
+        got[material] = dem.run(scene(), table, material=material, seed=2, threads=2)
+    assert got["viscous"]["diagnosed_mechanism"] == "pile-up", got["viscous"]["deposit_surface_angle_deg"]
+    assert got["frictional"]["diagnosed_mechanism"] == "run-up", got["frictional"]["deposit_surface_angle_deg"]
+
+
+@needs_engine
+@pytest.mark.slow
+def test_the_cli_writes_json_and_figure(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('[debris]\nvolume = 60.0\ndensity = 1800.0\nvelocity = 6.0\ndepth = 0.5\nwidth = 2.0\n'
+                    '[site]\nbasal_friction_angle = 11.0\n[barrier]\nheight = 3.0\nwidth = 1.0\n'
+                    '[dem]\nparticles = 150\nchannel_width = 1.0\napproach_length = 2.0\nduration = 3.0\n')
+    out = tmp_path / "out"
+    p = subprocess.run([sys.executable, "-m", "flexbarrier", "dem", str(path), "--json", "--out", str(out)],
+                       capture_output=True, text=True)
+    assert p.returncode in (0, 3), p.stderr
+    doc = json.loads(p.stdout)
+    for key in ("diagnosed_mechanism", "status", "seed", "peak_force_kN", "final_force_kN", "max_deflection_m",
+                "barrier_work_kJ", "retained_volume_m3", "overtopped_volume_m3", "deposit_surface_angle_deg",
+                "front_velocity_m_s", "front_depth_m", "particles", "provenance"):
+        assert key in doc
+    assert doc["max_deflection_m"] is None and doc["barrier_work_kJ"] is None       # a rigid wall
+    assert {"engine", "version", "threads", "wall_time_s"} <= set(doc["provenance"])
+    assert (out / "dem.png").stat().st_size > 10_000
+    # a run that did not come to rest exits 3 and leaves its folder without the manifest of a complete one
+    assert (p.returncode == 0) == (doc["status"] == "finished") == (out / "MANIFEST.json").exists()
