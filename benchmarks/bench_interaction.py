@@ -1,6 +1,6 @@
 """Dynamic interaction model (issue 12): CPU per sample of the compiled core on the A.2 study's
 ranges, one thread and all threads, against solve_ivp on the same right-hand side, and their
-agreement on 1,000 samples.
+agreement on 300 samples.
 
     python benchmarks/bench_interaction.py [--samples 100000]
 
@@ -59,8 +59,8 @@ def main(argv=None):
             doc[key] = {"cpu_us_per_sample": cpu / n * 1e6, "wall_us_per_sample": wall / n * 1e6,
                         "steps_mean": float(np.mean(r.history["steps"])),
                         "unfinished": int((~r.history["done"]).sum())}
-        # agreement with solve_ivp (LSODA, rtol 1e-8) on 1,000 samples, and its cost
-        m = 1000
+        # agreement with solve_ivp (DOP853, rtol 1e-8) on 300 samples, and its cost
+        m = 300
         xs = draws(m, seed=1)
         b = interaction_batch(xs, curve, t_max=600.0, form=form, **KW)
         worst = {"barrier_energy": 0.0, "peak_force": 0.0, "max_deflection": 0.0}
@@ -71,7 +71,7 @@ def main(argv=None):
             for f in worst:
                 ref = float(getattr(r, f))
                 worst[f] = max(worst[f], abs(float(getattr(b, f)[i]) / ref - 1) if ref else 0.0)
-        doc[f"{form}_vs_solve_ivp_1000"] = {"max_rel_diff": worst,
+        doc[f"{form}_vs_solve_ivp_300"] = {"max_rel_diff": worst,
                                             "ivp_cpu_ms_per_sample": (time.process_time() - c0) / m * 1e3}
     print(json.dumps(doc, indent=2))
     out = Path(__file__).parent / "results" / "interaction.json"

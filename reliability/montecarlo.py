@@ -61,13 +61,27 @@ def block_uniforms(sampler: str, d: int, seed: int, block: int, size: int, repli
     if sampler in ("mc", "lhs"):
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(block,)))
         if sampler == "mc":
-            return rng.random((size, d))
-        return qmc.LatinHypercube(d, rng=rng).random(size)
+            return open_unit(rng.random((size, d)))
+        return open_unit(qmc.LatinHypercube(d, rng=rng).random(size))
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(replicate,)))
     engine = qmc.Sobol(d, scramble=True, rng=rng) if sampler == "sobol" else qmc.Halton(d, scramble=True, rng=rng)
     if offset:
         engine.fast_forward(offset)
-    return engine.random(size)
+    return open_unit(engine.random(size))
+
+
+#: the open unit interval's ends as floats: 2^-54 and 1 - 2^-53
+_U_LO, _U_HI = 2.0 ** -54, 1.0 - 2.0 ** -53
+
+
+def open_unit(u: np.ndarray) -> np.ndarray:
+    """Uniforms strictly inside (0, 1): an exact 0 (a scrambled Sobol coordinate in high dimension,
+    or ``Generator.random``'s closed end) becomes 2^-54 and an exact 1 becomes 1 - 2^-53, so an
+    inverse CDF stays finite (issue 13: -inf was blamed on the model). In place; other values unchanged."""
+    if u.size and (u.min() <= 0.0 or u.max() >= 1.0):
+        u[u <= 0.0] = _U_LO
+        u[u >= 1.0] = _U_HI
+    return u
 
 
 class _Grid:
@@ -568,6 +582,10 @@ class MCResult:
                 se = float(ps.std(ddof=1) / math.sqrt(ps.size))
                 t = float(special.stdtrit(ps.size - 1, 0.5 + conf / 2))
                 lo, hi, method = max(0.0, p - t * se), min(1.0, p + t * se), f"student-t over {ps.size} scrambles"
+                if k == 0:   # no scramble saw one: [0, 0] would claim P = 0 for certain (issue 13)
+                    lo, hi = _cp(0, n, conf)
+                    method = ("no exceedance in any scramble: the Clopper-Pearson interval of 0 in N, as for N "
+                              "independent points (each scrambled point is uniform)")
                 wl, wh = lo, hi
             else:
                 se = math.sqrt(p * (1 - p) / n)

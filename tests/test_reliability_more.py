@@ -232,3 +232,27 @@ def test_lhs_lognormal_product():
     r = monte_carlo(product, Joint(LN), 2 * 10**5, seed=13, sampler="lhs", levels={"y": [10.0]})
     ex = r.exceedance("y").iloc[0]
     assert ex.ci_low <= norm.sf((math.log(10) - mu) / s) <= ex.ci_high
+
+
+# --------------------------------------------------------------------------- issue 13: honest statements
+def test_qmc_with_no_exceedance_states_a_one_sided_bound_not_certainty():
+    # Y = x1 on U(-pi, pi): P(Y > 4) = 0 exactly. Plain MC states the Clopper-Pearson interval of 0
+    # in N, [0, 1 - 0.025^(1/N)], and the one-sided bound 1 - 0.05^(1/N); randomised QMC used to
+    # state [0, 0], i.e. that P = 0 for certain.
+    for sampler in ("mc", "sobol"):
+        r = monte_carlo(lambda x: {"y": x["x1"]}, UNIFORM3, 2**12, seed=3, sampler=sampler, levels={"y": [4.0]})
+        row = r.exceedance("y").iloc[0]
+        n = r.samples            # what was spent (QMC rounds each scramble down to a power of two)
+        assert row.probability == 0.0 and row.ci_low == 0.0
+        assert row.ci_high == pytest.approx(1 - 0.025 ** (1 / n), rel=1e-9)        # two-sided 95 %
+        assert row.upper_bound == pytest.approx(1 - 0.05 ** (1 / n), rel=1e-12)
+
+
+def test_uniforms_stay_strictly_inside_the_unit_interval():
+    from reliability.montecarlo import block_uniforms, open_unit
+    u = open_unit(np.array([0.0, 1e-300, 0.5, 1.0]))
+    assert np.all((u > 0) & (u < 1)) and u[1] == 1e-300 and u[2] == 0.5
+    assert np.isfinite(norm.ppf(u)).all()                      # the inverse CDF stays finite
+    for sampler in ("mc", "lhs", "sobol", "halton"):
+        x = block_uniforms(sampler, 64, seed=1, block=0, size=256)
+        assert np.all((x > 0) & (x < 1)), sampler

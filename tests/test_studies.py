@@ -84,3 +84,34 @@ def test_fidelity_ladder_quick(tmp_path, monkeypatch, capsys):
         assert check["is_model_runs"] == 100 and 0 <= check["is_probability"] < 1
     for f in ("ladder.png", "exceedance.png", "surrogate.csv", "selection.csv", "summary.json"):
         assert (tmp_path / f).exists()
+
+
+def test_validation_table_is_regenerated(tmp_path, monkeypatch, capsys):
+    """studies/validation: the committed table is the script's output, not a hand-written one."""
+    run_study(STUDIES / "validation" / "run.py", ["--out", tmp_path, "--quick"], monkeypatch)
+    assert (tmp_path / "comparison.md").read_text() == (STUDIES / "validation" / "results" / "comparison.md").read_text()
+    comp = pd.read_csv(tmp_path / "comparison.csv", dtype=str)
+    # each comparison states what it divides by; a default calibrated on a case is never "agrees" there
+    assert comp["ratio_basis"].str.len().gt(0).all()
+    assert comp.loc[comp.case.isin(["V6"]) & comp.comparison.str.contains("hydrostatic"), "verdict"].str.startswith(
+        "calibrated on").all()
+    # the closed-form share is E_B / (1/2 rho V U0^2) = 2,322.5 / 21,870 kJ at A.2 (eq. 6.13a)
+    row = comp[(comp.case == "V3b") & (comp.rung == "closed-form")].iloc[0]
+    assert float(row.predicted) == pytest.approx(100 * 2322.48 / 21870.0, abs=0.05)
+    assert (tmp_path / "validation.png").stat().st_size > 10_000
+
+
+def test_section4_quick(tmp_path, monkeypatch, capsys):
+    from flexbarrier import dem
+    from flexbarrier.errors import EngineMissing
+    try:
+        dem.engine()
+    except EngineMissing:
+        import os
+        if os.environ.get("CI") == "true":
+            pytest.fail("Yade is not installed, but CI=true", pytrace=False)
+        pytest.skip("Yade is not installed (apt-get install -y --no-install-recommends yade)")
+    run_study(STUDIES / "geo309_section4" / "run.py", ["--out", tmp_path, "--quick"], monkeypatch)
+    res = pd.read_csv(tmp_path / "results.csv")
+    assert set(res.material) == {"viscous", "frictional"}
+    assert res.peak_force_kN.gt(0).all() and (tmp_path / "mechanisms.png").stat().st_size > 10_000
