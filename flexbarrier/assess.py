@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pandas as pd
 
 from .fidelity import Level, evaluate_level
 from .physics._common import limit_names
@@ -156,6 +155,7 @@ def assess(scene: Scene) -> pd.DataFrame:
             **design_force(scene, mech_id, level, dyn.get("peak_force_kN")),
         })
     cols = COLUMNS[:-1] + (DYNAMIC_COLUMNS if extras else []) + FORCE_COLUMNS
+    import pandas as pd   # here: `flexbarrier --help` and the other jobs do not pay for it (issue 12)
     df = pd.DataFrame(rows, columns=cols)
     df["governing"] = False
     energies = df["energy_kJ"].to_numpy(dtype=float)

@@ -373,7 +373,9 @@ def cmd_dem(args) -> int:
         print(dumps(doc))
     else:
         mech = doc["diagnosed_mechanism"] or "none (no deposit to judge)"
-        print(f"diagnosed mechanism: {mech} (deposit surface {doc['deposit_surface_angle_deg'] if doc['deposit_surface_angle_deg'] is None else round(doc['deposit_surface_angle_deg'], 1)} deg from the horizontal; {doc['criterion']})")
+        ang = doc["deposit_surface_angle_deg"]
+        shown = "n/a" if ang is None else f"{ang:+.1f}"
+        print(f"diagnosed mechanism: {mech} (deposit surface {shown} deg from the horizontal; {doc['criterion']})")
         print(f"status: {doc['status']}; {doc['particles']} particles of {doc['material']} debris, seed {doc['seed']}, "
               f"{doc['provenance']['wall_time_s']:.0f} s of wall time")
         u, h = doc["front_velocity_m_s"], doc["front_depth_m"]
@@ -383,9 +385,11 @@ def cmd_dem(args) -> int:
         pr = doc["predictions"]
         if pr:
             dyn = pr.get("dynamic_peak_force_kN")
-            print(f"for the same front: Lo (gamma 1) {pr['lo2000_gamma1_kN']:,.1f} kN, Hubl {pr['hubl2009_kN']:,.1f} kN, "
+            print(f"for the same front: Lo (gamma 1) {pr['lo2000_gamma1_kN']:,.1f} kN, "
+                  f"Hubl {pr['hubl2009_kN']:,.1f} kN, "
                   f"dynamic model {'n/a' if dyn is None else f'{dyn:,.1f} kN'}")
-        print(f"volumes (bulk): released {doc['released_volume_m3']:.1f} m^3, retained {doc['retained_volume_m3']:.1f}, "
+        print(f"volumes (bulk): released {doc['released_volume_m3']:.1f} m^3, "
+              f"retained {doc['retained_volume_m3']:.1f}, "
               f"overtopped {doc['overtopped_volume_m3']:.1f}, in flight {doc['in_flight_volume_m3']:.1f}")
         if doc["max_deflection_m"] is not None:
             print(f"barrier: max deflection {doc['max_deflection_m']:.3f} m, work {doc['barrier_work_kJ']:,.1f} kJ")

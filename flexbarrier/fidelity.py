@@ -27,7 +27,6 @@ engine stops there and names the inputs): a longer duration is the fix, never a 
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass
 from typing import Any, Mapping
 

@@ -4,18 +4,20 @@ It evaluates any model ``f(dict[str, ndarray]) -> dict[str, ndarray]`` under unc
 inputs and says how accurate every answer is and what it cost. It knows nothing about
 barriers (docs/architecture.md).
 
-The rare-event, sensitivity, surrogate and replication parts are imported on first use
-(PEP 562): they pull in scipy.stats, SALib and chaospy, about a second of start-up that a
-plain Monte Carlo job does not need.
+Every part but the errors is imported on first use (PEP 562): the sampler pulls in pandas and
+scipy.special, the rare-event, sensitivity and surrogate parts scipy.stats, SALib and chaospy --
+start-up that `flexbarrier --help` or a deterministic assessment does not need (issue 12).
 """
 
 
 from ._lazy import lazy_attributes
-from .distributions import PARAMETERS, Distribution, Joint, distribution
 from .errors import InputError, SpecError
-from .montecarlo import SAMPLERS, MCResult, ModelError, Stop, block_uniforms, monte_carlo
 
 _LAZY = {
+    "PARAMETERS": "distributions", "Distribution": "distributions", "Joint": "distributions",
+    "distribution": "distributions",
+    "SAMPLERS": "montecarlo", "MCResult": "montecarlo", "ModelError": "montecarlo", "Stop": "montecarlo",
+    "block_uniforms": "montecarlo", "monte_carlo": "montecarlo",
     "FORMResult": "rare", "ISResult": "rare", "SubsetResult": "rare", "form": "rare",
     "importance_sampling": "rare", "subset_simulation": "rare",
     "replicate": "replication",

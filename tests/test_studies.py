@@ -89,7 +89,8 @@ def test_fidelity_ladder_quick(tmp_path, monkeypatch, capsys):
 def test_validation_table_is_regenerated(tmp_path, monkeypatch, capsys):
     """studies/validation: the committed table is the script's output, not a hand-written one."""
     run_study(STUDIES / "validation" / "run.py", ["--out", tmp_path, "--quick"], monkeypatch)
-    assert (tmp_path / "comparison.md").read_text() == (STUDIES / "validation" / "results" / "comparison.md").read_text()
+    committed = STUDIES / "validation" / "results" / "comparison.md"
+    assert (tmp_path / "comparison.md").read_text() == committed.read_text()
     comp = pd.read_csv(tmp_path / "comparison.csv", dtype=str)
     # each comparison states what it divides by; a default calibrated on a case is never "agrees" there
     assert comp["ratio_basis"].str.len().gt(0).all()

@@ -221,7 +221,8 @@ def dem_spec(scene, table: dict | None = None, *, material=None, particles=None,
             "approach_length": length, "runout_length": 6.0, "release_layers": layers,
             "t_end": _number(t, "duration", 0.0), "wall_budget_s": _number(t, "time_limit", 0.0),
             "barrier": bar, "gauge_from": 3.0, "gauge_to": 1.0, "gauge_window_s": 1.0, "gauge_min_particles": 10,
-            "record_s": 0.005, "coarse_every": 20, "profile_length": 15.0, "rest_speed": 0.2, "settle_s": 3.0, "snapshot_after_impact_s": [0.5, 1.5, 3.0]}
+            "record_s": 0.005, "coarse_every": 20, "profile_length": 15.0, "rest_speed": 0.2, "settle_s": 3.0,
+            "snapshot_after_impact_s": [0.5, 1.5, 3.0]}
 
 
 def surface_angle(profile, slope_deg, radius):

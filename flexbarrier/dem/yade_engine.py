@@ -25,10 +25,23 @@ import time
 import numpy as np
 from yade import utils
 from yade.minieigenHP import Vector3
-from yade.wrapper import (Bo1_Box_Aabb, Bo1_Facet_Aabb, Bo1_Sphere_Aabb, ForceResetter, Ig2_Box_Sphere_ScGeom,
-                          Ig2_Facet_Sphere_ScGeom, Ig2_Sphere_Sphere_ScGeom, InsertionSortCollider, InteractionLoop,
-                          Ip2_ViscElMat_ViscElMat_ViscElPhys, Law2_ScGeom_ViscElPhys_Basic, NewtonIntegrator, O,
-                          PyRunner, ViscElMat)
+from yade.wrapper import (
+    Bo1_Box_Aabb,
+    Bo1_Facet_Aabb,
+    Bo1_Sphere_Aabb,
+    ForceResetter,
+    Ig2_Box_Sphere_ScGeom,
+    Ig2_Facet_Sphere_ScGeom,
+    Ig2_Sphere_Sphere_ScGeom,
+    InsertionSortCollider,
+    InteractionLoop,
+    Ip2_ViscElMat_ViscElMat_ViscElPhys,
+    Law2_ScGeom_ViscElPhys_Basic,
+    NewtonIntegrator,
+    O,
+    PyRunner,
+    ViscElMat,
+)
 
 
 def restitution(damping_ratio):
@@ -143,7 +156,8 @@ def chute(spec, out_dir):
                     + quad((-1, w, 0), (x_end, w, 0), (x_end, w, side), (-1, w, side))
                     + quad((-1, 0, 0), (-1, w, 0), (-1, w, side), (-1, 0, side)))
     t_wall = 0.2
-    bid = O.bodies.append(utils.box(center=(x_b + t_wall / 2, w / 2, hb / 2), extents=(t_wall / 2, w / 2 - 0.01, hb / 2),
+    bid = O.bodies.append(utils.box(center=(x_b + t_wall / 2, w / 2, hb / 2),
+                                    extents=(t_wall / 2, w / 2 - 0.01, hb / 2),
                                     material=mat, fixed=True, wire=True))
     barrier = Barrier(spec["barrier"], bid, gravity[0])
     O.dt = spec["contact_time"] / 10.0
