@@ -96,6 +96,11 @@ def test_surface_angle_of_known_profiles():
     assert dem.surface_angle(parallel, 30.0, r) == pytest.approx(-30.0)
     assert dem.surface_angle(level, 30.0, r) == pytest.approx(0.0, abs=1e-9)
     assert math.isnan(dem.surface_angle([[0.0, 1.0]], 30.0, r))
+    # a level pool brimming over a 4 m barrier: its crest bins stand at 4 m whatever the mechanism,
+    # and are left out of the fit (with them the level pool read -4.4 deg in the Section 4 study)
+    brim = [[x, min(0.5 + x * math.tan(math.radians(30)), 4.0)] for x in xs + [10.0, 11.0, 12.0]]
+    assert dem.surface_angle(brim, 30.0, r, barrier_height=4.0) == pytest.approx(0.0, abs=1e-9)
+    assert dem.surface_angle(brim, 30.0, r) < -3.0
 
 
 def test_without_the_engine_the_job_says_how_to_install_it(tmp_path, monkeypatch):

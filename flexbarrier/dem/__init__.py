@@ -15,7 +15,8 @@ yade``). Without it :func:`engine` raises :class:`~flexbarrier.errors.EngineMiss
 line.
 
 Diagnosis (a stated criterion on the deposit's shape): with theta_s the deposit surface angle
-from the horizontal, positive rising toward the barrier, fitted over the deposit behind it, the
+from the horizontal, positive rising toward the barrier, fitted over the deposit behind it below
+85 % of the barrier height (a full barrier caps the deposit at its crest), the
 mechanism is **run-up** when theta_s < -max(3 deg, phi/2) -- the surface falls toward the barrier
 as a wedge standing at a good part of its friction angle phi, up which later debris runs -- and
 **pile-up** otherwise (a pool, level to within that margin). Where there is no deposit to fit the
@@ -39,8 +40,8 @@ import numpy as np
 
 from ..errors import EngineMissing, SceneError
 
-__all__ = ["MATERIALS", "DEM_DEFAULTS", "engine", "dem_spec", "run", "diagnose", "collision_restitution",
-           "no_tension_restitution"]
+__all__ = ["MATERIALS", "DEM_DEFAULTS", "engine", "dem_spec", "run", "diagnose", "rediagnose", "surface_angle",
+           "collision_restitution", "no_tension_restitution"]
 
 #: Table 4.1 of the report: inter-particle (= interface) friction [deg] and viscous damping ratio
 MATERIALS = {"viscous": (0.1, 0.4), "frictional": (14.0, 0.2)}
@@ -65,8 +66,9 @@ DEM_DEFAULTS = {
     "seed": 309,
 }
 
-_CRITERION = ("run-up when the deposit surface falls toward the barrier by more than max(3 deg, phi/2) "
-              "from the horizontal (a wedge at about its friction angle); pile-up otherwise (a level pool)")
+_CRITERION = ("run-up when the deposit surface (fitted below 85 % of the barrier height) falls toward the "
+              "barrier by more than max(3 deg, phi/2) from the horizontal (a wedge at about its friction angle); "
+              "pile-up otherwise (a level pool)")
 
 
 @dataclass(frozen=True)
@@ -220,16 +222,19 @@ def dem_spec(scene, table: dict | None = None, *, material=None, particles=None,
             "contact_time": tc, "slope_deg": slope, "channel_width": width, "barrier_height": hb,
             "approach_length": length, "runout_length": 6.0, "release_layers": layers,
             "t_end": _number(t, "duration", 0.0), "wall_budget_s": _number(t, "time_limit", 0.0),
-            "barrier": bar, "gauge_from": 3.0, "gauge_to": 1.0, "gauge_window_s": 1.0, "gauge_min_particles": 10,
+            "barrier": bar, "gauge_from": 3.0, "gauge_to": 1.0, "gauge_window_s": 0.3, "gauge_min_particles": 10,
             "record_s": 0.005, "coarse_every": 20, "profile_length": 15.0, "rest_speed": 0.2, "settle_s": 3.0,
             "snapshot_after_impact_s": [0.5, 1.5, 3.0]}
 
 
-def surface_angle(profile, slope_deg, radius):
+def surface_angle(profile, slope_deg, radius, barrier_height=math.inf):
     """Deposit surface angle from the horizontal [deg], positive rising toward the barrier: a line
     through the occupied bins of a profile given in the channel's frame (x down the bed, height
-    normal to it), turned into the horizontal frame. NaN with fewer than three occupied bins."""
-    p = np.array([row for row in profile if row[1] > 2.5 * radius], dtype=float).reshape(-1, 2)
+    normal to it), turned into the horizontal frame. Bins standing above 85 % of the barrier height
+    are left out: a full barrier caps the deposit at its crest whatever the mechanism (a level pool
+    brimming over a 4 m wall fitted with its crest read -4.4 deg). NaN with fewer than three bins."""
+    p = np.array([row for row in profile if 2.5 * radius < row[1] <= 0.85 * barrier_height],
+                 dtype=float).reshape(-1, 2)
     if len(p) < 3:
         return math.nan
     a = math.radians(slope_deg)
@@ -272,11 +277,20 @@ def run(scene, table=None, *, material=None, particles=None, barrier="rigid", se
     return _document(scene, spec, raw, series)
 
 
+def rediagnose(doc: dict) -> dict:
+    """The document with its surface angle and mechanism recomputed from its own final profile (for
+    documents saved before a change of the criterion's fit)."""
+    st = doc["setup"]
+    angle = surface_angle(doc["profiles"].get("end", []), st["slope_deg"], st["radius"], st["barrier_height"])
+    return dict(doc, deposit_surface_angle_deg=None if not math.isfinite(angle) else angle,
+                diagnosed_mechanism=diagnose(angle, doc["friction_angle_deg"]), criterion=_CRITERION)
+
+
 def _document(scene, spec, raw, series) -> dict:
     rho, fs = spec["bulk_density"], spec["solid_fraction"]
     t, f = (series[:, 0], series[:, 1]) if len(series) else (np.zeros(0), np.zeros(0))
     smooth = _lowpass(t, f)
-    angle = surface_angle(raw["profiles"].get("end", []), spec["slope_deg"], spec["radius"])
+    angle = surface_angle(raw["profiles"].get("end", []), spec["slope_deg"], spec["radius"], spec["barrier_height"])
     mech = diagnose(angle, spec["friction_deg"])
     u0, h0 = raw["gauge"]["velocity_m_s"], raw["gauge"]["depth_m"]
     curve = spec["barrier"]["kind"] == "curve"

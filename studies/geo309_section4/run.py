@@ -12,7 +12,8 @@ report's 1,800 kg/m^3. The debris is released far enough upstream that a sliding
 the report's mean approach velocities (about 6 m/s viscous, 5 m/s frictional); the measured front
 is reported. The engine is optional (apt-get install -y --no-install-recommends yade).
 
-Writes results.csv (one row per run), summary.json and mechanisms.png.
+Writes results.csv (one row per run), summary.json, mechanisms.png and cases/*.json (each run's
+whole document: a rerun keeps them, unless --fresh).
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ VELOCITY = {"viscous": 6.0, "frictional": 5.0}          # Section 4.2: mean appr
 def scene(material, curve=False):
     barrier = {"height": 4.0, "width": 2.0}
     if curve:   # a flexible barrier: a 500 kJ brake-element curve, 2 m maximum deflection
-        barrier.update(energy_rating_kJ=500.0, max_deflection=2.0, mass=2000.0, damping=2e4)
+        barrier.update(curve="brake", energy_rating_kJ=500.0, max_deflection=2.0, mass=2000.0, damping=2e4)
     return Scene.from_dict(dict(debris=dict(volume=100.0, density=1080.0, velocity=VELOCITY[material], depth=0.6,
                                             width=2.0), site=dict(basal_friction_angle=11.0), barrier=barrier))
 
@@ -60,6 +61,7 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="300 spheres, short runs (the test suite)")
     ap.add_argument("--out", type=Path, default=HERE / "results")
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--fresh", action="store_true", help="rerun the cases already in OUT/cases")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     rows, docs = [], {}
@@ -70,8 +72,14 @@ def main(argv=None):
                  "duration": 6.0 if args.quick else 25.0, "time_limit": 120.0 if args.quick else 900.0}
         if c["material"] == "custom":
             table.update(friction_angle=c["friction_angle"], damping_ratio=c["damping_ratio"])
-        d = dem.run(scene(base, c["barrier"] == "curve"), table, material=c["material"], particles=c["particles"],
-                    barrier=c["barrier"], seed=309, threads=args.threads)
+        saved = args.out / "cases" / (c["label"].replace(", ", "_").replace(" ", "-") + ".json")
+        if saved.exists() and not args.fresh:      # a finished case is kept: the study resumes
+            d = dem.rediagnose(json.loads(saved.read_text()))
+        else:
+            d = dem.run(scene(base, c["barrier"] == "curve"), table, material=c["material"],
+                        particles=c["particles"], barrier=c["barrier"], seed=309, threads=args.threads)
+            saved.parent.mkdir(exist_ok=True)
+            saved.write_text(json.dumps(d, default=float))
         docs[c["label"]] = d
         pr = d["predictions"] or {}
         rows.append({"case": c["label"], "material": base, "friction_deg": d["friction_angle_deg"],
