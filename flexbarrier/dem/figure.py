@@ -34,7 +34,8 @@ def dem_figure(doc: dict, path) -> Path:
         ax1.plot(xh, yh, label="at rest (end)" if label == "end" else f"{label} s after impact")
     xs = [-15 * math.cos(a), 0.0]
     ax1.plot(xs, [15 * math.sin(a), 0.0], color="0.4", lw=2, label="channel bed")
-    ax1.plot([0, 0], [0, setup["barrier_height"]], color="k", lw=3, label="barrier")
+    hb = setup["barrier_height"]   # normal to the bed, as in the engine: it leans downstream by the slope
+    ax1.plot([0, hb * math.sin(a)], [0, hb * math.cos(a)], color="k", lw=3, label="barrier")
     ax1.set_xlabel("horizontal distance from the barrier [m]")
     ax1.set_ylabel("elevation above the barrier's foot [m]")
     ax1.set_aspect("equal", adjustable="datalim")

@@ -132,7 +132,8 @@ def figure(docs, path):
             ax.plot((x - face) * math.cos(a) + z * math.sin(a), -(x - face) * math.sin(a) + z * math.cos(a),
                     label="at rest" if label == "end" else f"{label} s after impact")
         ax.plot([-12 * math.cos(a), 0], [12 * math.sin(a), 0], color="0.4", lw=2, label="bed")
-        ax.plot([0, 0], [0, 4], color="k", lw=3, label="barrier")
+        # the barrier stands normal to the bed (as in the engine), so it leans downstream by the slope
+        ax.plot([0, 4 * math.sin(a)], [0, 4 * math.cos(a)], color="k", lw=3, label="barrier")
         ang = d["deposit_surface_angle_deg"]
         ax.set_title(f"{m} (φ = {d['friction_angle_deg']:g}°): {d['diagnosed_mechanism']}, surface "
                      f"{'n/a' if ang is None else f'{ang:+.1f}°'}", fontsize=9)

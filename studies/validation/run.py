@@ -59,6 +59,13 @@ def dem_rows():
     return pd.read_csv(path)
 
 
+def share_verdict(percent):
+    """Against the measured shares: 2.5 % (V3, centrifuge flexible barrier) to < 10 % (V4)."""
+    if percent < 2.5:
+        return "below the measured 2.5-10 %"
+    return "within the measured 2.5-10 %" if percent < 10.0 else "above the measured 2.5-10 %"
+
+
 def comparisons(quick=False):
     rows = []
 
@@ -96,8 +103,7 @@ def comparisons(quick=False):
         cap = bool(frames["dynamic"].loc["pile-up-lo2000", "capacity_exceeded"])
         add("V3b", "barrier work / flow kinetic energy", f"dynamic, {label}", f"{100 * w / ke:.2f}", "2.5", "%",
             "int F_B v dt / (1/2 rho V U0^2); V3's 10 MJ denominator unconfirmed",
-            "capacity exceeded: the share is the lock-up's" if cap else
-            ("below the measured range" if 100 * w / ke < 2.5 else "within"),
+            "capacity exceeded: the share is the lock-up's" if cap else share_verdict(100 * w / ke),
             A2_NOTE + "; a parametric 3000 kJ brake curve")
         add("V4", "barrier work / flow kinetic energy", f"dynamic, {label}", f"{100 * w / ke:.2f}", "<10", "%",
             "int F_B v dt / (1/2 rho V U0^2)", "capacity exceeded" if cap else "consistent", A2_NOTE)
@@ -110,7 +116,7 @@ def comparisons(quick=False):
             add("V3b", "barrier work / flow kinetic energy", f"DEM ({r['case']})",
                 f"{100 * r['barrier_work_kJ'] / kin:.1f}", "2.5", "%",
                 "barrier work / (1/2 m U_front^2) of the DEM's released bulk volume at 1,080 kg/m^3",
-                "above the measured range", "studies/geo309_section4 set-up, not the centrifuge's")
+                share_verdict(100 * r["barrier_work_kJ"] / kin), "studies/geo309_section4 set-up, not the centrifuge's")
 
     # V3: static load 39 % lower on a flexible barrier than on a rigid one
     add("V3", "static load, flexible / rigid", "dynamic", "1.00", "0.61", "-",
