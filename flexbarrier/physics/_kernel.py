@@ -402,12 +402,3 @@ def integrate_batch(params, cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_
         integrate(params[i], cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, duration, t_max,
                   max_step, rtol, atol, until, stop_at_capacity, v_rest, rest_time, max_steps, y[i], out[i])
 
-
-@njit(cache=True)
-def integrate_serial(params, cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, duration, t_max,
-                     max_step, rtol, atol, until, stop_at_capacity, v_rest, rest_time, max_steps, y, out):
-    """:func:`integrate_batch` on one thread: inside a worker process, where the pool is the
-    parallelism (and no threading layer is started after a fork)."""
-    for i in range(params.shape[0]):
-        integrate(params[i], cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, duration, t_max,
-                  max_step, rtol, atol, until, stop_at_capacity, v_rest, rest_time, max_steps, y[i], out[i])

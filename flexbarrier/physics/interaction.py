@@ -275,7 +275,15 @@ def _check(barrier_mass, damping, t_max):
 
 
 def _kernel():
-    """The compiled core (numba is imported here, on first use: it costs ~0.5 s to import)."""
+    """The compiled core (numba is imported here, on first use: it costs ~0.5 s to import).
+
+    Its threads come from a fork-safe layer (tbb or workqueue, never GNU OpenMP, which hangs a
+    process forked after it ran): the executors fork worker processes that run the core too."""
+    import os
+
+    import numba
+    if "NUMBA_THREADING_LAYER" not in os.environ:
+        numba.config.THREADING_LAYER = "forksafe"
     from . import _kernel as K
     return K
 
@@ -532,16 +540,17 @@ def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_m
     args = (s.params, *s.shared[:3], s.capacity, *s.shared[3:], s.duration, float(t_max), float(max_step),
             float(rtol), _atol(atol), 1 if until == "peak" else 0, bool(stop_at_capacity), float(v_rest),
             REST_TIME, MAX_STEPS, y, out)
-    if threads == 1 or n == 1 or multiprocessing.parent_process() is not None:
-        K.integrate_serial(*args)          # in a worker process the pool is the parallelism
-    else:
-        old = numba.get_num_threads()
-        if threads:
-            numba.set_num_threads(max(1, min(int(threads), old)))
-        try:
-            K.integrate_batch(*args)
-        finally:
-            numba.set_num_threads(old)
+    old = numba.get_num_threads()
+    if multiprocessing.parent_process() is not None:
+        threads = 1                        # in a worker process the pool is the parallelism
+    if threads:
+        numba.set_num_threads(max(1, min(int(threads), old)))
+    try:
+        # (one thread or many: the prange loop compiles to code 2.4x faster per sample than the
+        # same loop without it, measured; so there is no serial twin)
+        K.integrate_batch(*args)
+    finally:
+        numba.set_num_threads(old)
     code = out[:, K.STATUS].astype(int)
     stiff = np.flatnonzero(code == K.FAILED)
     for i in stiff:   # too stiff for the explicit step: solve_ivp's LSODA, on the same right-hand side
