@@ -107,6 +107,62 @@ def _none_if_nan(x):
     return None if math.isnan(x) else x
 
 
+class Assessment:
+    """What :func:`assessment` computes, without pandas: ``rows`` (one dict per mechanism, in the
+    scene's order, keys ``columns``) and ``attrs`` (as :func:`assess`'s frame). The CLI prints and
+    shapes it directly, so `flexbarrier assess` does not import pandas (issue 12)."""
+
+    def __init__(self, rows, columns, attrs):
+        self.rows, self.columns, self.attrs = rows, columns, attrs
+
+    def frame(self):
+        """The pandas.DataFrame of :func:`assess`."""
+        import pandas as pd   # here: `flexbarrier --help` and `flexbarrier assess` do not pay for it (issue 12)
+        df = pd.DataFrame(self.rows, columns=self.columns)
+        df.attrs.update(self.attrs)
+        return df
+
+
+def assessment(scene: Scene) -> Assessment:
+    """The rows of :func:`assess`, as plain dicts (see there for the fields)."""
+    level = Level.of(scene)
+    results, extras = evaluate_level(scene.inputs(), scene.mechanisms, level)
+    rows = []
+    for mech_id, r in results.items():
+        dyn = {k: float(np.asarray(v).reshape(-1)[0]) for k, v in extras.get(mech_id, {}).items()}
+        if "barrier_work_kJ" in dyn:   # against what the measurements divide by: 1/2 rho V U0^2
+            dyn["barrier_work_share_of_flow_energy"] = dyn["barrier_work_kJ"] * 1e3 / float(
+                lumped_mass_energy(scene.volume, scene.density, scene.velocity))
+        if "capacity_exceeded" in dyn:   # NaN (not finished) is neither yes nor no
+            v = dyn["capacity_exceeded"]
+            dyn["capacity_exceeded"] = None if math.isnan(v) else bool(v)
+        rows.append({**dyn,
+            "mechanism": mech_id,
+            "title": MECHANISMS[mech_id].title,
+            "equations": MECHANISMS[mech_id].equations,
+            "energy_kJ": float(np.asarray(r.energy).reshape(-1)[0]) / 1e3,
+            "duration_s": _none_if_nan(np.asarray(r.duration).reshape(-1)[0]),
+            "runup_height_m": None if r.runup_height is None else float(np.asarray(r.runup_height).reshape(-1)[0]),
+            "limited_by": limit_names(np.asarray(r.limit).reshape(-1)[0]),
+            **design_force(scene, mech_id, level, dyn.get("peak_force_kN")),
+        })
+    cols = COLUMNS[:-1] + (DYNAMIC_COLUMNS if extras else []) + FORCE_COLUMNS + ["governing"]
+    for row in rows:
+        for c in cols:
+            row.setdefault(c, math.nan)
+        row["governing"] = False
+    energies = np.array([row["energy_kJ"] for row in rows], dtype=float)
+    work = np.array([row["barrier_work_kJ"] for row in rows], dtype=float) if extras else np.zeros(len(rows))
+    unfinished = [row["mechanism"] for row, e, w in zip(rows, energies, work)
+                  if math.isnan(e) or (row["mechanism"] in extras and math.isnan(w))]
+    if not np.isnan(energies).any():   # a NaN is not smaller than anything: no governing without all
+        rows[int(np.argmax(energies))]["governing"] = True
+    attrs = {"unfinished": unfinished, "energy_height_m": float(energy_height(scene.velocity)),
+             "held": scene.held, "fidelity": {**level.describe(), "reason": scene.fidelity_reason},
+             "scene": scene.echo()}
+    return Assessment(rows, cols, attrs)
+
+
 def assess(scene: Scene) -> pd.DataFrame:
     """Evaluate the mechanisms the scene asks for.
 
@@ -133,52 +189,16 @@ def assess(scene: Scene) -> pd.DataFrame:
     >>> df.loc[df.governing, "mechanism"].item(), round(df.loc[df.governing, "energy_kJ"].item())
     ('pile-up-lo2000', 2322)
     """
-    level = Level.of(scene)
-    results, extras = evaluate_level(scene.inputs(), scene.mechanisms, level)
-    rows = []
-    for mech_id, r in results.items():
-        dyn = {k: float(np.asarray(v).reshape(-1)[0]) for k, v in extras.get(mech_id, {}).items()}
-        if "barrier_work_kJ" in dyn:   # against what the measurements divide by: 1/2 rho V U0^2
-            dyn["barrier_work_share_of_flow_energy"] = dyn["barrier_work_kJ"] * 1e3 / float(
-                lumped_mass_energy(scene.volume, scene.density, scene.velocity))
-        if "capacity_exceeded" in dyn:   # NaN (not finished) is neither yes nor no
-            v = dyn["capacity_exceeded"]
-            dyn["capacity_exceeded"] = None if math.isnan(v) else bool(v)
-        rows.append({**dyn,
-            "mechanism": mech_id,
-            "title": MECHANISMS[mech_id].title,
-            "equations": MECHANISMS[mech_id].equations,
-            "energy_kJ": float(np.asarray(r.energy).reshape(-1)[0]) / 1e3,
-            "duration_s": _none_if_nan(np.asarray(r.duration).reshape(-1)[0]),
-            "runup_height_m": None if r.runup_height is None else float(np.asarray(r.runup_height).reshape(-1)[0]),
-            "limited_by": limit_names(np.asarray(r.limit).reshape(-1)[0]),
-            **design_force(scene, mech_id, level, dyn.get("peak_force_kN")),
-        })
-    cols = COLUMNS[:-1] + (DYNAMIC_COLUMNS if extras else []) + FORCE_COLUMNS
-    import pandas as pd   # here: `flexbarrier --help` and the other jobs do not pay for it (issue 12)
-    df = pd.DataFrame(rows, columns=cols)
-    df["governing"] = False
-    energies = df["energy_kJ"].to_numpy(dtype=float)
-    work = df["barrier_work_kJ"].to_numpy(dtype=float) if extras else np.zeros(len(df))
-    unfinished = [m for m, e, w in zip(df["mechanism"], energies, work)
-                  if math.isnan(e) or (m in extras and math.isnan(w))]
-    if not np.isnan(energies).any():   # a NaN is not smaller than anything: no governing without all
-        df.loc[int(np.argmax(energies)), "governing"] = True
-    df.attrs["unfinished"] = unfinished
-    df.attrs["energy_height_m"] = float(energy_height(scene.velocity))
-    df.attrs["held"] = scene.held
-    df.attrs["fidelity"] = {**level.describe(), "reason": scene.fidelity_reason}
-    df.attrs["scene"] = scene.echo()
-    return df
+    return assessment(scene).frame()
 
 
-def _record(row) -> dict:
+def _record(row: dict) -> dict:
     def clean(v):
         if v is None or (isinstance(v, float) and math.isnan(v)):
             return None
         return v.item() if hasattr(v, "item") else v
     keys = ["mechanism", "title", "equations", "energy_kJ", "duration_s", "runup_height_m", "limited_by"]
-    keys += [k for k in DYNAMIC_COLUMNS if k in row.index and not _missing(row[k])]
+    keys += [k for k in DYNAMIC_COLUMNS if k in row and not _missing(row[k])]
     keys += FORCE_COLUMNS
     return {k: clean(row[k]) for k in keys}
 
@@ -187,10 +207,12 @@ def _missing(v):
     return v is None or (isinstance(v, float) and math.isnan(v))
 
 
-def assessment_record(df: pd.DataFrame) -> dict:
-    """The JSON form of :func:`assess`: mechanisms, governing record, energy height, scene."""
-    mechanisms = [_record(row) for _, row in df.iterrows()]
-    gov = np.flatnonzero(df["governing"].to_numpy())
+def assessment_record(df) -> dict:
+    """The JSON form of :func:`assess` (a DataFrame) or :func:`assessment`: mechanisms, governing
+    record, energy height, scene."""
+    rows = df.rows if isinstance(df, Assessment) else df.to_dict("records")
+    mechanisms = [_record(row) for row in rows]
+    gov = np.flatnonzero([bool(row["governing"]) for row in rows])
     forces = [m["design_force_kN"] for m in mechanisms]
     known = [i for i, f in enumerate(forces) if f is not None]
     out = {

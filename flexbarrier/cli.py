@@ -20,7 +20,7 @@ import numpy as np
 from reliability.executors import EXECUTORS
 
 from . import __version__
-from .assess import assess, assessment_record
+from .assess import assessment, assessment_record
 from .errors import InputError, Notice, SceneError
 from .io import finish_output, start_output, write_text_atomic
 from .physics.timemarch import MARCH_MECHANISMS, SCHEMES
@@ -104,33 +104,39 @@ def dumps(obj) -> str:
     return json.dumps(_finite(obj), indent=2, default=_json_default, allow_nan=False)
 
 
-def _table(df) -> str:
+def _text_table(header, rows) -> str:
+    """Columns right-justified and joined by one space (as pandas' ``to_string(index=False)``)."""
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
+    return "\n".join(" ".join(c.rjust(w) for c, w in zip(line, widths)) for line in [header, *rows])
+
+
+def _table(a) -> str:
+    """The assessment's table (an :class:`~flexbarrier.assess.Assessment`), without pandas."""
     extra = [c for c in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m", "capacity_exceeded")
-             if c in df.columns]
-    shown = df[["mechanism", "energy_kJ", "duration_s", "runup_height_m", "limited_by", "design_force_kN"]
-               + extra].copy()
-    shown.insert(0, " ", ["*" if g else "" for g in df["governing"]])
+             if c in a.columns]
 
     def fmt(v, spec):
         return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, spec)
-    shown["energy_kJ"] = [fmt(v, ",.1f") for v in shown["energy_kJ"]]
-    shown["duration_s"] = [fmt(v, ".2f") for v in shown["duration_s"]]
-    shown["runup_height_m"] = [fmt(v, ".2f") for v in shown["runup_height_m"]]
-    shown["limited_by"] = [v if isinstance(v, str) else "-" for v in shown["limited_by"]]
-    shown["design_force_kN"] = [fmt(v, ",.1f") for v in shown["design_force_kN"]]
-    for c in extra[:3]:
-        shown[c] = [fmt(v, ",.2f") for v in shown[c]]
-    if "capacity_exceeded" in extra:
-        shown["capacity_exceeded"] = ["-" if not isinstance(v, bool) else ("yes" if v else "no")
-                                      for v in shown["capacity_exceeded"]]
-    return shown.to_string(index=False)
+    header = [" ", "mechanism", "energy_kJ", "duration_s", "runup_height_m", "limited_by", "design_force_kN",
+              *extra]
+    rows = []
+    for r in a.rows:
+        line = ["*" if r["governing"] else "", r["mechanism"], fmt(r["energy_kJ"], ",.1f"),
+                fmt(r["duration_s"], ".2f"), fmt(r["runup_height_m"], ".2f"),
+                r["limited_by"] if isinstance(r["limited_by"], str) else "-", fmt(r["design_force_kN"], ",.1f")]
+        line += [fmt(r[c], ",.2f") for c in extra[:3]]
+        if "capacity_exceeded" in extra:
+            v = r["capacity_exceeded"]
+            line.append("-" if not isinstance(v, bool) else ("yes" if v else "no"))
+        rows.append(line)
+    return _text_table(header, rows)
 
 
 def cmd_assess(args) -> int:
     scene = Scene.from_toml(args.scene)
-    df = assess(scene)
+    df = assessment(scene)
     if args.sheet:
-        write_text_atomic(args.sheet, calculation_sheet(scene, df))
+        write_text_atomic(args.sheet, calculation_sheet(scene, df.frame()))
     if args.json:
         print(dumps(assessment_record(df)))
         return EXIT_INCOMPLETE if df.attrs.get("unfinished") else 0
@@ -146,14 +152,15 @@ def cmd_assess(args) -> int:
         print(f"governing: none -- {', '.join(df.attrs['unfinished'])} did not finish within model.duration = "
               f"{scene.duration:g} s (raise model.duration)")
     else:
-        gov = df[df["governing"]].iloc[0]
+        gov = next(r for r in df.rows if r["governing"])
         print(f"governing (*): {gov['mechanism']}, E_B = {gov['energy_kJ']:,.1f} kJ")
-    forces = df["design_force_kN"].to_numpy(dtype=float)
+    forces = np.array([np.nan if r["design_force_kN"] is None else r["design_force_kN"] for r in df.rows],
+                      dtype=float)
     if np.isfinite(forces).any():
-        g = df.iloc[int(np.nanargmax(forces))]
+        g = df.rows[int(np.nanargmax(forces))]
         print(f"governing force: {g['mechanism']}, {g['design_force_kN']:,.1f} kN ({g['design_force_basis']})")
     else:
-        print(f"design force: none ({df['design_force_basis'].iloc[0]})")
+        print(f"design force: none ({df.rows[0]['design_force_basis']})")
     print(f"energy height U0^2/2g = {df.attrs['energy_height_m']:.2f} m")
     if args.sheet:
         print(f"calculation sheet written to {args.sheet}")
