@@ -113,7 +113,7 @@ def main(argv=None):
     plan = [("closed-form", dict(), 10**5 if q else 10**6),
             ("time-marching", dict(), 2000 if q else 2 * 10**4),
             ("time-marching + surge", dict(), 2000 if q else 2 * 10**4),
-            ("dynamic (direct)", dict(), 200 if q else 2000),
+            ("dynamic (direct)", dict(), 200 if q else 10**5),
             ("dynamic (PCE)", dict(surrogate=True), 10**4 if q else 10**6)]
     rows, curves, sels, kept = [], {}, [], {}
     for name, kw, n in plan:
