@@ -294,3 +294,21 @@ def test_stiff_inflow_at_vanishing_velocity_is_integrated_right():
                               form="hubl2009", method="LSODA")
         assert b.barrier_energy[i] == pytest.approx(ivp.barrier_energy, rel=1e-4)
         assert b.max_deflection[i] == pytest.approx(ivp.max_deflection, rel=1e-4)
+
+
+@pytest.mark.parametrize("zeta", [0.05, 0.2])
+def test_arrival_is_a_step_load(zeta):
+    """Issue 16, stated: the full momentum flux F_A meets the empty barrier at t = 0 as a step. On a
+    stiff barrier (period -> 0, so no deposit mass or friction builds up within it) the peak tends to
+    the dynamic amplification of a step load on a damped oscillator, F_A (1 + exp(-pi zeta /
+    sqrt(1 - zeta^2))) (closed form): 1.85 F_A at zeta = 0.05, where a front rising over more than a
+    period would give about 1."""
+    f_a = 1800 * 1.5 * 81.0                                  # rho h w U0^2 = 218.7 kN (6.3a)
+    daf = 1 + math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))
+    ratios = []
+    for k in (5e8, 5e10):
+        r = interaction_ivp(A2, BarrierCurve([0.0, 1.0], [0.0, k], capacity=1.0), barrier_mass=2000.0,
+                            damping=2 * zeta * math.sqrt(k * 2000.0), t_max=0.2)   # the peak comes first
+        ratios.append(r.peak_force / f_a)
+    assert ratios[0] < ratios[1] < daf                     # the deposit's growth within a period shaves it
+    assert ratios[1] == pytest.approx(daf, rel=5e-3)
