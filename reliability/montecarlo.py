@@ -268,8 +268,20 @@ def _plan(sampler, samples, seed, d, block, replicates):
     per = samples // replicates
     if per < 2:
         raise ValueError(f"{samples} samples give fewer than 2 points per scramble")
-    m = int(math.floor(math.log2(per)))
-    per = 2**m                                   # N = 2^m points per scramble
+    # N = 2^m points per scramble, and at least ``replicates`` scrambles: the largest m whose
+    # whole number of scrambles spends >= 95 % of the budget (issue 13: 10 scrambles of a power of
+    # two spent as little as 62.5 %), else the m that spends the most
+    best = None
+    for m in range(int(math.floor(math.log2(per))), 0, -1):
+        spent = (samples // 2**m) * 2**m
+        if best is None or spent > best[1]:
+            best = (m, spent)
+        if spent >= 0.95 * samples:
+            best = (m, spent)
+            break
+    m = best[0]
+    per = 2**m
+    replicates = samples // per
     size = min(2 ** int(math.floor(math.log2(block))), per)
     blocks, j = [], 0
     for r in range(replicates):
@@ -357,7 +369,8 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
     chunk_blocks : int
         Blocks per task for the parallel executors and per checkpoint with ``store``.
     replicates : int
-        Independent scrambles for randomised QMC (>= 10).
+        Independent scrambles for randomised QMC: at least this many (>= 10), more where that
+        spends >= 95 % of ``samples`` at a power-of-two number of points per scramble.
     workers, executor, scheduler
         ``executor="local"`` (default), ``"processes"`` (a pool of ``workers``) or ``"dask"``
         (``scheduler`` a ``distributed.Client`` or a scheduler address).

@@ -256,3 +256,15 @@ def test_uniforms_stay_strictly_inside_the_unit_interval():
     for sampler in ("mc", "lhs", "sobol", "halton"):
         x = block_uniforms(sampler, 64, seed=1, block=0, size=256)
         assert np.all((x > 0) & (x < 1)), sampler
+
+
+@pytest.mark.parametrize("samples", [2560, 4096, 10**4, 65536, 10**5, 10**6, 3 * 10**6])
+def test_qmc_scrambles_fill_the_budget(samples):
+    # issue 13: ten scrambles of a power of two spent as little as 62.5 % of the budget
+    from reliability.montecarlo import _plan
+    for sampler in ("sobol", "halton"):
+        plan = _plan(sampler, samples, 1, 4, 2**14, 10)
+        per = plan.samples // plan.replicates
+        assert plan.replicates >= 10 and per & (per - 1) == 0          # >= 10 scrambles of 2^m points
+        assert 0.95 * samples <= plan.samples <= samples
+        assert sum(b[3] for b in plan.blocks) == plan.samples
