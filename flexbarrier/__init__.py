@@ -8,8 +8,6 @@ The study layer and the jobs are imported on first use (PEP 562): they pull in t
 uncertainty engine, which a deterministic assessment does not need.
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
 from reliability._lazy import lazy_attributes
 
 from .assess import assess, assessment_record
@@ -46,13 +44,9 @@ from .physics.runup import (
 from .physics.timemarch import SCHEMES, MarchResult, march
 from .scene import Scene
 
-try:
-    __version__ = version("flexbarrier")
-except PackageNotFoundError:  # pragma: no cover - a source tree that was never installed
-    __version__ = "0+unknown"
-
 #: Names imported on first use, and the module that holds each.
 _LAZY = {
+    "__version__": "_version",
     "Study": "study", "StudyModel": "study",
     "Level": "fidelity", "evaluate_level": "fidelity",
     "read_toml": "io", "read_hydrograph": "io", "read_catalogue": "io", "load_catalogue": "io",

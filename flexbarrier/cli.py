@@ -19,7 +19,6 @@ import numpy as np
 
 from reliability.executors import EXECUTORS
 
-from . import __version__
 from .assess import assessment, assessment_record
 from .errors import InputError, Notice, SceneError
 from .io import finish_output, start_output, write_text_atomic
@@ -437,10 +436,23 @@ def _add_study_job(sub, name, func, help_):
     return j
 
 
+def _package_version() -> str:
+    from ._version import __version__
+    return __version__
+
+
+class _Version(argparse.Action):
+    """``--version``, reading the package metadata only when asked (it costs ~40 ms to import)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"flexbarrier {_package_version()}")
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="flexbarrier",
                 description="Impact energy of landslide debris on flexible barriers (GEO Report No. 309).")
-    p.add_argument("--version", action="version", version=f"flexbarrier {__version__}")
+    p.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")
     p.add_argument("--debug", action="store_true", help="show a traceback on errors")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -514,7 +526,7 @@ def _manifest_record(args, argv) -> dict:
     import platform
     source = getattr(args, "study", None) or getattr(args, "scene", None)
     record = {"command": ["flexbarrier", *(sys.argv[1:] if argv is None else argv)],
-              "flexbarrier": __version__, "python": platform.python_version(),
+              "flexbarrier": _package_version(), "python": platform.python_version(),
               "seed": getattr(args, "seed_used", getattr(args, "seed", None))}
     if source:
         record["input"] = {"path": os.path.abspath(source),
