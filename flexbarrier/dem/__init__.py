@@ -101,8 +101,10 @@ def _run_engine(eng: Engine, spec: dict, out_dir: Path, timeout: float, progress
     spec_path.write_text(json.dumps(spec, indent=1))
     env = dict(os.environ, PYTHONPATH=eng.pythonpath, OMP_NUM_THREADS=str(threads))
     script = Path(__file__).with_name("yade_engine.py")
-    with subprocess.Popen([eng.python, str(script), str(spec_path), str(out_dir)], stdout=subprocess.PIPE,
-                          stderr=subprocess.PIPE, text=True, env=env, cwd=out_dir) as proc:
+    log = out_dir / "engine.log"          # the engine's stderr goes to a file: a pipe could fill and stall it
+    with open(log, "w") as err_fh, subprocess.Popen([eng.python, str(script), str(spec_path), str(out_dir)],
+                                                    stdout=subprocess.PIPE, stderr=err_fh, text=True, env=env,
+                                                    cwd=out_dir) as proc:
         try:
             for line in proc.stdout:
                 if line.startswith("PROGRESS") and progress is not None:
@@ -112,7 +114,7 @@ def _run_engine(eng: Engine, spec: dict, out_dir: Path, timeout: float, progress
         except BaseException:
             proc.kill()
             raise
-        err = proc.stderr.read()
+    err = log.read_text(errors="replace")
     result = out_dir / "result.json"
     if proc.returncode != 0 or not result.exists():
         last = [ln for ln in err.strip().splitlines() if ln.strip()][-1:] or ["no message"]
