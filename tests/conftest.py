@@ -10,3 +10,18 @@ A2 = dict(volume=300.0, density=1800.0, velocity=9.0, depth=0.5, discharge=13.5,
 @pytest.fixture
 def a2():
     return dict(A2)
+
+
+def require_yade():
+    """Skip a DEM test where the optional engine (Debian's Yade) is absent -- and fail instead when
+    CI=true, since CI installs it (.ci/run) and must run these tests."""
+    import os
+
+    from flexbarrier import dem
+    from flexbarrier.errors import EngineMissing
+    try:
+        dem.engine()
+    except EngineMissing:
+        if os.environ.get("CI") == "true":
+            pytest.fail("the DEM engine (Yade) is not installed, but CI=true: .ci/run installs it", pytrace=False)
+        pytest.skip("Yade is not installed (apt-get install -y --no-install-recommends yade)")

@@ -18,20 +18,20 @@ import sys
 
 import pytest
 
+from conftest import require_yade  # noqa: E402
 from flexbarrier import dem
-from flexbarrier.errors import EngineMissing
 from flexbarrier.scene import Scene
 
-try:
-    dem.engine()
-    HAVE_ENGINE = True
-except EngineMissing:
-    HAVE_ENGINE = False
 
-if not HAVE_ENGINE and os.environ.get("CI") == "true":
-    pytest.fail("the DEM engine (Yade) is not installed, but CI=true: .ci/run installs it", pytrace=False)
-needs_engine = pytest.mark.skipif(not HAVE_ENGINE, reason="Yade is not installed "
-                                  "(apt-get install -y --no-install-recommends yade)")
+@pytest.fixture
+def engine():
+    require_yade()
+
+
+def needs_engine(test):
+    """The engine tests: skipped without Yade, failed without it under CI=true (conftest.require_yade)."""
+    return pytest.mark.usefixtures("engine")(test)
+
 
 SCENE = dict(debris=dict(volume=60.0, density=1800.0, velocity=6.0, depth=0.5, width=2.0),
              site=dict(basal_friction_angle=11.0), barrier=dict(height=4.0, width=2.0))
@@ -131,6 +131,7 @@ def test_contact_law_restitution_of_two_spheres(beta):
 @pytest.fixture(scope="module")
 def viscous_small(tmp_path_factory):
     """A few hundred viscous spheres in a narrow channel onto a rigid wall, run to rest."""
+    require_yade()                       # a module fixture is set up before the tests' own
     out = tmp_path_factory.mktemp("dem")
     table = {"particles": 400, "particle_density": 1800.0, "channel_width": 1.0, "barrier_height": 3.0,
              "approach_length": 3.0, "duration": 30.0, "time_limit": 240.0}

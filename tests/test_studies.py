@@ -103,15 +103,8 @@ def test_validation_table_is_regenerated(tmp_path, monkeypatch, capsys):
 
 
 def test_section4_quick(tmp_path, monkeypatch, capsys):
-    from flexbarrier import dem
-    from flexbarrier.errors import EngineMissing
-    try:
-        dem.engine()
-    except EngineMissing:
-        import os
-        if os.environ.get("CI") == "true":
-            pytest.fail("Yade is not installed, but CI=true", pytrace=False)
-        pytest.skip("Yade is not installed (apt-get install -y --no-install-recommends yade)")
+    from conftest import require_yade
+    require_yade()
     run_study(STUDIES / "geo309_section4" / "run.py", ["--out", tmp_path, "--quick"], monkeypatch)
     res = pd.read_csv(tmp_path / "results.csv")
     assert set(res.material) == {"viscous", "frictional"}

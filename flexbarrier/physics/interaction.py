@@ -210,17 +210,22 @@ class InteractionResult:
     history: dict = field(default_factory=dict)
 
 
+def _barrier_width(inputs):
+    """The barrier's own width, or the flow width where that is given (held), never a derived one."""
+    wb = inputs.get("barrier_width", inputs.get("width"))
+    if wb is None:
+        raise BarrierCurveError("barrier.width", "is required for the static load of the retained deposit "
+                                "(a derived flow width is not a barrier width)")
+    return wb
+
+
 def _static_terms(inputs):
     """F_s(V_d) of the scene's static load (the retained volume capped at the volume, so that a
     fixed step's overshoot of the last inflow adds nothing), or None where K is 0 everywhere."""
     k = np.asarray(inputs.get("earth_pressure_coefficient", 0.0), dtype=float)
     if not np.any(k > 0):
         return None
-    # the barrier's own width, or the flow width where that is given (held), never a derived one
-    wb = inputs.get("barrier_width", inputs.get("width"))
-    if wb is None:
-        raise BarrierCurveError("barrier.width", "is required for the static load of the retained deposit "
-                                "(a derived flow width is not a barrier width)")
+    wb = _barrier_width(inputs)
     rho = inputs["density"]
     theta_d = inputs.get("deposit_angle", inputs["basal_friction_angle"])
     alpha = inputs.get("path_angle", 0.0)
@@ -321,10 +326,7 @@ def _setup(x, n, curve, barrier_mass, damping, form, hydrograph, velocity_scale,
     p[:, K.DAMP] = col(damping)
     k_static = col(x.get("earth_pressure_coefficient", 0.0))
     if np.any(k_static > 0):
-        wb = x.get("barrier_width", x.get("width"))
-        if wb is None:
-            raise BarrierCurveError("barrier.width", "is required for the static load of the retained deposit "
-                                    "(a derived flow width is not a barrier width)")
+        wb = _barrier_width(x)
         p[:, K.KSTAT] = k_static
         p[:, K.WB] = col(wb)
         p[:, K.TAN_D] = tan_deg(col(x.get("deposit_angle", x["basal_friction_angle"])) + np.rad2deg(theta))

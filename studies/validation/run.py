@@ -66,7 +66,7 @@ def share_verdict(percent):
     return "within the measured 2.5-10 %" if percent < 10.0 else "above the measured 2.5-10 %"
 
 
-def comparisons(quick=False):
+def comparisons():
     rows = []
 
     def add(case, comparison, rung, predicted, measured, unit, divides_by, verdict, note=""):
@@ -187,11 +187,12 @@ def pd_numeric(s):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="the same table (it is cheap); for the test suite")
+    ap.add_argument("--quick", action="store_true",
+                    help="accepted for the test suite like the other studies; the table is cheap, so it is the same")
     ap.add_argument("--out", type=Path, default=HERE / "results")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    df = comparisons(args.quick)
+    df = comparisons()
     df.to_csv(args.out / "comparison.csv", index=False)
     cols = ["case", "comparison", "rung", "predicted", "measured", "unit", "ratio_basis", "verdict"]
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
