@@ -49,6 +49,8 @@ _SCHEMA = {
     "seed": (None, lambda v: _whole("seed", v, 0)),
     "energy_levels_kJ": (None, lambda v: _numbers("energy_levels_kJ", v, "a finite number > 0 kJ",
                                                   lambda x: math.isfinite(x) and x > 0)),
+    "force_levels_kN": (None, lambda v: _numbers("force_levels_kN", v, "a finite number > 0 kN",
+                                                 lambda x: math.isfinite(x) and x > 0)),
     "target_probabilities": (None, lambda v: _numbers("target_probabilities", v, "within (0, 1)",
                                                       lambda x: 0 < x < 1)),
     "overtopping_height": ("energy", lambda v: _choice("overtopping_height", v, ("energy", "deposit"))),
@@ -71,6 +73,7 @@ class AnalysisSettings:
     sampler: str = _SCHEMA["sampler"][0]
     seed: int | None = _SCHEMA["seed"][0]
     energy_levels_kJ: tuple | None = _SCHEMA["energy_levels_kJ"][0]
+    force_levels_kN: tuple | None = _SCHEMA["force_levels_kN"][0]
     target_probabilities: tuple | None = _SCHEMA["target_probabilities"][0]
     overtopping_height: str = _SCHEMA["overtopping_height"][0]
     block: int = _SCHEMA["block"][0]

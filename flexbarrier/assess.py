@@ -6,13 +6,11 @@ import math
 
 import numpy as np
 
-from .fidelity import Level, evaluate_level
+from .fidelity import FORCE_MECHANISMS, Level, design_forces, evaluate_level
 from .physics._common import limit_names
 from .physics.existing import lumped_mass_energy
 from .physics.mechanisms import MECHANISMS
-from .physics.pileup import impact_force_hubl2009, impact_force_lo2000
 from .physics.runup import energy_height
-from .physics.static import deposit_height, static_load
 from .scene import Scene
 
 __all__ = ["assess", "assessment_record", "design_force"]
@@ -26,33 +24,6 @@ FORCE_COLUMNS = ["design_force_kN", "design_force_basis", "static_force_kN", "ea
                  "deposit_height_m", "barrier_width_m"]
 
 
-def _impact_force(scene: Scene, mechanism: str, level: Level) -> float:
-    """F_A of eq. 6.3 [N]: at constant inflow, or its largest value over the hydrograph."""
-    def force(u, h, q):
-        if mechanism == "pile-up-lo2000":
-            return impact_force_lo2000(scene.density, u, q, scene.pressure_coefficient)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            w = np.where((u > 0) & (h > 0), q / (u * h), 0.0)
-        return impact_force_hubl2009(scene.density, u, h, w)
-
-    if scene.hydrograph is None or level.name == "closed-form":
-        return float(force(scene.velocity, scene.depth, scene.flow_discharge))
-    # F_A(t) is smooth between the hydrograph's rows: the best of a fine grid, then a ternary
-    # search in the grid cells on either side of it (unimodal there) to machine precision
-    hy = scene.hydrograph
-    at = lambda t: np.asarray(force(*hy.at(t)), dtype=float)  # noqa: E731
-    t = np.linspace(0.0, hy.duration, 64 * (len(hy.time) - 1) + 1)
-    k = int(np.argmax(at(t)))
-    lo, hi = t[max(k - 1, 0)], t[min(k + 1, len(t) - 1)]
-    for _ in range(100):
-        m1, m2 = lo + (hi - lo) / 3, hi - (hi - lo) / 3
-        if at(m1) < at(m2):
-            lo = m1
-        else:
-            hi = m2
-    return float(max(at(t).max(), at(0.5 * (lo + hi))))
-
-
 def design_force(scene: Scene, mechanism: str, level: Level, peak_force_kN: float | None = None) -> dict:
     """The design force of one mechanism at the scene's level (issue 16), with its basis.
 
@@ -61,20 +32,22 @@ def design_force(scene: Scene, mechanism: str, level: Level, peak_force_kN: floa
     model's peak barrier force, which carries the static load. Run-up: the static load. The lumped
     mass and Wartmann & Salzmann give an energy only: None. The static load needs the barrier's
     width: without one (the discharge held, no ``[barrier] width``) it is None, and so is every
-    design force that rests on it, with a basis that says why.
+    design force that rests on it, with a basis that says why. The numbers are
+    :func:`flexbarrier.fidelity.design_forces`' (the study's model uses the same function).
     """
     k = scene.earth_pressure_coefficient
     out = dict.fromkeys(FORCE_COLUMNS)
-    if mechanism not in ("pile-up-lo2000", "pile-up-hubl2009", "run-up"):
+    if mechanism not in FORCE_MECHANISMS:
         out["design_force_basis"] = "none: an energy method, it gives no force"
         return out
-    hb = np.inf if scene.barrier_height is None else scene.barrier_height
     wb = scene.barrier_width
     out.update(earth_pressure_coefficient=k, barrier_width_m=wb)
+    peak = {mechanism: np.nan if peak_force_kN is None else peak_force_kN * 1e3}
+    rec = design_forces(scene.inputs(), (mechanism,), level, peak).get(mechanism)
     static = None
     if k > 0 and wb is not None:
-        out["deposit_height_m"] = float(deposit_height(scene.volume, wb, scene.deposit_angle, scene.path_angle, hb))
-        static = float(static_load(scene.volume, scene.density, wb, scene.deposit_angle, scene.path_angle, hb, k))
+        out["deposit_height_m"] = float(rec["deposit_height"])
+        static = float(rec["static_force"])
         out["static_force_kN"] = static / 1e3
         why_static = f"static load of the retained deposit, 1/2 K rho g h^2 w_b with K = {k:g}"
     elif k > 0:
@@ -90,13 +63,12 @@ def design_force(scene: Scene, mechanism: str, level: Level, peak_force_kN: floa
         out["design_force_basis"] = ("peak barrier force of the Section 7 model"
                                      + ("" if static is None else ", static load included"))
         return out
-    f_a = _impact_force(scene, mechanism, level)
+    f_a = float(rec["impact_force"])
     when = "largest over the inflow" if scene.hydrograph is not None and level.name != "closed-form" else "eq. 6.3"
+    out["design_force_kN"] = float(rec["design_force"]) / 1e3
     if static is None:
-        out["design_force_kN"] = f_a / 1e3
         out["design_force_basis"] = f"impact force F_A ({when}); {why_static}"
     else:
-        out["design_force_kN"] = max(f_a, static) / 1e3
         out["design_force_basis"] = (f"the larger of the impact force F_A ({when}, {f_a / 1e3:,.1f} kN) and the "
                                      f"{why_static} ({static / 1e3:,.1f} kN)")
     return out
@@ -163,7 +135,7 @@ def assessment(scene: Scene) -> Assessment:
     return Assessment(rows, cols, attrs)
 
 
-def assess(scene: Scene) -> pd.DataFrame:
+def assess(scene: Scene) -> "pandas.DataFrame":  # noqa: F821 (pandas is imported on use)
     """Evaluate the mechanisms the scene asks for.
 
     Returns

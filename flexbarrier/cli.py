@@ -266,6 +266,8 @@ def _print_doc(args, doc, text):
 def cmd_simulate(args) -> int:
     from .jobs import batch, simulate
     if args.sites:
+        if args.catalogue:
+            raise SceneError("--catalogue", "is not used with --sites (a batch reports the governing E_B per site)")
         table = batch(args.study, args.sites, samples=args.samples, seed=args.seed, out=args.out,
                       **_executor_kw(args))
         if args.json:
@@ -274,7 +276,7 @@ def cmd_simulate(args) -> int:
             print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
         return 0
     study, kw = _study_common(args)
-    doc = simulate(study, out=args.out, **kw, **_executor_kw(args))
+    doc = simulate(study, out=args.out, catalogue=args.catalogue, **kw, **_executor_kw(args))
     e = doc["outputs"]["energy_kJ"]
     lines = [f"{study.name or args.study}: {doc['samples']:,} samples, seed {doc['seed']}, {doc['held']} held",
              f"governing E_B: mean {e['mean']:,.1f} kJ (s.e. {e['mean_se']:.2g}), std {e['std']:,.1f} kJ; "
@@ -284,6 +286,16 @@ def cmd_simulate(args) -> int:
     for r in e["exceedance"]:
         lines.append(f"  {r['level']:>8,.0f} kJ  {r['probability']:.4g}  [{r['ci_low']:.3g}, {r['ci_high']:.3g}]"
                      + ("  (none exceeded: P <= %.2g)" % r["upper_bound"] if r["probability"] == 0 else ""))
+    f = doc["outputs"].get("design_force_kN")
+    if f is not None:
+        lines += ["", f"design force: mean {f['mean']:,.1f} kN (s.e. {f['mean_se']:.2g}); quantiles [kN]: "
+                  + ", ".join(f"{p}: {v:,.0f}" for p, v in f["quantiles"].items())]
+        named = {r["force_capacity_kN"]: r["name"] for r in doc.get("force_capacity", [])}
+        lines.append("P(design force > level)  [95 % Clopper-Pearson]")
+        for r in f["exceedance"]:
+            who = f"  ({named[r['level']]}'s force capacity)" if r["level"] in named else ""
+            lines.append(f"  {r['level']:>8,.0f} kN  {r['probability']:.4g}  [{r['ci_low']:.3g}, {r['ci_high']:.3g}]"
+                         + who)
     lines += ["", doc["caveat"]]
     if args.out:
         lines.append(f"tables and figure written to {args.out}")
@@ -480,6 +492,8 @@ def build_parser() -> argparse.ArgumentParser:
     j = _add_study_job(sub, "simulate", cmd_simulate, "exceedance curves of E_B and run-up height")
     j.add_argument("--sites", metavar="SITES.csv",
                    help="batch: one scene per row (columns named as scene inputs), one results row per site")
+    j.add_argument("--catalogue", metavar="FILE.csv",
+                   help="exceedance at these products' ratings, and at their force_capacity_kN where given")
     j = _add_study_job(sub, "sensitivity", cmd_sensitivity, "first-order and total Sobol indices")
     j.add_argument("--output", default="energy_kJ", help="energy_kJ, runup_height_m or energy_height_m")
     for name, func, help_ in (("calibrate", cmd_calibrate, "design factor for a target probability"),
@@ -489,7 +503,8 @@ def build_parser() -> argparse.ArgumentParser:
         g.add_argument("--target", type=finite, help="target exceedance probability")
         g.add_argument("--beta", type=finite, help="target reliability index (P = Phi(-beta))")
         if name == "select":
-            j.add_argument("--catalogue", metavar="FILE.csv", help="name, energy_rating_kJ[, height_m, sel_kJ]")
+            j.add_argument("--catalogue", metavar="FILE.csv",
+                           help="name, energy_rating_kJ[, height_m, sel_kJ, force_capacity_kN]")
             j.add_argument("--rating", choices=["mel", "sel"], default="mel",
                            help="compare energies with the maximum (default) or the service energy level "
                                 "(needs a catalogue with sel_kJ)")

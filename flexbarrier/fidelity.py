@@ -33,10 +33,16 @@ from typing import Any, Mapping
 import numpy as np
 
 from .physics._common import MechanismResult
-from .physics.mechanisms import evaluate
+from .physics.mechanisms import evaluate, flow_discharge
+from .physics.pileup import HUBL_DEPTH_EXPONENT, HUBL_VELOCITY_EXPONENT, impact_force_hubl2009, impact_force_lo2000
+from .physics.static import deposit_height, static_load
 from .physics.timemarch import MARCH_MECHANISMS, T_MAX, march
 
-__all__ = ["Level", "evaluate_level"]
+__all__ = ["Level", "evaluate_level", "design_forces", "FORCE_MECHANISMS"]
+
+#: The mechanisms that give a force (issue 16): the pile-up forms (impact force and static
+#: load) and the run-up (static load). The lumped mass and Wartmann & Salzmann give an energy only.
+FORCE_MECHANISMS = ("pile-up-lo2000", "pile-up-hubl2009", "run-up")
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,3 +147,94 @@ def _dynamic(inputs, mechanism, level, curve, ku, kh) -> dict:
     return {"barrier_work_kJ": nan(r.barrier_energy / 1e3), "peak_force_kN": nan(r.peak_force / 1e3),
             "max_deflection_m": nan(r.max_deflection),
             "capacity_exceeded": nan(np.asarray(r.capacity_exceeded, dtype=float))}
+
+
+def _hydrograph_force_peak(hydrograph, mechanism) -> float:
+    """max over t of the impact-force shape of a hydrograph [N per unit density (and gamma)].
+
+    F_A(t) is smooth between the hydrograph's rows: the best of a fine grid, then a ternary
+    search in the grid cells on either side of it (unimodal there) to machine precision.
+    """
+    def shape(t):
+        u, h, q = hydrograph.at(t)
+        if mechanism == "pile-up-lo2000":
+            return impact_force_lo2000(1.0, u, q, 1.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w = np.where((u > 0) & (h > 0), q / (u * h), 0.0)
+        return impact_force_hubl2009(1.0, u, h, w)
+
+    at = lambda t: np.asarray(shape(t), dtype=float)  # noqa: E731
+    t = np.linspace(0.0, hydrograph.duration, 64 * (len(hydrograph.time) - 1) + 1)
+    k = int(np.argmax(at(t)))
+    lo, hi = t[max(k - 1, 0)], t[min(k + 1, len(t) - 1)]
+    for _ in range(100):
+        m1, m2 = lo + (hi - lo) / 3, hi - (hi - lo) / 3
+        if at(m1) < at(m2):
+            lo = m1
+        else:
+            hi = m2
+    return float(max(at(t).max(), at(0.5 * (lo + hi))))
+
+
+def _impact_force(inputs, mechanism, level) -> np.ndarray:
+    """F_A of eq. 6.3 per sample [N]: at constant inflow, or -- at the time-marching level with a
+    hydrograph -- its largest value over the inflow. A sample's velocity and depth scale the
+    hydrograph's columns by k_u, k_h (:func:`_scales`); both forms are power laws of u, h and q,
+    so the largest force of a sample is its factor times the largest of the nominal shape."""
+    rho = np.asarray(inputs["density"], dtype=float)
+    if level.hydrograph is None or level.name == "closed-form":
+        u, h = np.asarray(inputs["velocity"], dtype=float), np.asarray(inputs["depth"], dtype=float)
+        q = flow_discharge(inputs)
+        if mechanism == "pile-up-lo2000":
+            return impact_force_lo2000(rho, u, q, inputs.get("pressure_coefficient", 1.0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w = np.where((u > 0) & (h > 0), q / (u * h), 0.0)
+        return impact_force_hubl2009(rho, u, h, w)
+    ku, kh = _scales(inputs, level)
+    kq = ku * kh if level.hydrograph.held == "width" else 1.0
+    peak = _hydrograph_force_peak(level.hydrograph, mechanism)
+    if mechanism == "pile-up-lo2000":       # F = gamma rho q u
+        factor = np.asarray(inputs.get("pressure_coefficient", 1.0), dtype=float) * ku * kq
+    else:                                    # F = 5 g^0.6 rho h^0.6 u^-0.2 q (eq. 6.3b, w = q / (u h))
+        factor = ku ** (HUBL_VELOCITY_EXPONENT - 1.0) * kh ** HUBL_DEPTH_EXPONENT * kq
+    return rho * factor * peak
+
+
+def design_forces(inputs: Mapping[str, np.ndarray], mechanisms, level: Level, peak_force=None) -> dict:
+    """The design force of each force-giving mechanism, per sample (issue 16) [N].
+
+    Returns a dict mechanism -> dict of arrays: ``design_force`` (pile-up: the larger of the impact
+    force F_A of eq. 6.3 -- at the time-marching level its largest value over the inflow -- and the
+    static load; at the dynamic level ``peak_force[mechanism]``, the Section 7 model's peak, which
+    carries the static load; run-up: the static load), ``impact_force`` (F_A where it is used, else
+    NaN), ``static_force`` and ``deposit_height`` (NaN without a static load). The static load
+    F_s = 1/2 K rho g h_dep^2 w_b needs the barrier's width (``barrier_width``, else a held flow
+    ``width``): without it, or at K = 0, there is none, and a run-up then has no design force (its
+    entry is left out). Mechanisms that give no force are left out.
+    """
+    k = np.asarray(inputs.get("earth_pressure_coefficient", 0.0), dtype=float)
+    wb = inputs.get("barrier_width", inputs.get("width"))
+    static = height = None
+    if np.any(k > 0) and wb is not None:
+        args = (inputs["volume"], wb, inputs.get("deposit_angle", inputs["basal_friction_angle"]),
+                inputs.get("path_angle", 0.0), inputs.get("barrier_height", np.inf))
+        height = np.where(k > 0, deposit_height(*args), np.nan)
+        # 0 where K = 0 (no load), NaN where the deposit is outside the model's domain
+        static = np.where(k > 0, static_load(args[0], inputs["density"], *args[1:], k), 0.0)
+    out = {}
+    for m in mechanisms:
+        if m not in FORCE_MECHANISMS or (m == "run-up" and static is None):
+            continue
+        nan = np.full(np.shape(static) if static is not None else (), np.nan)
+        rec = {"static_force": nan if static is None else np.where(k > 0, static, np.nan),
+               "deposit_height": nan if height is None else height, "impact_force": nan}
+        if m == "run-up":
+            rec["design_force"] = static
+        elif level.dynamic(m):
+            rec["design_force"] = np.asarray(peak_force[m], dtype=float)
+        else:
+            f_a = np.asarray(_impact_force(inputs, m, level), dtype=float)
+            rec["impact_force"] = f_a
+            rec["design_force"] = f_a if static is None else np.maximum(f_a, static)   # NaN stays NaN
+        out[m] = rec
+    return out

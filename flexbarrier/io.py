@@ -127,13 +127,16 @@ def read_hydrograph(path) -> Hydrograph:
 @dataclass(frozen=True)
 class Barrier:
     """A catalogue product: its maximum energy level (MEL) ``energy_rating_kJ``, its height,
-    and its service energy level ``sel_kJ`` where the catalogue declares one."""
+    its service energy level ``sel_kJ`` and the force it is designed to carry
+    ``force_capacity_kN`` (posts, ropes and anchors: the manufacturer's, issue 16) where the
+    catalogue declares them."""
 
     name: str
     energy_rating_kJ: float | None
     height_m: float | None
     source: str = ""
     sel_kJ: float | None = None
+    force_capacity_kN: float | None = None
 
 
 def _read_text(path: Path, error=SceneError) -> str:
@@ -177,7 +180,8 @@ def read_csv_rows(path, empty: str) -> list[dict]:
 
 def read_catalogue(path) -> list[Barrier]:
     """A barrier CSV with ``name, energy_rating_kJ`` (MEL) and optional ``height_m``, ``sel_kJ``
-    (the service energy level, for ``select --rating sel``) and ``source``."""
+    (the service energy level, for ``select --rating sel``), ``force_capacity_kN`` (the force the
+    product carries: ``select`` and ``simulate`` then give P(design force > it)) and ``source``."""
     path = Path(path)
     rows = read_csv_rows(path, "has no barriers (expected columns name, energy_rating_kJ, height_m)")
     for need in ("name", "energy_rating_kJ"):
@@ -192,7 +196,7 @@ def read_catalogue(path) -> list[Barrier]:
         if not r["name"]:
             raise SceneError(f"{path.name}: name, row {i}", "must not be blank")
         b = Barrier(r["name"], _positive(r, "energy_rating_kJ", path, i), _positive(r, "height_m", path, i),
-                    r.get("source", ""), _positive(r, "sel_kJ", path, i))
+                    r.get("source", ""), _positive(r, "sel_kJ", path, i), _positive(r, "force_capacity_kN", path, i))
         if b.sel_kJ is not None and b.energy_rating_kJ is not None and b.sel_kJ > b.energy_rating_kJ:
             raise SceneError(f"{path.name}: sel_kJ, row {i}", "must not exceed energy_rating_kJ (the MEL)", b.sel_kJ)
         key = (b.name, b.height_m)
@@ -204,7 +208,7 @@ def read_catalogue(path) -> list[Barrier]:
 
 
 #: Columns a catalogue CSV may have.
-CATALOGUE_COLUMNS = ("name", "energy_rating_kJ", "height_m", "sel_kJ", "source")
+CATALOGUE_COLUMNS = ("name", "energy_rating_kJ", "height_m", "sel_kJ", "force_capacity_kN", "source")
 
 
 def _positive(row, key, path, lineno):

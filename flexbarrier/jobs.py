@@ -178,19 +178,29 @@ def _output_record(res, name):
 
 
 def simulate(study: Study, *, samples=None, seed=None, workers=1, executor="local", scheduler=None,
-             out=None, progress=None) -> dict:
-    """Exceedance curves of the governing E_B and the heights, with confidence bands."""
+             out=None, progress=None, catalogue=None) -> dict:
+    """Exceedance curves of the governing E_B, the heights and the design force, with confidence
+    bands; with a ``catalogue`` CSV, at its ratings (and its ``force_capacity_kN`` where given)."""
     return _simulate(study, samples=samples, seed=seed, workers=workers, executor=executor,
-                     scheduler=scheduler, out=out, progress=progress)[0]
+                     scheduler=scheduler, out=out, progress=progress, catalogue=catalogue)[0]
 
 
-def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progress):
+#: Levels of P(design force > level) when neither [analysis] force_levels_kN nor a catalogue's
+#: force_capacity_kN gives any [kN]: a 1-2-5 grid over the forces of the report's examples.
+FORCE_LEVELS_KN = (100.0, 200.0, 500.0, 1000.0, 2000.0, 5000.0)
+
+
+def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progress, catalogue=None):
     """:func:`simulate`, also returning the Monte Carlo result and the model it ran (which
     :func:`report` reuses for the design factors instead of running them again)."""
+    from .io import read_catalogue
     t0 = time.perf_counter()
     seed = _require_seed(study, seed)
-    catalogue = [b for b in load_catalogue() if b.energy_rating_kJ]
-    e_levels = list(study.settings.energy_levels_kJ or [b.energy_rating_kJ for b in catalogue])
+    products = [b for b in (read_catalogue(catalogue) if catalogue else load_catalogue()) if b.energy_rating_kJ]
+    e_levels = list(study.settings.energy_levels_kJ or sorted({b.energy_rating_kJ for b in products}))
+    capacities = [b for b in products if b.force_capacity_kN]
+    f_levels = list(study.settings.force_levels_kN or sorted({b.force_capacity_kN for b in capacities})
+                    or FORCE_LEVELS_KN)
     hb = study.scene.barrier_height
     h_levels = [hb] if hb else [2.0, 3.0, 4.0, 5.0, 6.0, 8.0]
     _preload_figures(out)
@@ -201,6 +211,10 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
         outputs += ["barrier_work_kJ", "peak_force_kN", "max_deflection_m", "capacity_exceeded"]
         levels.update(barrier_work_kJ=e_levels, max_deflection_m=[model.level.curve.capacity],
                       capacity_exceeded=[0.5])
+    probe = model({k: np.asarray([v], dtype=float) for k, v in study.nominal().items() if k in study.joint.uncertain})
+    if "design_force_kN" in probe:   # a mechanism that gives a force (issue 16)
+        outputs.append("design_force_kN")
+        levels["design_force_kN"] = f_levels
     levels.update({f"energy_kJ:{m}": e_levels for m in study.scene.mechanisms})
     res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress)
     doc = {"study": study.name, "samples": res.samples, "seed": seed, "sampler": res.plan.sampler,
@@ -209,21 +223,28 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
            "mechanisms": {m: _output_record(res, f"energy_kJ:{m}") for m in study.scene.mechanisms},
            "nominal_energy_kJ": study.nominal_energy_kJ(), "caveat": RATING_CAVEAT,
            "inputs": study.echo()}
+    if "design_force_kN" in outputs:
+        ex = res.exceedance("design_force_kN").set_index("level")
+        doc["force_capacity"] = [
+            {"name": b.name, "height_m": b.height_m, "force_capacity_kN": b.force_capacity_kN,
+             **{k: float(ex.loc[b.force_capacity_kN, k]) for k in ("probability", "ci_low", "ci_high", "upper_bound")}}
+            for b in capacities]
     if out is not None:
         out = Path(out)
         tables = {"exceedance": pd.concat([res.exceedance(n) for n in outputs + [f"energy_kJ:{m}" for m in study.scene.mechanisms]], ignore_index=True),
                   "quantiles": pd.concat([res.quantiles(n, QUANTILES) for n in outputs], ignore_index=True),
                   "curve_energy": res.curve("energy_kJ")}
         write_tables(out, tables)
-        _figure_simulate(res, study, catalogue, out / "exceedance.png")
+        _figure_simulate(res, study, products, out / "exceedance.png")
     doc["provenance"] = _provenance(t0, executor, workers)
     return doc, res, model
 
 
 def _figure_simulate(res, study, catalogue, path):
     plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.3))
-    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.13, top=0.88, wspace=0.25)
+    force = "design_force_kN" in res.outputs
+    fig, axes = plt.subplots(1, 3 if force else 2, figsize=(15 if force else 11, 4.3))
+    fig.subplots_adjust(left=0.06 if force else 0.07, right=0.98, bottom=0.13, top=0.88, wspace=0.25)
     ax = axes[0]
     c = res.curve("energy_kJ", points=400)
     eps = math.sqrt(math.log(2 / 0.05) / (2 * res.samples))   # DKW half-width of the whole curve
@@ -256,6 +277,21 @@ def _figure_simulate(res, study, catalogue, path):
     ax.set_xlabel("height [m]")
     ax.set_ylabel("P(height > level)")
     ax.legend(fontsize=7)
+    if force:
+        ax = axes[2]
+        cf = res.curve("design_force_kN", points=300)
+        ax.semilogy(cf.level, cf.probability, color="C3", label="design force (largest over the mechanisms)")
+        ax.fill_between(cf.level, np.maximum(cf.ci_low, 1e-12), cf.ci_high, color="C3", alpha=0.25,
+                        label="95 % pointwise (Wilson)")
+        for b in catalogue:
+            if b.force_capacity_kN:
+                ax.axvline(b.force_capacity_kN, color="0.4", lw=0.8, ls="--")
+                ax.text(b.force_capacity_kN, 0.5, f" {b.name}", rotation=90, fontsize=6, color="0.3", va="center")
+        ax.set_ylim(max(1.0 / res.samples, 1e-7), 1.0)
+        _plain_log_ticks(ax, x=False)
+        ax.set_xlabel("design force [kN] (dashed: catalogue force capacities)")
+        ax.set_ylabel("P(design force > level)")
+        ax.legend(fontsize=7)
     fig.suptitle(RATING_CAVEAT, fontsize=7, color="0.3")
     _save_figure(fig, path)
     plt.close(fig)
@@ -503,7 +539,8 @@ def _rated(barriers, rating, open_rating_kJ, study):
                 skipped.append(c.name)   # an open-ended class is used only with a value the user gives
                 continue
             value = float(open_rating_kJ)
-        usable.append(Barrier(c.name, value, c.height_m if c.height_m is not None else height, c.source, c.sel_kJ))
+        usable.append(Barrier(c.name, value, c.height_m if c.height_m is not None else height, c.source, c.sel_kJ,
+                              c.force_capacity_kN))
     if not usable:
         raise SceneError("--catalogue", f"no barrier with an energy rating ({rating.upper()})")
     return usable, skipped
@@ -525,6 +562,9 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
     model = study.job_model(usable, seed=seed)
     levels = {model.failure_output(i): [0.5] for i in range(len(usable))}
     levels["energy_kJ"] = [c.energy_rating_kJ for c in usable]
+    probe = model({k: np.asarray([v], dtype=float) for k, v in study.nominal().items() if k in study.joint.uncertain})
+    forced = [i for i in range(len(usable)) if model.force_output(i) in probe]
+    levels.update({model.force_output(i): [0.5] for i in forced})
     res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress)
     rows = []
     energy_ex = res.exceedance("energy_kJ").set_index("level")
@@ -532,16 +572,23 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
         ex = res.exceedance(model.failure_output(i)).iloc[0]
         e = energy_ex.loc[c.energy_rating_kJ]
         e = e.iloc[0] if isinstance(e, pd.DataFrame) else e
+        f = res.exceedance(model.force_output(i)).iloc[0] if i in forced else None
         rows.append({"name": c.name, "energy_rating_kJ": c.energy_rating_kJ, "height_m": c.height_m,
                      "probability": float(ex.probability), "ci_low": float(ex.ci_low),
                      "ci_high": float(ex.ci_high), "upper_bound_95": float(ex.upper_bound),
                      "energy_exceedance": float(e.probability),
-                     "overtopping_checked": c.height_m is not None})
+                     "overtopping_checked": c.height_m is not None,
+                     "force_capacity_kN": c.force_capacity_kN,
+                     "force_exceedance": None if f is None else float(f.probability),
+                     "force_checked": f is not None})
     fidelity = _fidelity(study, model)
     checked = [r["overtopping_checked"] for r in rows]
     event = ("energy exceeded or overtopped" if all(checked) else
              "energy exceeded; overtopping not checked" if not any(checked) else
              "energy exceeded, or overtopped where the candidate has a height")
+    if forced:   # the design force against the product's own force capacity (issue 16)
+        event += (", or design force above the force capacity" if len(forced) == len(usable) else
+                  ", or design force above the force capacity where the catalogue gives one")
     judged_on = f"one-sided 95 % upper bound of P({event})" + (
         "" if any(checked) else ": no barrier height (give [barrier] height or a catalogue height_m)")
     docs = []
@@ -619,7 +666,7 @@ def report(study: Study, out, *, samples=None, seed=None, workers=1, executor="l
     out.mkdir(parents=True, exist_ok=True)
     kw = dict(samples=samples, seed=seed, workers=workers, executor=executor, scheduler=scheduler)
     t0 = time.perf_counter()
-    sim, res, model = _simulate(study, out=out, progress=progress, **kw)
+    sim, res, model = _simulate(study, out=out, progress=progress, catalogue=catalogue, **kw)
     # --samples is the budget of every part, the Sobol indices' included (issue 14, item 8)
     sens = sensitivity(study, seed=seed, samples=samples, out=out, workers=workers, executor=executor,
                        scheduler=scheduler, progress=progress)

@@ -24,7 +24,7 @@ import numpy as np
 from reliability import Joint, SpecError, distribution
 
 from .analysis import AnalysisSettings
-from .fidelity import Level, evaluate_level
+from .fidelity import Level, design_forces, evaluate_level
 from .io import Barrier, load_catalogue, read_catalogue, read_csv_rows, read_toml
 from .physics.interaction import BarrierCurve
 from .physics.runup import energy_height
@@ -128,11 +128,17 @@ class StudyModel:
         """The output that indicates failure of candidate ``index`` (energy or overtopping)."""
         return f"fail:{self.candidate_key(index)}"
 
+    def force_output(self, index: int) -> str:
+        """The output that indicates a design force above candidate ``index``'s ``force_capacity_kN``
+        (present where the catalogue gives one and the scene gives a force; part of its failure)."""
+        return f"force_exceeded:{self.candidate_key(index)}"
+
     def dynamic_outputs(self) -> list[str]:
         """Names of the smooth outputs of the dynamic model (what a surrogate is fitted to)."""
         dyn = [m for m in self.mechanisms if self.level.dynamic(m)]
         names = [f"{q}:{m}" for m in dyn for q in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m")]
-        names += [f"max_deflection_m:{m}@{c}" for c in self._own_curves() for m in dyn]
+        names += [f"{q}:{m}@{c}" for c in self._own_curves() for m in dyn
+                  for q in ("max_deflection_m", "peak_force_kN")]
         return names
 
     def _dynamic_raw(self, full) -> dict:
@@ -146,7 +152,8 @@ class StudyModel:
         for name, curve in self._own_curves().items():
             _, ex = evaluate_level(full, dyn, self.level, curve=curve, only_dynamic=True)
             for m in dyn:
-                out[f"max_deflection_m:{m}@{name}"] = ex[m]["max_deflection_m"]
+                for q in ("max_deflection_m", "peak_force_kN"):
+                    out[f"{q}:{m}@{name}"] = ex[m][q]
         return out
 
     def raw(self, x) -> dict:
@@ -182,6 +189,11 @@ class StudyModel:
             for m in dyn:
                 out[f"capacity_exceeded:{m}"] = _exceeded(raw[f"max_deflection_m:{m}"], cap)
             out["capacity_exceeded"] = _exceeded(out["max_deflection_m"], cap)
+        forces = self._design_forces(full, dyn, raw)
+        for m, f in forces.items():
+            out[f"design_force_kN:{m}"] = f
+        if forces:
+            out["design_force_kN"] = np.max(np.broadcast_arrays(*forces.values()), axis=0)
         n = max(np.size(v) for v in out.values())
         out = {k: np.broadcast_to(v, (n,)) for k, v in out.items()}
         own = self._own_curves()
@@ -212,8 +224,22 @@ class StudyModel:
             fail = ((energy > c.energy_rating_kJ) | over | (np.asarray(dyn_fail) > 0)).astype(float)
             if key in own:   # a sample the dynamic model could not finish stays NaN
                 fail = np.where(np.isnan(dyn_fail), np.nan, fail)
+            if c.force_capacity_kN is not None and forces:
+                own_forces = self._design_forces(full, dyn, raw, at=key) if key in own else forces
+                force = np.max(np.broadcast_arrays(*own_forces.values()), axis=0)
+                over_force = np.where(np.isnan(force), np.nan, (force > c.force_capacity_kN).astype(float))
+                out[self.force_output(i)] = np.broadcast_to(over_force, (n,))
+                fail = np.where(np.isnan(over_force), np.nan, np.fmax(fail, over_force))
             out[self.failure_output(i)] = np.broadcast_to(np.asarray(fail, dtype=float), (n,))
         return out
+
+    def _design_forces(self, full, dyn, raw, at=None) -> dict:
+        """``design_force_kN`` of each force-giving mechanism (:func:`flexbarrier.fidelity.design_forces`);
+        at the dynamic level the peak of the scene's curve, or of candidate ``at``'s own."""
+        tail = "" if at is None else f"@{at}"
+        peaks = {m: np.asarray(raw[f"peak_force_kN:{m}{tail}"]) * 1e3 for m in dyn}
+        return {m: np.asarray(r["design_force"]) / 1e3
+                for m, r in design_forces(full, self.mechanisms, self.level, peaks).items()}
 
 
 class _Memo:

@@ -87,12 +87,13 @@ _WRONG = {int: ["many", 3.7, -1, True], str: [3, "nonsense"], tuple: [0.5, ["x"]
 def _analysis_cases():
     cases = []
     for key in _SCHEMA:
-        kind = tuple if key in ("energy_levels_kJ", "target_probabilities") else (
+        kind = tuple if key in ("energy_levels_kJ", "force_levels_kN", "target_probabilities") else (
             str if key in ("sampler", "overtopping_height", "surrogate") else int)
         for bad in _WRONG[kind]:
             cases.append((key, bad))
     cases += [("samples", 0), ("block", 0), ("replicates", 1), ("target_probabilities", [0.0]),
-              ("target_probabilities", [1.5]), ("energy_levels_kJ", [-5.0]), ("surrogate", "gp"),
+              ("target_probabilities", [1.5]), ("energy_levels_kJ", [-5.0]), ("force_levels_kN", [0.0]),
+              ("surrogate", "gp"),
               ("sampler", "quasi")]
     return cases
 
