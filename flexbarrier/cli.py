@@ -321,11 +321,14 @@ def cmd_sensitivity(args) -> int:
 def cmd_calibrate(args) -> int:
     from .jobs import calibrate
     study, kw = _study_common(args)
-    doc = calibrate(study, target=args.target, beta=args.beta, out=args.out, **kw, **_executor_kw(args))
+    doc = calibrate(study, target=args.target, beta=args.beta, out=args.out, output=args.output, **kw,
+                    **_executor_kw(args))
+    y = "E_B" if doc["output"] == "energy_kJ" else doc["output"]
+    unit = doc["unit"]
     text = (f"{study.name or args.study}: target P = {doc['target']:.3g} (beta = {doc['beta']:.3f}), "
             f"{doc['samples']:,} samples\n"
-            f"nominal E_B {doc['nominal_energy_kJ']:,.1f} kJ; design E_B {doc['design_energy_kJ']:,.1f} kJ "
-            f"[{doc['design_energy_ci_kJ'][0]:,.1f}, {_bound(doc['design_energy_ci_kJ'][1], ',.1f')}]\n"
+            f"nominal {y} {doc['nominal_value']:,.4g} {unit}; design {y} {doc['design_value']:,.4g} {unit} "
+            f"[{doc['design_value_ci'][0]:,.4g}, {_bound(doc['design_value_ci'][1], ',.4g')}]\n"
             f"design factor F = {doc['design_factor']:.3f} [{doc['ci'][0]:.3f}, {_bound(doc['ci'][1])}]; "
             f"velocity factor k = {doc['velocity_factor']:.3f}" + (f"\nwarning: {doc['warning']}" if "warning" in doc else ""))
     _print_doc(args, doc, text)
@@ -495,13 +498,18 @@ def build_parser() -> argparse.ArgumentParser:
     j.add_argument("--catalogue", metavar="FILE.csv",
                    help="exceedance at these products' ratings, and at their force_capacity_kN where given")
     j = _add_study_job(sub, "sensitivity", cmd_sensitivity, "first-order and total Sobol indices")
-    j.add_argument("--output", default="energy_kJ", help="energy_kJ, runup_height_m or energy_height_m")
+    j.add_argument("--output", default="energy_kJ",
+                   help="energy_kJ (default), runup_height_m, energy_height_m, design_force_kN, ...")
     for name, func, help_ in (("calibrate", cmd_calibrate, "design factor for a target probability"),
                               ("select", cmd_select, "smallest catalogue barrier meeting a target")):
         j = _add_study_job(sub, name, func, help_)
         g = j.add_mutually_exclusive_group()
         g.add_argument("--target", type=finite, help="target exceedance probability")
         g.add_argument("--beta", type=finite, help="target reliability index (P = Phi(-beta))")
+        if name == "calibrate":
+            j.add_argument("--output", default="energy_kJ",
+                           help="the output to factor: energy_kJ (default), design_force_kN, max_deflection_m "
+                                "(dynamic level), runup_height_m, ...")
         if name == "select":
             j.add_argument("--catalogue", metavar="FILE.csv",
                            help="name, energy_rating_kJ[, height_m, sel_kJ, force_capacity_kN]")

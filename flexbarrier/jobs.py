@@ -297,6 +297,23 @@ def _figure_simulate(res, study, catalogue, path):
     plt.close(fig)
 
 
+def _nominal_outputs(study, model) -> dict:
+    """The model's outputs at the nominal inputs (one run: which outputs exist, and their values)."""
+    x = {k: np.asarray([v], dtype=float) for k, v in study.nominal().items() if k in study.joint.uncertain}
+    return {k: float(np.asarray(v).reshape(-1)[0]) for k, v in model(x).items()}
+
+
+def _check_output(output, available, flag="--output"):
+    """One line when ``output`` is not a continuous output of this study's model."""
+    names = [k for k in available if ":" not in k and k != "capacity_exceeded"]
+    if output not in names:
+        raise SceneError(flag, "must be an output of this study's model: " + ", ".join(names), output)
+
+
+def _unit(output) -> str:
+    return output.rsplit("_", 1)[-1] if output.rsplit("_", 1)[-1] in ("kJ", "kN", "m") else ""
+
+
 def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, out=None, replicates=None,
                 workers=1, executor="local", scheduler=None, progress=None) -> dict:
     """First-order and total Sobol indices of one output, with intervals (the independent
@@ -305,8 +322,6 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
     seed = _require_seed(study, seed)
     if study.joint.dimension == 0:
         raise SceneError("uncertain", "sensitivity needs at least one uncertain input")
-    if output not in ("energy_kJ", "runup_height_m", "energy_height_m"):
-        raise SceneError("--output", "must be energy_kJ, runup_height_m or energy_height_m", output)
     if output == "runup_height_m" and "run-up" not in study.scene.mechanisms:
         raise SceneError("--output", "runup_height_m needs the run-up mechanism", output)
     # Sobol designs need far more runs than a curve: default 2 x 10^6 calls (about 2 s on the
@@ -317,6 +332,7 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
     model = study.job_model(seed=seed)
     t_probe = time.perf_counter()
     probe = model(study.joint.from_uniform(np.random.default_rng(seed).random((256, study.joint.dimension))))
+    _check_output(output, probe)
     _announce_cost("sensitivity", budget, (time.perf_counter() - t_probe) / 256,
                    workers if executor != "local" else 1, model)
     doc = {"study": study.name, "output": output, "seed": seed, "fidelity": _fidelity(study, model)}
@@ -418,15 +434,17 @@ def _target(target, beta, study=None):
 
 
 def calibrate(study: Study, *, target=None, beta=None, samples=None, seed=None, workers=1,
-              executor="local", scheduler=None, progress=None, out=None) -> dict:
-    """Design factor F with P(E_B > F E_nominal) = target, and the partial factor on velocity."""
+              executor="local", scheduler=None, progress=None, out=None, output="energy_kJ") -> dict:
+    """Design factor F with P(Y > F Y_nominal) = target, and the partial factor on velocity, of the
+    output Y (default the governing E_B; also ``design_force_kN``, ``max_deflection_m`` at the
+    dynamic level, ``runup_height_m``...: any continuous output of the study's model)."""
     p, _ = _target(target, beta, study)
     return calibrate_targets(study, [p], samples=samples, seed=seed, workers=workers, executor=executor,
-                             scheduler=scheduler, progress=progress, out=out)[0]
+                             scheduler=scheduler, progress=progress, out=out, output=output)[0]
 
 
 def calibrate_targets(study: Study, targets, *, samples=None, seed=None, workers=1, executor="local",
-                      scheduler=None, progress=None, out=None) -> list[dict]:
+                      scheduler=None, progress=None, out=None, output="energy_kJ") -> list[dict]:
     """:func:`calibrate` for several targets from one Monte Carlo run (its quantiles); with
     ``out``, the table ``calibration`` and the figure ``design_factor.png``."""
     t0 = time.perf_counter()
@@ -434,23 +452,26 @@ def calibrate_targets(study: Study, targets, *, samples=None, seed=None, workers
     seed = _require_seed(study, seed)
     _preload_figures(out)
     model = study.job_model(seed=seed)
+    _check_output(output, _nominal_outputs(study, model))
     res = _run(study, model, samples, seed, {}, workers, executor, scheduler, progress)
-    return _calibration(study, model, res, pbs, seed, t0, executor, workers, out)
+    return _calibration(study, model, res, pbs, seed, t0, executor, workers, out, output)
 
 
-def _calibration(study, model, res, pbs, seed, t0, executor, workers, out):
+def _calibration(study, model, res, pbs, seed, t0, executor, workers, out, output="energy_kJ"):
     """The design factors of targets ``pbs`` read off a Monte Carlo result of the study's
-    model (the quantiles of its governing energy: any run of that model and seed will do)."""
-    quantiles = res.quantiles("energy_kJ", [1 - p for p, _ in pbs])
-    nominal = study.nominal_energy_kJ()
-    kv = study.velocity_factors([float(q) for q in quantiles["quantile"]])   # every target in one search
+    model (the quantiles of ``output``: any run of that model and seed will do)."""
+    quantiles = res.quantiles(output, [1 - p for p, _ in pbs])
+    nominal = _nominal_outputs(study, study.model())[output]
+    kv = study.velocity_factors([float(q) for q in quantiles["quantile"]], output=output)   # one search
     fidelity, nominal_inputs = _fidelity(study, model), study.nominal()
     docs = []
     for (p, b), q, k_u in zip(pbs, quantiles.itertuples(), kv):
         design = float(q.quantile)
+        named = ({"nominal_energy_kJ": nominal, "design_energy_kJ": design,
+                  "design_energy_ci_kJ": [float(q.ci_low), float(q.ci_high)]} if output == "energy_kJ" else {})
         doc = {"study": study.name, "target": p, "beta": b, "samples": res.samples, "seed": seed,
-               "nominal_energy_kJ": nominal, "design_energy_kJ": design,
-               "design_energy_ci_kJ": [float(q.ci_low), float(q.ci_high)],
+               **named, "output": output, "unit": _unit(output), "nominal_value": nominal,
+               "design_value": design, "design_value_ci": [float(q.ci_low), float(q.ci_high)],
                "design_factor": design / nominal,
                "ci": [float(q.ci_low) / nominal, float(q.ci_high) / nominal],
                "ci_method": q.ci_method, "interpolation_error_kJ": float(q.interpolation_error),
@@ -460,28 +481,38 @@ def _calibration(study, model, res, pbs, seed, t0, executor, workers, out):
             doc["ci_note"] = ("the upper end of the interval is open (null): the samples cannot see that far "
                               "into the tail; increase --samples")
         if res.samples * p < 10:
-            doc["warning"] = (f"only {res.samples * p:.1f} samples expected beyond the design energy: "
+            doc["warning"] = (f"only {res.samples * p:.1f} samples expected beyond the design value: "
                               "increase --samples for a meaningful factor")
         doc["provenance"] = _provenance(t0, executor, workers)
         docs.append(doc)
     if out is not None:
         out = Path(out)
         write_tables(out, {"calibration": pd.DataFrame([
-            {"target": d["target"], "beta": d["beta"], "nominal_energy_kJ": d["nominal_energy_kJ"],
-             "design_energy_kJ": d["design_energy_kJ"], "design_factor": d["design_factor"],
+            {"target": d["target"], "beta": d["beta"],
+             **({"nominal_energy_kJ": d["nominal_energy_kJ"], "design_energy_kJ": d["design_energy_kJ"]}
+                if output == "energy_kJ" else {}),
+             "output": output, "unit": d["unit"], "nominal_value": d["nominal_value"],
+             "design_value": d["design_value"], "design_factor": d["design_factor"],
              "ci_low": d["ci"][0], "ci_high": d["ci"][1], "ci_method": d["ci_method"],
              "velocity_factor": d["velocity_factor"], "samples": d["samples"], "seed": d["seed"]} for d in docs])})
-        _figure_calibrate(res, study, docs, nominal, out / "design_factor.png")
+        _figure_calibrate(res, study, docs, nominal, out / "design_factor.png", output)
     return docs
 
 
-def _figure_calibrate(res, study, docs, nominal, path):
-    """P(E_B > F E_nominal) against F, with each target and the factor read off it."""
+#: How the calibrated outputs are named in figures.
+_SYMBOL = {"energy_kJ": "E_B", "design_force_kN": "design force", "max_deflection_m": "deflection",
+           "peak_force_kN": "peak force", "barrier_work_kJ": "barrier work", "runup_height_m": "run-up height",
+           "energy_height_m": "energy height"}
+
+
+def _figure_calibrate(res, study, docs, nominal, path, output="energy_kJ"):
+    """P(Y > F Y_nominal) against F, with each target and the factor read off it."""
     plt = _plt()
+    y, unit = _SYMBOL.get(output, output), _unit(output)
     fig, ax = plt.subplots(figsize=(6.5, 4.2), constrained_layout=True)
-    c = res.curve("energy_kJ", points=400)
+    c = res.curve(output, points=400)
     f = c.level / nominal
-    ax.loglog(f, c.probability, color="C0", label="P(E_B > F x nominal E_B)")
+    ax.loglog(f, c.probability, color="C0", label=f"P({y} > F x nominal {y})")
     ax.fill_between(f, np.maximum(c.ci_low, 1e-12), c.ci_high, color="C0", alpha=0.25, label="95 % pointwise (Wilson)")
     for d in docs:
         ax.axhline(d["target"], color="0.6", lw=0.6)
@@ -489,13 +520,13 @@ def _figure_calibrate(res, study, docs, nominal, path):
                     [d["ci"][1] - d["design_factor"]]], fmt="o", color="C3", ms=4, capsize=3)
         ax.annotate(f" F = {d['design_factor']:.2f} at P = {d['target']:g}", (d["design_factor"], d["target"]),
                     fontsize=7, va="bottom")
-    ax.axvline(1.0, color="k", lw=0.8, ls=":", label=f"nominal E_B = {nominal:,.0f} kJ")
+    ax.axvline(1.0, color="k", lw=0.8, ls=":", label=f"nominal {y} = {nominal:,.3g} {unit}")
     if len(c):
         ax.set_xlim(max(float(f.min()), 1e-2), float(f.max()) * 1.5)
     ax.set_ylim(max(1.0 / res.samples, 1e-7), 1.0)
     _plain_log_ticks(ax)
-    ax.set_xlabel("design factor F on the nominal E_B")
-    ax.set_ylabel("P(E_B > F x nominal)")
+    ax.set_xlabel(f"design factor F on the nominal {y} [-]")
+    ax.set_ylabel(f"P({y} > F x nominal)")
     ax.legend(fontsize=7, loc="lower left")
     ax.set_title(f"{study.name or 'study'}: design factors ({res.samples:,} samples, seed {res.plan.seed})", fontsize=9)
     _save_figure(fig, path)

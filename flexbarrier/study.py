@@ -434,9 +434,11 @@ class Study:
         """k such that E_B(k U_nominal, others nominal) = design energy (see :meth:`velocity_factors`)."""
         return float(self.velocity_factors([design_energy_kJ])[0])
 
-    def velocity_factors(self, design_energies_kJ, *, rtol: float = 1e-7, points: int = 65) -> np.ndarray:
+    def velocity_factors(self, design_energies_kJ, *, rtol: float = 1e-7, points: int = 65,
+                         output: str = "energy_kJ") -> np.ndarray:
         """The partial factor k on velocity alone for each design energy: the smallest k with
         E_B(k U_nominal, others nominal) = E_design (NaN where no k up to 1024 reaches it).
+        ``output`` names another output of the model to do the same for (a design force, a deflection).
 
         Vectorised over k and over the design energies: one model call evaluates a grid of k
         for every target at once (a geometric grid from 1/16 to 1024 to bracket the first
@@ -455,7 +457,7 @@ class Study:
             flat = ks.ravel()
             x = {k: np.full(flat.size, v) for k, v in base.items()}
             x["velocity"] = flat * u0
-            return np.asarray(m(x)["energy_kJ"], dtype=float).reshape(ks.shape)
+            return np.asarray(m(x)[output], dtype=float).reshape(ks.shape)
 
         grid = np.concatenate([[0.0], 2.0 ** np.linspace(-4.0, 10.0, 57)])
         e = energy(grid[None, :])[0]

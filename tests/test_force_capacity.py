@@ -205,3 +205,31 @@ def test_dynamic_candidate_force_is_its_own_curve_peak():
             assert out[m.force_output(i)][j] == float(peak > 600.0)
     # the soft product locks up (its capacity is passed, the force jumps), the hard one holds below 600 kN
     assert list(out[m.force_output(0)]) == [1.0, 1.0] and list(out[m.force_output(1)]) == [0.0, 0.0]
+
+
+def test_calibrate_the_design_force(capsys):
+    """calibrate --output design_force_kN on the lognormal product: the design value is the closed-form
+    quantile rho Q0 exp(mu + sigma z) (inside the estimate's 95 % interval), the nominal is Lo's
+    F_A at U0 = 9 m/s, gamma = 1 (218.70 kN, Table B1 [E]), and, F_A being linear in U0 at fixed
+    gamma, the velocity factor equals the design factor."""
+    code, out, err = run(["calibrate", str(PRODUCT), "--json", "--target", "1e-2", "--samples", "100000",
+                          "--output", "design_force_kN"], capsys)
+    assert code == 0, err
+    doc = json.loads(out)
+    mu_u, s2_u = _lognormal_log_moments(9.0, 1.35)
+    mu_g, s2_g = _lognormal_log_moments(1.0, 0.3)
+    exact = RHO * Q0 * math.exp(mu_u + mu_g + math.sqrt(s2_u + s2_g) * stats.norm.isf(1e-2)) / 1e3
+    assert doc["output"] == "design_force_kN" and doc["unit"] == "kN"
+    assert doc["nominal_value"] == pytest.approx(218.70, rel=1e-12)
+    assert doc["design_value_ci"][0] <= exact <= doc["design_value_ci"][1]
+    assert doc["velocity_factor"] == pytest.approx(doc["design_factor"], rel=1e-6)
+    assert "design_energy_kJ" not in doc          # an energy-named field never carries a force
+    code, out, err = run(["calibrate", str(PRODUCT), "--target", "1e-2", "--samples", "1000",
+                          "--output", "design_force_kN"], capsys)
+    assert code == 0 and "design design_force_kN" in out and "kN" in out
+
+
+def test_calibrate_refuses_an_output_the_model_does_not_give(capsys):
+    code, out, err = run(["calibrate", str(PRODUCT), "--target", "1e-2", "--output", "max_deflection_m"], capsys)
+    assert code == 2 and "--output" in err and "max_deflection_m" in err and "energy_kJ" in err
+    assert len(err.strip().splitlines()) == 1
