@@ -142,8 +142,9 @@ SURGE = Hydrograph(time=[0.0, 3.0, 8.0, 14.0], velocity=[4.0, 11.0, 7.0, 2.0],
                    depth=[0.2, 0.9, 0.6, 0.1], discharge=[1.0, 22.0, 12.0, 0.5])
 
 
-def _reference(hyd, mech, volume, phi, theta, alpha, phi_r, gamma=1.0, rho=1800.0):
-    """Independent solve_ivp of the generalised rate equations (module notes of timemarch)."""
+def _reference(hyd, mech, volume, phi, theta, alpha, phi_r, gamma=1.0, rho=1800.0, wedge_width=None):
+    """Independent solve_ivp of the generalised rate equations (module notes of timemarch); with
+    ``wedge_width`` the run-up wedge holds V_a / w_b per unit width instead of int U h dt."""
     g = 9.81
     U = lambda t: np.interp(t, hyd.time, hyd.velocity)  # noqa: E731
     H = lambda t: np.interp(t, hyd.time, hyd.depth)  # noqa: E731
@@ -162,7 +163,7 @@ def _reference(hyd, mech, volume, phi, theta, alpha, phi_r, gamma=1.0, rho=1800.
             gam = 5 * (g * h) ** 0.6 * u ** -1.2 if mech == "pile-up-hubl2009" else gamma
             rate = 0.5 * rho * q * u * u - d * rho * g * va * u / (2 * gam)
             rate = min(max(rate, 0.0), 0.5 * rho * q * u * u)
-        return [q, u * h, rate]
+        return [q, u * h if wedge_width is None else q / wedge_width, rate]
 
     spent = lambda t, y: y[0] - volume  # noqa: E731
     spent.terminal = True
@@ -186,6 +187,29 @@ def test_surge_against_solve_ivp(mech, volume):
     assert r.design_energy == pytest.approx(ref, rel=1e-6)
     assert r.status == "complete"
     assert r.warnings and "differ by more than 1 %" in r.warnings[0]   # 1e4 and 120 vs 157 m^3
+
+
+def test_held_discharge_wedge_fills_the_barrier_width(wb=2.0):
+    """Issue 16: with the discharge held the surge's flow width Q/(U h) runs from 1.25 to 27 m; given
+    the barrier's width the wedge holds V_a / w_b per unit width (reference: solve_ivp, same rule)."""
+    x = dict(A2, volume=1e4, basal_friction_angle=20.0, deposit_angle=14.0, path_angle=3.0,
+             ramp_friction_angle=6.0)
+    ref = _reference(SURGE, "run-up", SURGE.total_volume, 20.0, 14.0, 3.0, 6.0, wedge_width=wb)
+    r = march(dict(x, barrier_width=wb), "run-up", dt=0.002, t_max=15.0, hydrograph=SURGE)
+    assert r.design_energy == pytest.approx(ref, rel=1e-6)
+    # the deposit height at the end of the impact is the wedge of what has arrived by then over the
+    # barrier's width (6.18 with V_a(T) / w_b)
+    c = math.radians(17.0)
+    va = float(SURGE.cumulative(r.duration)[0])
+    assert r.runup_height == pytest.approx(math.sqrt(2 * math.tan(c) * va / wb), rel=1e-9)
+    # and it differs from the flow-width wedge, which the scene without a barrier width keeps
+    flow = march(x, "run-up", dt=0.01, t_max=15.0, hydrograph=SURGE)    # (error ~1e-5 at this step)
+    assert flow.runup_height != pytest.approx(r.runup_height, rel=1e-3)
+    assert flow.design_energy != pytest.approx(r.design_energy, rel=1e-3)
+    # a barrier height that the wedge reaches stops the inflow there (eq. 6.22 with V_a / w_b)
+    h_b = 0.5 * r.runup_height
+    capped = march(dict(x, barrier_width=wb, barrier_height=h_b), "run-up", dt=0.01, t_max=15.0, hydrograph=SURGE)
+    assert capped.runup_height == pytest.approx(h_b, rel=1e-9)
 
 
 def test_no_volume_warning_when_they_agree():

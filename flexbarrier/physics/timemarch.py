@@ -27,7 +27,10 @@ which is eq. 6.10 at constant inflow. The barrier takes energy while r > 0; when
 deposit holds (r <= 0) it takes none, and a later surge that makes r > 0 again adds to it.
 
 Run-up (B.5-B.7, from 6.15-6.16). The wedge holds the arrived volume per unit width:
-h_t = sqrt(2 tan(theta + alpha) A(t)) (6.18/B.5 with U0 h0 t replaced by A(t)). The velocity
+h_t = sqrt(2 tan(theta + alpha) A(t)) (6.18/B.5 with U0 h0 t replaced by A(t)). Where a
+hydrograph holds the discharge (its flow width Q/(U h) changes from row to row) and the barrier's
+width w_b is given, the wedge fills the channel at the barrier: A(t) = V_a(t) / w_b (issue 16;
+without w_b it stays int U h dt, as wide as the flow at each instant). The velocity
 of the debris reaching the barrier follows from 6.16,
 
     U_t^2 = U(t)^2 - 2 g h_t (sin theta + mu cos theta) / sin(theta + alpha),
@@ -147,9 +150,17 @@ class _Inflow:
     operations per sample.
     """
 
-    def __init__(self, ku, kh, kq, hydrograph: Hydrograph | None = None):
+    def __init__(self, ku, kh, kq, hydrograph: Hydrograph | None = None, wedge_width=None):
         self.ku, self.kh, self.kq = ku, kh, kq
         self.kuh = ku * kh
+        # The wedge's volume per unit width A(t): int U h dt (per unit *flow* width), or, where the
+        # hydrograph holds the discharge and the barrier's width w_b is given, V_a(t) / w_b -- the
+        # debris fills the channel at the barrier, not the width of the flow at each instant
+        # (issue 16). A = k_A base[A_INDEX]: a_b scaled by k_U k_h, or v_b scaled by k_Q / w_b.
+        if wedge_width is None:
+            self.ka, self.a_index = self.kuh, 4
+        else:
+            self.ka, self.a_index = kq / np.asarray(wedge_width, dtype=float), 3
         self.hyd = hydrograph
         self.constant = hydrograph is None
         self.duration = np.inf if hydrograph is None else hydrograph.duration
@@ -173,19 +184,16 @@ class _Inflow:
 
     def time_of(self, which, target):
         """Earliest time at which V_a (which = 0) or A (which = 1) reaches target."""
-        scale = self.kq if which == 0 else self.kuh
+        scale = self.kq if which == 0 else self.ka
         if self.hyd is None:
             with np.errstate(divide="ignore", invalid="ignore"):
                 return np.where(target <= 0, 0.0, target / scale)
-        return self.hyd.time_of(which, target, scale=scale)
+        return self.hyd.time_of(0 if which == 0 or self.a_index == 3 else 1, target, scale=scale)
 
     def cumulative(self, t, t_stop):
         """V_a and A at min(t, t_stop): nothing arrives after the inflow stops."""
-        if np.all(t_stop >= t):
-            _, _, _, v, a = self.base(t)
-        else:
-            _, _, _, v, a = self.base(np.minimum(t, t_stop))
-        return self.kq * v, self.kuh * a
+        b = self.base(t) if np.all(t_stop >= t) else self.base(np.minimum(t, t_stop))
+        return self.kq * b[3], self.ka * b[self.a_index]
 
     def rates(self, t):
         u, h, q, _, _ = self.base(t)
@@ -332,6 +340,8 @@ def march(inputs: Mapping[str, np.ndarray], mechanism: str, *, dt: float, t_max:
                 "q": np.asarray(flow_discharge(x), dtype=float)}
     else:
         flow = {"u": np.asarray(velocity_scale, dtype=float), "h": np.asarray(depth_scale, dtype=float)}
+        if mechanism == "run-up" and hydrograph.held == "discharge" and x.get("barrier_width") is not None:
+            flow["wb"] = np.asarray(x["barrier_width"], dtype=float)    # the wedge's width (see _Inflow)
     shape = np.broadcast_shapes(*(np.shape(a) for a in list(p.values()) + list(flow.values())))
     scalar_input = shape == ()
     flat = lambda a: np.broadcast_to(a, shape).astype(float).reshape(-1)  # noqa: E731
@@ -344,7 +354,7 @@ def march(inputs: Mapping[str, np.ndarray], mechanism: str, *, dt: float, t_max:
     else:
         kuh = flow["u"] * flow["h"]
         inflow = _Inflow(flow["u"], flow["h"], kuh if hydrograph.held == "width" else np.ones_like(kuh),
-                         hydrograph)
+                         hydrograph, wedge_width=flow.get("wb"))
         inflow.prepare(time)
         hyd_volume = hydrograph.total_volume * inflow.kq
         volume = np.minimum(p["volume"], hyd_volume)
@@ -525,12 +535,14 @@ class _RunUp:
         self.P = 0.5 * self.rho * kq * ku * ku
         with np.errstate(all="ignore"):
             self.R = np.where(self.k == 0, 0.0,
-                              0.5 * self.rho * self.k * kq * np.sqrt(2.0 * self.tan_c * inflow.kuh))
+                              0.5 * self.rho * self.k * kq * np.sqrt(2.0 * self.tan_c * inflow.ka))
 
     def _time(self, t):
-        u, h, q, _, a = self.inflow.base(t)
+        b = self.inflow.base(t)
+        u, h, q, a = b[0], b[1], b[2], b[self.inflow.a_index]
+        rate0 = u * h if self.inflow.a_index == 4 else q      # d(base of A)/dt: a/t at t -> 0
         with np.errstate(all="ignore"):
-            ratio = u * h if (np.ndim(t) == 0 and t == 0) else np.where(t > 0, a / t, u * h)
+            ratio = rate0 if (np.ndim(t) == 0 and t == 0) else np.where(t > 0, a / t, rate0)
         return q * u * u, q * np.sqrt(ratio)
 
     def parts_on(self, t, idx=slice(None)):
