@@ -261,6 +261,8 @@ def _print_doc(args, doc, text):
         print(dumps(doc))
     else:
         print(text)
+        if isinstance(doc, dict) and doc.get("undefined"):
+            print(f"note: {doc['undefined']['message']}")
 
 
 def cmd_simulate(args) -> int:

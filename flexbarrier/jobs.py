@@ -144,16 +144,27 @@ def _run(study, model, samples, seed, levels, workers, executor, scheduler, prog
         _announce_cost("Monte Carlo", samples, seconds * blocks / samples, busy, model, upper=False)
 
     try:
+        # A NaN output is a sample outside the model's domain (at the closed forms), or still under
+        # way at model.duration (above them, fidelity.py): counted and reported, never averaged in
+        # (issue 14, item 5). An infinite one is a model error.
         return monte_carlo(model, study.joint, samples, seed=seed, sampler=sampler, levels=levels,
                            block=block, workers=workers, executor=executor, scheduler=scheduler,
-                           progress=progress, on_first_block=announce)
+                           progress=progress, on_first_block=announce, undefined="count")
     except ModelError as exc:
-        if model.level.name == "closed-form":
-            raise
-        # above the closed forms a NaN is a sample still under way at model.duration (fidelity.py)
-        raise SceneError("model.duration", f"too short for a sample: {exc}",
-                         hint=f"{model.level.name} level, duration {model.level.duration:g} s: raise "
-                              "model.duration (a larger volume or a slower flow arrives for longer)") from None
+        raise SceneError("model", f"gives a non-finite output: {exc}") from None
+
+
+def undefined_note(res, outputs, level) -> dict | None:
+    """How many samples each output left undefined (NaN), and what that means, or None."""
+    counts = {name: res.undefined(name) for name in outputs if name in res.outputs and res.undefined(name)}
+    if not counts:
+        return None
+    why = ("outside the model's domain" if level.name == "closed-form" else
+           f"still under way at model.duration = {level.duration:g} s (raise it to finish them)")
+    worst = max(counts.values())
+    return {"counts": counts, "share": worst / res.samples,
+            "message": f"{worst:,} of {res.samples:,} samples undefined ({why}): not averaged in; every "
+                       "probability's interval and bound holds them on either side of its level"}
 
 
 def _require_seed(study, seed):
@@ -166,7 +177,7 @@ def _require_seed(study, seed):
 def _output_record(res, name):
     m = res.moments(name)
     q = res.quantiles(name, QUANTILES)
-    rec = {"mean": m["mean"], "mean_se": m["mean_se"], "std": m["std"],
+    rec = {"mean": m["mean"], "mean_se": m["mean_se"], "std": m["std"], "undefined": m["undefined"],
            "quantiles": {f"{p:g}": v for p, v in zip(q.p, q["quantile"])},
            "quantile_ci": {f"{p:g}": [lo, hi] for p, lo, hi in zip(q.p, q.ci_low, q.ci_high)},
            "quantile_interpolation_error": {f"{p:g}": e for p, e in zip(q.p, q.interpolation_error)}}
@@ -223,6 +234,9 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
            "mechanisms": {m: _output_record(res, f"energy_kJ:{m}") for m in study.scene.mechanisms},
            "nominal_energy_kJ": study.nominal_energy_kJ(), "caveat": RATING_CAVEAT,
            "inputs": study.echo()}
+    note = undefined_note(res, outputs, model.level)
+    if note:
+        doc["undefined"] = note
     if "design_force_kN" in outputs:
         ex = res.exceedance("design_force_kN").set_index("level")
         doc["force_capacity"] = [
@@ -483,6 +497,9 @@ def _calibration(study, model, res, pbs, seed, t0, executor, workers, out, outpu
         if res.samples * p < 10:
             doc["warning"] = (f"only {res.samples * p:.1f} samples expected beyond the design value: "
                               "increase --samples for a meaningful factor")
+        note = undefined_note(res, [output], model.level)
+        if note:
+            doc["undefined"] = note
         doc["provenance"] = _provenance(t0, executor, workers)
         docs.append(doc)
     if out is not None:
@@ -611,8 +628,9 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
                      "overtopping_checked": c.height_m is not None,
                      "force_capacity_kN": c.force_capacity_kN,
                      "force_exceedance": None if f is None else float(f.probability),
-                     "force_checked": f is not None})
+                     "force_checked": f is not None, "undefined": int(ex.undefined)})
     fidelity = _fidelity(study, model)
+    note = undefined_note(res, [model.failure_output(i) for i in range(len(usable))], model.level)
     checked = [r["overtopping_checked"] for r in rows]
     event = ("energy exceeded or overtopped" if all(checked) else
              "energy exceeded; overtopping not checked" if not any(checked) else
@@ -630,6 +648,7 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
                "selected": None if chosen is None else {k: chosen[k] for k in ("name", "energy_rating_kJ", "height_m", "probability", "upper_bound_95")},
                "candidates": judged, "judged_on": judged_on, "failure_event": event,
                "rating": rating.upper(), "skipped": skipped,
+               **({"undefined": note} if note else {}),
                "overtopping_height": study.settings.overtopping_height,
                "fidelity": dict(fidelity), "caveat": RATING_CAVEAT}
         if chosen is None:

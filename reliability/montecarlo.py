@@ -100,7 +100,7 @@ class _Grid:
 
     def __init__(self, y):
         a = np.abs(np.asarray(y, dtype=float))
-        pos = a[a > 0]
+        pos = a[(a > 0) & np.isfinite(a)]
         if pos.size:
             e_lo, e_hi = int(np.floor(np.log2(pos.min()))) - 12, int(np.floor(np.log2(pos.max()))) + 13
         else:
@@ -159,29 +159,32 @@ class _Acc:
     hi: float
     counts: np.ndarray       # exceedances of the requested levels
     hist: np.ndarray         # counts per bin of the output's _Grid
+    undefined: int = 0       # samples whose output was NaN (outside the model's domain), not in n
 
     @classmethod
-    def of(cls, y, total, levels, grid):
+    def of(cls, y, total, levels, grid, undefined=0):
         n = y.size
+        counts = np.array([np.count_nonzero(y > level) for level in levels], dtype=np.int64)
+        if n == 0:    # every sample of the block undefined
+            return cls(0, 0.0, 0.0, math.inf, -math.inf, counts, np.zeros(grid.size, np.int64), undefined)
         mean = total / n
         d = y - mean
-        counts = np.array([np.count_nonzero(y > level) for level in levels], dtype=np.int64)
         lo, hi = float(y.min()), float(y.max())
         hist = np.bincount(grid.index(y, lo, hi), minlength=grid.size)
         # np.sum(d * d), not d @ d: BLAS thread pools behave badly in forked workers
-        return cls(n, mean, float(np.sum(d * d)), lo, hi, counts, hist)
+        return cls(n, mean, float(np.sum(d * d)), lo, hi, counts, hist, undefined)
 
     def combine(self, other: "_Acc") -> "_Acc":
         n = self.n + other.n
         delta = other.mean - self.mean
-        mean = self.mean + delta * other.n / n
-        m2 = self.m2 + other.m2 + delta * delta * self.n * other.n / n   # Chan et al.
+        mean = self.mean + delta * other.n / n if n else 0.0
+        m2 = self.m2 + other.m2 + (delta * delta * self.n * other.n / n if n else 0.0)   # Chan et al.
         if self.hist is None or other.hist is None:
             hist = other.hist if self.hist is None else self.hist
         else:
             hist = self.hist + other.hist
         return _Acc(n, mean, m2, min(self.lo, other.lo), max(self.hi, other.hi),
-                    self.counts + other.counts, hist)
+                    self.counts + other.counts, hist, self.undefined + other.undefined)
 
 
 def _cdf(acc: _Acc, grid: _Grid):
@@ -300,26 +303,35 @@ def _block_inputs(joint, plan, j, r, off, size):
     return joint.from_uniform(block_uniforms(plan.sampler, plan.d, plan.seed, j, size, r, off))
 
 
-def _accumulate(j, size, x, y, levels, grids) -> dict:
-    """The accumulators of one evaluated block: {output: _Acc}."""
+def _accumulate(j, size, x, y, levels, grids, undefined="stop") -> dict:
+    """The accumulators of one evaluated block: {output: _Acc}. A NaN output stops the run with
+    a ModelError naming the inputs, or -- ``undefined="count"`` -- is counted apart (never averaged
+    in, never an exceedance or its absence). An infinite output always stops it."""
     accs = {}
     for name, values in y.items():
         values = np.asarray(values, dtype=float)
         if values.shape != (size,):
             values = np.broadcast_to(values, (size,))
         total = float(values.sum())
+        n_nan = 0
         if not math.isfinite(total):
-            bad = ~np.isfinite(values)
+            bad = np.isinf(values) if undefined == "count" else ~np.isfinite(values)
             if bad.any():
                 k = int(np.argmax(bad))
                 at = {n: float(np.broadcast_to(v, (size,))[k]) for n, v in x.items()}
                 raise ModelError(f"model output {name!r} is {values[k]} at {at} (block {j}, sample {k})")
-            total = float(np.sum(values / size)) * size      # the sum overflowed, not the values
-        accs[name] = _Acc.of(values, total, levels.get(name, ()), grids[name])
+            nan = np.isnan(values)
+            n_nan = int(np.count_nonzero(nan))
+            if n_nan:
+                values = values[~nan]
+            total = float(values.sum())
+            if not math.isfinite(total):
+                total = float(np.sum(values / size)) * size      # the sum overflowed, not the values
+        accs[name] = _Acc.of(values, total, levels.get(name, ()), grids[name], n_nan)
     return accs
 
 
-def _run_blocks(model, joint, plan, items, levels, grids, evaluated=None):
+def _run_blocks(model, joint, plan, items, levels, grids, evaluated=None, undefined="stop"):
     """Evaluate some blocks; return ([(block index, replicate, {output: _Acc})], histograms).
 
     ``evaluated`` is ``(x, y)`` of the first item where the caller has already evaluated it
@@ -332,7 +344,7 @@ def _run_blocks(model, joint, plan, items, levels, grids, evaluated=None):
         else:
             x = _block_inputs(joint, plan, j, r, off, size)
             y = model(x)
-        out.append((j, r, _accumulate(j, size, x, y, levels, grids)))
+        out.append((j, r, _accumulate(j, size, x, y, levels, grids, undefined)))
     # Histograms are integers: summing them per chunk is exact in any order, and keeps what a
     # worker sends back small; the floating-point moments stay per block (combined in order).
     hists = {}
@@ -348,7 +360,8 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
                 samples: int, *, seed: int, sampler: str = "mc", levels: Mapping | None = None,
                 block: int = 2**14, chunk_blocks: int = 8, replicates: int = 10, workers: int = 1,
                 executor: str = "local", scheduler=None, store=None, progress: bool | None = None,
-                stop: "Stop | None" = None, on_first_block: Callable | None = None) -> "MCResult":
+                stop: "Stop | None" = None, on_first_block: Callable | None = None,
+                undefined: str = "stop") -> "MCResult":
     """Monte Carlo (or randomised QMC) of ``model`` under ``joint``.
 
     Parameters
@@ -388,7 +401,15 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
         Called as ``on_first_block(seconds, blocks)`` once block 0 (which lays the histogram
         grid) has been evaluated, before the others: its wall time and the number of blocks
         planned, from which a caller can say what the whole run will cost.
+    undefined : {"stop", "count"}
+        What a NaN output does: stop the run with a :class:`ModelError` naming the inputs
+        (default), or be counted apart per output (``MCResult.undefined``). Counted samples are
+        never averaged in: moments and quantiles are of the defined samples, and every
+        probability's interval holds whichever side of a level the undefined ones would fall
+        (see :meth:`MCResult.exceedance`).
     """
+    if undefined not in ("stop", "count"):
+        raise ValueError(f"undefined must be 'stop' or 'count', {undefined!r} was given")
     t_start = time.perf_counter()
     if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, {seed!r} was given")
@@ -439,7 +460,7 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
 
     resumed = len(done)
     if 0 not in done:      # block 0 was just evaluated: fold it in without running it again
-        done[0] = _run_blocks(model, joint, plan, chunks[0], levels, edges, evaluated=(x0, y0))
+        done[0] = _run_blocks(model, joint, plan, chunks[0], levels, edges, evaluated=(x0, y0), undefined=undefined)
         keep(0, done[0])
     todo = [k for k in range(len(chunks)) if k not in done]
     if stop is not None and plan.sampler not in ("mc", "lhs"):
@@ -452,7 +473,8 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
 
     def results_in_order():
         """(chunk index, blocks) for every chunk, in chunk order, from the chosen executor."""
-        fresh = ordered_map(_run_blocks, [(model, joint, plan, chunks[k], levels, edges) for k in todo],
+        fresh = ordered_map(_run_blocks, [(model, joint, plan, chunks[k], levels, edges, None, undefined)
+                                          for k in todo],
                             workers=workers, executor=executor, scheduler=scheduler)
         try:
             for k in range(len(chunks)):
@@ -483,10 +505,12 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
                     acc.hist = hist if acc.hist is None else acc.hist + hist
                 # with a Stop every chunk is one block, so this is a check at every block boundary
                 if stop is not None and stop.reached(per_rep[0], levels, edges):
-                    stopped = {"reason": "target reached", "samples": per_rep[0][stop.output].n}
+                    acc0 = per_rep[0][stop.output]
+                    stopped = {"reason": "target reached", "samples": acc0.n + acc0.undefined}
                     break
                 if stop is not None and stop.max_seconds is not None and time.perf_counter() - t_loop > stop.max_seconds:
-                    stopped = {"reason": "time budget spent", "samples": per_rep[0][next(iter(per_rep[0]))].n}
+                    acc0 = per_rep[0][next(iter(per_rep[0]))]
+                    stopped = {"reason": "time budget spent", "samples": acc0.n + acc0.undefined}
                     break
     finally:
         if bar:
@@ -541,7 +565,11 @@ class MCResult:
     @property
     def samples(self) -> int:
         """Model evaluations actually made (fewer than the budget if a Stop target was met)."""
-        return sum(next(iter(rep.values())).n for rep in self.per_replicate)
+        return sum(next(iter(rep.values())).n + next(iter(rep.values())).undefined for rep in self.per_replicate)
+
+    def undefined(self, name) -> int:
+        """Samples whose ``name`` was NaN (outside the model's domain; with ``undefined="count"``)."""
+        return int(sum(rep[name].undefined for rep in self.per_replicate))
 
     @property
     def outputs(self) -> list[str]:
@@ -572,7 +600,9 @@ class MCResult:
             method = "normal (CLT)"
         return {"output": name, "mean": acc.mean, "mean_se": se, "mean_ci_low": acc.mean - t * se,
                 "mean_ci_high": acc.mean + t * se, "std": std, "min": acc.lo, "max": acc.hi,
-                "n_calls": acc.n, "ci_method": method, "seed": self.plan.seed, "sampler": self.plan.sampler}
+                "n_calls": acc.n + acc.undefined, "undefined": acc.undefined,
+                "ci_method": method + (f" of the {acc.n} defined samples" if acc.undefined else ""),
+                "seed": self.plan.seed, "sampler": self.plan.sampler}
 
     def exceedance(self, name, conf=0.95) -> pd.DataFrame:
         """P(Y > level) at the requested levels, counted exactly, with intervals.
@@ -582,9 +612,18 @@ class MCResult:
         estimate is 0 but ``upper_bound`` is the exact one-sided bound 1 - (1 - conf)^(1/N)
         (about 3/N at 95 %) and the reliability index is +inf with a finite lower bound.
         QMC: Student t over the scrambles.
+
+        Undefined samples (NaN, counted with ``undefined="count"``) are neither exceedances nor
+        their absence: ``probability`` is the share among the defined samples, ``ci_low`` the
+        lower Clopper-Pearson end with every undefined one below the level, ``ci_high`` and
+        ``upper_bound`` the upper ends with every one above it (so a selection on the bound
+        counts them as failures), and ``undefined`` says how many there were.
         """
         levels = self.levels.get(name, np.zeros(0))
         n = self.samples
+        u = self.undefined(name) if name in self.outputs else 0
+        if u:
+            return self._exceedance_undefined(name, levels, n, u, conf)
         rows = []
         dkw = math.sqrt(math.log(2 / (1 - conf)) / (2 * n))
         for i, level in enumerate(levels):
@@ -610,7 +649,26 @@ class MCResult:
                          "ci_low": lo, "ci_high": hi, "ci_method": method, "wilson_low": wl,
                          "wilson_high": wh, "upper_bound": upper, "exceedances": k,
                          "beta": reliability_index(p), "beta_lower_bound": reliability_index(upper),
-                         "dkw_half_width": dkw, "n_calls": n, "seed": self.plan.seed})
+                         "dkw_half_width": dkw, "n_calls": n, "undefined": 0, "seed": self.plan.seed})
+        return pd.DataFrame(rows)
+
+    def _exceedance_undefined(self, name, levels, n, u, conf):
+        """:meth:`exceedance` with ``u`` undefined samples among ``n``: bounds that hold either way."""
+        rows = []
+        dkw = math.sqrt(math.log(2 / (1 - conf)) / (2 * n))
+        for i, level in enumerate(levels):
+            k = int(sum(rep[name].counts[i] for rep in self.per_replicate))
+            p = k / (n - u) if n > u else math.nan
+            lo, hi = _cp(k, n, conf)[0], _cp(k + u, n, conf)[1]
+            upper = _cp(k + u, n, 2 * conf - 1)[1]
+            rows.append({"output": name, "level": float(level), "probability": p,
+                         "se": math.sqrt(p * (1 - p) / (n - u)) if n > u else math.nan,
+                         "ci_low": lo, "ci_high": hi,
+                         "ci_method": f"clopper-pearson, the {u} undefined samples on either side of the level",
+                         "wilson_low": lo, "wilson_high": hi, "upper_bound": upper, "exceedances": k,
+                         "beta": reliability_index(p) if n > u else math.nan,
+                         "beta_lower_bound": reliability_index(upper),
+                         "dkw_half_width": dkw, "n_calls": n, "undefined": u, "seed": self.plan.seed})
         return pd.DataFrame(rows)
 
     def curve(self, name, points: int = 200) -> pd.DataFrame:
@@ -635,19 +693,24 @@ class MCResult:
         acc = self._total(name)
         grid = self.edges[name]
         n = self.samples
+        u = acc.undefined
         z = float(special.ndtri(0.5 + conf / 2))
         cdf = _cdf(acc, grid)
         rows = []
         for p in ps:
-            x, width = _quantile(acc, grid, p, cdf)
+            x, width = _quantile(acc, grid, p, cdf) if acc.n else (math.nan, math.nan)
             h = z * math.sqrt(p * (1 - p) / n)
             # the bounds are the order statistics of ranks n (p -/+ h); a rank beyond the sample
-            # (above its largest value or below its smallest) leaves that end of the interval open
-            lo = -math.inf if n * (p - h) < 1 else _quantile(acc, grid, p - h, cdf)[0]
-            hi = math.inf if n * (p + h) > n - 1 else _quantile(acc, grid, p + h, cdf)[0]
+            # (above its largest value or below its smallest) leaves that end of the interval open.
+            # Undefined samples (u) may sit anywhere: the lower end puts them all below (its rank
+            # among the defined ones falls by u), the upper end all above.
+            r_lo, r_hi = n * (p - h) - u, n * (p + h)
+            lo = -math.inf if r_lo < 1 else _quantile(acc, grid, r_lo / acc.n, cdf)[0]
+            hi = math.inf if r_hi > acc.n - 1 else _quantile(acc, grid, r_hi / acc.n, cdf)[0]
             rows.append({"output": name, "p": p, "quantile": x, "ci_low": lo, "ci_high": hi,
-                         "ci_method": "distribution-free (binomial order statistics)",
-                         "interpolation_error": width, "n_calls": n, "seed": self.plan.seed})
+                         "ci_method": "distribution-free (binomial order statistics)"
+                         + (f", the {u} undefined samples on either side" if u else ""),
+                         "interpolation_error": width, "n_calls": n, "undefined": u, "seed": self.plan.seed})
         return pd.DataFrame(rows)
 
     def to_dict(self) -> dict:

@@ -268,3 +268,53 @@ def test_qmc_scrambles_fill_the_budget(samples):
         assert plan.replicates >= 10 and per & (per - 1) == 0          # >= 10 scrambles of 2^m points
         assert 0.95 * samples <= plan.samples <= samples
         assert sum(b[3] for b in plan.blocks) == plan.samples
+
+
+# ------------------------------------------------------------------ undefined samples (issue 14, item 5)
+UNIT = Joint({"x": {"distribution": "uniform", "lower": 0.0, "upper": 1.0}})
+
+
+def _nan_above(x):
+    """Y = x where x <= 0.9, undefined (NaN) above: 10 % of the samples."""
+    v = np.asarray(x["x"], dtype=float)
+    return {"y": np.where(v > 0.9, np.nan, v)}
+
+
+def test_undefined_samples_stop_the_run_by_default():
+    from reliability import ModelError
+    with pytest.raises(ModelError, match="'y' is nan"):
+        monte_carlo(_nan_above, UNIT, 4096, seed=1)
+
+
+@pytest.mark.parametrize("sampler", ["mc", "sobol"])
+def test_undefined_samples_are_counted_never_averaged_in(sampler):
+    """Closed forms: if the undefined 10 % lay above 0.5, P(Y > 0.5) = 0.5; if below, 0.4. Both must
+    lie inside the stated interval, the point estimate is the defined samples' share (0.4 / 0.9),
+    the mean that of the defined ones (0.45), and the median's interval holds 0.4 and 0.5 (the
+    medians with the undefined ones all below or all above)."""
+    r = monte_carlo(_nan_above, UNIT, 40960, seed=3, sampler=sampler, levels={"y": [0.5]}, undefined="count")
+    n = r.samples
+    assert n == 40960 if sampler == "mc" else n >= 0.95 * 40960
+    u = r.undefined("y")
+    assert abs(u / n - 0.1) < 4 * math.sqrt(0.09 / n)
+    ex = r.exceedance("y").iloc[0]
+    assert ex.undefined == u and ex.probability == pytest.approx(ex.exceedances / (n - u), rel=1e-12)
+    assert abs(ex.probability - 0.4 / 0.9) < 4 * math.sqrt(0.25 / n)
+    assert ex.ci_low < 0.4 < 0.5 < ex.ci_high and ex.upper_bound > 0.5
+    m = r.moments("y")
+    assert m["undefined"] == u and m["n_calls"] == n and abs(m["mean"] - 0.45) < 0.01
+    q = r.quantiles("y", (0.5,)).iloc[0]
+    assert abs(q["quantile"] - 0.45) < 0.01 and q.ci_low < 0.4 + 0.01 and q.ci_high > 0.5 - 0.01
+    # without undefined samples the statements are the usual ones (same seed, same numbers)
+    r0 = monte_carlo(lambda x: {"y": np.asarray(x["x"], float)}, UNIT, 40960, seed=3, sampler=sampler,
+                     levels={"y": [0.5]}, undefined="count")
+    r1 = monte_carlo(lambda x: {"y": np.asarray(x["x"], float)}, UNIT, 40960, seed=3, sampler=sampler,
+                     levels={"y": [0.5]})
+    assert r0.exceedance("y").equals(r1.exceedance("y")) and r0.undefined("y") == 0
+
+
+def test_an_infinite_output_still_stops_a_counting_run():
+    from reliability import ModelError
+    with pytest.raises(ModelError, match="inf"):
+        monte_carlo(lambda x: {"y": np.where(np.asarray(x["x"]) > 0.5, np.inf, 1.0)}, UNIT, 1024, seed=1,
+                    undefined="count")

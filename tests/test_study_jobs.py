@@ -424,3 +424,25 @@ def test_parquet_left_out_is_said(tmp_path, capsys, monkeypatch):
     assert code == 0 and "note: Parquet not written" in err and err.count("Parquet not written") == 1
     assert (out_dir / "exceedance.csv").exists() and not list(out_dir.glob("*.parquet"))
     assert not list(out_dir.glob(".*.part"))
+
+
+def test_unfinished_samples_are_counted_and_bounded(capsys):
+    """Issue 14, item 5: samples still under way at model.duration were a ModelError that stopped
+    the job. Now they are counted; the interval must hold the answer of a longer run of the same
+    samples (the unfinished ones settle either way): k_short <= k_long and k_long + u_long <=
+    k_short + u_short, sample by sample, and the long run's share inside the short run's interval."""
+    from flexbarrier.jobs import simulate
+    from flexbarrier.io import read_toml
+    base = read_toml(Path(__file__).parent / "data" / "knife_edge_dynamic.toml")
+    docs = {}
+    for duration in (60.0, 1200.0):
+        d = json.loads(json.dumps(base))
+        d["model"]["duration"] = duration
+        docs[duration] = simulate(Study.from_dict(d), samples=400)
+    short, long_ = (docs[t]["outputs"]["capacity_exceeded"] for t in (60.0, 1200.0))
+    u_s, u_l = short["undefined"], long_["undefined"]
+    assert u_s > 20 and u_l < u_s and docs[60.0]["undefined"]["counts"]["capacity_exceeded"] == u_s
+    e_s, e_l = short["exceedance"][0], long_["exceedance"][0]
+    k_s, k_l = round(e_s["probability"] * (400 - u_s)), round(e_l["probability"] * (400 - u_l))
+    assert k_s <= k_l and k_l + u_l <= k_s + u_s
+    assert e_s["ci_low"] <= k_l / 400 and (k_l + u_l) / 400 <= e_s["ci_high"]

@@ -7,7 +7,11 @@ be trusted (hold-out check against direct runs, importance sampling of a tail).
 Levels: closed-form; time-marching at constant inflow; time-marching with a triangular surge of
 the same volume (a2_hydrograph.csv); dynamic (Section 7) against a 3000 kJ brake-element barrier,
 sampled directly and through its PCE surrogate. The uncertain inputs are those of
-studies/a2_probabilistic (velocity, depth, friction angle, pressure coefficient).
+studies/a2_probabilistic (velocity, depth, friction angle, pressure coefficient) and the
+earth-pressure coefficient K of the retained deposit's static load (issue 16), uniform on
+[0.5, 1] (docs/decisions.md: 1 hydrostatic, about 0.6 measured on a flexible barrier), against a
+3 m wide barrier (the A.2 flow width) at every level, so that the design force compares like
+with like from rung to rung.
 
 Writes ladder.csv, selection.csv, surrogate.csv, tail_check.json, summary.json and the figures
 ladder.png (cost per sample, E_B quantiles) and exceedance.png.
@@ -42,6 +46,10 @@ A2 = HERE.parent / "a2_probabilistic" / "a2_study.toml"
 #: The barrier of the dynamic level: a 3000 kJ (MEL class 6) ring net with brake elements,
 #: 6 m maximum deflection; mass and damping are illustrative (docs/decisions.md).
 BARRIER = {"curve": "brake", "energy_rating_kJ": 3000.0, "max_deflection": 6.0, "mass": 2000.0, "damping": 2.0e4}
+#: The barrier's width at every level (the A.2 flow width, Q0 / (U0 h0) = 3 m): the static load needs it.
+WIDTH = 3.0
+#: K of the static load: uniform between the flexible-barrier measurement and hydrostatic.
+EARTH_PRESSURE = {"distribution": "uniform", "lower": 0.5, "upper": 1.0}
 TARGETS = (1e-1, 5e-2, 1e-2, 1e-3)
 
 
@@ -53,19 +61,21 @@ def study_at(level, *, surrogate=False, quick=False):
         data["model"]["fidelity"] = "time-marching"
     if level == "time-marching + surge":
         data["debris"]["hydrograph"] = str(HERE / "a2_hydrograph.csv")
+    data["barrier"] = {"width": WIDTH}
+    data["uncertain"]["earth_pressure_coefficient"] = dict(EARTH_PRESSURE)
     if level.startswith("dynamic"):
-        data["barrier"] = dict(BARRIER)
-        # The report's Section 7 model, without the static load of the retained deposit that
-        # issue 16 added: this study's findings (README) were made on it and are to be redone
-        # on the new physics (the validation study of issue 16).
-        data["model"]["static_load"] = "none"
+        data["barrier"].update(BARRIER)
     if surrogate:
         data["analysis"].update(surrogate="pce", surrogate_samples=128 if quick else 256,
                                 surrogate_validation=64 if quick else 256)
     return Study.from_dict(data)
 
 
-def run_level(name, study, n, seed, with_selection):
+#: A design-force level to compare the rungs at [kN]: 1.5x the full 5 m x 3 m hydrostatic load.
+FORCE_LEVEL_KN = 1000.0
+
+
+def run_level(name, study, n, seed, with_selection, n_selection=None):
     t0 = time.perf_counter()
     model = study.job_model(seed=seed)
     fit_s = time.perf_counter() - t0
@@ -73,18 +83,23 @@ def run_level(name, study, n, seed, with_selection):
     # at the dynamic level the pile-up column is the Section 7 model's barrier work (issue 16:
     # E_B stays the closed form there, and the two are different quantities)
     pile = "barrier_work_kJ:pile-up-lo2000" if study.scene.fidelity == "dynamic" else "energy_kJ:pile-up-lo2000"
-    res = monte_carlo(model, study.joint, n, seed=seed, levels={"energy_kJ": [3000.0], pile: [3000.0]},
+    res = monte_carlo(model, study.joint, n, seed=seed, levels={"energy_kJ": [3000.0], pile: [3000.0],
+                                                                "design_force_kN": [FORCE_LEVEL_KN]},
                       progress=False)
     mc_s = time.perf_counter() - t0
     q = res.quantiles("energy_kJ", (0.5, 0.99))
     ql = res.quantiles(pile, (0.5, 0.99))
+    qf = res.quantiles("design_force_kN", (0.5, 0.99))
     ex = res.exceedance("energy_kJ").iloc[0]
+    exf = res.exceedance("design_force_kN").iloc[0]
     row = {"level": name, "samples": res.samples, "cost_per_sample_ms": mc_s / res.samples * 1e3,
            "surrogate_fit_s": fit_s if model.surrogates else 0.0,
            "governing_median_kJ": float(q["quantile"].iloc[0]), "governing_q99_kJ": float(q["quantile"].iloc[1]),
            "governing_q99_ci_kJ": [float(q.ci_low.iloc[1]), float(q.ci_high.iloc[1])],
            "pileup_lo_median_kJ": float(ql["quantile"].iloc[0]), "pileup_lo_q99_kJ": float(ql["quantile"].iloc[1]),
-           "P_governing_gt_3000kJ": float(ex.probability), "P_ci": [float(ex.ci_low), float(ex.ci_high)]}
+           "P_governing_gt_3000kJ": float(ex.probability), "P_ci": [float(ex.ci_low), float(ex.ci_high)],
+           "design_force_median_kN": float(qf["quantile"].iloc[0]), "design_force_q99_kN": float(qf["quantile"].iloc[1]),
+           "P_design_force_gt_1000kN": float(exf.probability), "P_force_ci": [float(exf.ci_low), float(exf.ci_high)]}
     if "capacity_exceeded" in res.outputs:
         m = res.moments("capacity_exceeded")
         row["P_capacity_3000kJ_barrier"] = m["mean"]
@@ -93,7 +108,7 @@ def run_level(name, study, n, seed, with_selection):
     sel = []
     if with_selection:
         t0 = time.perf_counter()
-        for s in select_targets(study, list(TARGETS), samples=n, seed=seed, progress=False):
+        for s in select_targets(study, list(TARGETS), samples=n_selection or n, seed=seed, progress=False):
             sel.append({"level": name, "target": s["target"], "samples": s["samples"],
                         "selected": s["selected"]["name"] if s["selected"] else "none",
                         "upper_bound_95": s["selected"]["upper_bound_95"] if s["selected"] else None})
@@ -118,17 +133,20 @@ def main(argv=None):
     rows, curves, sels, kept = [], {}, [], {}
     for name, kw, n in plan:
         study = study_at(name.split(" (")[0], quick=q, **kw)
-        direct_dynamic = name == "dynamic (direct)"
-        # (the PCE selection fits one surrogate per candidate barrier curve: full runs only)
-        selection = not direct_dynamic and not (q and name == "dynamic (PCE)")
-        row, curve, sel, model, res = run_level(name, study, n, args.seed, with_selection=selection)
+        # the direct dynamic selection runs every candidate's own curve: 2 x 10^4 samples
+        # (16 Section 7 runs each); the PCE selection fits a surrogate per candidate (full runs only)
+        n_sel = (200 if q else 2 * 10**4) if name == "dynamic (direct)" else None
+        selection = not (q and name == "dynamic (PCE)")
+        row, curve, sel, model, res = run_level(name, study, n, args.seed, with_selection=selection,
+                                                n_selection=n_sel)
         row["fidelity_reason"] = study.scene.fidelity_reason
         rows.append(row)
         curves[name] = curve
         sels += sel
         kept[name] = (study, model, res)
         print(f"{name:24s} {row['cost_per_sample_ms']:10.4f} ms/sample  q99 = {row['governing_q99_kJ']:8.1f} kJ  "
-              f"pile-up q99 = {row['pileup_lo_q99_kJ']:8.1f} kJ")
+              f"pile-up q99 = {row['pileup_lo_q99_kJ']:8.1f} kJ  design force q99 = {row['design_force_q99_kN']:7.1f} kN",
+              flush=True)
     ladder = pd.DataFrame(rows)
     base = ladder.cost_per_sample_ms.iloc[0]
     ladder["cost_vs_closed_form"] = ladder.cost_per_sample_ms / base
@@ -173,7 +191,8 @@ def main(argv=None):
                "surrogate_vs_direct": compare, "tail_check": tail, "caveat": RATING_CAVEAT}
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     print(ladder[["level", "samples", "cost_per_sample_ms", "cost_vs_closed_form", "governing_q99_kJ",
-                  "pileup_lo_q99_kJ", "P_governing_gt_3000kJ"]].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+                  "pileup_lo_q99_kJ", "P_governing_gt_3000kJ", "design_force_median_kN", "design_force_q99_kN",
+                  "P_design_force_gt_1000kN"]].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     print(pd.DataFrame(sels).to_string(index=False))
     print(json.dumps(tail, indent=1, default=float))
     print(f"written: {args.out}")
@@ -181,7 +200,7 @@ def main(argv=None):
 
 
 def _figures(ladder, curves, out):
-    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    fig, (a, b, c) = plt.subplots(1, 3, figsize=(14, 4), constrained_layout=True)
     a.bar(range(len(ladder)), ladder.cost_per_sample_ms, color="C0")
     a.set_yscale("log")
     a.set_xticks(range(len(ladder)), ladder.level, rotation=20, fontsize=7)
@@ -194,8 +213,15 @@ def _figures(ladder, curves, out):
     b.set_xticks(x, ladder.level, rotation=20, fontsize=7)
     b.set_yscale("log")
     b.set_ylabel("E_B [kJ] (log)")
-    b.set_title("What each level says", fontsize=9)
+    b.set_title("What each level says: energy", fontsize=9)
     b.legend(fontsize=7)
+    c.plot(x, ladder.design_force_q99_kN, "o-", color="C3", label="design force, 99th percentile")
+    c.plot(x, ladder.design_force_median_kN, "^:", color="C3", label="design force, median")
+    c.set_xticks(x, ladder.level, rotation=20, fontsize=7)
+    c.set_ylabel("design force [kN]")
+    c.set_ylim(bottom=0)
+    c.set_title("... and force (static load K ~ U(0.5, 1), 3 m wide barrier)", fontsize=9)
+    c.legend(fontsize=7)
     fig.savefig(out / "ladder.png", dpi=120)
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(6.5, 4.2), constrained_layout=True)
