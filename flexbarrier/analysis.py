@@ -16,7 +16,7 @@ from reliability.montecarlo import SAMPLERS
 
 from .errors import SceneError
 
-__all__ = ["AnalysisSettings", "ANALYSIS_KEYS"]
+__all__ = ["AnalysisSettings", "ANALYSIS_KEYS", "METHODS"]
 
 
 def _whole(key, value, minimum):
@@ -34,6 +34,12 @@ def _numbers(key, value, rule, ok):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not ok(v):
             raise SceneError(f"analysis.{key}", f"each value must be {rule}", v)
     return tuple(float(v) for v in value)
+
+
+def _fraction(key, value):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < 1:
+        raise SceneError(f"analysis.{key}", "must be a number within (0, 1)", value)
+    return float(value)
 
 
 def _choice(key, value, choices):
@@ -61,7 +67,13 @@ _SCHEMA = {
     "surrogate": (None, lambda v: _choice("surrogate", v, ("pce",))),
     "surrogate_samples": (256, lambda v: _whole("surrogate_samples", v, 2)),
     "surrogate_validation": (256, lambda v: _whole("surrogate_validation", v, 0)),
+    # rare events (issue 13): plain sampling (with `sampler`), or subset simulation of each output
+    "method": ("sampling", lambda v: _choice("method", v, METHODS)),
+    "subset_p0": (0.1, lambda v: _fraction("subset_p0", v)),
+    "subset_samples_per_level": (10**4, lambda v: _whole("subset_samples_per_level", v, 10)),
 }
+#: What `[analysis] method` and `--method` accept.
+METHODS = ("sampling", "subset")
 ANALYSIS_KEYS = tuple(_SCHEMA)
 
 
@@ -82,6 +94,9 @@ class AnalysisSettings:
     surrogate: str | None = _SCHEMA["surrogate"][0]
     surrogate_samples: int = _SCHEMA["surrogate_samples"][0]
     surrogate_validation: int = _SCHEMA["surrogate_validation"][0]
+    method: str = _SCHEMA["method"][0]
+    subset_p0: float = _SCHEMA["subset_p0"][0]
+    subset_samples_per_level: int = _SCHEMA["subset_samples_per_level"][0]
 
     @classmethod
     def from_dict(cls, table: Mapping[str, Any] | None) -> "AnalysisSettings":
@@ -96,7 +111,18 @@ class AnalysisSettings:
                 hint = f"did you mean {close[0]!r}?" if close else "known: " + ", ".join(ANALYSIS_KEYS)
                 raise SceneError(f"analysis.{key}", "unknown key", hint=hint)
             kwargs[key] = _SCHEMA[key][1](value)
-        return cls(**kwargs)
+        out = cls(**kwargs)
+        out.check_subset()
+        return out
+
+    def check_subset(self, p0=None, n=None):
+        """p0 x samples per level must be a whole number of chains that divides the level."""
+        p0 = self.subset_p0 if p0 is None else p0
+        n = self.subset_samples_per_level if n is None else n
+        seeds = p0 * n
+        if abs(seeds - round(seeds)) > 1e-9 * n or round(seeds) < 1 or n % round(seeds):
+            raise SceneError("analysis.subset_p0", f"times subset_samples_per_level ({n}) must be a whole "
+                             "number of chains that divides it", p0)
 
     def given(self) -> dict:
         """The settings that differ from their defaults."""

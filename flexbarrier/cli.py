@@ -278,26 +278,33 @@ def cmd_simulate(args) -> int:
             print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
         return 0
     study, kw = _study_common(args)
-    doc = simulate(study, out=args.out, catalogue=args.catalogue, **kw, **_executor_kw(args))
+    doc = simulate(study, out=args.out, catalogue=args.catalogue, method=args.method, **kw, **_executor_kw(args))
     e = doc["outputs"]["energy_kJ"]
-    lines = [f"{study.name or args.study}: {doc['samples']:,} samples, seed {doc['seed']}, {doc['held']} held",
+    subset = doc.get("method") == "subset"
+    how = (f"subset simulation, {doc['samples']:,} model runs ({doc['samples_per_level']:,} per level)" if subset
+           else f"{doc['samples']:,} samples")
+    band = "[95 % interval, CoV]" if subset else "[95 % Clopper-Pearson]"
+
+    def ex_line(r, unit):
+        cov = f"  CoV {r['cov']:.2f}" if subset and math.isfinite(r["cov"]) else ""
+        return (f"  {r['level']:>8,.0f} {unit}  {r['probability']:.4g}  [{r['ci_low']:.3g}, {r['ci_high']:.3g}]{cov}"
+                + ("  (none exceeded: P <= %.2g)" % r["upper_bound"] if r["probability"] == 0 else ""))
+    lines = [f"{study.name or args.study}: {how}, seed {doc['seed']}, {doc['held']} held",
              f"governing E_B: mean {e['mean']:,.1f} kJ (s.e. {e['mean_se']:.2g}), std {e['std']:,.1f} kJ; "
              f"nominal {doc['nominal_energy_kJ']:,.1f} kJ",
              "quantiles [kJ]: " + ", ".join(f"{p}: {v:,.0f}" for p, v in e["quantiles"].items()),
-             "", "P(E_B > level)  [95 % Clopper-Pearson]"]
+             "", f"P(E_B > level)  {band}"]
     for r in e["exceedance"]:
-        lines.append(f"  {r['level']:>8,.0f} kJ  {r['probability']:.4g}  [{r['ci_low']:.3g}, {r['ci_high']:.3g}]"
-                     + ("  (none exceeded: P <= %.2g)" % r["upper_bound"] if r["probability"] == 0 else ""))
+        lines.append(ex_line(r, "kJ"))
     f = doc["outputs"].get("design_force_kN")
     if f is not None:
         lines += ["", f"design force: mean {f['mean']:,.1f} kN (s.e. {f['mean_se']:.2g}); quantiles [kN]: "
                   + ", ".join(f"{p}: {v:,.0f}" for p, v in f["quantiles"].items())]
         named = {r["force_capacity_kN"]: r["name"] for r in doc.get("force_capacity", [])}
-        lines.append("P(design force > level)  [95 % Clopper-Pearson]")
+        lines.append(f"P(design force > level)  {band}")
         for r in f["exceedance"]:
             who = f"  ({named[r['level']]}'s force capacity)" if r["level"] in named else ""
-            lines.append(f"  {r['level']:>8,.0f} kN  {r['probability']:.4g}  [{r['ci_low']:.3g}, {r['ci_high']:.3g}]"
-                         + who)
+            lines.append(ex_line(r, "kN") + who)
     lines += ["", doc["caveat"]]
     if args.out:
         lines.append(f"tables and figure written to {args.out}")
@@ -323,12 +330,14 @@ def cmd_sensitivity(args) -> int:
 def cmd_calibrate(args) -> int:
     from .jobs import calibrate
     study, kw = _study_common(args)
-    doc = calibrate(study, target=args.target, beta=args.beta, out=args.out, output=args.output, **kw,
-                    **_executor_kw(args))
+    doc = calibrate(study, target=args.target, beta=args.beta, out=args.out, output=args.output,
+                    method=args.method, **kw, **_executor_kw(args))
     y = "E_B" if doc["output"] == "energy_kJ" else doc["output"]
     unit = doc["unit"]
+    runs = (f"subset simulation, {doc['samples']:,} model runs" if doc.get("method") == "subset"
+            else f"{doc['samples']:,} samples")
     text = (f"{study.name or args.study}: target P = {doc['target']:.3g} (beta = {doc['beta']:.3f}), "
-            f"{doc['samples']:,} samples\n"
+            f"{runs}\n"
             f"nominal {y} {doc['nominal_value']:,.4g} {unit}; design {y} {doc['design_value']:,.4g} {unit} "
             f"[{doc['design_value_ci'][0]:,.4g}, {_bound(doc['design_value_ci'][1], ',.4g')}]\n"
             f"design factor F = {doc['design_factor']:.3f} [{doc['ci'][0]:.3f}, {_bound(doc['ci'][1])}]; "
@@ -341,8 +350,11 @@ def cmd_select(args) -> int:
     from .jobs import select
     study, kw = _study_common(args)
     doc = select(study, target=args.target, beta=args.beta, catalogue=args.catalogue,
-                 open_rating_kJ=args.open_rating, rating=args.rating, out=args.out, **kw, **_executor_kw(args))
-    lines = [f"{study.name or args.study}: target P = {doc['target']:.3g}, judged on {doc['judged_on']}",
+                 open_rating_kJ=args.open_rating, rating=args.rating, out=args.out, method=args.method, **kw,
+                 **_executor_kw(args))
+    how = (f" (subset simulation, {doc['samples']:,} model runs)" if doc.get("method") == "subset"
+           else f" ({doc['samples']:,} samples)")
+    lines = [f"{study.name or args.study}: target P = {doc['target']:.3g}, judged on {doc['judged_on']}{how}",
              f"{'barrier':24s} {doc['rating'] + ' kJ':>8s} {'H m':>5s} {'P(fail)':>10s} {'upper 95%':>10s}"]
     for r in doc["candidates"]:
         h = f"{r['height_m']:.1f}" if r["height_m"] else "-"
@@ -437,6 +449,13 @@ def cmd_catalogue(args) -> int:
     return 0
 
 
+def _add_method(j):
+    from .analysis import METHODS
+    j.add_argument("--method", choices=METHODS,
+                   help="sampling (Monte Carlo or QMC, [analysis] sampler) or subset (subset simulation of each "
+                        "output's tail, to 1e-6; --samples is then per level); default [analysis] method")
+
+
 def _add_study_job(sub, name, func, help_):
     j = sub.add_parser(name, help=help_)
     j.add_argument("study", help="study file (TOML): a scene plus [uncertain.NAME] and [analysis]")
@@ -499,6 +518,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="batch: one scene per row (columns named as scene inputs), one results row per site")
     j.add_argument("--catalogue", metavar="FILE.csv",
                    help="exceedance at these products' ratings, and at their force_capacity_kN where given")
+    _add_method(j)
     j = _add_study_job(sub, "sensitivity", cmd_sensitivity, "first-order and total Sobol indices")
     j.add_argument("--output", default="energy_kJ",
                    help="energy_kJ (default), runup_height_m, energy_height_m, design_force_kN, ...")
@@ -508,6 +528,7 @@ def build_parser() -> argparse.ArgumentParser:
         g = j.add_mutually_exclusive_group()
         g.add_argument("--target", type=finite, help="target exceedance probability")
         g.add_argument("--beta", type=finite, help="target reliability index (P = Phi(-beta))")
+        _add_method(j)
         if name == "calibrate":
             j.add_argument("--output", default="energy_kJ",
                            help="the output to factor: energy_kJ (default), design_force_kN, max_deflection_m "

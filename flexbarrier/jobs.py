@@ -154,6 +154,59 @@ def _run(study, model, samples, seed, levels, workers, executor, scheduler, prog
         raise SceneError("model", f"gives a non-finite output: {exc}") from None
 
 
+def _method(study, method) -> str:
+    """--method, else [analysis] method; one line for anything else."""
+    from .analysis import METHODS
+    m = study.settings.method if method is None else method
+    if m not in METHODS:
+        raise SceneError("--method", "must be one of " + ", ".join(METHODS), m)
+    return m
+
+
+def _subset_run(study, model, output, seed, *, p_min, level=None, samples=None, workers=1, executor="local",
+                progress=None):
+    """Subset simulation of ``output``'s upper tail (issue 13): ``samples`` (default [analysis]
+    subset_samples_per_level) per level, levels of share [analysis] subset_p0, down to ``p_min`` (or
+    until the next threshold passes ``level``)."""
+    from reliability import subset_tail
+    if workers > 1 or executor != "local":
+        raise SceneError("--method", "subset simulation runs its levels one after another, here: drop "
+                         "--workers/--executor (or use --method sampling)", "subset")
+    if study.joint.dimension == 0:
+        raise SceneError("--method", "subset simulation needs at least one uncertain input", "subset")
+    n = int(samples or study.settings.subset_samples_per_level)
+    study.settings.check_subset(n=n)
+    show = sys.stderr.isatty() if progress is None else progress
+
+    def f(x):
+        return np.asarray(model(x)[output], dtype=float)
+    try:
+        return subset_tail(f, study.joint, n, seed=seed, p0=study.settings.subset_p0, p_min=p_min, level=level,
+                           progress=show)
+    except ValueError as exc:
+        raise SceneError("--method", f"subset simulation of {output}: {exc}",
+                         hint="--method sampling counts undefined samples instead") from None
+
+
+def _subset_record(curve, levels, quantiles=QUANTILES) -> dict:
+    """An output record of a subset run, shaped as :func:`_output_record`'s where it can be."""
+    y0 = curve.values[0].ravel()       # level 0 is plain Monte Carlo: the body of the distribution
+    qs = {f"{q:g}": curve.quantile(1 - q) for q in quantiles}
+    rows = []
+    for lv in levels:
+        e = curve.exceedance(lv)
+        rows.append({"level": float(lv), "probability": e["probability"], "ci_low": e["ci_low"],
+                     "ci_high": e["ci_high"], "upper_bound": e["upper_bound"], "cov": e["cov"],
+                     "beta": None if e["probability"] in (0.0, 1.0) else float(-special.ndtri(e["probability"])),
+                     "ci_method": "subset simulation: lognormal interval from the Au & Beck CoV"})
+    return {"method": "subset", "model_runs": curve.n_calls, "samples_per_level": curve.n, "p0": curve.p0,
+            "levels": len(curve.thresholds), "mean": float(y0.mean()),
+            "mean_se": float(y0.std(ddof=1) / math.sqrt(y0.size)), "std": float(y0.std(ddof=1)), "undefined": 0,
+            "quantiles": {k: v["quantile"] for k, v in qs.items()},
+            "quantile_ci": {k: [v["ci_low"], v["ci_high"]] for k, v in qs.items()},
+            "exceedance": rows, "note": curve.note}
+
+
 def undefined_note(res, outputs, level) -> dict | None:
     """How many samples each output left undefined (NaN), and what that means, or None."""
     counts = {name: res.undefined(name) for name in outputs if name in res.outputs and res.undefined(name)}
@@ -189,11 +242,97 @@ def _output_record(res, name):
 
 
 def simulate(study: Study, *, samples=None, seed=None, workers=1, executor="local", scheduler=None,
-             out=None, progress=None, catalogue=None) -> dict:
+             out=None, progress=None, catalogue=None, method=None) -> dict:
     """Exceedance curves of the governing E_B, the heights and the design force, with confidence
-    bands; with a ``catalogue`` CSV, at its ratings (and its ``force_capacity_kN`` where given)."""
+    bands; with a ``catalogue`` CSV, at its ratings (and its ``force_capacity_kN`` where given).
+    ``method="subset"`` (or [analysis] method): subset simulation of each output's upper tail down
+    to 10^-6 (or the smallest target probability), ``samples`` per level."""
+    if _method(study, method) == "subset":
+        return _simulate_subset(study, samples=samples, seed=seed, workers=workers, executor=executor,
+                                out=out, progress=progress, catalogue=catalogue)
     return _simulate(study, samples=samples, seed=seed, workers=workers, executor=executor,
                      scheduler=scheduler, out=out, progress=progress, catalogue=catalogue)[0]
+
+
+def _simulate_subset(study, *, samples, seed, workers, executor, out, progress, catalogue):
+    from .io import read_catalogue
+    t0 = time.perf_counter()
+    seed = _require_seed(study, seed)
+    products = [b for b in (read_catalogue(catalogue) if catalogue else load_catalogue()) if b.energy_rating_kJ]
+    e_levels = list(study.settings.energy_levels_kJ or sorted({b.energy_rating_kJ for b in products}))
+    capacities = [b for b in products if b.force_capacity_kN]
+    f_levels = list(study.settings.force_levels_kN or sorted({b.force_capacity_kN for b in capacities})
+                    or FORCE_LEVELS_KN)
+    hb = study.scene.barrier_height
+    h_levels = [hb] if hb else [2.0, 3.0, 4.0, 5.0, 6.0, 8.0]
+    _preload_figures(out)
+    model = study.job_model(seed=seed)
+    probe = _nominal_outputs(study, model)
+    levels = {"energy_kJ": e_levels, "energy_height_m": h_levels, "runup_height_m": h_levels,
+              "design_force_kN": f_levels}
+    outputs = [k for k in ("energy_kJ", "energy_height_m", "runup_height_m", "design_force_kN") if k in probe]
+    if model.level.name == "dynamic":
+        outputs.append("max_deflection_m")
+        levels["max_deflection_m"] = [model.level.curve.capacity]
+    p_min = min([1e-6] + list(study.settings.target_probabilities or []))
+    curves, records = {}, {}
+    for k, name in enumerate(outputs + [f"energy_kJ:{m}" for m in study.scene.mechanisms]):
+        curves[name] = _subset_run(study, model, name, seed + k, p_min=p_min, samples=samples, workers=workers,
+                                   executor=executor, progress=progress)
+        records[name] = _subset_record(curves[name], levels.get(name.split(":")[0], e_levels))
+    doc = {"study": study.name, "method": "subset", "samples": sum(r["model_runs"] for r in records.values()),
+           "samples_per_level": curves["energy_kJ"].n, "seed": seed, "sampler": "subset simulation",
+           "held": study.scene.held, "fidelity": _fidelity(study, model),
+           "outputs": {n: records[n] for n in outputs},
+           "mechanisms": {m: records[f"energy_kJ:{m}"] for m in study.scene.mechanisms},
+           "nominal_energy_kJ": study.nominal_energy_kJ(), "caveat": RATING_CAVEAT, "inputs": study.echo(),
+           "seeds": "output k of outputs + mechanisms runs on seed + k"}
+    if "design_force_kN" in outputs:
+        doc["force_capacity"] = [{"name": b.name, "height_m": b.height_m, "force_capacity_kN": b.force_capacity_kN,
+                                  **{k: v for k, v in curves["design_force_kN"].exceedance(b.force_capacity_kN).items()
+                                     if k in ("probability", "ci_low", "ci_high", "upper_bound", "cov")}}
+                                 for b in capacities]
+    if out is not None:
+        out = Path(out)
+        write_tables(out, {"exceedance": pd.DataFrame([dict(r, output=n) for n, rec in records.items()
+                                                      for r in rec["exceedance"]])})
+        _figure_subset(curves, study, products, out / "exceedance.png")
+    doc["provenance"] = _provenance(t0, "local", 1)
+    return doc
+
+
+def _subset_frame(curve, points=200):
+    """The curve of a subset run on a grid of its own samples' values: level, P and the interval."""
+    pool = np.unique(np.concatenate([v.ravel() for v in curve.values]))
+    grid = pool[np.unique(np.linspace(0, pool.size - 1, min(points, pool.size)).astype(int))]
+    rows = [curve.exceedance(v) for v in grid]
+    return pd.DataFrame([r for r in rows if r["probability"] > 0])
+
+
+def _figure_subset(curves, study, catalogue, path):
+    """P(E_B > level) and P(design force > level) from subset simulation, with 95 % intervals."""
+    plt = _plt()
+    force = "design_force_kN" in curves
+    fig, axes = plt.subplots(1, 2 if force else 1, figsize=(11 if force else 6.5, 4.3), squeeze=False)
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.13, top=0.86, wspace=0.25)
+    for ax, name, label, unit, lines in ((axes[0][0], "energy_kJ", "governing E_B", "kJ",
+                                          [b.energy_rating_kJ for b in catalogue]),
+                                         *(((axes[0][1], "design_force_kN", "design force", "kN",
+                                             [b.force_capacity_kN for b in catalogue if b.force_capacity_kN]),)
+                                           if force else ())):
+        c = _subset_frame(curves[name])
+        ax.loglog(c.level, c.probability, color="C0", label=f"{label} (subset simulation)")
+        ax.fill_between(c.level, c.ci_low, c.ci_high, color="C0", alpha=0.25, label="95 % interval (Au & Beck CoV)")
+        for v in lines:
+            ax.axvline(v, color="0.6", lw=0.6)
+        ax.set_xlabel(f"{label} [{unit}]" + (" (grey: catalogue ratings)" if lines else ""))
+        ax.set_ylabel(f"P({label} > level)")
+        _plain_log_ticks(ax)
+        ax.legend(fontsize=7)
+    runs = sum(c.n_calls for c in curves.values())
+    fig.suptitle(f"{study.name or 'study'}: subset simulation, {runs:,} model runs\n{RATING_CAVEAT}", fontsize=7)
+    _save_figure(fig, path)
+    plt.close(fig)
 
 
 #: Levels of P(design force > level) when neither [analysis] force_levels_kN nor a catalogue's
@@ -448,25 +587,30 @@ def _target(target, beta, study=None):
 
 
 def calibrate(study: Study, *, target=None, beta=None, samples=None, seed=None, workers=1,
-              executor="local", scheduler=None, progress=None, out=None, output="energy_kJ") -> dict:
+              executor="local", scheduler=None, progress=None, out=None, output="energy_kJ", method=None) -> dict:
     """Design factor F with P(Y > F Y_nominal) = target, and the partial factor on velocity, of the
     output Y (default the governing E_B; also ``design_force_kN``, ``max_deflection_m`` at the
     dynamic level, ``runup_height_m``...: any continuous output of the study's model)."""
     p, _ = _target(target, beta, study)
     return calibrate_targets(study, [p], samples=samples, seed=seed, workers=workers, executor=executor,
-                             scheduler=scheduler, progress=progress, out=out, output=output)[0]
+                             scheduler=scheduler, progress=progress, out=out, output=output, method=method)[0]
 
 
 def calibrate_targets(study: Study, targets, *, samples=None, seed=None, workers=1, executor="local",
-                      scheduler=None, progress=None, out=None, output="energy_kJ") -> list[dict]:
-    """:func:`calibrate` for several targets from one Monte Carlo run (its quantiles); with
-    ``out``, the table ``calibration`` and the figure ``design_factor.png``."""
+                      scheduler=None, progress=None, out=None, output="energy_kJ", method=None) -> list[dict]:
+    """:func:`calibrate` for several targets from one Monte Carlo run (its quantiles), or one subset
+    simulation of the output (``method="subset"``); with ``out``, the table ``calibration`` and
+    the figure ``design_factor.png``."""
     t0 = time.perf_counter()
     pbs = [_target(t, None) for t in targets]
     seed = _require_seed(study, seed)
     _preload_figures(out)
     model = study.job_model(seed=seed)
     _check_output(output, _nominal_outputs(study, model))
+    if _method(study, method) == "subset":
+        curve = _subset_run(study, model, output, seed, p_min=min(p for p, _ in pbs), samples=samples,
+                            workers=workers, executor=executor, progress=progress)
+        return _calibration_subset(study, model, curve, pbs, seed, t0, output)
     res = _run(study, model, samples, seed, {}, workers, executor, scheduler, progress)
     return _calibration(study, model, res, pbs, seed, t0, executor, workers, out, output)
 
@@ -516,6 +660,33 @@ def _calibration(study, model, res, pbs, seed, t0, executor, workers, out, outpu
     return docs
 
 
+def _calibration_subset(study, model, curve, pbs, seed, t0, output):
+    """The design factors of targets ``pbs`` read off a subset simulation of ``output``."""
+    nominal = _nominal_outputs(study, study.model())[output]
+    qs = [curve.quantile(p) for p, _ in pbs]
+    kv = study.velocity_factors([q["quantile"] for q in qs], output=output)
+    fidelity, nominal_inputs = _fidelity(study, model), study.nominal()
+    docs = []
+    for (p, b), q, k_u in zip(pbs, qs, kv):
+        design = float(q["quantile"])
+        ci = [float(q["ci_low"]), float(q["ci_high"])]
+        named = ({"nominal_energy_kJ": nominal, "design_energy_kJ": design, "design_energy_ci_kJ": ci}
+                 if output == "energy_kJ" else {})
+        e = curve.exceedance(design)
+        doc = {"study": study.name, "target": p, "beta": b, "method": "subset", "samples": curve.n_calls,
+               "samples_per_level": curve.n, "seed": seed, **named, "output": output, "unit": _unit(output),
+               "nominal_value": nominal, "design_value": design, "design_value_ci": ci,
+               "design_factor": design / nominal, "ci": [ci[0] / nominal, ci[1] / nominal],
+               "ci_method": "subset simulation: the probability's 95 % interval inverted along the curve",
+               "probability_cov": e["cov"], "interpolation_error_kJ": None, "velocity_factor": float(k_u),
+               "nominal": dict(nominal_inputs), "fidelity": dict(fidelity)}
+        if "note" in q:
+            doc["warning"] = f"the target lies {q['note']}: increase subset_samples_per_level"
+        doc["provenance"] = _provenance(t0, "local", 1)
+        docs.append(doc)
+    return docs
+
+
 #: How the calibrated outputs are named in figures.
 _SYMBOL = {"energy_kJ": "E_B", "design_force_kN": "design force", "max_deflection_m": "deflection",
            "peak_force_kN": "peak force", "barrier_work_kJ": "barrier work", "runup_height_m": "run-up height",
@@ -551,7 +722,8 @@ def _figure_calibrate(res, study, docs, nominal, path, output="energy_kJ"):
 
 
 def select(study: Study, *, target=None, beta=None, catalogue=None, samples=None, seed=None, workers=1,
-           executor="local", scheduler=None, progress=None, open_rating_kJ=None, rating="mel", out=None) -> dict:
+           executor="local", scheduler=None, progress=None, open_rating_kJ=None, rating="mel", out=None,
+           method=None) -> dict:
     """The smallest-rated barrier whose failure probability (energy or overtopping) is <= target.
 
     ``rating="mel"`` compares the impact energy with each product's maximum energy level;
@@ -560,7 +732,7 @@ def select(study: Study, *, target=None, beta=None, catalogue=None, samples=None
     p, _ = _target(target, beta, study)
     return select_targets(study, [p], catalogue=catalogue, samples=samples, seed=seed, workers=workers,
                           executor=executor, scheduler=scheduler, progress=progress,
-                          open_rating_kJ=open_rating_kJ, rating=rating, out=out)[0]
+                          open_rating_kJ=open_rating_kJ, rating=rating, out=out, method=method)[0]
 
 
 def _rated(barriers, rating, open_rating_kJ, study):
@@ -596,7 +768,7 @@ def _rated(barriers, rating, open_rating_kJ, study):
 
 def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=None, workers=1,
                    executor="local", scheduler=None, progress=None, open_rating_kJ=None,
-                   rating="mel", out=None) -> list[dict]:
+                   rating="mel", out=None, method=None) -> list[dict]:
     """:func:`select` for several targets from one Monte Carlo run of every candidate; with
     ``out``, the tables ``candidates`` and ``selection`` and the figure ``selection.png``."""
     from .io import read_catalogue
@@ -613,7 +785,32 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
     probe = model({k: np.asarray([v], dtype=float) for k, v in study.nominal().items() if k in study.joint.uncertain})
     forced = [i for i in range(len(usable)) if model.force_output(i) in probe]
     levels.update({model.force_output(i): [0.5] for i in forced})
-    res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress)
+    if _method(study, method) == "subset":
+        rows, runs = _select_rows_subset(study, model, usable, forced, pbs, seed, samples, workers, executor,
+                                         progress)
+        note = None
+        res = None
+    else:
+        res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress)
+        rows = _select_rows(model, usable, forced, res)
+        runs = res.samples
+        note = undefined_note(res, [model.failure_output(i) for i in range(len(usable))], model.level)
+    fidelity = _fidelity(study, model)
+    checked = [r["overtopping_checked"] for r in rows]
+    event = ("energy exceeded or overtopped" if all(checked) else
+             "energy exceeded; overtopping not checked" if not any(checked) else
+             "energy exceeded, or overtopped where the candidate has a height")
+    if forced:   # the design force against the product's own force capacity (issue 16)
+        event += (", or design force above the force capacity" if len(forced) == len(usable) else
+                  ", or design force above the force capacity where the catalogue gives one")
+    judged_on = f"one-sided 95 % upper bound of P({event})" + (
+        "" if any(checked) else ": no barrier height (give [barrier] height or a catalogue height_m)")
+    return _select_docs(study, rows, pbs, seed, runs, judged_on, event, rating, skipped, fidelity, note, t0,
+                        executor, workers, out, method="subset" if res is None else "sampling")
+
+
+def _select_rows(model, usable, forced, res):
+    """One row per candidate from a Monte Carlo run of the failure indicators."""
     rows = []
     energy_ex = res.exceedance("energy_kJ").set_index("level")
     for i, c in enumerate(usable):
@@ -629,22 +826,39 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
                      "force_capacity_kN": c.force_capacity_kN,
                      "force_exceedance": None if f is None else float(f.probability),
                      "force_checked": f is not None, "undefined": int(ex.undefined)})
-    fidelity = _fidelity(study, model)
-    note = undefined_note(res, [model.failure_output(i) for i in range(len(usable))], model.level)
-    checked = [r["overtopping_checked"] for r in rows]
-    event = ("energy exceeded or overtopped" if all(checked) else
-             "energy exceeded; overtopping not checked" if not any(checked) else
-             "energy exceeded, or overtopped where the candidate has a height")
-    if forced:   # the design force against the product's own force capacity (issue 16)
-        event += (", or design force above the force capacity" if len(forced) == len(usable) else
-                  ", or design force above the force capacity where the catalogue gives one")
-    judged_on = f"one-sided 95 % upper bound of P({event})" + (
-        "" if any(checked) else ": no barrier height (give [barrier] height or a catalogue height_m)")
+    return rows
+
+
+def _select_rows_subset(study, model, usable, forced, pbs, seed, samples, workers, executor, progress):
+    """One row per candidate from a subset simulation of its margin (> 0 where it fails), and one
+    of the governing E_B for the energy exceedance at every rating."""
+    p_min = 0.1 * min(p for p, _ in pbs)
+    kw = dict(samples=samples, workers=workers, executor=executor, progress=progress)
+    energy = _subset_run(study, model, "energy_kJ", seed, p_min=p_min, **kw)
+    rows, runs = [], energy.n_calls
+    for i, c in enumerate(usable):
+        curve = _subset_run(study, model, model.margin_output(i), seed + 1 + i, p_min=p_min, level=0.0, **kw)
+        runs += curve.n_calls
+        e = curve.exceedance(0.0)
+        rows.append({"name": c.name, "energy_rating_kJ": c.energy_rating_kJ, "height_m": c.height_m,
+                     "probability": e["probability"], "ci_low": e["ci_low"], "ci_high": e["ci_high"],
+                     "upper_bound_95": e["upper_bound"], "cov": e["cov"], "model_runs": curve.n_calls,
+                     "energy_exceedance": energy.exceedance(c.energy_rating_kJ)["probability"],
+                     "overtopping_checked": c.height_m is not None,
+                     "force_capacity_kN": c.force_capacity_kN, "force_exceedance": None,
+                     "force_checked": i in forced, "undefined": 0})
+    return rows, runs
+
+
+def _select_docs(study, rows, pbs, seed, runs, judged_on, event, rating, skipped, fidelity, note, t0,
+                 executor, workers, out, method="sampling"):
+    """The selection of each target from the candidates' rows (the smallest that qualifies)."""
     docs = []
     for p, b in pbs:
         judged = [dict(r, qualifies=bool(r["upper_bound_95"] <= p)) for r in rows]
         chosen = next((r for r in judged if r["qualifies"]), None)
-        doc = {"study": study.name, "target": p, "beta": b, "samples": res.samples, "seed": seed,
+        doc = {"study": study.name, "target": p, "beta": b, "samples": runs, "seed": seed,
+               **({"method": method} if method != "sampling" else {}),
                "selected": None if chosen is None else {k: chosen[k] for k in ("name", "energy_rating_kJ", "height_m", "probability", "upper_bound_95")},
                "candidates": judged, "judged_on": judged_on, "failure_event": event,
                "rating": rating.upper(), "skipped": skipped,
@@ -663,7 +877,7 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
                             "selection": pd.DataFrame([{"target": d["target"], "beta": d["beta"],
                                                         "selected": d["selected"]["name"] if d["selected"] else None,
                                                         "rating": rating.upper()} for d in docs])})
-        _figure_select(rows, docs, rating, res.samples, study, out / "selection.png")
+        _figure_select(rows, docs, rating, runs, study, out / "selection.png")
     return docs
 
 

@@ -222,16 +222,30 @@ class StudyModel:
             height = out["energy_height_m"] if self.overtopping == "energy" or h_deposit is None else h_deposit
             over = (height > c.height_m) if c.height_m is not None else np.zeros(n, bool)
             fail = ((energy > c.energy_rating_kJ) | over | (np.asarray(dyn_fail) > 0)).astype(float)
+            # the margin: the largest demand over capacity, less 1 -- > 0 exactly where the candidate
+            # fails (a continuous limit state for subset simulation; NaN where the sample is)
+            ratios = [np.asarray(energy, dtype=float) / c.energy_rating_kJ]
+            if c.height_m is not None:
+                ratios.append(np.asarray(height, dtype=float) / c.height_m)
             if key in own:   # a sample the dynamic model could not finish stays NaN
                 fail = np.where(np.isnan(dyn_fail), np.nan, fail)
+                dmax = self.parametric[1] * (1 - 2e-9)     # _exceeded's d >= capacity (1 - 1e-9)
+                ratios += [np.asarray(raw[f"max_deflection_m:{m}@{key}"], dtype=float) / dmax for m in dyn]
             if c.force_capacity_kN is not None and forces:
                 own_forces = self._design_forces(full, dyn, raw, at=key) if key in own else forces
                 force = np.max(np.broadcast_arrays(*own_forces.values()), axis=0)
                 over_force = np.where(np.isnan(force), np.nan, (force > c.force_capacity_kN).astype(float))
                 out[self.force_output(i)] = np.broadcast_to(over_force, (n,))
                 fail = np.where(np.isnan(over_force), np.nan, np.fmax(fail, over_force))
+                ratios.append(force / c.force_capacity_kN)
             out[self.failure_output(i)] = np.broadcast_to(np.asarray(fail, dtype=float), (n,))
+            out[self.margin_output(i)] = np.broadcast_to(np.max(np.broadcast_arrays(*ratios), axis=0) - 1.0, (n,))
         return out
+
+    def margin_output(self, index: int) -> str:
+        """The continuous limit state of candidate ``index``: max(E/E_rating, H/H_B, deflection /
+        capacity, F/F_capacity) - 1, > 0 where it fails (what ``select --method subset`` samples)."""
+        return f"margin:{self.candidate_key(index)}"
 
     def _design_forces(self, full, dyn, raw, at=None) -> dict:
         """``design_force_kN`` of each force-giving mechanism (:func:`flexbarrier.fidelity.design_forces`);

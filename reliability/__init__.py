@@ -19,7 +19,7 @@ _LAZY = {
     "SAMPLERS": "montecarlo", "MCResult": "montecarlo", "ModelError": "montecarlo", "Stop": "montecarlo",
     "block_uniforms": "montecarlo", "monte_carlo": "montecarlo",
     "FORMResult": "rare", "ISResult": "rare", "SubsetResult": "rare", "form": "rare",
-    "importance_sampling": "rare", "subset_simulation": "rare",
+    "importance_sampling": "rare", "subset_simulation": "rare", "subset_tail": "rare", "SubsetCurve": "rare",
     "replicate": "replication",
     "PCE": "surrogate", "fit_pce": "surrogate",
     "base_samples": "sensitivity", "sobol_indices": "sensitivity",
@@ -29,7 +29,7 @@ __all__ = [
     "InputError", "PARAMETERS", "Distribution", "Joint", "SpecError", "distribution",
     "SAMPLERS", "MCResult", "ModelError", "Stop", "block_uniforms", "monte_carlo",
     "FORMResult", "ISResult", "SubsetResult", "form", "importance_sampling", "subset_simulation",
-    "replicate", "PCE", "fit_pce",
+    "subset_tail", "SubsetCurve", "replicate", "PCE", "fit_pce",
     "base_samples", "sobol_indices",
 ]
 

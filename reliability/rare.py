@@ -17,7 +17,8 @@ from scipy import special
 from .distributions import Joint
 from .montecarlo import reliability_index
 
-__all__ = ["form", "FORMResult", "importance_sampling", "ISResult", "subset_simulation", "SubsetResult"]
+__all__ = ["form", "FORMResult", "importance_sampling", "ISResult", "subset_simulation", "SubsetResult",
+           "subset_tail", "SubsetCurve"]
 
 
 @dataclass(frozen=True)
@@ -225,3 +226,167 @@ def subset_simulation(g, joint: Joint, samples_per_level: int, *, seed: int, p0:
     else:
         raise ValueError(f"subset simulation did not reach g <= 0 in {max_levels} levels")
     return SubsetResult(float(prob), math.sqrt(cov2), tuple(thresholds), calls, seed)
+
+
+# ---------------------------------------------------------------------- subset simulation of a tail
+@dataclass(frozen=True, eq=False)
+class SubsetCurve:
+    """The upper tail of one scalar output Y by subset simulation, down to ``p_min`` and below.
+
+    Level 0 is plain Monte Carlo; level k holds ``n`` samples of Y conditional on Y >= b_k
+    (``thresholds[k - 1]``), drawn by Markov chains from the level's seeds. P(Y >= b_k) is the
+    product of the levels' shares ``shares[:k]`` (p0 each where Y is continuous; more where Y has an
+    atom at b_k, which is then sampled through, not assumed away). ``values[k]`` has shape
+    (chains, steps): Y along each chain of level k (level 0: (n, 1), independent).
+    """
+
+    thresholds: tuple
+    shares: tuple
+    values: tuple
+    gammas: tuple            # Au & Beck's chain factor of each level's share (level 0: 0)
+    n: int
+    n_calls: int
+    seed: int
+    p0: float
+    note: str = ""
+
+    def _level(self, y):
+        """The deepest level whose threshold is <= y (level 0 below the first)."""
+        return int(np.searchsorted(np.asarray(self.thresholds), y, side="right"))
+
+    def exceedance(self, y, conf: float = 0.95) -> dict:
+        """P(Y > y) with its coefficient of variation (Au & Beck 2001, the chains' correlation
+        estimated from them) and a lognormal interval P exp(-/+ z sigma), sigma^2 = ln(1 + CoV^2);
+        ``upper_bound`` is the one-sided bound P exp(z' sigma) at ``conf`` (z' = 1.645 at 95 %).
+        Where no sample of the deepest level exceeds y the estimate is 0 and the bound that of 0
+        exceedances in that level's effective sample (n / (1 + gamma) independent draws)."""
+        k = self._level(y)
+        base = float(np.prod(self.shares[:k])) if k else 1.0
+        cov2 = sum((1 - p) / (p * self.n) * (1 + g) for p, g in zip(self.shares[:k], self.gammas[:k]))
+        vals = self.values[k]
+        ind = (vals > y).astype(float)
+        pf = float(ind.mean())
+        gamma = 0.0 if k == 0 else _chain_gamma(ind)
+        z2 = float(special.ndtri(0.5 + conf / 2))
+        z1 = float(special.ndtri(conf))
+        if pf == 0:
+            n_eff = self.n / (1 + (self.gammas[k - 1] if k else 0.0))
+            upper = base * (1 - (1 - conf) ** (1 / n_eff))
+            return {"level": float(y), "probability": 0.0, "cov": math.inf, "ci_low": 0.0,
+                    "ci_high": base * (1 - ((1 - conf) / 2) ** (1 / n_eff)), "upper_bound": upper,
+                    "subset_level": k}
+        cov2 += (1 - pf) / (pf * self.n) * (1 + gamma)
+        p = base * pf
+        s = math.sqrt(math.log1p(cov2))
+        return {"level": float(y), "probability": p, "cov": math.sqrt(cov2), "ci_low": p * math.exp(-z2 * s),
+                "ci_high": min(p * math.exp(z2 * s), 1.0), "upper_bound": min(p * math.exp(z1 * s), 1.0),
+                "subset_level": k}
+
+    def quantile(self, p: float, conf: float = 0.95) -> dict:
+        """The level y with P(Y > y) = p, read in the level whose share brackets p, and its
+        interval by inverting the probability interval along the curve: the y where the upper
+        end of P's interval falls to p and where its lower end does."""
+        depth = len(self.thresholds)
+        k = 0
+        while k < depth and float(np.prod(self.shares[:k + 1])) >= p:
+            k += 1
+        base = float(np.prod(self.shares[:k])) if k else 1.0
+        frac = p / base
+        vals = np.sort(self.values[k].ravel())
+        if frac * vals.size < 1:
+            return {"p": p, "quantile": math.nan, "ci_low": math.nan, "ci_high": math.nan,
+                    "note": f"beyond the deepest level (P >= {base / vals.size:.3g} resolved)"}
+        y = float(np.quantile(vals, 1 - frac, method="inverted_cdf"))
+        pool = np.unique(np.concatenate([np.sort(v.ravel()) for v in self.values[max(k - 1, 0):k + 2]]))
+        pick = pool[np.unique(np.linspace(0, pool.size - 1, min(pool.size, 600)).astype(int))]
+        ex = [self.exceedance(v, conf) for v in pick]
+        lo_ok = [v for v, e in zip(pick, ex) if e["ci_low"] <= p]
+        hi_ok = [v for v, e in zip(pick, ex) if e["ci_high"] >= p]
+        return {"p": p, "quantile": y, "ci_low": float(min(lo_ok)) if lo_ok else -math.inf,
+                "ci_high": float(max(hi_ok)) if hi_ok and max(hi_ok) < pool[-1] else math.inf}
+
+
+def subset_tail(f, joint: Joint, samples_per_level: int, *, seed: int, p0: float = 0.1, p_min: float = 1e-6,
+                rho: float = 0.8, max_levels: int = 40, level: float | None = None,
+                progress: bool = False) -> SubsetCurve:
+    """Subset simulation of the upper tail of the scalar output ``f(inputs)`` down to ``p_min``.
+
+    As :func:`subset_simulation` (Au & Beck 2001; the conditional sampler of Papaioannou et al.
+    2015), but it keeps every level: one run gives the whole curve P(Y > y) from 1 down past
+    ``p_min``, with a CoV at each y. Conditioning is on Y >= b, so an atom of Y (a value many
+    samples share, such as a force at a brake plateau) is sampled through: the level's share is
+    then the counted P(Y >= b | previous level), larger than p0. It stops when the product of the
+    shares reaches ``p_min``, where the next threshold would pass ``level`` (P(Y > level) is then
+    read in the deepest level, where it is at least p0), or where Y has an upper limit (every
+    seed at the same value; ``note``). A NaN or infinite output is an error (it would be neither
+    inside nor outside a subset). ``progress`` shows a bar over the levels.
+    """
+    if not (0 < p0 < 1):
+        raise ValueError(f"p0 must lie within (0, 1), {p0!r} was given")
+    if not (0 < p_min < 1):
+        raise ValueError(f"p_min must lie within (0, 1), {p_min!r} was given")
+    d = joint.dimension
+    n = int(samples_per_level)
+    n_seed = int(round(p0 * n))
+    if n_seed < 1 or n % n_seed:
+        raise ValueError(f"p0 x samples_per_level must be a whole number dividing it ({p0} x {n})")
+    steps = n // n_seed
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+
+    def evaluate(u):
+        y = np.asarray(f(joint.from_normal(u)), dtype=float)
+        if not np.all(np.isfinite(y)):
+            k = int(np.argmax(~np.isfinite(y)))
+            at = {name: float(np.asarray(v).reshape(-1)[k]) for name, v in joint.from_normal(u[k:k + 1]).items()}
+            raise ValueError(f"the output is {y[k]} at {at}: subset simulation needs it finite everywhere")
+        return y
+
+    u = rng.standard_normal((n, d))
+    y = evaluate(u)
+    calls = n
+    values, thresholds, shares, gammas = [y.reshape(n, 1)], [], [], [0.0]
+    prob, note = 1.0, ""
+    s = math.sqrt(1 - rho * rho)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+        bar = tqdm(total=max(1, math.ceil(math.log(p_min) / math.log(p0))), unit="level", desc="subset simulation")
+    for _ in range(max_levels):
+        if prob <= p_min:
+            break
+        order = np.argsort(-y, kind="stable")
+        b = float(y[order[n_seed - 1]])
+        share = float(np.mean(y >= b))
+        if level is not None and b > level:
+            break
+        if thresholds and b <= thresholds[-1] or share >= 1.0:
+            note = (f"the output reaches no higher than {b:.6g} (P(Y >= it) = {prob * share:.3g}): "
+                    "an upper limit, the curve ends there")
+            break
+        thresholds.append(b)
+        shares.append(share)
+        prob *= share
+        cu, cy = u[order[:n_seed]].copy(), y[order[:n_seed]].copy()
+        chain_u = np.empty((n_seed, steps, d))
+        chain_y = np.empty((n_seed, steps))
+        for k in range(steps):
+            cand = rho * cu + s * rng.standard_normal(cu.shape)
+            cand_y = evaluate(cand)
+            calls += n_seed
+            accept = cand_y >= b
+            cu = np.where(accept[:, None], cand, cu)
+            cy = np.where(accept, cand_y, cy)
+            chain_u[:, k], chain_y[:, k] = cu, cy
+        u, y = chain_u.reshape(n, d), chain_y.reshape(n)
+        values.append(chain_y)
+        # the chain factor of this level's share of the next threshold (Au & Beck's gamma)
+        nxt = float(np.sort(y)[::-1][n_seed - 1])
+        gammas.append(_chain_gamma((chain_y >= nxt).astype(float)))
+        if bar:
+            bar.update()
+    else:
+        note = f"stopped after {max_levels} levels"
+    if bar:
+        bar.close()
+    return SubsetCurve(tuple(thresholds), tuple(shares), tuple(values), tuple(gammas[:len(shares)]), n, calls,
+                       int(seed), float(p0), note)

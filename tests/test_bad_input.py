@@ -87,8 +87,11 @@ _WRONG = {int: ["many", 3.7, -1, True], str: [3, "nonsense"], tuple: [0.5, ["x"]
 def _analysis_cases():
     cases = []
     for key in _SCHEMA:
+        if key == "subset_p0":
+            cases += [(key, 0.0), (key, 1.0), (key, "x"), (key, 0.3)]   # 0.3 x 10^4: 3,000 chains; 10^4 % 3,000
+            continue
         kind = tuple if key in ("energy_levels_kJ", "force_levels_kN", "target_probabilities") else (
-            str if key in ("sampler", "overtopping_height", "surrogate") else int)
+            str if key in ("sampler", "overtopping_height", "surrogate", "method") else int)
         for bad in _WRONG[kind]:
             cases.append((key, bad))
     cases += [("samples", 0), ("block", 0), ("replicates", 1), ("target_probabilities", [0.0]),

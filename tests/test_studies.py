@@ -75,10 +75,13 @@ def test_fidelity_ladder_quick(tmp_path, monkeypatch, capsys):
     # every rung costs more than the closed forms, and the dynamic model most of all
     cost = ladder.set_index("level").cost_per_sample_ms
     assert cost["closed-form"] < cost["time-marching"] < cost["dynamic (direct)"]
-    # the barrier of Section 7 absorbs far less than the closed-form pile-up energy (the report's
-    # conservatism, Section 7): median below a fifth
-    lo = ladder.set_index("level").pileup_lo_median_kJ
-    assert lo["dynamic (direct)"] < 0.2 * lo["closed-form"]
+    # the README's findings, at the quick run's size: the static load (K ~ U(0.5, 1)) sets the
+    # closed-form design force far above the impact force's ~300 kN, and drives the 3000 kJ brake
+    # barrier to its capacity in nearly every direct dynamic sample, which the PCE understates
+    lv = ladder.set_index("level")
+    assert lv.design_force_median_kN["closed-form"] > 1000.0
+    assert lv.P_capacity_3000kJ_barrier["dynamic (direct)"] > 0.9
+    assert lv.P_capacity_3000kJ_barrier["dynamic (PCE)"] < lv.P_capacity_3000kJ_barrier["dynamic (direct)"]
     tail = json.loads((tmp_path / "tail_check.json").read_text())
     for check in tail.values():
         assert check["is_model_runs"] == 100 and 0 <= check["is_probability"] < 1

@@ -431,8 +431,8 @@ def test_unfinished_samples_are_counted_and_bounded(capsys):
     the job. Now they are counted; the interval must hold the answer of a longer run of the same
     samples (the unfinished ones settle either way): k_short <= k_long and k_long + u_long <=
     k_short + u_short, sample by sample, and the long run's share inside the short run's interval."""
-    from flexbarrier.jobs import simulate
     from flexbarrier.io import read_toml
+    from flexbarrier.jobs import simulate
     base = read_toml(Path(__file__).parent / "data" / "knife_edge_dynamic.toml")
     docs = {}
     for duration in (60.0, 1200.0):

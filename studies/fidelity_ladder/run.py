@@ -85,7 +85,7 @@ def run_level(name, study, n, seed, with_selection, n_selection=None):
     pile = "barrier_work_kJ:pile-up-lo2000" if study.scene.fidelity == "dynamic" else "energy_kJ:pile-up-lo2000"
     res = monte_carlo(model, study.joint, n, seed=seed, levels={"energy_kJ": [3000.0], pile: [3000.0],
                                                                 "design_force_kN": [FORCE_LEVEL_KN]},
-                      progress=False)
+                      progress=False, undefined="count")
     mc_s = time.perf_counter() - t0
     q = res.quantiles("energy_kJ", (0.5, 0.99))
     ql = res.quantiles(pile, (0.5, 0.99))
@@ -100,6 +100,7 @@ def run_level(name, study, n, seed, with_selection, n_selection=None):
            "P_governing_gt_3000kJ": float(ex.probability), "P_ci": [float(ex.ci_low), float(ex.ci_high)],
            "design_force_median_kN": float(qf["quantile"].iloc[0]), "design_force_q99_kN": float(qf["quantile"].iloc[1]),
            "P_design_force_gt_1000kN": float(exf.probability), "P_force_ci": [float(exf.ci_low), float(exf.ci_high)]}
+    row["undefined_samples"] = max(res.undefined(k) for k in res.outputs)
     if "capacity_exceeded" in res.outputs:
         m = res.moments("capacity_exceeded")
         row["P_capacity_3000kJ_barrier"] = m["mean"]

@@ -1,0 +1,154 @@
+"""Rare events for the user (issue 13): subset simulation of a whole upper tail, and the
+``--method subset`` route of ``simulate``, ``calibrate`` and ``select``.
+
+References (closed forms): a product of lognormals is lognormal, so P(Y > y) = Phi(-(ln y - mu)/sigma)
+with mu, sigma the sums of the logs' means and variances; a linear limit state in d standard normals,
+Y = sum(u_i)/sqrt(d), is standard normal (P(Y > 4.7534) = 1e-6). The lognormal-product study
+(tests/data/study_product.toml) has E_B = rho Q0 gamma U0^3 / (4 tan(phi) g) (eq. 6.13a with V/Q0 not
+binding), lognormal with ln E = ln c + ln gamma + 3 ln U0.
+"""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.stats import norm
+
+from flexbarrier.cli import main
+from reliability import Joint, subset_tail
+
+ROOT = Path(__file__).resolve().parents[1]
+PRODUCT = ROOT / "tests" / "data" / "study_product.toml"
+A2 = ROOT / "studies" / "a2_probabilistic" / "a2_study.toml"
+
+
+def _log_moments(mean, std):
+    s2 = math.log1p((std / mean) ** 2)
+    return math.log(mean) - s2 / 2, s2
+
+
+LN = {"a": {"distribution": "lognormal", "mean": 1.0, "std": 0.3},
+      "b": {"distribution": "lognormal", "mean": 2.0, "std": 0.4}}
+_MA, _SA = _log_moments(1.0, 0.3)
+_MB, _SB = _log_moments(2.0, 0.4)
+
+
+def ln_product(x):
+    return x["a"] * x["b"]
+
+
+def ln_product_sf(y):
+    return float(norm.sf((math.log(y) - _MA - _MB) / math.sqrt(_SA + _SB)))
+
+
+def run(args, capsys):
+    try:
+        code = main(args)
+    except SystemExit as exc:      # argparse's own one-line refusal of a bad choice
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_subset_tail_one_seed_reads_the_whole_curve():
+    """One run gives P(Y > y) from the body to 1e-6, each inside its stated interval here, and the
+    quantile at 1e-5 inside its inverted interval; fewer than 10^5 model runs."""
+    c = subset_tail(ln_product, Joint(LN), 10_000, seed=2, p_min=1e-6)
+    assert c.n_calls <= 10**5 and len(c.thresholds) >= 6
+    for p in (0.3, 1e-2, 1e-4, 1e-6):
+        y = math.exp(_MA + _MB + math.sqrt(_SA + _SB) * norm.isf(p))
+        e = c.exceedance(y)
+        assert e["ci_low"] <= p <= e["ci_high"], (p, e)
+    q = c.quantile(1e-5)
+    exact = math.exp(_MA + _MB + math.sqrt(_SA + _SB) * norm.isf(1e-5))
+    assert q["ci_low"] <= exact <= q["ci_high"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["lognormal product", "linear, 100 dimensions"])
+def test_subset_tail_intervals_over_60_seeds(case):
+    """The estimator is unbiased, its stated CoV is its real scatter, and its 95 % interval covers the
+    closed form in about 95 % of seeds (60 seeds; bounds allow for their own sampling error)."""
+    if case == "lognormal product":
+        joint, f, sf = Joint(LN), ln_product, ln_product_sf
+        levels = [math.exp(_MA + _MB + math.sqrt(_SA + _SB) * norm.isf(p)) for p in (1e-2, 1e-4, 1e-6)]
+    else:
+        joint = Joint({f"u{i}": {"distribution": "normal", "mean": 0.0, "std": 1.0} for i in range(100)})
+
+        def f(x):
+            return sum(x[f"u{i}"] for i in range(100)) / 10.0
+        sf = norm.sf
+        levels = [norm.isf(p) for p in (1e-2, 1e-4, 1e-6)]
+    seeds = range(60)
+    curves = [subset_tail(f, joint, 5000, seed=s, p_min=1e-6) for s in seeds]
+    for y in levels:
+        p = sf(y)
+        est = np.array([c.exceedance(y)["probability"] for c in curves])
+        cov = np.array([c.exceedance(y)["cov"] for c in curves])
+        cover = np.mean([c.exceedance(y)["ci_low"] <= p <= c.exceedance(y)["ci_high"] for c in curves])
+        scatter = est.std(ddof=1) / est.mean()
+        assert abs(est.mean() / p - 1) < 3 * scatter / math.sqrt(60), (y, est.mean() / p)
+        assert 0.7 < np.mean(cov) / scatter < 1.4, (y, np.mean(cov), scatter)
+        assert cover >= 0.85, (y, cover)
+
+
+def test_calibrate_subset_at_1e5_against_the_closed_form(capsys):
+    code, out, err = run(["calibrate", str(PRODUCT), "--json", "--method", "subset", "--target", "1e-5"], capsys)
+    assert code == 0, err
+    doc = json.loads(out)
+    mu_u, s2_u = _log_moments(9.0, 1.35)
+    mu_g, s2_g = _log_moments(1.0, 0.3)
+    c = 1800.0 * 13.5 / (4 * math.tan(math.radians(11.0)) * 9.81) / 1e3
+    exact = c * math.exp(mu_g + 3 * mu_u + math.sqrt(s2_g + 9 * s2_u) * norm.isf(1e-5))
+    assert doc["method"] == "subset" and doc["samples"] <= 10**5
+    assert doc["design_value_ci"][0] <= exact <= doc["design_value_ci"][1]
+    assert doc["design_energy_kJ"] == doc["design_value"] and 0 < doc["probability_cov"] < 0.2
+    assert doc["nominal_energy_kJ"] == pytest.approx(2322.48, abs=0.01)      # A.2, eq. 6.13a
+
+
+def test_select_subset_agrees_with_monte_carlo(capsys):
+    """At a target plain Monte Carlo reaches (0.2), both methods choose the same class and each
+    candidate's probability agrees within the two estimates' combined error."""
+    code, out, err = run(["select", str(A2), "--json", "--method", "subset", "--target", "0.2", "--samples", "5000"],
+                         capsys)
+    assert code == 0, err
+    sub = json.loads(out)
+    code, out, err = run(["select", str(A2), "--json", "--target", "0.2", "--samples", "200000"], capsys)
+    mc = json.loads(out)
+    assert sub["method"] == "subset" and sub["selected"]["name"] == mc["selected"]["name"]
+    for a, b in zip(sub["candidates"], mc["candidates"]):
+        assert a["name"] == b["name"]
+        if 0 < b["probability"] < 1:
+            se = math.hypot(a["cov"] * a["probability"], math.sqrt(b["probability"] * (1 - b["probability"]) / 2e5))
+            assert abs(a["probability"] - b["probability"]) < 4.5 * se, (a["name"], a["probability"], b["probability"])
+
+
+def test_simulate_subset_reaches_1e6(tmp_path, capsys):
+    code, out, err = run(["simulate", str(PRODUCT), "--json", "--method", "subset", "--samples", "2000",
+                          "--out", str(tmp_path)], capsys)
+    assert code == 0, err
+    doc = json.loads(out)
+    e = doc["outputs"]["energy_kJ"]
+    assert e["method"] == "subset" and e["levels"] >= 6 and doc["samples"] == sum(
+        r["model_runs"] for r in [*doc["outputs"].values(), *doc["mechanisms"].values()])
+    assert all(math.isfinite(r["cov"]) for r in e["exceedance"])
+    assert (tmp_path / "exceedance.png").exists() and (tmp_path / "exceedance.csv").exists()
+
+
+@pytest.mark.parametrize("args, field", [
+    (["--method", "subset", "--workers", "2"], "--method"),
+    (["--method", "mcmc"], "--method"),
+])
+def test_bad_method_combinations_are_one_line(args, field, capsys):
+    code, out, err = run(["calibrate", str(PRODUCT), "--target", "1e-3", *args], capsys)
+    assert code == 2 and field in err and len(err.strip().splitlines()) == 1
+
+
+def test_subset_p0_must_divide_the_level(tmp_path, capsys):
+    text = PRODUCT.read_text().replace("[analysis]", "[analysis]\nmethod = \"subset\"\nsubset_p0 = 0.3", 1)
+    f = tmp_path / "s.toml"
+    f.write_text(text)
+    code, out, err = run(["calibrate", str(f), "--target", "1e-3"], capsys)
+    assert code == 2 and "analysis.subset_p0" in err and "divides" in err and len(err.strip().splitlines()) == 1
