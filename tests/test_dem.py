@@ -116,6 +116,7 @@ def test_without_the_engine_the_job_says_how_to_install_it(tmp_path, monkeypatch
         "apt-get install -y --no-install-recommends yade)"]
 
 
+@pytest.mark.slow   # runs the engine
 # --------------------------------------------------------------------------- with the engine
 @needs_engine
 @pytest.mark.parametrize("beta", [0.4, 0.2])

@@ -71,7 +71,11 @@ def differences(a, b, path="$"):
     return [] if a == b else [f"{path}: {a!r} != {b!r}"]
 
 
-@pytest.mark.parametrize("name", sorted(CASES))
+#: the golden cases that take seconds run with the slow tests (the rest in the edit-test loop)
+SLOW = {"sensitivity_a2", "assess_a2_dynamic", "select_a2", "simulate_a2", "calibrate_a2"}
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in sorted(CASES)])
 def test_job_json_equals_golden(name):
     golden = json.loads((GOLDEN / f"{name}.json").read_text())
     new = strip(run(CASES[name]))

@@ -30,6 +30,7 @@ def test_energy_balance_closes_at_gamma_one(path_angle, damping):
     assert r.barrier_energy > 0 and r.merge_loss > 0
 
 
+@pytest.mark.slow   # a stiff barrier: long solve_ivp
 def test_rigid_limit_carries_the_impact_force():
     # As the barrier stiffens, its peak force tends to Lo's F_A = gamma rho Q0 U0 (6.3a: 218.70 kN,
     # Table B1 column [E]) -- the closed-form design force of the pile-up (issue 16) -- and the

@@ -125,6 +125,7 @@ def test_select_subset_agrees_with_monte_carlo(capsys):
             assert abs(a["probability"] - b["probability"]) < 4.5 * se, (a["name"], a["probability"], b["probability"])
 
 
+@pytest.mark.slow   # eight subset runs
 def test_simulate_subset_reaches_1e6(tmp_path, capsys):
     code, out, err = run(["simulate", str(PRODUCT), "--json", "--method", "subset", "--samples", "2000",
                           "--out", str(tmp_path)], capsys)

@@ -119,6 +119,7 @@ def test_lognormal_product_sobol_closed_form_both_ways():
     assert np.all(np.abs(sal.ST - st) <= 3 * sal.ST_conf + 1e-3)
 
 
+@pytest.mark.slow   # many replicates
 def test_sobol_replicate_intervals_cover():
     # Two-sided 95 % t intervals over 10 scrambles, on 40 independent studies: the exact
     # first-order index of x1 must fall inside at least ~85 % (chance below that < 1e-2).

@@ -113,6 +113,7 @@ def _errors(x, mech, scheme, dts, exact):
                      for dt in dts])
 
 
+@pytest.mark.slow   # fine time steps, a few seconds
 def test_runup_convergence_orders():
     # Analysis: left sum of a rate ~ e0 - K sqrt(t): first order; trapezoid: the sqrt(t) at
     # t = 0 limits it to order 1.5; product integration: exact at constant inflow.
@@ -176,6 +177,7 @@ def _reference(hyd, mech, volume, phi, theta, alpha, phi_r, gamma=1.0, rho=1800.
     return y[2]
 
 
+@pytest.mark.slow   # fine time steps, a few seconds
 @pytest.mark.parametrize("mech", ["pile-up-lo2000", "pile-up-hubl2009", "run-up"])
 @pytest.mark.parametrize("volume", [1e4, 120.0])       # hydrograph-limited, volume-limited
 def test_surge_against_solve_ivp(mech, volume):
@@ -189,6 +191,7 @@ def test_surge_against_solve_ivp(mech, volume):
     assert r.warnings and "differ by more than 1 %" in r.warnings[0]   # 1e4 and 120 vs 157 m^3
 
 
+@pytest.mark.slow   # fine time steps, a few seconds
 def test_held_discharge_wedge_fills_the_barrier_width(wb=2.0):
     """Issue 16: with the discharge held the surge's flow width Q/(U h) runs from 1.25 to 27 m; given
     the barrier's width the wedge holds V_a / w_b per unit width (reference: solve_ivp, same rule)."""
@@ -242,6 +245,7 @@ def test_constant_hydrograph_reproduces_constant_inflow():
     assert c.design_energy == pytest.approx(march(A2, "run-up", dt=0.1, t_max=30.0).design_energy, rel=1e-12)
 
 
+@pytest.mark.slow   # fine time steps, a few seconds
 def test_smooth_hydrograph_second_order():
     # Default scheme on a non-constant inflow: second order (measured against a fine grid).
     t = np.linspace(0, 12, 25)
@@ -275,6 +279,7 @@ def test_t_max_reported_and_volume_conserved():
     assert r.columns["deposit_volume_m3"][-1] <= 40.0 + 1e-12
 
 
+@pytest.mark.slow   # fine time steps, a few seconds
 def test_vectorised_matches_loop():
     rng = np.random.default_rng(3)
     n = 20
