@@ -367,8 +367,8 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
         levels["design_force_kN"] = f_levels
     levels.update({f"energy_kJ:{m}": e_levels for m in study.scene.mechanisms})
     res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress)
-    doc = {"study": study.name, "samples": res.samples, "seed": seed, "sampler": res.plan.sampler,
-           "held": study.scene.held, "fidelity": _fidelity(study, model),
+    doc = {"study": study.name, "method": "sampling", "samples": res.samples, "seed": seed,
+           "sampler": res.plan.sampler, "held": study.scene.held, "fidelity": _fidelity(study, model),
            "outputs": {name: _output_record(res, name) for name in outputs},
            "mechanisms": {m: _output_record(res, f"energy_kJ:{m}") for m in study.scene.mechanisms},
            "nominal_energy_kJ": study.nominal_energy_kJ(), "caveat": RATING_CAVEAT,
@@ -627,8 +627,8 @@ def _calibration(study, model, res, pbs, seed, t0, executor, workers, out, outpu
         design = float(q.quantile)
         named = ({"nominal_energy_kJ": nominal, "design_energy_kJ": design,
                   "design_energy_ci_kJ": [float(q.ci_low), float(q.ci_high)]} if output == "energy_kJ" else {})
-        doc = {"study": study.name, "target": p, "beta": b, "samples": res.samples, "seed": seed,
-               **named, "output": output, "unit": _unit(output), "nominal_value": nominal,
+        doc = {"study": study.name, "target": p, "beta": b, "method": "sampling", "samples": res.samples,
+               "seed": seed, **named, "output": output, "unit": _unit(output), "nominal_value": nominal,
                "design_value": design, "design_value_ci": [float(q.ci_low), float(q.ci_high)],
                "design_factor": design / nominal,
                "ci": [float(q.ci_low) / nominal, float(q.ci_high) / nominal],
@@ -805,8 +805,41 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
                   ", or design force above the force capacity where the catalogue gives one")
     judged_on = f"one-sided 95 % upper bound of P({event})" + (
         "" if any(checked) else ": no barrier height (give [barrier] height or a catalogue height_m)")
-    return _select_docs(study, rows, pbs, seed, runs, judged_on, event, rating, skipped, fidelity, note, t0,
+    docs = _select_docs(study, rows, pbs, seed, runs, judged_on, event, rating, skipped, fidelity, note, t0,
                         executor, workers, out, method="subset" if res is None else "sampling")
+    basis = _curve_basis(study, model, usable)
+    if basis:
+        for d in docs:
+            d["curve_basis"] = basis
+    return docs
+
+
+def _curve_basis(study, model, usable) -> dict | None:
+    """At the dynamic level: which curve the candidates were judged on, and -- for the parametric
+    curves built from each candidate's MEL -- how far the curve's assumed elastic fraction (0.1)
+    moves each candidate's deflection at the nominal inputs (0.05 and 0.2 beside it; issue 16)."""
+    if model.level.name != "dynamic":
+        return None
+    if model.parametric is None:
+        return {"curve": "the scene's table curve: the scene's barrier only; candidates are judged by E_B "
+                         "against their rating, as at the closed forms"}
+    from .fidelity import evaluate_level
+    from .physics.interaction import BarrierCurve
+    kind, dmax = model.parametric
+    x = model.inputs({k: np.asarray([v], dtype=float) for k, v in study.nominal().items()
+                      if k in study.joint.uncertain})
+    dyn = tuple(m for m in model.mechanisms if model.level.dynamic(m))
+    rows = []
+    for c in usable:
+        d = {}
+        for ef in (0.05, 0.1, 0.2):
+            curve = BarrierCurve.from_rating(kind, c.energy_rating_kJ, dmax, elastic_fraction=ef)
+            ex = evaluate_level(x, dyn, model.level, curve=curve, only_dynamic=True)[1]
+            d[f"{ef:g}"] = max(float(np.asarray(ex[m]["max_deflection_m"]).reshape(-1)[0]) for m in dyn)
+        rows.append({"name": c.name, "nominal_max_deflection_m": d})
+    return {"curve": f"parametric '{kind}' curves built from each candidate's MEL (elastic fraction 0.1, "
+                     f"capacity {dmax:g} m), not a product's own force-deflection curve",
+            "capacity_m": dmax, "by_elastic_fraction": rows}
 
 
 def _select_rows(model, usable, forced, res):
@@ -857,8 +890,7 @@ def _select_docs(study, rows, pbs, seed, runs, judged_on, event, rating, skipped
     for p, b in pbs:
         judged = [dict(r, qualifies=bool(r["upper_bound_95"] <= p)) for r in rows]
         chosen = next((r for r in judged if r["qualifies"]), None)
-        doc = {"study": study.name, "target": p, "beta": b, "samples": runs, "seed": seed,
-               **({"method": method} if method != "sampling" else {}),
+        doc = {"study": study.name, "target": p, "beta": b, "samples": runs, "seed": seed, "method": method,
                "selected": None if chosen is None else {k: chosen[k] for k in ("name", "energy_rating_kJ", "height_m", "probability", "upper_bound_95")},
                "candidates": judged, "judged_on": judged_on, "failure_event": event,
                "rating": rating.upper(), "skipped": skipped,

@@ -233,3 +233,29 @@ def test_calibrate_refuses_an_output_the_model_does_not_give(capsys):
     code, out, err = run(["calibrate", str(PRODUCT), "--target", "1e-2", "--output", "max_deflection_m"], capsys)
     assert code == 2 and "--output" in err and "max_deflection_m" in err and "energy_kJ" in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_dynamic_selection_says_it_rests_on_parametric_curves():
+    """Issue 16: a selection on a dynamic result says when it rests on parametric curves and how far
+    their assumed elastic fraction moves the answer. The 0.1 column is the curve the study model
+    judged the candidate on (its own-curve deflection at the nominal inputs, to the core's 1e-4)."""
+    from flexbarrier.io import Barrier
+    from flexbarrier.jobs import select
+    d = read_toml(EXAMPLES / "a2.toml")
+    d["barrier"] = dict(curve="brake", energy_rating_kJ=3000.0, max_deflection=6.0, mass=2000.0, damping=2e4,
+                        width=3.0)
+    d["model"].update(mechanisms=["pile-up-lo2000"], earth_pressure_coefficient=0.5)
+    d["uncertain"] = {"velocity": {"distribution": "lognormal", "mean": 9.0, "std": 1.8}}
+    d["analysis"] = {"seed": 1}
+    study = Study.from_dict(d)
+    doc = select(study, target=0.5, samples=64, progress=False)
+    basis = doc["curve_basis"]
+    assert "not a product's own" in basis["curve"] and basis["capacity_m"] == 6.0
+    cands = [Barrier(r["name"], r["energy_rating_kJ"], r["height_m"]) for r in doc["candidates"]]
+    m = study.model(cands)
+    nominal = m.raw({"velocity": np.array([9.0])})
+    for i, row in enumerate(basis["by_elastic_fraction"]):
+        d01 = nominal[f"max_deflection_m:pile-up-lo2000@{m.candidate_key(i)}"][0]
+        assert row["nominal_max_deflection_m"]["0.1"] == pytest.approx(d01, rel=1e-4)
+        spread = row["nominal_max_deflection_m"]
+        assert spread["0.05"] != pytest.approx(spread["0.2"], rel=1e-3)   # the assumption matters
