@@ -34,6 +34,9 @@ class FORMResult:
     iterations: int
     converged: bool
     message: str
+    #: the mean point (u = 0) already lies in the failure domain: beta < 0 and P > 1/2, a point where
+    #: FORM's linearisation is no rare-event estimate (issue 13)
+    mean_fails: bool = False
 
 
 def form(g, joint: Joint, *, tol: float = 1e-8, max_iter: int = 200, step: float = 1e-6,
@@ -42,6 +45,10 @@ def form(g, joint: Joint, *, tol: float = 1e-8, max_iter: int = 200, step: float
 
     Each iteration evaluates g at the current point and at its d neighbours in one
     vectorised call. Exact (beta and P) when g is linear in U, e.g. R - S of normals.
+
+    Honest where it cannot answer: a gradient that vanishes at the start gives beta and P NaN
+    (not the P = 1/2 of a design point at the origin) with ``converged`` False; a mean point that
+    already fails sets ``mean_fails`` and says so in ``message`` (beta < 0, P > 1/2).
     """
     d = joint.dimension
     names = joint.uncertain
@@ -58,6 +65,12 @@ def form(g, joint: Joint, *, tol: float = 1e-8, max_iter: int = 200, step: float
         g0, grad = vals[0], (vals[1:] - vals[0]) / step
         norm2 = float(grad @ grad)
         if norm2 == 0:
+            if it == 1:   # flat at the mean: no direction to search, no beta to state
+                x = joint.from_normal(u[None, :])
+                return FORMResult(math.nan, math.nan, u, {n: float(np.asarray(v).reshape(-1)[0]) for n, v in x.items()},
+                                  {n: math.nan for n in names}, calls, it, False,
+                                  f"the limit state has no gradient at the mean point (step {step:g} in U): "
+                                  "FORM cannot search; use sampling", g0 <= 0)
             message = "the limit state has no gradient at the current point"
             break
         new = (grad @ u - g0) / norm2 * grad
@@ -84,10 +97,14 @@ def form(g, joint: Joint, *, tol: float = 1e-8, max_iter: int = 200, step: float
     calls += 1
     sign = 1.0 if g_origin > 0 else -1.0     # the origin fails: beta < 0, P > 1/2
     beta *= sign
+    mean_fails = g_origin <= 0
+    if mean_fails:
+        message += (f"; the mean point already fails (g = {g_origin:.4g} <= 0): beta < 0 and P > 1/2, "
+                    "not a rare event -- FORM's P is a rough figure here; use sampling")
     x = joint.from_normal(u[None, :])
     alpha = {n: float(u[k] / abs(beta)) if beta else 0.0 for k, n in enumerate(names)}
     return FORMResult(beta, float(special.ndtr(-beta)), u, {n: float(np.asarray(v).reshape(-1)[0])
-                      for n, v in x.items()}, alpha, calls, it, converged, message)
+                      for n, v in x.items()}, alpha, calls, it, converged, message, mean_fails)
 
 
 @dataclass(frozen=True)

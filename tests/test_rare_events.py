@@ -153,3 +153,31 @@ def test_subset_p0_must_divide_the_level(tmp_path, capsys):
     f.write_text(text)
     code, out, err = run(["calibrate", str(f), "--target", "1e-3"], capsys)
     assert code == 2 and "analysis.subset_p0" in err and "divides" in err and len(err.strip().splitlines()) == 1
+
+
+# ------------------------------------------------------------------ FORM's honesty (issue 13)
+RS = Joint({"R": {"distribution": "normal", "mean": 200, "std": 20},
+            "S": {"distribution": "normal", "mean": 150, "std": 10}})
+
+
+def test_form_says_when_the_mean_point_fails():
+    """g = S - R fails at the mean (150 - 200 < 0): the exact answer is P = Phi(+2.236) = 0.987
+    (beta = -2.236, closed form of a linear state in normals); FORM may state it, but must say the
+    mean already fails instead of a clean 'converged'."""
+    from reliability import form
+    f = form(lambda x: x["S"] - x["R"], RS)
+    assert f.mean_fails and "already fails" in f.message
+    assert f.beta == pytest.approx(-math.sqrt(5.0), abs=1e-6) and f.probability == pytest.approx(norm.cdf(math.sqrt(5)))
+    g = form(lambda x: x["R"] - x["S"], RS)
+    assert not g.mean_fails and "already fails" not in g.message
+
+
+def test_form_with_a_flat_start_states_no_beta():
+    """g = 4 - max(r, 1), r = |u|, is flat around the mean (its gradient there is exactly 0); the old
+    answer was beta = 0, P = 0.5 (the exact P(r > 4) = exp(-8) = 3.4e-4, chi-square with 2 degrees
+    of freedom)."""
+    from reliability import form
+    j = Joint({"a": {"distribution": "normal", "mean": 0, "std": 1}, "b": {"distribution": "normal", "mean": 0, "std": 1}})
+    f = form(lambda x: 4 - np.maximum(np.hypot(x["a"], x["b"]), 1.0), j)
+    assert math.isnan(f.beta) and math.isnan(f.probability) and not f.converged
+    assert "no gradient at the mean" in f.message
