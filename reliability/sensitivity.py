@@ -22,7 +22,7 @@ from scipy import special
 from .distributions import Joint, SpecError
 from .executors import ordered_map, with_progress
 
-__all__ = ["sobol_indices", "base_samples"]
+__all__ = ["sobol_indices", "base_samples", "replicate_plan"]
 
 
 def base_samples(budget: int, d: int, second_order: bool = False) -> int:
@@ -32,6 +32,28 @@ def base_samples(budget: int, d: int, second_order: bool = False) -> int:
     if n < 2:
         raise ValueError(f"a budget of {budget} calls is too small for {d} inputs (needs >= {2 * per})")
     return 2 ** int(math.floor(math.log2(n)))
+
+
+def replicate_plan(budget: int, d: int, replicates: int, second_order: bool = False) -> tuple[int, int]:
+    """(base N, scrambles) for replicated Sobol designs: N a power of two and at least
+    ``replicates`` scrambles, the largest N whose whole number of scrambles spends >= 95 % of the
+    budget (else the N that spends the most) -- the rule of randomised QMC in monte_carlo (issue
+    13: ``replicates`` scrambles of a power-of-two N spent as little as 62.5 % of the budget)."""
+    per = 2 * d + 2 if second_order else d + 2
+    n_max = budget // (replicates * per)
+    if n_max < 2:
+        raise ValueError(f"a budget of {budget} calls is too small for {replicates} scrambles of {d} inputs "
+                         f"(needs >= {2 * per * replicates})")
+    best = None
+    for m in range(int(math.floor(math.log2(n_max))), 0, -1):
+        r = budget // (2**m * per)
+        spent = r * 2**m * per
+        if best is None or spent > best[2]:
+            best = (2**m, r, spent)
+        if spent >= 0.95 * budget:
+            best = (2**m, r, spent)
+            break
+    return best[0], best[1]
 
 
 def _one(model, output, joint, n, seed, second_order):
@@ -62,8 +84,9 @@ def sobol_indices(model, output: str, joint: Joint, budget: int, *, seed: int, r
     budget : int
         Model evaluations; the base N is derived from it (and echoed as ``base_N``).
     replicates : int
-        0: SALib's bootstrap interval. R >= 2: R independent scrambles of budget/R calls
-        each; the estimate is their mean and the interval Student t over them.
+        0: SALib's bootstrap interval. R >= 2: at least R independent scrambles of a power-of-two
+        base N, as many as spend >= 95 % of the budget (:func:`replicate_plan`); the estimate is
+        their mean and the interval Student t over them (``replicates`` in the result says how many).
     workers, executor, scheduler
         Where the scrambles run (:func:`reliability.executors.ordered_map`); each has its own
         child seed, so the indices do not depend on it.
@@ -76,7 +99,7 @@ def sobol_indices(model, output: str, joint: Joint, budget: int, *, seed: int, r
         raise SpecError("sensitivity", "no uncertain input")
     d = joint.dimension
     if replicates and replicates >= 2:
-        n = base_samples(budget // replicates, d, second_order)
+        n, replicates = replicate_plan(budget, d, replicates, second_order)
         children = [int(np.random.SeedSequence(seed, spawn_key=(r,)).generate_state(1)[0]) for r in range(replicates)]
         s1, st, calls = [], [], 0
         with closing(ordered_map(_scramble, [(model, output, joint, n, c, second_order) for c in children],
@@ -100,6 +123,7 @@ def sobol_indices(model, output: str, joint: Joint, budget: int, *, seed: int, r
                             "ST": res["ST"], "ST_conf": res["ST_conf"]})
         method = "SALib bootstrap"
     out["ci_method"] = method
+    out["replicates"] = replicates if replicates and replicates >= 2 else 0
     out["base_N"] = n
     out["n_calls"] = calls
     out["seed"] = seed

@@ -181,3 +181,26 @@ def test_form_with_a_flat_start_states_no_beta():
     f = form(lambda x: 4 - np.maximum(np.hypot(x["a"], x["b"]), 1.0), j)
     assert math.isnan(f.beta) and math.isnan(f.probability) and not f.converged
     assert "no gradient at the mean" in f.message
+
+
+@pytest.mark.parametrize("budget, d", [(10_000, 3), (50_000, 4), (200_000, 6), (2_000_000, 4), (7_777, 2),
+                                       (123_456, 8), (1_000_000, 10)])
+def test_replicated_sobol_spends_the_budget(budget, d):
+    """Issue 13: 10 scrambles of N = 2^m spent as little as 62.5 % of the budget; the plan must
+    spend >= 95 % with at least 10 scrambles (N (d + 2) calls each, SALib's design without
+    second-order terms), and never more than the budget."""
+    from reliability.sensitivity import replicate_plan
+    n, r = replicate_plan(budget, d, 10)
+    spent = n * r * (d + 2)
+    assert r >= 10 and n & (n - 1) == 0 and 0.95 * budget <= spent <= budget, (n, r, spent / budget)
+
+
+def test_sobol_indices_spend_the_budget_they_are_given():
+    from reliability import sobol_indices
+    j = Joint({f"x{i}": {"distribution": "uniform", "lower": 0.0, "upper": 1.0} for i in range(3)})
+    df = sobol_indices(lambda x: {"y": x["x0"] + 2 * x["x1"] + 0.5 * x["x2"]}, "y", j, 10_000, seed=1, replicates=10,
+                       progress=False)
+    assert 9_500 <= int(df.n_calls.iloc[0]) <= 10_000 and int(df.replicates.iloc[0]) >= 10
+    # additive model: S_i = ST_i = a_i^2 / sum(a^2) (closed form for uniform inputs of equal variance)
+    share = np.array([1.0, 4.0, 0.25]) / 5.25
+    assert np.allclose(df.S1, share, atol=4 * df.S1_conf.max() + 0.01)
