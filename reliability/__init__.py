@@ -20,6 +20,7 @@ _LAZY = {
     "block_uniforms": "montecarlo", "monte_carlo": "montecarlo",
     "FORMResult": "rare", "ISResult": "rare", "SubsetResult": "rare", "form": "rare",
     "importance_sampling": "rare", "subset_simulation": "rare", "subset_tail": "rare", "SubsetCurve": "rare",
+    "design_points": "rare",
     "replicate": "replication",
     "PCE": "surrogate", "fit_pce": "surrogate",
     "base_samples": "sensitivity", "sobol_indices": "sensitivity",
@@ -29,7 +30,7 @@ __all__ = [
     "InputError", "PARAMETERS", "Distribution", "Joint", "SpecError", "distribution",
     "SAMPLERS", "MCResult", "ModelError", "Stop", "block_uniforms", "monte_carlo",
     "FORMResult", "ISResult", "SubsetResult", "form", "importance_sampling", "subset_simulation",
-    "subset_tail", "SubsetCurve", "replicate", "PCE", "fit_pce",
+    "subset_tail", "SubsetCurve", "design_points", "replicate", "PCE", "fit_pce",
     "base_samples", "sobol_indices",
 ]
 

@@ -17,8 +17,8 @@ from scipy import special
 from .distributions import Joint
 from .montecarlo import reliability_index
 
-__all__ = ["form", "FORMResult", "importance_sampling", "ISResult", "subset_simulation", "SubsetResult",
-           "subset_tail", "SubsetCurve"]
+__all__ = ["form", "FORMResult", "design_points", "importance_sampling", "ISResult", "subset_simulation",
+           "SubsetResult", "subset_tail", "SubsetCurve"]
 
 
 @dataclass(frozen=True)
@@ -40,7 +40,7 @@ class FORMResult:
 
 
 def form(g, joint: Joint, *, tol: float = 1e-8, max_iter: int = 200, step: float = 1e-6,
-         max_step: float = 3.0) -> FORMResult:
+         max_step: float = 3.0, start=None) -> FORMResult:
     """Hasofer-Lind-Rackwitz-Fiessler iteration with forward-difference gradients.
 
     Each iteration evaluates g at the current point and at its d neighbours in one
@@ -48,11 +48,13 @@ def form(g, joint: Joint, *, tol: float = 1e-8, max_iter: int = 200, step: float
 
     Honest where it cannot answer: a gradient that vanishes at the start gives beta and P NaN
     (not the P = 1/2 of a design point at the origin) with ``converged`` False; a mean point that
-    already fails sets ``mean_fails`` and says so in ``message`` (beta < 0, P > 1/2).
+    already fails sets ``mean_fails`` and says so in ``message`` (beta < 0, P > 1/2). ``start``
+    (a point in U, default the origin) is where the search begins (:func:`design_points` starts
+    it from several).
     """
     d = joint.dimension
     names = joint.uncertain
-    u = np.zeros(d)
+    u = np.zeros(d) if start is None else np.asarray(start, dtype=float).copy()
     calls = 0
     converged = False
     message = f"not converged in {max_iter} iterations"
@@ -65,7 +67,7 @@ def form(g, joint: Joint, *, tol: float = 1e-8, max_iter: int = 200, step: float
         g0, grad = vals[0], (vals[1:] - vals[0]) / step
         norm2 = float(grad @ grad)
         if norm2 == 0:
-            if it == 1:   # flat at the mean: no direction to search, no beta to state
+            if it == 1 and start is None:   # flat at the mean: no direction to search, no beta to state
                 x = joint.from_normal(u[None, :])
                 return FORMResult(math.nan, math.nan, u, {n: float(np.asarray(v).reshape(-1)[0]) for n, v in x.items()},
                                   {n: math.nan for n in names}, calls, it, False,
@@ -107,6 +109,26 @@ def form(g, joint: Joint, *, tol: float = 1e-8, max_iter: int = 200, step: float
                       for n, v in x.items()}, alpha, calls, it, converged, message, mean_fails)
 
 
+def design_points(g, joint: Joint, *, radius: float = 2.0, max_starts: int = 41, angle: float = 0.9,
+                  spread: float = 1.0, **kw) -> list[FORMResult]:
+    """Design points of ``g`` found by FORM from the origin and from +/- ``radius`` along each
+    axis of U (at most ``max_starts`` starts), distinct where the cosine of the angle between them
+    is below ``angle``, kept where their beta is within ``spread`` of the smallest (the ones that
+    carry the probability: each unit of beta beyond is a factor of ~10 less). Sorted by beta."""
+    d = joint.dimension
+    starts = [None] + [s * radius * np.eye(d)[i] for i in range(d) for s in (1.0, -1.0)]
+    found = []
+    for st in starts[:max_starts]:
+        f = form(g, joint, start=st, **kw)
+        if not (f.converged and math.isfinite(f.beta) and f.beta > 0):
+            continue
+        v = f.design_point_u / np.linalg.norm(f.design_point_u)
+        if all(float(v @ (h.design_point_u / np.linalg.norm(h.design_point_u))) < angle for h in found):
+            found.append(f)
+    found.sort(key=lambda f: f.beta)
+    return [f for f in found if f.beta <= found[0].beta + spread] if found else []
+
+
 @dataclass(frozen=True)
 class ISResult:
     probability: float
@@ -117,6 +139,12 @@ class ISResult:
     n_calls: int
     seed: int
     ci_method: str = "normal (CLT) on the weighted indicator"
+    #: whether the estimate can be trusted: False where several design points carry the failure
+    #: (a density at one of them misses the others, and its interval is over-confident) or the
+    #: FORM search failed; ``warning`` says why. None: not checked (``check=False``).
+    trusted: bool | None = None
+    warning: str = ""
+    design_points_found: int | None = None
 
     @property
     def beta(self):
@@ -124,12 +152,39 @@ class ISResult:
 
 
 def importance_sampling(g, joint: Joint, samples: int, *, seed: int, center=None, form_result=None,
-                        block: int = 2**14, conf: float = 0.95) -> ISResult:
+                        block: int = 2**14, conf: float = 0.95, check: bool = False) -> ISResult:
     """Importance sampling with a unit normal density centred on the FORM design point.
 
     Weights phi(u)/phi(u - u*) = exp(-u.u* + |u*|^2/2); the coefficient of variation is
     that of the weighted indicator's mean. Blocks are seeded as in Monte Carlo.
+
+    ``check=True`` first looks for other design points (:func:`design_points`: FORM from 2d + 1
+    starts, its cost in ``n_calls``). Where failure has several (a series system), a density at
+    one of them misses the others and states an interval that excludes the truth: the result then
+    has ``trusted=False`` and a ``warning``, and its number must not be used as it stands.
     """
+    trusted, warning, found_n, extra = None, "", None, 0
+    if check and center is None:
+        calls = [0]
+
+        def counted(x):
+            y = g(x)
+            calls[0] += np.size(y)
+            return y
+        found = design_points(counted, joint)
+        extra, found_n = calls[0], len(found)
+        if not found:
+            trusted, warning = False, "FORM found no design point from any start: importance sampling is not anchored"
+        elif len(found) > 1:
+            trusted = False
+            warning = (f"{len(found)} design points within one unit of beta (beta = "
+                       + ", ".join(f"{f.beta:.3g}" for f in found)
+                       + "): failure has several regions, a density at one misses the others -- "
+                       "use subset simulation or sampling")
+        else:
+            trusted = True
+        if found:
+            form_result = found[0]
     if center is None:
         form_result = form_result or form(g, joint)
         center = form_result.design_point_u
@@ -153,13 +208,14 @@ def importance_sampling(g, joint: Joint, samples: int, *, seed: int, center=None
         # No sample failed: the estimate is 0 and its CLT interval would be [0, 0], which says
         # far more than the run knows. Without the weights of the failure region there is no
         # finite upper bound, so none is claimed.
-        return ISResult(0.0, 0.0, math.inf, 0.0, math.inf, n, seed,
+        return ISResult(0.0, 0.0, math.inf, 0.0, math.inf, n + extra, seed,
                         f"none: no failure among {n} samples (no finite upper bound without the "
-                        "weights of the failure region)")
+                        "weights of the failure region)", trusted, warning, found_n)
     var = max(s2 / n - p * p, 0.0) / n
     se = math.sqrt(var)
     z = float(special.ndtri(0.5 + conf / 2))
-    return ISResult(p, se, se / p, max(p - z * se, 0.0), p + z * se, n, seed)
+    return ISResult(p, se, se / p, max(p - z * se, 0.0), p + z * se, n + extra, seed, trusted=trusted,
+                    warning=warning, design_points_found=found_n)
 
 
 @dataclass(frozen=True)

@@ -204,3 +204,71 @@ def test_sobol_indices_spend_the_budget_they_are_given():
     # additive model: S_i = ST_i = a_i^2 / sum(a^2) (closed form for uniform inputs of equal variance)
     share = np.array([1.0, 4.0, 0.25]) / 5.25
     assert np.allclose(df.S1, share, atol=4 * df.S1_conf.max() + 0.01)
+
+
+# ------------------------------------------------------------------ importance sampling's check (issue 13)
+N2 = Joint({"u1": {"distribution": "normal", "mean": 0, "std": 1}, "u2": {"distribution": "normal", "mean": 0, "std": 1}})
+
+
+def _series(x):
+    """Two failure regions, u1 > 3 and u1 < -3: P = 2 Phi(-3) = 2.70e-3 (closed form)."""
+    return np.minimum(3.0 - x["u1"], 3.0 + x["u1"])
+
+
+@pytest.mark.slow
+def test_importance_sampling_flags_two_design_points_over_50_seeds():
+    """At one design point IS finds half the probability, with an interval that excludes the truth in
+    most seeds; the check must find both points and say the number cannot be trusted -- every seed."""
+    from reliability import importance_sampling
+    exact = 2 * norm.sf(3.0)
+    covered = 0
+    for seed in range(50):
+        r = importance_sampling(_series, N2, 2000, seed=seed, check=True)
+        assert r.trusted is False and r.design_points_found == 2 and "design points" in r.warning
+        covered += r.ci_low <= exact <= r.ci_high
+        assert r.probability == pytest.approx(exact / 2, rel=0.25)     # what one point sees
+    assert covered / 50 < 0.2
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["lognormal product", "linear, 100 dimensions"])
+def test_importance_sampling_intervals_over_50_seeds(case):
+    """One design point: the check trusts it, the estimate is unbiased, its stated CoV is its scatter,
+    and the 95 % interval covers the closed form in about 95 % of seeds."""
+    from reliability import design_points, importance_sampling
+    if case == "lognormal product":
+        joint = Joint(LN)
+        y = math.exp(_MA + _MB + math.sqrt(_SA + _SB) * norm.isf(1e-5))
+
+        def g(x):
+            return y - ln_product(x)
+        p = 1e-5
+    else:
+        joint = Joint({f"u{i}": {"distribution": "normal", "mean": 0.0, "std": 1.0} for i in range(100)})
+        b = norm.isf(1e-6)
+
+        def g(x):
+            return b - sum(x[f"u{i}"] for i in range(100)) / 10.0
+        p = 1e-6
+    found = design_points(g, joint, max_starts=5)
+    assert len(found) == 1
+    est, covs, cover = [], [], 0
+    for seed in range(50):
+        r = importance_sampling(g, joint, 2000, seed=seed, form_result=found[0])
+        est.append(r.probability)
+        covs.append(r.cov)
+        cover += r.ci_low <= p <= r.ci_high
+    est = np.array(est)
+    scatter = est.std(ddof=1) / est.mean()
+    assert abs(est.mean() / p - 1) < 3 * scatter / math.sqrt(50)
+    assert 0.7 < np.mean(covs) / scatter < 1.4
+    assert cover / 50 >= 0.86
+    r = importance_sampling(g, joint, 2000, seed=0, check=True) if case == "lognormal product" else None
+    assert r is None or (r.trusted is True and r.design_points_found == 1)
+
+
+def test_importance_sampling_check_one_seed():
+    """The fast twin of the 50-seed checks (edit-test loop): the series system is flagged."""
+    from reliability import importance_sampling
+    r = importance_sampling(_series, N2, 1000, seed=3, check=True)
+    assert r.trusted is False and r.design_points_found == 2
