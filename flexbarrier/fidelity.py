@@ -34,7 +34,13 @@ import numpy as np
 
 from .physics._common import MechanismResult
 from .physics.mechanisms import evaluate, flow_discharge
-from .physics.pileup import HUBL_DEPTH_EXPONENT, HUBL_VELOCITY_EXPONENT, impact_force_hubl2009, impact_force_lo2000
+from .physics.pileup import (
+    HUBL_DEPTH_EXPONENT,
+    HUBL_VELOCITY_EXPONENT,
+    impact_force_hubl2009,
+    impact_force_hubl2009_discharge,
+    impact_force_lo2000,
+)
 from .physics.static import deposit_height, static_load
 from .physics.timemarch import MARCH_MECHANISMS, T_MAX, march
 
@@ -187,9 +193,7 @@ def _impact_force(inputs, mechanism, level) -> np.ndarray:
         q = flow_discharge(inputs)
         if mechanism == "pile-up-lo2000":
             return impact_force_lo2000(rho, u, q, inputs.get("pressure_coefficient", 1.0))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            w = np.where((u > 0) & (h > 0), q / (u * h), 0.0)
-        return impact_force_hubl2009(rho, u, h, w)
+        return impact_force_hubl2009_discharge(rho, u, h, q)
     ku, kh = _scales(inputs, level)
     kq = ku * kh if level.hydrograph.held == "width" else 1.0
     peak = _hydrograph_force_peak(level.hydrograph, mechanism)

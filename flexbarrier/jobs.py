@@ -132,8 +132,24 @@ def _announce_cost(job, runs, seconds_per_run, workers, model, threshold_s=120.0
                              f"{span}; {hint} cut it"), stacklevel=3)
 
 
-def _run(study, model, samples, seed, levels, workers, executor, scheduler, progress):
+class _Only:
+    """A model that returns only the outputs a job reads (issue 12: the engine keeps moments, a
+    histogram and counts of every output it is given; the others are not worth their bookkeeping)."""
+
+    def __init__(self, model, names):
+        self.model, self.names = model, tuple(names)
+        self.level = model.level
+
+    def __call__(self, x):
+        y = self.model(x)
+        return {k: y[k] for k in self.names if k in y}
+
+
+def _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, keep=None):
+    """Monte Carlo of the study's model; ``keep``: the outputs the job reads (default: those with
+    levels), the only ones the engine accumulates."""
     samples = int(samples or study.settings.samples)
+    run_model = _Only(model, list(levels) + [k for k in (keep or ()) if k not in levels])
     sampler = study.settings.sampler
     block = study.settings.block
     parallel = workers if executor != "local" else 1
@@ -147,7 +163,7 @@ def _run(study, model, samples, seed, levels, workers, executor, scheduler, prog
         # A NaN output is a sample outside the model's domain (at the closed forms), or still under
         # way at model.duration (above them, fidelity.py): counted and reported, never averaged in
         # (issue 14, item 5). An infinite one is a model error.
-        return monte_carlo(model, study.joint, samples, seed=seed, sampler=sampler, levels=levels,
+        return monte_carlo(run_model, study.joint, samples, seed=seed, sampler=sampler, levels=levels,
                            block=block, workers=workers, executor=executor, scheduler=scheduler,
                            progress=progress, on_first_block=announce, undefined="count")
     except ModelError as exc:
@@ -366,7 +382,7 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
         outputs.append("design_force_kN")
         levels["design_force_kN"] = f_levels
     levels.update({f"energy_kJ:{m}": e_levels for m in study.scene.mechanisms})
-    res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress)
+    res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, keep=outputs)
     doc = {"study": study.name, "method": "sampling", "samples": res.samples, "seed": seed,
            "sampler": res.plan.sampler, "held": study.scene.held, "fidelity": _fidelity(study, model),
            "outputs": {name: _output_record(res, name) for name in outputs},
@@ -611,7 +627,7 @@ def calibrate_targets(study: Study, targets, *, samples=None, seed=None, workers
         curve = _subset_run(study, model, output, seed, p_min=min(p for p, _ in pbs), samples=samples,
                             workers=workers, executor=executor, progress=progress)
         return _calibration_subset(study, model, curve, pbs, seed, t0, output)
-    res = _run(study, model, samples, seed, {}, workers, executor, scheduler, progress)
+    res = _run(study, model, samples, seed, {}, workers, executor, scheduler, progress, keep=[output])
     return _calibration(study, model, res, pbs, seed, t0, executor, workers, out, output)
 
 

@@ -259,3 +259,13 @@ def test_dynamic_selection_says_it_rests_on_parametric_curves():
         assert row["nominal_max_deflection_m"]["0.1"] == pytest.approx(d01, rel=1e-4)
         spread = row["nominal_max_deflection_m"]
         assert spread["0.05"] != pytest.approx(spread["0.2"], rel=1e-3)   # the assumption matters
+
+
+def test_hubl_force_from_the_discharge_is_eq_6_3b():
+    """impact_force_hubl2009_discharge (one exp) against eq. 6.3b with w = Q0/(U0 h0), 10^4 random flows."""
+    from flexbarrier.physics.pileup import impact_force_hubl2009, impact_force_hubl2009_discharge
+    rng = np.random.default_rng(7)
+    u, h, q = rng.uniform(0.1, 30, 10**4), rng.uniform(0.01, 5, 10**4), rng.uniform(0.1, 500, 10**4)
+    np.testing.assert_allclose(impact_force_hubl2009_discharge(RHO, u, h, q),
+                               impact_force_hubl2009(RHO, u, h, q / (u * h)), rtol=1e-12)
+    assert impact_force_hubl2009_discharge(RHO, 0.0, 0.5, 0.0) == 0.0

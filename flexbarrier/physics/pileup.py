@@ -55,6 +55,7 @@ __all__ = [
     "net_resistance_factor",
     "impact_force_lo2000",
     "impact_force_hubl2009",
+    "impact_force_hubl2009_discharge",
     "hubl2009_coefficient",
     "hubl2009_pressure",
     "pileup_energy_rate",
@@ -188,6 +189,24 @@ def impact_force_hubl2009(density, velocity, depth, width):
     """
     return scalar_or_array(np.asarray(hubl2009_pressure(density, velocity, depth))
                            * np.multiply(width, depth))  # Eq. (6.3b) of [1]
+
+
+def impact_force_hubl2009_discharge(density, velocity, depth, discharge):
+    r"""Eq. 6.3b written with the discharge, :math:`F_A = 5 g^{0.6} 
+ho Q_0 h_0^{0.6} U_0^{-0.2}` [N].
+
+    The same force as :func:`impact_force_hubl2009` with w = Q0 / (U0 h0), in one exp and two
+    logs (numpy's fractional powers cost several times more): what the probabilistic jobs evaluate
+    per sample. 0 where U0 or h0 is 0 (no flow).
+
+    >>> round(impact_force_hubl2009_discharge(1800.0, 9.0, 0.5, 13.5) / 1e3, 1)   # A.2, as above
+    203.3
+    """
+    u, h = np.asarray(velocity, dtype=float), np.asarray(depth, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = (HUBL_FACTOR * np.multiply(density, discharge)
+             * np.exp(HUBL_DEPTH_EXPONENT * np.log(h) + (HUBL_VELOCITY_EXPONENT - 1.0) * np.log(u)))  # Eq. (6.3b)
+    return scalar_or_array(np.where((u > 0) & (h > 0), f, 0.0))
 
 
 def pileup_energy_rate(t, density, velocity, discharge, basal_friction_angle,
