@@ -313,3 +313,14 @@ def test_arrival_is_a_step_load(zeta):
         ratios.append(r.peak_force / f_a)
     assert ratios[0] < ratios[1] < daf                     # the deposit's growth within a period shaves it
     assert ratios[1] == pytest.approx(daf, rel=5e-3)
+
+
+def test_segment_limit_is_not_called_t_max(monkeypatch):
+    """Review leftover: interaction_ivp gave up after 100,000 stick-slip segments and then said
+    'still moving at t_max' even before t_max. With the limit forced to 2 segments it must say
+    what happened."""
+    import flexbarrier.physics.interaction as mod
+    monkeypatch.setattr(mod, "MAX_SEGMENTS", 2)
+    r = mod.interaction_ivp(dict(A2), BarrierCurve.from_rating("brake", 3000.0, 6.0), barrier_mass=2000.0,
+                            damping=2e4, t_max=600.0)
+    assert r.status == "segment limit" and "stick-slip segments" in r.message and "t_max reached" not in r.status

@@ -245,6 +245,9 @@ def first_contact_period(curve: "BarrierCurve", barrier_mass) -> np.ndarray:
 
 
 _N_STATE = 11
+#: interaction_ivp integrates one stretch of one friction mode at a time; it gives up after this
+#: many stretches (a deposit chattering between stick and slip) and says so.
+MAX_SEGMENTS = 100_000
 #: Without friction to hold it, the deposit is at rest when |v| < v_rest and |dv/dt| x REST_TIME
 #: < v_rest: slow, and still slow a second later (velocity alone fired at the turning points of an
 #: oscillation, issue 16). With friction, "held with nothing arriving" is rest, exactly [s].
@@ -409,7 +412,7 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
     mode = K.next_mode(t, y, arriving, p, *sh)
     ts, ys, cap_times, status = [np.zeros(1)], [y[:, None].copy()], [], "t_max reached"
     stalled = 0
-    for _ in range(100_000):
+    for _ in range(MAX_SEGMENTS):
         if not arriving and mode == 0:
             status = "at rest"
             break
@@ -485,6 +488,8 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
             mode = K.next_mode(t, y, arriving, p, *sh)
         if not fired and not hold and not (arr and t >= s.duration):
             break                                   # reached t_max
+    else:
+        status = "segment limit"
     t_all = np.concatenate(ts)
     y_all = np.concatenate(ys, axis=1)
     forces = curve(y_all[0], y_all[3])
@@ -494,6 +499,9 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
         message = f"the deposit came to rest at t = {t:.3f} s"
     elif status == "capacity exceeded":
         message = f"capacity exceeded at t = {cap_t:.3f} s"
+    elif status == "segment limit":   # (not t_max: the friction mode changed MAX_SEGMENTS times first)
+        message = (f"gave up at t = {t:.3f} s after {MAX_SEGMENTS:,} stick-slip segments, before t_max = "
+                   f"{t_max:g} s: the deposit chatters between sticking and sliding")
     else:
         message = f"still moving at t_max = {t_max:g} s: increase t_max"
     history = {"time_s": t_all, "deflection_m": y_all[0], "velocity_m_s": y_all[1],
