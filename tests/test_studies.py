@@ -112,3 +112,20 @@ def test_section4_quick(tmp_path, monkeypatch, capsys):
     res = pd.read_csv(tmp_path / "results.csv")
     assert set(res.material) == {"viscous", "frictional"}
     assert res.peak_force_kN.gt(0).all() and (tmp_path / "mechanisms.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_rare_events_quick(tmp_path, monkeypatch, capsys):
+    """studies/rare_events at small size: every method gives a design factor at beta = 3.09 that
+    agrees with plain Monte Carlo's interval (10^6 samples resolve 10^-3), and subset simulation
+    costs two orders of magnitude fewer runs."""
+    import json
+    run_study(STUDIES / "rare_events" / "run.py", ["--out", tmp_path, "--quick"], monkeypatch)
+    fac = pd.read_csv(tmp_path / "design_factors.csv")
+    at = fac[fac.beta == 3.09].set_index("method")
+    lo, hi = at.loc["Monte Carlo", "F_ci_low"], at.loc["Monte Carlo", "F_ci_high"]
+    for m in ("randomised QMC (Sobol)", "subset simulation"):
+        assert at.loc[m, "F_ci_low"] <= hi and lo <= at.loc[m, "F_ci_high"], m
+    cost = json.loads((tmp_path / "summary.json").read_text())["cost"]
+    assert cost["subset simulation"]["model_runs"] * 50 < cost["Monte Carlo"]["model_runs"]
+    assert (tmp_path / "rare_events.png").exists() and (tmp_path / "curve.csv").exists()
