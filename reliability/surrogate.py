@@ -76,6 +76,9 @@ class PCE:
     q2: float                  # 1 - hold-out MSE / hold-out variance
     n_validation: int
     seed: int
+    #: "ols" (least squares on every term of the degree) or "lars" (a sparse set of terms chosen by
+    #: least-angle regression with cross-validation, then least squares on them: hybrid LARS)
+    method: str = "ols"
 
     # --------------------------------------------------------------- germ <-> inputs
     def germ_to_inputs(self, xi):
@@ -148,7 +151,7 @@ class PCE:
                 "n_train": self.n_train, "loo_error": self.loo_error,
                 "corrected_loo_error": self.corrected_loo_error, "q2_holdout": self.q2,
                 "n_validation": self.n_validation, "mean": self.mean, "std": math.sqrt(self.variance),
-                "n_calls": self.n_train + self.n_validation, "seed": self.seed}
+                "n_calls": self.n_train + self.n_validation, "seed": self.seed, "fit": self.method}
 
 
 def _design(d, n, seed, kinds):
@@ -178,13 +181,33 @@ def _lstsq(psi, y):
     return coef, loo, loo * corr
 
 
+def _lars_support(psi, y, seed):
+    """Terms kept by least-angle regression (scikit-learn's LassoLarsCV, 5-fold cross-validation of
+    the path), the constant always: the sparse step of hybrid LARS (Blatman & Sudret 2011)."""
+    try:
+        from sklearn.linear_model import LassoLarsCV
+        from sklearn.model_selection import KFold
+    except ImportError:
+        raise ImportError("a sparse PCE needs scikit-learn: pip install 'flexbarrier[sparse]'") from None
+    fit = LassoLarsCV(fit_intercept=False, cv=KFold(5, shuffle=True, random_state=seed % 2**31),
+                      max_n_alphas=1000).fit(psi, y)
+    keep = np.flatnonzero(fit.coef_ != 0)
+    return np.union1d([0], keep)
+
+
 def fit_pce(model, output: str, joint: Joint, *, seed: int, samples: int = 512, order: int | None = None,
-            max_order: int = 12, validation: int = 1000) -> PCE:
+            max_order: int = 12, validation: int = 1000, sparse: bool = False) -> PCE:
     """Fit a PCE of ``model``'s ``output`` on ``samples`` runs (a scrambled Sobol design).
 
     ``order=None`` tries total degrees 1..max_order (keeping terms below samples/2) and keeps
     the one with the smallest corrected LOO error. ``validation`` more runs, on an
     independent design, give the hold-out Q^2.
+
+    ``sparse=True`` (needs scikit-learn): hybrid LARS -- at each degree, least-angle regression
+    with 5-fold cross-validation picks the terms among all of that degree (as many as 4 x the
+    samples: more terms than runs is the point), least squares refits them, and the degree with
+    the smallest LOO error of the refit is kept. That LOO is optimistic (the terms were chosen on
+    the same runs), so the hold-out Q^2 beside it is the statement to trust.
     """
     d = joint.dimension
     kinds = tuple(_germ_kinds(joint))
@@ -194,17 +217,25 @@ def fit_pce(model, output: str, joint: Joint, *, seed: int, samples: int = 512, 
     if not np.all(np.isfinite(y)):
         raise ValueError(f"model output {output!r} is not finite on the PCE design")
     best = None
+    cap = 4 * samples if sparse else samples // 2
     for p_order in ([order] if order is not None else range(1, max_order + 1)):
         idx = np.asarray(chaospy.glexindex(start=0, stop=p_order + 1, dimensions=d, graded=True,
                                            reverse=True, cross_truncation=1.0))
-        if order is None and idx.shape[0] > samples // 2:
+        if order is None and idx.shape[0] > cap:
             break
-        coef, loo, cloo = _lstsq(_basis(xi, kinds, idx), y)
-        if best is None or cloo < best[3]:
-            best = (p_order, idx, coef, cloo, loo)
+        psi = _basis(xi, kinds, idx)
+        if sparse:
+            keep = _lars_support(psi, y, seed)
+            if keep.size >= samples - 1:
+                continue
+            idx, psi = idx[keep], psi[:, keep]
+        coef, loo, cloo = _lstsq(psi, y)
+        score = loo if sparse else cloo
+        if best is None or score < best[5]:
+            best = (p_order, idx, coef, cloo, loo, score)
     if best is None:
         raise ValueError(f"{samples} samples are too few for a PCE in {d} inputs")
-    p_order, idx, coef, cloo, loo = best
+    p_order, idx, coef, cloo, loo, _ = best
     q2, nv = float("nan"), 0
     if validation:
         xv = _design(d, validation, int(np.random.SeedSequence(seed, spawn_key=(1,)).generate_state(1)[0]), kinds)
@@ -212,4 +243,5 @@ def fit_pce(model, output: str, joint: Joint, *, seed: int, samples: int = 512, 
         pred = _basis(xv, kinds, idx) @ coef
         q2 = 1.0 - float(np.mean((yv - pred) ** 2) / np.var(yv))
         nv = validation
-    return PCE(joint, output, kinds, idx, coef, p_order, samples, loo, cloo, q2, nv, seed)
+    return PCE(joint, output, kinds, idx, coef, p_order, samples, loo, cloo, q2, nv, seed,
+               "lars" if sparse else "ols")

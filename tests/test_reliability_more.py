@@ -319,3 +319,22 @@ def test_an_infinite_output_still_stops_a_counting_run():
     with pytest.raises(ModelError, match="inf"):
         monte_carlo(lambda x: {"y": np.where(np.asarray(x["x"]) > 0.5, np.inf, 1.0)}, UNIT, 1024, seed=1,
                     undefined="count")
+
+
+@pytest.mark.slow
+def test_sparse_pce_beats_least_squares_at_a_small_budget():
+    """Issue 13: at 256 runs the least-squares PCE of the Sobol G-function stops at degree 2 and is
+    off by 0.05 in S1; hybrid LARS (scikit-learn) reaches a higher degree on a sparse set of terms
+    and is several times closer (closed-form indices, module docstring), with its hold-out Q^2
+    stated beside the (optimistic) LOO of the refit."""
+    jg = Joint({f"x{i}": {"distribution": "uniform", "lower": 0.0, "upper": 1.0} for i in range(6)})
+    s1, st = g_exact()
+    err = {}
+    for sparse in (False, True):
+        p = fit_pce(gfun, "y", jg, seed=2, samples=256, max_order=6, sparse=sparse)
+        ps = p.sobol()
+        err[sparse] = np.abs(np.array([ps["S1"][f"x{i}"] for i in range(6)]) - s1).max()
+        if sparse:
+            assert p.summary()["fit"] == "lars" and p.order > 2 and p.indices.shape[0] < 256
+            assert p.q2 > 0.9 and 1 - p.q2 > p.loo_error       # the refit's LOO is optimistic
+    assert err[True] < 0.03 and err[True] < 0.5 * err[False], err
