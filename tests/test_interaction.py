@@ -159,7 +159,9 @@ def test_plastic_barrier_keeps_its_deflection():
 
 
 def test_residual_height_geometry():
-    # sqrt(H^2 - Delta^2): a panel of height H rotating about its foot
+    # sqrt(H^2 - Delta^2): a panel of height H rotating about its foot (an upper bound: stated in its
+    # docstring, issue 16); at Delta = H/2 it keeps sqrt(3)/2 = 87 % of H
+    assert residual_height(5.0, 2.5) == pytest.approx(5.0 * math.sqrt(3) / 2)
     assert residual_height(5.0, 0.0) == 5.0
     assert residual_height(5.0, 3.0) == pytest.approx(4.0)
     assert residual_height(5.0, 7.0) == 0.0

@@ -178,6 +178,12 @@ def residual_height(barrier_height, deflection):
     deflection, so h_r = sqrt(H^2 - Delta^2) (0 once Delta >= H). ETAG 027 declares the
     measured residual height of a kit after its MEL test; where a manufacturer gives it, use
     that instead.
+
+    It is an upper bound, optimistic against a real net (issue 16): a rigid panel keeps its
+    length, while a ring net also sags between its posts and its support ropes lengthen, so
+    at the same top displacement a net stands lower. At a deflection of half its height the
+    panel keeps 87 % (ETAG 027's best category, A, needs >= 50 % -- the model cannot tell A
+    from B or C); it is not used for a category or any check.
     """
     h = np.asarray(barrier_height, dtype=float)
     d = np.maximum(np.asarray(deflection, dtype=float), 0.0)
