@@ -71,9 +71,12 @@ _SCHEMA = {
     "method": ("sampling", lambda v: _choice("method", v, METHODS)),
     "subset_p0": (0.1, lambda v: _fraction("subset_p0", v)),
     "subset_samples_per_level": (10**4, lambda v: _whole("subset_samples_per_level", v, 10)),
+    # importance sampling: runs at the design point, and a plain Monte Carlo pilot to check it
+    "is_samples": (4000, lambda v: _whole("is_samples", v, 100)),
+    "is_pilot_samples": (10**4, lambda v: _whole("is_pilot_samples", v, 0)),
 }
 #: What `[analysis] method` and `--method` accept.
-METHODS = ("sampling", "subset")
+METHODS = ("sampling", "subset", "is")
 ANALYSIS_KEYS = tuple(_SCHEMA)
 
 
@@ -97,6 +100,8 @@ class AnalysisSettings:
     method: str = _SCHEMA["method"][0]
     subset_p0: float = _SCHEMA["subset_p0"][0]
     subset_samples_per_level: int = _SCHEMA["subset_samples_per_level"][0]
+    is_samples: int = _SCHEMA["is_samples"][0]
+    is_pilot_samples: int = _SCHEMA["is_pilot_samples"][0]
 
     @classmethod
     def from_dict(cls, table: Mapping[str, Any] | None) -> "AnalysisSettings":

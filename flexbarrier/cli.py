@@ -334,7 +334,7 @@ def cmd_calibrate(args) -> int:
                     method=args.method, **kw, **_executor_kw(args))
     y = "E_B" if doc["output"] == "energy_kJ" else doc["output"]
     unit = doc["unit"]
-    runs = (f"subset simulation, {doc['samples']:,} model runs" if doc.get("method") == "subset"
+    runs = (f"{_METHOD_NAMES[doc['method']]}, {doc['samples']:,} model runs" if doc.get("method") in _METHOD_NAMES
             else f"{doc['samples']:,} samples")
     text = (f"{study.name or args.study}: target P = {doc['target']:.3g} (beta = {doc['beta']:.3f}), "
             f"{runs}\n"
@@ -346,13 +346,17 @@ def cmd_calibrate(args) -> int:
     return 0
 
 
+#: How the rare-event methods are named in the jobs' text.
+_METHOD_NAMES = {"subset": "subset simulation", "is": "importance sampling"}
+
+
 def cmd_select(args) -> int:
     from .jobs import select
     study, kw = _study_common(args)
     doc = select(study, target=args.target, beta=args.beta, catalogue=args.catalogue,
                  open_rating_kJ=args.open_rating, rating=args.rating, out=args.out, method=args.method, **kw,
                  **_executor_kw(args))
-    how = (f" (subset simulation, {doc['samples']:,} model runs)" if doc.get("method") == "subset"
+    how = (f" ({_METHOD_NAMES[doc['method']]}, {doc['samples']:,} model runs)" if doc.get("method") in _METHOD_NAMES
            else f" ({doc['samples']:,} samples)")
     lines = [f"{study.name or args.study}: target P = {doc['target']:.3g}, judged on {doc['judged_on']}{how}",
              f"{'barrier':24s} {doc['rating'] + ' kJ':>8s} {'H m':>5s} {'P(fail)':>10s} {'upper 95%':>10s}"]
@@ -452,8 +456,9 @@ def cmd_catalogue(args) -> int:
 def _add_method(j):
     from .analysis import METHODS
     j.add_argument("--method", choices=METHODS,
-                   help="sampling (Monte Carlo or QMC, [analysis] sampler) or subset (subset simulation of each "
-                        "output's tail, to 1e-6; --samples is then per level); default [analysis] method")
+                   help="sampling (Monte Carlo or QMC, [analysis] sampler), subset (subset simulation of each "
+                        "output's tail, to 1e-6; --samples is then per level) or is (importance sampling at the "
+                        "FORM design point, checked; calibrate and select); default [analysis] method")
 
 
 def _add_study_job(sub, name, func, help_):

@@ -204,6 +204,45 @@ def _subset_run(study, model, output, seed, *, p_min, level=None, samples=None, 
                          hint="--method sampling counts undefined samples instead") from None
 
 
+def _is_estimate(study, model, output, level, seed, *, samples=None, workers=1, executor="local") -> dict:
+    """P(output > level) by importance sampling at the FORM design point (issue 13), checked two
+    ways: a search for other design points, and a plain Monte Carlo pilot ([analysis]
+    is_pilot_samples) whose interval, where it sees failures, must meet the estimate's. Either
+    failing makes ``trusted`` False, and the jobs then do not act on the number."""
+    from reliability import importance_sampling
+    from reliability.montecarlo import _cp
+    if workers > 1 or executor != "local":
+        raise SceneError("--method", "importance sampling runs here: drop --workers/--executor", "is")
+    if study.joint.dimension == 0:
+        raise SceneError("--method", "importance sampling needs at least one uncertain input", "is")
+
+    def g(x):
+        return level - np.asarray(model(x)[output], dtype=float)
+    n = int(samples or study.settings.is_samples)
+    try:
+        r = importance_sampling(g, study.joint, n, seed=seed, check=True)
+    except ValueError as exc:
+        raise SceneError("--method", f"importance sampling of {output}: {exc}",
+                         hint="--method sampling counts undefined samples instead") from None
+    trusted, warning = r.trusted, r.warning
+    n_pilot = int(study.settings.is_pilot_samples)
+    pilot = None
+    if n_pilot:
+        x = study.joint.draw(np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(7,))), n_pilot)
+        fails = int(np.count_nonzero(g(x) <= 0))
+        lo, hi = _cp(fails, n_pilot)
+        pilot = {"samples": n_pilot, "failures": fails, "ci": [lo, hi]}
+        if fails and (r.ci_low > hi or r.ci_high < lo):
+            trusted = False
+            warning = (warning + "; " if warning else "") + (
+                f"a plain Monte Carlo pilot ({fails} in {n_pilot:,}: [{lo:.3g}, {hi:.3g}]) disagrees with it")
+    z = float(special.ndtri(0.95))
+    return {"probability": r.probability, "cov": r.cov, "ci_low": r.ci_low, "ci_high": r.ci_high,
+            "upper_bound": (min(r.probability + z * r.se, 1.0) if r.probability > 0 else math.inf),
+            "model_runs": r.n_calls + n_pilot, "trusted": bool(trusted), "warning": warning,
+            "design_points_found": r.design_points_found, "pilot": pilot}
+
+
 def _subset_record(curve, levels, quantiles=QUANTILES) -> dict:
     """An output record of a subset run, shaped as :func:`_output_record`'s where it can be."""
     y0 = curve.values[0].ravel()       # level 0 is plain Monte Carlo: the body of the distribution
@@ -263,7 +302,11 @@ def simulate(study: Study, *, samples=None, seed=None, workers=1, executor="loca
     bands; with a ``catalogue`` CSV, at its ratings (and its ``force_capacity_kN`` where given).
     ``method="subset"`` (or [analysis] method): subset simulation of each output's upper tail down
     to 10^-6 (or the smallest target probability), ``samples`` per level."""
-    if _method(study, method) == "subset":
+    m = _method(study, method)
+    if m == "is":
+        raise SceneError("--method", "importance sampling gives one probability per level, each needing its "
+                         "own design point: for curves use subset (calibrate and select take is)", "is")
+    if m == "subset":
         return _simulate_subset(study, samples=samples, seed=seed, workers=workers, executor=executor,
                                 out=out, progress=progress, catalogue=catalogue)
     return _simulate(study, samples=samples, seed=seed, workers=workers, executor=executor,
@@ -623,10 +666,14 @@ def calibrate_targets(study: Study, targets, *, samples=None, seed=None, workers
     _preload_figures(out)
     model = study.job_model(seed=seed)
     _check_output(output, _nominal_outputs(study, model))
-    if _method(study, method) == "subset":
+    m = _method(study, method)
+    if m == "subset":
         curve = _subset_run(study, model, output, seed, p_min=min(p for p, _ in pbs), samples=samples,
                             workers=workers, executor=executor, progress=progress)
         return _calibration_subset(study, model, curve, pbs, seed, t0, output)
+    if m == "is":
+        return [_calibration_is(study, model, output, p, b, seed + k, t0, samples=samples, workers=workers,
+                                executor=executor) for k, (p, b) in enumerate(pbs)]
     res = _run(study, model, samples, seed, {}, workers, executor, scheduler, progress, keep=[output])
     return _calibration(study, model, res, pbs, seed, t0, executor, workers, out, output)
 
@@ -701,6 +748,58 @@ def _calibration_subset(study, model, curve, pbs, seed, t0, output):
         doc["provenance"] = _provenance(t0, "local", 1)
         docs.append(doc)
     return docs
+
+
+def _calibration_is(study, model, output, p, b, seed, t0, *, samples, workers, executor):
+    """The design value at target ``p`` by importance sampling: the level y* where FORM's beta is the
+    target's (inverse FORM, bisection in log y), importance sampling there, and the estimate mapped
+    to the target along FORM's local slope s = d ln P / d ln y: y = y* (p / P_IS)^(1/s)."""
+    from reliability import form
+    nominal = _nominal_outputs(study, study.model())[output]
+    runs = [0]
+
+    def beta(y):
+        f = form(lambda x: y - np.asarray(model(x)[output], dtype=float), study.joint)
+        runs[0] += f.n_calls
+        return f.beta
+    lo, hi = nominal, nominal * 2.0
+    for _ in range(60):
+        if beta(hi) >= b:
+            break
+        lo, hi = hi, hi * 2.0
+    for _ in range(40):
+        mid = math.sqrt(lo * hi)
+        if beta(mid) < b:
+            lo = mid
+        else:
+            hi = mid
+        if hi / lo - 1 < 1e-6:
+            break
+    y_star = math.sqrt(lo * hi)
+    h = 0.01
+    slope = (math.log(special.ndtr(-beta(y_star * (1 + h)))) - math.log(special.ndtr(-beta(y_star / (1 + h))))) / (
+        2 * math.log1p(h))
+    e = _is_estimate(study, model, output, y_star, seed, samples=samples, workers=workers, executor=executor)
+    runs[0] += e["model_runs"]
+
+    def along(prob):
+        return y_star * (p / prob) ** (1.0 / slope) if prob > 0 and slope < 0 else math.nan
+    design = along(e["probability"])
+    ci = [along(e["ci_low"]), along(e["ci_high"])]
+    named = ({"nominal_energy_kJ": nominal, "design_energy_kJ": design, "design_energy_ci_kJ": ci}
+             if output == "energy_kJ" else {})
+    doc = {"study": study.name, "target": p, "beta": b, "method": "is", "samples": runs[0], "seed": seed, **named,
+           "output": output, "unit": _unit(output), "nominal_value": nominal, "design_value": design,
+           "design_value_ci": ci, "design_factor": design / nominal, "ci": [c / nominal for c in ci],
+           "ci_method": "importance sampling at the inverse-FORM level, mapped to the target along FORM's slope",
+           "probability_cov": e["cov"], "interpolation_error_kJ": None, "inverse_form_level": y_star,
+           "is_probability_there": e["probability"], "trusted": e["trusted"],
+           "velocity_factor": float(study.velocity_factors([design], output=output)[0]) if math.isfinite(design)
+           else math.nan, "nominal": dict(study.nominal()), "fidelity": dict(_fidelity(study, model))}
+    if not e["trusted"]:
+        doc["warning"] = f"importance sampling cannot be trusted here ({e['warning']}): use --method subset"
+    doc["provenance"] = _provenance(t0, "local", 1)
+    return doc
 
 
 #: How the calibrated outputs are named in figures.
@@ -801,9 +900,10 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
     probe = model({k: np.asarray([v], dtype=float) for k, v in study.nominal().items() if k in study.joint.uncertain})
     forced = [i for i in range(len(usable)) if model.force_output(i) in probe]
     levels.update({model.force_output(i): [0.5] for i in forced})
-    if _method(study, method) == "subset":
-        rows, runs = _select_rows_subset(study, model, usable, forced, pbs, seed, samples, workers, executor,
-                                         progress)
+    m = _method(study, method)
+    if m in ("subset", "is"):
+        rows, runs = (_select_rows_subset if m == "subset" else _select_rows_is)(
+            study, model, usable, forced, pbs, seed, samples, workers, executor, progress)
         note = None
         res = None
     else:
@@ -822,7 +922,7 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
     judged_on = f"one-sided 95 % upper bound of P({event})" + (
         "" if any(checked) else ": no barrier height (give [barrier] height or a catalogue height_m)")
     docs = _select_docs(study, rows, pbs, seed, runs, judged_on, event, rating, skipped, fidelity, note, t0,
-                        executor, workers, out, method="subset" if res is None else "sampling")
+                        executor, workers, out, method=m)
     basis = _curve_basis(study, model, usable)
     if basis:
         for d in docs:
@@ -899,12 +999,31 @@ def _select_rows_subset(study, model, usable, forced, pbs, seed, samples, worker
     return rows, runs
 
 
+def _select_rows_is(study, model, usable, forced, pbs, seed, samples, workers, executor, progress):
+    """One row per candidate from importance sampling of its margin at its design point; a
+    candidate whose estimate cannot be trusted (several design points, a pilot that disagrees)
+    never qualifies."""
+    rows, runs = [], 0
+    for i, c in enumerate(usable):
+        e = _is_estimate(study, model, model.margin_output(i), 0.0, seed + 1 + i, samples=samples, workers=workers,
+                         executor=executor)
+        runs += e["model_runs"]
+        rows.append({"name": c.name, "energy_rating_kJ": c.energy_rating_kJ, "height_m": c.height_m,
+                     "probability": e["probability"], "ci_low": e["ci_low"], "ci_high": e["ci_high"],
+                     "upper_bound_95": e["upper_bound"], "cov": e["cov"], "model_runs": e["model_runs"],
+                     "trusted": e["trusted"], "warning": e["warning"], "energy_exceedance": None,
+                     "overtopping_checked": c.height_m is not None, "force_capacity_kN": c.force_capacity_kN,
+                     "force_exceedance": None, "force_checked": i in forced, "undefined": 0})
+    return rows, runs
+
+
 def _select_docs(study, rows, pbs, seed, runs, judged_on, event, rating, skipped, fidelity, note, t0,
                  executor, workers, out, method="sampling"):
     """The selection of each target from the candidates' rows (the smallest that qualifies)."""
     docs = []
     for p, b in pbs:
-        judged = [dict(r, qualifies=bool(r["upper_bound_95"] <= p)) for r in rows]
+        judged = [dict(r, qualifies=bool(r["upper_bound_95"] <= p and r.get("trusted", True) is not False))
+                  for r in rows]
         chosen = next((r for r in judged if r["qualifies"]), None)
         doc = {"study": study.name, "target": p, "beta": b, "samples": runs, "seed": seed, "method": method,
                "selected": None if chosen is None else {k: chosen[k] for k in ("name", "energy_rating_kJ", "height_m", "probability", "upper_bound_95")},

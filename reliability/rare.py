@@ -173,7 +173,11 @@ def importance_sampling(g, joint: Joint, samples: int, *, seed: int, center=None
             return y
         found = design_points(counted, joint)
         extra, found_n = calls[0], len(found)
-        if not found:
+        at_mean = float(np.asarray(counted(joint.from_normal(np.zeros((1, joint.dimension))))).reshape(-1)[0])
+        if at_mean <= 0:
+            trusted, warning = False, ("the mean point already fails (P > 1/2): not a rare event, and no design "
+                                       "point to sample around -- use sampling")
+        elif not found:
             trusted, warning = False, "FORM found no design point from any start: importance sampling is not anchored"
         elif len(found) > 1:
             trusted = False

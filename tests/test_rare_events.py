@@ -272,3 +272,44 @@ def test_importance_sampling_check_one_seed():
     from reliability import importance_sampling
     r = importance_sampling(_series, N2, 1000, seed=3, check=True)
     assert r.trusted is False and r.design_points_found == 2
+
+
+# ------------------------------------------------------------------ --method is (issue 13)
+def test_calibrate_is_at_1e5_against_the_closed_form(capsys):
+    """Inverse FORM is exact on the lognormal product (linear in log space), so its level is the
+    closed-form quantile; importance sampling there and the mapping along FORM's slope must keep the
+    closed form inside the stated interval."""
+    code, out, err = run(["calibrate", str(PRODUCT), "--json", "--method", "is", "--target", "1e-5"], capsys)
+    assert code == 0, err
+    doc = json.loads(out)
+    mu_u, s2_u = _log_moments(9.0, 1.35)
+    mu_g, s2_g = _log_moments(1.0, 0.3)
+    c = 1800.0 * 13.5 / (4 * math.tan(math.radians(11.0)) * 9.81) / 1e3
+    exact = c * math.exp(mu_g + 3 * mu_u + math.sqrt(s2_g + 9 * s2_u) * norm.isf(1e-5))
+    assert doc["method"] == "is" and doc["trusted"] is True
+    assert doc["inverse_form_level"] == pytest.approx(exact, rel=1e-5)
+    assert doc["design_value_ci"][0] <= exact <= doc["design_value_ci"][1]
+
+
+@pytest.mark.slow   # eight candidates, each a multi-start FORM search
+def test_select_is_never_acts_on_an_untrusted_estimate(capsys):
+    """On the A.2 study the small classes fail at the mean (P > 1/2): importance sampling says it
+    cannot be trusted there, and such a candidate never qualifies; where it can (class 7, P = 0.14),
+    it agrees with 2 x 10^5 Monte Carlo samples."""
+    code, out, err = run(["select", str(A2), "--json", "--method", "is", "--target", "0.2"], capsys)
+    assert code == 0, err
+    doc = json.loads(out)
+    rows = {r["name"]: r for r in doc["candidates"]}
+    assert not rows["ETAG 027 class 1"]["trusted"] and "mean point already fails" in rows["ETAG 027 class 1"]["warning"]
+    assert all(not r["qualifies"] for r in doc["candidates"] if not r["trusted"])
+    code, out, err = run(["select", str(A2), "--json", "--target", "0.2", "--samples", "200000"], capsys)
+    mc = {r["name"]: r for r in json.loads(out)["candidates"]}
+    r, m = rows["ETAG 027 class 7"], mc["ETAG 027 class 7"]
+    assert r["trusted"] and abs(r["probability"] - m["probability"]) < 4 * math.hypot(
+        r["cov"] * r["probability"], math.sqrt(m["probability"] * (1 - m["probability"]) / 2e5))
+    assert doc["selected"]["name"] == json.loads(out)["selected"]["name"]
+
+
+def test_simulate_refuses_is_in_one_line(capsys):
+    code, out, err = run(["simulate", str(PRODUCT), "--method", "is"], capsys)
+    assert code == 2 and "subset" in err and len(err.strip().splitlines()) == 1
