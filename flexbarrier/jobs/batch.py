@@ -1,0 +1,81 @@
+"""``simulate --sites``: one scene per row of a sites table, one results row per site."""
+
+from __future__ import annotations
+
+from contextlib import closing
+from pathlib import Path
+
+import pandas as pd
+
+from reliability.executors import ordered_map, with_progress
+from reliability.montecarlo import write_tables
+
+from ..errors import SceneError
+from ._common import _require_seed
+from .simulate import simulate
+
+
+def _site_study(base: dict, row: dict, index: int):
+    """The study of one site: the base study's tables with the row's scene inputs in them.
+
+    A row value for an input the study marks uncertain moves that distribution so that its
+    mean is the site's value with the same coefficient of variation (mean/std families only).
+    """
+    from ..scene import SCENE_KEYS
+    from ..study import Study
+    where = {canon: (table, key) for table, keys in SCENE_KEYS.items() for key, canon in keys.items()}
+    data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in base.items()}
+    data["uncertain"] = {k: dict(v) for k, v in (base.get("uncertain") or {}).items()}
+    name = str(row.get("site", f"row {index}"))
+    for col, value in row.items():
+        if col == "site" or value in ("", None):
+            continue
+        if col not in where:
+            raise SceneError(f"sites: column {col!r}", "is not a scene input", hint="e.g. volume, velocity, depth")
+        try:
+            value = float(value)
+        except ValueError:
+            raise SceneError(f"sites: {col}, {name}", "must be a number", value) from None
+        table, key = where[col]
+        data.setdefault(table, {})[key] = value
+        spec = data["uncertain"].get(col)
+        if spec is not None:
+            if "mean" not in spec or "std" not in spec or spec.get("distribution") == "truncated-normal":
+                raise SceneError(f"sites: {col}, {name}", "a site value can move only a mean/std distribution "
+                                 "(normal, lognormal, gumbel) of the shared uncertainty spec")
+            cov = spec["std"] / spec["mean"]
+            spec["mean"], spec["std"] = value, abs(value * cov)
+    data["name"] = name
+    return name, Study.from_dict(data)
+
+def _site_row(name, study, samples, seed):
+    doc = simulate(study, samples=samples, seed=seed)
+    e = doc["outputs"]["energy_kJ"]
+    row = {"site": name, "nominal_energy_kJ": doc["nominal_energy_kJ"], "mean_energy_kJ": e["mean"],
+           "mean_se_kJ": e["mean_se"], "std_energy_kJ": e["std"]}
+    row.update({f"q{p}_kJ": v for p, v in e["quantiles"].items()})
+    for r in e["exceedance"]:
+        row[f"P(E>{r['level']:g}kJ)"] = r["probability"]
+        row[f"P(E>{r['level']:g}kJ)_upper"] = r["ci_high"] if r["probability"] else r["upper_bound"]
+    row["energy_height_q0.95_m"] = doc["outputs"]["energy_height_m"]["quantiles"]["0.95"]
+    row["samples"] = doc["samples"]
+    row["seed"] = seed
+    return row
+
+def batch(study_file, sites_csv, *, samples=None, seed=None, workers=1, executor="local", scheduler=None,
+          out=None, progress=None) -> pd.DataFrame:
+    """One results row per site of a CSV (columns named as scene inputs, optional ``site``),
+    all sharing the study's uncertainty spec. Sites fan out over processes or Dask, with a
+    progress bar over the sites (default: when stderr is a terminal)."""
+    from ..io import read_csv_rows, read_toml
+    base = read_toml(study_file)
+    rows = read_csv_rows(sites_csv, "has no sites")
+    studies = [_site_study(base, r, i + 1) for i, r in enumerate(rows)]   # validate every site first
+    seed = _require_seed(studies[0][1], seed)
+    args = [(name, st, samples, seed) for name, st in studies]
+    with closing(ordered_map(_site_row, args, workers=workers, executor=executor, scheduler=scheduler)) as runs:
+        result = list(with_progress(runs, total=len(args), unit="site", desc="Sites", show=progress))
+    table = pd.DataFrame(result)
+    if out is not None:
+        write_tables(Path(out), {"site_results": table})
+    return table

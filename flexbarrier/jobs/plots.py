@@ -1,0 +1,212 @@
+"""The jobs' figures (matplotlib, imported in a background thread while a job runs)."""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ._common import RATING_CAVEAT, _unit
+
+
+def _save_figure(fig, path: Path):
+    tmp = path.with_name(f".{path.stem}.part.png")
+    fig.savefig(tmp, dpi=120)
+    os.replace(tmp, path)
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+def _preload_figures(out) -> None:
+    """Import matplotlib in a background thread while a job computes its figure's numbers.
+
+    The import costs about 0.65 s; numpy releases the GIL in its loops, so on a machine with
+    a second core (or while worker processes run the model) it is hidden. The import lock
+    makes the later ``_plt()`` wait for it if it is not finished; a failure here is left for
+    that call to report.
+    """
+    if out is None or "matplotlib.pyplot" in sys.modules:
+        return
+
+    def load():
+        try:
+            _plt()
+        except Exception:   # noqa: BLE001 -- reported by the real import in _plt()
+            pass
+
+    threading.Thread(target=load, name="preload-matplotlib", daemon=True).start()
+
+def _plain_log_ticks(ax, x=True, y=True, minor_y=False):
+    """Tick labels as plain numbers (1,000 and 1e-3) rather than mathtext powers of ten:
+    easier to read off against ratings, and no mathtext parser to build (0.1 s).
+    ``minor_y`` labels the minor ticks of y too (for an axis spanning less than a decade or two)."""
+    from matplotlib import ticker
+
+    def prob(v, _):
+        return f"{v:g}" if v >= 1e-2 else f"{v:.0e}".replace("e-0", "e-")
+
+    if x:
+        ax.xaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: f"{v:,.0f}" if v >= 1 else f"{v:g}"))
+        ax.xaxis.set_minor_formatter(ticker.NullFormatter())
+    if y:
+        ax.yaxis.set_major_formatter(ticker.FuncFormatter(prob))
+        ax.yaxis.set_minor_formatter(ticker.FuncFormatter(prob) if minor_y else ticker.NullFormatter())
+
+def _figure_simulate(res, study, catalogue, path):
+    plt = _plt()
+    force = "design_force_kN" in res.outputs
+    fig, axes = plt.subplots(1, 3 if force else 2, figsize=(15 if force else 11, 4.3))
+    fig.subplots_adjust(left=0.06 if force else 0.07, right=0.98, bottom=0.13, top=0.88, wspace=0.25)
+    ax = axes[0]
+    c = res.curve("energy_kJ", points=400)
+    eps = math.sqrt(math.log(2 / 0.05) / (2 * res.samples))   # DKW half-width of the whole curve
+    ax.loglog(c.level, c.probability, color="C0", label="governing E_B")
+    ax.fill_between(c.level, np.maximum(c.ci_low, 1e-12), c.ci_high, color="C0", alpha=0.25,
+                    label=f"95 % pointwise (Wilson); whole curve +-{eps:.1e} (DKW)")
+    for m in study.scene.mechanisms:
+        cm = res.curve(f"energy_kJ:{m}", points=200)
+        ax.loglog(cm.level, cm.probability, lw=0.8, ls="--", label=m)
+    for b in catalogue:
+        ax.axvline(b.energy_rating_kJ, color="0.6", lw=0.6)
+        ax.text(b.energy_rating_kJ, 0.5, f" {b.energy_rating_kJ:g}", rotation=90, fontsize=6, color="0.4",
+                va="center")
+    if len(c):
+        ax.set_xlim(max(float(c.level.min()), 10.0), float(c.level.max()) * 1.5)
+    ax.set_ylim(max(1.0 / res.samples, 1e-7), 1.0)
+    _plain_log_ticks(ax)
+    ax.set_xlabel("impact energy E_B [kJ] (grey: ETAG 027 MEL classes)")
+    ax.set_ylabel("P(E_B > level)")
+    ax.legend(fontsize=7)
+    ax.set_title(f"{study.name or 'study'}: {res.samples:,} samples, seed {res.plan.seed}", fontsize=9)
+    ax = axes[1]
+    for name, col in (("energy_height_m", "C1"), ("runup_height_m", "C2")):
+        if name in res.outputs:
+            ch = res.curve(name, points=300)
+            ax.semilogy(ch.level, ch.probability, color=col, label=name)
+    if study.scene.barrier_height:
+        ax.axvline(study.scene.barrier_height, color="k", lw=1, label="barrier height")
+    _plain_log_ticks(ax, x=False)
+    ax.set_xlabel("height [m]")
+    ax.set_ylabel("P(height > level)")
+    ax.legend(fontsize=7)
+    if force:
+        ax = axes[2]
+        cf = res.curve("design_force_kN", points=300)
+        ax.semilogy(cf.level, cf.probability, color="C3", label="design force (largest over the mechanisms)")
+        ax.fill_between(cf.level, np.maximum(cf.ci_low, 1e-12), cf.ci_high, color="C3", alpha=0.25,
+                        label="95 % pointwise (Wilson)")
+        for b in catalogue:
+            if b.force_capacity_kN:
+                ax.axvline(b.force_capacity_kN, color="0.4", lw=0.8, ls="--")
+                ax.text(b.force_capacity_kN, 0.5, f" {b.name}", rotation=90, fontsize=6, color="0.3", va="center")
+        ax.set_ylim(max(1.0 / res.samples, 1e-7), 1.0)
+        _plain_log_ticks(ax, x=False)
+        ax.set_xlabel("design force [kN] (dashed: catalogue force capacities)")
+        ax.set_ylabel("P(design force > level)")
+        ax.legend(fontsize=7)
+    fig.suptitle(RATING_CAVEAT, fontsize=7, color="0.3")
+    _save_figure(fig, path)
+    plt.close(fig)
+
+def _subset_frame(curve, points=200):
+    """The curve of a subset run on a grid of its own samples' values: level, P and the interval."""
+    pool = np.unique(np.concatenate([v.ravel() for v in curve.values]))
+    grid = pool[np.unique(np.linspace(0, pool.size - 1, min(points, pool.size)).astype(int))]
+    rows = [curve.exceedance(v) for v in grid]
+    return pd.DataFrame([r for r in rows if r["probability"] > 0])
+
+def _figure_subset(curves, study, catalogue, path):
+    """P(E_B > level) and P(design force > level) from subset simulation, with 95 % intervals."""
+    plt = _plt()
+    force = "design_force_kN" in curves
+    fig, axes = plt.subplots(1, 2 if force else 1, figsize=(11 if force else 6.5, 4.3), squeeze=False)
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.13, top=0.86, wspace=0.25)
+    for ax, name, label, unit, lines in ((axes[0][0], "energy_kJ", "governing E_B", "kJ",
+                                          [b.energy_rating_kJ for b in catalogue]),
+                                         *(((axes[0][1], "design_force_kN", "design force", "kN",
+                                             [b.force_capacity_kN for b in catalogue if b.force_capacity_kN]),)
+                                           if force else ())):
+        c = _subset_frame(curves[name])
+        ax.loglog(c.level, c.probability, color="C0", label=f"{label} (subset simulation)")
+        ax.fill_between(c.level, c.ci_low, c.ci_high, color="C0", alpha=0.25, label="95 % interval (Au & Beck CoV)")
+        for v in lines:
+            ax.axvline(v, color="0.6", lw=0.6)
+        ax.set_xlabel(f"{label} [{unit}]" + (" (grey: catalogue ratings)" if lines else ""))
+        ax.set_ylabel(f"P({label} > level)")
+        _plain_log_ticks(ax)
+        ax.legend(fontsize=7)
+    runs = sum(c.n_calls for c in curves.values())
+    fig.suptitle(f"{study.name or 'study'}: subset simulation, {runs:,} model runs\n{RATING_CAVEAT}", fontsize=7)
+    _save_figure(fig, path)
+    plt.close(fig)
+
+#: How the calibrated outputs are named in figures.
+_SYMBOL = {"energy_kJ": "E_B", "design_force_kN": "design force", "max_deflection_m": "deflection",
+           "peak_force_kN": "peak force", "barrier_work_kJ": "barrier work", "runup_height_m": "run-up height",
+           "energy_height_m": "energy height"}
+
+def _figure_calibrate(res, study, docs, nominal, path, output="energy_kJ"):
+    """P(Y > F Y_nominal) against F, with each target and the factor read off it."""
+    plt = _plt()
+    y, unit = _SYMBOL.get(output, output), _unit(output)
+    fig, ax = plt.subplots(figsize=(6.5, 4.2), constrained_layout=True)
+    c = res.curve(output, points=400)
+    f = c.level / nominal
+    ax.loglog(f, c.probability, color="C0", label=f"P({y} > F x nominal {y})")
+    ax.fill_between(f, np.maximum(c.ci_low, 1e-12), c.ci_high, color="C0", alpha=0.25, label="95 % pointwise (Wilson)")
+    for d in docs:
+        ax.axhline(d["target"], color="0.6", lw=0.6)
+        ax.errorbar([d["design_factor"]], [d["target"]], xerr=[[d["design_factor"] - d["ci"][0]],
+                    [d["ci"][1] - d["design_factor"]]], fmt="o", color="C3", ms=4, capsize=3)
+        ax.annotate(f" F = {d['design_factor']:.2f} at P = {d['target']:g}", (d["design_factor"], d["target"]),
+                    fontsize=7, va="bottom")
+    ax.axvline(1.0, color="k", lw=0.8, ls=":", label=f"nominal {y} = {nominal:,.3g} {unit}")
+    if len(c):
+        ax.set_xlim(max(float(f.min()), 1e-2), float(f.max()) * 1.5)
+    ax.set_ylim(max(1.0 / res.samples, 1e-7), 1.0)
+    _plain_log_ticks(ax)
+    ax.set_xlabel(f"design factor F on the nominal {y} [-]")
+    ax.set_ylabel(f"P({y} > F x nominal)")
+    ax.legend(fontsize=7, loc="lower left")
+    ax.set_title(f"{study.name or 'study'}: design factors ({res.samples:,} samples, seed {res.plan.seed})", fontsize=9)
+    _save_figure(fig, path)
+    plt.close(fig)
+
+def _figure_select(rows, docs, rating, samples, study, path):
+    """Each candidate's failure probability with its interval and upper bound, against the targets."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4.2), constrained_layout=True)
+    x = np.arange(len(rows))
+    p = np.array([r["probability"] for r in rows])
+    floor = 0.5 / samples                                  # where P = 0 is drawn on a log axis
+    lo = np.array([max(r["ci_low"], floor) for r in rows])
+    hi = np.array([max(r["ci_high"], floor) for r in rows])
+    shown = np.maximum(p, floor)
+    ax.errorbar(x, shown, yerr=[shown - lo, hi - shown], fmt="o", color="C0", capsize=3,
+                label=f"P({docs[0]['failure_event']}), 95 % interval")
+    ax.scatter(x, [max(r["upper_bound_95"], floor) for r in rows], marker="v", color="C3", zorder=3,
+               label="one-sided 95 % upper bound (judged on)")
+    for d in docs:
+        ax.axhline(d["target"], color="0.5", lw=0.8, ls="--")
+        label = d["selected"]["name"] if d["selected"] else "none qualifies"
+        ax.annotate(f"target {d['target']:g}: {label}", (len(rows) - 1, d["target"]), fontsize=7,
+                    ha="right", va="bottom")
+    ax.set_yscale("log")
+    span = max(float(hi.max()), max(d["target"] for d in docs)) / min(float(lo.min()), min(d["target"] for d in docs))
+    _plain_log_ticks(ax, x=False, minor_y=span < 100)
+    ax.set_xticks(x, [f"{r['name']}\n{r['energy_rating_kJ']:,.0f} kJ" + (f", {r['height_m']:g} m" if r["height_m"] else "")
+                      for r in rows], rotation=30, ha="right", fontsize=7)
+    ax.set_ylabel("failure probability")
+    ax.set_title(f"{study.name or 'study'}: candidates against their {rating.upper()} ({samples:,} samples)", fontsize=9)
+    ax.legend(fontsize=7, loc="lower left")
+    fig.suptitle(RATING_CAVEAT, fontsize=6, color="0.3")
+    _save_figure(fig, path)
+    plt.close(fig)

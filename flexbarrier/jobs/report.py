@@ -1,0 +1,99 @@
+"""``report``: every job in one self-contained HTML file."""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from .. import __version__
+from ..study import Study
+from ._common import RATING_CAVEAT, _require_seed, _target
+from .calibrate import _calibration
+from .select import select_targets
+from .sensitivity import sensitivity
+from .simulate import _simulate
+
+
+def report(study: Study, out, *, samples=None, seed=None, workers=1, executor="local", scheduler=None,
+           progress=None, catalogue=None, rating="mel") -> Path:
+    """One self-contained HTML report (figures embedded) of simulate, sensitivity, calibrate
+    and select (against ``rating``, MEL or SEL), with the inputs, seed, sample counts,
+    accuracy and software version."""
+    import base64
+    import html
+    import json as _json
+
+    seed = _require_seed(study, seed)
+    if catalogue:   # read first: a bad catalogue must stop the report before any job writes
+        from ..io import read_catalogue
+        read_catalogue(catalogue)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    kw = dict(samples=samples, seed=seed, workers=workers, executor=executor, scheduler=scheduler)
+    t0 = time.perf_counter()
+    sim, res, model = _simulate(study, out=out, progress=progress, catalogue=catalogue, **kw)
+    # --samples is the budget of every part, the Sobol indices' included (issue 14, item 8)
+    sens = sensitivity(study, seed=seed, samples=samples, out=out, workers=workers, executor=executor,
+                       scheduler=scheduler, progress=progress)
+    targets = list(study.settings.target_probabilities or [1e-2, 1e-3])
+    # the design factors are quantiles of the run simulate just made: read them off it
+    cal = _calibration(study, model, res, [_target(t, None) for t in targets], seed, t0, executor, workers, out)
+    sel = select_targets(study, targets, catalogue=catalogue, progress=progress, rating=rating, out=out, **kw)
+
+    def img(name):
+        data = base64.b64encode((out / name).read_bytes()).decode()
+        return f'<img alt="{name}" src="data:image/png;base64,{data}" style="max-width:100%">'
+
+    def table(df):
+        return df.to_html(index=False, float_format=lambda v: f"{v:.4g}", border=0, classes="t", na_rep="-")
+
+    e = sim["outputs"]["energy_kJ"]
+    ex = pd.DataFrame(e["exceedance"])[["level", "probability", "ci_low", "ci_high", "upper_bound", "beta", "ci_method"]]
+    q = pd.DataFrame({"p": list(e["quantiles"]), "E_B [kJ]": list(e["quantiles"].values()),
+                      "ci_low": [v[0] for v in e["quantile_ci"].values()],
+                      "ci_high": [v[1] for v in e["quantile_ci"].values()],
+                      "interpolation error": list(e["quantile_interpolation_error"].values())})
+    calt = pd.DataFrame([{"target P": c["target"], "beta": c["beta"], "nominal [kJ]": c["nominal_energy_kJ"],
+                          "design [kJ]": c["design_energy_kJ"], "F": c["design_factor"], "F ci low": c["ci"][0],
+                          "F ci high": c["ci"][1], "velocity factor": c["velocity_factor"]} for c in cal])
+    selt = pd.DataFrame([{"target P": s["target"], "selected": s["selected"]["name"] if s["selected"] else "none",
+                          f"{rating.upper()} [kJ]": s["selected"]["energy_rating_kJ"] if s["selected"] else float("nan"),
+                          "P(fail)": s["selected"]["probability"] if s["selected"] else float("nan"),
+                          "upper bound 95 %": s["selected"]["upper_bound_95"] if s["selected"] else float("nan")}
+                         for s in sel])
+    inputs = pd.DataFrame([{"input": k, **{kk: (str(vv) if isinstance(vv, list) else vv) for kk, vv in v.items()}}
+                           for k, v in study.joint.describe().items()])
+    sobol = pd.DataFrame(sens["indices"]) if sens["indices"] else pd.DataFrame({"note": [sens["summary"]]})
+    title = html.escape(study.name or "flexbarrier study")
+    body = f"""<!doctype html><html><head><meta charset="utf-8"><title>{title}</title>
+<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}}
+table.t{{border-collapse:collapse;font-size:0.85em}} table.t td,table.t th{{padding:2px 8px;border-bottom:1px solid #ddd;text-align:right}}
+.caveat{{background:#fff4e0;padding:0.5em 1em;border-left:4px solid #e0a030}}</style></head><body>
+<h1>{title}</h1>
+<p>flexbarrier {__version__} &middot; method: GEO Report No. 309 (Sun &amp; Law, 2015) &middot; seed {seed} &middot;
+{sim['samples']:,} samples ({sim['sampler']}) for the curves, {sens.get('n_calls', 0):,} model runs for the Sobol indices,
+{cal[0]['samples']:,} per design factor and selection.</p>
+<p class="caveat">{html.escape(RATING_CAVEAT)}</p>
+<h2>Inputs</h2><p>Mechanisms: {', '.join(study.scene.mechanisms)}; {study.scene.held} held fixed.</p>
+{table(inputs)}
+<pre>{html.escape(_json.dumps(study.scene.echo(), indent=1, default=str))}</pre>
+<h2>Impact energy: exceedance</h2>{img('exceedance.png')}
+<p>Nominal E_B = {sim['nominal_energy_kJ']:,.1f} kJ; mean {e['mean']:,.1f} kJ (standard error {e['mean_se']:.3g}).</p>
+{table(ex)}<h3>Quantiles</h3>{table(q)}
+<h2>Sensitivity</h2>{img('sobol_energy_kJ.png') if sens['indices'] else ''}<p>{html.escape(sens['summary'])}</p>{table(sobol)}
+<h2>Design factors</h2>{img('design_factor.png')}{table(calt)}
+<h2>Barrier selection</h2><p>Judged on the {html.escape(sel[0]['judged_on'])}, the energy
+compared with each barrier's {'service' if rating == 'sel' else 'maximum'} energy level ({rating.upper()}).</p>
+{img('selection.png')}{table(selt)}
+{''.join(f'<p>{html.escape(s["message"])}</p>' for s in sel if s.get('message'))}
+<h2>Accuracy</h2><p>Exceedance: Clopper-Pearson 95 % intervals per level (the curve's simultaneous DKW band is drawn);
+quantiles: distribution-free 95 % intervals plus one histogram bin of interpolation; Sobol indices: {html.escape(sens.get('ci_method', '-'))}.</p>
+</body></html>"""
+    path = out / "report.html"
+    tmp = out / ".report.html.part"
+    tmp.write_text(body, encoding="utf-8")
+    os.replace(tmp, path)
+    return path

@@ -1,0 +1,233 @@
+"""``select``: the smallest catalogue barrier whose failure probability meets a target."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from reliability.montecarlo import write_tables
+
+from ..errors import SceneError
+from ..io import load_catalogue
+from ..study import Study
+from ._common import (
+    RATING_CAVEAT,
+    _fidelity,
+    _is_estimate,
+    _method,
+    _provenance,
+    _require_seed,
+    _run,
+    _subset_run,
+    _target,
+    undefined_note,
+)
+from .plots import _figure_select, _preload_figures
+
+
+def select(study: Study, *, target=None, beta=None, catalogue=None, samples=None, seed=None, workers=1,
+           executor="local", scheduler=None, progress=None, open_rating_kJ=None, rating="mel", out=None,
+           method=None) -> dict:
+    """The smallest-rated barrier whose failure probability (energy or overtopping) is <= target.
+
+    ``rating="mel"`` compares the impact energy with each product's maximum energy level;
+    ``"sel"`` with its service energy level, for a catalogue that declares one (``sel_kJ``).
+    """
+    p, _ = _target(target, beta, study)
+    return select_targets(study, [p], catalogue=catalogue, samples=samples, seed=seed, workers=workers,
+                          executor=executor, scheduler=scheduler, progress=progress,
+                          open_rating_kJ=open_rating_kJ, rating=rating, out=out, method=method)[0]
+
+def _rated(barriers, rating, open_rating_kJ, study):
+    """The candidates with the rating compared (MEL or SEL) as ``energy_rating_kJ``, and the
+    names of those left out for want of one."""
+    from ..io import Barrier
+    if rating not in ("mel", "sel"):
+        raise SceneError("--rating", "must be mel or sel", rating)
+    if rating == "sel":
+        if not any(c.sel_kJ for c in barriers):
+            raise SceneError("--rating", "sel needs a catalogue with an sel_kJ column (the shipped ETAG 027 "
+                             "table carries MEL only: its SEL row could not be checked against the document)")
+        from ..fidelity import Level
+        level = Level.of(study.scene)
+        if level.name == "dynamic" and level.curve is not None and level.curve.kind != "table":
+            raise SceneError("--rating", "sel is not modelled at the dynamic level, where each candidate is "
+                             "judged by its own curve's capacity (built from its MEL)")
+    height = study.scene.barrier_height   # a product without a height gets the scene's
+    usable, skipped = [], []
+    for c in barriers:
+        value = c.sel_kJ if rating == "sel" else c.energy_rating_kJ
+        if value is None:
+            if open_rating_kJ is None or (rating == "sel" and c.energy_rating_kJ is not None):
+                skipped.append(c.name)   # an open-ended class is used only with a value the user gives
+                continue
+            value = float(open_rating_kJ)
+        usable.append(Barrier(c.name, value, c.height_m if c.height_m is not None else height, c.source, c.sel_kJ,
+                              c.force_capacity_kN))
+    if not usable:
+        raise SceneError("--catalogue", f"no barrier with an energy rating ({rating.upper()})")
+    return usable, skipped
+
+def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=None, workers=1,
+                   executor="local", scheduler=None, progress=None, open_rating_kJ=None,
+                   rating="mel", out=None, method=None) -> list[dict]:
+    """:func:`select` for several targets from one Monte Carlo run of every candidate; with
+    ``out``, the tables ``candidates`` and ``selection`` and the figure ``selection.png``."""
+    from ..io import read_catalogue
+    t0 = time.perf_counter()
+    pbs = [_target(t, None) for t in targets]
+    seed = _require_seed(study, seed)
+    _preload_figures(out)
+    barriers = read_catalogue(catalogue) if catalogue else load_catalogue()
+    usable, skipped = _rated(barriers, rating, open_rating_kJ, study)
+    usable.sort(key=lambda c: (c.energy_rating_kJ, c.height_m or 0))
+    model = study.job_model(usable, seed=seed)
+    levels = {model.failure_output(i): [0.5] for i in range(len(usable))}
+    levels["energy_kJ"] = [c.energy_rating_kJ for c in usable]
+    probe = model({k: np.asarray([v], dtype=float) for k, v in study.nominal().items() if k in study.joint.uncertain})
+    forced = [i for i in range(len(usable)) if model.force_output(i) in probe]
+    levels.update({model.force_output(i): [0.5] for i in forced})
+    m = _method(study, method)
+    if m in ("subset", "is"):
+        rows, runs = (_select_rows_subset if m == "subset" else _select_rows_is)(
+            study, model, usable, forced, pbs, seed, samples, workers, executor, progress)
+        note = None
+        res = None
+    else:
+        res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress)
+        rows = _select_rows(model, usable, forced, res)
+        runs = res.samples
+        note = undefined_note(res, [model.failure_output(i) for i in range(len(usable))], model.level)
+    fidelity = _fidelity(study, model)
+    checked = [r["overtopping_checked"] for r in rows]
+    event = ("energy exceeded or overtopped" if all(checked) else
+             "energy exceeded; overtopping not checked" if not any(checked) else
+             "energy exceeded, or overtopped where the candidate has a height")
+    if forced:   # the design force against the product's own force capacity (issue 16)
+        event += (", or design force above the force capacity" if len(forced) == len(usable) else
+                  ", or design force above the force capacity where the catalogue gives one")
+    judged_on = f"one-sided 95 % upper bound of P({event})" + (
+        "" if any(checked) else ": no barrier height (give [barrier] height or a catalogue height_m)")
+    docs = _select_docs(study, rows, pbs, seed, runs, judged_on, event, rating, skipped, fidelity, note, t0,
+                        executor, workers, out, method=m)
+    basis = _curve_basis(study, model, usable)
+    if basis:
+        for d in docs:
+            d["curve_basis"] = basis
+    return docs
+
+def _curve_basis(study, model, usable) -> dict | None:
+    """At the dynamic level: which curve the candidates were judged on, and -- for the parametric
+    curves built from each candidate's MEL -- how far the curve's assumed elastic fraction (0.1)
+    moves each candidate's deflection at the nominal inputs (0.05 and 0.2 beside it; issue 16)."""
+    if model.level.name != "dynamic":
+        return None
+    if model.parametric is None:
+        return {"curve": "the scene's table curve: the scene's barrier only; candidates are judged by E_B "
+                         "against their rating, as at the closed forms"}
+    from ..fidelity import evaluate_level
+    from ..physics.interaction import BarrierCurve
+    kind, dmax = model.parametric
+    x = model.inputs({k: np.asarray([v], dtype=float) for k, v in study.nominal().items()
+                      if k in study.joint.uncertain})
+    dyn = tuple(m for m in model.mechanisms if model.level.dynamic(m))
+    rows = []
+    for c in usable:
+        d = {}
+        for ef in (0.05, 0.1, 0.2):
+            curve = BarrierCurve.from_rating(kind, c.energy_rating_kJ, dmax, elastic_fraction=ef)
+            ex = evaluate_level(x, dyn, model.level, curve=curve, only_dynamic=True)[1]
+            d[f"{ef:g}"] = max(float(np.asarray(ex[m]["max_deflection_m"]).reshape(-1)[0]) for m in dyn)
+        rows.append({"name": c.name, "nominal_max_deflection_m": d})
+    return {"curve": f"parametric '{kind}' curves built from each candidate's MEL (elastic fraction 0.1, "
+                     f"capacity {dmax:g} m), not a product's own force-deflection curve",
+            "capacity_m": dmax, "by_elastic_fraction": rows}
+
+def _select_rows(model, usable, forced, res):
+    """One row per candidate from a Monte Carlo run of the failure indicators."""
+    rows = []
+    energy_ex = res.exceedance("energy_kJ").set_index("level")
+    for i, c in enumerate(usable):
+        ex = res.exceedance(model.failure_output(i)).iloc[0]
+        e = energy_ex.loc[c.energy_rating_kJ]
+        e = e.iloc[0] if isinstance(e, pd.DataFrame) else e
+        f = res.exceedance(model.force_output(i)).iloc[0] if i in forced else None
+        rows.append({"name": c.name, "energy_rating_kJ": c.energy_rating_kJ, "height_m": c.height_m,
+                     "probability": float(ex.probability), "ci_low": float(ex.ci_low),
+                     "ci_high": float(ex.ci_high), "upper_bound_95": float(ex.upper_bound),
+                     "energy_exceedance": float(e.probability),
+                     "overtopping_checked": c.height_m is not None,
+                     "force_capacity_kN": c.force_capacity_kN,
+                     "force_exceedance": None if f is None else float(f.probability),
+                     "force_checked": f is not None, "undefined": int(ex.undefined)})
+    return rows
+
+def _select_rows_subset(study, model, usable, forced, pbs, seed, samples, workers, executor, progress):
+    """One row per candidate from a subset simulation of its margin (> 0 where it fails), and one
+    of the governing E_B for the energy exceedance at every rating."""
+    p_min = 0.1 * min(p for p, _ in pbs)
+    kw = dict(samples=samples, workers=workers, executor=executor, progress=progress)
+    energy = _subset_run(study, model, "energy_kJ", seed, p_min=p_min, **kw)
+    rows, runs = [], energy.n_calls
+    for i, c in enumerate(usable):
+        curve = _subset_run(study, model, model.margin_output(i), seed + 1 + i, p_min=p_min, level=0.0, **kw)
+        runs += curve.n_calls
+        e = curve.exceedance(0.0)
+        rows.append({"name": c.name, "energy_rating_kJ": c.energy_rating_kJ, "height_m": c.height_m,
+                     "probability": e["probability"], "ci_low": e["ci_low"], "ci_high": e["ci_high"],
+                     "upper_bound_95": e["upper_bound"], "cov": e["cov"], "model_runs": curve.n_calls,
+                     "energy_exceedance": energy.exceedance(c.energy_rating_kJ)["probability"],
+                     "overtopping_checked": c.height_m is not None,
+                     "force_capacity_kN": c.force_capacity_kN, "force_exceedance": None,
+                     "force_checked": i in forced, "undefined": 0})
+    return rows, runs
+
+def _select_rows_is(study, model, usable, forced, pbs, seed, samples, workers, executor, progress):
+    """One row per candidate from importance sampling of its margin at its design point; a
+    candidate whose estimate cannot be trusted (several design points, a pilot that disagrees)
+    never qualifies."""
+    rows, runs = [], 0
+    for i, c in enumerate(usable):
+        e = _is_estimate(study, model, model.margin_output(i), 0.0, seed + 1 + i, samples=samples, workers=workers,
+                         executor=executor)
+        runs += e["model_runs"]
+        rows.append({"name": c.name, "energy_rating_kJ": c.energy_rating_kJ, "height_m": c.height_m,
+                     "probability": e["probability"], "ci_low": e["ci_low"], "ci_high": e["ci_high"],
+                     "upper_bound_95": e["upper_bound"], "cov": e["cov"], "model_runs": e["model_runs"],
+                     "trusted": e["trusted"], "warning": e["warning"], "energy_exceedance": None,
+                     "overtopping_checked": c.height_m is not None, "force_capacity_kN": c.force_capacity_kN,
+                     "force_exceedance": None, "force_checked": i in forced, "undefined": 0})
+    return rows, runs
+
+def _select_docs(study, rows, pbs, seed, runs, judged_on, event, rating, skipped, fidelity, note, t0,
+                 executor, workers, out, method="sampling"):
+    """The selection of each target from the candidates' rows (the smallest that qualifies)."""
+    docs = []
+    for p, b in pbs:
+        judged = [dict(r, qualifies=bool(r["upper_bound_95"] <= p and r.get("trusted", True) is not False))
+                  for r in rows]
+        chosen = next((r for r in judged if r["qualifies"]), None)
+        doc = {"study": study.name, "target": p, "beta": b, "samples": runs, "seed": seed, "method": method,
+               "selected": None if chosen is None else {k: chosen[k] for k in ("name", "energy_rating_kJ", "height_m", "probability", "upper_bound_95")},
+               "candidates": judged, "judged_on": judged_on, "failure_event": event,
+               "rating": rating.upper(), "skipped": skipped,
+               **({"undefined": note} if note else {}),
+               "overtopping_height": study.settings.overtopping_height,
+               "fidelity": dict(fidelity), "caveat": RATING_CAVEAT}
+        if chosen is None:
+            doc["message"] = (f"no barrier in the catalogue reaches P <= {p:g}: the largest, "
+                              f"{judged[-1]['name']}, has P = {judged[-1]['probability']:.3g} "
+                              f"(upper bound {judged[-1]['upper_bound_95']:.3g})")
+        doc["provenance"] = _provenance(t0, executor, workers)
+        docs.append(doc)
+    if out is not None:
+        out = Path(out)
+        write_tables(out, {"candidates": pd.DataFrame(rows).assign(rating=rating.upper()),
+                            "selection": pd.DataFrame([{"target": d["target"], "beta": d["beta"],
+                                                        "selected": d["selected"]["name"] if d["selected"] else None,
+                                                        "rating": rating.upper()} for d in docs])})
+        _figure_select(rows, docs, rating, runs, study, out / "selection.png")
+    return docs

@@ -1,0 +1,149 @@
+"""``simulate``: exceedance curves of E_B, the heights and the design force, with intervals."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from reliability.montecarlo import write_tables
+
+from ..errors import SceneError
+from ..io import load_catalogue
+from ..study import Study
+from ._common import (
+    QUANTILES,
+    RATING_CAVEAT,
+    _fidelity,
+    _method,
+    _nominal_outputs,
+    _output_record,
+    _provenance,
+    _require_seed,
+    _run,
+    _subset_record,
+    _subset_run,
+    undefined_note,
+)
+from .plots import _figure_simulate, _figure_subset, _preload_figures
+
+
+def simulate(study: Study, *, samples=None, seed=None, workers=1, executor="local", scheduler=None,
+             out=None, progress=None, catalogue=None, method=None) -> dict:
+    """Exceedance curves of the governing E_B, the heights and the design force, with confidence
+    bands; with a ``catalogue`` CSV, at its ratings (and its ``force_capacity_kN`` where given).
+    ``method="subset"`` (or [analysis] method): subset simulation of each output's upper tail down
+    to 10^-6 (or the smallest target probability), ``samples`` per level."""
+    m = _method(study, method)
+    if m == "is":
+        raise SceneError("--method", "importance sampling gives one probability per level, each needing its "
+                         "own design point: for curves use subset (calibrate and select take is)", "is")
+    if m == "subset":
+        return _simulate_subset(study, samples=samples, seed=seed, workers=workers, executor=executor,
+                                out=out, progress=progress, catalogue=catalogue)
+    return _simulate(study, samples=samples, seed=seed, workers=workers, executor=executor,
+                     scheduler=scheduler, out=out, progress=progress, catalogue=catalogue)[0]
+
+def _simulate_subset(study, *, samples, seed, workers, executor, out, progress, catalogue):
+    from ..io import read_catalogue
+    t0 = time.perf_counter()
+    seed = _require_seed(study, seed)
+    products = [b for b in (read_catalogue(catalogue) if catalogue else load_catalogue()) if b.energy_rating_kJ]
+    e_levels = list(study.settings.energy_levels_kJ or sorted({b.energy_rating_kJ for b in products}))
+    capacities = [b for b in products if b.force_capacity_kN]
+    f_levels = list(study.settings.force_levels_kN or sorted({b.force_capacity_kN for b in capacities})
+                    or FORCE_LEVELS_KN)
+    hb = study.scene.barrier_height
+    h_levels = [hb] if hb else [2.0, 3.0, 4.0, 5.0, 6.0, 8.0]
+    _preload_figures(out)
+    model = study.job_model(seed=seed)
+    probe = _nominal_outputs(study, model)
+    levels = {"energy_kJ": e_levels, "energy_height_m": h_levels, "runup_height_m": h_levels,
+              "design_force_kN": f_levels}
+    outputs = [k for k in ("energy_kJ", "energy_height_m", "runup_height_m", "design_force_kN") if k in probe]
+    if model.level.name == "dynamic":
+        outputs.append("max_deflection_m")
+        levels["max_deflection_m"] = [model.level.curve.capacity]
+    p_min = min([1e-6] + list(study.settings.target_probabilities or []))
+    curves, records = {}, {}
+    for k, name in enumerate(outputs + [f"energy_kJ:{m}" for m in study.scene.mechanisms]):
+        curves[name] = _subset_run(study, model, name, seed + k, p_min=p_min, samples=samples, workers=workers,
+                                   executor=executor, progress=progress)
+        records[name] = _subset_record(curves[name], levels.get(name.split(":")[0], e_levels))
+    doc = {"study": study.name, "method": "subset", "samples": sum(r["model_runs"] for r in records.values()),
+           "samples_per_level": curves["energy_kJ"].n, "seed": seed, "sampler": "subset simulation",
+           "held": study.scene.held, "fidelity": _fidelity(study, model),
+           "outputs": {n: records[n] for n in outputs},
+           "mechanisms": {m: records[f"energy_kJ:{m}"] for m in study.scene.mechanisms},
+           "nominal_energy_kJ": study.nominal_energy_kJ(), "caveat": RATING_CAVEAT, "inputs": study.echo(),
+           "seeds": "output k of outputs + mechanisms runs on seed + k"}
+    if "design_force_kN" in outputs:
+        doc["force_capacity"] = [{"name": b.name, "height_m": b.height_m, "force_capacity_kN": b.force_capacity_kN,
+                                  **{k: v for k, v in curves["design_force_kN"].exceedance(b.force_capacity_kN).items()
+                                     if k in ("probability", "ci_low", "ci_high", "upper_bound", "cov")}}
+                                 for b in capacities]
+    if out is not None:
+        out = Path(out)
+        write_tables(out, {"exceedance": pd.DataFrame([dict(r, output=n) for n, rec in records.items()
+                                                      for r in rec["exceedance"]])})
+        _figure_subset(curves, study, products, out / "exceedance.png")
+    doc["provenance"] = _provenance(t0, "local", 1)
+    return doc
+
+#: Levels of P(design force > level) when neither [analysis] force_levels_kN nor a catalogue's
+#: force_capacity_kN gives any [kN]: a 1-2-5 grid over the forces of the report's examples.
+FORCE_LEVELS_KN = (100.0, 200.0, 500.0, 1000.0, 2000.0, 5000.0)
+
+def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progress, catalogue=None):
+    """:func:`simulate`, also returning the Monte Carlo result and the model it ran (which
+    :func:`report` reuses for the design factors instead of running them again)."""
+    from ..io import read_catalogue
+    t0 = time.perf_counter()
+    seed = _require_seed(study, seed)
+    products = [b for b in (read_catalogue(catalogue) if catalogue else load_catalogue()) if b.energy_rating_kJ]
+    e_levels = list(study.settings.energy_levels_kJ or sorted({b.energy_rating_kJ for b in products}))
+    capacities = [b for b in products if b.force_capacity_kN]
+    f_levels = list(study.settings.force_levels_kN or sorted({b.force_capacity_kN for b in capacities})
+                    or FORCE_LEVELS_KN)
+    hb = study.scene.barrier_height
+    h_levels = [hb] if hb else [2.0, 3.0, 4.0, 5.0, 6.0, 8.0]
+    _preload_figures(out)
+    model = study.job_model(seed=seed)
+    outputs = ["energy_kJ", "energy_height_m"] + (["runup_height_m"] if "run-up" in study.scene.mechanisms else [])
+    levels = {"energy_kJ": e_levels, "energy_height_m": h_levels, "runup_height_m": h_levels}
+    if model.level.name == "dynamic":   # the Section 7 model's own outputs, beside E_B
+        outputs += ["barrier_work_kJ", "peak_force_kN", "max_deflection_m", "capacity_exceeded"]
+        levels.update(barrier_work_kJ=e_levels, max_deflection_m=[model.level.curve.capacity],
+                      capacity_exceeded=[0.5])
+    probe = model({k: np.asarray([v], dtype=float) for k, v in study.nominal().items() if k in study.joint.uncertain})
+    if "design_force_kN" in probe:   # a mechanism that gives a force (issue 16)
+        outputs.append("design_force_kN")
+        levels["design_force_kN"] = f_levels
+    levels.update({f"energy_kJ:{m}": e_levels for m in study.scene.mechanisms})
+    res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, keep=outputs)
+    doc = {"study": study.name, "method": "sampling", "samples": res.samples, "seed": seed,
+           "sampler": res.plan.sampler, "held": study.scene.held, "fidelity": _fidelity(study, model),
+           "outputs": {name: _output_record(res, name) for name in outputs},
+           "mechanisms": {m: _output_record(res, f"energy_kJ:{m}") for m in study.scene.mechanisms},
+           "nominal_energy_kJ": study.nominal_energy_kJ(), "caveat": RATING_CAVEAT,
+           "inputs": study.echo()}
+    note = undefined_note(res, outputs, model.level)
+    if note:
+        doc["undefined"] = note
+    if "design_force_kN" in outputs:
+        ex = res.exceedance("design_force_kN").set_index("level")
+        doc["force_capacity"] = [
+            {"name": b.name, "height_m": b.height_m, "force_capacity_kN": b.force_capacity_kN,
+             **{k: float(ex.loc[b.force_capacity_kN, k]) for k in ("probability", "ci_low", "ci_high", "upper_bound")}}
+            for b in capacities]
+    if out is not None:
+        out = Path(out)
+        tables = {"exceedance": pd.concat([res.exceedance(n) for n in outputs + [f"energy_kJ:{m}" for m in study.scene.mechanisms]], ignore_index=True),
+                  "quantiles": pd.concat([res.quantiles(n, QUANTILES) for n in outputs], ignore_index=True),
+                  "curve_energy": res.curve("energy_kJ")}
+        write_tables(out, tables)
+        _figure_simulate(res, study, products, out / "exceedance.png")
+    doc["provenance"] = _provenance(t0, executor, workers)
+    return doc, res, model
