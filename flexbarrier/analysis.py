@@ -71,6 +71,9 @@ _SCHEMA = {
     "method": ("sampling", lambda v: _choice("method", v, METHODS)),
     "subset_p0": (0.1, lambda v: _fraction("subset_p0", v)),
     "subset_samples_per_level": (10**4, lambda v: _whole("subset_samples_per_level", v, 10)),
+    # the widest flow the study treats as channelised: a derived width beyond it is reported
+    "max_flow_width_m": (100.0, lambda v: _numbers("max_flow_width_m", [v], "a finite number > 0 m",
+                                                   lambda x: math.isfinite(x) and x > 0)[0]),
     # importance sampling: runs at the design point, and a plain Monte Carlo pilot to check it
     "is_samples": (4000, lambda v: _whole("is_samples", v, 100)),
     "is_pilot_samples": (10**4, lambda v: _whole("is_pilot_samples", v, 0)),
@@ -100,6 +103,7 @@ class AnalysisSettings:
     method: str = _SCHEMA["method"][0]
     subset_p0: float = _SCHEMA["subset_p0"][0]
     subset_samples_per_level: int = _SCHEMA["subset_samples_per_level"][0]
+    max_flow_width_m: float = _SCHEMA["max_flow_width_m"][0]
     is_samples: int = _SCHEMA["is_samples"][0]
     is_pilot_samples: int = _SCHEMA["is_pilot_samples"][0]
 

@@ -263,6 +263,8 @@ def _print_doc(args, doc, text):
         print(text)
         if isinstance(doc, dict) and doc.get("undefined"):
             print(f"note: {doc['undefined']['message']}")
+        if isinstance(doc, dict) and (doc.get("domain") or {}).get("message"):
+            print(f"note: {doc['domain']['message']}")
 
 
 def cmd_simulate(args) -> int:

@@ -87,6 +87,9 @@ _WRONG = {int: ["many", 3.7, -1, True], str: [3, "nonsense"], tuple: [0.5, ["x"]
 def _analysis_cases():
     cases = []
     for key in _SCHEMA:
+        if key == "max_flow_width_m":
+            cases += [(key, 0.0), (key, -1.0), (key, "x"), (key, True)]
+            continue
         if key == "subset_p0":
             cases += [(key, 0.0), (key, 1.0), (key, "x"), (key, 0.3)]   # 0.3 x 10^4: 3,000 chains; 10^4 % 3,000
             continue

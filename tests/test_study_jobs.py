@@ -446,3 +446,22 @@ def test_unfinished_samples_are_counted_and_bounded(capsys):
     k_s, k_l = round(e_s["probability"] * (400 - u_s)), round(e_l["probability"] * (400 - u_l))
     assert k_s <= k_l and k_l + u_l <= k_s + u_s
     assert e_s["ci_low"] <= k_l / 400 and (k_l + u_l) / 400 <= e_s["ci_high"]
+
+
+def test_a_derived_width_of_kilometres_is_reported():
+    """Issue 14, item 5: with the discharge held, a slow shallow sample derives a flow width of
+    kilometres (27 km at U0 = 1 mm/s in the issue) and nothing said so. The A.2 discharge (13.5 m^3/s)
+    with U0 ~ U(0.001, 9) m/s and h0 = 0.5 m: w = 27 / U0 exceeds 100 m where U0 < 0.27 m/s, a share
+    (0.27 - 0.001) / 8.999 = 2.99 % (closed form of the uniform)."""
+    from flexbarrier.io import read_toml
+    from flexbarrier.jobs import simulate
+    d = read_toml(Path(__file__).resolve().parents[1] / "flexbarrier" / "examples" / "a2.toml")
+    d["uncertain"] = {"velocity": {"distribution": "uniform", "lower": 0.001, "upper": 9.0}}
+    d["analysis"] = {"seed": 5}
+    doc = simulate(Study.from_dict(d), samples=100_000)
+    dom = doc["domain"]
+    p = (0.27 - 0.001) / 8.999
+    assert abs(dom["share"] - p) < 4 * math.sqrt(p * (1 - p) / 1e5)
+    assert dom["flow_width_max_m"] > 10_000 and "outside the channelised flows" in dom["message"]
+    d["analysis"]["max_flow_width_m"] = 1e9
+    assert "message" not in simulate(Study.from_dict(d), samples=1000)["domain"]

@@ -96,6 +96,22 @@ def _simulate_subset(study, *, samples, seed, workers, executor, out, progress, 
 #: force_capacity_kN gives any [kN]: a 1-2-5 grid over the forces of the report's examples.
 FORCE_LEVELS_KN = (100.0, 200.0, 500.0, 1000.0, 2000.0, 5000.0)
 
+def _width_domain(res, limit) -> dict:
+    """How many samples' derived flow width Q0/(U0 h0) exceeds ``limit`` (issue 14, item 5)."""
+    ex = res.exceedance("flow_width_m").iloc[0]
+    q = res.quantiles("flow_width_m", (0.5, 0.99)).set_index("p")["quantile"]
+    k = int(ex.exceedances)
+    rec = {"flow_width_limit_m": float(limit), "samples_beyond": k, "share": float(ex.probability),
+           "flow_width_median_m": float(q.loc[0.5]), "flow_width_q99_m": float(q.loc[0.99]),
+           "flow_width_max_m": float(res.moments("flow_width_m")["max"])}
+    if k:
+        rec["message"] = (f"{k:,} of {res.samples:,} samples ({ex.probability:.2%}) derive a flow width "
+                          f"Q0/(U0 h0) above {limit:g} m (the largest {rec['flow_width_max_m']:.3g} m): the held "
+                          "discharge squeezed through a slow, shallow flow -- outside the channelised flows the "
+                          "report treats; they are in the results (raise [analysis] max_flow_width_m to accept them)")
+    return rec
+
+
 def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progress, catalogue=None):
     """:func:`simulate`, also returning the Monte Carlo result and the model it ran (which
     :func:`report` reuses for the design factors instead of running them again)."""
@@ -122,6 +138,8 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
         outputs.append("design_force_kN")
         levels["design_force_kN"] = f_levels
     levels.update({f"energy_kJ:{m}": e_levels for m in study.scene.mechanisms})
+    if "flow_width_m" in probe:
+        levels["flow_width_m"] = [study.settings.max_flow_width_m]
     res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, keep=outputs)
     doc = {"study": study.name, "method": "sampling", "samples": res.samples, "seed": seed,
            "sampler": res.plan.sampler, "held": study.scene.held, "fidelity": _fidelity(study, model),
@@ -132,6 +150,8 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
     note = undefined_note(res, outputs, model.level)
     if note:
         doc["undefined"] = note
+    if "flow_width_m" in res.outputs:
+        doc["domain"] = _width_domain(res, study.settings.max_flow_width_m)
     if "design_force_kN" in outputs:
         ex = res.exceedance("design_force_kN").set_index("level")
         doc["force_capacity"] = [
