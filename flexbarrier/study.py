@@ -183,9 +183,12 @@ class StudyModel:
         if "discharge" in full and "width" not in full and self.level.hydrograph is None:
             # the flow width the held discharge implies, Q0 / (U0 h0): a sample whose width runs to
             # kilometres has left the channelised flows the report treats (issue 14, item 5). Kept
-            # finite (U0 h0 at least the smallest float) so that the engine can count it.
+            # finite (at most the largest float; 0 without a flow) so that the engine can count it.
             uh = np.asarray(full["velocity"], dtype=float) * np.asarray(full["depth"], dtype=float)
-            out["flow_width_m"] = np.asarray(full["discharge"], dtype=float) / np.maximum(uh, np.finfo(float).tiny)
+            q = np.asarray(full["discharge"], dtype=float)
+            with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+                w = np.where(uh > 0, q / uh, np.where(q > 0, np.inf, 0.0))
+            out["flow_width_m"] = np.minimum(w, np.finfo(float).max)
         if dyn:   # the Section 7 model's own quantities, beside E_B (never maximised with it)
             cap = self.level.curve.capacity
             for q in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m"):
