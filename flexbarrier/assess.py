@@ -89,7 +89,7 @@ class Assessment:
 
     def frame(self):
         """The pandas.DataFrame of :func:`assess`."""
-        import pandas as pd   # here: `flexbarrier --help` and `flexbarrier assess` do not pay for it (issue 12)
+        import pandas as pd  # here: `flexbarrier --help` and `flexbarrier assess` do not pay for it (issue 12)
         df = pd.DataFrame(self.rows, columns=self.columns)
         df.attrs.update(self.attrs)
         return df

@@ -265,6 +265,8 @@ def _print_doc(args, doc, text):
             print(f"note: {doc['undefined']['message']}")
         if isinstance(doc, dict) and (doc.get("domain") or {}).get("message"):
             print(f"note: {doc['domain']['message']}")
+        if isinstance(doc, dict) and doc.get("stopped"):
+            print(f"note: {doc['stopped']['message']}")
 
 
 def cmd_simulate(args) -> int:
@@ -280,7 +282,8 @@ def cmd_simulate(args) -> int:
             print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
         return 0
     study, kw = _study_common(args)
-    doc = simulate(study, out=args.out, catalogue=args.catalogue, method=args.method, **kw, **_executor_kw(args))
+    doc = simulate(study, out=args.out, catalogue=args.catalogue, method=args.method, resume=args.resume,
+                   max_time=args.max_time, **kw, **_executor_kw(args))
     e = doc["outputs"]["energy_kJ"]
     subset = doc.get("method") == "subset"
     how = (f"subset simulation, {doc['samples']:,} model runs ({doc['samples_per_level']:,} per level)" if subset
@@ -333,7 +336,7 @@ def cmd_calibrate(args) -> int:
     from .jobs import calibrate
     study, kw = _study_common(args)
     doc = calibrate(study, target=args.target, beta=args.beta, out=args.out, output=args.output,
-                    method=args.method, **kw, **_executor_kw(args))
+                    method=args.method, resume=args.resume, max_time=args.max_time, **kw, **_executor_kw(args))
     y = "E_B" if doc["output"] == "energy_kJ" else doc["output"]
     unit = doc["unit"]
     runs = (f"{_METHOD_NAMES[doc['method']]}, {doc['samples']:,} model runs" if doc.get("method") in _METHOD_NAMES
@@ -356,8 +359,8 @@ def cmd_select(args) -> int:
     from .jobs import select
     study, kw = _study_common(args)
     doc = select(study, target=args.target, beta=args.beta, catalogue=args.catalogue,
-                 open_rating_kJ=args.open_rating, rating=args.rating, out=args.out, method=args.method, **kw,
-                 **_executor_kw(args))
+                 open_rating_kJ=args.open_rating, rating=args.rating, out=args.out, method=args.method,
+                 resume=args.resume, max_time=args.max_time, **kw, **_executor_kw(args))
     how = (f" ({_METHOD_NAMES[doc['method']]}, {doc['samples']:,} model runs)" if doc.get("method") in _METHOD_NAMES
            else f" ({doc['samples']:,} samples)")
     lines = [f"{study.name or args.study}: target P = {doc['target']:.3g}, judged on {doc['judged_on']}{how}",
@@ -455,6 +458,13 @@ def cmd_catalogue(args) -> int:
     return 0
 
 
+def _add_long_run(j):
+    j.add_argument("--resume", action="store_true",
+                   help="continue the run checkpointed in --out DIR/.checkpoint/ (same numbers as uninterrupted)")
+    j.add_argument("--max-time", type=float, metavar="S",
+                   help="stop at the first block boundary after S seconds (the result is that of the samples used)")
+
+
 def _add_method(j):
     from .analysis import METHODS
     j.add_argument("--method", choices=METHODS,
@@ -526,6 +536,7 @@ def build_parser() -> argparse.ArgumentParser:
     j.add_argument("--catalogue", metavar="FILE.csv",
                    help="exceedance at these products' ratings, and at their force_capacity_kN where given")
     _add_method(j)
+    _add_long_run(j)
     j = _add_study_job(sub, "sensitivity", cmd_sensitivity, "first-order and total Sobol indices")
     j.add_argument("--output", default="energy_kJ",
                    help="energy_kJ (default), runup_height_m, energy_height_m, design_force_kN, ...")
@@ -536,6 +547,7 @@ def build_parser() -> argparse.ArgumentParser:
         g.add_argument("--target", type=finite, help="target exceedance probability")
         g.add_argument("--beta", type=finite, help="target reliability index (P = Phi(-beta))")
         _add_method(j)
+        _add_long_run(j)
         if name == "calibrate":
             j.add_argument("--output", default="energy_kJ",
                            help="the output to factor: energy_kJ (default), design_force_kN, max_deflection_m "

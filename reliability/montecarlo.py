@@ -361,7 +361,7 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
                 block: int = 2**14, chunk_blocks: int = 8, replicates: int = 10, workers: int = 1,
                 executor: str = "local", scheduler=None, store=None, progress: bool | None = None,
                 stop: "Stop | None" = None, on_first_block: Callable | None = None,
-                undefined: str = "stop") -> "MCResult":
+                undefined: str = "stop", max_seconds: float | None = None) -> "MCResult":
     """Monte Carlo (or randomised QMC) of ``model`` under ``joint``.
 
     Parameters
@@ -401,6 +401,10 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
         Called as ``on_first_block(seconds, blocks)`` once block 0 (which lays the histogram
         grid) has been evaluated, before the others: its wall time and the number of blocks
         planned, from which a caller can say what the whole run will cost.
+    max_seconds : float, optional
+        A time budget without an accuracy target: the run stops at the first block boundary past
+        it (sampler "mc" or "lhs"; one block per chunk), and ``result.stopped`` records the samples
+        used -- the same numbers as a run of that many samples.
     undefined : {"stop", "count"}
         What a NaN output does: stop the run with a :class:`ModelError` naming the inputs
         (default), or be counted apart per output (``MCResult.undefined``). Counted samples are
@@ -427,8 +431,8 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
         on_first_block(time.perf_counter() - t_first, len(plan.blocks))
     edges = {name: _Grid(np.broadcast_to(np.asarray(v, float), (j0[3],))) for name, v in y0.items()}
     items = list(plan.blocks)
-    if stop is not None:
-        chunk_blocks = 1   # adaptive stopping looks at every block boundary
+    if stop is not None or max_seconds is not None:
+        chunk_blocks = 1   # adaptive stopping and the time budget look at every block boundary
     # Chunks of at most chunk_blocks blocks, and small enough that every worker gets some.
     parallel = workers if executor != "local" else 1
     per = max(1, min(int(chunk_blocks), -(-(len(items) - 1) // max(1, parallel))))
@@ -463,8 +467,9 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
         done[0] = _run_blocks(model, joint, plan, chunks[0], levels, edges, evaluated=(x0, y0), undefined=undefined)
         keep(0, done[0])
     todo = [k for k in range(len(chunks)) if k not in done]
-    if stop is not None and plan.sampler not in ("mc", "lhs"):
-        raise ValueError("adaptive stopping needs sampler 'mc' or 'lhs' (QMC estimates need whole scrambles)")
+    if (stop is not None or max_seconds is not None) and plan.sampler not in ("mc", "lhs"):
+        raise ValueError("adaptive stopping and a time budget need sampler 'mc' or 'lhs' (QMC estimates need "
+                         "whole scrambles)")
     show = sys.stderr.isatty() if progress is None else progress
     bar = None
     if show:
@@ -508,7 +513,8 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
                     acc0 = per_rep[0][stop.output]
                     stopped = {"reason": "target reached", "samples": acc0.n + acc0.undefined}
                     break
-                if stop is not None and stop.max_seconds is not None and time.perf_counter() - t_loop > stop.max_seconds:
+                budget = max_seconds if stop is None or stop.max_seconds is None else stop.max_seconds
+                if budget is not None and time.perf_counter() - t_loop > budget and k < len(chunks) - 1:
                     acc0 = per_rep[0][next(iter(per_rep[0]))]
                     stopped = {"reason": "time budget spent", "samples": acc0.n + acc0.undefined}
                     break
@@ -521,7 +527,8 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
         "scipy": __import__("scipy").__version__, "resumed_chunks": resumed,
     }
     return MCResult(plan=plan, per_replicate=per_rep, levels=levels, edges=edges,
-                    stopped=stopped if stop is not None else None, provenance=provenance)
+                    stopped=stopped if stop is not None or max_seconds is not None else None,
+                    provenance=provenance)
 
 
 # ---------------------------------------------------------------------- results

@@ -465,3 +465,56 @@ def test_a_derived_width_of_kilometres_is_reported():
     assert dom["flow_width_max_m"] > 10_000 and "outside the channelised flows" in dom["message"]
     d["analysis"]["max_flow_width_m"] = 1e9
     assert "message" not in simulate(Study.from_dict(d), samples=1000)["domain"]
+
+
+# ------------------------------------------------------------------ long runs (issue 14, item 15)
+A2_STUDY = str(Path(__file__).resolve().parents[1] / "studies" / "a2_probabilistic" / "a2_study.toml")
+
+
+def _json_run(args, capsys):
+    code = main(args + ["--json"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    return json.loads(out)
+
+
+def _same(a, b):
+    import sys
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_golden import differences, strip
+    return differences(strip(a), strip(b))
+
+
+@pytest.mark.slow
+def test_max_time_then_resume_equals_an_uninterrupted_run(tmp_path, capsys):
+    """A run stopped by --max-time keeps its chunks in DIR/.checkpoint/; --resume continues it to the
+    JSON of an uninterrupted run (provenance aside), and the checkpoint is gone once it is complete.
+    The stopped run's result is that of --samples of the samples it used."""
+    d = tmp_path / "run"
+    stopped = _json_run(["simulate", A2_STUDY, "--samples", "300000", "--max-time", "0", "--out", str(d)], capsys)
+    assert stopped["stopped"]["reason"] == "time budget spent" and stopped["samples"] == 2**16   # block 0
+    assert (d / ".checkpoint").is_dir()
+    short = _json_run(["simulate", A2_STUDY, "--samples", str(2**16), "--out", str(tmp_path / "short")], capsys)
+    assert _same({k: v for k, v in stopped.items() if k != "stopped"}, short) == []
+    resumed = _json_run(["simulate", A2_STUDY, "--samples", "300000", "--resume", "--out", str(d)], capsys)
+    fresh = _json_run(["simulate", A2_STUDY, "--samples", "300000", "--out", str(tmp_path / "fresh")], capsys)
+    assert _same(resumed, fresh) == [] and "stopped" not in resumed
+    assert not (d / ".checkpoint").exists()
+
+
+@pytest.mark.parametrize("args, field", [
+    (["--resume"], "--resume"),
+    (["--max-time", "-1"], "--max-time"),
+])
+def test_long_run_flags_refuse_bad_use_in_one_line(args, field, capsys):
+    code = main(["simulate", A2_STUDY, "--samples", "1000", *args])
+    out, err = capsys.readouterr()
+    assert code == 2 and field in err and len(err.strip().splitlines()) == 1
+
+
+def test_resume_after_changing_the_settings_is_one_line(tmp_path, capsys):
+    d = tmp_path / "run"
+    _json_run(["simulate", A2_STUDY, "--samples", "200000", "--max-time", "0", "--out", str(d)], capsys)
+    code = main(["simulate", A2_STUDY, "--samples", "200000", "--seed", "7", "--resume", "--out", str(d)])
+    out, err = capsys.readouterr()
+    assert code == 2 and "--resume" in err and "other settings" in err and len(err.strip().splitlines()) == 1

@@ -8,6 +8,7 @@ import platform
 import sys
 import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 from scipy import special
@@ -63,6 +64,7 @@ def _announce_cost(job, runs, seconds_per_run, workers, model, threshold_s=120.0
                              f"{span}; {hint} cut it"), stacklevel=3)
 
 class _Only:
+    # (repr is the checkpoint's key: it names the model and the outputs, never a memory address)
     """A model that returns only the outputs a job reads (issue 12: the engine keeps moments, a
     histogram and counts of every output it is given; the others are not worth their bookkeeping)."""
 
@@ -74,10 +76,33 @@ class _Only:
         y = self.model(x)
         return {k: y[k] for k in self.names if k in y}
 
-def _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, keep=None):
+    def __repr__(self):
+        return f"_Only({self.model!r}, {self.names!r})"
+
+def _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, keep=None, *, out=None,
+         resume=False, max_time=None):
     """Monte Carlo of the study's model; ``keep``: the outputs the job reads (default: those with
-    levels), the only ones the engine accumulates."""
+    levels), the only ones the engine accumulates.
+
+    With ``out`` every finished chunk is kept in ``out/.checkpoint/`` (issue 14, item 15) and
+    removed when the run completes; ``resume`` continues from it with the numbers of an
+    uninterrupted run (without ``resume`` a stale checkpoint is cleared first). ``max_time``
+    [s] stops at the first block boundary past it; the result records the samples used and
+    equals a run of that many samples."""
+    import shutil
     samples = int(samples or study.settings.samples)
+    store = None
+    if resume and out is None:
+        raise SceneError("--resume", "needs --out DIR: the checkpoint lives in DIR/.checkpoint/")
+    if max_time is not None and not (math.isfinite(max_time) and max_time >= 0):
+        raise SceneError("--max-time", "must be a finite number of seconds >= 0", max_time)
+    if max_time is not None and study.settings.sampler not in ("mc", "lhs"):
+        raise SceneError("--max-time", "needs [analysis] sampler 'mc' or 'lhs' (a QMC estimate needs whole "
+                         "scrambles)", study.settings.sampler)
+    if out is not None:
+        store = Path(out) / ".checkpoint"
+        if not resume and store.exists():
+            shutil.rmtree(store)
     run_model = _Only(model, list(levels) + [k for k in (keep or ()) if k not in levels])
     sampler = study.settings.sampler
     block = study.settings.block
@@ -92,11 +117,29 @@ def _run(study, model, samples, seed, levels, workers, executor, scheduler, prog
         # A NaN output is a sample outside the model's domain (at the closed forms), or still under
         # way at model.duration (above them, fidelity.py): counted and reported, never averaged in
         # (issue 14, item 5). An infinite one is a model error.
-        return monte_carlo(run_model, study.joint, samples, seed=seed, sampler=sampler, levels=levels,
-                           block=block, workers=workers, executor=executor, scheduler=scheduler,
-                           progress=progress, on_first_block=announce, undefined="count")
+        res = monte_carlo(run_model, study.joint, samples, seed=seed, sampler=sampler, levels=levels,
+                          block=block, workers=workers, executor=executor, scheduler=scheduler,
+                          progress=progress, on_first_block=announce, undefined="count", store=store,
+                          max_seconds=max_time)
     except ModelError as exc:
         raise SceneError("model", f"gives a non-finite output: {exc}") from None
+    except ValueError as exc:
+        if store is not None and "holds a run with other settings" in str(exc):
+            raise SceneError("--resume", f"{store} holds a run with other settings (study, seed, --samples "
+                             "or levels changed): run without --resume to start afresh") from None
+        raise
+    if store is not None and (res.stopped is None or res.stopped["reason"] == "budget of calls spent"):
+        shutil.rmtree(store, ignore_errors=True)      # complete: nothing left to resume
+    return res
+
+
+def stopped_record(res) -> dict | None:
+    """What a run stopped by its time budget says of itself (None for a run that completed)."""
+    if res.stopped is None or res.stopped["reason"] == "budget of calls spent":
+        return None
+    return {"reason": res.stopped["reason"], "samples": res.samples,
+            "message": f"stopped by --max-time after {res.samples:,} samples: the result is that of "
+                       f"--samples {res.samples}; --resume (with the same --out) continues it"}
 
 def _method(study, method) -> str:
     """--method, else [analysis] method; one line for anything else."""

@@ -23,6 +23,7 @@ from ._common import (
     _run,
     _subset_run,
     _target,
+    stopped_record,
     undefined_note,
 )
 from .plots import _figure_select, _preload_figures
@@ -30,7 +31,7 @@ from .plots import _figure_select, _preload_figures
 
 def select(study: Study, *, target=None, beta=None, catalogue=None, samples=None, seed=None, workers=1,
            executor="local", scheduler=None, progress=None, open_rating_kJ=None, rating="mel", out=None,
-           method=None) -> dict:
+           method=None, resume=False, max_time=None) -> dict:
     """The smallest-rated barrier whose failure probability (energy or overtopping) is <= target.
 
     ``rating="mel"`` compares the impact energy with each product's maximum energy level;
@@ -39,7 +40,8 @@ def select(study: Study, *, target=None, beta=None, catalogue=None, samples=None
     p, _ = _target(target, beta, study)
     return select_targets(study, [p], catalogue=catalogue, samples=samples, seed=seed, workers=workers,
                           executor=executor, scheduler=scheduler, progress=progress,
-                          open_rating_kJ=open_rating_kJ, rating=rating, out=out, method=method)[0]
+                          open_rating_kJ=open_rating_kJ, rating=rating, out=out, method=method, resume=resume,
+                          max_time=max_time)[0]
 
 def _rated(barriers, rating, open_rating_kJ, study):
     """The candidates with the rating compared (MEL or SEL) as ``energy_rating_kJ``, and the
@@ -73,7 +75,7 @@ def _rated(barriers, rating, open_rating_kJ, study):
 
 def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=None, workers=1,
                    executor="local", scheduler=None, progress=None, open_rating_kJ=None,
-                   rating="mel", out=None, method=None) -> list[dict]:
+                   rating="mel", out=None, method=None, resume=False, max_time=None) -> list[dict]:
     """:func:`select` for several targets from one Monte Carlo run of every candidate; with
     ``out``, the tables ``candidates`` and ``selection`` and the figure ``selection.png``."""
     from ..io import read_catalogue
@@ -97,7 +99,8 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
         note = None
         res = None
     else:
-        res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress)
+        res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, out=out,
+                   resume=resume, max_time=max_time)
         rows = _select_rows(model, usable, forced, res)
         runs = res.samples
         note = undefined_note(res, [model.failure_output(i) for i in range(len(usable))], model.level)
@@ -114,9 +117,11 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
     docs = _select_docs(study, rows, pbs, seed, runs, judged_on, event, rating, skipped, fidelity, note, t0,
                         executor, workers, out, method=m)
     basis = _curve_basis(study, model, usable)
-    if basis:
-        for d in docs:
+    for d in docs:
+        if basis:
             d["curve_basis"] = basis
+        if res is not None and stopped_record(res):
+            d["stopped"] = stopped_record(res)
     return docs
 
 def _curve_basis(study, model, usable) -> dict | None:

@@ -25,13 +25,14 @@ from ._common import (
     _run,
     _subset_record,
     _subset_run,
+    stopped_record,
     undefined_note,
 )
 from .plots import _figure_simulate, _figure_subset, _preload_figures
 
 
 def simulate(study: Study, *, samples=None, seed=None, workers=1, executor="local", scheduler=None,
-             out=None, progress=None, catalogue=None, method=None) -> dict:
+             out=None, progress=None, catalogue=None, method=None, resume=False, max_time=None) -> dict:
     """Exceedance curves of the governing E_B, the heights and the design force, with confidence
     bands; with a ``catalogue`` CSV, at its ratings (and its ``force_capacity_kN`` where given).
     ``method="subset"`` (or [analysis] method): subset simulation of each output's upper tail down
@@ -44,7 +45,8 @@ def simulate(study: Study, *, samples=None, seed=None, workers=1, executor="loca
         return _simulate_subset(study, samples=samples, seed=seed, workers=workers, executor=executor,
                                 out=out, progress=progress, catalogue=catalogue)
     return _simulate(study, samples=samples, seed=seed, workers=workers, executor=executor,
-                     scheduler=scheduler, out=out, progress=progress, catalogue=catalogue)[0]
+                     scheduler=scheduler, out=out, progress=progress, catalogue=catalogue, resume=resume,
+                     max_time=max_time)[0]
 
 def _simulate_subset(study, *, samples, seed, workers, executor, out, progress, catalogue):
     from ..io import read_catalogue
@@ -112,7 +114,8 @@ def _width_domain(res, limit) -> dict:
     return rec
 
 
-def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progress, catalogue=None):
+def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progress, catalogue=None, resume=False,
+              max_time=None):
     """:func:`simulate`, also returning the Monte Carlo result and the model it ran (which
     :func:`report` reuses for the design factors instead of running them again)."""
     from ..io import read_catalogue
@@ -140,7 +143,8 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
     levels.update({f"energy_kJ:{m}": e_levels for m in study.scene.mechanisms})
     if "flow_width_m" in probe:
         levels["flow_width_m"] = [study.settings.max_flow_width_m]
-    res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, keep=outputs)
+    res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, keep=outputs, out=out,
+               resume=resume, max_time=max_time)
     doc = {"study": study.name, "method": "sampling", "samples": res.samples, "seed": seed,
            "sampler": res.plan.sampler, "held": study.scene.held, "fidelity": _fidelity(study, model),
            "outputs": {name: _output_record(res, name) for name in outputs},
@@ -150,6 +154,8 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
     note = undefined_note(res, outputs, model.level)
     if note:
         doc["undefined"] = note
+    if stopped_record(res):
+        doc["stopped"] = stopped_record(res)
     if "flow_width_m" in res.outputs:
         doc["domain"] = _width_domain(res, study.settings.max_flow_width_m)
     if "design_force_kN" in outputs:
