@@ -283,7 +283,7 @@ def cmd_simulate(args) -> int:
         return 0
     study, kw = _study_common(args)
     doc = simulate(study, out=args.out, catalogue=args.catalogue, method=args.method, resume=args.resume,
-                   max_time=args.max_time, **kw, **_executor_kw(args))
+                   max_time=args.max_time, yes=args.yes, **kw, **_executor_kw(args))
     e = doc["outputs"]["energy_kJ"]
     subset = doc.get("method") == "subset"
     how = (f"subset simulation, {doc['samples']:,} model runs ({doc['samples_per_level']:,} per level)" if subset
@@ -336,7 +336,8 @@ def cmd_calibrate(args) -> int:
     from .jobs import calibrate
     study, kw = _study_common(args)
     doc = calibrate(study, target=args.target, beta=args.beta, out=args.out, output=args.output,
-                    method=args.method, resume=args.resume, max_time=args.max_time, **kw, **_executor_kw(args))
+                    method=args.method, resume=args.resume, max_time=args.max_time, yes=args.yes, **kw,
+                    **_executor_kw(args))
     y = "E_B" if doc["output"] == "energy_kJ" else doc["output"]
     unit = doc["unit"]
     runs = (f"{_METHOD_NAMES[doc['method']]}, {doc['samples']:,} model runs" if doc.get("method") in _METHOD_NAMES
@@ -360,7 +361,7 @@ def cmd_select(args) -> int:
     study, kw = _study_common(args)
     doc = select(study, target=args.target, beta=args.beta, catalogue=args.catalogue,
                  open_rating_kJ=args.open_rating, rating=args.rating, out=args.out, method=args.method,
-                 resume=args.resume, max_time=args.max_time, **kw, **_executor_kw(args))
+                 resume=args.resume, max_time=args.max_time, yes=args.yes, **kw, **_executor_kw(args))
     how = (f" ({_METHOD_NAMES[doc['method']]}, {doc['samples']:,} model runs)" if doc.get("method") in _METHOD_NAMES
            else f" ({doc['samples']:,} samples)")
     lines = [f"{study.name or args.study}: target P = {doc['target']:.3g}, judged on {doc['judged_on']}{how}",
@@ -463,6 +464,7 @@ def _add_long_run(j):
                    help="continue the run checkpointed in --out DIR/.checkpoint/ (same numbers as uninterrupted)")
     j.add_argument("--max-time", type=float, metavar="S",
                    help="stop at the first block boundary after S seconds (the result is that of the samples used)")
+    j.add_argument("--yes", action="store_true", help="run a job projected beyond an hour without --max-time")
 
 
 def _add_method(j):

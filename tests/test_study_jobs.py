@@ -518,3 +518,21 @@ def test_resume_after_changing_the_settings_is_one_line(tmp_path, capsys):
     code = main(["simulate", A2_STUDY, "--samples", "200000", "--seed", "7", "--resume", "--out", str(d)])
     out, err = capsys.readouterr()
     assert code == 2 and "--resume" in err and "other settings" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_run_projected_beyond_an_hour_needs_max_time_or_yes():
+    """Issue 14, item 15: projected from its first block, 10^11 closed-form runs take hours; the
+    job stops there with one line naming --max-time and --yes, and either lets it go on (caught
+    here as the cost notice, made an error so that the hours are not spent)."""
+    import warnings
+
+    from flexbarrier import jobs
+    from flexbarrier.errors import CostNotice, SceneError
+    study = Study.from_toml(STUDY)
+    with pytest.raises(SceneError, match=r"--yes.*projected.*h"):
+        jobs.simulate(study, samples=10**11)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CostNotice)
+        for kw in (dict(yes=True), dict(max_time=3600.0)):
+            with pytest.raises(CostNotice):
+                jobs.simulate(study, samples=10**11, **kw)

@@ -39,7 +39,11 @@ def _fidelity(study, model) -> dict:
         d["surrogate"] = {k: p.summary() for k, p in model.surrogates.items()}
     return d
 
-def _announce_cost(job, runs, seconds_per_run, workers, model, threshold_s=120.0, upper=True):
+#: A run projected beyond this [s] needs --max-time or --yes (issue 14, item 15).
+CONFIRM_ABOVE_S = 3600.0
+
+
+def _announce_cost(job, runs, seconds_per_run, workers, model, threshold_s=120.0, upper=True, confirm=False):
     """Warn (CostNotice) when ``runs`` model runs are projected to take over ``threshold_s``.
 
     Monte Carlo jobs time their first block (``upper=False``: the cost per run at the block
@@ -59,6 +63,10 @@ def _announce_cost(job, runs, seconds_per_run, workers, model, threshold_s=120.0
     if model.level.name == "dynamic" and not model.surrogates:
         hint += ' or [analysis] surrogate = "pce"'
     up = "up to " if upper else ""
+    if confirm and projected > CONFIRM_ABOVE_S:
+        raise SceneError("--yes", f"{job}: {runs:,} runs of the {model.level.name} model are projected to take "
+                         f"{up}about {span} on {max(1, workers)} worker(s)",
+                         hint=f"give --max-time S to cap it, --yes to run it whole, or cut it with {hint}")
     warnings.warn(CostNotice(f"{job}: {runs:,} runs of the {model.level.name} model at {up}"
                              f"{seconds_per_run * 1e3:.3g} ms each on {max(1, workers)} worker(s): {up}about "
                              f"{span}; {hint} cut it"), stacklevel=3)
@@ -80,7 +88,7 @@ class _Only:
         return f"_Only({self.model!r}, {self.names!r})"
 
 def _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, keep=None, *, out=None,
-         resume=False, max_time=None):
+         resume=False, max_time=None, yes=False):
     """Monte Carlo of the study's model; ``keep``: the outputs the job reads (default: those with
     levels), the only ones the engine accumulates.
 
@@ -111,7 +119,8 @@ def _run(study, model, samples, seed, levels, workers, executor, scheduler, prog
     def announce(seconds, blocks):   # block 0, timed at the run's own block size
         # block 0 is done; the other blocks are shared out, so no more workers help than blocks remain
         busy = max(1, min(parallel, blocks - 1))
-        _announce_cost("Monte Carlo", samples, seconds * blocks / samples, busy, model, upper=False)
+        _announce_cost("Monte Carlo", samples, seconds * blocks / samples, busy, model, upper=False,
+                       confirm=not yes and max_time is None)
 
     try:
         # A NaN output is a sample outside the model's domain (at the closed forms), or still under

@@ -33,18 +33,18 @@ from .plots import _figure_calibrate, _preload_figures
 
 def calibrate(study: Study, *, target=None, beta=None, samples=None, seed=None, workers=1,
               executor="local", scheduler=None, progress=None, out=None, output="energy_kJ", method=None,
-              resume=False, max_time=None) -> dict:
+              resume=False, max_time=None, yes=False) -> dict:
     """Design factor F with P(Y > F Y_nominal) = target, and the partial factor on velocity, of the
     output Y (default the governing E_B; also ``design_force_kN``, ``max_deflection_m`` at the
     dynamic level, ``runup_height_m``...: any continuous output of the study's model)."""
     p, _ = _target(target, beta, study)
     return calibrate_targets(study, [p], samples=samples, seed=seed, workers=workers, executor=executor,
                              scheduler=scheduler, progress=progress, out=out, output=output, method=method,
-                             resume=resume, max_time=max_time)[0]
+                             resume=resume, max_time=max_time, yes=yes)[0]
 
 def calibrate_targets(study: Study, targets, *, samples=None, seed=None, workers=1, executor="local",
                       scheduler=None, progress=None, out=None, output="energy_kJ", method=None, resume=False,
-                      max_time=None) -> list[dict]:
+                      max_time=None, yes=False) -> list[dict]:
     """:func:`calibrate` for several targets from one Monte Carlo run (its quantiles), or one subset
     simulation of the output (``method="subset"``); with ``out``, the table ``calibration`` and
     the figure ``design_factor.png``."""
@@ -63,7 +63,7 @@ def calibrate_targets(study: Study, targets, *, samples=None, seed=None, workers
         return [_calibration_is(study, model, output, p, b, seed + k, t0, samples=samples, workers=workers,
                                 executor=executor) for k, (p, b) in enumerate(pbs)]
     res = _run(study, model, samples, seed, {}, workers, executor, scheduler, progress, keep=[output], out=out,
-               resume=resume, max_time=max_time)
+               resume=resume, max_time=max_time, yes=yes)
     return _calibration(study, model, res, pbs, seed, t0, executor, workers, out, output)
 
 def _calibration(study, model, res, pbs, seed, t0, executor, workers, out, output="energy_kJ"):

@@ -31,7 +31,7 @@ from .plots import _figure_select, _preload_figures
 
 def select(study: Study, *, target=None, beta=None, catalogue=None, samples=None, seed=None, workers=1,
            executor="local", scheduler=None, progress=None, open_rating_kJ=None, rating="mel", out=None,
-           method=None, resume=False, max_time=None) -> dict:
+           method=None, resume=False, max_time=None, yes=False) -> dict:
     """The smallest-rated barrier whose failure probability (energy or overtopping) is <= target.
 
     ``rating="mel"`` compares the impact energy with each product's maximum energy level;
@@ -41,7 +41,7 @@ def select(study: Study, *, target=None, beta=None, catalogue=None, samples=None
     return select_targets(study, [p], catalogue=catalogue, samples=samples, seed=seed, workers=workers,
                           executor=executor, scheduler=scheduler, progress=progress,
                           open_rating_kJ=open_rating_kJ, rating=rating, out=out, method=method, resume=resume,
-                          max_time=max_time)[0]
+                          max_time=max_time, yes=yes)[0]
 
 def _rated(barriers, rating, open_rating_kJ, study):
     """The candidates with the rating compared (MEL or SEL) as ``energy_rating_kJ``, and the
@@ -75,7 +75,8 @@ def _rated(barriers, rating, open_rating_kJ, study):
 
 def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=None, workers=1,
                    executor="local", scheduler=None, progress=None, open_rating_kJ=None,
-                   rating="mel", out=None, method=None, resume=False, max_time=None) -> list[dict]:
+                   rating="mel", out=None, method=None, resume=False, max_time=None,
+                   yes=False) -> list[dict]:
     """:func:`select` for several targets from one Monte Carlo run of every candidate; with
     ``out``, the tables ``candidates`` and ``selection`` and the figure ``selection.png``."""
     from ..io import read_catalogue
@@ -100,7 +101,7 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
         res = None
     else:
         res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, out=out,
-                   resume=resume, max_time=max_time)
+                   resume=resume, max_time=max_time, yes=yes)
         rows = _select_rows(model, usable, forced, res)
         runs = res.samples
         note = undefined_note(res, [model.failure_output(i) for i in range(len(usable))], model.level)

@@ -32,7 +32,7 @@ from .plots import _figure_simulate, _figure_subset, _preload_figures
 
 
 def simulate(study: Study, *, samples=None, seed=None, workers=1, executor="local", scheduler=None,
-             out=None, progress=None, catalogue=None, method=None, resume=False, max_time=None) -> dict:
+             out=None, progress=None, catalogue=None, method=None, resume=False, max_time=None, yes=False) -> dict:
     """Exceedance curves of the governing E_B, the heights and the design force, with confidence
     bands; with a ``catalogue`` CSV, at its ratings (and its ``force_capacity_kN`` where given).
     ``method="subset"`` (or [analysis] method): subset simulation of each output's upper tail down
@@ -46,7 +46,7 @@ def simulate(study: Study, *, samples=None, seed=None, workers=1, executor="loca
                                 out=out, progress=progress, catalogue=catalogue)
     return _simulate(study, samples=samples, seed=seed, workers=workers, executor=executor,
                      scheduler=scheduler, out=out, progress=progress, catalogue=catalogue, resume=resume,
-                     max_time=max_time)[0]
+                     max_time=max_time, yes=yes)[0]
 
 def _simulate_subset(study, *, samples, seed, workers, executor, out, progress, catalogue):
     from ..io import read_catalogue
@@ -115,7 +115,7 @@ def _width_domain(res, limit) -> dict:
 
 
 def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progress, catalogue=None, resume=False,
-              max_time=None):
+              max_time=None, yes=False):
     """:func:`simulate`, also returning the Monte Carlo result and the model it ran (which
     :func:`report` reuses for the design factors instead of running them again)."""
     from ..io import read_catalogue
@@ -144,7 +144,7 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
     if "flow_width_m" in probe:
         levels["flow_width_m"] = [study.settings.max_flow_width_m]
     res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, keep=outputs, out=out,
-               resume=resume, max_time=max_time)
+               resume=resume, max_time=max_time, yes=yes)
     doc = {"study": study.name, "method": "sampling", "samples": res.samples, "seed": seed,
            "sampler": res.plan.sampler, "held": study.scene.held, "fidelity": _fidelity(study, model),
            "outputs": {name: _output_record(res, name) for name in outputs},

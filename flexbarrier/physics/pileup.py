@@ -192,8 +192,7 @@ def impact_force_hubl2009(density, velocity, depth, width):
 
 
 def impact_force_hubl2009_discharge(density, velocity, depth, discharge):
-    r"""Eq. 6.3b written with the discharge, :math:`F_A = 5 g^{0.6} 
-ho Q_0 h_0^{0.6} U_0^{-0.2}` [N].
+    r"""Eq. 6.3b written with the discharge, :math:`F_A = 5 g^{0.6} \rho Q_0 h_0^{0.6} U_0^{-0.2}` [N].
 
     The same force as :func:`impact_force_hubl2009` with w = Q0 / (U0 h0), in one exp and two
     logs (numpy's fractional powers cost several times more): what the probabilistic jobs evaluate

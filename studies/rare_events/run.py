@@ -82,8 +82,9 @@ def main(argv=None):
     # importance sampling at the FORM point of each level, with the check for other design points
     is_rows = []
     for k, lv in enumerate(levels):
-        r, cpu = _cpu(lambda: importance_sampling(lambda x: lv - energy(x)["energy_kJ"], study.joint, n_is,
-                                                  seed=args.seed + k, check=True))
+        def g(x, lv=lv):
+            return lv - energy(x)["energy_kJ"]
+        r, cpu = _cpu(lambda g=g, k=k: importance_sampling(g, study.joint, n_is, seed=args.seed + k, check=True))
         is_rows.append({"method": "importance sampling", "level_kJ": lv, "probability": r.probability,
                         "ci_low": r.ci_low, "ci_high": r.ci_high, "model_runs": r.n_calls, "cpu_s": cpu,
                         "trusted": r.trusted, "warning": r.warning})
