@@ -250,6 +250,15 @@ def _chain_gamma(ind):
     return max(gamma, 0.0)
 
 
+def _levels_plan(samples_per_level, p0):
+    """(samples per level, chains, steps per chain): p0 N seeds, each grown into a chain of 1/p0 states."""
+    n = int(samples_per_level)
+    n_seed = int(round(p0 * n))
+    if n_seed < 1 or n % n_seed:
+        raise ValueError(f"p0 x samples_per_level must be a whole number dividing it ({p0} x {n})")
+    return n, n_seed, n // n_seed
+
+
 def subset_simulation(g, joint: Joint, samples_per_level: int, *, seed: int, p0: float = 0.1,
                       rho: float = 0.8, max_levels: int = 20) -> SubsetResult:
     """Subset simulation (Au & Beck 2001) with conditional sampling in standard normal space.
@@ -260,11 +269,7 @@ def subset_simulation(g, joint: Joint, samples_per_level: int, *, seed: int, p0:
     of variation is Au & Beck's, with the correlation of the chains estimated from them.
     """
     d = joint.dimension
-    n = int(samples_per_level)
-    n_seed = int(round(p0 * n))
-    if n_seed < 1 or n % n_seed:
-        raise ValueError(f"p0 x samples_per_level must be a whole number dividing it ({p0} x {n})")
-    steps = n // n_seed
+    n, n_seed, steps = _levels_plan(samples_per_level, p0)
     rng = np.random.default_rng(np.random.SeedSequence(seed))
     u = rng.standard_normal((n, d))
     gv = np.asarray(g(joint.from_normal(u)), dtype=float)
@@ -403,11 +408,7 @@ def subset_tail(f, joint: Joint, samples_per_level: int, *, seed: int, p0: float
     if not (0 < p_min < 1):
         raise ValueError(f"p_min must lie within (0, 1), {p_min!r} was given")
     d = joint.dimension
-    n = int(samples_per_level)
-    n_seed = int(round(p0 * n))
-    if n_seed < 1 or n % n_seed:
-        raise ValueError(f"p0 x samples_per_level must be a whole number dividing it ({p0} x {n})")
-    steps = n // n_seed
+    n, n_seed, steps = _levels_plan(samples_per_level, p0)
     rng = np.random.default_rng(np.random.SeedSequence(seed))
 
     def evaluate(u):

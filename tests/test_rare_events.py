@@ -94,14 +94,20 @@ def test_subset_tail_intervals_over_60_seeds(case):
         assert cover >= 0.85, (y, cover)
 
 
+def product_study_quantile(p):
+    """E_B with P(E_B > it) = p in study_product.toml: c gamma U0^3 with c = rho Q0 / (4 tan(phi) g),
+    ln E normal with mean ln c + mu_g + 3 mu_u and variance s2_g + 9 s2_u (kJ)."""
+    mu_u, s2_u = _log_moments(9.0, 1.35)
+    mu_g, s2_g = _log_moments(1.0, 0.3)
+    c = 1800.0 * 13.5 / (4 * math.tan(math.radians(11.0)) * 9.81) / 1e3
+    return c * math.exp(mu_g + 3 * mu_u + math.sqrt(s2_g + 9 * s2_u) * norm.isf(p))
+
+
 def test_calibrate_subset_at_1e5_against_the_closed_form(capsys):
     code, out, err = run(["calibrate", str(PRODUCT), "--json", "--method", "subset", "--target", "1e-5"], capsys)
     assert code == 0, err
     doc = json.loads(out)
-    mu_u, s2_u = _log_moments(9.0, 1.35)
-    mu_g, s2_g = _log_moments(1.0, 0.3)
-    c = 1800.0 * 13.5 / (4 * math.tan(math.radians(11.0)) * 9.81) / 1e3
-    exact = c * math.exp(mu_g + 3 * mu_u + math.sqrt(s2_g + 9 * s2_u) * norm.isf(1e-5))
+    exact = product_study_quantile(1e-5)
     assert doc["method"] == "subset" and doc["samples"] <= 10**5
     assert doc["design_value_ci"][0] <= exact <= doc["design_value_ci"][1]
     assert doc["design_energy_kJ"] == doc["design_value"] and 0 < doc["probability_cov"] < 0.2
@@ -282,10 +288,7 @@ def test_calibrate_is_at_1e5_against_the_closed_form(capsys):
     code, out, err = run(["calibrate", str(PRODUCT), "--json", "--method", "is", "--target", "1e-5"], capsys)
     assert code == 0, err
     doc = json.loads(out)
-    mu_u, s2_u = _log_moments(9.0, 1.35)
-    mu_g, s2_g = _log_moments(1.0, 0.3)
-    c = 1800.0 * 13.5 / (4 * math.tan(math.radians(11.0)) * 9.81) / 1e3
-    exact = c * math.exp(mu_g + 3 * mu_u + math.sqrt(s2_g + 9 * s2_u) * norm.isf(1e-5))
+    exact = product_study_quantile(1e-5)
     assert doc["method"] == "is" and doc["trusted"] is True
     assert doc["inverse_form_level"] == pytest.approx(exact, rel=1e-5)
     assert doc["design_value_ci"][0] <= exact <= doc["design_value_ci"][1]

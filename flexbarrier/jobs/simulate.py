@@ -48,17 +48,23 @@ def simulate(study: Study, *, samples=None, seed=None, workers=1, executor="loca
                      scheduler=scheduler, out=out, progress=progress, catalogue=catalogue, resume=resume,
                      max_time=max_time, yes=yes)[0]
 
-def _simulate_subset(study, *, samples, seed, workers, executor, out, progress, catalogue):
+def _levels(study, catalogue):
+    """The products (with an energy rating), those with a force capacity, and the levels of the
+    energy, force and height curves: [analysis] where given, else the catalogue's, else defaults."""
     from ..io import read_catalogue
-    t0 = time.perf_counter()
-    seed = _require_seed(study, seed)
     products = [b for b in (read_catalogue(catalogue) if catalogue else load_catalogue()) if b.energy_rating_kJ]
-    e_levels = list(study.settings.energy_levels_kJ or sorted({b.energy_rating_kJ for b in products}))
     capacities = [b for b in products if b.force_capacity_kN]
+    e_levels = list(study.settings.energy_levels_kJ or sorted({b.energy_rating_kJ for b in products}))
     f_levels = list(study.settings.force_levels_kN or sorted({b.force_capacity_kN for b in capacities})
                     or FORCE_LEVELS_KN)
     hb = study.scene.barrier_height
-    h_levels = [hb] if hb else [2.0, 3.0, 4.0, 5.0, 6.0, 8.0]
+    return products, capacities, e_levels, f_levels, [hb] if hb else [2.0, 3.0, 4.0, 5.0, 6.0, 8.0]
+
+
+def _simulate_subset(study, *, samples, seed, workers, executor, out, progress, catalogue):
+    t0 = time.perf_counter()
+    seed = _require_seed(study, seed)
+    products, capacities, e_levels, f_levels, h_levels = _levels(study, catalogue)
     _preload_figures(out)
     model = study.job_model(seed=seed)
     probe = _nominal_outputs(study, model)
@@ -118,16 +124,9 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
               max_time=None, yes=False):
     """:func:`simulate`, also returning the Monte Carlo result and the model it ran (which
     :func:`report` reuses for the design factors instead of running them again)."""
-    from ..io import read_catalogue
     t0 = time.perf_counter()
     seed = _require_seed(study, seed)
-    products = [b for b in (read_catalogue(catalogue) if catalogue else load_catalogue()) if b.energy_rating_kJ]
-    e_levels = list(study.settings.energy_levels_kJ or sorted({b.energy_rating_kJ for b in products}))
-    capacities = [b for b in products if b.force_capacity_kN]
-    f_levels = list(study.settings.force_levels_kN or sorted({b.force_capacity_kN for b in capacities})
-                    or FORCE_LEVELS_KN)
-    hb = study.scene.barrier_height
-    h_levels = [hb] if hb else [2.0, 3.0, 4.0, 5.0, 6.0, 8.0]
+    products, capacities, e_levels, f_levels, h_levels = _levels(study, catalogue)
     _preload_figures(out)
     model = study.job_model(seed=seed)
     outputs = ["energy_kJ", "energy_height_m"] + (["runup_height_m"] if "run-up" in study.scene.mechanisms else [])
