@@ -14,6 +14,17 @@ import pandas as pd
 from ._common import RATING_CAVEAT, _unit
 
 
+#: The smallest text on a figure [pt]: readable when the figure is pasted at page width (issue 14).
+TEXT_PT = 9
+
+
+def _wrapped(text, fig, pt=TEXT_PT):
+    """``text`` broken into lines that fit the figure's width at ``pt`` (about 0.5 pt a character)."""
+    import textwrap
+    width = max(40, int(fig.get_figwidth() * 72 / (0.55 * pt)))
+    return "\n".join(textwrap.wrap(text, width))
+
+
 def _save_figure(fig, path: Path):
     tmp = path.with_name(f".{path.stem}.part.png")
     fig.savefig(tmp, dpi=120)
@@ -63,8 +74,8 @@ def _plain_log_ticks(ax, x=True, y=True, minor_y=False):
 def _figure_simulate(res, study, catalogue, path):
     plt = _plt()
     force = "design_force_kN" in res.outputs
-    fig, axes = plt.subplots(1, 3 if force else 2, figsize=(15 if force else 11, 4.3))
-    fig.subplots_adjust(left=0.06 if force else 0.07, right=0.98, bottom=0.13, top=0.88, wspace=0.25)
+    fig, axes = plt.subplots(1, 3 if force else 2, figsize=(17 if force else 12.5, 5.2))
+    fig.subplots_adjust(left=0.06 if force else 0.07, right=0.98, bottom=0.13, top=0.86, wspace=0.25)
     ax = axes[0]
     c = res.curve("energy_kJ", points=400)
     eps = math.sqrt(math.log(2 / 0.05) / (2 * res.samples))   # DKW half-width of the whole curve
@@ -76,27 +87,31 @@ def _figure_simulate(res, study, catalogue, path):
         ax.loglog(cm.level, cm.probability, lw=0.8, ls="--", label=m)
     for b in catalogue:
         ax.axvline(b.energy_rating_kJ, color="0.6", lw=0.6)
-        ax.text(b.energy_rating_kJ, 0.5, f" {b.energy_rating_kJ:g}", rotation=90, fontsize=6, color="0.4",
-                va="center")
+        # at the foot of the axes (axes-fraction y), below the curves' tails and clear of the legend
+        ax.text(b.energy_rating_kJ, 0.02, f" {b.energy_rating_kJ:g}", rotation=90, fontsize=TEXT_PT, color="0.4",
+                clip_on=True, transform=ax.get_xaxis_transform(), va="bottom")
     if len(c):
         ax.set_xlim(max(float(c.level.min()), 10.0), float(c.level.max()) * 1.5)
     ax.set_ylim(max(1.0 / res.samples, 1e-7), 1.0)
     _plain_log_ticks(ax)
     ax.set_xlabel("impact energy E_B [kJ] (grey: ETAG 027 MEL classes)")
-    ax.set_ylabel("P(E_B > level)")
-    ax.legend(fontsize=7)
+    ax.set_ylabel("P(E_B > level) [-]")
+    ax.legend(fontsize=TEXT_PT, loc="upper right")   # the curves fall from upper left to lower right
     ax.set_title(f"{study.name or 'study'}: {res.samples:,} samples, seed {res.plan.seed}", fontsize=9)
     ax = axes[1]
-    for name, col in (("energy_height_m", "C1"), ("runup_height_m", "C2")):
+    for name, col, label in (("energy_height_m", "C1", "energy height U0^2/2g"),
+                             ("runup_height_m", "C2", "run-up deposit height (eq. 6.18)")):
         if name in res.outputs:
             ch = res.curve(name, points=300)
-            ax.semilogy(ch.level, ch.probability, color=col, label=name)
+            ax.semilogy(ch.level, ch.probability, color=col, label=label)
+            ax.fill_between(ch.level, np.maximum(ch.ci_low, 1e-12), ch.ci_high, color=col, alpha=0.2)
     if study.scene.barrier_height:
         ax.axvline(study.scene.barrier_height, color="k", lw=1, label="barrier height")
+    ax.set_ylim(max(1.0 / res.samples, 1e-7), 1.5)
     _plain_log_ticks(ax, x=False)
     ax.set_xlabel("height [m]")
-    ax.set_ylabel("P(height > level)")
-    ax.legend(fontsize=7)
+    ax.set_ylabel("P(height > level) [-]")
+    ax.legend(fontsize=TEXT_PT, loc="upper right")
     if force:
         ax = axes[2]
         cf = res.curve("design_force_kN", points=300)
@@ -106,13 +121,14 @@ def _figure_simulate(res, study, catalogue, path):
         for b in catalogue:
             if b.force_capacity_kN:
                 ax.axvline(b.force_capacity_kN, color="0.4", lw=0.8, ls="--")
-                ax.text(b.force_capacity_kN, 0.5, f" {b.name}", rotation=90, fontsize=6, color="0.3", va="center")
+                ax.text(b.force_capacity_kN, 0.5, f" {b.name}", rotation=90, fontsize=TEXT_PT, color="0.3", va="center",
+                        clip_on=True)
         ax.set_ylim(max(1.0 / res.samples, 1e-7), 1.0)
         _plain_log_ticks(ax, x=False)
         ax.set_xlabel("design force [kN] (dashed: catalogue force capacities)")
-        ax.set_ylabel("P(design force > level)")
-        ax.legend(fontsize=7)
-    fig.suptitle(RATING_CAVEAT, fontsize=7, color="0.3")
+        ax.set_ylabel("P(design force > level) [-]")
+        ax.legend(fontsize=TEXT_PT, loc="upper right")
+    fig.suptitle(_wrapped(RATING_CAVEAT, fig), fontsize=TEXT_PT, color="0.3")
     _save_figure(fig, path)
     plt.close(fig)
 
@@ -127,7 +143,7 @@ def _figure_subset(curves, study, catalogue, path):
     """P(E_B > level) and P(design force > level) from subset simulation, with 95 % intervals."""
     plt = _plt()
     force = "design_force_kN" in curves
-    fig, axes = plt.subplots(1, 2 if force else 1, figsize=(11 if force else 6.5, 4.3), squeeze=False)
+    fig, axes = plt.subplots(1, 2 if force else 1, figsize=(13 if force else 8, 5.2), squeeze=False)
     fig.subplots_adjust(left=0.09, right=0.98, bottom=0.13, top=0.86, wspace=0.25)
     for ax, name, label, unit, lines in ((axes[0][0], "energy_kJ", "governing E_B", "kJ",
                                           [b.energy_rating_kJ for b in catalogue]),
@@ -140,11 +156,12 @@ def _figure_subset(curves, study, catalogue, path):
         for v in lines:
             ax.axvline(v, color="0.6", lw=0.6)
         ax.set_xlabel(f"{label} [{unit}]" + (" (grey: catalogue ratings)" if lines else ""))
-        ax.set_ylabel(f"P({label} > level)")
+        ax.set_ylabel(f"P({label} > level) [-]")
         _plain_log_ticks(ax)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=TEXT_PT, loc="upper right")
     runs = sum(c.n_calls for c in curves.values())
-    fig.suptitle(f"{study.name or 'study'}: subset simulation, {runs:,} model runs\n{RATING_CAVEAT}", fontsize=7)
+    fig.suptitle(f"{study.name or 'study'}: subset simulation, {runs:,} model runs\n" + _wrapped(RATING_CAVEAT, fig),
+                 fontsize=TEXT_PT)
     _save_figure(fig, path)
     plt.close(fig)
 
@@ -157,7 +174,7 @@ def _figure_calibrate(res, study, docs, nominal, path, output="energy_kJ"):
     """P(Y > F Y_nominal) against F, with each target and the factor read off it."""
     plt = _plt()
     y, unit = _SYMBOL.get(output, output), _unit(output)
-    fig, ax = plt.subplots(figsize=(6.5, 4.2), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(8, 5), constrained_layout=True)
     c = res.curve(output, points=400)
     f = c.level / nominal
     ax.loglog(f, c.probability, color="C0", label=f"P({y} > F x nominal {y})")
@@ -167,15 +184,15 @@ def _figure_calibrate(res, study, docs, nominal, path, output="energy_kJ"):
         ax.errorbar([d["design_factor"]], [d["target"]], xerr=[[d["design_factor"] - d["ci"][0]],
                     [d["ci"][1] - d["design_factor"]]], fmt="o", color="C3", ms=4, capsize=3)
         ax.annotate(f" F = {d['design_factor']:.2f} at P = {d['target']:g}", (d["design_factor"], d["target"]),
-                    fontsize=7, va="bottom")
+                    fontsize=TEXT_PT, va="bottom")
     ax.axvline(1.0, color="k", lw=0.8, ls=":", label=f"nominal {y} = {nominal:,.3g} {unit}")
     if len(c):
         ax.set_xlim(max(float(f.min()), 1e-2), float(f.max()) * 1.5)
     ax.set_ylim(max(1.0 / res.samples, 1e-7), 1.0)
     _plain_log_ticks(ax)
     ax.set_xlabel(f"design factor F on the nominal {y} [-]")
-    ax.set_ylabel(f"P({y} > F x nominal)")
-    ax.legend(fontsize=7, loc="lower left")
+    ax.set_ylabel(f"P({y} > F x nominal) [-]")
+    ax.legend(fontsize=TEXT_PT, loc="lower left")
     ax.set_title(f"{study.name or 'study'}: design factors ({res.samples:,} samples, seed {res.plan.seed})", fontsize=9)
     _save_figure(fig, path)
     plt.close(fig)
@@ -183,7 +200,7 @@ def _figure_calibrate(res, study, docs, nominal, path, output="energy_kJ"):
 def _figure_select(rows, docs, rating, samples, study, path):
     """Each candidate's failure probability with its interval and upper bound, against the targets."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 4.2), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(9, 5.5), constrained_layout=True)
     x = np.arange(len(rows))
     p = np.array([r["probability"] for r in rows])
     floor = 0.5 / samples                                  # where P = 0 is drawn on a log axis
@@ -197,16 +214,16 @@ def _figure_select(rows, docs, rating, samples, study, path):
     for d in docs:
         ax.axhline(d["target"], color="0.5", lw=0.8, ls="--")
         label = d["selected"]["name"] if d["selected"] else "none qualifies"
-        ax.annotate(f"target {d['target']:g}: {label}", (len(rows) - 1, d["target"]), fontsize=7,
+        ax.annotate(f"target {d['target']:g}: {label}", (len(rows) - 1, d["target"]), fontsize=TEXT_PT,
                     ha="right", va="bottom")
     ax.set_yscale("log")
     span = max(float(hi.max()), max(d["target"] for d in docs)) / min(float(lo.min()), min(d["target"] for d in docs))
     _plain_log_ticks(ax, x=False, minor_y=span < 100)
     ax.set_xticks(x, [f"{r['name']}\n{r['energy_rating_kJ']:,.0f} kJ" + (f", {r['height_m']:g} m" if r["height_m"] else "")
-                      for r in rows], rotation=30, ha="right", fontsize=7)
-    ax.set_ylabel("failure probability")
+                      for r in rows], rotation=30, ha="right", fontsize=TEXT_PT)
+    ax.set_ylabel("failure probability [-]")
     ax.set_title(f"{study.name or 'study'}: candidates against their {rating.upper()} ({samples:,} samples)", fontsize=9)
-    ax.legend(fontsize=7, loc="lower left")
-    fig.suptitle(RATING_CAVEAT, fontsize=6, color="0.3")
+    ax.legend(fontsize=TEXT_PT, loc="lower left")
+    fig.suptitle(_wrapped(RATING_CAVEAT, fig), fontsize=TEXT_PT, color="0.3")
     _save_figure(fig, path)
     plt.close(fig)

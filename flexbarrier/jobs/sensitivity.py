@@ -14,7 +14,7 @@ from reliability.montecarlo import write_tables
 from ..errors import SceneError
 from ..study import Study
 from ._common import _announce_cost, _check_output, _fidelity, _provenance, _require_seed
-from .plots import _plt, _preload_figures, _save_figure
+from .plots import TEXT_PT, _plt, _preload_figures, _save_figure
 
 
 def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, out=None, replicates=None,
@@ -57,14 +57,14 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
         out = Path(out)
         write_tables(out, {f"sobol_{output}": df})
         plt = _plt()
-        fig, ax = plt.subplots(figsize=(6, 3.5), constrained_layout=True)
+        fig, ax = plt.subplots(figsize=(7.5, 4.5), constrained_layout=True)
         x = np.arange(len(df))
         ax.bar(x - 0.2, df.S1, 0.4, yerr=df.S1_conf, label="first order S1", capsize=3)
         ax.bar(x + 0.2, df.ST, 0.4, yerr=df.ST_conf, label="total ST", capsize=3)
-        ax.set_xticks(x, df.input, rotation=20, fontsize=8)
-        ax.set_ylabel("Sobol index")
+        ax.set_xticks(x, df.input, rotation=20, fontsize=TEXT_PT)
+        ax.set_ylabel("Sobol index [-]")
         ax.set_title(f"Sensitivity of {output} ({doc['n_calls']:,} model runs, 95 % intervals)", fontsize=9)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=TEXT_PT)
         _save_figure(fig, out / f"sobol_{output}.png")
         plt.close(fig)
     doc["provenance"] = _provenance(t0, executor, workers)
