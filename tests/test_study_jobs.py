@@ -226,6 +226,12 @@ def test_report_renders(tmp_path, capsys):
     # in 10 scrambles of a power-of-two base N over 2 inputs, N (d + 2) each, at most the budget
     sobol = re.search(r"([\d,]+) model runs for the Sobol indices", text)
     assert sobol and 0 < int(sobol.group(1).replace(",", "")) <= 20000
+    # issue 14, item 16: the answer first, units in the tables, the scene as a table, no infinite beta
+    answer = re.search(r'<p class="answer"><b>(.*?)</b></p>', text)
+    assert answer and answer.group(1).startswith("At P = ") and " kJ [" in answer.group(1)
+    assert text.index('class="answer"') < text.index("<h2>")
+    assert "E_B level [kJ]" in text and "P(E_B &gt; level) [-]" in text and "<pre>" not in text
+    assert "-inf" not in stripped          # beta at P = 1 is a dash, not -inf
 
 
 def test_a_bad_catalogue_stops_the_report_before_anything_is_written(tmp_path, capsys):

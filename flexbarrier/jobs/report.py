@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from pathlib import Path
@@ -15,6 +16,14 @@ from .calibrate import _calibration
 from .select import select_targets
 from .sensitivity import sensitivity
 from .simulate import _simulate
+
+
+#: Units of the scene's inputs as the report lists them (docs/inputs.md).
+_UNITS = {"volume": "m^3", "density": "kg/m^3", "velocity": "m/s", "depth": "m", "width": "m", "discharge": "m^3/s",
+          "basal_friction_angle": "deg", "ramp_friction_angle": "deg", "deposit_angle": "deg", "path_angle": "deg",
+          "pressure_coefficient": "-", "barrier_height": "m", "barrier_width": "m", "wartmann_duration": "s",
+          "earth_pressure_coefficient": "-", "time_step": "s", "duration": "s", "barrier_mass": "kg",
+          "barrier_damping": "N s/m"}
 
 
 def report(study: Study, out, *, samples=None, seed=None, workers=1, executor="local", scheduler=None,
@@ -52,34 +61,55 @@ def report(study: Study, out, *, samples=None, seed=None, workers=1, executor="l
 
     e = sim["outputs"]["energy_kJ"]
     ex = pd.DataFrame(e["exceedance"])[["level", "probability", "ci_low", "ci_high", "upper_bound", "beta", "ci_method"]]
-    q = pd.DataFrame({"p": list(e["quantiles"]), "E_B [kJ]": list(e["quantiles"].values()),
-                      "ci_low": [v[0] for v in e["quantile_ci"].values()],
-                      "ci_high": [v[1] for v in e["quantile_ci"].values()],
-                      "interpolation error": list(e["quantile_interpolation_error"].values())})
-    calt = pd.DataFrame([{"target P": c["target"], "beta": c["beta"], "nominal [kJ]": c["nominal_energy_kJ"],
-                          "design [kJ]": c["design_energy_kJ"], "F": c["design_factor"], "F ci low": c["ci"][0],
-                          "F ci high": c["ci"][1], "velocity factor": c["velocity_factor"]} for c in cal])
-    selt = pd.DataFrame([{"target P": s["target"], "selected": s["selected"]["name"] if s["selected"] else "none",
+    # beta is -inf at P = 1 and +inf at P = 0: a dash says "not a reliability index" better (issue 14)
+    ex["beta"] = [b if b is not None and math.isfinite(b) else float("nan") for b in ex["beta"]]
+    ex = ex.rename(columns={"level": "E_B level [kJ]", "probability": "P(E_B > level) [-]", "ci_low": "CI low [-]",
+                            "ci_high": "CI high [-]", "upper_bound": "upper bound 95 % [-]", "beta": "beta [-]",
+                            "ci_method": "interval"})
+    q = pd.DataFrame({"P(not exceeded) [-]": list(e["quantiles"]), "E_B [kJ]": list(e["quantiles"].values()),
+                      "CI low [kJ]": [v[0] for v in e["quantile_ci"].values()],
+                      "CI high [kJ]": [v[1] for v in e["quantile_ci"].values()],
+                      "interpolation error [kJ]": list(e["quantile_interpolation_error"].values())})
+    calt = pd.DataFrame([{"target P [-]": c["target"], "beta [-]": c["beta"], "nominal E_B [kJ]": c["nominal_energy_kJ"],
+                          "design E_B [kJ]": c["design_energy_kJ"], "F [-]": c["design_factor"],
+                          "F CI low [-]": c["ci"][0], "F CI high [-]": c["ci"][1],
+                          "velocity factor [-]": c["velocity_factor"]} for c in cal])
+    selt = pd.DataFrame([{"target P [-]": s["target"], "selected": s["selected"]["name"] if s["selected"] else "none",
                           f"{rating.upper()} [kJ]": s["selected"]["energy_rating_kJ"] if s["selected"] else float("nan"),
-                          "P(fail)": s["selected"]["probability"] if s["selected"] else float("nan"),
-                          "upper bound 95 %": s["selected"]["upper_bound_95"] if s["selected"] else float("nan")}
+                          "P(fail) [-]": s["selected"]["probability"] if s["selected"] else float("nan"),
+                          "upper bound 95 % [-]": s["selected"]["upper_bound_95"] if s["selected"] else float("nan")}
                          for s in sel])
+    # the answer first (issue 14, item 16): the design E_B and the selection at the first target
+    c0, s0 = cal[0], sel[0]
+    answer = (f"At P = {c0['target']:g} the design E_B is {c0['design_energy_kJ']:,.0f} kJ "
+              f"[{c0['design_energy_ci_kJ'][0]:,.0f}, "
+              + (f"{c0['design_energy_ci_kJ'][1]:,.0f}" if math.isfinite(c0['design_energy_ci_kJ'][1]) else "open")
+              + f"] (F = {c0['design_factor']:.2f} on the nominal {c0['nominal_energy_kJ']:,.0f} kJ); "
+              + (f"the smallest qualifying barrier is {s0['selected']['name']} ({s0['selected']['energy_rating_kJ']:,.0f} kJ "
+                 f"{rating.upper()}, P(fail) upper bound {s0['selected']['upper_bound_95']:.2g})."
+                 if s0["selected"] else "no barrier in the catalogue qualifies."))
     inputs = pd.DataFrame([{"input": k, **{kk: (str(vv) if isinstance(vv, list) else vv) for kk, vv in v.items()}}
                            for k, v in study.joint.describe().items()])
     sobol = pd.DataFrame(sens["indices"]) if sens["indices"] else pd.DataFrame({"note": [sens["summary"]]})
+    # the scene as a table of its inputs (it was raw JSON), with the units of docs/inputs.md's names
+    echo = study.scene.echo()
+    scene_rows = pd.DataFrame([{"input": k, "value": (", ".join(map(str, v)) if isinstance(v, (list, tuple)) else
+                                                      _json.dumps(v, default=str) if isinstance(v, dict) else v),
+                                "unit": _UNITS.get(k, "")} for k, v in echo.items()])
     title = html.escape(study.name or "flexbarrier study")
     body = f"""<!doctype html><html><head><meta charset="utf-8"><title>{title}</title>
 <style>body{{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}}
 table.t{{border-collapse:collapse;font-size:0.85em}} table.t td,table.t th{{padding:2px 8px;border-bottom:1px solid #ddd;text-align:right}}
 .caveat{{background:#fff4e0;padding:0.5em 1em;border-left:4px solid #e0a030}}</style></head><body>
 <h1>{title}</h1>
+<p class="answer"><b>{html.escape(answer)}</b></p>
 <p>flexbarrier {__version__} &middot; method: GEO Report No. 309 (Sun &amp; Law, 2015) &middot; seed {seed} &middot;
 {sim['samples']:,} samples ({sim['sampler']}) for the curves, {sens.get('n_calls', 0):,} model runs for the Sobol indices,
 {cal[0]['samples']:,} per design factor and selection.</p>
 <p class="caveat">{html.escape(RATING_CAVEAT)}</p>
 <h2>Inputs</h2><p>Mechanisms: {', '.join(study.scene.mechanisms)}; {study.scene.held} held fixed.</p>
 {table(inputs)}
-<pre>{html.escape(_json.dumps(study.scene.echo(), indent=1, default=str))}</pre>
+<h3>Scene</h3>{table(scene_rows)}
 <h2>Impact energy: exceedance</h2>{img('exceedance.png')}
 <p>Nominal E_B = {sim['nominal_energy_kJ']:,.1f} kJ; mean {e['mean']:,.1f} kJ (standard error {e['mean_se']:.3g}).</p>
 {table(ex)}<h3>Quantiles</h3>{table(q)}
@@ -89,7 +119,8 @@ table.t{{border-collapse:collapse;font-size:0.85em}} table.t td,table.t th{{padd
 compared with each barrier's {'service' if rating == 'sel' else 'maximum'} energy level ({rating.upper()}).</p>
 {img('selection.png')}{table(selt)}
 {''.join(f'<p>{html.escape(s["message"])}</p>' for s in sel if s.get('message'))}
-<h2>Accuracy</h2><p>Exceedance: Clopper-Pearson 95 % intervals per level (the curve's simultaneous DKW band is drawn);
+<h2>Accuracy</h2><p>Exceedance: Clopper-Pearson 95 % intervals per level (the figure draws the pointwise Wilson
+band, and its legend states the half-width of the curve's simultaneous DKW band);
 quantiles: distribution-free 95 % intervals plus one histogram bin of interpolation; Sobol indices: {html.escape(sens.get('ci_method', '-'))}.</p>
 </body></html>"""
     path = out / "report.html"
