@@ -85,6 +85,13 @@ class StudyModel:
     the only one modelled, and candidates are judged as at the closed-form level (E_B against
     rating): the scene barrier's work says nothing about another product.
 
+    Also (issues 14, 16): ``design_force_kN`` (largest over the mechanisms that give a force) and
+    ``design_force_kN:<mechanism>`` (:func:`flexbarrier.fidelity.design_forces`, as ``assess``);
+    per candidate with a ``force_capacity_kN`` the indicator ``force_exceeded:<i>:<name>`` (part of
+    its failure), and for every candidate its margin ``margin:<i>:<name>`` (> 0 where it fails; the
+    limit state of the rare-event routes); with the discharge held, ``flow_width_m`` = Q0/(U0 h0),
+    the width it implies (reported where it leaves the channelised flows).
+
     ``surrogates`` maps the smooth dynamic outputs (see :meth:`dynamic_outputs`) to fitted
     PCEs that stand in for the dynamic model; maxima, limits and capacity indicators are
     applied to their predictions afterwards.
