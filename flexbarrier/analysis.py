@@ -67,6 +67,8 @@ _SCHEMA = {
     "surrogate": (None, lambda v: _choice("surrogate", v, ("pce",))),
     "surrogate_samples": (256, lambda v: _whole("surrogate_samples", v, 2)),
     "surrogate_validation": (256, lambda v: _whole("surrogate_validation", v, 0)),
+    # least squares on every term of a degree, or a sparse set chosen by LARS (scikit-learn)
+    "surrogate_fit": ("ols", lambda v: _choice("surrogate_fit", v, ("ols", "lars"))),
     # rare events (issue 13): plain sampling (with `sampler`), or subset simulation of each output
     "method": ("sampling", lambda v: _choice("method", v, METHODS)),
     "subset_p0": (0.1, lambda v: _fraction("subset_p0", v)),
@@ -100,6 +102,7 @@ class AnalysisSettings:
     surrogate: str | None = _SCHEMA["surrogate"][0]
     surrogate_samples: int = _SCHEMA["surrogate_samples"][0]
     surrogate_validation: int = _SCHEMA["surrogate_validation"][0]
+    surrogate_fit: str = _SCHEMA["surrogate_fit"][0]
     method: str = _SCHEMA["method"][0]
     subset_p0: float = _SCHEMA["subset_p0"][0]
     subset_samples_per_level: int = _SCHEMA["subset_samples_per_level"][0]

@@ -432,7 +432,8 @@ class Study:
         One design of ``samples`` dynamic runs (a scrambled Sobol design; default
         ``[analysis] surrogate_samples`` or 256) serves every output, and ``validation``
         independent runs (default 256) give each PCE's hold-out Q^2; the corrected
-        leave-one-out error picks the degree. Their summaries are in ``model.surrogates``.
+        leave-one-out error picks the degree. ``[analysis] surrogate_fit = "lars"`` fits a sparse
+        PCE instead (hybrid LARS, scikit-learn). Their summaries are in ``model.surrogates``.
         """
         from reliability import fit_pce
         base = self.model(candidates)
@@ -445,8 +446,9 @@ class Study:
         samples = int(samples or self.settings.surrogate_samples)
         validation = int(self.settings.surrogate_validation if validation is None else validation)
         memo = _Memo(base.raw)
+        sparse = self.settings.surrogate_fit == "lars"     # [analysis] surrogate_fit (issue 13)
         pces = {name: _LogPCE(fit_pce(_Log(memo, name), name, self.joint, seed=seed, samples=samples,
-                                      validation=validation))
+                                      validation=validation, sparse=sparse))
                 for name in base.dynamic_outputs()}
         return dataclasses.replace(base, surrogates=pces)
 

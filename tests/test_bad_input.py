@@ -94,7 +94,7 @@ def _analysis_cases():
             cases += [(key, 0.0), (key, 1.0), (key, "x"), (key, 0.3)]   # 0.3 x 10^4: 3,000 chains; 10^4 % 3,000
             continue
         kind = tuple if key in ("energy_levels_kJ", "force_levels_kN", "target_probabilities") else (
-            str if key in ("sampler", "overtopping_height", "surrogate", "method") else int)
+            str if key in ("sampler", "overtopping_height", "surrogate", "method", "surrogate_fit") else int)
         for bad in _WRONG[kind]:
             cases.append((key, bad))
     cases += [("samples", 0), ("block", 0), ("replicates", 1), ("target_probabilities", [0.0]),

@@ -122,7 +122,15 @@ def test_surrogate_of_a_one_input_dynamic_study_is_accurate():
     np.testing.assert_allclose(sur(u)["barrier_work_kJ:pile-up-lo2000"], direct(u)["barrier_work_kJ:pile-up-lo2000"],
                                rtol=0.02)
     summary = sur.surrogates["barrier_work_kJ:pile-up-lo2000"].summary()
-    assert summary["q2_holdout"] > 0.99 and "log" in summary["fitted_to"]
+    assert summary["q2_holdout"] > 0.99 and "log" in summary["fitted_to"] and summary["fit"] == "ols"
+    # [analysis] surrogate_fit = "lars": the sparse fit, held to the same direct runs (issue 13)
+    lars = Study.from_dict(dict(copy.deepcopy(A2), barrier=BARRIER, model=dict(A2["model"], static_load="none"),
+                                uncertain={"velocity": dict(distribution="lognormal", mean=9.0, std=0.9)},
+                                analysis=dict(seed=1, surrogate_fit="lars"))).surrogate_model(seed=4, samples=32,
+                                                                                              validation=16)
+    assert lars.surrogates["barrier_work_kJ:pile-up-lo2000"].summary()["fit"] == "lars"
+    np.testing.assert_allclose(lars(u)["barrier_work_kJ:pile-up-lo2000"], direct(u)["barrier_work_kJ:pile-up-lo2000"],
+                               rtol=0.02)
 
 
 @pytest.mark.slow
