@@ -13,7 +13,6 @@ import pandas as pd
 
 from ._common import RATING_CAVEAT, _unit
 
-
 #: The smallest text on a figure [pt]: readable when the figure is pasted at page width (issue 14).
 TEXT_PT = 9
 

@@ -17,7 +17,6 @@ from .select import select_targets
 from .sensitivity import sensitivity
 from .simulate import _simulate
 
-
 #: Units of the scene's inputs as the report lists them (docs/inputs.md).
 _UNITS = {"volume": "m^3", "density": "kg/m^3", "velocity": "m/s", "depth": "m", "width": "m", "discharge": "m^3/s",
           "basal_friction_angle": "deg", "ramp_friction_angle": "deg", "deposit_angle": "deg", "path_angle": "deg",
