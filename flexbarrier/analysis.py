@@ -12,8 +12,6 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
-from reliability.montecarlo import SAMPLERS
-
 from .errors import SceneError
 
 __all__ = ["AnalysisSettings", "ANALYSIS_KEYS", "METHODS"]
@@ -42,6 +40,13 @@ def _fraction(key, value):
     return float(value)
 
 
+def _samplers():
+    """The engine's samplers, imported when a study asks for one: `flexbarrier --help` and `assess`
+    build the CLI from this module and must not pay for the engine's pandas and scipy (issue 12)."""
+    from reliability.montecarlo import SAMPLERS
+    return SAMPLERS
+
+
 def _choice(key, value, choices):
     if value not in choices:
         raise SceneError(f"analysis.{key}", "must be one of " + ", ".join(repr(c) for c in choices), value)
@@ -51,7 +56,7 @@ def _choice(key, value, choices):
 #: key -> (default, parser of a given value). The default is what the jobs use when the key is absent.
 _SCHEMA = {
     "samples": (10**5, lambda v: _whole("samples", v, 1)),
-    "sampler": ("mc", lambda v: _choice("sampler", v, SAMPLERS)),
+    "sampler": ("mc", lambda v: _choice("sampler", v, _samplers())),
     "seed": (None, lambda v: _whole("seed", v, 0)),
     "energy_levels_kJ": (None, lambda v: _numbers("energy_levels_kJ", v, "a finite number > 0 kJ",
                                                   lambda x: math.isfinite(x) and x > 0)),

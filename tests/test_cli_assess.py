@@ -139,3 +139,24 @@ def test_sheet_at_the_time_marching_level(tmp_path, capsys):
     code, _, err = run(["assess", scene, "--sheet", sheet], capsys)
     assert code == 0, err
     assert sheet.read_text().count("Impact energy (the time-marching solution (Appendix B) with constant inflow") == 3
+
+
+def test_assess_and_help_import_no_heavy_library():
+    """Issue 12: `flexbarrier --help` and `assess` import no pandas, scipy, numba or matplotlib (a CLI
+    flag's choices read from [analysis] once pulled the engine, and pandas with it, into assess).
+    Checked in a fresh interpreter by what it has loaded, not by a timing."""
+    import subprocess
+    import sys
+    code = ("import sys, contextlib, io\n"
+            "import flexbarrier.cli as c\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            "    c.main(['assess', 'flexbarrier/examples/a2.toml'])\n"
+            "    try:\n"
+            "        c.main(['--help'])\n"
+            "    except SystemExit:\n"
+            "        pass\n"
+            "print(sorted(m for m in ('pandas', 'scipy', 'numba', 'matplotlib', 'sklearn', 'reliability.montecarlo')"
+            " if m in sys.modules))\n")
+    out = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).resolve().parents[1], capture_output=True,
+                         text=True, check=True).stdout.strip().splitlines()[-1]
+    assert out == "[]", out
