@@ -150,9 +150,14 @@ def _dynamic(inputs, mechanism, level, curve, ku, kh) -> dict:
 
     def nan(a):
         return np.where(bad, np.nan, a)
+    # what the barrier could have been given: the kinetic energy that arrived, the static load's
+    # work (the deposit's potential energy) and gravity's; more than that is energy from nothing,
+    # a sample outside the model's domain (issue 14, item 5: Hübl's thrust at U0 -> 0)
+    available = r.kinetic_in + r.static_work + np.maximum(r.gravity_work, 0.0)
     return {"barrier_work_kJ": nan(r.barrier_energy / 1e3), "peak_force_kN": nan(r.peak_force / 1e3),
             "max_deflection_m": nan(r.max_deflection),
-            "capacity_exceeded": nan(np.asarray(r.capacity_exceeded, dtype=float))}
+            "capacity_exceeded": nan(np.asarray(r.capacity_exceeded, dtype=float)),
+            "available_energy_kJ": nan(available / 1e3)}
 
 
 def _hydrograph_force_peak(hydrograph, mechanism) -> float:

@@ -148,13 +148,15 @@ class StudyModel:
                   for q in ("max_deflection_m", "peak_force_kN")]
         return names
 
-    def _dynamic_raw(self, full) -> dict:
-        """The dynamic model itself: the smooth outputs of :meth:`dynamic_outputs`."""
+    def _dynamic_raw(self, full, energy_check=False) -> dict:
+        """The dynamic model itself: the smooth outputs of :meth:`dynamic_outputs` (and, with
+        ``energy_check``, the energy that was available to the barrier, ``available_energy_kJ:<m>``)."""
         out = {}
         dyn = tuple(m for m in self.mechanisms if self.level.dynamic(m))
         _, extras = evaluate_level(full, dyn, self.level, only_dynamic=True)
         for m in dyn:
-            for q in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m"):
+            for q in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m") + (
+                    ("available_energy_kJ",) if energy_check else ()):
                 out[f"{q}:{m}"] = extras[m][q]
         for name, curve in self._own_curves().items():
             _, ex = evaluate_level(full, dyn, self.level, curve=curve, only_dynamic=True)
@@ -171,7 +173,7 @@ class StudyModel:
         if self.surrogates:
             x = {k: np.asarray(full[k], dtype=float) for k in next(iter(self.surrogates.values())).joint.uncertain}
             return {k: np.asarray(p(x)[p.output]) for k, p in self.surrogates.items()}
-        return self._dynamic_raw(full)
+        return self._dynamic_raw(full, energy_check=True)
 
     # ----------------------------------------------------------------- the model
     def __call__(self, x):
@@ -205,6 +207,11 @@ class StudyModel:
             for m in dyn:
                 out[f"capacity_exceeded:{m}"] = _exceeded(raw[f"max_deflection_m:{m}"], cap)
             out["capacity_exceeded"] = _exceeded(out["max_deflection_m"], cap)
+            if not self.surrogates:   # 1 where the barrier took more than was available (NaN: unfinished)
+                over = [np.where(np.isnan(raw[f"barrier_work_kJ:{m}"]), np.nan,
+                                 (raw[f"barrier_work_kJ:{m}"] > raw[f"available_energy_kJ:{m}"] * (1 + 1e-6)
+                                  + 1e-9).astype(float)) for m in dyn]
+                out["energy_from_nothing"] = np.max(over, axis=0)
         forces = self._design_forces(full, dyn, raw)
         for m, f in forces.items():
             out[f"design_force_kN:{m}"] = f

@@ -542,3 +542,36 @@ def test_a_run_projected_beyond_an_hour_needs_max_time_or_yes():
         for kw in (dict(yes=True), dict(max_time=3600.0)):
             with pytest.raises(CostNotice):
                 jobs.simulate(study, samples=10**11, **kw)
+
+
+@pytest.mark.slow   # the dynamic model at vanishing velocities (LSODA fallbacks)
+def test_energy_from_nothing_is_reported():
+    """Issue 14, item 5: at U0 = 1 mm/s with the discharge held, the dynamic Hübl model gave the barrier
+    25,000x the kinetic energy that arrived. Each sample's flag must be what solve_ivp's run of the
+    same sample says (barrier work against kinetic energy in + static-load and gravity work), and
+    simulate must report the flagged samples."""
+    from flexbarrier.io import read_toml
+    from flexbarrier.jobs import simulate
+    import numpy as np
+
+    from flexbarrier.physics.interaction import BarrierCurve, interaction_ivp
+    d = read_toml(Path(__file__).resolve().parents[1] / "flexbarrier" / "examples" / "a2.toml")
+    d["barrier"] = dict(curve="brake", energy_rating_kJ=3000.0, max_deflection=6.0, mass=2000.0, damping=2e4,
+                        width=3.0)
+    d["model"].update(mechanisms=["pile-up-hubl2009"], static_load="none")
+    d["uncertain"] = {"velocity": {"distribution": "uniform", "lower": 0.001, "upper": 9.0}}
+    d["analysis"] = {"seed": 2}
+    study = Study.from_dict(d)
+    u = np.array([0.001, 0.1, 1.0, 9.0])
+    flags = study.model()({"velocity": u})["energy_from_nothing"]
+    for ui, flag in zip(u[1:], flags[1:]):   # (solve_ivp takes minutes at 1 mm/s: the compiled core's flag there)
+        r = interaction_ivp(dict(volume=300.0, density=1800.0, velocity=ui, depth=0.5, discharge=13.5,
+                                 basal_friction_angle=11.0, path_angle=0.0),
+                            BarrierCurve.from_rating("brake", 3000.0, 6.0), barrier_mass=2000.0, damping=2e4,
+                            t_max=600.0, form="hubl2009")
+        available = float(r.kinetic_in + r.static_work + max(float(r.gravity_work), 0.0))
+        assert flag == float(float(r.barrier_energy) > available), (ui, flag, float(r.barrier_energy), available)
+    assert list(flags) == [1.0, 1.0, 0.0, 0.0]
+    doc = simulate(study, samples=64)
+    e = doc["domain"]["energy"]
+    assert e["samples_taking_more_than_arrived"] > 0 and "outside the model's domain" in e["message"]

@@ -142,6 +142,8 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
     levels.update({f"energy_kJ:{m}": e_levels for m in study.scene.mechanisms})
     if "flow_width_m" in probe:
         levels["flow_width_m"] = [study.settings.max_flow_width_m]
+    if "energy_from_nothing" in probe:
+        levels["energy_from_nothing"] = [0.5]
     res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, keep=outputs, out=out,
                resume=resume, max_time=max_time, yes=yes)
     doc = {"study": study.name, "method": "sampling", "samples": res.samples, "seed": seed,
@@ -157,6 +159,17 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
         doc["stopped"] = stopped_record(res)
     if "flow_width_m" in res.outputs:
         doc["domain"] = _width_domain(res, study.settings.max_flow_width_m)
+    if "energy_from_nothing" in res.outputs:
+        ex = res.exceedance("energy_from_nothing").iloc[0]
+        k = int(ex.exceedances)
+        rec = {"samples_taking_more_than_arrived": k, "share": float(ex.probability)}
+        if k:
+            rec["message"] = (f"{k:,} of {res.samples:,} samples give the barrier more work than the kinetic energy "
+                              "that arrived, the static load's and gravity's work together (Hübl's thrust, or "
+                              "gamma > 1, at a slow flow): outside the model's domain; they are in the results")
+        doc.setdefault("domain", {})["energy"] = rec
+        if k:
+            doc["domain"]["message"] = " ".join(filter(None, (doc["domain"].get("message"), rec["message"])))
     if "design_force_kN" in outputs:
         ex = res.exceedance("design_force_kN").set_index("level")
         doc["force_capacity"] = [
