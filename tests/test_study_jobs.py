@@ -550,10 +550,10 @@ def test_energy_from_nothing_is_reported():
     25,000x the kinetic energy that arrived. Each sample's flag must be what solve_ivp's run of the
     same sample says (barrier work against kinetic energy in + static-load and gravity work), and
     simulate must report the flagged samples."""
-    from flexbarrier.io import read_toml
-    from flexbarrier.jobs import simulate
     import numpy as np
 
+    from flexbarrier.io import read_toml
+    from flexbarrier.jobs import simulate
     from flexbarrier.physics.interaction import BarrierCurve, interaction_ivp
     d = read_toml(Path(__file__).resolve().parents[1] / "flexbarrier" / "examples" / "a2.toml")
     d["barrier"] = dict(curve="brake", energy_rating_kJ=3000.0, max_deflection=6.0, mass=2000.0, damping=2e4,
