@@ -22,4 +22,6 @@ from .simulate import FORCE_LEVELS_KN, simulate
 
 __all__ = ["CostNotice", "simulate", "sensitivity", "calibrate", "calibrate_targets", "select", "select_targets",
            "batch", "report", "confirm_tail", "RATING_CAVEAT", "QUANTILES", "FORCE_LEVELS_KN", "undefined_note"]
+
+
 _PRIVATE_USED_BY_TESTS = (_sensitivity_sentence,)

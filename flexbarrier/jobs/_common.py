@@ -21,7 +21,9 @@ from ..errors import CostNotice, SceneError
 RATING_CAVEAT = ("Ratings are kJ levels from rockfall (boulder) tests; GEO Report No. 309 "
                  "(Sections 3 and 8) warns that they need not carry over to debris impact.")
 
+
 QUANTILES = (0.5, 0.9, 0.95, 0.99, 0.999)
+
 
 def _provenance(t0, executor, workers, extra=None):
     import numpy
@@ -32,12 +34,14 @@ def _provenance(t0, executor, workers, extra=None):
     d.update(extra or {})
     return d
 
+
 def _fidelity(study, model) -> dict:
     """The level of the ladder a job ran at, why, and what stood in for the model."""
     d = {**model.level.describe(), "reason": study.scene.fidelity_reason}
     if model.surrogates:
         d["surrogate"] = {k: p.summary() for k, p in model.surrogates.items()}
     return d
+
 
 #: A run projected beyond this [s] needs --max-time or --yes (issue 14, item 15).
 CONFIRM_ABOVE_S = 3600.0
@@ -71,6 +75,7 @@ def _announce_cost(job, runs, seconds_per_run, workers, model, threshold_s=120.0
                              f"{seconds_per_run * 1e3:.3g} ms each on {max(1, workers)} worker(s): {up}about "
                              f"{span}; {hint} cut it"), stacklevel=3)
 
+
 class _Only:
     # (repr is the checkpoint's key: it names the model and the outputs, never a memory address)
     """A model that returns only the outputs a job reads (issue 12: the engine keeps moments, a
@@ -86,6 +91,7 @@ class _Only:
 
     def __repr__(self):
         return f"_Only({self.model!r}, {self.names!r})"
+
 
 def _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, keep=None, *, out=None,
          resume=False, max_time=None, yes=False):
@@ -150,6 +156,7 @@ def stopped_record(res) -> dict | None:
             "message": f"stopped by --max-time after {res.samples:,} samples: the result is that of "
                        f"--samples {res.samples}; --resume (with the same --out) continues it"}
 
+
 def _method(study, method) -> str:
     """--method, else [analysis] method; one line for anything else."""
     from ..analysis import METHODS
@@ -157,6 +164,7 @@ def _method(study, method) -> str:
     if m not in METHODS:
         raise SceneError("--method", "must be one of " + ", ".join(METHODS), m)
     return m
+
 
 def _subset_run(study, model, output, seed, *, p_min, level=None, samples=None, workers=1, executor="local",
                 progress=None):
@@ -181,6 +189,7 @@ def _subset_run(study, model, output, seed, *, p_min, level=None, samples=None, 
     except ValueError as exc:
         raise SceneError("--method", f"subset simulation of {output}: {exc}",
                          hint="--method sampling counts undefined samples instead") from None
+
 
 def _is_estimate(study, model, output, level, seed, *, samples=None, workers=1, executor="local") -> dict:
     """P(output > level) by importance sampling at the FORM design point (issue 13), checked two
@@ -220,6 +229,7 @@ def _is_estimate(study, model, output, level, seed, *, samples=None, workers=1, 
             "model_runs": r.n_calls + n_pilot, "trusted": bool(trusted), "warning": warning,
             "design_points_found": r.design_points_found, "pilot": pilot}
 
+
 def _subset_record(curve, levels, quantiles=QUANTILES) -> dict:
     """An output record of a subset run, shaped as :func:`_output_record`'s where it can be."""
     y0 = curve.values[0].ravel()       # level 0 is plain Monte Carlo: the body of the distribution
@@ -238,6 +248,7 @@ def _subset_record(curve, levels, quantiles=QUANTILES) -> dict:
             "quantile_ci": {k: [v["ci_low"], v["ci_high"]] for k, v in qs.items()},
             "exceedance": rows, "note": curve.note}
 
+
 def undefined_note(res, outputs, level) -> dict | None:
     """How many samples each output left undefined (NaN), and what that means, or None."""
     counts = {name: res.undefined(name) for name in outputs if name in res.outputs and res.undefined(name)}
@@ -250,11 +261,13 @@ def undefined_note(res, outputs, level) -> dict | None:
             "message": f"{worst:,} of {res.samples:,} samples undefined ({why}): not averaged in; every "
                        "probability's interval and bound holds them on either side of its level"}
 
+
 def _require_seed(study, seed):
     seed = study.seed if seed is None else seed
     if seed is None:
         raise SceneError("analysis.seed", "is required (or give --seed): results depend on it")
     return int(seed)
+
 
 def _output_record(res, name):
     m = res.moments(name)
@@ -269,10 +282,12 @@ def _output_record(res, name):
                           "ci_method": r.ci_method} for r in ex.itertuples()]
     return rec
 
+
 def _nominal_outputs(study, model) -> dict:
     """The model's outputs at the nominal inputs (one run: which outputs exist, and their values)."""
     x = {k: np.asarray([v], dtype=float) for k, v in study.nominal().items() if k in study.joint.uncertain}
     return {k: float(np.asarray(v).reshape(-1)[0]) for k, v in model(x).items()}
+
 
 def _check_output(output, available, flag="--output"):
     """One line when ``output`` is not a continuous output of this study's model."""
@@ -280,8 +295,10 @@ def _check_output(output, available, flag="--output"):
     if output not in names:
         raise SceneError(flag, "must be an output of this study's model: " + ", ".join(names), output)
 
+
 def _unit(output) -> str:
     return output.rsplit("_", 1)[-1] if output.rsplit("_", 1)[-1] in ("kJ", "kN", "m") else ""
+
 
 def _target(target, beta, study=None):
     """(P, beta) from --target or --beta, else the study's first target probability."""

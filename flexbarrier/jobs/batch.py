@@ -48,6 +48,7 @@ def _site_study(base: dict, row: dict, index: int):
     data["name"] = name
     return name, Study.from_dict(data)
 
+
 def _site_row(name, study, samples, seed):
     doc = simulate(study, samples=samples, seed=seed)
     e = doc["outputs"]["energy_kJ"]
@@ -61,6 +62,7 @@ def _site_row(name, study, samples, seed):
     row["samples"] = doc["samples"]
     row["seed"] = seed
     return row
+
 
 def batch(study_file, sites_csv, *, samples=None, seed=None, workers=1, executor="local", scheduler=None,
           out=None, progress=None) -> pd.DataFrame:

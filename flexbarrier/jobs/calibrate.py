@@ -42,6 +42,7 @@ def calibrate(study: Study, *, target=None, beta=None, samples=None, seed=None, 
                              scheduler=scheduler, progress=progress, out=out, output=output, method=method,
                              resume=resume, max_time=max_time, yes=yes)[0]
 
+
 def calibrate_targets(study: Study, targets, *, samples=None, seed=None, workers=1, executor="local",
                       scheduler=None, progress=None, out=None, output="energy_kJ", method=None, resume=False,
                       max_time=None, yes=False) -> list[dict]:
@@ -65,6 +66,7 @@ def calibrate_targets(study: Study, targets, *, samples=None, seed=None, workers
     res = _run(study, model, samples, seed, {}, workers, executor, scheduler, progress, keep=[output], out=out,
                resume=resume, max_time=max_time, yes=yes)
     return _calibration(study, model, res, pbs, seed, t0, executor, workers, out, output)
+
 
 def _calibration(study, model, res, pbs, seed, t0, executor, workers, out, output="energy_kJ"):
     """The design factors of targets ``pbs`` read off a Monte Carlo result of the study's
@@ -112,6 +114,7 @@ def _calibration(study, model, res, pbs, seed, t0, executor, workers, out, outpu
         _figure_calibrate(res, study, docs, nominal, out / "design_factor.png", output)
     return docs
 
+
 def _calibration_subset(study, model, curve, pbs, seed, t0, output):
     """The design factors of targets ``pbs`` read off a subset simulation of ``output``."""
     nominal = _nominal_outputs(study, study.model())[output]
@@ -137,6 +140,7 @@ def _calibration_subset(study, model, curve, pbs, seed, t0, output):
         doc["provenance"] = _provenance(t0, "local", 1)
         docs.append(doc)
     return docs
+
 
 def _calibration_is(study, model, output, p, b, seed, t0, *, samples, workers, executor):
     """The design value at target ``p`` by importance sampling: the level y* where FORM's beta is the

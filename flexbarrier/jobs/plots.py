@@ -29,11 +29,13 @@ def _save_figure(fig, path: Path):
     fig.savefig(tmp, dpi=120)
     os.replace(tmp, path)
 
+
 def _plt():
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     return plt
+
 
 def _preload_figures(out) -> None:
     """Import matplotlib in a background thread while a job computes its figure's numbers.
@@ -54,6 +56,7 @@ def _preload_figures(out) -> None:
 
     threading.Thread(target=load, name="preload-matplotlib", daemon=True).start()
 
+
 def _plain_log_ticks(ax, x=True, y=True, minor_y=False):
     """Tick labels as plain numbers (1,000 and 1e-3) rather than mathtext powers of ten:
     easier to read off against ratings, and no mathtext parser to build (0.1 s).
@@ -69,6 +72,7 @@ def _plain_log_ticks(ax, x=True, y=True, minor_y=False):
     if y:
         ax.yaxis.set_major_formatter(ticker.FuncFormatter(prob))
         ax.yaxis.set_minor_formatter(ticker.FuncFormatter(prob) if minor_y else ticker.NullFormatter())
+
 
 def _figure_simulate(res, study, catalogue, path):
     plt = _plt()
@@ -131,12 +135,14 @@ def _figure_simulate(res, study, catalogue, path):
     _save_figure(fig, path)
     plt.close(fig)
 
+
 def _subset_frame(curve, points=200):
     """The curve of a subset run on a grid of its own samples' values: level, P and the interval."""
     pool = np.unique(np.concatenate([v.ravel() for v in curve.values]))
     grid = pool[np.unique(np.linspace(0, pool.size - 1, min(points, pool.size)).astype(int))]
     rows = [curve.exceedance(v) for v in grid]
     return pd.DataFrame([r for r in rows if r["probability"] > 0])
+
 
 def _figure_subset(curves, study, catalogue, path):
     """P(E_B > level) and P(design force > level) from subset simulation, with 95 % intervals."""
@@ -164,10 +170,12 @@ def _figure_subset(curves, study, catalogue, path):
     _save_figure(fig, path)
     plt.close(fig)
 
+
 #: How the calibrated outputs are named in figures.
 _SYMBOL = {"energy_kJ": "E_B", "design_force_kN": "design force", "max_deflection_m": "deflection",
            "peak_force_kN": "peak force", "barrier_work_kJ": "barrier work", "runup_height_m": "run-up height",
            "energy_height_m": "energy height"}
+
 
 def _figure_calibrate(res, study, docs, nominal, path, output="energy_kJ"):
     """P(Y > F Y_nominal) against F, with each target and the factor read off it."""
@@ -195,6 +203,7 @@ def _figure_calibrate(res, study, docs, nominal, path, output="energy_kJ"):
     ax.set_title(f"{study.name or 'study'}: design factors ({res.samples:,} samples, seed {res.plan.seed})", fontsize=9)
     _save_figure(fig, path)
     plt.close(fig)
+
 
 def _figure_select(rows, docs, rating, samples, study, path):
     """Each candidate's failure probability with its interval and upper bound, against the targets."""

@@ -43,6 +43,7 @@ def select(study: Study, *, target=None, beta=None, catalogue=None, samples=None
                           open_rating_kJ=open_rating_kJ, rating=rating, out=out, method=method, resume=resume,
                           max_time=max_time, yes=yes)[0]
 
+
 def _rated(barriers, rating, open_rating_kJ, study):
     """The candidates with the rating compared (MEL or SEL) as ``energy_rating_kJ``, and the
     names of those left out for want of one."""
@@ -72,6 +73,7 @@ def _rated(barriers, rating, open_rating_kJ, study):
     if not usable:
         raise SceneError("--catalogue", f"no barrier with an energy rating ({rating.upper()})")
     return usable, skipped
+
 
 def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=None, workers=1,
                    executor="local", scheduler=None, progress=None, open_rating_kJ=None,
@@ -125,6 +127,7 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
             d["stopped"] = stopped_record(res)
     return docs
 
+
 def _curve_basis(study, model, usable) -> dict | None:
     """At the dynamic level: which curve the candidates were judged on, and -- for the parametric
     curves built from each candidate's MEL -- how far the curve's assumed elastic fraction (0.1)
@@ -152,6 +155,7 @@ def _curve_basis(study, model, usable) -> dict | None:
                      f"capacity {dmax:g} m), not a product's own force-deflection curve",
             "capacity_m": dmax, "by_elastic_fraction": rows}
 
+
 def _select_rows(model, usable, forced, res):
     """One row per candidate from a Monte Carlo run of the failure indicators."""
     rows = []
@@ -170,6 +174,7 @@ def _select_rows(model, usable, forced, res):
                      "force_exceedance": None if f is None else float(f.probability),
                      "force_checked": f is not None, "undefined": int(ex.undefined)})
     return rows
+
 
 def _select_rows_subset(study, model, usable, forced, pbs, seed, samples, workers, executor, progress):
     """One row per candidate from a subset simulation of its margin (> 0 where it fails), and one
@@ -191,6 +196,7 @@ def _select_rows_subset(study, model, usable, forced, pbs, seed, samples, worker
                      "force_checked": i in forced, "undefined": 0})
     return rows, runs
 
+
 def _select_rows_is(study, model, usable, forced, pbs, seed, samples, workers, executor, progress):
     """One row per candidate from importance sampling of its margin at its design point; a
     candidate whose estimate cannot be trusted (several design points, a pilot that disagrees)
@@ -207,6 +213,7 @@ def _select_rows_is(study, model, usable, forced, pbs, seed, samples, workers, e
                      "overtopping_checked": c.height_m is not None, "force_capacity_kN": c.force_capacity_kN,
                      "force_exceedance": None, "force_checked": i in forced, "undefined": 0})
     return rows, runs
+
 
 def _select_docs(study, rows, pbs, seed, runs, judged_on, event, rating, skipped, fidelity, note, t0,
                  executor, workers, out, method="sampling"):

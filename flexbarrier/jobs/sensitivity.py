@@ -70,6 +70,7 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
     doc["provenance"] = _provenance(t0, executor, workers)
     return doc
 
+
 def _sensitivity_sentence(df, output, too_wide=0.1) -> str:
     """Which input dominates, in plain words -- said only as far as the intervals allow."""
     ranked = df.sort_values("ST", ascending=False)
@@ -88,6 +89,7 @@ def _sensitivity_sentence(df, output, too_wide=0.1) -> str:
     return (f"{top.input} dominates {output}: it accounts for {share} of its variance with its "
             f"interactions (total index {top.ST:.3f} +- {top.ST_conf:.3f}) and "
             f"{top.S1:.0%} on its own (first-order {top.S1:.3f} +- {top.S1_conf:.3f}).")
+
 
 def confirm_tail(study: Study, output: str, level: float, *, surrogate_model, samples: int, seed: int,
                  surrogate_probability: float | None = None) -> dict:

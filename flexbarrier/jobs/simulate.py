@@ -48,6 +48,7 @@ def simulate(study: Study, *, samples=None, seed=None, workers=1, executor="loca
                      scheduler=scheduler, out=out, progress=progress, catalogue=catalogue, resume=resume,
                      max_time=max_time, yes=yes)[0]
 
+
 def _levels(study, catalogue):
     """The products (with an energy rating), those with a force capacity, and the levels of the
     energy, force and height curves: [analysis] where given, else the catalogue's, else defaults."""
@@ -100,9 +101,11 @@ def _simulate_subset(study, *, samples, seed, workers, executor, out, progress, 
     doc["provenance"] = _provenance(t0, "local", 1)
     return doc
 
+
 #: Levels of P(design force > level) when neither [analysis] force_levels_kN nor a catalogue's
 #: force_capacity_kN gives any [kN]: a 1-2-5 grid over the forces of the report's examples.
 FORCE_LEVELS_KN = (100.0, 200.0, 500.0, 1000.0, 2000.0, 5000.0)
+
 
 def _width_domain(res, limit) -> dict:
     """How many samples' derived flow width Q0/(U0 h0) exceeds ``limit`` (issue 14, item 5)."""
