@@ -24,7 +24,8 @@ FORCE_COLUMNS = ["design_force_kN", "design_force_basis", "static_force_kN", "ea
                  "deposit_height_m", "barrier_width_m"]
 
 
-def design_force(scene: Scene, mechanism: str, level: Level, peak_force_kN: float | None = None) -> dict:
+def design_force(scene: Scene, mechanism: str, level: Level, peak_force_kN: float | None = None,
+                 capacity_exceeded: bool | None = None) -> dict:
     """The design force of one mechanism at the scene's level (issue 16), with its basis.
 
     Pile-up: the larger of the impact force F_A (eq. 6.3; at the time-marching level its largest
@@ -62,6 +63,9 @@ def design_force(scene: Scene, mechanism: str, level: Level, peak_force_kN: floa
         out["design_force_kN"] = peak_force_kN
         out["design_force_basis"] = ("peak barrier force of the Section 7 model"
                                      + ("" if static is None else ", static load included"))
+        if capacity_exceeded:   # the peak is then the locked-up net's reaction: a failure, not a load to design for
+            out["design_force_basis"] += ("; the barrier's capacity was exceeded, so this is the reaction of the "
+                                          "locked-up net (a failure), not a force this barrier is designed for")
         return out
     f_a = float(rec["impact_force"])
     when = "largest over the inflow" if scene.hydrograph is not None and level.name != "closed-form" else "eq. 6.3"
@@ -116,7 +120,7 @@ def assessment(scene: Scene) -> Assessment:
             "duration_s": _none_if_nan(np.asarray(r.duration).reshape(-1)[0]),
             "runup_height_m": None if r.runup_height is None else float(np.asarray(r.runup_height).reshape(-1)[0]),
             "limited_by": limit_names(np.asarray(r.limit).reshape(-1)[0]),
-            **design_force(scene, mech_id, level, dyn.get("peak_force_kN")),
+            **design_force(scene, mech_id, level, dyn.get("peak_force_kN"), dyn.get("capacity_exceeded")),
         })
     cols = COLUMNS[:-1] + (DYNAMIC_COLUMNS if extras else []) + FORCE_COLUMNS + ["governing"]
     for row in rows:

@@ -117,3 +117,17 @@ def test_barrier_work_is_stated_against_the_flow_energy():
     lo = forces(s)["pile-up-lo2000"]
     assert lo.barrier_work_share_of_flow_energy == pytest.approx(lo.barrier_work_kJ / 21870.0, rel=1e-12)
     assert round(100 * lo.barrier_work_share_of_flow_energy, 2) == 0.17
+
+
+@pytest.mark.slow
+def test_a_locked_up_barrier_has_no_design_force_to_offer():
+    """At K = 1 the A.2 deposit's static load (662 kN) passes the 3000 kJ curve's brake plateau (526 kN)
+    and drives the net to lock-up: its peak is then the reaction of a failed barrier, and the basis
+    must say so; at K = 0.5 (331 kN) the barrier holds and the basis is the plain peak."""
+    failed = forces(scene(barrier=dict(BARRIER, height=5.0), model=dict(mechanisms=["pile-up-lo2000"])))
+    assert failed["pile-up-lo2000"].capacity_exceeded is True
+    assert "capacity was exceeded" in failed["pile-up-lo2000"].design_force_basis
+    held = forces(scene(barrier=dict(BARRIER, height=5.0), model=dict(mechanisms=["pile-up-lo2000"],
+                                                                     earth_pressure_coefficient=0.5)))
+    assert held["pile-up-lo2000"].capacity_exceeded is False
+    assert "capacity was exceeded" not in held["pile-up-lo2000"].design_force_basis
