@@ -37,7 +37,6 @@ from .physics.mechanisms import evaluate, flow_discharge
 from .physics.pileup import (
     HUBL_DEPTH_EXPONENT,
     HUBL_VELOCITY_EXPONENT,
-    impact_force_hubl2009,
     impact_force_hubl2009_discharge,
     impact_force_lo2000,
 )
@@ -164,15 +163,22 @@ def _hydrograph_force_peak(hydrograph, mechanism) -> float:
     """max over t of the impact-force shape of a hydrograph [N per unit density (and gamma)].
 
     F_A(t) is smooth between the hydrograph's rows: the best of a fine grid, then a ternary
-    search in the grid cells on either side of it (unimodal there) to machine precision.
+    search in the grid cells on either side of it (unimodal there) to machine precision. The
+    search depends on the hydrograph and the form only, so it is done once and kept on the
+    hydrograph (as its cumulative volumes are), not again for every block of a Monte Carlo run.
     """
+    cache = hydrograph.__dict__.setdefault("_force_peak", {})
+    if mechanism not in cache:
+        cache[mechanism] = _search_force_peak(hydrograph, mechanism)
+    return cache[mechanism]
+
+
+def _search_force_peak(hydrograph, mechanism) -> float:
     def shape(t):
         u, h, q = hydrograph.at(t)
         if mechanism == "pile-up-lo2000":
             return impact_force_lo2000(1.0, u, q, 1.0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            w = np.where((u > 0) & (h > 0), q / (u * h), 0.0)
-        return impact_force_hubl2009(1.0, u, h, w)
+        return impact_force_hubl2009_discharge(1.0, u, h, q)
 
     at = lambda t: np.asarray(shape(t), dtype=float)  # noqa: E731
     t = np.linspace(0.0, hydrograph.duration, 64 * (len(hydrograph.time) - 1) + 1)

@@ -18,6 +18,7 @@ from ._common import (
     _fidelity,
     _is_estimate,
     _method,
+    _nominal_outputs,
     _provenance,
     _require_seed,
     _run,
@@ -92,7 +93,7 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
     model = study.job_model(usable, seed=seed)
     levels = {model.failure_output(i): [0.5] for i in range(len(usable))}
     levels["energy_kJ"] = [c.energy_rating_kJ for c in usable]
-    probe = model({k: np.asarray([v], dtype=float) for k, v in study.nominal().items() if k in study.joint.uncertain})
+    probe = _nominal_outputs(study, model)
     forced = [i for i in range(len(usable)) if model.force_output(i) in probe]
     levels.update({model.force_output(i): [0.5] for i in forced})
     m = _method(study, method)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from reliability.montecarlo import write_tables
@@ -138,7 +137,7 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
         outputs += ["barrier_work_kJ", "peak_force_kN", "max_deflection_m", "capacity_exceeded"]
         levels.update(barrier_work_kJ=e_levels, max_deflection_m=[model.level.curve.capacity],
                       capacity_exceeded=[0.5])
-    probe = model({k: np.asarray([v], dtype=float) for k, v in study.nominal().items() if k in study.joint.uncertain})
+    probe = _nominal_outputs(study, model)
     if "design_force_kN" in probe:   # a mechanism that gives a force (issue 16)
         outputs.append("design_force_kN")
         levels["design_force_kN"] = f_levels
