@@ -629,51 +629,39 @@ class MCResult:
         levels = self.levels.get(name, np.zeros(0))
         n = self.samples
         u = self.undefined(name) if name in self.outputs else 0
-        if u:
-            return self._exceedance_undefined(name, levels, n, u, conf)
         rows = []
         dkw = math.sqrt(math.log(2 / (1 - conf)) / (2 * n))
         for i, level in enumerate(levels):
             k = int(sum(rep[name].counts[i] for rep in self.per_replicate))
-            p = k / n
-            if self.qmc:
-                ps = np.array([rep[name].counts[i] / rep[name].n for rep in self.per_replicate])
-                se = float(ps.std(ddof=1) / math.sqrt(ps.size))
-                t = float(special.stdtrit(ps.size - 1, 0.5 + conf / 2))
-                lo, hi, method = max(0.0, p - t * se), min(1.0, p + t * se), f"student-t over {ps.size} scrambles"
-                if k == 0:   # no scramble saw one: [0, 0] would claim P = 0 for certain (issue 13)
-                    lo, hi = _cp(0, n, conf)
-                    method = ("no exceedance in any scramble: the Clopper-Pearson interval of 0 in N, as for N "
-                              "independent points (each scrambled point is uniform)")
+            if u:   # undefined samples: the share among the defined ones, bounds that hold either way
+                p = k / (n - u) if n > u else math.nan
+                se = math.sqrt(p * (1 - p) / (n - u)) if n > u else math.nan
+                lo, hi = _cp(k, n, conf)[0], _cp(k + u, n, conf)[1]
                 wl, wh = lo, hi
+                method = f"clopper-pearson, the {u} undefined samples on either side of the level"
+                upper = _cp(k + u, n, 2 * conf - 1)[1]
             else:
-                se = math.sqrt(p * (1 - p) / n)
-                lo, hi = _cp(k, n, conf)
-                wl, wh = _wilson(k, n, conf)
-                method = "clopper-pearson"
-            upper = 1 - (1 - conf) ** (1 / n) if k == 0 else _cp(k, n, 2 * conf - 1)[1]
+                p = k / n
+                if self.qmc:
+                    ps = np.array([rep[name].counts[i] / rep[name].n for rep in self.per_replicate])
+                    se = float(ps.std(ddof=1) / math.sqrt(ps.size))
+                    t = float(special.stdtrit(ps.size - 1, 0.5 + conf / 2))
+                    lo, hi, method = max(0.0, p - t * se), min(1.0, p + t * se), f"student-t over {ps.size} scrambles"
+                    if k == 0:   # no scramble saw one: [0, 0] would claim P = 0 for certain (issue 13)
+                        lo, hi = _cp(0, n, conf)
+                        method = ("no exceedance in any scramble: the Clopper-Pearson interval of 0 in N, as for N "
+                                  "independent points (each scrambled point is uniform)")
+                    wl, wh = lo, hi
+                else:
+                    se = math.sqrt(p * (1 - p) / n)
+                    lo, hi = _cp(k, n, conf)
+                    wl, wh = _wilson(k, n, conf)
+                    method = "clopper-pearson"
+                upper = 1 - (1 - conf) ** (1 / n) if k == 0 else _cp(k, n, 2 * conf - 1)[1]
             rows.append({"output": name, "level": float(level), "probability": p, "se": se,
                          "ci_low": lo, "ci_high": hi, "ci_method": method, "wilson_low": wl,
                          "wilson_high": wh, "upper_bound": upper, "exceedances": k,
-                         "beta": reliability_index(p), "beta_lower_bound": reliability_index(upper),
-                         "dkw_half_width": dkw, "n_calls": n, "undefined": 0, "seed": self.plan.seed})
-        return pd.DataFrame(rows)
-
-    def _exceedance_undefined(self, name, levels, n, u, conf):
-        """:meth:`exceedance` with ``u`` undefined samples among ``n``: bounds that hold either way."""
-        rows = []
-        dkw = math.sqrt(math.log(2 / (1 - conf)) / (2 * n))
-        for i, level in enumerate(levels):
-            k = int(sum(rep[name].counts[i] for rep in self.per_replicate))
-            p = k / (n - u) if n > u else math.nan
-            lo, hi = _cp(k, n, conf)[0], _cp(k + u, n, conf)[1]
-            upper = _cp(k + u, n, 2 * conf - 1)[1]
-            rows.append({"output": name, "level": float(level), "probability": p,
-                         "se": math.sqrt(p * (1 - p) / (n - u)) if n > u else math.nan,
-                         "ci_low": lo, "ci_high": hi,
-                         "ci_method": f"clopper-pearson, the {u} undefined samples on either side of the level",
-                         "wilson_low": lo, "wilson_high": hi, "upper_bound": upper, "exceedances": k,
-                         "beta": reliability_index(p) if n > u else math.nan,
+                         "beta": reliability_index(p) if not math.isnan(p) else math.nan,
                          "beta_lower_bound": reliability_index(upper),
                          "dkw_half_width": dkw, "n_calls": n, "undefined": u, "seed": self.plan.seed})
         return pd.DataFrame(rows)
