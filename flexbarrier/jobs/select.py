@@ -157,6 +157,16 @@ def _curve_basis(study, model, usable) -> dict | None:
             "capacity_m": dmax, "by_elastic_fraction": rows}
 
 
+def _row(c, i, forced, est, **extra):
+    """A candidate's row: its product, the estimate ``est`` of P(fail) (probability, ci_low, ci_high,
+    upper_bound) and what was checked; ``extra`` carries what the method adds (cov, runs, trust)."""
+    return {"name": c.name, "energy_rating_kJ": c.energy_rating_kJ, "height_m": c.height_m,
+            "probability": float(est["probability"]), "ci_low": float(est["ci_low"]),
+            "ci_high": float(est["ci_high"]), "upper_bound_95": float(est["upper_bound"]),
+            "overtopping_checked": c.height_m is not None, "force_capacity_kN": c.force_capacity_kN,
+            "force_exceedance": None, "force_checked": i in forced, "undefined": 0, **extra}
+
+
 def _select_rows(model, usable, forced, res):
     """One row per candidate from a Monte Carlo run of the failure indicators."""
     rows = []
@@ -166,14 +176,8 @@ def _select_rows(model, usable, forced, res):
         e = energy_ex.loc[c.energy_rating_kJ]
         e = e.iloc[0] if isinstance(e, pd.DataFrame) else e
         f = res.exceedance(model.force_output(i)).iloc[0] if i in forced else None
-        rows.append({"name": c.name, "energy_rating_kJ": c.energy_rating_kJ, "height_m": c.height_m,
-                     "probability": float(ex.probability), "ci_low": float(ex.ci_low),
-                     "ci_high": float(ex.ci_high), "upper_bound_95": float(ex.upper_bound),
-                     "energy_exceedance": float(e.probability),
-                     "overtopping_checked": c.height_m is not None,
-                     "force_capacity_kN": c.force_capacity_kN,
-                     "force_exceedance": None if f is None else float(f.probability),
-                     "force_checked": f is not None, "undefined": int(ex.undefined)})
+        rows.append(_row(c, i, forced, ex, energy_exceedance=float(e.probability),
+                         force_exceedance=None if f is None else float(f.probability), undefined=int(ex.undefined)))
     return rows
 
 
@@ -188,13 +192,8 @@ def _select_rows_subset(study, model, usable, forced, pbs, seed, samples, worker
         curve = _subset_run(study, model, model.margin_output(i), seed + 1 + i, p_min=p_min, level=0.0, **kw)
         runs += curve.n_calls
         e = curve.exceedance(0.0)
-        rows.append({"name": c.name, "energy_rating_kJ": c.energy_rating_kJ, "height_m": c.height_m,
-                     "probability": e["probability"], "ci_low": e["ci_low"], "ci_high": e["ci_high"],
-                     "upper_bound_95": e["upper_bound"], "cov": e["cov"], "model_runs": curve.n_calls,
-                     "energy_exceedance": energy.exceedance(c.energy_rating_kJ)["probability"],
-                     "overtopping_checked": c.height_m is not None,
-                     "force_capacity_kN": c.force_capacity_kN, "force_exceedance": None,
-                     "force_checked": i in forced, "undefined": 0})
+        rows.append(_row(c, i, forced, e, cov=e["cov"], model_runs=curve.n_calls,
+                         energy_exceedance=energy.exceedance(c.energy_rating_kJ)["probability"]))
     return rows, runs
 
 
@@ -207,12 +206,8 @@ def _select_rows_is(study, model, usable, forced, pbs, seed, samples, workers, e
         e = _is_estimate(study, model, model.margin_output(i), 0.0, seed + 1 + i, samples=samples, workers=workers,
                          executor=executor)
         runs += e["model_runs"]
-        rows.append({"name": c.name, "energy_rating_kJ": c.energy_rating_kJ, "height_m": c.height_m,
-                     "probability": e["probability"], "ci_low": e["ci_low"], "ci_high": e["ci_high"],
-                     "upper_bound_95": e["upper_bound"], "cov": e["cov"], "model_runs": e["model_runs"],
-                     "trusted": e["trusted"], "warning": e["warning"], "energy_exceedance": None,
-                     "overtopping_checked": c.height_m is not None, "force_capacity_kN": c.force_capacity_kN,
-                     "force_exceedance": None, "force_checked": i in forced, "undefined": 0})
+        rows.append(_row(c, i, forced, e, cov=e["cov"], model_runs=e["model_runs"], trusted=e["trusted"],
+                         warning=e["warning"], energy_exceedance=None))
     return rows, runs
 
 
