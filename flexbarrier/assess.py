@@ -136,7 +136,38 @@ def assessment(scene: Scene) -> Assessment:
     attrs = {"unfinished": unfinished, "energy_height_m": float(energy_height(scene.velocity)),
              "held": scene.held, "fidelity": {**level.describe(), "reason": scene.fidelity_reason},
              "scene": scene.echo()}
+    if scene.mechanism_rule == "diagnosed":
+        attrs["mechanism_rule"] = diagnosed(scene, {r["mechanism"]: r["energy_kJ"] for r in rows})
     return Assessment(rows, cols, attrs)
+
+
+def diagnosed(scene: Scene, energies: dict) -> dict:
+    """``[model] mechanism_rule = "diagnosed"`` for one scene (issue 15): the DEM's p(pile-up), its
+    90 % bootstrap band, and E_diag = p E_pile-up + (1 - p) E_run-up beside the maximum; outside
+    the mechanism map's region p is None and E_diag the maximum, and the record says so."""
+    from .io import load_mechanism_map
+    from .physics.diagnosis import diagnosed_energy, froude_number
+    from .scene import PILEUP_FORMS
+    mmap = load_mechanism_map()
+    x = scene.inputs()
+    args = (x["basal_friction_angle"], x["velocity"], x["depth"], x.get("path_angle", 0.0))
+    p = float(mmap.probability(*args))
+    lo, hi = (float(v) for v in mmap.band(*args))
+    pile = max(energies[m] for m in PILEUP_FORMS if m in energies)
+    maximum = max(energies.values())
+    e = float(diagnosed_energy(p, pile, energies["run-up"], maximum))
+    rec = {"rule": "diagnosed", "pileup_probability": _none_if_nan(p), "pileup_probability_band_90": None
+           if math.isnan(lo) else [lo, hi], "energy_diagnosed_kJ": e, "energy_maximum_kJ": maximum,
+           "inputs": {"friction_angle_deg": float(args[0]), "froude_number": float(froude_number(args[1], args[2])),
+                      "path_angle_deg": float(args[3])},
+           "region": mmap.region, "source": mmap.source}
+    if math.isnan(p):
+        r = mmap.region
+        rec["message"] = ("outside the mechanism map (fitted on phi {0[0]:g}-{0[1]:g} deg, Fr {1[0]:.2g}-{1[1]:.2g}, "
+                          "theta {2[0]:g}-{2[1]:g} deg, theta - phi >= {3:g} deg): the maximum of the mechanisms is "
+                          "used").format(r["friction_angle_deg"], r["froude_number"], r["path_angle_deg"],
+                                         r.get("path_minus_friction_deg_min", 0.0))
+    return rec
 
 
 def assess(scene: Scene) -> "pandas.DataFrame":  # noqa: F821 (pandas is imported on use)
@@ -200,6 +231,8 @@ def assessment_record(df) -> dict:
         "fidelity": df.attrs["fidelity"],
         "scene": df.attrs["scene"],
     }
+    if "mechanism_rule" in df.attrs:
+        out["mechanism_rule"] = df.attrs["mechanism_rule"]
     if df.attrs.get("unfinished"):
         out["unfinished"] = list(df.attrs["unfinished"])
         out["message"] = (f"{', '.join(df.attrs['unfinished'])} did not finish within model.duration = "

@@ -160,6 +160,15 @@ def cmd_assess(args) -> int:
         print(f"governing force: {g['mechanism']}, {g['design_force_kN']:,.1f} kN ({g['design_force_basis']})")
     else:
         print(f"design force: none ({df.rows[0]['design_force_basis']})")
+    if "mechanism_rule" in df.attrs:
+        d = df.attrs["mechanism_rule"]
+        if d["pileup_probability"] is None:
+            print(f"diagnosed mechanism: none -- {d['message']}")
+        else:
+            lo, hi = d["pileup_probability_band_90"] or (math.nan, math.nan)
+            print(f"diagnosed (DEM mechanism map): p(pile-up) = {d['pileup_probability']:.2f} [90 %: {lo:.2f}, "
+                  f"{hi:.2f}], E_diag = {d['energy_diagnosed_kJ']:,.1f} kJ beside the maximum "
+                  f"{d['energy_maximum_kJ']:,.1f} kJ")
     print(f"energy height U0^2/2g = {df.attrs['energy_height_m']:.2f} m")
     if args.sheet:
         print(f"calculation sheet written to {args.sheet}")

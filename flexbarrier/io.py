@@ -225,6 +225,16 @@ def _positive(row, key, path, lineno):
     return x
 
 
+def load_mechanism_map():
+    """The DEM's mechanism map (issue 15): the classifier p(pile-up | phi, Fr, theta) fitted by
+    ``studies/geo309_section4/mechanism_map.py``, shipped as ``flexbarrier/data/mechanism_map.json``."""
+    import json
+
+    from .physics.diagnosis import MechanismMap
+    ref = resources.files("flexbarrier") / "data" / "mechanism_map.json"
+    return MechanismMap.from_dict(json.loads(ref.read_text(encoding="utf-8")))
+
+
 def load_catalogue() -> list[Barrier]:
     """The shipped ETAG 027 energy classes (MEL)."""
     ref = resources.files("flexbarrier") / "data" / "etag027_classes.csv"

@@ -39,10 +39,16 @@ SCENE_KEYS: dict[str, dict[str, str]] = {
                 "mass": "barrier_mass", "damping": "barrier_damping", "energy_rating_kJ": "barrier_rating_kJ",
                 "max_deflection": "barrier_max_deflection"},
     "model": {k: k for k in ("pressure_coefficient", "mechanisms", "wartmann_duration", "fidelity",
-                             "time_step", "duration", "static_load", "earth_pressure_coefficient")},
+                             "time_step", "duration", "static_load", "earth_pressure_coefficient",
+                             "mechanism_rule")},
 }
 _OBJECT_FIELDS = ("mechanisms", "name", "defaults", "hydrograph", "barrier_curve", "fidelity",
-                  "fidelity_reason", "static_load")
+                  "fidelity_reason", "static_load", "mechanism_rule")
+#: ``[model] mechanism_rule``: the report's maximum over the mechanisms, or the DEM's diagnosis
+#: (the mechanism map, flexbarrier.physics.diagnosis) reported beside it (issue 15).
+MECHANISM_RULES = ("maximum", "diagnosed")
+#: The pile-up forms whose larger E_B the diagnosed rule weighs by p(pile-up).
+PILEUP_FORMS = ("pile-up-lo2000", "pile-up-hubl2009")
 #: Default earth-pressure coefficient K of the retained deposit: hydrostatic at the bulk density,
 #: the load measured on a full barrier (docs/decisions.md, "Static load").
 DEFAULT_EARTH_PRESSURE = 1.0
@@ -111,6 +117,7 @@ class Scene:
     duration: float | None = None
     static_load: str | None = None
     earth_pressure_coefficient: float | None = None
+    mechanism_rule: str | None = None
     name: str = ""
     defaults: tuple[str, ...] = field(default=(), compare=False)
     fidelity_reason: str = field(default="", compare=False)
@@ -149,6 +156,7 @@ class Scene:
 
         self._check_flow()
         self._check_angles(mech, defaults)
+        self._check_rule(mech, defaults)
 
         for name, default in (("pressure_coefficient", 1.0), ("wartmann_duration", 4.0)):
             if getattr(self, name) is None:
@@ -163,6 +171,19 @@ class Scene:
         used = required_inputs(mech) | {"mechanisms", "fidelity", "time_step", "duration", "barrier_damping",
                                         "static_load", "earth_pressure_coefficient", "barrier_width"}
         set_(self, "defaults", tuple(d for d in defaults if d in used))
+
+    def _check_rule(self, mech, defaults):
+        """``[model] mechanism_rule``: 'maximum' (the default) or 'diagnosed' (needs run-up and a
+        pile-up form, and a path angle: the map's inputs are phi, Fr and theta)."""
+        rule = self.mechanism_rule
+        if rule is None:
+            object.__setattr__(self, "mechanism_rule", "maximum")   # the report's rule: not listed as a default
+            return
+        if rule not in MECHANISM_RULES:
+            raise SceneError("model.mechanism_rule", "must be 'maximum' or 'diagnosed'", rule)
+        if rule == "diagnosed" and ("run-up" not in mech or not any(m in PILEUP_FORMS for m in mech)):
+            raise SceneError("model.mechanism_rule", "'diagnosed' weighs pile-up against run-up: model.mechanisms "
+                             "must ask for run-up and pile-up-lo2000 or pile-up-hubl2009", list(mech))
 
     def _check_fidelity(self, mech, defaults):
         """Pick the level of the ladder the scene calls for, or check the one it asks for."""

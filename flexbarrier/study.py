@@ -25,10 +25,11 @@ from reliability import Joint, SpecError, distribution
 
 from .analysis import AnalysisSettings
 from .fidelity import Level, design_forces, evaluate_level
-from .io import Barrier, load_catalogue, read_catalogue, read_csv_rows, read_toml
+from .io import Barrier, load_catalogue, load_mechanism_map, read_catalogue, read_csv_rows, read_toml
+from .physics.diagnosis import diagnosed_energy
 from .physics.interaction import BarrierCurve
 from .physics.runup import energy_height
-from .scene import Scene, SceneError, where
+from .scene import PILEUP_FORMS, Scene, SceneError, where
 
 __all__ = ["Study", "StudyModel", "UNCERTAIN_INPUTS"]
 # Barrier, load_catalogue, read_catalogue and read_csv_rows moved to flexbarrier.io; the names
@@ -92,6 +93,12 @@ class StudyModel:
     limit state of the rare-event routes); with the discharge held, ``flow_width_m`` = Q0/(U0 h0),
     the width it implies (reported where it leaves the channelised flows).
 
+    With ``mechanism_map`` (``[model] mechanism_rule = "diagnosed"``; issue 15), also
+    ``pileup_probability`` (the DEM's p(pile-up | phi, Fr, theta); NaN outside the map's region),
+    ``energy_diagnosed_kJ`` = p E_pile-up + (1 - p) E_run-up (E_pile-up the larger pile-up form
+    asked for; the maximum where p is NaN) and ``outside_mechanism_map`` (1 where it fell back).
+    No random draw is added: the seeds and dimensions of a study do not change.
+
     ``surrogates`` maps the smooth dynamic outputs (see :meth:`dynamic_outputs`) to fitted
     PCEs that stand in for the dynamic model; maxima, limits and capacity indicators are
     applied to their predictions afterwards.
@@ -103,6 +110,7 @@ class StudyModel:
     candidates: tuple = ()
     level: Level = field(default_factory=Level)
     surrogates: dict | None = None
+    mechanism_map: Any = None
 
     def inputs(self, x: Mapping[str, np.ndarray]) -> dict:
         full = dict(self.fixed)
@@ -189,6 +197,8 @@ class StudyModel:
             out[f"energy_kJ:{m}"] = energies[m]
         if "run-up" in results:
             out["runup_height_m"] = np.asarray(results["run-up"].runup_height)
+        if self.mechanism_map is not None:
+            out.update(_diagnosed(self.mechanism_map, full, energies, out["energy_kJ"]))
         if "discharge" in full and "width" not in full and self.level.hydrograph is None:
             # the flow width the held discharge implies, Q0 / (U0 h0): a sample whose width runs to
             # kilometres has left the channelised flows the report treats (issue 14, item 5). Kept
@@ -325,6 +335,14 @@ class _LogPCE:
         return {**self.pce.summary(), "fitted_to": "log of the output (errors are of the log)"}
 
 
+def _diagnosed(mmap, full, energies, maximum) -> dict:
+    """The outputs of the diagnosed mechanism rule (see :class:`StudyModel`)."""
+    p = mmap.probability(full["basal_friction_angle"], full["velocity"], full["depth"], full.get("path_angle", 0.0))
+    pile = np.max([energies[m] for m in PILEUP_FORMS if m in energies], axis=0)
+    return {"pileup_probability": p, "outside_mechanism_map": np.isnan(p).astype(float),
+            "energy_diagnosed_kJ": diagnosed_energy(p, pile, energies["run-up"], maximum)}
+
+
 def _exceeded(deflection, capacity):
     d = np.asarray(deflection, dtype=float)
     return np.where(np.isnan(d), np.nan, (d >= capacity * (1 - 1e-9)).astype(float))
@@ -424,8 +442,9 @@ class Study:
                              ("deposit_angle", "basal_friction_angle"), ("barrier_width", "width")):
             if tied in self.scene.defaults and source in self.joint.uncertain:
                 fixed.pop(tied, None)
+        mmap = load_mechanism_map() if self.scene.mechanism_rule == "diagnosed" else None
         return StudyModel(fixed, self.scene.mechanisms, self.settings.overtopping_height,
-                          tuple(candidates), Level.of(self.scene))
+                          tuple(candidates), Level.of(self.scene), mechanism_map=mmap)
 
     def job_model(self, candidates=(), *, seed: int) -> StudyModel:
         """The model a job runs: :meth:`model`, or its PCE stand-in where the study asks for one."""

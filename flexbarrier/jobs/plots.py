@@ -88,13 +88,20 @@ def _figure_simulate(res, study, catalogue, path):
     for m in study.scene.mechanisms:
         cm = res.curve(f"energy_kJ:{m}", points=200)
         ax.loglog(cm.level, cm.probability, lw=0.8, ls="--", label=m)
+    if "energy_diagnosed_kJ" in res.outputs:   # [model] mechanism_rule = "diagnosed" (issue 15)
+        cd = res.curve("energy_diagnosed_kJ", points=300)
+        ax.loglog(cd.level, cd.probability, color="k", lw=1.4, ls="-.",
+                  label="diagnosed: p E_pile-up + (1-p) E_run-up (DEM map)")
     for b in catalogue:
         ax.axvline(b.energy_rating_kJ, color="0.6", lw=0.6)
         # at the foot of the axes (axes-fraction y), below the curves' tails and clear of the legend
         ax.text(b.energy_rating_kJ, 0.02, f" {b.energy_rating_kJ:g}", rotation=90, fontsize=TEXT_PT, color="0.4",
                 clip_on=True, transform=ax.get_xaxis_transform(), va="bottom")
     if len(c):
-        ax.set_xlim(max(float(c.level.min()), 10.0), float(c.level.max()) * 1.5)
+        low = float(c.level.min())
+        if "energy_diagnosed_kJ" in res.outputs and len(cd):   # the blend reaches below the maximum
+            low = min(low, float(cd.level.min()))
+        ax.set_xlim(max(low, 10.0), float(c.level.max()) * 1.5)
     ax.set_ylim(max(1.0 / res.samples, 1e-7), 1.0)
     _plain_log_ticks(ax)
     ax.set_xlabel("impact energy E_B [kJ] (grey: ETAG 027 MEL classes)")
@@ -118,9 +125,15 @@ def _figure_simulate(res, study, catalogue, path):
     if force:
         ax = axes[2]
         cf = res.curve("design_force_kN", points=300)
-        ax.semilogy(cf.level, cf.probability, color="C3", label="design force (largest over the mechanisms)")
-        ax.fill_between(cf.level, np.maximum(cf.ci_low, 1e-12), cf.ci_high, color="C3", alpha=0.25,
-                        label="95 % pointwise (Wilson)")
+        if (cf.probability > 0).any():
+            ax.semilogy(cf.level, cf.probability, color="C3", label="design force (largest over the mechanisms)")
+            ax.fill_between(cf.level, np.maximum(cf.ci_low, 1e-12), cf.ci_high, color="C3", alpha=0.25,
+                            label="95 % pointwise (Wilson)")
+        else:   # one value in every sample (a full barrier's static load): a step, not a curve
+            f0 = float(cf.level.iloc[0] if hasattr(cf.level, "iloc") else cf.level[0])
+            ax.set_yscale("log")
+            ax.semilogy([0.0, f0, f0], [1.0, 1.0, 1e-7], color="C3",
+                        label=f"design force: {f0:,.0f} kN in every sample")
         for b in catalogue:
             if b.force_capacity_kN:
                 ax.axvline(b.force_capacity_kN, color="0.4", lw=0.8, ls="--")

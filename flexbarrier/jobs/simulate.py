@@ -122,6 +122,26 @@ def _width_domain(res, limit) -> dict:
     return rec
 
 
+def diagnosed_record(res, settings=None) -> dict:
+    """The diagnosed mechanism rule's part of a job's JSON (issue 15): E_diag's curve beside the
+    maximum's, the mean p(pile-up) over the samples inside the mechanism map, and how many fell
+    outside it (and took the maximum)."""
+    ex = res.exceedance("outside_mechanism_map").iloc[0]
+    k = int(ex.exceedances)
+    p = res.moments("pileup_probability")
+    rec = {"rule": "diagnosed", "basis": ("E_diag = p E_pile-up + (1 - p) E_run-up, p = p(pile-up | phi, Fr, theta) "
+                                          "of the DEM's mechanism map (flexbarrier/data/mechanism_map.json); "
+                                          "E_pile-up the larger pile-up form asked for; the maximum where the "
+                                          "sample lies outside the map's region"),
+           "energy_diagnosed_kJ": _output_record(res, "energy_diagnosed_kJ"),
+           "pileup_probability_mean": p["mean"] if res.samples > k else None,
+           "samples_outside_map": k, "share_outside_map": float(ex.probability)}
+    if k:
+        rec["message"] = (f"{k:,} of {res.samples:,} samples ({ex.probability:.2%}) lie outside the region the "
+                          "mechanism map was fitted on: they take the maximum of the mechanisms")
+    return rec
+
+
 def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progress, catalogue=None, resume=False,
               max_time=None, yes=False):
     """:func:`simulate`, also returning the Monte Carlo result and the model it ran (which
@@ -146,6 +166,8 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
         levels["flow_width_m"] = [study.settings.max_flow_width_m]
     if "energy_from_nothing" in probe:
         levels["energy_from_nothing"] = [0.5]
+    if "energy_diagnosed_kJ" in probe:   # [model] mechanism_rule = "diagnosed" (issue 15)
+        levels.update(energy_diagnosed_kJ=e_levels, outside_mechanism_map=[0.5], pileup_probability=[0.5])
     res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, keep=outputs, out=out,
                resume=resume, max_time=max_time, yes=yes)
     doc = {"study": study.name, "method": "sampling", "samples": res.samples, "seed": seed,
@@ -172,6 +194,8 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
         doc.setdefault("domain", {})["energy"] = rec
         if k:
             doc["domain"]["message"] = " ".join(filter(None, (doc["domain"].get("message"), rec["message"])))
+    if "energy_diagnosed_kJ" in res.outputs:
+        doc["mechanism_rule"] = diagnosed_record(res, study.settings)
     if "design_force_kN" in outputs:
         ex = res.exceedance("design_force_kN").set_index("level")
         doc["force_capacity"] = [
@@ -180,7 +204,9 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
             for b in capacities]
     if out is not None:
         out = Path(out)
-        tables = {"exceedance": pd.concat([res.exceedance(n) for n in outputs + [f"energy_kJ:{m}" for m in study.scene.mechanisms]], ignore_index=True),
+        curves = outputs + [f"energy_kJ:{m}" for m in study.scene.mechanisms] + (
+            ["energy_diagnosed_kJ"] if "energy_diagnosed_kJ" in res.outputs else [])
+        tables = {"exceedance": pd.concat([res.exceedance(n) for n in curves], ignore_index=True),
                   "quantiles": pd.concat([res.quantiles(n, QUANTILES) for n in outputs], ignore_index=True),
                   "curve_energy": res.curve("energy_kJ")}
         write_tables(out, tables)
