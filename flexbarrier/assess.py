@@ -99,9 +99,13 @@ class Assessment:
         return df
 
 
-def assessment(scene: Scene) -> Assessment:
-    """The rows of :func:`assess`, as plain dicts (see there for the fields)."""
+def assessment(scene: Scene, *, progress=None, threads: int = 1) -> Assessment:
+    """The rows of :func:`assess`, as plain dicts (see there for the fields). At ``fidelity =
+    "dem"`` one DEM run of the scene (``progress``: its callback) gives ``attrs["dem"]``."""
     level = Level.of(scene)
+    if level.name == "dem":    # the [dem] table is checked before anything is computed
+        from .dem import dem_spec
+        dem_spec(scene, dict(scene.dem_table or {}))
     results, extras = evaluate_level(scene.inputs(), scene.mechanisms, level)
     rows = []
     for mech_id, r in results.items():
@@ -138,7 +142,25 @@ def assessment(scene: Scene) -> Assessment:
              "scene": scene.echo()}
     if scene.mechanism_rule == "diagnosed":
         attrs["mechanism_rule"] = diagnosed(scene, {r["mechanism"]: r["energy_kJ"] for r in rows})
+    if level.name == "dem":
+        attrs["dem"] = dem_record(scene, progress=progress, threads=threads)
     return Assessment(rows, cols, attrs)
+
+
+#: The fields of a DEM run that ``assess`` carries at the dem rung (the whole document is
+#: ``flexbarrier dem --json``'s).
+DEM_FIELDS = ("status", "diagnosed_mechanism", "criterion", "deposit_surface_angle_deg", "peak_force_kN",
+              "final_force_kN", "force_filter", "max_deflection_m", "barrier_work_kJ", "retained_volume_m3",
+              "overtopped_volume_m3", "front_velocity_m_s", "front_depth_m", "front_window", "particles",
+              "material", "friction_angle_deg", "seed", "predictions", "provenance")
+
+
+def dem_record(scene: Scene, *, progress=None, threads: int = 1) -> dict:
+    """One DEM run of the scene's ``[dem]`` set-up (the dem rung, issue 15): the diagnosed
+    mechanism and the barrier force the DEM measures, beside the closed forms' rows."""
+    from . import dem
+    doc = dem.run(scene, dict(scene.dem_table or {}), progress=progress, threads=threads)
+    return {k: doc[k] for k in DEM_FIELDS}
 
 
 def diagnosed(scene: Scene, energies: dict) -> dict:
@@ -233,6 +255,8 @@ def assessment_record(df) -> dict:
     }
     if "mechanism_rule" in df.attrs:
         out["mechanism_rule"] = df.attrs["mechanism_rule"]
+    if "dem" in df.attrs:
+        out["dem"] = df.attrs["dem"]
     if df.attrs.get("unfinished"):
         out["unfinished"] = list(df.attrs["unfinished"])
         out["message"] = (f"{', '.join(df.attrs['unfinished'])} did not finish within model.duration = "

@@ -131,14 +131,30 @@ def _table(a) -> str:
     return _text_table(header, rows)
 
 
+def _assess_exit(a) -> int:
+    """0, or EXIT_INCOMPLETE where a mechanism did not finish or the DEM run did not come to rest."""
+    dem_done = a.attrs.get("dem", {}).get("status", "finished") == "finished"
+    return EXIT_INCOMPLETE if a.attrs.get("unfinished") or not dem_done else 0
+
+
 def cmd_assess(args) -> int:
     scene = Scene.from_toml(args.scene)
-    df = assessment(scene)
+    bar = None
+    if scene.fidelity == "dem":   # one DEM run: the engine is needed, and the run shows its progress
+        from . import dem
+        dem.dem_spec(scene, dict(scene.dem_table or {}))     # bad input refused before the engine is looked for
+        dem.engine()
+        bar = None if args.json else dem.main_progress()
+    try:
+        df = assessment(scene, progress=bar)
+    finally:
+        if bar is not None:
+            bar.close()
     if args.sheet:
         write_text_atomic(args.sheet, calculation_sheet(scene, df.frame()))
     if args.json:
         print(dumps(assessment_record(df)))
-        return EXIT_INCOMPLETE if df.attrs.get("unfinished") else 0
+        return _assess_exit(df)
     title = f"Scene {scene.name!r}" if scene.name else f"Scene {args.scene}"
     print(f"{title}: {scene.held} held, Q0 = {scene.flow_discharge:g} m^3/s")
     print(f"fidelity: {scene.fidelity} ({scene.fidelity_reason})")
@@ -169,10 +185,15 @@ def cmd_assess(args) -> int:
             print(f"diagnosed (DEM mechanism map): p(pile-up) = {d['pileup_probability']:.2f} [90 %: {lo:.2f}, "
                   f"{hi:.2f}], E_diag = {d['energy_diagnosed_kJ']:,.1f} kJ beside the maximum "
                   f"{d['energy_maximum_kJ']:,.1f} kJ")
+    if "dem" in df.attrs:
+        d = df.attrs["dem"]
+        print(f"DEM (Section 4, {d['particles']:,} particles, {d['provenance']['wall_time_s']:.0f} s): "
+              f"{d['diagnosed_mechanism'] or 'no deposit to judge'}; barrier force peak {d['peak_force_kN']:,.1f} kN, "
+              f"at the end {d['final_force_kN']:,.1f} kN; status {d['status']}")
     print(f"energy height U0^2/2g = {df.attrs['energy_height_m']:.2f} m")
     if args.sheet:
         print(f"calculation sheet written to {args.sheet}")
-    return EXIT_INCOMPLETE if df.attrs.get("unfinished") else 0
+    return _assess_exit(df)
 
 
 _MARCH_COLUMNS = {

@@ -1,6 +1,7 @@
 """The fidelity ladder: evaluate a scene's mechanisms at the level it calls for.
 
-Three levels, cheapest first:
+The levels, cheapest first (the DEM is the costliest, but it is a different kind of model: it
+stands beside the dynamic level, not above it in the report):
 
 ``closed-form``
     The closed forms of Sections 2 and 6 (:func:`flexbarrier.evaluate`); constant inflow.
@@ -8,6 +9,11 @@ Three levels, cheapest first:
     Pile-up and run-up marched in time (Appendix B, :func:`flexbarrier.march`),
     with the scene's constant inflow or its hydrograph. The lumped-mass and Wartmann &
     Salzmann methods have no rate equation and stay closed-form.
+``dem``
+    The closed forms, and beside them the distinct-element model of Section 4
+    (:mod:`flexbarrier.dem`, an optional engine): the diagnosed mechanism and the force the DEM
+    measures on the barrier. A run costs a minute or more, so ``assess`` makes one and the
+    probabilistic jobs go through a PCE of its forces fitted on a few runs (issue 15).
 ``dynamic``
     The pile-up mechanisms also through the Section 7 balance of forces against the scene's
     barrier curve (:func:`flexbarrier.interaction_fixed_step`): the work done on the barrier
@@ -76,7 +82,7 @@ class Level:
                    max_step=scene.time_step if given else math.inf)
 
     def marched(self, mechanism: str) -> bool:
-        if mechanism not in MARCH_MECHANISMS or self.name == "closed-form":
+        if mechanism not in MARCH_MECHANISMS or self.name in ("closed-form", "dem"):
             return False
         if self.name == "dynamic":   # marched only to follow a hydrograph (else exact as closed form)
             return self.hydrograph is not None
@@ -90,6 +96,9 @@ class Level:
         if self.name != "closed-form":
             d.update(time_step_s=self.time_step, duration_s=self.duration,
                      hydrograph=self.hydrograph is not None)
+        if self.name == "dem":
+            d = {"level": "dem", "engine": "Yade (flexbarrier.dem; Section 4's set-up from the scene's [dem] table)",
+                 "energy": "the report's E_B (closed forms); the DEM gives the mechanism and the barrier force"}
         if self.name == "dynamic":
             d.update(barrier_curve=self.curve.name, barrier_mass_kg=self.barrier_mass, damping_N_s_m=self.damping,
                      dynamic_integrator="adaptive Dormand-Prince 5(4), rtol 1e-7",

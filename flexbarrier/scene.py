@@ -24,7 +24,7 @@ from .physics.timemarch import MARCH_MECHANISMS
 __all__ = ["Scene", "SceneError", "CostNotice", "SCENE_KEYS", "FIDELITY_LEVELS"]
 
 #: The fidelity ladder, cheapest first (docs/decisions.md, "Fidelity ladder").
-FIDELITY_LEVELS = ("closed-form", "time-marching", "dynamic")
+FIDELITY_LEVELS = ("closed-form", "time-marching", "dynamic", "dem")
 _DEFAULT_TIME_STEP = {"time-marching": 0.05, "dynamic": 0.005}
 _DEFAULT_DURATION = 600.0
 
@@ -43,7 +43,7 @@ SCENE_KEYS: dict[str, dict[str, str]] = {
                              "mechanism_rule")},
 }
 _OBJECT_FIELDS = ("mechanisms", "name", "defaults", "hydrograph", "barrier_curve", "fidelity",
-                  "fidelity_reason", "static_load", "mechanism_rule")
+                  "fidelity_reason", "static_load", "mechanism_rule", "dem_table")
 #: ``[model] mechanism_rule``: the report's maximum over the mechanisms, or the DEM's diagnosis
 #: (the mechanism map, flexbarrier.physics.diagnosis) reported beside it (issue 15).
 MECHANISM_RULES = ("maximum", "diagnosed")
@@ -118,6 +118,8 @@ class Scene:
     static_load: str | None = None
     earth_pressure_coefficient: float | None = None
     mechanism_rule: str | None = None
+    #: the scene file's ``[dem]`` table (the DEM rung's set-up; validated where fidelity = "dem")
+    dem_table: Any = field(default=None, compare=False)
     name: str = ""
     defaults: tuple[str, ...] = field(default=(), compare=False)
     fidelity_reason: str = field(default="", compare=False)
@@ -196,7 +198,8 @@ class Scene:
         pileup = [m for m in mech if m.startswith("pile-up")]
         asked = self.fidelity
         if asked is not None and asked not in FIDELITY_LEVELS + ("auto",):
-            raise SceneError("model.fidelity", "must be 'closed-form', 'time-marching', 'dynamic' or 'auto'", asked)
+            raise SceneError("model.fidelity", "must be 'closed-form', 'time-marching', 'dynamic', 'dem' or 'auto'",
+                             asked)
         if asked in (None, "auto"):
             if self.barrier_curve is not None and pileup:
                 level, why = "dynamic", "the scene gives a barrier curve (barrier.curve)"
@@ -214,6 +217,9 @@ class Scene:
             if level == "closed-form" and self.hydrograph is not None:
                 raise SceneError("model.fidelity", "'closed-form' cannot follow the hydrograph of "
                                  "debris.hydrograph", level, hint="use 'time-marching' or leave it to the tool")
+            if level == "dem" and self.hydrograph is not None:
+                raise SceneError("model.fidelity", "'dem' releases one block of debris onto the barrier; it does not "
+                                 "follow debris.hydrograph", level, hint="use 'time-marching' or 'dynamic'")
             if level == "dynamic" and self.barrier_curve is None:
                 raise SceneError("model.fidelity", "'dynamic' needs a barrier curve (barrier.curve)", level)
             if level == "dynamic" and not pileup:
@@ -237,7 +243,9 @@ class Scene:
                 defaults.append("barrier_damping")
             elif self.barrier_damping < 0:
                 raise SceneError("barrier.damping", "must be >= 0 N s/m", self.barrier_damping)
-        if level != "closed-form":
+        if level == "dem":
+            self._check_dem()
+        if level not in ("closed-form", "dem"):
             if self.time_step is None:
                 set_(self, "time_step", _DEFAULT_TIME_STEP[level])
                 defaults.append("time_step")
@@ -256,6 +264,13 @@ class Scene:
                                  self.duration, hint=f"raise it above {inflow:.4g} s, or leave it out")
             if self.time_step >= self.duration:
                 raise SceneError("model.time_step", "must be smaller than model.duration", self.time_step)
+
+    def _check_dem(self):
+        """The ``[dem]`` table of the DEM rung (issue 15) is a table; its keys are checked by
+        :func:`flexbarrier.dem.dem_spec` (a layer above this one) in ``assess``, ``dem`` and
+        :class:`~flexbarrier.study.Study`, before the engine is looked for."""
+        if self.dem_table is not None and not isinstance(self.dem_table, Mapping):
+            raise SceneError("dem", "must be a table", self.dem_table)
 
     def _check_static(self, defaults):
         """The static load of the retained deposit (issue 16): its form, K and the barrier width."""
@@ -352,7 +367,8 @@ class Scene:
         for table, content in data.items():
             if table not in _ALLOWED_TOP:
                 raise _unknown(table, _ALLOWED_TOP, "")
-            if table == "dem":          # the DEM job's own table, validated by `flexbarrier dem`
+            if table == "dem":          # the DEM's table: validated by `flexbarrier dem` and the dem rung
+                kwargs["dem_table"] = content
                 continue
             if table in ("name", "description"):
                 if table == "name":
@@ -426,7 +442,9 @@ class Scene:
     def echo(self) -> dict[str, Any]:
         """Every input as used, with the derived flow quantity and the defaults named."""
         out = {f.name: getattr(self, f.name) for f in fields(self)
-               if f.name not in ("defaults", "hydrograph", "barrier_curve")}
+               if f.name not in ("defaults", "hydrograph", "barrier_curve", "dem_table")}
+        if self.fidelity == "dem":
+            out["dem"] = dict(self.dem_table or {})
         out["mechanisms"] = list(self.mechanisms)
         if self.hydrograph is not None:
             out["hydrograph"] = {"rows": len(self.hydrograph.time), "duration_s": self.hydrograph.duration,

@@ -111,6 +111,9 @@ class StudyModel:
     level: Level = field(default_factory=Level)
     surrogates: dict | None = None
     mechanism_map: Any = None
+    #: the DEM rung (:class:`flexbarrier.dem.DemRung`) at ``fidelity = "dem"``: its forces come
+    #: from ``surrogates`` fitted on a few of its runs (issue 15)
+    dem: Any = None
 
     def inputs(self, x: Mapping[str, np.ndarray]) -> dict:
         full = dict(self.fixed)
@@ -149,7 +152,11 @@ class StudyModel:
         return f"force_exceeded:{self.candidate_key(index)}"
 
     def dynamic_outputs(self) -> list[str]:
-        """Names of the smooth outputs of the dynamic model (what a surrogate is fitted to)."""
+        """Names of the smooth outputs of the dynamic model (what a surrogate is fitted to); at
+        the DEM rung, the DEM's forces."""
+        if self.dem is not None:
+            from .dem import DEM_OUTPUTS
+            return list(DEM_OUTPUTS)
         dyn = [m for m in self.mechanisms if self.level.dynamic(m)]
         names = [f"{q}:{m}" for m in dyn for q in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m")]
         names += [f"{q}:{m}@{c}" for c in self._own_curves() for m in dyn
@@ -175,6 +182,8 @@ class StudyModel:
 
     def raw(self, x) -> dict:
         """The smooth dynamic outputs at sampled inputs (for fitting surrogates)."""
+        if self.dem is not None:
+            return self.dem(x)
         return self._dynamic_raw(self.inputs(x))
 
     def _dynamic(self, full):
@@ -199,6 +208,8 @@ class StudyModel:
             out["runup_height_m"] = np.asarray(results["run-up"].runup_height)
         if self.mechanism_map is not None:
             out.update(_diagnosed(self.mechanism_map, full, energies, out["energy_kJ"]))
+        if self.dem is not None and self.surrogates:   # the DEM's forces, beside the closed forms'
+            out.update(self._dynamic(full))
         if "discharge" in full and "width" not in full and self.level.hydrograph is None:
             # the flow width the held discharge implies, Q0 / (U0 h0): a sample whose width runs to
             # kilometres has left the channelised flows the report treats (issue 14, item 5). Kept
@@ -395,6 +406,14 @@ class Study:
         if scene.width is not None and scene.discharge is not None and {"velocity", "depth"} & set(unc):
             raise SceneError("debris.discharge", "width and discharge are both given while velocity or depth "
                              "is uncertain: give the one to hold fixed")
+        if scene.fidelity == "dem":      # the [dem] table, as `flexbarrier dem` checks it (no engine needed)
+            from .dem import dem_spec
+            dem_spec(scene, dict(scene.dem_table or {}))
+        if scene.fidelity == "dem" and "basal_friction_angle" in unc and \
+                (scene.dem_table or {}).get("material", "viscous") != "custom":
+            raise SceneError("uncertain.basal_friction_angle", "at model.fidelity = 'dem' a sampled friction angle "
+                             "sets the DEM's material: it needs [dem] material = 'custom' (with damping_ratio)",
+                             (scene.dem_table or {}).get("material", "viscous"))
         if "width" in unc and scene.held == "discharge":
             raise SceneError("uncertain.width", "the scene holds the discharge; make the discharge uncertain "
                              "or give the width in the scene")
@@ -443,13 +462,21 @@ class Study:
             if tied in self.scene.defaults and source in self.joint.uncertain:
                 fixed.pop(tied, None)
         mmap = load_mechanism_map() if self.scene.mechanism_rule == "diagnosed" else None
+        rung = None
+        if self.scene.fidelity == "dem":
+            from .dem import DemRung
+            rung = DemRung(self.scene, dict(self.scene.dem_table or {}))
         return StudyModel(fixed, self.scene.mechanisms, self.settings.overtopping_height,
-                          tuple(candidates), Level.of(self.scene), mechanism_map=mmap)
+                          tuple(candidates), Level.of(self.scene), mechanism_map=mmap, dem=rung)
 
     def job_model(self, candidates=(), *, seed: int) -> StudyModel:
         """The model a job runs: :meth:`model`, or its PCE stand-in where the study asks for one."""
         if self.settings.surrogate == "pce":
             return self.surrogate_model(candidates, seed=seed)
+        if self.scene.fidelity == "dem":
+            raise SceneError("analysis.surrogate", "is required at model.fidelity = 'dem': a DEM run takes a minute "
+                             "or more, so the probabilistic jobs use a PCE of its forces fitted on a few runs",
+                             None, hint="set [analysis] surrogate = 'pce' (surrogate_samples DEM runs, default 16)")
         return self.model(candidates)
 
     def surrogate_model(self, candidates=(), *, seed: int, samples=None, validation=None) -> StudyModel:
@@ -463,6 +490,8 @@ class Study:
         """
         from reliability import fit_pce
         base = self.model(candidates)
+        if base.level.name == "dem":
+            return self._dem_surrogate(base, seed, samples, validation)
         if base.level.name != "dynamic":
             raise SceneError("analysis.surrogate", "a surrogate pays only at the dynamic level: the closed forms "
                              "and the time-marching solver are cheaper than a PCE (docs/performance.md)",
@@ -475,6 +504,22 @@ class Study:
         sparse = self.settings.surrogate_fit == "lars"     # [analysis] surrogate_fit (issue 13)
         pces = {name: _LogPCE(fit_pce(_Log(memo, name), name, self.joint, seed=seed, samples=samples,
                                       validation=validation, sparse=sparse))
+                for name in base.dynamic_outputs()}
+        return dataclasses.replace(base, surrogates=pces)
+
+    def _dem_surrogate(self, base, seed, samples, validation) -> StudyModel:
+        """PCEs of the DEM's forces over the study's uncertain inputs, fitted on ``samples`` DEM
+        runs (default 16) and checked on ``validation`` more (default 0: each costs a run)."""
+        from reliability import fit_pce
+        if self.joint.dimension == 0:
+            raise SceneError("analysis.surrogate", "needs at least one uncertain input")
+        given = self.analysis
+        samples = int(samples or (self.settings.surrogate_samples if "surrogate_samples" in given else 16))
+        validation = int(validation if validation is not None else
+                         (self.settings.surrogate_validation if "surrogate_validation" in given else 0))
+        memo = _Memo(base.raw)
+        pces = {name: _LogPCE(fit_pce(_Log(memo, name), name, self.joint, seed=seed, samples=samples,
+                                      validation=validation, max_order=3))
                 for name in base.dynamic_outputs()}
         return dataclasses.replace(base, surrogates=pces)
 

@@ -15,6 +15,7 @@ import math
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -194,3 +195,80 @@ def test_the_cli_writes_json_and_figure(tmp_path):
     assert (out / "dem.png").stat().st_size > 10_000
     # a run that did not come to rest exits 3 and leaves its folder without the manifest of a complete one
     assert (p.returncode == 0) == (doc["status"] == "finished") == (out / "MANIFEST.json").exists()
+
+
+# --------------------------------------------------------------------------- the dem rung
+RUNG = dict(SCENE, model=dict(fidelity="dem"),
+            dem=dict(particles=150, channel_width=1.0, approach_length=2.0, duration=4.0, time_limit=120.0))
+
+
+def test_the_dem_rung_is_refused_with_a_hydrograph_and_a_bad_dem_table():
+    from flexbarrier.assess import assessment
+    from flexbarrier.study import Study
+    bad = dict(RUNG, dem=dict(RUNG["dem"], particles=1))
+    for make in (lambda: assessment(Scene.from_dict(bad)),
+                 lambda: Study.from_dict(dict(bad, analysis=dict(seed=1, surrogate="pce"),
+                                              uncertain={"velocity": {"distribution": "uniform", "lower": 4.0,
+                                                                      "upper": 8.0}}))):
+        with pytest.raises(Exception) as e:
+            make()
+        assert str(e.value).startswith("dem.particles: must be a whole number from 2 to 200,000")
+    d = json.loads(json.dumps(RUNG))
+    d["debris"]["hydrograph"] = str(Path(__file__).parents[1] / "flexbarrier" / "examples" / "surge.csv")
+    with pytest.raises(Exception) as e:
+        Scene.from_dict(d)
+    assert "model.fidelity: 'dem' releases one block" in str(e.value)
+
+
+def test_probabilistic_jobs_at_the_dem_rung_need_a_surrogate_and_a_custom_material():
+    from flexbarrier.study import Study
+    study = Study.from_dict(dict(RUNG, analysis=dict(samples=100, seed=1),
+                                 uncertain={"velocity": {"distribution": "uniform", "lower": 4.0, "upper": 8.0}}))
+    with pytest.raises(Exception) as e:
+        study.job_model(seed=1)
+    assert str(e.value).startswith("analysis.surrogate: is required at model.fidelity = 'dem'")
+    with pytest.raises(Exception) as e:
+        Study.from_dict(dict(RUNG, analysis=dict(samples=100, seed=1, surrogate="pce"),
+                             uncertain={"basal_friction_angle": {"distribution": "uniform", "lower": 5, "upper": 15}}))
+    assert str(e.value).startswith("uncertain.basal_friction_angle: at model.fidelity = 'dem' a sampled friction")
+
+
+@needs_engine
+@pytest.mark.slow
+def test_assess_at_the_dem_rung_gives_the_closed_forms_and_one_dem_run():
+    from flexbarrier.assess import assessment, assessment_record
+    rec = assessment_record(assessment(Scene.from_dict(RUNG)))
+    closed = json.loads(json.dumps(RUNG))
+    closed["model"]["fidelity"] = "closed-form"
+    ref = assessment_record(assessment(Scene.from_dict(closed)))
+    # the rows are the report's closed forms, number for number
+    assert [m["energy_kJ"] for m in rec["mechanisms"]] == [m["energy_kJ"] for m in ref["mechanisms"]]
+    d = rec["dem"]
+    assert d["particles"] == 150 and d["diagnosed_mechanism"] in ("pile-up", "run-up", None)
+    assert d["peak_force_kN"] >= d["final_force_kN"] > 0
+    assert rec["fidelity"]["level"] == "dem"
+
+
+@needs_engine
+@pytest.mark.slow
+def test_simulate_at_the_dem_rung_fits_a_pce_on_a_few_runs_and_states_their_cost():
+    from flexbarrier.jobs import simulate
+    from flexbarrier.study import Study
+    study = Study.from_dict(dict(RUNG, analysis=dict(samples=4096, seed=1, surrogate="pce", surrogate_samples=4),
+                                 uncertain={"velocity": {"distribution": "uniform", "lower": 4.0, "upper": 8.0}}))
+    doc = simulate(study)
+    cost = doc["fidelity"]["dem_cost"]
+    assert cost["runs"] == 4 and cost["particles"] == 150 and cost["wall_time_s"] > 0
+    assert sum(cost["diagnosed"].values()) == 4
+    pce = doc["fidelity"]["surrogate"]["dem_peak_force_kN"]
+    assert pce["n_train"] == 4 and pce["n_calls"] == 4          # the PCE's runs are the DEM runs counted
+    out = doc["outputs"]["dem_peak_force_kN"]
+    q = out["quantiles"]
+    assert q["0.5"] <= q["0.9"] <= q["0.99"]
+    # the governing E_B is the closed forms': the same as the closed-form level's for the same seed
+    closed = json.loads(json.dumps(RUNG))
+    closed["model"]["fidelity"] = "closed-form"
+    ref = simulate(Study.from_dict(dict(closed, analysis=dict(samples=4096, seed=1),
+                                        uncertain={"velocity": {"distribution": "uniform", "lower": 4.0,
+                                                                "upper": 8.0}})))
+    assert doc["outputs"]["energy_kJ"]["quantiles"] == ref["outputs"]["energy_kJ"]["quantiles"]

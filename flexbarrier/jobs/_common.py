@@ -40,6 +40,8 @@ def _fidelity(study, model) -> dict:
     d = {**model.level.describe(), "reason": study.scene.fidelity_reason}
     if model.surrogates:
         d["surrogate"] = {k: p.summary() for k, p in model.surrogates.items()}
+    if getattr(model, "dem", None) is not None:   # what the DEM's design runs cost (issue 15)
+        d["dem_cost"] = model.dem.cost()
     return d
 
 

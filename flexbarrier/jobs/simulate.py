@@ -166,6 +166,10 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
         levels["flow_width_m"] = [study.settings.max_flow_width_m]
     if "energy_from_nothing" in probe:
         levels["energy_from_nothing"] = [0.5]
+    for name in ("dem_peak_force_kN", "dem_final_force_kN"):   # the DEM rung's forces, from its PCE (issue 15)
+        if name in probe:
+            outputs.append(name)
+            levels[name] = f_levels
     if "energy_diagnosed_kJ" in probe:   # [model] mechanism_rule = "diagnosed" (issue 15)
         levels.update(energy_diagnosed_kJ=e_levels, outside_mechanism_map=[0.5], pileup_probability=[0.5])
     res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, keep=outputs, out=out,
