@@ -63,7 +63,7 @@ def test_the_spec_follows_the_scene_and_the_report():
     ({"particles": 2.5}, "dem.particles: must be a whole number"),
     ({"slope": 95.0}, "dem.slope: must be <= 60.0, got 95.0"),
     ({"solid_fraction": 0.9}, "dem.solid_fraction: must be <= 0.74"),
-    ({"material": "custom", "friction_angle": 20.0}, "'custom' needs dem.friction_angle and dem.damping_ratio"),
+    ({"material": "custom", "friction_angle": 20.0}, "'custom' needs dem.damping_ratio"),
     ({"material": "frictional", "slope": 10.0}, "dem.slope: must exceed the friction angle (14 deg)"),
     ({"particle_radius": -0.1}, "dem.particle_radius: must be > 0.0"),
     ({"partcles": 10}, "dem.partcles: is not a [dem] key"),

@@ -50,7 +50,7 @@ MATERIALS = {"viscous": (0.1, 0.4), "frictional": (14.0, 0.2)}
 #: ``[dem]`` keys and their defaults: the report's Section 4 set-up (Table 4.1) where it gives one
 DEM_DEFAULTS = {
     "material": "viscous",           # or "frictional", or "custom" with friction_angle and damping_ratio
-    "friction_angle": None,          # [deg], custom material
+    "friction_angle": None,          # [deg], custom material; default: the scene's basal friction angle
     "damping_ratio": None,           # [-], custom material
     "particles": 8000,               # Table 4.1: 8,000 balls
     "particle_radius": 0.135,        # [m], Table 4.1
@@ -180,8 +180,11 @@ def dem_spec(scene, table: dict | None = None, *, material=None, particles=None,
     if t["material"] not in (*MATERIALS, "custom"):
         raise SceneError("dem.material", "must be 'viscous', 'frictional' or 'custom'", t["material"])
     if t["material"] == "custom":
+        if t["friction_angle"] is None and getattr(scene, "basal_friction_angle", None) is not None:
+            t["friction_angle"] = float(scene.basal_friction_angle)     # the scene's debris, unless told
         if t["friction_angle"] is None or t["damping_ratio"] is None:
-            raise SceneError("dem.material", "'custom' needs dem.friction_angle and dem.damping_ratio", "custom")
+            raise SceneError("dem.material", "'custom' needs dem.damping_ratio, and dem.friction_angle where the "
+                             "scene gives no site.basal_friction_angle", "custom")
         phi = _number(t, "friction_angle", 0.0, 60.0, strict_lo=False)
         beta = _number(t, "damping_ratio", 0.0, 0.95, strict_lo=False)
     else:
