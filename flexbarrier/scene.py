@@ -168,6 +168,15 @@ class Scene:
                 raise SceneError(where(name), "must be > 0", getattr(self, name))
         if self.barrier_height is not None and self.barrier_height <= 0:
             raise SceneError(where("barrier_height"), "must be > 0", self.barrier_height)
+        # inputs that only some rungs read are checked wherever they are given: a negative mass is
+        # a mistake in the file even where the closed forms do not read it
+        for name, rule, bad in (("barrier_mass", "must be > 0 kg", lambda v: v <= 0),
+                                ("barrier_damping", "must be >= 0 N s/m", lambda v: v < 0),
+                                ("time_step", "must be > 0 s", lambda v: v <= 0),
+                                ("duration", "must be > 0 s", lambda v: v <= 0)):
+            value = getattr(self, name)
+            if value is not None and bad(value):
+                raise SceneError(where(name), rule, value)
         self._check_fidelity(mech, defaults)
         self._check_static(defaults)
         used = required_inputs(mech) | {"mechanisms", "fidelity", "time_step", "duration", "barrier_damping",
@@ -500,6 +509,6 @@ def _barrier_curve(curve, rating, max_deflection):
     for key, v in (("energy_rating_kJ", rating), ("max_deflection", max_deflection)):
         if v is None:
             raise SceneError(f"barrier.{key}", f"is required by the parametric curve {curve!r}")
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
-            raise SceneError(f"barrier.{key}", "must be a number > 0", v)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not v > 0:
+            raise SceneError(f"barrier.{key}", "must be a finite number > 0", v)
     return BarrierCurve.from_rating(curve, float(rating), float(max_deflection))

@@ -186,3 +186,71 @@ def test_a_signal_stops_a_parallel_job_in_one_line_and_leaves_no_worker(tmp_path
             pass
     assert not alive, f"workers still running: {alive}"
     assert not (out_dir / "exceedance.png").exists()
+
+
+# ---------------------------------------------------------------- the scene, from its schema
+from flexbarrier.scene import _OBJECT_FIELDS, SCENE_KEYS  # noqa: E402  (the schema the cases come from)
+
+#: A scene that reads every numeric key (a parametric barrier curve with its mass and damping, so
+#: the dynamic rung's keys are read too), as TOML tables.
+_SCENE = {"debris": {"volume": 300.0, "density": 1800.0, "velocity": 9.0, "depth": 0.5, "width": 3.0},
+          "site": {"basal_friction_angle": 11.0, "ramp_friction_angle": 11.0, "deposit_angle": 11.0,
+                   "path_angle": 0.0},
+          "barrier": {"height": 5.0, "width": 3.0, "curve": "brake", "energy_rating_kJ": 3000.0,
+                      "max_deflection": 6.0, "mass": 2000.0, "damping": 2.0e4},
+          "model": {"pressure_coefficient": 1.0, "wartmann_duration": 4.0, "time_step": 0.05, "duration": 600.0,
+                    "earth_pressure_coefficient": 1.0}}
+#: The rules every numeric key of a scene has: a number (not a string or a boolean), finite, and
+#: within its range (nothing the scene reads may be negative: volumes, densities, speeds, depths,
+#: widths and heights, masses and times are positive, the angles are measured from the
+#: horizontal within [0, 90) deg, the coefficients are positive).
+_SCENE_BAD = [("type", '"abc"'), ("type", "true"), ("finite", "nan"), ("finite", "inf"), ("range", "-1.0")]
+
+
+def _scene_cases():
+    numeric = [(t, k) for t, keys in SCENE_KEYS.items() for k, canon in keys.items()
+               if canon not in _OBJECT_FIELDS and canon not in ("hydrograph", "barrier_curve")]
+    cases = [(t, k, rule, v) for t, k in numeric for rule, v in _SCENE_BAD]
+    cases += [(t, "nonsense_key", "unknown key", "1.0") for t in SCENE_KEYS]
+    cases += [("model", "mechanisms", "type", '"pile-up"'), ("model", "mechanisms", "unknown id", '["pileup"]'),
+              ("model", "fidelity", "choice", '"exact"'), ("model", "static_load", "choice", '"wet"'),
+              ("model", "mechanism_rule", "choice", '"vote"'), ("barrier", "curve", "choice", '"springy"')]
+    return cases
+
+
+def _scene_toml(table, key, value):
+    lines = []
+    for t, content in _SCENE.items():
+        lines.append(f"[{t}]")
+        lines += [f"{k} = {json.dumps(v)}" for k, v in content.items() if not (t == table and k == key)]
+        if t == table:
+            lines.append(f"{key} = {value}")
+    if table == "debris" and key == "discharge":
+        lines.remove("width = 3.0")          # discharge or width: the bad discharge is then the one read
+    return "\n".join(lines) + "\n"
+
+
+def test_the_scene_cases_cover_every_numeric_key():
+    """The table below is generated from SCENE_KEYS: a key added to the schema is tested by it."""
+    keys = {(t, k) for t, k, _, _ in _scene_cases()}
+    for t, content in SCENE_KEYS.items():
+        for k, canon in content.items():
+            if canon not in _OBJECT_FIELDS and canon not in ("hydrograph", "barrier_curve"):
+                assert (t, k) in keys
+
+
+@pytest.mark.parametrize("table, key, rule, value", _scene_cases())
+def test_every_scene_key_refuses_a_bad_value_in_one_line(tmp_path, capsys, table, key, rule, value):
+    f = tmp_path / "scene.toml"
+    f.write_text(_scene_toml(table, key, value))
+    sheet = tmp_path / "sheet.md"
+    code, out, err = run(["assess", f, "--sheet", sheet], capsys)
+    assert code == 2 and f"{table}.{key}" in err and err.count("\n") == 1 and "Traceback" not in err, (rule, err)
+    assert out == "" and not sheet.exists()
+
+
+def test_the_scene_the_cases_break_is_itself_good(tmp_path, capsys):
+    f = tmp_path / "scene.toml"
+    f.write_text(_scene_toml("model", "duration", "600.0"))
+    code, out, err = run(["assess", f, "--json"], capsys)
+    assert code == 0 and err == "" and json.loads(out)["fidelity"]["level"] == "dynamic"
