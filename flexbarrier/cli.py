@@ -350,7 +350,8 @@ def cmd_simulate(args) -> int:
 def cmd_sensitivity(args) -> int:
     from .jobs import sensitivity
     study, kw = _study_common(args)
-    doc = sensitivity(study, output=args.output, out=args.out, **kw, **_executor_kw(args))
+    doc = sensitivity(study, output=args.output, out=args.out, resume=args.resume, max_time=args.max_time,
+                      yes=args.yes, **kw, **_executor_kw(args))
     lines = [f"{study.name or args.study}: Sobol indices of {doc['output']}"]
     if doc["indices"]:
         lines.append(f"({doc['n_calls']:,} model runs, base N {doc['base_N']}, {doc['ci_method']})")
@@ -415,7 +416,8 @@ def cmd_report(args) -> int:
     if not args.out:
         raise SceneError("--out", "is required: the folder for report.html")
     study, kw = _study_common(args)
-    path = report(study, args.out, catalogue=args.catalogue, rating=args.rating, **kw, **_executor_kw(args))
+    path = report(study, args.out, catalogue=args.catalogue, rating=args.rating, resume=args.resume,
+                  max_time=args.max_time, yes=args.yes, **kw, **_executor_kw(args))
     _print_doc(args, {"report": str(path)}, f"report written to {path}")
     return 0
 
@@ -489,11 +491,11 @@ def cmd_catalogue(args) -> int:
     return 0
 
 
-def _add_long_run(j):
+def _add_long_run(j, stop="the first block boundary after S seconds (the result is that of the samples used)",
+                  where="DIR/.checkpoint/"):
     j.add_argument("--resume", action="store_true",
-                   help="continue the run checkpointed in --out DIR/.checkpoint/ (same numbers as uninterrupted)")
-    j.add_argument("--max-time", type=float, metavar="S",
-                   help="stop at the first block boundary after S seconds (the result is that of the samples used)")
+                   help=f"continue the run checkpointed in --out {where} (same numbers as uninterrupted)")
+    j.add_argument("--max-time", type=float, metavar="S", help=f"stop at {stop}")
     j.add_argument("--yes", action="store_true", help="run a job projected beyond an hour without --max-time")
 
 
@@ -572,6 +574,8 @@ def build_parser() -> argparse.ArgumentParser:
     j = _add_study_job(sub, "sensitivity", cmd_sensitivity, "first-order and total Sobol indices")
     j.add_argument("--output", default="energy_kJ",
                    help="energy_kJ (default), runup_height_m, energy_height_m, design_force_kN, ...")
+    _add_long_run(j, "the first scramble boundary after S seconds, two scrambles done (the indices are those "
+                     "of the scrambles done)")
     for name, func, help_ in (("calibrate", cmd_calibrate, "design factor for a target probability"),
                               ("select", cmd_select, "smallest catalogue barrier meeting a target")):
         j = _add_study_job(sub, name, func, help_)
@@ -595,6 +599,8 @@ def build_parser() -> argparse.ArgumentParser:
     r = _add_study_job(sub, "report", cmd_report, "one self-contained HTML report of every job")
     r.add_argument("--catalogue", metavar="FILE.csv")
     r.add_argument("--rating", choices=["mel", "sel"], default="mel", help="as for select")
+    _add_long_run(r, "S seconds in all (each part takes what the ones before it left; the report says which "
+                     "it stopped)", where="DIR/.checkpoint-<part>/")
     d = sub.add_parser("dem", help="Section 4 with a DEM engine (Yade): which mechanism, and the force")
     d.add_argument("scene", help="scene file (TOML), with an optional [dem] table")
     d.add_argument("--material", choices=["viscous", "frictional", "custom"],

@@ -380,7 +380,8 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
     block : int
         Samples per logical block (the unit of seeding and of combination).
     chunk_blocks : int
-        Blocks per task for the parallel executors and per checkpoint with ``store``.
+        Blocks per task for the parallel executors; one with ``store`` (a checkpoint per block,
+        so that a resumed run's chunks are the interrupted one's), ``stop`` or ``max_seconds``.
     replicates : int
         Independent scrambles for randomised QMC: at least this many (>= 10), more where that
         spends >= 95 % of ``samples`` at a power-of-two number of points per scramble.
@@ -431,8 +432,11 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
         on_first_block(time.perf_counter() - t_first, len(plan.blocks))
     edges = {name: _Grid(np.broadcast_to(np.asarray(v, float), (j0[3],))) for name, v in y0.items()}
     items = list(plan.blocks)
-    if stop is not None or max_seconds is not None:
-        chunk_blocks = 1   # adaptive stopping and the time budget look at every block boundary
+    if stop is not None or max_seconds is not None or store is not None:
+        # adaptive stopping and the time budget look at every block boundary; a checkpoint is kept
+        # per block, so that a run resumed with or without a time budget, on any number of workers,
+        # finds the chunks it would have made itself (a chunk of 8 blocks read as one lost 7)
+        chunk_blocks = 1
     # Chunks of at most chunk_blocks blocks, and small enough that every worker gets some.
     parallel = workers if executor != "local" else 1
     per = max(1, min(int(chunk_blocks), -(-(len(items) - 1) // max(1, parallel))))
@@ -443,7 +447,7 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
     if store_dir is not None:
         store_dir.mkdir(parents=True, exist_ok=True)
         key = repr((plan, {k: v.tolist() for k, v in levels.items()}, joint.describe(),
-                    getattr(model, "__qualname__", repr(model))))
+                    getattr(model, "__qualname__", repr(model)), [len(c) for c in chunks]))
         manifest = store_dir / "manifest.txt"
         if manifest.exists() and manifest.read_text() != key:
             raise ValueError(f"{store_dir}: holds a run with other settings; use another folder")

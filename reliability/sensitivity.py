@@ -76,7 +76,8 @@ def _scramble(model, output, joint, n, seed, second_order):
 
 def sobol_indices(model, output: str, joint: Joint, budget: int, *, seed: int, replicates: int = 0,
                   second_order: bool = False, conf: float = 0.95, workers: int = 1,
-                  executor: str = "local", scheduler=None, progress: bool | None = None) -> pd.DataFrame:
+                  executor: str = "local", scheduler=None, progress: bool | None = None, store=None,
+                  max_seconds: float | None = None) -> pd.DataFrame:
     """First-order and total Sobol indices of one output, with confidence intervals.
 
     Parameters
@@ -92,6 +93,13 @@ def sobol_indices(model, output: str, joint: Joint, budget: int, *, seed: int, r
         child seed, so the indices do not depend on it.
     progress : bool, optional
         A progress bar over the scrambles (default: when stderr is a terminal).
+    store : path, optional
+        With R >= 2: each finished scramble is kept there (``scramble-NNNN.npz``), and a rerun with
+        the same settings takes them instead of running them again (same numbers as uninterrupted).
+    max_seconds : float, optional
+        With R >= 2: start no scramble after this many seconds once two are done (a Student t
+        interval needs two). The result is that of the scrambles done -- the first k, each on its
+        own child seed -- and ``attrs["stopped"]`` says how many of how many.
     """
     if joint.correlated:
         raise SpecError("sensitivity", "Sobol indices need independent inputs; this study has correlations")
@@ -101,14 +109,10 @@ def sobol_indices(model, output: str, joint: Joint, budget: int, *, seed: int, r
     if replicates and replicates >= 2:
         n, replicates = replicate_plan(budget, d, replicates, second_order)
         children = [int(np.random.SeedSequence(seed, spawn_key=(r,)).generate_state(1)[0]) for r in range(replicates)]
-        s1, st, calls = [], [], 0
-        with closing(ordered_map(_scramble, [(model, output, joint, n, c, second_order) for c in children],
-                                 workers=workers, executor=executor, scheduler=scheduler)) as runs:
-            for a, b, c in with_progress(runs, total=replicates, unit="scramble", desc="Sobol indices",
-                                         show=progress):
-                s1.append(a)
-                st.append(b)
-                calls += c
+        planned = replicates
+        s1, st, calls = _scrambles(model, output, joint, n, children, second_order, workers, executor, scheduler,
+                                   progress, store, max_seconds)
+        replicates = len(s1)
         s1, st = np.array(s1), np.array(st)
         t = float(special.stdtrit(replicates - 1, 0.5 + conf / 2))   # Student t quantile
         half = lambda a: t * a.std(axis=0, ddof=1) / math.sqrt(replicates)  # noqa: E731
@@ -127,4 +131,53 @@ def sobol_indices(model, output: str, joint: Joint, budget: int, *, seed: int, r
     out["base_N"] = n
     out["n_calls"] = calls
     out["seed"] = seed
+    if replicates and replicates >= 2 and replicates < planned:
+        out.attrs["stopped"] = {"reason": "time budget", "scrambles": replicates, "planned": planned}
     return out
+
+
+def _scrambles(model, output, joint, n, children, second_order, workers, executor, scheduler, progress, store,
+               max_seconds):
+    """S1, ST of each scramble (from ``store`` where kept there) and the calls they spent."""
+    import os
+    import time
+    from pathlib import Path
+    t0 = time.perf_counter()
+    folder = None
+    if store is not None:
+        folder = Path(store)
+        folder.mkdir(parents=True, exist_ok=True)
+        key = repr((output, joint.describe(), n, children, second_order, repr(model)))
+        manifest = folder / "manifest.txt"
+        if manifest.exists() and manifest.read_text() != key:
+            raise ValueError(f"{folder}: holds a run with other settings; use another folder")
+        manifest.write_text(key)
+    s1, st, calls = [], [], 0
+    todo = []
+    for r, c in enumerate(children):
+        f = folder / f"scramble-{r:04d}.npz" if folder is not None else None
+        if f is not None and f.exists():
+            with np.load(f) as z:
+                s1.append(z["s1"])
+                st.append(z["st"])
+                calls += int(z["calls"])
+        else:
+            todo.append((r, c))
+    if not todo:
+        return s1, st, calls
+    # the kept ones come first: ordered_map's order is the scrambles' order among the rest
+    with closing(ordered_map(_scramble, [(model, output, joint, n, c, second_order) for _, c in todo],
+                             workers=workers, executor=executor, scheduler=scheduler)) as runs:
+        for (r, _), (a, b, c) in zip(todo, with_progress(runs, total=len(todo), unit="scramble",
+                                                         desc="Sobol indices", show=progress)):
+            s1.append(a)
+            st.append(b)
+            calls += c
+            if folder is not None:
+                tmp = folder / f".scramble-{r:04d}.npz.part"
+                with open(tmp, "wb") as fh:
+                    np.savez(fh, s1=a, st=b, calls=c)
+                os.replace(tmp, folder / f"scramble-{r:04d}.npz")
+            if max_seconds is not None and len(s1) >= 2 and time.perf_counter() - t0 > max_seconds:
+                break
+    return s1, st, calls

@@ -10,6 +10,7 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 from scipy.stats import norm
 
@@ -575,3 +576,85 @@ def test_energy_from_nothing_is_reported():
     doc = simulate(study, samples=64)
     e = doc["domain"]["energy"]
     assert e["samples_taking_more_than_arrived"] > 0 and "outside the model's domain" in e["message"]
+
+
+@pytest.mark.slow
+def test_a_time_marching_run_of_a_million_samples_resumes_to_the_uninterrupted_json(tmp_path, capsys):
+    """Issue 14's own case: an interrupted 10^6-sample time-marching simulate, resumed with
+    --resume, gives the JSON of an uninterrupted run (provenance aside)."""
+    text = Path(A2_STUDY).read_text()
+    assert "[model]" in text
+    f = tmp_path / "tm.toml"
+    f.write_text(text.replace("[model]", '[model]\nfidelity = "time-marching"', 1))
+    d = tmp_path / "run"
+    args = ["simulate", str(f), "--samples", "1e6", "--out", str(d)]
+    stopped = _json_run(args + ["--max-time", "4"], capsys)
+    assert stopped["fidelity"]["level"] == "time-marching"
+    assert 0 < stopped["samples"] < 10**6 and stopped["stopped"]["reason"] == "time budget spent"
+    resumed = _json_run(args + ["--resume"], capsys)
+    fresh = _json_run(["simulate", str(f), "--samples", "1e6", "--out", str(tmp_path / "fresh")], capsys)
+    assert resumed["samples"] == 10**6 and _same(resumed, fresh) == []
+
+
+def _sobol_study(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text(Path(A2_STUDY).read_text().replace("[analysis]", "[analysis]\nreplicates = 6", 1))
+    return str(f)
+
+
+def test_sensitivity_max_time_then_resume_equals_an_uninterrupted_run(tmp_path, capsys):
+    """--max-time stops between scrambles once two are done; the indices are those of the first
+    scrambles of an uninterrupted run (each on its own child seed); --resume continues to the
+    uninterrupted JSON and removes the checkpoint."""
+    from reliability import sobol_indices
+    study_file = _sobol_study(tmp_path)
+    d = tmp_path / "run"
+    args = ["sensitivity", study_file, "--samples", "60000", "--out", str(d)]
+    stopped = _json_run(args + ["--max-time", "0"], capsys)
+    assert stopped["stopped"]["scrambles"] == 2 and stopped["stopped"]["planned"] >= 6
+    assert (d / ".checkpoint").is_dir()
+    # the stopped indices are the mean of the uninterrupted run's first two scrambles
+    study = Study.from_toml(study_file)
+    full_store = tmp_path / "full_store"
+    full = sobol_indices(study.model(), "energy_kJ", study.joint, 60000, seed=study.seed, replicates=6,
+                         store=full_store, progress=False)
+    first = [np.load(full_store / f"scramble-{r:04d}.npz") for r in (0, 1)]
+    np.testing.assert_allclose([r["S1"] for r in stopped["indices"]], np.mean([z["s1"] for z in first], axis=0),
+                               rtol=1e-12)
+    assert stopped["n_calls"] == sum(int(z["calls"]) for z in first)
+    resumed = _json_run(args + ["--resume"], capsys)
+    fresh = _json_run(["sensitivity", study_file, "--samples", "60000", "--out", str(tmp_path / "fresh")], capsys)
+    assert "stopped" not in resumed and _same(resumed, fresh) == []
+    assert [r["S1"] for r in resumed["indices"]] == list(full.S1)
+    assert not (d / ".checkpoint").exists()
+
+
+def test_sensitivity_long_run_flags_need_scrambles():
+    """SALib's bootstrap interval (replicates = 0, the API's choice; studies need >= 2) is one run:
+    there is no boundary to stop or resume at."""
+    from flexbarrier.errors import SceneError
+    from flexbarrier.jobs import sensitivity
+    with pytest.raises(SceneError, match=r"--max-time: needs \[analysis\] replicates >= 2"):
+        sensitivity(Study.from_toml(A2_STUDY), samples=1000, replicates=0, max_time=5.0)
+
+
+@pytest.mark.slow
+def test_report_max_time_then_resume_equals_an_uninterrupted_report(tmp_path, capsys):
+    """The report's --max-time is the budget of all its parts: at 0 every part stops at its first
+    boundary and the report says so; --resume finishes each from its checkpoint to the report of an
+    uninterrupted run, byte for byte, and removes the checkpoints."""
+    study_file = _sobol_study(tmp_path)
+    d, fresh = tmp_path / "run", tmp_path / "fresh"
+    args = ["report", study_file, "--samples", "200000"]
+    assert main(args + ["--out", str(d), "--max-time", "0"]) == 0
+    capsys.readouterr()
+    html = (d / "report.html").read_text()
+    assert html.count("Stopped by --max-time") == 3      # curves, Sobol indices, selection
+    assert {p.name for p in d.glob(".checkpoint-*")} == {".checkpoint-simulate", ".checkpoint-sobol",
+                                                         ".checkpoint-select"}
+    assert main(args + ["--out", str(d), "--resume"]) == 0
+    assert main(args + ["--out", str(fresh)]) == 0
+    capsys.readouterr()
+    assert "Stopped by" not in (d / "report.html").read_text()
+    assert (d / "report.html").read_text() == (fresh / "report.html").read_text()
+    assert not list(d.glob(".checkpoint-*"))

@@ -96,15 +96,16 @@ class _Only:
 
 
 def _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, keep=None, *, out=None,
-         resume=False, max_time=None, yes=False):
+         resume=False, max_time=None, yes=False, checkpoint=".checkpoint", keep_checkpoint=False):
     """Monte Carlo of the study's model; ``keep``: the outputs the job reads (default: those with
     levels), the only ones the engine accumulates.
 
-    With ``out`` every finished chunk is kept in ``out/.checkpoint/`` (issue 14, item 15) and
+    With ``out`` every finished chunk is kept in ``out/<checkpoint>/`` (issue 14, item 15) and
     removed when the run completes; ``resume`` continues from it with the numbers of an
     uninterrupted run (without ``resume`` a stale checkpoint is cleared first). ``max_time``
     [s] stops at the first block boundary past it; the result records the samples used and
-    equals a run of that many samples."""
+    equals a run of that many samples. ``keep_checkpoint`` leaves a completed run's checkpoint for
+    the caller to remove (``report`` resumes its finished parts from theirs)."""
     import shutil
     samples = int(samples or study.settings.samples)
     store = None
@@ -116,7 +117,7 @@ def _run(study, model, samples, seed, levels, workers, executor, scheduler, prog
         raise SceneError("--max-time", "needs [analysis] sampler 'mc' or 'lhs' (a QMC estimate needs whole "
                          "scrambles)", study.settings.sampler)
     if out is not None:
-        store = Path(out) / ".checkpoint"
+        store = Path(out) / checkpoint
         if not resume and store.exists():
             shutil.rmtree(store)
     run_model = _Only(model, list(levels) + [k for k in (keep or ()) if k not in levels])
@@ -145,7 +146,8 @@ def _run(study, model, samples, seed, levels, workers, executor, scheduler, prog
             raise SceneError("--resume", f"{store} holds a run with other settings (study, seed, --samples "
                              "or levels changed): run without --resume to start afresh") from None
         raise
-    if store is not None and (res.stopped is None or res.stopped["reason"] == "budget of calls spent"):
+    if store is not None and not keep_checkpoint and (res.stopped is None
+                                                      or res.stopped["reason"] == "budget of calls spent"):
         shutil.rmtree(store, ignore_errors=True)      # complete: nothing left to resume
     return res
 

@@ -26,10 +26,17 @@ _UNITS = {"volume": "m^3", "density": "kg/m^3", "velocity": "m/s", "depth": "m",
 
 
 def report(study: Study, out, *, samples=None, seed=None, workers=1, executor="local", scheduler=None,
-           progress=None, catalogue=None, rating="mel") -> Path:
+           progress=None, catalogue=None, rating="mel", resume=False, max_time=None, yes=False) -> Path:
     """One self-contained HTML report (figures embedded) of simulate, sensitivity, calibrate
     and select (against ``rating``, MEL or SEL), with the inputs, seed, sample counts,
-    accuracy and software version."""
+    accuracy and software version.
+
+    Each part checkpoints into ``out/.checkpoint-<part>/`` (kept until the report is written, so
+    that ``resume`` takes a finished part whole and continues the interrupted one with the numbers
+    of an uninterrupted run); ``max_time`` [s] is the budget of the whole report, each part taking
+    what the ones before it left (at least one block or two scrambles), and the report says which
+    parts it stopped."""
+    import shutil
     import base64
     import html
     import json as _json
@@ -42,14 +49,25 @@ def report(study: Study, out, *, samples=None, seed=None, workers=1, executor="l
     out.mkdir(parents=True, exist_ok=True)
     kw = dict(samples=samples, seed=seed, workers=workers, executor=executor, scheduler=scheduler)
     t0 = time.perf_counter()
-    sim, res, model = _simulate(study, out=out, progress=progress, catalogue=catalogue, **kw)
+
+    def left():   # what the parts before left of --max-time [s]
+        return None if max_time is None else max(0.0, max_time - (time.perf_counter() - t0))
+    long = dict(resume=resume, yes=yes, keep_checkpoint=True)
+    sim, res, model = _simulate(study, out=out, progress=progress, catalogue=catalogue, max_time=left(),
+                                checkpoint=".checkpoint-simulate", **long, **kw)
     # --samples is the budget of every part, the Sobol indices' included (issue 14, item 8)
+    reps = study.settings.replicates
     sens = sensitivity(study, seed=seed, samples=samples, out=out, workers=workers, executor=executor,
-                       scheduler=scheduler, progress=progress)
+                       scheduler=scheduler, progress=progress, checkpoint=".checkpoint-sobol",
+                       max_time=left() if reps >= 2 else None, resume=resume and reps >= 2,
+                       yes=yes or max_time is not None, keep_checkpoint=True)
     targets = list(study.settings.target_probabilities or [1e-2, 1e-3])
     # the design factors are quantiles of the run simulate just made: read them off it
     cal = _calibration(study, model, res, [_target(t, None) for t in targets], seed, t0, executor, workers, out)
-    sel = select_targets(study, targets, catalogue=catalogue, progress=progress, rating=rating, out=out, **kw)
+    sel = select_targets(study, targets, catalogue=catalogue, progress=progress, rating=rating, out=out,
+                         max_time=left(), checkpoint=".checkpoint-select", **long, **kw)
+    stops = [f"{name}: {d['stopped']['message']}" for name, d in (("curves", sim), ("Sobol indices", sens),
+                                                                  ("selection", sel[0])) if d.get("stopped")]
 
     def img(name):
         data = base64.b64encode((out / name).read_bytes()).decode()
@@ -102,6 +120,7 @@ table.t{{border-collapse:collapse;font-size:0.85em}} table.t td,table.t th{{padd
 .caveat{{background:#fff4e0;padding:0.5em 1em;border-left:4px solid #e0a030}}</style></head><body>
 <h1>{title}</h1>
 <p class="answer"><b>{html.escape(answer)}</b></p>
+{''.join(f'<p class="caveat">Stopped by --max-time -- {html.escape(s)}</p>' for s in stops)}
 <p>flexbarrier {__version__} &middot; method: GEO Report No. 309 (Sun &amp; Law, 2015) &middot; seed {seed} &middot;
 {sim['samples']:,} samples ({sim['sampler']}) for the curves, {sens.get('n_calls', 0):,} model runs for the Sobol indices,
 {cal[0]['samples']:,} per design factor and selection.</p>
@@ -126,4 +145,7 @@ quantiles: distribution-free 95 % intervals plus one histogram bin of interpolat
     tmp = out / ".report.html.part"
     tmp.write_text(body, encoding="utf-8")
     os.replace(tmp, path)
+    if not stops:     # complete: nothing left to resume
+        for part in ("simulate", "sobol", "select"):
+            shutil.rmtree(out / f".checkpoint-{part}", ignore_errors=True)
     return path

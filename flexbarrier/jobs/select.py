@@ -79,7 +79,7 @@ def _rated(barriers, rating, open_rating_kJ, study):
 def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=None, workers=1,
                    executor="local", scheduler=None, progress=None, open_rating_kJ=None,
                    rating="mel", out=None, method=None, resume=False, max_time=None,
-                   yes=False) -> list[dict]:
+                   yes=False, checkpoint=".checkpoint", keep_checkpoint=False) -> list[dict]:
     """:func:`select` for several targets from one Monte Carlo run of every candidate; with
     ``out``, the tables ``candidates`` and ``selection`` and the figure ``selection.png``."""
     from ..io import read_catalogue
@@ -104,7 +104,8 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
         res = None
     else:
         res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, out=out,
-                   resume=resume, max_time=max_time, yes=yes)
+                   resume=resume, max_time=max_time, yes=yes, checkpoint=checkpoint,
+                   keep_checkpoint=keep_checkpoint)
         rows = _select_rows(model, usable, forced, res)
         runs = res.samples
         note = undefined_note(res, [model.failure_output(i) for i in range(len(usable))], model.level)

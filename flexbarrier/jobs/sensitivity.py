@@ -18,9 +18,16 @@ from .plots import TEXT_PT, _plt, _preload_figures, _save_figure
 
 
 def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, out=None, replicates=None,
-                workers=1, executor="local", scheduler=None, progress=None) -> dict:
+                workers=1, executor="local", scheduler=None, progress=None, resume=False, max_time=None,
+                yes=False, checkpoint=".checkpoint", keep_checkpoint=False) -> dict:
     """First-order and total Sobol indices of one output, with intervals (the independent
-    scrambles run on the executor given)."""
+    scrambles run on the executor given).
+
+    With ``out`` each finished scramble is kept in ``out/<checkpoint>/`` and removed when the run
+    completes; ``resume`` continues from it with the numbers of an uninterrupted run; ``max_time``
+    [s] starts no scramble after it once two are done (the result is that of the scrambles done,
+    and says so). Both need ``[analysis] replicates`` >= 2 (SALib's bootstrap is one run)."""
+    import shutil
     t0 = time.perf_counter()
     seed = _require_seed(study, seed)
     if study.joint.dimension == 0:
@@ -31,13 +38,25 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
     # closed forms, half-widths below 0.01 on the A.2 study; docs/performance.md)
     budget = int(samples or study.settings.sensitivity_samples)
     reps = int(study.settings.replicates if replicates is None else replicates)
+    if resume and out is None:
+        raise SceneError("--resume", "needs --out DIR: the checkpoint lives in DIR/.checkpoint/")
+    if max_time is not None and not (math.isfinite(max_time) and max_time >= 0):
+        raise SceneError("--max-time", "must be a finite number of seconds >= 0", max_time)
+    if (resume or max_time is not None) and reps < 2:
+        raise SceneError("--resume" if resume else "--max-time", "needs [analysis] replicates >= 2: it works "
+                         "between independent scrambles (SALib's bootstrap interval is one run)", reps)
+    store = None
+    if out is not None and reps >= 2:
+        store = Path(out) / checkpoint
+        if not resume and store.exists():
+            shutil.rmtree(store)
     _preload_figures(out)
     model = study.job_model(seed=seed)
     t_probe = time.perf_counter()
     probe = model(study.joint.from_uniform(np.random.default_rng(seed).random((256, study.joint.dimension))))
     _check_output(output, probe)
     _announce_cost("sensitivity", budget, (time.perf_counter() - t_probe) / 256,
-                   workers if executor != "local" else 1, model)
+                   workers if executor != "local" else 1, model, confirm=not yes and max_time is None)
     doc = {"study": study.name, "output": output, "seed": seed, "fidelity": _fidelity(study, model)}
     if np.ptp(probe[output]) == 0:
         doc.update({"indices": [], "variance": 0.0,
@@ -45,14 +64,28 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
         doc["provenance"] = _provenance(t0, "local", 1)    # nothing was run
         return doc
     from reliability import sobol_indices
-    df = sobol_indices(model, output, study.joint, budget, seed=seed, replicates=reps, workers=workers,
-                       executor=executor, scheduler=scheduler, progress=progress)
+    try:
+        df = sobol_indices(model, output, study.joint, budget, seed=seed, replicates=reps, workers=workers,
+                           executor=executor, scheduler=scheduler, progress=progress, store=store,
+                           max_seconds=max_time)
+    except ValueError as exc:
+        if store is not None and "holds a run with other settings" in str(exc):
+            raise SceneError("--resume", f"{store} holds a run with other settings (study, seed, --samples "
+                             "or output changed): run without --resume to start afresh") from None
+        raise
+    stopped = df.attrs.get("stopped")
+    if store is not None and stopped is None and not keep_checkpoint:
+        shutil.rmtree(store, ignore_errors=True)      # complete: nothing left to resume
     doc["indices"] = [{"input": r.input, "S1": r.S1, "S1_conf": r.S1_conf, "ST": r.ST, "ST_conf": r.ST_conf}
                       for r in df.itertuples()]
     doc["ci_method"] = df.ci_method.iloc[0]
     doc["n_calls"] = int(df.n_calls.iloc[0])
     doc["base_N"] = int(df.base_N.iloc[0])
     doc["summary"] = _sensitivity_sentence(df, output)
+    if stopped:
+        doc["stopped"] = {**stopped, "message": f"stopped by --max-time after {stopped['scrambles']} of "
+                          f"{stopped['planned']} scrambles ({doc['n_calls']:,} model runs): the indices and "
+                          "intervals are those of the scrambles done; --resume (with the same --out) continues"}
     if out is not None:
         out = Path(out)
         write_tables(out, {f"sobol_{output}": df})

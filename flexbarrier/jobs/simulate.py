@@ -143,7 +143,7 @@ def diagnosed_record(res, settings=None) -> dict:
 
 
 def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progress, catalogue=None, resume=False,
-              max_time=None, yes=False):
+              max_time=None, yes=False, checkpoint=".checkpoint", keep_checkpoint=False):
     """:func:`simulate`, also returning the Monte Carlo result and the model it ran (which
     :func:`report` reuses for the design factors instead of running them again)."""
     t0 = time.perf_counter()
@@ -173,7 +173,7 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
     if "energy_diagnosed_kJ" in probe:   # [model] mechanism_rule = "diagnosed" (issue 15)
         levels.update(energy_diagnosed_kJ=e_levels, outside_mechanism_map=[0.5], pileup_probability=[0.5])
     res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, keep=outputs, out=out,
-               resume=resume, max_time=max_time, yes=yes)
+               resume=resume, max_time=max_time, yes=yes, checkpoint=checkpoint, keep_checkpoint=keep_checkpoint)
     doc = {"study": study.name, "method": "sampling", "samples": res.samples, "seed": seed,
            "sampler": res.plan.sampler, "held": study.scene.held, "fidelity": _fidelity(study, model),
            "outputs": {name: _output_record(res, name) for name in outputs},
