@@ -110,7 +110,8 @@ def report(study: Study, out, *, samples=None, seed=None, workers=1, executor="l
     sobol = pd.DataFrame(sens["indices"]) if sens["indices"] else pd.DataFrame({"note": [sens["summary"]]})
     # the scene as a table of its inputs (it was raw JSON), with the units of docs/inputs.md's names
     echo = study.scene.echo()
-    scene_rows = pd.DataFrame([{"input": k, "value": (", ".join(map(str, v)) if isinstance(v, (list, tuple)) else
+    scene_rows = pd.DataFrame([{"input": k, "value": ("-" if v is None else   # not given: a dash, not "None"
+                                                      ", ".join(map(str, v)) if isinstance(v, (list, tuple)) else
                                                       _json.dumps(v, default=str) if isinstance(v, dict) else v),
                                 "unit": _UNITS.get(k, "")} for k, v in echo.items()])
     title = html.escape(study.name or "flexbarrier study")
