@@ -254,3 +254,29 @@ def test_the_scene_the_cases_break_is_itself_good(tmp_path, capsys):
     f.write_text(_scene_toml("model", "duration", "600.0"))
     code, out, err = run(["assess", f, "--json"], capsys)
     assert code == 0 and err == "" and json.loads(out)["fidelity"]["level"] == "dynamic"
+
+
+# ---------------------------------------------------------------- the sites CSV of simulate --sites
+SITES = [
+    ("site,velocity\nA,abc\n", "sites: velocity, A: must be a number, got 'abc'"),
+    ("site,velocity\nA,nan\n", "sites: velocity, A: must be a finite number, got 'nan'"),
+    ("site,velocity\nA,inf\n", "sites: velocity, A: must be a finite number, got 'inf'"),
+    ("site,velocity\nA,-9\n", "sites: A: debris.velocity: must be >= 0 m/s, got -9.0"),
+    ("site,velocity\n ,9\n", "sites: site, row 2: must not be blank"),
+    ("site,velocity\nA,9\nA,8\n", "sites: site, row 3: repeats row 2 (each site once), got 'A'"),
+    ("site,velocity\nA,9,3\n", "row 2: must have 2 cells like the header, got 3"),
+    ("site,speed\nA,9\n", "sites: column 'speed': is not a scene input"),
+    ("site,velocity,velocity\nA,9,8\n", "column 'velocity': appears twice"),
+    ("site,velocity\n", "has no sites"),
+]
+
+
+@pytest.mark.parametrize("text, message", SITES)
+def test_bad_sites_one_line(tmp_path, capsys, text, message):
+    sites = tmp_path / "sites.csv"
+    sites.write_text(text)
+    out_dir = tmp_path / "out"
+    code, out, err = run(["simulate", STUDY, "--sites", sites, "--samples", "1000", "--out", out_dir], capsys)
+    assert code == 2 and message in err, err
+    assert err.count("\n") == 1 and "Traceback" not in err and out == ""
+    assert not out_dir.exists()

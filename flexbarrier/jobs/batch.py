@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from contextlib import closing
 from pathlib import Path
 
@@ -36,6 +37,8 @@ def _site_study(base: dict, row: dict, index: int):
             value = float(value)
         except ValueError:
             raise SceneError(f"sites: {col}, {name}", "must be a number", value) from None
+        if not math.isfinite(value):
+            raise SceneError(f"sites: {col}, {name}", "must be a finite number", row[col])
         table, key = where[col]
         data.setdefault(table, {})[key] = value
         spec = data["uncertain"].get(col)
@@ -46,7 +49,10 @@ def _site_study(base: dict, row: dict, index: int):
             cov = spec["std"] / spec["mean"]
             spec["mean"], spec["std"] = value, abs(value * cov)
     data["name"] = name
-    return name, Study.from_dict(data)
+    try:
+        return name, Study.from_dict(data)
+    except SceneError as exc:     # the site's values broke a scene rule: say which site
+        raise SceneError(f"sites: {name}: {exc.field}", exc.rule, exc.value, exc.hint) from None
 
 
 def _site_row(name, study, samples, seed):
@@ -72,6 +78,16 @@ def batch(study_file, sites_csv, *, samples=None, seed=None, workers=1, executor
     from ..io import read_csv_rows, read_toml
     base = read_toml(study_file)
     rows = read_csv_rows(sites_csv, "has no sites")
+    seen = {}
+    for i, r in enumerate(rows, start=2):       # row 1 is the header
+        if "site" not in r:
+            continue
+        name = str(r["site"]).strip()
+        if not name:
+            raise SceneError(f"sites: site, row {i}", "must not be blank (it names the results row)")
+        if name in seen:
+            raise SceneError(f"sites: site, row {i}", f"repeats row {seen[name]} (each site once)", name)
+        seen[name] = i
     studies = [_site_study(base, r, i + 1) for i, r in enumerate(rows)]   # validate every site first
     seed = _require_seed(studies[0][1], seed)
     args = [(name, st, samples, seed) for name, st in studies]
