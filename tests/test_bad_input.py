@@ -280,3 +280,66 @@ def test_bad_sites_one_line(tmp_path, capsys, text, message):
     assert code == 2 and message in err, err
     assert err.count("\n") == 1 and "Traceback" not in err and out == ""
     assert not out_dir.exists()
+
+
+# ---------------------------------------------------------------- [uncertain.NAME], from its schema
+from reliability.distributions import PARAMETERS  # noqa: E402  (the schema the cases come from)
+
+#: A good spec of the velocity [m/s] for every distribution family (within its [0, inf) support).
+_GOOD = {"normal": {"mean": 9.0, "std": 1.0}, "lognormal": {"mean": 9.0, "std": 1.35},
+         "uniform": {"lower": 6.0, "upper": 12.0}, "triangular": {"lower": 6.0, "mode": 9.0, "upper": 12.0},
+         "truncated-normal": {"mean": 9.0, "std": 2.0, "lower": 5.0, "upper": 13.0},
+         "gumbel": {"mean": 9.0, "std": 1.0}, "beta": {"alpha": 2.0, "beta": 3.0, "lower": 5.0, "upper": 13.0},
+         "fixed": {"value": 9.0}}
+#: Each family's range rules, as a parameter set to a value that breaks one.
+_RANGE = {"normal": [("std", -1.0)], "lognormal": [("std", 0.0), ("mean", -9.0)], "uniform": [("upper", 5.0)],
+          "triangular": [("upper", 5.0), ("mode", 20.0)], "truncated-normal": [("std", -1.0), ("upper", 4.0)],
+          "gumbel": [("std", -1.0)], "beta": [("alpha", 0.0), ("beta", -1.0), ("upper", 4.0)], "fixed": []}
+
+
+def _uncertain_cases():
+    assert set(_GOOD) == set(PARAMETERS)           # a family added to the schema needs a good spec here
+    cases = []
+    for kind, keys in PARAMETERS.items():
+        for key in keys:
+            cases += [(kind, {key: v}, f"uncertain.velocity.{key}") for v in ('"abc"', "true", "nan", "inf")]
+            cases.append((kind, {key: None}, f"uncertain.velocity.{key}: is required for {kind}"))
+        cases += [(kind, {k: json.dumps(v)}, f"uncertain.velocity.{k}") for k, v in _RANGE[kind]]
+        cases.append((kind, {"shape": "1.0"}, f"uncertain.velocity.shape: not a parameter of {kind}"))
+    cases.append(("weibull", {}, "uncertain.velocity.distribution: unknown distribution"))
+    return cases
+
+
+@pytest.mark.parametrize("kind, change, message", _uncertain_cases())
+def test_every_distribution_parameter_refuses_a_bad_value_in_one_line(tmp_path, capsys, kind, change, message):
+    spec = {k: json.dumps(v) for k, v in _GOOD.get(kind, {}).items()}
+    for k, v in change.items():
+        if v is None:
+            spec.pop(k)
+        else:
+            spec[k] = v
+    block = f'[uncertain.velocity]\ndistribution = "{kind}"\n' + "".join(f"{k} = {v}\n" for k, v in spec.items())
+    text = STUDY.read_text()
+    start = text.index("[uncertain.velocity]")
+    end = text.index("[uncertain.pressure_coefficient]")
+    f = tmp_path / "s.toml"
+    f.write_text(text[:start] + block + "\n" + text[end:])
+    out_dir = tmp_path / "out"
+    code, out, err = run(["simulate", f, "--samples", "1000", "--out", out_dir], capsys)
+    assert code == 2 and message in err and err.count("\n") == 1 and "Traceback" not in err, err
+    assert out == "" and not out_dir.exists()
+
+
+def test_every_good_distribution_spec_runs(tmp_path, capsys):
+    """The good specs above are good: the cases test the rule they break, not a broken base."""
+    text = STUDY.read_text()
+    start, end = text.index("[uncertain.velocity]"), text.index("[uncertain.pressure_coefficient]")
+    for kind, spec in _GOOD.items():
+        block = f'[uncertain.velocity]\ndistribution = "{kind}"\n' + "".join(f"{k} = {v}\n" for k, v in spec.items())
+        f = tmp_path / f"{kind}.toml"
+        f.write_text(text[:start] + block + "\n" + text[end:])
+        code, out, err = run(["simulate", f, "--samples", "1000", "--json"], capsys)
+        if kind in ("normal", "gumbel"):   # unbounded below: no input of a scene may go negative
+            assert code == 2 and "uncertain.velocity: support must lie within [0, inf]" in err, (kind, err)
+        else:
+            assert code == 0, (kind, err)
