@@ -141,6 +141,28 @@ def test_a_correlation_must_be_a_number(tmp_path, capsys, value):
     assert code == 2 and "correlation.velocity.pressure_coefficient: must be a number" in err, err
 
 
+@pytest.mark.parametrize("table, message", [
+    ("[correlation.velocity]\npressure_coefficient = 1.5\n", "correlation.velocity.pressure_coefficient: must be "
+                                                            "within (-1, 1) between two inputs, got 1.5"),
+    ("[correlation.velocity]\npressure_coefficient = -1.0\n", "correlation.velocity.pressure_coefficient: must be "
+                                                             "within (-1, 1) between two inputs, got -1.0"),
+    ("[correlation.velocity]\ndepth = 0.5\n", "correlation.velocity.depth: 'depth' is not marked uncertain"),
+    ("[correlation.volume]\nvelocity = 0.5\n", "correlation.volume.velocity: 'volume' is not marked uncertain"),
+    ("[correlation]\nvelocity = 0.5\n", "correlation.velocity: must be a table of correlations"),
+    ("[correlation]\nkind = \"pearson\"\n[correlation.velocity]\npressure_coefficient = 0.5\n",
+     "correlation.kind"),
+])
+def test_a_correlation_breaking_a_rule_is_one_line(tmp_path, capsys, table, message):
+    """[correlation]: a number within (-1, 1), between inputs marked uncertain, in a table per input,
+    of a known kind; one line naming the pair, nothing written."""
+    f = tmp_path / "s.toml"
+    f.write_text(STUDY.read_text() + "\n" + table)
+    out_dir = tmp_path / "out"
+    code, out, err = run(["simulate", f, "--out", out_dir], capsys)
+    assert code == 2 and message in err and err.count("\n") == 1 and "Traceback" not in err, err
+    assert out == "" and not out_dir.exists()
+
+
 # ---------------------------------------------------------------- interruptions
 def _children(pid):
     import subprocess
