@@ -35,18 +35,31 @@ def report(study: Study, out, *, samples=None, seed=None, workers=1, executor="l
     that ``resume`` takes a finished part whole and continues the interrupted one with the numbers
     of an uninterrupted run); ``max_time`` [s] is the budget of the whole report, each part taking
     what the ones before it left (at least one block or two scrambles), and the report says which
-    parts it stopped."""
+    parts it stopped. The page is ``flexbarrier/data/report.html`` filled in."""
     import shutil
-    import base64
-    import html
-    import json as _json
-
     seed = _require_seed(study, seed)
     if catalogue:   # read first: a bad catalogue must stop the report before any job writes
         from ..io import read_catalogue
         read_catalogue(catalogue)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    parts = _run_parts(study, out, seed=seed, samples=samples, workers=workers, executor=executor,
+                       scheduler=scheduler, progress=progress, catalogue=catalogue, rating=rating, resume=resume,
+                       max_time=max_time, yes=yes)
+    body = _page(study, out, seed, rating, *parts)
+    path = out / "report.html"
+    tmp = out / ".report.html.part"
+    tmp.write_text(body, encoding="utf-8")
+    os.replace(tmp, path)
+    if not parts[-1]:     # nothing stopped: nothing left to resume
+        for part in ("simulate", "sobol", "select"):
+            shutil.rmtree(out / f".checkpoint-{part}", ignore_errors=True)
+    return path
+
+
+def _run_parts(study, out, *, seed, samples, workers, executor, scheduler, progress, catalogue, rating, resume,
+               max_time, yes):
+    """The jobs of the report: (simulate, sensitivity, calibration, selection, what stopped)."""
     kw = dict(samples=samples, seed=seed, workers=workers, executor=executor, scheduler=scheduler)
     t0 = time.perf_counter()
 
@@ -68,16 +81,27 @@ def report(study: Study, out, *, samples=None, seed=None, workers=1, executor="l
                          max_time=left(), checkpoint=".checkpoint-select", **long, **kw)
     stops = [f"{name}: {d['stopped']['message']}" for name, d in (("curves", sim), ("Sobol indices", sens),
                                                                   ("selection", sel[0])) if d.get("stopped")]
+    return sim, sens, cal, sel, stops
 
-    def img(name):
-        data = base64.b64encode((out / name).read_bytes()).decode()
-        return f'<img alt="{name}" src="data:image/png;base64,{data}" style="max-width:100%">'
 
-    def table(df):
-        return df.to_html(index=False, float_format=lambda v: f"{v:.4g}", border=0, classes="t", na_rep="-")
+def _answer(cal, sel, rating) -> str:
+    """The answer first (issue 14, item 16): the design E_B and the selection at the first target."""
+    c0, s0 = cal[0], sel[0]
+    hi = c0["design_energy_ci_kJ"][1]
+    text = (f"At P = {c0['target']:g} the design E_B is {c0['design_energy_kJ']:,.0f} kJ "
+            f"[{c0['design_energy_ci_kJ'][0]:,.0f}, {f'{hi:,.0f}' if math.isfinite(hi) else 'open'}] "
+            f"(F = {c0['design_factor']:.2f} on the nominal {c0['nominal_energy_kJ']:,.0f} kJ); ")
+    if not s0["selected"]:
+        return text + "no barrier in the catalogue qualifies."
+    b = s0["selected"]
+    return text + (f"the smallest qualifying barrier is {b['name']} ({b['energy_rating_kJ']:,.0f} kJ "
+                   f"{rating.upper()}, P(fail) upper bound {b['upper_bound_95']:.2g}).")
 
-    e = sim["outputs"]["energy_kJ"]
-    ex = pd.DataFrame(e["exceedance"])[["level", "probability", "ci_low", "ci_high", "upper_bound", "beta", "ci_method"]]
+
+def _energy_tables(e):
+    """The exceedance and quantile tables of E_B, with units in their headers."""
+    ex = pd.DataFrame(e["exceedance"])[["level", "probability", "ci_low", "ci_high", "upper_bound", "beta",
+                                        "ci_method"]]
     # beta is -inf at P = 1 and +inf at P = 0: a dash says "not a reliability index" better (issue 14)
     ex["beta"] = [b if b is not None and math.isfinite(b) else float("nan") for b in ex["beta"]]
     ex = ex.rename(columns={"level": "E_B level [kJ]", "probability": "P(E_B > level) [-]", "ci_low": "CI low [-]",
@@ -87,66 +111,75 @@ def report(study: Study, out, *, samples=None, seed=None, workers=1, executor="l
                       "CI low [kJ]": [v[0] for v in e["quantile_ci"].values()],
                       "CI high [kJ]": [v[1] for v in e["quantile_ci"].values()],
                       "interpolation error [kJ]": list(e["quantile_interpolation_error"].values())})
+    return ex, q
+
+
+def _design_tables(cal, sel, rating):
+    """The design-factor and selection tables."""
     calt = pd.DataFrame([{"target P [-]": c["target"], "beta [-]": c["beta"], "nominal E_B [kJ]": c["nominal_energy_kJ"],
                           "design E_B [kJ]": c["design_energy_kJ"], "F [-]": c["design_factor"],
                           "F CI low [-]": c["ci"][0], "F CI high [-]": c["ci"][1],
                           "velocity factor [-]": c["velocity_factor"]} for c in cal])
+    nan = float("nan")
     selt = pd.DataFrame([{"target P [-]": s["target"], "selected": s["selected"]["name"] if s["selected"] else "none",
-                          f"{rating.upper()} [kJ]": s["selected"]["energy_rating_kJ"] if s["selected"] else float("nan"),
-                          "P(fail) [-]": s["selected"]["probability"] if s["selected"] else float("nan"),
-                          "upper bound 95 % [-]": s["selected"]["upper_bound_95"] if s["selected"] else float("nan")}
+                          f"{rating.upper()} [kJ]": s["selected"]["energy_rating_kJ"] if s["selected"] else nan,
+                          "P(fail) [-]": s["selected"]["probability"] if s["selected"] else nan,
+                          "upper bound 95 % [-]": s["selected"]["upper_bound_95"] if s["selected"] else nan}
                          for s in sel])
-    # the answer first (issue 14, item 16): the design E_B and the selection at the first target
-    c0, s0 = cal[0], sel[0]
-    answer = (f"At P = {c0['target']:g} the design E_B is {c0['design_energy_kJ']:,.0f} kJ "
-              f"[{c0['design_energy_ci_kJ'][0]:,.0f}, "
-              + (f"{c0['design_energy_ci_kJ'][1]:,.0f}" if math.isfinite(c0['design_energy_ci_kJ'][1]) else "open")
-              + f"] (F = {c0['design_factor']:.2f} on the nominal {c0['nominal_energy_kJ']:,.0f} kJ); "
-              + (f"the smallest qualifying barrier is {s0['selected']['name']} ({s0['selected']['energy_rating_kJ']:,.0f} kJ "
-                 f"{rating.upper()}, P(fail) upper bound {s0['selected']['upper_bound_95']:.2g})."
-                 if s0["selected"] else "no barrier in the catalogue qualifies."))
+    return calt, selt
+
+
+def _input_tables(study):
+    """The uncertain inputs and the scene (a table of its inputs with the units of docs/inputs.md)."""
+    import json as _json
     inputs = pd.DataFrame([{"input": k, **{kk: (str(vv) if isinstance(vv, list) else vv) for kk, vv in v.items()}}
                            for k, v in study.joint.describe().items()])
+
+    def shown(v):
+        if v is None:
+            return "-"            # not given: a dash, not "None"
+        if isinstance(v, (list, tuple)):
+            return ", ".join(map(str, v))
+        return _json.dumps(v, default=str) if isinstance(v, dict) else v
+    scene = pd.DataFrame([{"input": k, "value": shown(v), "unit": _UNITS.get(k, "")}
+                          for k, v in study.scene.echo().items()])
+    return inputs, scene
+
+
+def _page(study, out, seed, rating, sim, sens, cal, sel, stops) -> str:
+    """The report's HTML: ``flexbarrier/data/report.html`` with every field filled in."""
+    import base64
+    import html
+    from importlib import resources
+    from string import Template
+
+    def img(name):
+        data = base64.b64encode((out / name).read_bytes()).decode()
+        return f'<img alt="{name}" src="data:image/png;base64,{data}" style="max-width:100%">'
+
+    def table(df):
+        return df.to_html(index=False, float_format=lambda v: f"{v:.4g}", border=0, classes="t", na_rep="-")
+    e = sim["outputs"]["energy_kJ"]
+    ex, q = _energy_tables(e)
+    calt, selt = _design_tables(cal, sel, rating)
+    inputs, scene_rows = _input_tables(study)
     sobol = pd.DataFrame(sens["indices"]) if sens["indices"] else pd.DataFrame({"note": [sens["summary"]]})
-    # the scene as a table of its inputs (it was raw JSON), with the units of docs/inputs.md's names
-    echo = study.scene.echo()
-    scene_rows = pd.DataFrame([{"input": k, "value": ("-" if v is None else   # not given: a dash, not "None"
-                                                      ", ".join(map(str, v)) if isinstance(v, (list, tuple)) else
-                                                      _json.dumps(v, default=str) if isinstance(v, dict) else v),
-                                "unit": _UNITS.get(k, "")} for k, v in echo.items()])
-    title = html.escape(study.name or "flexbarrier study")
-    body = f"""<!doctype html><html><head><meta charset="utf-8"><title>{title}</title>
-<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}}
-table.t{{border-collapse:collapse;font-size:0.85em}} table.t td,table.t th{{padding:2px 8px;border-bottom:1px solid #ddd;text-align:right}}
-.caveat{{background:#fff4e0;padding:0.5em 1em;border-left:4px solid #e0a030}}</style></head><body>
-<h1>{title}</h1>
-<p class="answer"><b>{html.escape(answer)}</b></p>
-{''.join(f'<p class="caveat">Stopped by --max-time -- {html.escape(s)}</p>' for s in stops)}
-<p>flexbarrier {__version__} &middot; method: GEO Report No. 309 (Sun &amp; Law, 2015) &middot; seed {seed} &middot;
-{sim['samples']:,} samples ({sim['sampler']}) for the curves, {sens.get('n_calls', 0):,} model runs for the Sobol indices,
-{cal[0]['samples']:,} per design factor and selection.</p>
-<p class="caveat">{html.escape(RATING_CAVEAT)}</p>
-<h2>Inputs</h2><p>Mechanisms: {', '.join(study.scene.mechanisms)}; {study.scene.held} held fixed.</p>
-{table(inputs)}
-<h3>Scene</h3>{table(scene_rows)}
-<h2>Impact energy: exceedance</h2>{img('exceedance.png')}
-<p>Nominal E_B = {sim['nominal_energy_kJ']:,.1f} kJ; mean {e['mean']:,.1f} kJ (standard error {e['mean_se']:.3g}).</p>
-{table(ex)}<h3>Quantiles</h3>{table(q)}
-<h2>Sensitivity</h2>{img('sobol_energy_kJ.png') if sens['indices'] else ''}<p>{html.escape(sens['summary'])}</p>{table(sobol)}
-<h2>Design factors</h2>{img('design_factor.png')}{table(calt)}
-<h2>Barrier selection</h2><p>Judged on the {html.escape(sel[0]['judged_on'])}, the energy
-compared with each barrier's {'service' if rating == 'sel' else 'maximum'} energy level ({rating.upper()}).</p>
-{img('selection.png')}{table(selt)}
-{''.join(f'<p>{html.escape(s["message"])}</p>' for s in sel if s.get('message'))}
-<h2>Accuracy</h2><p>Exceedance: Clopper-Pearson 95 % intervals per level (the figure draws the pointwise Wilson
-band, and its legend states the half-width of the curve's simultaneous DKW band);
-quantiles: distribution-free 95 % intervals plus one histogram bin of interpolation; Sobol indices: {html.escape(sens.get('ci_method', '-'))}.</p>
-</body></html>"""
-    path = out / "report.html"
-    tmp = out / ".report.html.part"
-    tmp.write_text(body, encoding="utf-8")
-    os.replace(tmp, path)
-    if not stops:     # complete: nothing left to resume
-        for part in ("simulate", "sobol", "select"):
-            shutil.rmtree(out / f".checkpoint-{part}", ignore_errors=True)
-    return path
+    fields = {
+        "title": html.escape(study.name or "flexbarrier study"), "answer": html.escape(_answer(cal, sel, rating)),
+        "stops": "".join(f'<p class="caveat">Stopped by --max-time -- {html.escape(s)}</p>' for s in stops),
+        "version": __version__, "seed": seed, "samples": f"{sim['samples']:,}", "sampler": sim["sampler"],
+        "sobol_runs": f"{sens.get('n_calls', 0):,}", "design_samples": f"{cal[0]['samples']:,}",
+        "caveat": html.escape(RATING_CAVEAT), "mechanisms": ", ".join(study.scene.mechanisms),
+        "held": study.scene.held, "inputs": table(inputs), "scene": table(scene_rows),
+        "exceedance_png": img("exceedance.png"), "nominal": f"{sim['nominal_energy_kJ']:,.1f}",
+        "mean": f"{e['mean']:,.1f}", "mean_se": f"{e['mean_se']:.3g}", "exceedance": table(ex), "quantiles": table(q),
+        "sobol_png": img("sobol_energy_kJ.png") if sens["indices"] else "",
+        "sobol_summary": html.escape(sens["summary"]), "sobol": table(sobol),
+        "design_png": img("design_factor.png"), "design": table(calt),
+        "judged_on": html.escape(sel[0]["judged_on"]), "level_kind": "service" if rating == "sel" else "maximum",
+        "rating": rating.upper(), "selection_png": img("selection.png"), "selection": table(selt),
+        "selection_messages": "".join(f'<p>{html.escape(s["message"])}</p>' for s in sel if s.get("message")),
+        "sobol_ci": html.escape(sens.get("ci_method", "-")),
+    }
+    page = (resources.files("flexbarrier") / "data" / "report.html").read_text(encoding="utf-8")
+    return Template(page).substitute(fields)
