@@ -211,28 +211,9 @@ class StudyModel:
         if self.dem is not None and self.surrogates:   # the DEM's forces, beside the closed forms'
             out.update(self._dynamic(full))
         if "discharge" in full and "width" not in full and self.level.hydrograph is None:
-            # the flow width the held discharge implies, Q0 / (U0 h0): a sample whose width runs to
-            # kilometres has left the channelised flows the report treats (issue 14, item 5). Kept
-            # finite (at most the largest float; 0 without a flow) so that the engine can count it.
-            uh = np.asarray(full["velocity"], dtype=float) * np.asarray(full["depth"], dtype=float)
-            q = np.asarray(full["discharge"], dtype=float)
-            with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-                w = np.where(uh > 0, q / uh, np.where(q > 0, np.inf, 0.0))
-            out["flow_width_m"] = np.minimum(w, np.finfo(float).max)
+            out["flow_width_m"] = _flow_width(full)
         if dyn:   # the Section 7 model's own quantities, beside E_B (never maximised with it)
-            cap = self.level.curve.capacity
-            for q in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m"):
-                for m in dyn:
-                    out[f"{q}:{m}"] = raw[f"{q}:{m}"]
-                out[q] = np.max([raw[f"{q}:{m}"] for m in dyn], axis=0)
-            for m in dyn:
-                out[f"capacity_exceeded:{m}"] = _exceeded(raw[f"max_deflection_m:{m}"], cap)
-            out["capacity_exceeded"] = _exceeded(out["max_deflection_m"], cap)
-            if not self.surrogates:   # 1 where the barrier took more than was available (NaN: unfinished)
-                over = [np.where(np.isnan(raw[f"barrier_work_kJ:{m}"]), np.nan,
-                                 (raw[f"barrier_work_kJ:{m}"] > raw[f"available_energy_kJ:{m}"] * (1 + 1e-6)
-                                  + 1e-9).astype(float)) for m in dyn]
-                out["energy_from_nothing"] = np.max(over, axis=0)
+            out.update(self._dynamic_quantities(dyn, raw))
         forces = self._design_forces(full, dyn, raw)
         for m, f in forces.items():
             out[f"design_force_kN:{m}"] = f
@@ -242,49 +223,75 @@ class StudyModel:
         out = {k: np.broadcast_to(v, (n,)) for k, v in out.items()}
         own = self._own_curves()
         for i, c in enumerate(self.candidates):
-            key = self.candidate_key(i)
-            # With its own curve a candidate's pile-up is judged by the dynamic model (capacity
-            # exceeded), its other mechanisms by E_B against its rating; without one (a table
-            # curve is the scene's barrier alone) every mechanism by E_B against the rating,
-            # as at the closed-form level: a barrier work is never compared with a rating.
-            judged = [m for m in self.mechanisms if not (key in own and m in dyn)]
-            if c.height_m is not None and "run-up" in judged:
-                # only the run-up reads the barrier height (6.19/6.22-6.24): it alone is
-                # evaluated again, with this candidate's height
-                ru = evaluate_level(dict(full, barrier_height=c.height_m), ("run-up",), self.level)[0]["run-up"]
-                h_deposit = np.asarray(ru.runup_height)
-                others = [np.asarray(ru.energy) / 1e3] + [out[f"energy_kJ:{m}"] for m in judged if m != "run-up"]
-            else:
-                h_deposit = out.get("runup_height_m")
-                others = [out[f"energy_kJ:{m}"] for m in judged]
-            if key in own:
-                dmax = self.parametric[1]
-                dyn_fail = np.max([_exceeded(raw[f"max_deflection_m:{m}@{key}"], dmax) for m in dyn], axis=0)
-            else:
-                dyn_fail = np.zeros(n)
-            energy = np.max(others, axis=0) if others else np.zeros(n)
-            height = out["energy_height_m"] if self.overtopping == "energy" or h_deposit is None else h_deposit
-            over = (height > c.height_m) if c.height_m is not None else np.zeros(n, bool)
-            fail = ((energy > c.energy_rating_kJ) | over | (np.asarray(dyn_fail) > 0)).astype(float)
-            # the margin: the largest demand over capacity, less 1 -- > 0 exactly where the candidate
-            # fails (a continuous limit state for subset simulation; NaN where the sample is)
-            ratios = [np.asarray(energy, dtype=float) / c.energy_rating_kJ]
-            if c.height_m is not None:
-                ratios.append(np.asarray(height, dtype=float) / c.height_m)
-            if key in own:   # a sample the dynamic model could not finish stays NaN
-                fail = np.where(np.isnan(dyn_fail), np.nan, fail)
-                dmax = self.parametric[1] * (1 - 2e-9)     # _exceeded's d >= capacity (1 - 1e-9)
-                ratios += [np.asarray(raw[f"max_deflection_m:{m}@{key}"], dtype=float) / dmax for m in dyn]
-            if c.force_capacity_kN is not None and forces:
-                own_forces = self._design_forces(full, dyn, raw, at=key) if key in own else forces
-                force = np.max(np.broadcast_arrays(*own_forces.values()), axis=0)
-                over_force = np.where(np.isnan(force), np.nan, (force > c.force_capacity_kN).astype(float))
-                out[self.force_output(i)] = np.broadcast_to(over_force, (n,))
-                fail = np.where(np.isnan(over_force), np.nan, np.fmax(fail, over_force))
-                ratios.append(force / c.force_capacity_kN)
-            out[self.failure_output(i)] = np.broadcast_to(np.asarray(fail, dtype=float), (n,))
-            out[self.margin_output(i)] = np.broadcast_to(np.max(np.broadcast_arrays(*ratios), axis=0) - 1.0, (n,))
+            out.update(self._judge(i, c, full, out, raw, dyn, forces, own, n))
         return out
+
+    def _dynamic_quantities(self, dyn, raw) -> dict:
+        """The Section 7 model's work, peak force, deflection and capacity check, per mechanism and
+        largest over them, and (direct runs) whether the barrier took more than was available."""
+        out = {}
+        cap = self.level.curve.capacity
+        for q in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m"):
+            for m in dyn:
+                out[f"{q}:{m}"] = raw[f"{q}:{m}"]
+            out[q] = np.max([raw[f"{q}:{m}"] for m in dyn], axis=0)
+        for m in dyn:
+            out[f"capacity_exceeded:{m}"] = _exceeded(raw[f"max_deflection_m:{m}"], cap)
+        out["capacity_exceeded"] = _exceeded(out["max_deflection_m"], cap)
+        if not self.surrogates:   # 1 where the barrier took more than was available (NaN: unfinished)
+            over = [np.where(np.isnan(raw[f"barrier_work_kJ:{m}"]), np.nan,
+                             (raw[f"barrier_work_kJ:{m}"] > raw[f"available_energy_kJ:{m}"] * (1 + 1e-6)
+                              + 1e-9).astype(float)) for m in dyn]
+            out["energy_from_nothing"] = np.max(over, axis=0)
+        return out
+
+    def _judge(self, i, c, full, out, raw, dyn, forces, own, n) -> dict:
+        """Candidate ``i``'s failure indicator, margin and (with a force capacity) force indicator.
+
+        With its own curve a candidate's pile-up is judged by the dynamic model (capacity
+        exceeded), its other mechanisms by E_B against its rating; without one (a table curve is
+        the scene's barrier alone) every mechanism by E_B against the rating, as at the
+        closed-form level: a barrier work is never compared with a rating."""
+        key = self.candidate_key(i)
+        judged = [m for m in self.mechanisms if not (key in own and m in dyn)]
+        if c.height_m is not None and "run-up" in judged:
+            # only the run-up reads the barrier height (6.19/6.22-6.24): it alone is evaluated
+            # again, with this candidate's height
+            ru = evaluate_level(dict(full, barrier_height=c.height_m), ("run-up",), self.level)[0]["run-up"]
+            h_deposit = np.asarray(ru.runup_height)
+            others = [np.asarray(ru.energy) / 1e3] + [out[f"energy_kJ:{m}"] for m in judged if m != "run-up"]
+        else:
+            h_deposit = out.get("runup_height_m")
+            others = [out[f"energy_kJ:{m}"] for m in judged]
+        if key in own:
+            dmax = self.parametric[1]
+            dyn_fail = np.max([_exceeded(raw[f"max_deflection_m:{m}@{key}"], dmax) for m in dyn], axis=0)
+        else:
+            dyn_fail = np.zeros(n)
+        energy = np.max(others, axis=0) if others else np.zeros(n)
+        height = out["energy_height_m"] if self.overtopping == "energy" or h_deposit is None else h_deposit
+        over = (height > c.height_m) if c.height_m is not None else np.zeros(n, bool)
+        fail = ((energy > c.energy_rating_kJ) | over | (np.asarray(dyn_fail) > 0)).astype(float)
+        # the margin: the largest demand over capacity, less 1 -- > 0 exactly where the candidate
+        # fails (a continuous limit state for subset simulation; NaN where the sample is)
+        ratios = [np.asarray(energy, dtype=float) / c.energy_rating_kJ]
+        if c.height_m is not None:
+            ratios.append(np.asarray(height, dtype=float) / c.height_m)
+        if key in own:   # a sample the dynamic model could not finish stays NaN
+            fail = np.where(np.isnan(dyn_fail), np.nan, fail)
+            dmax = self.parametric[1] * (1 - 2e-9)     # _exceeded's d >= capacity (1 - 1e-9)
+            ratios += [np.asarray(raw[f"max_deflection_m:{m}@{key}"], dtype=float) / dmax for m in dyn]
+        res = {}
+        if c.force_capacity_kN is not None and forces:
+            own_forces = self._design_forces(full, dyn, raw, at=key) if key in own else forces
+            force = np.max(np.broadcast_arrays(*own_forces.values()), axis=0)
+            over_force = np.where(np.isnan(force), np.nan, (force > c.force_capacity_kN).astype(float))
+            res[self.force_output(i)] = np.broadcast_to(over_force, (n,))
+            fail = np.where(np.isnan(over_force), np.nan, np.fmax(fail, over_force))
+            ratios.append(force / c.force_capacity_kN)
+        res[self.failure_output(i)] = np.broadcast_to(np.asarray(fail, dtype=float), (n,))
+        res[self.margin_output(i)] = np.broadcast_to(np.max(np.broadcast_arrays(*ratios), axis=0) - 1.0, (n,))
+        return res
 
     def margin_output(self, index: int) -> str:
         """The continuous limit state of candidate ``index``: max(E/E_rating, H/H_B, deflection /
@@ -352,6 +359,17 @@ def _diagnosed(mmap, full, energies, maximum) -> dict:
     pile = np.max([energies[m] for m in PILEUP_FORMS if m in energies], axis=0)
     return {"pileup_probability": p, "outside_mechanism_map": np.isnan(p).astype(float),
             "energy_diagnosed_kJ": diagnosed_energy(p, pile, energies["run-up"], maximum)}
+
+
+def _flow_width(full):
+    """The flow width the held discharge implies, Q0 / (U0 h0): a sample whose width runs to
+    kilometres has left the channelised flows the report treats (issue 14, item 5). Kept finite
+    (at most the largest float; 0 without a flow) so that the engine can count it."""
+    uh = np.asarray(full["velocity"], dtype=float) * np.asarray(full["depth"], dtype=float)
+    q = np.asarray(full["discharge"], dtype=float)
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        w = np.where(uh > 0, q / uh, np.where(q > 0, np.inf, 0.0))
+    return np.minimum(w, np.finfo(float).max)
 
 
 def _exceeded(deflection, capacity):
