@@ -38,18 +38,7 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
     # closed forms, half-widths below 0.01 on the A.2 study; docs/performance.md)
     budget = int(samples or study.settings.sensitivity_samples)
     reps = int(study.settings.replicates if replicates is None else replicates)
-    if resume and out is None:
-        raise SceneError("--resume", "needs --out DIR: the checkpoint lives in DIR/.checkpoint/")
-    if max_time is not None and not (math.isfinite(max_time) and max_time >= 0):
-        raise SceneError("--max-time", "must be a finite number of seconds >= 0", max_time)
-    if (resume or max_time is not None) and reps < 2:
-        raise SceneError("--resume" if resume else "--max-time", "needs [analysis] replicates >= 2: it works "
-                         "between independent scrambles (SALib's bootstrap interval is one run)", reps)
-    store = None
-    if out is not None and reps >= 2:
-        store = Path(out) / checkpoint
-        if not resume and store.exists():
-            shutil.rmtree(store)
+    store = _long_run_store(out, checkpoint, resume, max_time, reps)
     _preload_figures(out)
     model = study.job_model(seed=seed)
     t_probe = time.perf_counter()
@@ -89,19 +78,42 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
     if out is not None:
         out = Path(out)
         write_tables(out, {f"sobol_{output}": df})
-        plt = _plt()
-        fig, ax = plt.subplots(figsize=(7.5, 4.5), constrained_layout=True)
-        x = np.arange(len(df))
-        ax.bar(x - 0.2, df.S1, 0.4, yerr=df.S1_conf, label="first order S1", capsize=3)
-        ax.bar(x + 0.2, df.ST, 0.4, yerr=df.ST_conf, label="total ST", capsize=3)
-        ax.set_xticks(x, df.input, rotation=20, fontsize=TEXT_PT)
-        ax.set_ylabel("Sobol index [-]")
-        ax.set_title(f"Sensitivity of {output} ({doc['n_calls']:,} model runs, 95 % intervals)", fontsize=9)
-        ax.legend(fontsize=TEXT_PT)
-        _save_figure(fig, out / f"sobol_{output}.png")
-        plt.close(fig)
+        _figure_sobol(df, output, doc["n_calls"], out / f"sobol_{output}.png")
     doc["provenance"] = _provenance(t0, executor, workers)
     return doc
+
+
+def _figure_sobol(df, output, n_calls, path):
+    """First-order and total indices as bars with their 95 % intervals."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7.5, 4.5), constrained_layout=True)
+    x = np.arange(len(df))
+    ax.bar(x - 0.2, df.S1, 0.4, yerr=df.S1_conf, label="first order S1", capsize=3)
+    ax.bar(x + 0.2, df.ST, 0.4, yerr=df.ST_conf, label="total ST", capsize=3)
+    ax.set_xticks(x, df.input, rotation=20, fontsize=TEXT_PT)
+    ax.set_ylabel("Sobol index [-]")
+    ax.set_title(f"Sensitivity of {output} ({n_calls:,} model runs, 95 % intervals)", fontsize=9)
+    ax.legend(fontsize=TEXT_PT)
+    _save_figure(fig, path)
+    plt.close(fig)
+
+
+def _long_run_store(out, checkpoint, resume, max_time, reps):
+    """The checkpoint folder of a Sobol run (None without --out), after the long-run flags' checks."""
+    import shutil
+    if resume and out is None:
+        raise SceneError("--resume", "needs --out DIR: the checkpoint lives in DIR/.checkpoint/")
+    if max_time is not None and not (math.isfinite(max_time) and max_time >= 0):
+        raise SceneError("--max-time", "must be a finite number of seconds >= 0", max_time)
+    if (resume or max_time is not None) and reps < 2:
+        raise SceneError("--resume" if resume else "--max-time", "needs [analysis] replicates >= 2: it works "
+                         "between independent scrambles (SALib's bootstrap interval is one run)", reps)
+    if out is None or reps < 2:
+        return None
+    store = Path(out) / checkpoint
+    if not resume and store.exists():
+        shutil.rmtree(store)
+    return store
 
 
 def _sensitivity_sentence(df, output, too_wide=0.1) -> str:

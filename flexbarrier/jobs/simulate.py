@@ -142,6 +142,36 @@ def diagnosed_record(res, settings=None) -> dict:
     return rec
 
 
+def _write(out, res, study, outputs, products):
+    """The tables (exceedance, quantiles, the E_B curve) and the figure of a simulate run."""
+    curves = outputs + [f"energy_kJ:{m}" for m in study.scene.mechanisms] + (
+        ["energy_diagnosed_kJ"] if "energy_diagnosed_kJ" in res.outputs else [])
+    tables = {"exceedance": pd.concat([res.exceedance(n) for n in curves], ignore_index=True),
+              "quantiles": pd.concat([res.quantiles(n, QUANTILES) for n in outputs], ignore_index=True),
+              "curve_energy": res.curve("energy_kJ")}
+    write_tables(out, tables)
+    _figure_simulate(res, study, products, out / "exceedance.png")
+
+
+def _domain(res, max_flow_width_m) -> dict | None:
+    """Samples outside the model's domain (issue 14, item 5): a derived flow width beyond the
+    limit, and at the dynamic level a barrier that took more than arrived; None if neither applies."""
+    domain = _width_domain(res, max_flow_width_m) if "flow_width_m" in res.outputs else None
+    if "energy_from_nothing" not in res.outputs:
+        return domain
+    ex = res.exceedance("energy_from_nothing").iloc[0]
+    k = int(ex.exceedances)
+    rec = {"samples_taking_more_than_arrived": k, "share": float(ex.probability)}
+    domain = domain or {}
+    domain["energy"] = rec
+    if k:
+        rec["message"] = (f"{k:,} of {res.samples:,} samples give the barrier more work than the kinetic energy "
+                          "that arrived, the static load's and gravity's work together (Hübl's thrust, or "
+                          "gamma > 1, at a slow flow): outside the model's domain; they are in the results")
+        domain["message"] = " ".join(filter(None, (domain.get("message"), rec["message"])))
+    return domain
+
+
 def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progress, catalogue=None, resume=False,
               max_time=None, yes=False, checkpoint=".checkpoint", keep_checkpoint=False):
     """:func:`simulate`, also returning the Monte Carlo result and the model it ran (which
@@ -185,19 +215,9 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
         doc["undefined"] = note
     if stopped_record(res):
         doc["stopped"] = stopped_record(res)
-    if "flow_width_m" in res.outputs:
-        doc["domain"] = _width_domain(res, study.settings.max_flow_width_m)
-    if "energy_from_nothing" in res.outputs:
-        ex = res.exceedance("energy_from_nothing").iloc[0]
-        k = int(ex.exceedances)
-        rec = {"samples_taking_more_than_arrived": k, "share": float(ex.probability)}
-        if k:
-            rec["message"] = (f"{k:,} of {res.samples:,} samples give the barrier more work than the kinetic energy "
-                              "that arrived, the static load's and gravity's work together (Hübl's thrust, or "
-                              "gamma > 1, at a slow flow): outside the model's domain; they are in the results")
-        doc.setdefault("domain", {})["energy"] = rec
-        if k:
-            doc["domain"]["message"] = " ".join(filter(None, (doc["domain"].get("message"), rec["message"])))
+    domain = _domain(res, study.settings.max_flow_width_m)
+    if domain is not None:
+        doc["domain"] = domain
     if "energy_diagnosed_kJ" in res.outputs:
         doc["mechanism_rule"] = diagnosed_record(res, study.settings)
     if "design_force_kN" in outputs:
@@ -207,13 +227,6 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
              **{k: float(ex.loc[b.force_capacity_kN, k]) for k in ("probability", "ci_low", "ci_high", "upper_bound")}}
             for b in capacities]
     if out is not None:
-        out = Path(out)
-        curves = outputs + [f"energy_kJ:{m}" for m in study.scene.mechanisms] + (
-            ["energy_diagnosed_kJ"] if "energy_diagnosed_kJ" in res.outputs else [])
-        tables = {"exceedance": pd.concat([res.exceedance(n) for n in curves], ignore_index=True),
-                  "quantiles": pd.concat([res.quantiles(n, QUANTILES) for n in outputs], ignore_index=True),
-                  "curve_energy": res.curve("energy_kJ")}
-        write_tables(out, tables)
-        _figure_simulate(res, study, products, out / "exceedance.png")
+        _write(Path(out), res, study, outputs, products)
     doc["provenance"] = _provenance(t0, executor, workers)
     return doc, res, model
