@@ -75,11 +75,22 @@ def _plain_log_ticks(ax, x=True, y=True, minor_y=False):
 
 
 def _figure_simulate(res, study, catalogue, path):
+    """simulate's figure: E_B (with each mechanism and the catalogue's classes), the heights, and
+    the design force where a mechanism gives one."""
     plt = _plt()
     force = "design_force_kN" in res.outputs
     fig, axes = plt.subplots(1, 3 if force else 2, figsize=(17 if force else 12.5, 5.2))
     fig.subplots_adjust(left=0.06 if force else 0.07, right=0.98, bottom=0.13, top=0.86, wspace=0.25)
-    ax = axes[0]
+    _energy_panel(axes[0], res, study, catalogue)
+    _height_panel(axes[1], res, study)
+    if force:
+        _force_panel(axes[2], res, catalogue)
+    fig.suptitle(_wrapped(RATING_CAVEAT, fig), fontsize=TEXT_PT, color="0.3")
+    _save_figure(fig, path)
+    plt.close(fig)
+
+
+def _energy_panel(ax, res, study, catalogue):
     c = res.curve("energy_kJ", points=400)
     eps = math.sqrt(math.log(2 / 0.05) / (2 * res.samples))   # DKW half-width of the whole curve
     ax.loglog(c.level, c.probability, color="C0", label="governing E_B")
@@ -88,19 +99,19 @@ def _figure_simulate(res, study, catalogue, path):
     for m in study.scene.mechanisms:
         cm = res.curve(f"energy_kJ:{m}", points=200)
         ax.loglog(cm.level, cm.probability, lw=0.8, ls="--", label=m)
+    low = float(c.level.min()) if len(c) else None
     if "energy_diagnosed_kJ" in res.outputs:   # [model] mechanism_rule = "diagnosed" (issue 15)
         cd = res.curve("energy_diagnosed_kJ", points=300)
         ax.loglog(cd.level, cd.probability, color="k", lw=1.4, ls="-.",
                   label="diagnosed: p E_pile-up + (1-p) E_run-up (DEM map)")
+        if low is not None and len(cd):   # the blend reaches below the maximum
+            low = min(low, float(cd.level.min()))
     for b in catalogue:
         ax.axvline(b.energy_rating_kJ, color="0.6", lw=0.6)
         # at the foot of the axes (axes-fraction y), below the curves' tails and clear of the legend
         ax.text(b.energy_rating_kJ, 0.02, f" {b.energy_rating_kJ:g}", rotation=90, fontsize=TEXT_PT, color="0.4",
                 clip_on=True, transform=ax.get_xaxis_transform(), va="bottom")
-    if len(c):
-        low = float(c.level.min())
-        if "energy_diagnosed_kJ" in res.outputs and len(cd):   # the blend reaches below the maximum
-            low = min(low, float(cd.level.min()))
+    if low is not None:
         ax.set_xlim(max(low, 10.0), float(c.level.max()) * 1.5)
     ax.set_ylim(max(1.0 / res.samples, 1e-7), 1.0)
     _plain_log_ticks(ax)
@@ -108,7 +119,9 @@ def _figure_simulate(res, study, catalogue, path):
     ax.set_ylabel("P(E_B > level) [-]")
     ax.legend(fontsize=TEXT_PT, loc="upper right")   # the curves fall from upper left to lower right
     ax.set_title(f"{study.name or 'study'}: {res.samples:,} samples, seed {res.plan.seed}", fontsize=9)
-    ax = axes[1]
+
+
+def _height_panel(ax, res, study):
     for name, col, label in (("energy_height_m", "C1", "energy height U0^2/2g"),
                              ("runup_height_m", "C2", "run-up deposit height (eq. 6.18)")):
         if name in res.outputs:
@@ -122,31 +135,28 @@ def _figure_simulate(res, study, catalogue, path):
     ax.set_xlabel("height [m]")
     ax.set_ylabel("P(height > level) [-]")
     ax.legend(fontsize=TEXT_PT, loc="upper right")
-    if force:
-        ax = axes[2]
-        cf = res.curve("design_force_kN", points=300)
-        if (cf.probability > 0).any():
-            ax.semilogy(cf.level, cf.probability, color="C3", label="design force (largest over the mechanisms)")
-            ax.fill_between(cf.level, np.maximum(cf.ci_low, 1e-12), cf.ci_high, color="C3", alpha=0.25,
-                            label="95 % pointwise (Wilson)")
-        else:   # one value in every sample (a full barrier's static load): a step, not a curve
-            f0 = float(cf.level.iloc[0] if hasattr(cf.level, "iloc") else cf.level[0])
-            ax.set_yscale("log")
-            ax.semilogy([0.0, f0, f0], [1.0, 1.0, 1e-7], color="C3",
-                        label=f"design force: {f0:,.0f} kN in every sample")
-        for b in catalogue:
-            if b.force_capacity_kN:
-                ax.axvline(b.force_capacity_kN, color="0.4", lw=0.8, ls="--")
-                ax.text(b.force_capacity_kN, 0.5, f" {b.name}", rotation=90, fontsize=TEXT_PT, color="0.3", va="center",
-                        clip_on=True)
-        ax.set_ylim(max(1.0 / res.samples, 1e-7), 1.0)
-        _plain_log_ticks(ax, x=False)
-        ax.set_xlabel("design force [kN] (dashed: catalogue force capacities)")
-        ax.set_ylabel("P(design force > level) [-]")
-        ax.legend(fontsize=TEXT_PT, loc="upper right")
-    fig.suptitle(_wrapped(RATING_CAVEAT, fig), fontsize=TEXT_PT, color="0.3")
-    _save_figure(fig, path)
-    plt.close(fig)
+
+
+def _force_panel(ax, res, catalogue):
+    cf = res.curve("design_force_kN", points=300)
+    if (cf.probability > 0).any():
+        ax.semilogy(cf.level, cf.probability, color="C3", label="design force (largest over the mechanisms)")
+        ax.fill_between(cf.level, np.maximum(cf.ci_low, 1e-12), cf.ci_high, color="C3", alpha=0.25,
+                        label="95 % pointwise (Wilson)")
+    else:   # one value in every sample (a full barrier's static load): a step, not a curve
+        f0 = float(cf.level.iloc[0] if hasattr(cf.level, "iloc") else cf.level[0])
+        ax.set_yscale("log")
+        ax.semilogy([0.0, f0, f0], [1.0, 1.0, 1e-7], color="C3", label=f"design force: {f0:,.0f} kN in every sample")
+    for b in catalogue:
+        if b.force_capacity_kN:
+            ax.axvline(b.force_capacity_kN, color="0.4", lw=0.8, ls="--")
+            ax.text(b.force_capacity_kN, 0.5, f" {b.name}", rotation=90, fontsize=TEXT_PT, color="0.3", va="center",
+                    clip_on=True)
+    ax.set_ylim(max(1.0 / res.samples, 1e-7), 1.0)
+    _plain_log_ticks(ax, x=False)
+    ax.set_xlabel("design force [kN] (dashed: catalogue force capacities)")
+    ax.set_ylabel("P(design force > level) [-]")
+    ax.legend(fontsize=TEXT_PT, loc="upper right")
 
 
 def _subset_frame(curve, points=200):
