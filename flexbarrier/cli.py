@@ -542,7 +542,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")
     p.add_argument("--debug", action="store_true", help="show a traceback on errors")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    _add_scene_commands(sub)
+    _add_study_commands(sub)
+    _add_dem_command(sub)
+    c = sub.add_parser("catalogue", help="list the barrier catalogue")
+    c.add_argument("file", nargs="?", help="a catalogue CSV (default: the shipped ETAG 027 classes)")
+    c.add_argument("--json", action="store_true")
+    c.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+    c.set_defaults(func=cmd_catalogue)
+    return p
 
+
+def _add_scene_commands(sub):
+    """assess and march: one scene, no sampling."""
     a = sub.add_parser("assess", help="deterministic energies of every requested mechanism")
     a.add_argument("scene", help="scene file (TOML)")
     a.add_argument("--json", action="store_true", help="print JSON instead of a table")
@@ -564,6 +576,9 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     m.set_defaults(func=cmd_march)
 
+
+def _add_study_commands(sub):
+    """simulate, sensitivity, calibrate, select and report: a study file."""
     j = _add_study_job(sub, "simulate", cmd_simulate, "exceedance curves of E_B and run-up height")
     j.add_argument("--sites", metavar="SITES.csv",
                    help="batch: one scene per row (columns named as scene inputs), one results row per site")
@@ -601,6 +616,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--rating", choices=["mel", "sel"], default="mel", help="as for select")
     _add_long_run(r, "S seconds in all (each part takes what the ones before it left; the report says which "
                      "it stopped)", where="DIR/.checkpoint-<part>/")
+
+
+def _add_dem_command(sub):
+    """dem: Section 4 with the DEM engine."""
     d = sub.add_parser("dem", help="Section 4 with a DEM engine (Yade): which mechanism, and the force")
     d.add_argument("scene", help="scene file (TOML), with an optional [dem] table")
     d.add_argument("--material", choices=["viscous", "frictional", "custom"],
@@ -615,12 +634,6 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--json", action="store_true", help="print JSON instead of a summary")
     d.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     d.set_defaults(func=cmd_dem)
-    c = sub.add_parser("catalogue", help="list the barrier catalogue")
-    c.add_argument("file", nargs="?", help="a catalogue CSV (default: the shipped ETAG 027 classes)")
-    c.add_argument("--json", action="store_true")
-    c.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
-    c.set_defaults(func=cmd_catalogue)
-    return p
 
 
 def _manifest_record(args, argv) -> dict:
