@@ -204,39 +204,18 @@ class Scene:
         if self.barrier_curve is not None and not isinstance(self.barrier_curve, BarrierCurve):
             raise SceneError("barrier.curve", "must be a force-deflection table or 'elastic', 'brake', 'lockup'",
                              self.barrier_curve)
-        pileup = [m for m in mech if m.startswith("pile-up")]
         asked = self.fidelity
         if asked is not None and asked not in FIDELITY_LEVELS + ("auto",):
             raise SceneError("model.fidelity", "must be 'closed-form', 'time-marching', 'dynamic', 'dem' or 'auto'",
                              asked)
+        pileup = [m for m in mech if m.startswith("pile-up")]
         if asked in (None, "auto"):
-            if self.barrier_curve is not None and pileup:
-                level, why = "dynamic", "the scene gives a barrier curve (barrier.curve)"
-            elif self.hydrograph is not None:
-                level, why = "time-marching", "the scene gives a hydrograph (debris.hydrograph)"
-            else:
-                level, why = "closed-form", "the scene gives neither a hydrograph nor a barrier curve"
-            if self.barrier_curve is not None and not pileup:
-                why += "; its barrier curve is not used: the dynamic model is of the pile-up mechanisms"
-            why = f"auto: {why}"
+            level, why = self._auto_level(pileup)
             if asked is None:
                 defaults.append("fidelity")
         else:
             level, why = asked, "asked for (model.fidelity)"
-            if level == "closed-form" and self.hydrograph is not None:
-                raise SceneError("model.fidelity", "'closed-form' cannot follow the hydrograph of "
-                                 "debris.hydrograph", level, hint="use 'time-marching' or leave it to the tool")
-            if level == "dem" and self.hydrograph is not None:
-                raise SceneError("model.fidelity", "'dem' releases one block of debris onto the barrier; it does not "
-                                 "follow debris.hydrograph", level, hint="use 'time-marching' or 'dynamic'")
-            if level == "dynamic" and self.barrier_curve is None:
-                raise SceneError("model.fidelity", "'dynamic' needs a barrier curve (barrier.curve)", level)
-            if level == "dynamic" and not pileup:
-                raise SceneError("model.fidelity", "'dynamic' models the pile-up mechanisms (Section 7); "
-                                 "model.mechanisms asks for none", level)
-            if level == "time-marching" and not any(m in MARCH_MECHANISMS for m in mech):
-                raise SceneError("model.fidelity", "'time-marching' marches pile-up and run-up; "
-                                 "model.mechanisms asks for neither", level)
+            self._check_asked(level, mech, pileup)
             if level != "dynamic" and self.barrier_curve is not None:
                 why += "; the barrier curve is not used at this level"
         set_(self, "fidelity", level)
@@ -245,34 +224,61 @@ class Scene:
             if self.barrier_mass is None:
                 raise SceneError("barrier.mass", "is required by the dynamic model (kg of net, ropes and posts "
                                  "that move with the deposit)")
-            if self.barrier_mass <= 0:
-                raise SceneError("barrier.mass", "must be > 0 kg", self.barrier_mass)
             if self.barrier_damping is None:
                 set_(self, "barrier_damping", 0.0)
                 defaults.append("barrier_damping")
-            elif self.barrier_damping < 0:
-                raise SceneError("barrier.damping", "must be >= 0 N s/m", self.barrier_damping)
         if level == "dem":
             self._check_dem()
         if level not in ("closed-form", "dem"):
-            if self.time_step is None:
-                set_(self, "time_step", _DEFAULT_TIME_STEP[level])
-                defaults.append("time_step")
-            inflow = self.inflow_time
-            if self.duration is None:
-                # long enough for the whole inflow and the motion after it, whatever the volume
-                set_(self, "duration", max(_DEFAULT_DURATION, 2.0 * inflow))
-                defaults.append("duration")
-            for name in ("time_step", "duration"):
-                if getattr(self, name) <= 0:
-                    raise SceneError(where(name), "must be > 0 s", getattr(self, name))
-            if self.duration <= inflow:
-                raise SceneError("model.duration", f"must outlast the inflow ({inflow:.4g} s, "
-                                 + ("the hydrograph's last row)" if self.hydrograph is not None else
-                                    "V/Q0)") + ", or the impact is cut off while debris still arrives",
-                                 self.duration, hint=f"raise it above {inflow:.4g} s, or leave it out")
-            if self.time_step >= self.duration:
-                raise SceneError("model.time_step", "must be smaller than model.duration", self.time_step)
+            self._check_times(level, defaults)
+
+    def _auto_level(self, pileup):
+        """The level a scene calls for, and why (``model.fidelity`` absent or 'auto')."""
+        if self.barrier_curve is not None and pileup:
+            level, why = "dynamic", "the scene gives a barrier curve (barrier.curve)"
+        elif self.hydrograph is not None:
+            level, why = "time-marching", "the scene gives a hydrograph (debris.hydrograph)"
+        else:
+            level, why = "closed-form", "the scene gives neither a hydrograph nor a barrier curve"
+        if self.barrier_curve is not None and not pileup:
+            why += "; its barrier curve is not used: the dynamic model is of the pile-up mechanisms"
+        return level, f"auto: {why}"
+
+    def _check_asked(self, level, mech, pileup):
+        """The level asked for can model this scene."""
+        if level == "closed-form" and self.hydrograph is not None:
+            raise SceneError("model.fidelity", "'closed-form' cannot follow the hydrograph of "
+                             "debris.hydrograph", level, hint="use 'time-marching' or leave it to the tool")
+        if level == "dem" and self.hydrograph is not None:
+            raise SceneError("model.fidelity", "'dem' releases one block of debris onto the barrier; it does not "
+                             "follow debris.hydrograph", level, hint="use 'time-marching' or 'dynamic'")
+        if level == "dynamic" and self.barrier_curve is None:
+            raise SceneError("model.fidelity", "'dynamic' needs a barrier curve (barrier.curve)", level)
+        if level == "dynamic" and not pileup:
+            raise SceneError("model.fidelity", "'dynamic' models the pile-up mechanisms (Section 7); "
+                             "model.mechanisms asks for none", level)
+        if level == "time-marching" and not any(m in MARCH_MECHANISMS for m in mech):
+            raise SceneError("model.fidelity", "'time-marching' marches pile-up and run-up; "
+                             "model.mechanisms asks for neither", level)
+
+    def _check_times(self, level, defaults):
+        """The time step and duration of the marching and dynamic levels (defaults where not given)."""
+        set_ = object.__setattr__
+        if self.time_step is None:
+            set_(self, "time_step", _DEFAULT_TIME_STEP[level])
+            defaults.append("time_step")
+        inflow = self.inflow_time
+        if self.duration is None:
+            # long enough for the whole inflow and the motion after it, whatever the volume
+            set_(self, "duration", max(_DEFAULT_DURATION, 2.0 * inflow))
+            defaults.append("duration")
+        if self.duration <= inflow:
+            raise SceneError("model.duration", f"must outlast the inflow ({inflow:.4g} s, "
+                             + ("the hydrograph's last row)" if self.hydrograph is not None else
+                                "V/Q0)") + ", or the impact is cut off while debris still arrives",
+                             self.duration, hint=f"raise it above {inflow:.4g} s, or leave it out")
+        if self.time_step >= self.duration:
+            raise SceneError("model.time_step", "must be smaller than model.duration", self.time_step)
 
     def _check_dem(self):
         """The ``[dem]`` table of the DEM rung (issue 15) is a table; its keys are checked by
