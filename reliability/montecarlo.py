@@ -413,13 +413,8 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
         probability's interval holds whichever side of a level the undefined ones would fall
         (see :meth:`MCResult.exceedance`).
     """
-    if undefined not in ("stop", "count"):
-        raise ValueError(f"undefined must be 'stop' or 'count', {undefined!r} was given")
+    _check_arguments(undefined, seed, executor)
     t_start = time.perf_counter()
-    if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, {seed!r} was given")
-    if executor not in EXECUTORS:
-        raise ValueError(f"executor must be 'local', 'processes' or 'dask', {executor!r} was given")
     plan = _plan(sampler, int(samples), int(seed), joint.dimension, int(block), int(replicates))
     levels = {k: np.sort(np.atleast_1d(np.asarray(v, dtype=float))) for k, v in (levels or {}).items()}
     # The histogram grid is laid on block 0 and fixed for every block (and every run).
@@ -431,41 +426,12 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
     if on_first_block is not None:
         on_first_block(time.perf_counter() - t_first, len(plan.blocks))
     edges = {name: _Grid(np.broadcast_to(np.asarray(v, float), (j0[3],))) for name, v in y0.items()}
-    items = list(plan.blocks)
-    if stop is not None or max_seconds is not None or store is not None:
-        # adaptive stopping and the time budget look at every block boundary; a checkpoint is kept
-        # per block, so that a run resumed with or without a time budget, on any number of workers,
-        # finds the chunks it would have made itself (a chunk of 8 blocks read as one lost 7)
-        chunk_blocks = 1
-    # Chunks of at most chunk_blocks blocks, and small enough that every worker gets some.
-    parallel = workers if executor != "local" else 1
-    per = max(1, min(int(chunk_blocks), -(-(len(items) - 1) // max(1, parallel))))
-    chunks = [items[:1]] + [items[i:i + per] for i in range(1, len(items), per)]
-    done: dict[int, list] = {}
-    store_dir = Path(store) if store is not None else None
-    key = None
-    if store_dir is not None:
-        store_dir.mkdir(parents=True, exist_ok=True)
-        key = repr((plan, {k: v.tolist() for k, v in levels.items()}, joint.describe(),
-                    getattr(model, "__qualname__", repr(model)), [len(c) for c in chunks]))
-        manifest = store_dir / "manifest.txt"
-        if manifest.exists() and manifest.read_text() != key:
-            raise ValueError(f"{store_dir}: holds a run with other settings; use another folder")
-        manifest.write_text(key)
-        for k, _ in enumerate(chunks):
-            f = store_dir / f"chunk-{k:06d}.pkl"
-            if f.exists():
-                with f.open("rb") as fh:
-                    done[k] = pickle.load(fh)
-
-    def keep(k, result):
-        """Checkpoint a finished chunk (only with a results folder; never held in memory)."""
-        if store_dir is not None:
-            tmp = store_dir / f".chunk-{k:06d}.pkl.part"
-            with tmp.open("wb") as fh:
-                pickle.dump(result, fh)
-            os.replace(tmp, store_dir / f"chunk-{k:06d}.pkl")
-
+    one = stop is not None or max_seconds is not None or store is not None
+    chunks = _chunks(plan, 1 if one else chunk_blocks, workers if executor != "local" else 1)
+    checkpoints = _Checkpoints(store, repr((plan, {k: v.tolist() for k, v in levels.items()}, joint.describe(),
+                                            getattr(model, "__qualname__", repr(model)), [len(c) for c in chunks])))
+    done = checkpoints.load(len(chunks))
+    keep = checkpoints.keep
     resumed = len(done)
     if 0 not in done:      # block 0 was just evaluated: fold it in without running it again
         done[0] = _run_blocks(model, joint, plan, chunks[0], levels, edges, evaluated=(x0, y0), undefined=undefined)
@@ -474,11 +440,7 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
     if (stop is not None or max_seconds is not None) and plan.sampler not in ("mc", "lhs"):
         raise ValueError("adaptive stopping and a time budget need sampler 'mc' or 'lhs' (QMC estimates need "
                          "whole scrambles)")
-    show = sys.stderr.isatty() if progress is None else progress
-    bar = None
-    if show:
-        from tqdm.auto import tqdm
-        bar = tqdm(total=len(chunks), initial=len(chunks) - len(todo), unit="chunk", desc="Monte Carlo")
+    bar = _bar(progress, len(chunks), len(chunks) - len(todo))
 
     def results_in_order():
         """(chunk index, blocks) for every chunk, in chunk order, from the chosen executor."""
@@ -491,37 +453,12 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
         finally:
             fresh.close()
 
-    # Combine in block order: per replicate, then the replicates side by side. Adaptive
-    # stopping is checked after every block, so where it stops does not depend on chunking.
-    per_rep: list[dict[str, _Acc]] = [dict() for _ in range(plan.replicates)]
-    stopped = {"reason": "budget of calls spent", "samples": plan.samples}
-    t_loop = time.perf_counter()
+    budget = max_seconds if stop is None or stop.max_seconds is None else stop.max_seconds
     # closing(): an error or an interrupt here ends the workers now, not when the generator is
     # collected (which may be never before the interpreter waits for them at exit)
     try:
         with closing(results_in_order()) as ordered:
-            for k, result in ordered:
-                if k not in done:
-                    keep(k, result)
-                if bar:
-                    bar.update()
-                blocks, hists = result
-                for _j, r, accs in blocks:
-                    for name, acc in accs.items():
-                        per_rep[r][name] = per_rep[r][name].combine(acc) if name in per_rep[r] else acc
-                for (r, name), hist in hists.items():
-                    acc = per_rep[r][name]
-                    acc.hist = hist if acc.hist is None else acc.hist + hist
-                # with a Stop every chunk is one block, so this is a check at every block boundary
-                if stop is not None and stop.reached(per_rep[0], levels, edges):
-                    acc0 = per_rep[0][stop.output]
-                    stopped = {"reason": "target reached", "samples": acc0.n + acc0.undefined}
-                    break
-                budget = max_seconds if stop is None or stop.max_seconds is None else stop.max_seconds
-                if budget is not None and time.perf_counter() - t_loop > budget and k < len(chunks) - 1:
-                    acc0 = per_rep[0][next(iter(per_rep[0]))]
-                    stopped = {"reason": "time budget spent", "samples": acc0.n + acc0.undefined}
-                    break
+            per_rep, stopped = _combine(ordered, plan, len(chunks), done, keep, bar, stop, levels, edges, budget)
     finally:
         if bar:
             bar.close()
@@ -533,6 +470,96 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
     return MCResult(plan=plan, per_replicate=per_rep, levels=levels, edges=edges,
                     stopped=stopped if stop is not None or max_seconds is not None else None,
                     provenance=provenance)
+
+
+def _check_arguments(undefined, seed, executor):
+    if undefined not in ("stop", "count"):
+        raise ValueError(f"undefined must be 'stop' or 'count', {undefined!r} was given")
+    if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, {seed!r} was given")
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor must be 'local', 'processes' or 'dask', {executor!r} was given")
+
+
+def _chunks(plan, chunk_blocks, parallel):
+    """The blocks in chunks: block 0 alone (it was run to lay the histogram grid), then chunks of
+    at most ``chunk_blocks`` blocks, small enough that every worker gets some. One block a chunk
+    where a stop, a time budget or a checkpoint looks at every block boundary (so that a run
+    resumed with or without a time budget, on any number of workers, finds the chunks it would
+    have made itself: a chunk of 8 blocks read as one lost 7)."""
+    items = list(plan.blocks)
+    per = max(1, min(int(chunk_blocks), -(-(len(items) - 1) // max(1, parallel))))
+    return [items[:1]] + [items[i:i + per] for i in range(1, len(items), per)]
+
+
+def _bar(progress, total, initial):
+    """A progress bar over the chunks (default: when stderr is a terminal), or None."""
+    if not (sys.stderr.isatty() if progress is None else progress):
+        return None
+    from tqdm.auto import tqdm
+    return tqdm(total=total, initial=initial, unit="chunk", desc="Monte Carlo")
+
+
+def _combine(ordered, plan, n_chunks, done, keep, bar, stop, levels, edges, budget):
+    """Fold the chunks, in block order, into one accumulator per output and replicate (the
+    replicates side by side). Adaptive stopping and the time budget are checked after every chunk
+    -- a block, where either is set -- so where a run stops does not depend on chunking."""
+    per_rep: list[dict[str, _Acc]] = [dict() for _ in range(plan.replicates)]
+    stopped = {"reason": "budget of calls spent", "samples": plan.samples}
+    t_loop = time.perf_counter()
+    for k, result in ordered:
+        if k not in done:
+            keep(k, result)
+        if bar:
+            bar.update()
+        blocks, hists = result
+        for _j, r, accs in blocks:
+            for name, acc in accs.items():
+                per_rep[r][name] = per_rep[r][name].combine(acc) if name in per_rep[r] else acc
+        for (r, name), hist in hists.items():
+            acc = per_rep[r][name]
+            acc.hist = hist if acc.hist is None else acc.hist + hist
+        if stop is not None and stop.reached(per_rep[0], levels, edges):
+            acc0 = per_rep[0][stop.output]
+            return per_rep, {"reason": "target reached", "samples": acc0.n + acc0.undefined}
+        if budget is not None and time.perf_counter() - t_loop > budget and k < n_chunks - 1:
+            acc0 = per_rep[0][next(iter(per_rep[0]))]
+            return per_rep, {"reason": "time budget spent", "samples": acc0.n + acc0.undefined}
+    return per_rep, stopped
+
+
+class _Checkpoints:
+    """A results folder of finished chunks (``store=``): ``manifest.txt`` holds the run's key (a
+    folder of another run is refused), ``chunk-NNNNNN.pkl`` each chunk, written atomically. Without
+    a folder it keeps nothing."""
+
+    def __init__(self, store, key):
+        self.dir = Path(store) if store is not None else None
+        if self.dir is None:
+            return
+        self.dir.mkdir(parents=True, exist_ok=True)
+        manifest = self.dir / "manifest.txt"
+        if manifest.exists() and manifest.read_text() != key:
+            raise ValueError(f"{self.dir}: holds a run with other settings; use another folder")
+        manifest.write_text(key)
+
+    def load(self, n_chunks) -> dict:
+        """The chunks already finished, by index."""
+        done = {}
+        for k in range(n_chunks if self.dir is not None else 0):
+            f = self.dir / f"chunk-{k:06d}.pkl"
+            if f.exists():
+                with f.open("rb") as fh:
+                    done[k] = pickle.load(fh)
+        return done
+
+    def keep(self, k, result):
+        """Checkpoint a finished chunk (only with a results folder; never held in memory)."""
+        if self.dir is not None:
+            tmp = self.dir / f".chunk-{k:06d}.pkl.part"
+            with tmp.open("wb") as fh:
+                pickle.dump(result, fh)
+            os.replace(tmp, self.dir / f"chunk-{k:06d}.pkl")
 
 
 # ---------------------------------------------------------------------- results
