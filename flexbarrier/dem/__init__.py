@@ -202,25 +202,10 @@ def dem_spec(scene, table: dict | None = None, *, material=None, particles=None,
     width = _number(t, "channel_width", 0.0) or float(getattr(scene, "barrier_width", None) or 4.0)
     hb = _number(t, "barrier_height", 0.0) or float(scene.barrier_height or 6.0)
     tc = _number(t, "contact_time", 0.0, 1.0)
-    if barrier not in ("rigid", "curve"):
-        raise SceneError("dem.barrier", "must be 'rigid' or 'curve'", barrier)
-    bar = {"kind": barrier}
-    if barrier == "curve":
-        curve = getattr(scene, "barrier_curve", None)
-        if curve is None or scene.barrier_mass is None:
-            raise SceneError("barrier.curve", "is required by --barrier curve (with barrier.mass)", None)
-        bar.update(curve={"deflection": curve.deflection.tolist(), "force": curve.force.tolist(),
-                          "unloading_stiffness": curve.unloading_stiffness},
-                   mass=float(scene.barrier_mass), damping=float(scene.barrier_damping or 0.0))
+    bar = _barrier_spec(scene, barrier)
     length = _number(t, "approach_length", 0.0)
     if length is None:
-        # a block sliding on the bed from rest reaches U0 after U0^2 / (2 g (sin a - tan phi cos a));
-        # the front of a spreading mass runs ahead of that, so the measured front is what is reported
-        a = math.radians(slope)
-        acc = 9.81 * (math.sin(a) - math.tan(math.radians(phi)) * math.cos(a))
-        if acc <= 0:
-            raise SceneError("dem.slope", f"must exceed the friction angle ({phi:g} deg) for the debris to run", slope)
-        length = min(max(float(scene.velocity) ** 2 / (2 * acc), 2.0), 60.0)
+        length = _release_length(float(scene.velocity), slope, phi)
     layers = max(2, min(12, int(round(n * (2.2 * r) ** 3 / (width * 8.0 * (2.2 * r))))))
     return {"mode": "chute", "seed": int(t["seed"]), "particles": int(n), "radius": r, "particle_density": rho_s,
             "solid_fraction": fs, "bulk_density": rho_bulk, "friction_deg": phi, "damping_ratio": beta,
@@ -231,6 +216,32 @@ def dem_spec(scene, table: dict | None = None, *, material=None, particles=None,
             "barrier": bar, "gauge_from": 3.0, "gauge_to": 1.0, "gauge_window_s": 0.3, "gauge_min_particles": 10,
             "record_s": 0.005, "coarse_every": 20, "profile_length": 15.0, "rest_speed": 0.2, "settle_s": 3.0,
             "snapshot_after_impact_s": [0.5, 1.5, 3.0]}
+
+
+def _barrier_spec(scene, barrier) -> dict:
+    """The engine's barrier: a rigid wall, or a wall on the scene's force-deflection curve."""
+    if barrier not in ("rigid", "curve"):
+        raise SceneError("dem.barrier", "must be 'rigid' or 'curve'", barrier)
+    bar = {"kind": barrier}
+    if barrier == "curve":
+        curve = getattr(scene, "barrier_curve", None)
+        if curve is None or scene.barrier_mass is None:
+            raise SceneError("barrier.curve", "is required by --barrier curve (with barrier.mass)", None)
+        bar.update(curve={"deflection": curve.deflection.tolist(), "force": curve.force.tolist(),
+                          "unloading_stiffness": curve.unloading_stiffness},
+                   mass=float(scene.barrier_mass), damping=float(scene.barrier_damping or 0.0))
+    return bar
+
+
+def _release_length(velocity, slope, phi) -> float:
+    """Release front to barrier [m]: where a block sliding on the bed from rest reaches the scene's
+    velocity, U0^2 / (2 g (sin a - tan phi cos a)), within [2, 60] m (the front of a spreading mass
+    runs ahead of that, so the measured front is what is reported)."""
+    a = math.radians(slope)
+    acc = 9.81 * (math.sin(a) - math.tan(math.radians(phi)) * math.cos(a))
+    if acc <= 0:
+        raise SceneError("dem.slope", f"must exceed the friction angle ({phi:g} deg) for the debris to run", slope)
+    return min(max(velocity ** 2 / (2 * acc), 2.0), 60.0)
 
 
 def surface_angle(profile, slope_deg, radius, barrier_height=math.inf):
