@@ -48,7 +48,7 @@ def _basis(scene: Scene, mech: str) -> str | None:
 
 
 def _section(scene: Scene, row) -> list[str]:
-    rho, V, U, h = scene.density, scene.volume, scene.velocity, scene.depth
+    rho, V, U = scene.density, scene.volume, scene.velocity
     Q = scene.flow_discharge
     mech = row["mechanism"]
     basis = _basis(scene, mech)
@@ -66,62 +66,86 @@ def _section(scene: Scene, row) -> list[str]:
                   "E_B = rho Q0 T U0^2 / 2  (eq. 2.2)",
                   f"    = {_f(rho)} x {_f(Q)} x {_f(row['duration_s'])} x {_f(U)}^2 / 2"]
     elif mech.startswith("pile-up"):
-        d = float(net_resistance_factor(scene.basal_friction_angle, scene.path_angle))   # eq. 6.2
-        lines += [f"mu cos(theta) - sin(theta) = tan({_f(scene.basal_friction_angle)} deg) x "
-                  f"cos({_f(scene.path_angle)} deg) - sin({_f(scene.path_angle)} deg) = {_f(d)}"]
-        if mech == "pile-up-lo2000":
-            gam = scene.pressure_coefficient
-            lines += [f"gamma = {_f(gam)} (pressure coefficient, Lo 2000)"]
-            if d > 0:
-                ts = gam * U / (d * G)
-                lines += ["T_s = gamma U0 / ((mu cos(theta) - sin(theta)) g)  (eq. 6.11a)",
-                          f"    = {_f(gam)} x {_f(U)} / ({_f(d)} x {G}) = {_f(ts)} s",
-                          "E_B = gamma rho Q0 U0^3 / (4 (mu cos(theta) - sin(theta)) g)  (eq. 6.13a)",
-                          f"    = {_f(gam)} x {_f(rho)} x {_f(Q)} x {_f(U)}^3 / (4 x {_f(d)} x {G})"
-                          f" = {_f(gam * rho * Q * U**3 / (4 * d * G) / 1e3, 6)} kJ (before limits)"]
-        else:
-            gh = float(hubl2009_coefficient(U, h)) if U > 0 else math.inf   # eq. 6.3b
-            lines += [f"gamma_H = 5 (g h0)^0.6 U0^-1.2 = 5 x ({G} x {_f(h)})^0.6 x {_f(U)}^-1.2"
-                      f" = {_f(gh)}  (eq. 6.3b)"]
-            if d > 0 and U > 0:
-                ts = 5 * h**0.6 / (d * G**0.4 * U**0.2)
-                lines += ["T_s = 5 h0^0.6 / ((mu cos(theta) - sin(theta)) g^0.4 U0^0.2)  (eq. 6.11b)",
-                          f"    = 5 x {_f(h)}^0.6 / ({_f(d)} x {G}^0.4 x {_f(U)}^0.2) = {_f(ts)} s",
-                          "E_B = 5 rho Q0 h0^0.6 U0^1.8 / (4 (mu cos(theta) - sin(theta)) g^0.4)  (eq. 6.13b)",
-                          f"    = 5 x {_f(rho)} x {_f(Q)} x {_f(h)}^0.6 x {_f(U)}^1.8 / (4 x {_f(d)} x {G}^0.4)"
-                          f" = {_f(5 * rho * Q * h**0.6 * U**1.8 / (4 * d * G**0.4) / 1e3, 6)} kJ (before limits)"]
-        if d <= 0:
-            lines += ["mu cos(theta) - sin(theta) <= 0: the deposit gives no net resistance, the impact "
-                      "lasts until the debris is spent (V/Q0)."]
-        lines += [f"V/Q0 = {_f(V)} / {_f(Q)} = {_f(V / Q)} s  (eq. 6.12)"]
+        lines += _pileup_lines(scene, mech)
     elif mech == "run-up":
-        th, al = scene.deposit_angle, scene.path_angle
-        phr = scene.ramp_friction_angle
-        s = float(runup_loss_factor(th, phr))   # eq. 6.14
-        c = math.radians(th + al)
-        lines += [f"sin(theta) + mu cos(theta) = sin({_f(th)} deg) + tan({_f(phr)} deg) x cos({_f(th)} deg)"
-                  f" = {_f(s)}  (ramp friction {_f(phr)} deg)"]
-        if s > 0 and math.sin(c) > 0 and U > 0:
-            ts = U**3 * math.sin(c) * math.cos(c) / (8 * h * G**2 * s**2)
-            lines += ["T_s = U0^3 sin(theta+alpha) cos(theta+alpha) / (8 h0 g^2 (sin(theta) + mu cos(theta))^2)"
-                      "  (eq. 6.17)",
-                      f"    = {_f(U)}^3 x sin({_f(th + al)} deg) x cos({_f(th + al)} deg) / "
-                      f"(8 x {_f(h)} x {G}^2 x {_f(s)}^2) = {_f(ts)} s",
-                      "E_B = rho Q0 U0^5 cos(theta+alpha) sin(theta+alpha) / (48 h0 g^2 (mu cos(theta) + sin(theta))^2)"
-                      "  (eq. 6.19)",
-                      f"    = {_f(rho)} x {_f(Q)} x {_f(U)}^5 x cos({_f(th + al)} deg) x sin({_f(th + al)} deg) / "
-                      f"(48 x {_f(h)} x {G}^2 x {_f(s)}^2) = "
-                      f"{_f(rho * Q * U**5 * math.cos(c) * math.sin(c) / (48 * h * G**2 * s**2) / 1e3, 6)} kJ"
-                      " (before limits)"]
-        lines += [f"V/Q0 = {_f(V)} / {_f(Q)} = {_f(V / Q)} s"]
-        if scene.barrier_height is not None:
-            hb = scene.barrier_height
-            lines += [f"T_f = H_B^2 / (2 U0 h0 tan(theta+alpha)) = {_f(hb)}^2 / (2 x {_f(U)} x {_f(h)} x "
-                      f"tan({_f(th + al)} deg))  (eq. 6.22)"]
-        lines += ["E_B = integral of e_B (eq. 6.16) from 0 to T = e0 T (1 - (2/3) sqrt(T/T_s)), "
-                  "e0 = rho Q0 U0^2 / 2",
-                  f"H_D = sqrt(2 U0 h0 T tan(theta+alpha)) = {_f(row['runup_height_m'])} m  (eq. 6.18)"]
+        lines += _runup_lines(scene, row)
     lines += ["```", ""]
+    return lines + _result_lines(scene, row, basis)
+
+
+def _pileup_lines(scene: Scene, mech) -> list[str]:
+    """The pile-up forms' closed forms with the scene's numbers (eqs. 6.2, 6.3b, 6.11, 6.13)."""
+    rho, V, U, h = scene.density, scene.volume, scene.velocity, scene.depth
+    Q = scene.flow_discharge
+    lines = []
+    d = float(net_resistance_factor(scene.basal_friction_angle, scene.path_angle))   # eq. 6.2
+    lines += [f"mu cos(theta) - sin(theta) = tan({_f(scene.basal_friction_angle)} deg) x "
+              f"cos({_f(scene.path_angle)} deg) - sin({_f(scene.path_angle)} deg) = {_f(d)}"]
+    if mech == "pile-up-lo2000":
+        gam = scene.pressure_coefficient
+        lines += [f"gamma = {_f(gam)} (pressure coefficient, Lo 2000)"]
+        if d > 0:
+            ts = gam * U / (d * G)
+            lines += ["T_s = gamma U0 / ((mu cos(theta) - sin(theta)) g)  (eq. 6.11a)",
+                      f"    = {_f(gam)} x {_f(U)} / ({_f(d)} x {G}) = {_f(ts)} s",
+                      "E_B = gamma rho Q0 U0^3 / (4 (mu cos(theta) - sin(theta)) g)  (eq. 6.13a)",
+                      f"    = {_f(gam)} x {_f(rho)} x {_f(Q)} x {_f(U)}^3 / (4 x {_f(d)} x {G})"
+                      f" = {_f(gam * rho * Q * U**3 / (4 * d * G) / 1e3, 6)} kJ (before limits)"]
+    else:
+        gh = float(hubl2009_coefficient(U, h)) if U > 0 else math.inf   # eq. 6.3b
+        lines += [f"gamma_H = 5 (g h0)^0.6 U0^-1.2 = 5 x ({G} x {_f(h)})^0.6 x {_f(U)}^-1.2"
+                  f" = {_f(gh)}  (eq. 6.3b)"]
+        if d > 0 and U > 0:
+            ts = 5 * h**0.6 / (d * G**0.4 * U**0.2)
+            lines += ["T_s = 5 h0^0.6 / ((mu cos(theta) - sin(theta)) g^0.4 U0^0.2)  (eq. 6.11b)",
+                      f"    = 5 x {_f(h)}^0.6 / ({_f(d)} x {G}^0.4 x {_f(U)}^0.2) = {_f(ts)} s",
+                      "E_B = 5 rho Q0 h0^0.6 U0^1.8 / (4 (mu cos(theta) - sin(theta)) g^0.4)  (eq. 6.13b)",
+                      f"    = 5 x {_f(rho)} x {_f(Q)} x {_f(h)}^0.6 x {_f(U)}^1.8 / (4 x {_f(d)} x {G}^0.4)"
+                      f" = {_f(5 * rho * Q * h**0.6 * U**1.8 / (4 * d * G**0.4) / 1e3, 6)} kJ (before limits)"]
+    if d <= 0:
+        lines += ["mu cos(theta) - sin(theta) <= 0: the deposit gives no net resistance, the impact "
+                  "lasts until the debris is spent (V/Q0)."]
+    lines += [f"V/Q0 = {_f(V)} / {_f(Q)} = {_f(V / Q)} s  (eq. 6.12)"]
+    return lines
+
+
+def _runup_lines(scene: Scene, row) -> list[str]:
+    """The run-up's closed forms with the scene's numbers (eqs. 6.14, 6.17-6.19, 6.22)."""
+    rho, V, U, h = scene.density, scene.volume, scene.velocity, scene.depth
+    Q = scene.flow_discharge
+    lines = []
+    th, al = scene.deposit_angle, scene.path_angle
+    phr = scene.ramp_friction_angle
+    s = float(runup_loss_factor(th, phr))   # eq. 6.14
+    c = math.radians(th + al)
+    lines += [f"sin(theta) + mu cos(theta) = sin({_f(th)} deg) + tan({_f(phr)} deg) x cos({_f(th)} deg)"
+              f" = {_f(s)}  (ramp friction {_f(phr)} deg)"]
+    if s > 0 and math.sin(c) > 0 and U > 0:
+        ts = U**3 * math.sin(c) * math.cos(c) / (8 * h * G**2 * s**2)
+        lines += ["T_s = U0^3 sin(theta+alpha) cos(theta+alpha) / (8 h0 g^2 (sin(theta) + mu cos(theta))^2)"
+                  "  (eq. 6.17)",
+                  f"    = {_f(U)}^3 x sin({_f(th + al)} deg) x cos({_f(th + al)} deg) / "
+                  f"(8 x {_f(h)} x {G}^2 x {_f(s)}^2) = {_f(ts)} s",
+                  "E_B = rho Q0 U0^5 cos(theta+alpha) sin(theta+alpha) / (48 h0 g^2 (mu cos(theta) + sin(theta))^2)"
+                  "  (eq. 6.19)",
+                  f"    = {_f(rho)} x {_f(Q)} x {_f(U)}^5 x cos({_f(th + al)} deg) x sin({_f(th + al)} deg) / "
+                  f"(48 x {_f(h)} x {G}^2 x {_f(s)}^2) = "
+                  f"{_f(rho * Q * U**5 * math.cos(c) * math.sin(c) / (48 * h * G**2 * s**2) / 1e3, 6)} kJ"
+                  " (before limits)"]
+    lines += [f"V/Q0 = {_f(V)} / {_f(Q)} = {_f(V / Q)} s"]
+    if scene.barrier_height is not None:
+        hb = scene.barrier_height
+        lines += [f"T_f = H_B^2 / (2 U0 h0 tan(theta+alpha)) = {_f(hb)}^2 / (2 x {_f(U)} x {_f(h)} x "
+                  f"tan({_f(th + al)} deg))  (eq. 6.22)"]
+    lines += ["E_B = integral of e_B (eq. 6.16) from 0 to T = e0 T (1 - (2/3) sqrt(T/T_s)), "
+              "e0 = rho Q0 U0^2 / 2",
+              f"H_D = sqrt(2 U0 h0 T tan(theta+alpha)) = {_f(row['runup_height_m'])} m  (eq. 6.18)"]
+    return lines
+
+
+def _result_lines(scene: Scene, row, basis) -> list[str]:
+    """The section's results: duration, E_B and its limit, the static load, the barrier work, the force."""
+    lines = []
     if row["duration_s"] is not None and not (isinstance(row["duration_s"], float)
                                               and math.isnan(row["duration_s"])):
         lines += [f"Impact duration used: **T = {row['duration_s']:.2f} s**  "]
