@@ -388,6 +388,24 @@ class SubsetCurve:
                 "ci_high": float(max(hi_ok)) if hi_ok and max(hi_ok) < pool[-1] else math.inf}
 
 
+def _chains(evaluate, cu, cy, b, steps, rho, rng):
+    """Markov chains from the seeds (cu, cy) conditioned on Y >= b: ``steps`` steps of the
+    conditional sampler (rho, sqrt(1 - rho^2)) each; the states and outputs of every step."""
+    s = math.sqrt(1 - rho * rho)
+    n_seed, d = cu.shape
+    cu, cy = cu.copy(), cy.copy()
+    chain_u = np.empty((n_seed, steps, d))
+    chain_y = np.empty((n_seed, steps))
+    for k in range(steps):
+        cand = rho * cu + s * rng.standard_normal(cu.shape)
+        cand_y = evaluate(cand)
+        accept = cand_y >= b
+        cu = np.where(accept[:, None], cand, cu)
+        cy = np.where(accept, cand_y, cy)
+        chain_u[:, k], chain_y[:, k] = cu, cy
+    return chain_u, chain_y
+
+
 def subset_tail(f, joint: Joint, samples_per_level: int, *, seed: int, p0: float = 0.1, p_min: float = 1e-6,
                 rho: float = 0.8, max_levels: int = 40, level: float | None = None,
                 progress: bool = False) -> SubsetCurve:
@@ -424,7 +442,6 @@ def subset_tail(f, joint: Joint, samples_per_level: int, *, seed: int, p0: float
     calls = n
     values, thresholds, shares, gammas = [y.reshape(n, 1)], [], [], [0.0]
     prob, note = 1.0, ""
-    s = math.sqrt(1 - rho * rho)
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -444,17 +461,8 @@ def subset_tail(f, joint: Joint, samples_per_level: int, *, seed: int, p0: float
         thresholds.append(b)
         shares.append(share)
         prob *= share
-        cu, cy = u[order[:n_seed]].copy(), y[order[:n_seed]].copy()
-        chain_u = np.empty((n_seed, steps, d))
-        chain_y = np.empty((n_seed, steps))
-        for k in range(steps):
-            cand = rho * cu + s * rng.standard_normal(cu.shape)
-            cand_y = evaluate(cand)
-            calls += n_seed
-            accept = cand_y >= b
-            cu = np.where(accept[:, None], cand, cu)
-            cy = np.where(accept, cand_y, cy)
-            chain_u[:, k], chain_y[:, k] = cu, cy
+        chain_u, chain_y = _chains(evaluate, u[order[:n_seed]], y[order[:n_seed]], b, steps, rho, rng)
+        calls += n_seed * steps
         u, y = chain_u.reshape(n, d), chain_y.reshape(n)
         values.append(chain_y)
         # the chain factor of this level's share of the next threshold (Au & Beck's gamma)
