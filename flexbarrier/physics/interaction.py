@@ -517,6 +517,17 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
                    float(y_all[0].max()), float(y_all[4][k]), cap_t, status, message, history, static)
 
 
+def _put_ivp(K, y, out, i, r):
+    """Sample ``i``'s final state and outputs, in the compiled core's layout, from solve_ivp's result."""
+    hist = r.history
+    y[i] = [r.final_deflection, hist["velocity_m_s"][-1], hist["deposit_volume_m3"][-1], r.max_deflection,
+            hist["barrier_energy_kJ"][-1] * 1e3, r.damping_energy, r.friction_energy, r.gravity_work,
+            r.merge_loss, r.kinetic_in, r.static_work]
+    out[i, K.PEAK_F], out[i, K.PEAK_D], out[i, K.WB_PEAK] = r.peak_force, r.max_deflection, r.barrier_energy
+    out[i, K.CAP_T], out[i, K.T_END] = r.time_capacity, r.duration
+    out[i, K.STATUS] = {"at rest": K.AT_REST, "capacity exceeded": K.CAPACITY}.get(r.status, K.T_MAX)
+
+
 def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_max: float,
                       form: str = "lo2000", until: str = "rest", max_step: float = np.inf,
                       rtol: float = 1e-7, atol=None, v_rest: float = 1e-3, stop_at_capacity: bool = False,
@@ -567,8 +578,7 @@ def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_m
         K.integrate_batch(*args)
     finally:
         numba.set_num_threads(old)
-    code = out[:, K.STATUS].astype(int)
-    stiff = np.flatnonzero(code == K.FAILED)
+    stiff = np.flatnonzero(out[:, K.STATUS].astype(int) == K.FAILED)
     for i in stiff:   # too stiff for the explicit step: solve_ivp's LSODA, on the same right-hand side
         xi = {k: float(v[i]) for k, v in x.items()}
         r = interaction_ivp(xi, curve, barrier_mass=float(mb[i]), damping=float(np.broadcast_to(damping, (n,))[i]),
@@ -576,13 +586,7 @@ def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_m
                             stop_at_capacity=stop_at_capacity, max_step=max_step, hydrograph=hydrograph,
                             velocity_scale=float(np.broadcast_to(velocity_scale, (n,))[i]),
                             depth_scale=float(np.broadcast_to(depth_scale, (n,))[i]))
-        hist = r.history
-        y[i] = [r.final_deflection, hist["velocity_m_s"][-1], hist["deposit_volume_m3"][-1], r.max_deflection,
-                hist["barrier_energy_kJ"][-1] * 1e3, r.damping_energy, r.friction_energy, r.gravity_work,
-                r.merge_loss, r.kinetic_in, r.static_work]
-        out[i, K.PEAK_F], out[i, K.PEAK_D], out[i, K.WB_PEAK] = r.peak_force, r.max_deflection, r.barrier_energy
-        out[i, K.CAP_T], out[i, K.T_END] = r.time_capacity, r.duration
-        out[i, K.STATUS] = {"at rest": K.AT_REST, "capacity exceeded": K.CAPACITY}.get(r.status, K.T_MAX)
+        _put_ivp(K, y, out, i, r)
     code = out[:, K.STATUS].astype(int)
     done = (code == K.AT_REST) | (code == K.PAST_PEAK) | (code == K.CAPACITY)
     counts = {_STATUS[c]: int((code == c).sum()) for c in np.unique(code)}
