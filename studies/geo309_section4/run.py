@@ -42,7 +42,7 @@ def scene(material, curve=False):
 
 
 def cases(quick):
-    n_main = (300,) if quick else (2000, 5000)
+    n_main = (300,) if quick else (2000, 5000, 10000)
     n_side = 300 if quick else 2000
     out = [dict(material=m, particles=n, barrier="rigid", label=f"{m}, {n}") for m in ("viscous", "frictional")
            for n in n_main]
@@ -53,6 +53,10 @@ def cases(quick):
                      barrier="rigid", label=f"frictional, {f} deg") for f in (10.0, 18.0)]
         out += [dict(material=m, particles=n_side, barrier="curve", label=f"{m}, 500 kJ brake curve")
                 for m in ("viscous", "frictional")]
+        # the report's 40 m approach channel (its slope is not given): on 20 deg a sliding block
+        # reaches a mean of about 8 m/s (viscous) and 4.6 m/s (frictional) over 40 m
+        out += [dict(material=m, particles=n_side, barrier="rigid", label=f"{m}, 40 m approach at 20 deg",
+                     table=dict(approach_length=40.0, slope=20.0, duration=40.0)) for m in ("viscous", "frictional")]
     return out
 
 
@@ -69,9 +73,11 @@ def main(argv=None):
     for c in cases(args.quick):
         base = c.get("base", c["material"])
         table = {"particle_density": 1800.0, "channel_width": 2.0, "barrier_height": 4.0,
-                 "duration": 6.0 if args.quick else 25.0, "time_limit": 120.0 if args.quick else 900.0}
+                 "duration": 6.0 if args.quick else 25.0,
+                 "time_limit": 120.0 if args.quick else (900.0 if c["particles"] < 10000 else 2400.0)}
         if c["material"] == "custom":
             table.update(friction_angle=c["friction_angle"], damping_ratio=c["damping_ratio"])
+        table.update(c.get("table", {}))
         saved = args.out / "cases" / (c["label"].replace(", ", "_").replace(" ", "-") + ".json")
         if saved.exists() and not args.fresh:      # a finished case is kept: the study resumes
             d = dem.rediagnose(json.loads(saved.read_text()))
