@@ -167,8 +167,9 @@ def test_bad_rules_are_refused_in_one_line(model, message):
 
 def test_the_study_model_blends_per_sample_with_no_extra_draw():
     from flexbarrier.study import Study
+    # phi above 20 deg lies outside the map on a 30 deg path (theta - phi >= 10 deg): both kinds of sample
     base = dict(SLOPE_SCENE, analysis=dict(samples=2000, seed=7),
-                uncertain={"basal_friction_angle": {"distribution": "uniform", "lower": 1.0, "upper": 14.0},
+                uncertain={"basal_friction_angle": {"distribution": "uniform", "lower": 1.0, "upper": 25.0},
                            "velocity": {"distribution": "uniform", "lower": 3.0, "upper": 7.0}})
     study = Study.from_dict(base)
     plain = json.loads(json.dumps(base))

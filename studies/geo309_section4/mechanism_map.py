@@ -139,6 +139,41 @@ def fit(df, n_boot=400, seed=309):
     }
 
 
+def figure(df, doc, path):
+    """The runs in (phi, Fr), marked by the DEM's diagnosis, and the fitted p = 0.5 boundary at
+    three path angles; the answer (how many runs, how many the fit gets right) in the title."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from flexbarrier.physics.diagnosis import MechanismMap
+    m = MechanismMap.from_dict(doc)
+    ok = df.dropna(subset=["froude_number", "diagnosed_mechanism"])
+    fig, ax = plt.subplots(figsize=(8, 5.2), constrained_layout=True)
+    for mech, marker, colour in (("pile-up", "o", "C0"), ("run-up", "^", "C3")):
+        sel = ok[ok.diagnosed_mechanism == mech]
+        sc = ax.scatter(sel.friction_angle, sel.froude_number, c=sel.slope, cmap="viridis", vmin=20, vmax=40,
+                        marker=marker, s=46, edgecolors=colour, linewidths=1.4, label=f"DEM: {mech}")
+    phi = np.linspace(*doc["region"]["friction_angle_deg"], 200)
+    fr = np.linspace(*doc["region"]["froude_number"], 200)
+    P, F = np.meshgrid(phi, fr)
+    h = 1.0
+    for theta, ls in ((25.0, ":"), (30.0, "--"), (35.0, "-")):
+        prob = m.probability(P, F * np.sqrt(9.81 * h), h, theta)
+        cs = ax.contour(P, F, prob, levels=[0.5], colors="k", linestyles=ls, linewidths=1.2)
+        ax.clabel(cs, fmt={0.5: f"p = 0.5 at {theta:g} deg"}, fontsize=9)
+    fig.colorbar(sc, ax=ax, label="path angle theta [deg]")
+    wrong = doc["misclassified_at_0.5"]
+    ax.set_title(f"Mechanism map: {doc['runs']} DEM runs ({doc['runs_pile_up']} pile-up); the fitted boundary "
+                 f"misclassifies {wrong}", fontsize=10)
+    ax.set_xlabel("friction angle phi [deg]")
+    ax.set_ylabel("Froude number of the front U0 / sqrt(g h0) [-]")
+    ax.legend(fontsize=9, loc="upper right")
+    ax.grid(alpha=0.3)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=64)
@@ -153,6 +188,7 @@ def main(argv=None):
     df.to_csv(HERE / "results" / "mechanism_map.csv", index=False, float_format="%.4g")
     doc = fit(df)
     TARGET.write_text(json.dumps(doc, indent=1) + "\n")
+    figure(df, doc, HERE / "results" / "mechanism_map.png")
     print(json.dumps({k: v for k, v in doc.items() if k != "bootstrap"}, indent=1))
 
 
