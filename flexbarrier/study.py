@@ -550,9 +550,14 @@ class Study:
         validation = int(validation if validation is not None else
                          (self.settings.surrogate_validation if "surrogate_validation" in given else 0))
         memo = _Memo(base.raw)
-        pces = {name: _LogPCE(fit_pce(_Log(memo, name), name, self.joint, seed=seed, samples=samples,
-                                      validation=validation, max_order=3))
-                for name in base.dynamic_outputs()}
+        try:
+            pces = {name: _LogPCE(fit_pce(_Log(memo, name), name, self.joint, seed=seed, samples=samples,
+                                          validation=validation, max_order=3))
+                    for name in base.dynamic_outputs()}
+        except ValueError as exc:    # a run that measured no force (nothing reached the barrier)
+            raise SceneError("model", f"a DEM run of the PCE design gave no barrier force ({exc}); the DEM "
+                             "rung cannot be fitted here", hint="check [dem] (approach, duration) with "
+                             "`flexbarrier dem` at the study's extreme inputs") from None
         return dataclasses.replace(base, surrogates=pces)
 
     @property
