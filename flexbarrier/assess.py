@@ -175,8 +175,9 @@ def diagnosed(scene: Scene, energies: dict) -> dict:
     args = (x["basal_friction_angle"], x["velocity"], x["depth"], x.get("path_angle", 0.0))
     p = float(mmap.probability(*args))
     lo, hi = (float(v) for v in mmap.band(*args))
-    pile = max(energies[m] for m in PILEUP_FORMS if m in energies)
-    maximum = max(energies.values())
+    # a NaN energy (a mechanism not finished) stays NaN: neither it nor the blend is a number then
+    pile = float(np.max([energies[m] for m in PILEUP_FORMS if m in energies]))
+    maximum = float(np.max(list(energies.values())))
     e = float(diagnosed_energy(p, pile, energies["run-up"], maximum))
     rec = {"rule": "diagnosed", "pileup_probability": _none_if_nan(p), "pileup_probability_band_90": None
            if math.isnan(lo) else [lo, hi], "energy_diagnosed_kJ": e, "energy_maximum_kJ": maximum,

@@ -185,7 +185,7 @@ class Scene:
 
     def _check_rule(self, mech, defaults):
         """``[model] mechanism_rule``: 'maximum' (the default) or 'diagnosed' (needs run-up and a
-        pile-up form, and a path angle: the map's inputs are phi, Fr and theta)."""
+        pile-up form to weigh; the map reads phi, Fr and theta, and says where it does not hold)."""
         rule = self.mechanism_rule
         if rule is None:
             object.__setattr__(self, "mechanism_rule", "maximum")   # the report's rule: not listed as a default
