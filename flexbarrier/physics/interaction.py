@@ -436,35 +436,10 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
             K.rhs(t_, y_, md, arr, p, *sh, dy)
             return dy
 
-        events = []
-
-        def capacity(t_, y_):
-            return y_[0] - s.capacity
-        capacity.terminal, capacity.direction = bool(stop_at_capacity), 1
-        events.append(capacity)
-        if arr:
-            def spent(t_, y_):
-                return (y_[2] - volume) / volume
-            spent.terminal, spent.direction = True, 1
-            events.append(spent)
-        if md != 0:
-            def stops(t_, y_):
-                return y_[1]
-            stops.terminal, stops.direction = True, -md
-            events.append(stops)
-        else:
-            def lets_go(t_, y_, arr=arr):
-                return max(K.slip(t_, y_, arr, p, *sh)) / scale_f
-            lets_go.terminal, lets_go.direction = True, 1
-            events.append(lets_go)
-        if not arr and md != 0:
-            def at_rest(t_, y_):   # slow and staying slow: |v| and |dv/dt| x 1 s both below v_rest
-                return max(abs(y_[1]), abs(f(t_, y_)[1]) * REST_TIME) - v_rest
-            at_rest.terminal, at_rest.direction = True, -1
-            events.append(at_rest)
+        events = _segment_events(K, p, sh, f, md, arr, s.capacity, volume, scale_f, v_rest, stop_at_capacity)
         end = min(t_max, s.duration) if arr else t_max
         if hold:
-            events, end = [capacity], min(end, t + 1e-6)
+            events, end = events[:1], min(end, t + 1e-6)
         sol = solve_ivp(f, (t, end), y, events=events, **opts)
         if not sol.success:
             raise RuntimeError(f"solve_ivp failed: {sol.message}")
@@ -501,20 +476,53 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
     forces = curve(y_all[0], y_all[3])
     k = int(np.argmax(y_all[0]))
     cap_t = float(cap_times[0]) if cap_times else np.nan
-    if status == "at rest":
-        message = f"the deposit came to rest at t = {t:.3f} s"
-    elif status == "capacity exceeded":
-        message = f"capacity exceeded at t = {cap_t:.3f} s"
-    elif status == "segment limit":   # (not t_max: the friction mode changed MAX_SEGMENTS times first)
-        message = (f"gave up at t = {t:.3f} s after {MAX_SEGMENTS:,} stick-slip segments, before t_max = "
-                   f"{t_max:g} s: the deposit chatters between sticking and sliding")
-    else:
-        message = f"still moving at t_max = {t_max:g} s: increase t_max"
+    message = _ivp_message(status, t, cap_t, t_max)
     history = {"time_s": t_all, "deflection_m": y_all[0], "velocity_m_s": y_all[1],
                "deposit_volume_m3": y_all[2], "barrier_force_kN": forces / 1e3,
                "barrier_energy_kJ": y_all[4] / 1e3}
     return _result(y, t, curve, barrier_mass, x["density"], barrier_height, float(forces.max()),
                    float(y_all[0].max()), float(y_all[4][k]), cap_t, status, message, history, static)
+
+
+def _segment_events(K, p, sh, f, md, arr, capacity_m, volume, scale_f, v_rest, stop_at_capacity):
+    """The events that end one stretch of a friction mode: capacity (first: the one kept while the
+    stick boundary is held), the inflow spent, the deposit stopping or letting go, and rest."""
+    def capacity(t_, y_):
+        return y_[0] - capacity_m
+    capacity.terminal, capacity.direction = bool(stop_at_capacity), 1
+    events = [capacity]
+    if arr:
+        def spent(t_, y_):
+            return (y_[2] - volume) / volume
+        spent.terminal, spent.direction = True, 1
+        events.append(spent)
+    if md != 0:
+        def stops(t_, y_):
+            return y_[1]
+        stops.terminal, stops.direction = True, -md
+        events.append(stops)
+    else:
+        def lets_go(t_, y_):
+            return max(K.slip(t_, y_, arr, p, *sh)) / scale_f
+        lets_go.terminal, lets_go.direction = True, 1
+        events.append(lets_go)
+    if not arr and md != 0:
+        def at_rest(t_, y_):   # slow and staying slow: |v| and |dv/dt| x 1 s both below v_rest
+            return max(abs(y_[1]), abs(f(t_, y_)[1]) * REST_TIME) - v_rest
+        at_rest.terminal, at_rest.direction = True, -1
+        events.append(at_rest)
+    return events
+
+
+def _ivp_message(status, t, cap_t, t_max) -> str:
+    if status == "at rest":
+        return f"the deposit came to rest at t = {t:.3f} s"
+    if status == "capacity exceeded":
+        return f"capacity exceeded at t = {cap_t:.3f} s"
+    if status == "segment limit":   # (not t_max: the friction mode changed MAX_SEGMENTS times first)
+        return (f"gave up at t = {t:.3f} s after {MAX_SEGMENTS:,} stick-slip segments, before t_max = "
+                f"{t_max:g} s: the deposit chatters between sticking and sliding")
+    return f"still moving at t_max = {t_max:g} s: increase t_max"
 
 
 def _put_ivp(K, y, out, i, r):
