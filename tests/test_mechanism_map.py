@@ -221,3 +221,23 @@ def test_simulate_with_the_diagnosed_rule_and_a_constant_force_writes_its_figure
              uncertain={"velocity": {"distribution": "uniform", "lower": 4.0, "upper": 8.0}})
     simulate(Study.from_dict(d), out=tmp_path)
     assert (tmp_path / "exceedance.png").stat().st_size > 10_000
+
+
+def test_select_and_calibrate_carry_the_diagnosed_energy_beside_the_maximum():
+    """select judges on the maximum and reports P(E_diag > rating) beside it; calibrate factors the
+    blend when asked (--output energy_diagnosed_kJ). The blend never exceeds the maximum, so its
+    exceedance at a rating is at most the maximum's, and its design value at most the maximum's."""
+    from flexbarrier.jobs import calibrate, select
+    from flexbarrier.study import Study
+    d = dict(SLOPE_SCENE, analysis=dict(samples=20000, seed=7),
+             uncertain={"basal_friction_angle": {"distribution": "uniform", "lower": 1.0, "upper": 19.0},
+                        "velocity": {"distribution": "uniform", "lower": 4.0, "upper": 8.0}})
+    study = Study.from_dict(d)
+    doc = select(study, target=1e-2)
+    rec = doc["mechanism_rule"]
+    diag = {r["level"]: r["probability"] for r in rec["energy_diagnosed_kJ"]["exceedance"]}
+    for c in doc["candidates"]:
+        assert diag[c["energy_rating_kJ"]] <= c["probability"] + 1e-12
+    e_max = calibrate(study, target=1e-2)["design_value"]
+    e_diag = calibrate(study, target=1e-2, output="energy_diagnosed_kJ")
+    assert e_diag["output"] == "energy_diagnosed_kJ" and e_diag["design_value"] <= e_max

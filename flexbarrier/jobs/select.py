@@ -28,6 +28,7 @@ from ._common import (
     undefined_note,
 )
 from .plots import _figure_select, _preload_figures
+from .simulate import diagnosed_record
 
 
 def select(study: Study, *, target=None, beta=None, catalogue=None, samples=None, seed=None, workers=1,
@@ -96,6 +97,9 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
     probe = _nominal_outputs(study, model)
     forced = [i for i in range(len(usable)) if model.force_output(i) in probe]
     levels.update({model.force_output(i): [0.5] for i in forced})
+    if "energy_diagnosed_kJ" in probe:   # [model] mechanism_rule = "diagnosed": P(E_diag > rating) beside
+        levels.update(energy_diagnosed_kJ=[c.energy_rating_kJ for c in usable], outside_mechanism_map=[0.5],
+                      pileup_probability=[0.5])
     m = _method(study, method)
     if m in ("subset", "is"):
         rows, runs = (_select_rows_subset if m == "subset" else _select_rows_is)(
@@ -127,6 +131,9 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
             d["curve_basis"] = basis
         if res is not None and stopped_record(res):
             d["stopped"] = stopped_record(res)
+        if res is not None and "energy_diagnosed_kJ" in res.outputs:
+            # the blend's exceedance at each candidate's rating, beside the selection on the maximum
+            d["mechanism_rule"] = diagnosed_record(res)
     return docs
 
 
