@@ -241,3 +241,15 @@ def test_select_and_calibrate_carry_the_diagnosed_energy_beside_the_maximum():
     e_max = calibrate(study, target=1e-2)["design_value"]
     e_diag = calibrate(study, target=1e-2, output="energy_diagnosed_kJ")
     assert e_diag["output"] == "energy_diagnosed_kJ" and e_diag["design_value"] <= e_max
+
+
+def test_the_report_states_the_diagnosed_energy_beside_the_maximum(tmp_path):
+    from flexbarrier.jobs import report, simulate
+    from flexbarrier.study import Study
+    d = dict(SLOPE_SCENE, analysis=dict(samples=20000, seed=7, replicates=2),
+             uncertain={"basal_friction_angle": {"distribution": "uniform", "lower": 1.0, "upper": 19.0},
+                        "velocity": {"distribution": "uniform", "lower": 4.0, "upper": 8.0}})
+    html = report(Study.from_dict(d), tmp_path / "r", samples=20000).read_text()
+    sim = simulate(Study.from_dict(d), samples=20000)       # the same seed: the same numbers
+    q99 = sim["mechanism_rule"]["energy_diagnosed_kJ"]["quantiles"]["0.99"]
+    assert "Diagnosed by the DEM" in html and f"99th percentile of {q99:,.0f} kJ" in html

@@ -146,6 +146,22 @@ def _input_tables(study):
     return inputs, scene
 
 
+def _diagnosed_paragraph(sim) -> str:
+    """With ``mechanism_rule = "diagnosed"``: the blend's quantiles beside the maximum's (issue 15)."""
+    import html
+    rec = sim.get("mechanism_rule")
+    if not rec:
+        return ""
+    qd, qm = rec["energy_diagnosed_kJ"]["quantiles"], sim["outputs"]["energy_kJ"]["quantiles"]
+    p = rec["pileup_probability_mean"]
+    text = (f"Diagnosed by the DEM's mechanism map (mechanism_rule = diagnosed): E_diag = p E_pile-up + (1 - p) "
+            f"E_run-up has a median of {qd['0.5']:,.0f} kJ and a 99th percentile of {qd['0.99']:,.0f} kJ, beside "
+            f"the maximum's {qm['0.5']:,.0f} and {qm['0.99']:,.0f} kJ; mean p(pile-up) "
+            + ("-" if p is None else f"{p:.2f}") + f"; {rec['share_outside_map']:.1%} of the samples lie outside "
+            "the map and take the maximum. The design values above are on the maximum.")
+    return f"<p>{html.escape(text)}</p>"
+
+
 def _page(study, out, seed, rating, sim, sens, cal, sel, stops) -> str:
     """The report's HTML: ``flexbarrier/data/report.html`` with every field filled in."""
     import base64
@@ -180,6 +196,7 @@ def _page(study, out, seed, rating, sim, sens, cal, sel, stops) -> str:
         "rating": rating.upper(), "selection_png": img("selection.png"), "selection": table(selt),
         "selection_messages": "".join(f'<p>{html.escape(s["message"])}</p>' for s in sel if s.get("message")),
         "sobol_ci": html.escape(sens.get("ci_method", "-")),
+        "diagnosed": _diagnosed_paragraph(sim),
     }
     page = (resources.files("flexbarrier") / "data" / "report.html").read_text(encoding="utf-8")
     return Template(page).substitute(fields)
