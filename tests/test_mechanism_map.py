@@ -243,6 +243,7 @@ def test_select_and_calibrate_carry_the_diagnosed_energy_beside_the_maximum():
     assert e_diag["output"] == "energy_diagnosed_kJ" and e_diag["design_value"] <= e_max
 
 
+@pytest.mark.slow
 def test_the_report_states_the_diagnosed_energy_beside_the_maximum(tmp_path):
     from flexbarrier.jobs import report, simulate
     from flexbarrier.study import Study

@@ -602,6 +602,7 @@ def _sobol_study(tmp_path):
     return str(f)
 
 
+@pytest.mark.slow
 def test_sensitivity_max_time_then_resume_equals_an_uninterrupted_run(tmp_path, capsys):
     """--max-time stops between scrambles once two are done; the indices are those of the first
     scrambles of an uninterrupted run (each on its own child seed); --resume continues to the
