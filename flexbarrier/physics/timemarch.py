@@ -324,58 +324,11 @@ def march(inputs: Mapping[str, np.ndarray], mechanism: str, *, dt: float, t_max:
     n_steps = int(np.ceil(t_max / dt - 1e-9))
     time = np.arange(n_steps + 1) * float(dt)
 
-    x = dict(inputs)
-    for tied in ("ramp_friction_angle", "deposit_angle"):
-        if x.get(tied) is None:
-            x[tied] = x.get("basal_friction_angle")
-    names = ["volume", "density", "basal_friction_angle", "path_angle"]
-    if mechanism == "pile-up-lo2000":
-        names.append("pressure_coefficient")
-    if mechanism == "run-up":
-        names += ["deposit_angle", "ramp_friction_angle", "barrier_height"]
-    defaults = {"path_angle": 0.0, "pressure_coefficient": 1.0, "barrier_height": np.inf}
-    p = {k: np.asarray(x.get(k, defaults.get(k)), dtype=float) for k in names}
-    if hydrograph is None:
-        flow = {"u": np.asarray(x["velocity"], dtype=float), "h": np.asarray(x["depth"], dtype=float),
-                "q": np.asarray(flow_discharge(x), dtype=float)}
-    else:
-        flow = {"u": np.asarray(velocity_scale, dtype=float), "h": np.asarray(depth_scale, dtype=float)}
-        if mechanism == "run-up" and hydrograph.held == "discharge" and x.get("barrier_width") is not None:
-            flow["wb"] = np.asarray(x["barrier_width"], dtype=float)    # the wedge's width (see _Inflow)
-    shape = np.broadcast_shapes(*(np.shape(a) for a in list(p.values()) + list(flow.values())))
+    p, inflow, volume, shape, warnings = _march_inputs(inputs, mechanism, time, hydrograph, velocity_scale,
+                                                       depth_scale)
     scalar_input = shape == ()
-    flat = lambda a: np.broadcast_to(a, shape).astype(float).reshape(-1)  # noqa: E731
-    p = {k: flat(v) for k, v in p.items()}
-    flow = {k: flat(v) for k, v in flow.items()}
-    warnings = []
-    if hydrograph is None:
-        inflow = _Inflow(flow["u"], flow["h"], flow["q"])
-        volume = p["volume"]
-    else:
-        kuh = flow["u"] * flow["h"]
-        inflow = _Inflow(flow["u"], flow["h"], kuh if hydrograph.held == "width" else np.ones_like(kuh),
-                         hydrograph, wedge_width=flow.get("wb"))
-        inflow.prepare(time)
-        hyd_volume = hydrograph.total_volume * inflow.kq
-        volume = np.minimum(p["volume"], hyd_volume)
-        differs = np.abs(p["volume"] - hyd_volume) > 0.01 * np.maximum(p["volume"], hyd_volume)
-        if np.any(differs):
-            k = int(np.argmax(differs))
-            warnings.append(
-                f"the scene volume and the hydrograph's integral of Q dt differ by more than 1 % "
-                f"({p['volume'][k]:g} m^3 against {hyd_volume[k]:g} m^3); the smaller is used")
 
-    # When the inflow stops: debris spent, hydrograph ended, or (run-up) barrier filled.
-    t_stop = np.minimum(inflow.time_of(0, volume), inflow.duration)
-    if mechanism == "run-up":
-        kernel = _RunUp(inflow, p, scheme)
-        height = p["barrier_height"]
-        if np.any(np.isfinite(height)):
-            with np.errstate(divide="ignore", invalid="ignore"):
-                t_fill = inflow.time_of(1, height**2 / (2.0 * kernel.tan_c))
-            t_stop = np.minimum(t_stop, np.where(np.isfinite(height), t_fill, np.inf))
-    else:
-        kernel = _PileUp(inflow, p, mechanism, scheme)
+    kernel, t_stop = _kernel_and_stop(mechanism, inflow, p, scheme, volume)
 
     keep = scalar_input if series is None else series
     n = t_stop.size
@@ -400,17 +353,19 @@ def march(inputs: Mapping[str, np.ndarray], mechanism: str, *, dt: float, t_max:
             break  # no sample can take energy again: later rows change nothing
     active = (state["rate"] > 0) & (time[-1] < t_stop)
     status = np.where(active, T_MAX, COMPLETE)
-    n_bad = int(np.count_nonzero(active))
-    if n_bad == 0:
-        message = f"impact ended before t_max = {t_max:g} s"
-    elif n == 1:
-        message = f"the impact was still under way at t_max = {t_max:g} s: increase t_max"
-    else:
-        message = f"{n_bad} of {n} samples were still under way at t_max = {t_max:g} s: increase t_max"
+    message = _march_message(int(np.count_nonzero(active)), n, t_max)
 
     columns = kernel.columns(rows) if keep else {}
     after = (time[None, :] > t_design[:, None] + 1e-9 * dt) if keep else None
     height_out = kernel.height_at(t_design, t_stop) if mechanism == "run-up" else None
+    return _march_result(shape, mechanism, scheme, dt, t_max, time, columns, after, design, t_design, height_out,
+                         status, message, warnings)
+
+
+def _march_result(shape, mechanism, scheme, dt, t_max, time, columns, after, design, t_design, height_out, status,
+                  message, warnings) -> MarchResult:
+    """The march's flat per-sample arrays in the inputs' shape (scalars for scalar input)."""
+    scalar_input = shape == ()
 
     def out(a):
         a = np.asarray(a)
@@ -428,6 +383,74 @@ def march(inputs: Mapping[str, np.ndarray], mechanism: str, *, dt: float, t_max:
         runup_height=None if height_out is None else out(height_out),
         after_impact=after, status=out(status) if scalar_input else status.reshape(shape),
         message=message, warnings=tuple(warnings))
+
+
+def _kernel_and_stop(mechanism, inflow, p, scheme, volume):
+    """The mechanism's stepper, and when the inflow stops: the debris spent, the hydrograph ended,
+    or (run-up) the barrier filled."""
+    t_stop = np.minimum(inflow.time_of(0, volume), inflow.duration)
+    if mechanism != "run-up":
+        return _PileUp(inflow, p, mechanism, scheme), t_stop
+    kernel = _RunUp(inflow, p, scheme)
+    height = p["barrier_height"]
+    if np.any(np.isfinite(height)):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_fill = inflow.time_of(1, height**2 / (2.0 * kernel.tan_c))
+        t_stop = np.minimum(t_stop, np.where(np.isfinite(height), t_fill, np.inf))
+    return kernel, t_stop
+
+
+def _march_message(n_bad, n, t_max) -> str:
+    if n_bad == 0:
+        return f"impact ended before t_max = {t_max:g} s"
+    if n == 1:
+        return f"the impact was still under way at t_max = {t_max:g} s: increase t_max"
+    return f"{n_bad} of {n} samples were still under way at t_max = {t_max:g} s: increase t_max"
+
+
+def _march_inputs(inputs, mechanism, time, hydrograph, velocity_scale, depth_scale):
+    """The per-sample parameters (flat arrays), the inflow on the grid ``time``, the volume that
+    arrives, the samples' shape and any warnings, for :func:`march`."""
+    x = dict(inputs)
+    for tied in ("ramp_friction_angle", "deposit_angle"):
+        if x.get(tied) is None:
+            x[tied] = x.get("basal_friction_angle")
+    names = ["volume", "density", "basal_friction_angle", "path_angle"]
+    if mechanism == "pile-up-lo2000":
+        names.append("pressure_coefficient")
+    if mechanism == "run-up":
+        names += ["deposit_angle", "ramp_friction_angle", "barrier_height"]
+    defaults = {"path_angle": 0.0, "pressure_coefficient": 1.0, "barrier_height": np.inf}
+    p = {k: np.asarray(x.get(k, defaults.get(k)), dtype=float) for k in names}
+    if hydrograph is None:
+        flow = {"u": np.asarray(x["velocity"], dtype=float), "h": np.asarray(x["depth"], dtype=float),
+                "q": np.asarray(flow_discharge(x), dtype=float)}
+    else:
+        flow = {"u": np.asarray(velocity_scale, dtype=float), "h": np.asarray(depth_scale, dtype=float)}
+        if mechanism == "run-up" and hydrograph.held == "discharge" and x.get("barrier_width") is not None:
+            flow["wb"] = np.asarray(x["barrier_width"], dtype=float)    # the wedge's width (see _Inflow)
+    shape = np.broadcast_shapes(*(np.shape(a) for a in list(p.values()) + list(flow.values())))
+    flat = lambda a: np.broadcast_to(a, shape).astype(float).reshape(-1)  # noqa: E731
+    p = {k: flat(v) for k, v in p.items()}
+    flow = {k: flat(v) for k, v in flow.items()}
+    warnings = []
+    if hydrograph is None:
+        inflow = _Inflow(flow["u"], flow["h"], flow["q"])
+        volume = p["volume"]
+    else:
+        kuh = flow["u"] * flow["h"]
+        inflow = _Inflow(flow["u"], flow["h"], kuh if hydrograph.held == "width" else np.ones_like(kuh),
+                         hydrograph, wedge_width=flow.get("wb"))
+        inflow.prepare(time)
+        hyd_volume = hydrograph.total_volume * inflow.kq
+        volume = np.minimum(p["volume"], hyd_volume)
+        differs = np.abs(p["volume"] - hyd_volume) > 0.01 * np.maximum(p["volume"], hyd_volume)
+        if np.any(differs):
+            k = int(np.argmax(differs))
+            warnings.append(
+                f"the scene volume and the hydrograph's integral of Q dt differ by more than 1 % "
+                f"({p['volume'][k]:g} m^3 against {hyd_volume[k]:g} m^3); the smaller is used")
+    return p, inflow, volume, shape, warnings
 
 
 class _PileUp:
