@@ -250,10 +250,12 @@ def _figure_select(rows, docs, rating, samples, study, path):
     ax.set_yscale("log")
     span = max(float(hi.max()), max(d["target"] for d in docs)) / min(float(lo.min()), min(d["target"] for d in docs))
     _plain_log_ticks(ax, x=False, minor_y=span < 100)
-    ax.set_xticks(x, [f"{r['name']}\n{r['energy_rating_kJ']:,.0f} kJ" + (f", {r['height_m']:g} m" if r["height_m"] else "")
+    ax.set_xticks(x, [f"{r['name']}\n{r['energy_rating_kJ']:,.0f} kJ"
+                      + (f", {r['height_m']:g} m" if r["height_m"] else "")
                       for r in rows], rotation=30, ha="right", fontsize=TEXT_PT)
     ax.set_ylabel("failure probability [-]")
-    ax.set_title(f"{study.name or 'study'}: candidates against their {rating.upper()} ({samples:,} samples)", fontsize=9)
+    ax.set_title(f"{study.name or 'study'}: candidates against their {rating.upper()} ({samples:,} samples)",
+                 fontsize=9)
     ax.legend(fontsize=TEXT_PT, loc="lower left")
     fig.suptitle(_wrapped(RATING_CAVEAT, fig), fontsize=TEXT_PT, color="0.3")
     _save_figure(fig, path)

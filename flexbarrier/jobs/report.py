@@ -116,7 +116,8 @@ def _energy_tables(e):
 
 def _design_tables(cal, sel, rating):
     """The design-factor and selection tables."""
-    calt = pd.DataFrame([{"target P [-]": c["target"], "beta [-]": c["beta"], "nominal E_B [kJ]": c["nominal_energy_kJ"],
+    calt = pd.DataFrame([{"target P [-]": c["target"], "beta [-]": c["beta"],
+                          "nominal E_B [kJ]": c["nominal_energy_kJ"],
                           "design E_B [kJ]": c["design_energy_kJ"], "F [-]": c["design_factor"],
                           "F CI low [-]": c["ci"][0], "F CI high [-]": c["ci"][1],
                           "velocity factor [-]": c["velocity_factor"]} for c in cal])

@@ -228,7 +228,8 @@ def _select_docs(study, rows, pbs, seed, runs, judged_on, event, rating, skipped
                   for r in rows]
         chosen = next((r for r in judged if r["qualifies"]), None)
         doc = {"study": study.name, "target": p, "beta": b, "samples": runs, "seed": seed, "method": method,
-               "selected": None if chosen is None else {k: chosen[k] for k in ("name", "energy_rating_kJ", "height_m", "probability", "upper_bound_95")},
+               "selected": None if chosen is None else {k: chosen[k] for k in ("name", "energy_rating_kJ", "height_m",
+                                                                               "probability", "upper_bound_95")},
                "candidates": judged, "judged_on": judged_on, "failure_event": event,
                "rating": rating.upper(), "skipped": skipped,
                **({"undefined": note} if note else {}),
