@@ -549,12 +549,25 @@ class Study:
         samples = int(samples or (self.settings.surrogate_samples if "surrogate_samples" in given else 16))
         validation = int(validation if validation is not None else
                          (self.settings.surrogate_validation if "surrogate_validation" in given else 0))
+        # the PCE spans only the inputs a DEM run reads (velocity, density, a custom material's
+        # friction): the others leave its forces unchanged, and a design over them would spend
+        # the few runs there are on directions without a response
+        from .dem import DEM_SAMPLED
+        read = [n for n in self.joint.uncertain if n in DEM_SAMPLED]
+        if not read:
+            raise SceneError("uncertain", "at model.fidelity = 'dem' a probabilistic job needs one of "
+                             + ", ".join(DEM_SAMPLED) + " uncertain: the DEM reads no other input")
+        sub = Joint({n: self.joint.marginals[n] for n in read},
+                    {k: v for k, v in self.joint.correlation.items() if set(k) <= set(read)}, kind=self.joint.kind)
         memo = _Memo(base.raw)
         try:
-            pces = {name: _LogPCE(fit_pce(_Log(memo, name), name, self.joint, seed=seed, samples=samples,
+            pces = {name: _LogPCE(fit_pce(_Log(memo, name), name, sub, seed=seed, samples=samples,
                                           validation=validation, max_order=3))
                     for name in base.dynamic_outputs()}
-        except ValueError as exc:    # a run that measured no force (nothing reached the barrier)
+        except ValueError as exc:
+            if "not finite" not in str(exc):
+                raise SceneError("analysis.surrogate_samples", str(exc), samples) from None
+            # a run that measured no force (nothing reached the barrier)
             raise SceneError("model", f"a DEM run of the PCE design gave no barrier force ({exc}); the DEM "
                              "rung cannot be fitted here", hint="check [dem] (approach, duration) with "
                              "`flexbarrier dem` at the study's extreme inputs") from None

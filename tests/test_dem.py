@@ -17,6 +17,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from conftest import require_yade  # noqa: E402
@@ -272,3 +273,23 @@ def test_simulate_at_the_dem_rung_fits_a_pce_on_a_few_runs_and_states_their_cost
                                         uncertain={"velocity": {"distribution": "uniform", "lower": 4.0,
                                                                 "upper": 8.0}})))
     assert doc["outputs"]["energy_kJ"]["quantiles"] == ref["outputs"]["energy_kJ"]["quantiles"]
+
+
+@needs_engine
+@pytest.mark.slow
+def test_the_dem_pce_spans_only_the_inputs_a_dem_run_reads():
+    """Depth and gamma are uncertain too, but a DEM run reads neither: the PCE's design is over the
+    velocity alone, so its few runs are not spent on directions without a response."""
+    from flexbarrier.study import Study
+    study = Study.from_dict(dict(RUNG, analysis=dict(samples=1000, seed=1, surrogate="pce", surrogate_samples=4),
+                                 uncertain={"velocity": {"distribution": "uniform", "lower": 4.0, "upper": 8.0},
+                                            "depth": {"distribution": "uniform", "lower": 0.3, "upper": 0.7},
+                                            "pressure_coefficient": {"distribution": "uniform", "lower": 0.5,
+                                                                     "upper": 2.0}}))
+    model = study.job_model(seed=1)
+    assert {k: p.joint.uncertain for k, p in model.surrogates.items()} == {
+        "dem_peak_force_kN": ["velocity"], "dem_final_force_kN": ["velocity"]}
+    assert model.dem.cost()["runs"] == 4
+    x = study.joint.draw(np.random.default_rng(2), 5)
+    y = model(x)
+    assert np.isfinite(y["dem_peak_force_kN"]).all() and np.isfinite(y["energy_kJ"]).all()
