@@ -326,3 +326,19 @@ def test_segment_limit_is_not_called_t_max(monkeypatch):
     r = mod.interaction_ivp(dict(A2), BarrierCurve.from_rating("brake", 3000.0, 6.0), barrier_mass=2000.0,
                             damping=2e4, t_max=600.0)
     assert r.status == "segment limit" and "stick-slip segments" in r.message and "t_max reached" not in r.status
+
+
+def test_a_segment_limit_in_the_fallback_is_not_reported_as_t_max():
+    """A sample the LSODA fallback gave up on after MAX_SEGMENTS stick-slip segments is 'failed'
+    in the batch, not 't_max reached' (more time would not finish it)."""
+    from types import SimpleNamespace
+
+    from flexbarrier.physics.interaction import _N_STATE, _kernel, _put_ivp
+    K = _kernel()
+    y, out = np.zeros((1, _N_STATE)), np.zeros((1, K.N_OUT))
+    hist = {"velocity_m_s": [0.1], "deposit_volume_m3": [1.0], "barrier_energy_kJ": [1.0]}
+    r = SimpleNamespace(status="segment limit", history=hist, final_deflection=0.1, max_deflection=0.2,
+                        damping_energy=0.0, friction_energy=0.0, gravity_work=0.0, merge_loss=0.0, kinetic_in=0.0,
+                        static_work=0.0, peak_force=1.0, barrier_energy=1.0, time_capacity=np.nan, duration=5.0)
+    _put_ivp(K, y, out, 0, r)
+    assert int(out[0, K.STATUS]) == K.FAILED

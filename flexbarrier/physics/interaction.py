@@ -533,7 +533,9 @@ def _put_ivp(K, y, out, i, r):
             r.merge_loss, r.kinetic_in, r.static_work]
     out[i, K.PEAK_F], out[i, K.PEAK_D], out[i, K.WB_PEAK] = r.peak_force, r.max_deflection, r.barrier_energy
     out[i, K.CAP_T], out[i, K.T_END] = r.time_capacity, r.duration
-    out[i, K.STATUS] = {"at rest": K.AT_REST, "capacity exceeded": K.CAPACITY}.get(r.status, K.T_MAX)
+    # a segment limit is not t_max: more time would not finish it (the deposit chatters)
+    out[i, K.STATUS] = {"at rest": K.AT_REST, "capacity exceeded": K.CAPACITY,
+                        "segment limit": K.FAILED}.get(r.status, K.T_MAX)
 
 
 def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_max: float,
@@ -600,8 +602,13 @@ def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_m
     counts = {_STATUS[c]: int((code == c).sum()) for c in np.unique(code)}
     status = "at rest" if done.all() else ("failed" if (code == K.FAILED).any() else "t_max reached")
     word = "came to rest" if until == "rest" else "passed their peak deflection or came to rest"
-    message = (f"all {n} samples {word}" if done.all() else
-               f"{int((~done).sum())} of {n} samples did not finish ({counts}): increase t_max")
+    chatter = int((code == K.FAILED).sum())
+    late = int((~done).sum()) - chatter
+    message = f"all {n} samples {word}" if done.all() else (
+        f"{int((~done).sum())} of {n} samples did not finish ({counts})"
+        + (": increase t_max" if late else "")
+        + (f"; {chatter} gave up after {MAX_SEGMENTS:,} stick-slip segments (the deposit chatters between "
+           "sticking and sliding: more time would not finish them)" if chatter else ""))
     if stiff.size:
         message += (f"; {stiff.size} sample(s) too stiff for the explicit step (more than {MAX_STEPS:,} steps) "
                     "were integrated with solve_ivp's LSODA")
