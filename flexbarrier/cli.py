@@ -297,6 +297,10 @@ def _print_doc(args, doc, text):
             print(f"note: {doc['domain']['message']}")
         if isinstance(doc, dict) and doc.get("stopped"):
             print(f"note: {doc['stopped']['message']}")
+        if isinstance(doc, dict) and (doc.get("fidelity") or {}).get("surrogate_warning"):
+            print(f"note: {doc['fidelity']['surrogate_warning']}")
+        if isinstance(doc, dict) and (doc.get("mechanism_rule") or {}).get("message"):
+            print(f"note: {doc['mechanism_rule']['message']}")
 
 
 def cmd_simulate(args) -> int:

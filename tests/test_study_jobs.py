@@ -659,3 +659,24 @@ def test_report_max_time_then_resume_equals_an_uninterrupted_report(tmp_path, ca
     assert "Stopped by" not in (d / "report.html").read_text()
     assert (d / "report.html").read_text() == (fresh / "report.html").read_text()
     assert not list(d.glob(".checkpoint-*"))
+
+
+def test_a_surrogate_without_skill_is_said():
+    """A PCE whose corrected leave-one-out error reaches 1 (the variance) predicts no better than
+    the mean of its runs: the job's fidelity record says so, naming the output."""
+    from types import SimpleNamespace
+
+    from flexbarrier.jobs._common import _fidelity
+
+    class P:
+        def __init__(self, e):
+            self.e = e
+
+        def summary(self):
+            return {"corrected_loo_error": self.e}
+    study = Study.from_toml(STUDY)
+    model = SimpleNamespace(level=study.model().level, surrogates={"a": P(0.05), "b": P(1.84)})
+    d = _fidelity(study, model)
+    assert "b (corrected leave-one-out error 1.8)" in d["surrogate_warning"] and "a (" not in d["surrogate_warning"]
+    model.surrogates = {"a": P(0.05)}
+    assert "surrogate_warning" not in _fidelity(study, model)

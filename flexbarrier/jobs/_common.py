@@ -40,6 +40,15 @@ def _fidelity(study, model) -> dict:
     d = {**model.level.describe(), "reason": study.scene.fidelity_reason}
     if model.surrogates:
         d["surrogate"] = {k: p.summary() for k, p in model.surrogates.items()}
+        # a corrected leave-one-out error >= 1 (relative to the variance) is no better than the mean
+        blind = {k: float(v["corrected_loo_error"]) for k, v in d["surrogate"].items()
+                 if float(v.get("corrected_loo_error", 0.0)) >= 1.0}
+        if blind:
+            d["surrogate_warning"] = (
+                "no skill: the PCE of " + ", ".join(f"{k} (corrected leave-one-out error {e:.2g})"
+                                                    for k, e in blind.items())
+                + " predicts no better than the mean of its design runs; give more runs "
+                  "([analysis] surrogate_samples) or use the direct model")
     if getattr(model, "dem", None) is not None:   # what the DEM's design runs cost (issue 15)
         d["dem_cost"] = model.dem.cost()
     return d
