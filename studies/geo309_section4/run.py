@@ -136,7 +136,8 @@ def figure(docs, path):
             x, z = np.array(prof).T
             face = x[-1] + 0.25
             ax.plot((x - face) * math.cos(a) + z * math.sin(a), -(x - face) * math.sin(a) + z * math.cos(a),
-                    label="at rest" if label == "end" else f"{label} s after impact")
+                    label=(("at rest" if d["status"] == "finished" else "at the end (not at rest)")
+                           if label == "end" else f"{label} s after impact"))
         ax.plot([-12 * math.cos(a), 0], [12 * math.sin(a), 0], color="0.4", lw=2, label="bed")
         # the barrier stands normal to the bed (as in the engine), so it leans downstream by the slope
         ax.plot([0, 4 * math.sin(a)], [0, 4 * math.cos(a)], color="k", lw=3, label="barrier")
