@@ -525,6 +525,18 @@ def _ivp_message(status, t, cap_t, t_max) -> str:
     return f"still moving at t_max = {t_max:g} s: increase t_max"
 
 
+def _batch_message(n, done, chatter, counts, until) -> str:
+    """What became of a batch: all finished, or how many did not and why (t_max, or chatter)."""
+    word = "came to rest" if until == "rest" else "passed their peak deflection or came to rest"
+    if done.all():
+        return f"all {n} samples {word}"
+    late = int((~done).sum()) - chatter
+    return (f"{int((~done).sum())} of {n} samples did not finish ({counts})"
+            + (": increase t_max" if late else "")
+            + (f"; {chatter} gave up after {MAX_SEGMENTS:,} stick-slip segments (the deposit chatters between "
+               "sticking and sliding: more time would not finish them)" if chatter else ""))
+
+
 def _put_ivp(K, y, out, i, r):
     """Sample ``i``'s final state and outputs, in the compiled core's layout, from solve_ivp's result."""
     hist = r.history
@@ -601,14 +613,7 @@ def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_m
     done = (code == K.AT_REST) | (code == K.PAST_PEAK) | (code == K.CAPACITY)
     counts = {_STATUS[c]: int((code == c).sum()) for c in np.unique(code)}
     status = "at rest" if done.all() else ("failed" if (code == K.FAILED).any() else "t_max reached")
-    word = "came to rest" if until == "rest" else "passed their peak deflection or came to rest"
-    chatter = int((code == K.FAILED).sum())
-    late = int((~done).sum()) - chatter
-    message = f"all {n} samples {word}" if done.all() else (
-        f"{int((~done).sum())} of {n} samples did not finish ({counts})"
-        + (": increase t_max" if late else "")
-        + (f"; {chatter} gave up after {MAX_SEGMENTS:,} stick-slip segments (the deposit chatters between "
-           "sticking and sliding: more time would not finish them)" if chatter else ""))
+    message = _batch_message(n, done, int((code == K.FAILED).sum()), counts, until)
     if stiff.size:
         message += (f"; {stiff.size} sample(s) too stiff for the explicit step (more than {MAX_STEPS:,} steps) "
                     "were integrated with solve_ivp's LSODA")
