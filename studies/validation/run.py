@@ -137,6 +137,19 @@ def comparisons():
     for rung in ("closed-form", "time-marching", "dynamic"):
         add("V9", "deposition mechanism", rung, "both computed, the larger taken", "pile-up / run-up", "-",
             "diagnosed / reported", "no prediction", "")
+    # the mechanism map (mechanism_rule = "diagnosed") at the Section 4 study's fronts, 30 deg
+    from flexbarrier.io import load_mechanism_map
+    mmap = load_mechanism_map()
+    if dem is not None:
+        for _, r in dem[dem["case"].isin(["viscous, 2000", "frictional, 2000"])].iterrows():
+            expected = "pile-up" if r["material"] == "viscous" else "run-up"
+            p = float(mmap.probability(r["friction_deg"], r["front_velocity_m_s"], r["front_depth_m"], 30.0))
+            lo, hi = (float(v) for v in mmap.band(r["friction_deg"], r["front_velocity_m_s"], r["front_depth_m"], 30.0))
+            said = "pile-up" if p >= 0.5 else "run-up"
+            add("V9", "deposition mechanism", f"mechanism map ({r['material']})", f"p(pile-up) = {p:.3f}", expected,
+                "-", "p >= 0.5: pile-up / reported (Figure 4.2)", "agrees" if said == expected else "disagrees",
+                f"90 % band {lo:.3f}-{hi:.3f}; fitted on the tool's own 64-run DEM sweep, at this study's front "
+                f"(U {r['front_velocity_m_s']:.2f} m/s, h {r['front_depth_m']:.2f} m, 30 deg)")
     if dem is not None:
         for _, r in dem[(dem["barrier"] == "rigid") & dem["case"].str.match(r"^(viscous|frictional), \d+$")].iterrows():
             expected = "pile-up" if r["material"] == "viscous" else "run-up"
