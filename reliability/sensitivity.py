@@ -136,33 +136,30 @@ def sobol_indices(model, output: str, joint: Joint, budget: int, *, seed: int, r
     return out
 
 
+def _save_scramble(result, fh):
+    s1, st, calls = result
+    np.savez(fh, s1=s1, st=st, calls=calls)
+
+
+def _load_scramble(fh):
+    with np.load(fh) as z:
+        return z["s1"], z["st"], int(z["calls"])
+
+
 def _scrambles(model, output, joint, n, children, second_order, workers, executor, scheduler, progress, store,
                max_seconds):
     """S1, ST of each scramble (from ``store`` where kept there) and the calls they spent."""
-    import os
     import time
-    from pathlib import Path
+
+    from .montecarlo import _Checkpoints
     t0 = time.perf_counter()
-    folder = None
-    if store is not None:
-        folder = Path(store)
-        folder.mkdir(parents=True, exist_ok=True)
-        key = repr((output, joint.describe(), n, children, second_order, repr(model)))
-        manifest = folder / "manifest.txt"
-        if manifest.exists() and manifest.read_text() != key:
-            raise ValueError(f"{folder}: holds a run with other settings; use another folder")
-        manifest.write_text(key)
-    s1, st, calls = [], [], 0
-    todo = []
-    for r, c in enumerate(children):
-        f = folder / f"scramble-{r:04d}.npz" if folder is not None else None
-        if f is not None and f.exists():
-            with np.load(f) as z:
-                s1.append(z["s1"])
-                st.append(z["st"])
-                calls += int(z["calls"])
-        else:
-            todo.append((r, c))
+    kept = _Checkpoints(store, repr((output, joint.describe(), n, children, second_order, repr(model))),
+                        name="scramble-{:04d}.npz", dump=_save_scramble, load=_load_scramble)
+    done = kept.load(len(children))
+    s1 = [done[r][0] for r in sorted(done)]
+    st = [done[r][1] for r in sorted(done)]
+    calls = sum(done[r][2] for r in done)
+    todo = [(r, c) for r, c in enumerate(children) if r not in done]
     if not todo:
         return s1, st, calls
     # the kept ones come first: ordered_map's order is the scrambles' order among the rest
@@ -173,11 +170,7 @@ def _scrambles(model, output, joint, n, children, second_order, workers, executo
             s1.append(a)
             st.append(b)
             calls += c
-            if folder is not None:
-                tmp = folder / f".scramble-{r:04d}.npz.part"
-                with open(tmp, "wb") as fh:
-                    np.savez(fh, s1=a, st=b, calls=c)
-                os.replace(tmp, folder / f"scramble-{r:04d}.npz")
+            kept.keep(r, (a, b, c))
             if max_seconds is not None and len(s1) >= 2 and time.perf_counter() - t0 > max_seconds:
                 break
     return s1, st, calls
