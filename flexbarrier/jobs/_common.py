@@ -104,6 +104,14 @@ class _Only:
         return f"_Only({self.model!r}, {self.names!r})"
 
 
+def check_long_run(resume, out, max_time):
+    """--resume needs --out (the checkpoint lives there); --max-time is a finite time >= 0."""
+    if resume and out is None:
+        raise SceneError("--resume", "needs --out DIR: the checkpoint lives in DIR/.checkpoint/")
+    if max_time is not None and not (math.isfinite(max_time) and max_time >= 0):
+        raise SceneError("--max-time", "must be a finite number of seconds >= 0", max_time)
+
+
 def _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, keep=None, *, out=None,
          resume=False, max_time=None, yes=False, checkpoint=".checkpoint", keep_checkpoint=False):
     """Monte Carlo of the study's model; ``keep``: the outputs the job reads (default: those with
@@ -118,10 +126,7 @@ def _run(study, model, samples, seed, levels, workers, executor, scheduler, prog
     import shutil
     samples = int(samples or study.settings.samples)
     store = None
-    if resume and out is None:
-        raise SceneError("--resume", "needs --out DIR: the checkpoint lives in DIR/.checkpoint/")
-    if max_time is not None and not (math.isfinite(max_time) and max_time >= 0):
-        raise SceneError("--max-time", "must be a finite number of seconds >= 0", max_time)
+    check_long_run(resume, out, max_time)
     if max_time is not None and study.settings.sampler not in ("mc", "lhs"):
         raise SceneError("--max-time", "needs [analysis] sampler 'mc' or 'lhs' (a QMC estimate needs whole "
                          "scrambles)", study.settings.sampler)

@@ -13,7 +13,7 @@ from reliability.montecarlo import write_tables
 
 from ..errors import SceneError
 from ..study import Study
-from ._common import _announce_cost, _check_output, _fidelity, _provenance, _require_seed
+from ._common import _announce_cost, _check_output, _fidelity, _provenance, _require_seed, check_long_run
 from .plots import TEXT_PT, _plt, _preload_figures, _save_figure
 
 
@@ -101,10 +101,7 @@ def _figure_sobol(df, output, n_calls, path):
 def _long_run_store(out, checkpoint, resume, max_time, reps):
     """The checkpoint folder of a Sobol run (None without --out), after the long-run flags' checks."""
     import shutil
-    if resume and out is None:
-        raise SceneError("--resume", "needs --out DIR: the checkpoint lives in DIR/.checkpoint/")
-    if max_time is not None and not (math.isfinite(max_time) and max_time >= 0):
-        raise SceneError("--max-time", "must be a finite number of seconds >= 0", max_time)
+    check_long_run(resume, out, max_time)
     if (resume or max_time is not None) and reps < 2:
         raise SceneError("--resume" if resume else "--max-time", "needs [analysis] replicates >= 2: it works "
                          "between independent scrambles (SALib's bootstrap interval is one run)", reps)
