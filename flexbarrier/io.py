@@ -8,6 +8,7 @@ Each reader turns a defect of the file into one :class:`~flexbarrier.errors.Scen
 from __future__ import annotations
 
 import csv
+import functools
 import math
 import os
 import tempfile
@@ -225,9 +226,11 @@ def _positive(row, key, path, lineno):
     return x
 
 
+@functools.lru_cache(maxsize=1)
 def load_mechanism_map():
     """The DEM's mechanism map (issue 15): the classifier p(pile-up | phi, Fr, theta) fitted by
-    ``studies/geo309_section4/mechanism_map.py``, shipped as ``flexbarrier/data/mechanism_map.json``."""
+    ``studies/geo309_section4/mechanism_map.py``, shipped as ``flexbarrier/data/mechanism_map.json``
+    (read once a process: every Study.model() of a job asks for it; the map is frozen)."""
     import json
 
     from .physics.diagnosis import MechanismMap
