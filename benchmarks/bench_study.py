@@ -1,6 +1,6 @@
 """End to end: `flexbarrier simulate` and `flexbarrier sensitivity` on the A.2 study, as a user runs them.
 
-    python benchmarks/bench_study.py            # simulate 10^3, 10^6 and 10^7; sensitivity at its defaults (1 and 2 workers)
+    python benchmarks/bench_study.py    # simulate 10^3, 10^6 and 10^7; sensitivity at its defaults (1 and 2 workers)
 
 Each command runs in a fresh process (file in, JSON and figures out); the wall time includes
 the interpreter start and the imports. Writes benchmarks/results/study.json.

@@ -1,4 +1,4 @@
-"""Time-marching solver: 10^5 samples x 1000 steps, vectorised over samples, looping over time.
+"""Time-marching solver: 10^5 (or 10^6) samples x 1000 steps, the compiled core (no rows kept).
 
     python benchmarks/bench_timemarch.py            # 10^5 samples, 1000 steps
     python benchmarks/bench_timemarch.py --quick    # 10^4 samples
@@ -6,10 +6,10 @@
 For each mechanism, with the default scheme and the report's scheme, at constant inflow and
 with a hydrograph scaled per sample: wall time, and the peak memory traced in a second run of
 a tenth of the steps (tracemalloc slows numpy's allocations, so it is kept out of the timed
-run; the peak must stay O(samples), not O(samples x steps), when the series are not kept). The
-early exit (no sample can take energy again) is switched off here by t_max < the end of the
-slowest impact, so every one of the 1000 steps is paid for. Writes
-benchmarks/results/timemarch.json.
+run; the peak must stay O(samples), not O(samples x steps), when the series are not kept). Each
+sample stops once it can take no more energy (at constant inflow most do before t_max); with the
+hydrograph, whose inflow lasts 30 s > t_max, every sample pays for every one of the 1000 steps.
+Writes benchmarks/results/timemarch.json.
 """
 
 from __future__ import annotations
@@ -56,9 +56,9 @@ def main(argv=None):
                 kw = {}
                 if inflow == "hydrograph":
                     kw = dict(hydrograph=SURGE, velocity_scale=x["velocity"] / 9.0, depth_scale=x["depth"] / 0.5)
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 r = march(x, mech, dt=dt, t_max=t_max, scheme=scheme, **kw)
-                elapsed = time.perf_counter() - t0
+                elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
                 # memory in a second, traced run (tracemalloc slows numpy allocation down)
                 tracemalloc.start()
                 march(x, mech, dt=dt, t_max=t_max / 10, scheme=scheme, **kw)
@@ -66,9 +66,11 @@ def main(argv=None):
                 tracemalloc.stop()
                 under_way = int(np.count_nonzero(np.asarray(r.status) != "complete"))
                 results.append({"inflow": inflow, "mechanism": mech, "scheme": scheme, "seconds": elapsed,
+                                "cpu_seconds": cpu,
                                 "peak_MB": peak / 1e6, "bytes_per_sample": peak / args.samples,
                                 "samples_still_under_way_at_t_max": under_way})
-                print(f"{inflow:10s} {mech:16s} {scheme:7s} {elapsed:6.2f} s  peak {peak / 1e6:6.1f} MB "
+                print(f"{inflow:10s} {mech:16s} {scheme:7s} {elapsed:6.2f} s ({cpu:5.2f} s CPU)  "
+                      f"peak {peak / 1e6:6.1f} MB "
                       f"({peak / args.samples:.0f} B/sample), {under_way} under way at t_max")
     doc = {"samples": args.samples, "steps": args.steps, "dt": dt, "results": results}
     args.out.parent.mkdir(parents=True, exist_ok=True)

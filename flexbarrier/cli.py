@@ -361,7 +361,8 @@ def cmd_sensitivity(args) -> int:
         lines.append(f"({doc['n_calls']:,} model runs, base N {doc['base_N']}, {doc['ci_method']})")
         lines.append(f"{'input':24s} {'S1':>14s} {'ST':>14s}")
         for r in doc["indices"]:
-            lines.append(f"{r['input']:24s} {r['S1']:6.3f} +- {r['S1_conf']:5.3f} {r['ST']:6.3f} +- {r['ST_conf']:5.3f}")
+            lines.append(f"{r['input']:24s} {r['S1']:6.3f} +- {r['S1_conf']:5.3f} "
+                         f"{r['ST']:6.3f} +- {r['ST_conf']:5.3f}")
     lines += ["", doc["summary"]]
     _print_doc(args, doc, "\n".join(lines))
     return 0
@@ -382,7 +383,8 @@ def cmd_calibrate(args) -> int:
             f"nominal {y} {doc['nominal_value']:,.4g} {unit}; design {y} {doc['design_value']:,.4g} {unit} "
             f"[{doc['design_value_ci'][0]:,.4g}, {_bound(doc['design_value_ci'][1], ',.4g')}]\n"
             f"design factor F = {doc['design_factor']:.3f} [{doc['ci'][0]:.3f}, {_bound(doc['ci'][1])}]; "
-            f"velocity factor k = {doc['velocity_factor']:.3f}" + (f"\nwarning: {doc['warning']}" if "warning" in doc else ""))
+            f"velocity factor k = {doc['velocity_factor']:.3f}"
+            + (f"\nwarning: {doc['warning']}" if "warning" in doc else ""))
     _print_doc(args, doc, text)
     return 0
 
@@ -404,7 +406,8 @@ def cmd_select(args) -> int:
     for r in doc["candidates"]:
         h = f"{r['height_m']:.1f}" if r["height_m"] else "-"
         lines.append(f"{r['name']:24s} {r['energy_rating_kJ']:8,.0f} {h:>5s} {r['probability']:10.3g} "
-                     f"{r['upper_bound_95']:10.3g}{'  <- selected' if doc['selected'] and r['name'] == doc['selected']['name'] else ''}")
+                     f"{r['upper_bound_95']:10.3g}"
+                     f"{'  <- selected' if doc['selected'] and r['name'] == doc['selected']['name'] else ''}")
     lines.append("")
     if doc["skipped"]:
         how = "open-ended: --open-rating KJ gives one" if doc["rating"] == "MEL" else "not declared in the catalogue"

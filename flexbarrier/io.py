@@ -20,8 +20,8 @@ from pathlib import Path
 from .errors import HydrographError, SceneError
 from .physics.hydrograph import Hydrograph
 
-__all__ = ["write_text_atomic", "start_output", "finish_output", "MANIFEST", "read_toml", "read_hydrograph", "read_csv_rows", "read_catalogue",
-           "load_catalogue", "Barrier"]
+__all__ = ["write_text_atomic", "start_output", "finish_output", "MANIFEST", "read_toml", "read_hydrograph",
+           "read_csv_rows", "read_catalogue", "load_catalogue", "Barrier"]
 
 
 def write_text_atomic(path, text: str) -> None:

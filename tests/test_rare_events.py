@@ -183,7 +183,8 @@ def test_form_with_a_flat_start_states_no_beta():
     answer was beta = 0, P = 0.5 (the exact P(r > 4) = exp(-8) = 3.4e-4, chi-square with 2 degrees
     of freedom)."""
     from reliability import form
-    j = Joint({"a": {"distribution": "normal", "mean": 0, "std": 1}, "b": {"distribution": "normal", "mean": 0, "std": 1}})
+    j = Joint({"a": {"distribution": "normal", "mean": 0, "std": 1},
+               "b": {"distribution": "normal", "mean": 0, "std": 1}})
     f = form(lambda x: 4 - np.maximum(np.hypot(x["a"], x["b"]), 1.0), j)
     assert math.isnan(f.beta) and math.isnan(f.probability) and not f.converged
     assert "no gradient at the mean" in f.message
@@ -213,7 +214,8 @@ def test_sobol_indices_spend_the_budget_they_are_given():
 
 
 # ------------------------------------------------------------------ importance sampling's check (issue 13)
-N2 = Joint({"u1": {"distribution": "normal", "mean": 0, "std": 1}, "u2": {"distribution": "normal", "mean": 0, "std": 1}})
+N2 = Joint({"u1": {"distribution": "normal", "mean": 0, "std": 1},
+            "u2": {"distribution": "normal", "mean": 0, "std": 1}})
 
 
 def _series(x):

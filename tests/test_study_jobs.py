@@ -144,7 +144,8 @@ def test_same_seed_same_json_across_executors(capsys):
     from flexbarrier.jobs import simulate
     a = simulate(study, samples=30_000, workers=1)
     b = simulate(study, samples=30_000, workers=2, executor="processes")
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cl, Client(cl) as c:
+    with (LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cl,
+          Client(cl) as c):
         d = simulate(study, samples=30_000, executor="dask", scheduler=c)
     for doc in (a, b, d):
         doc.pop("provenance")
@@ -156,7 +157,8 @@ def test_same_seed_same_json_across_executors(capsys):
     from flexbarrier.jobs import sensitivity
     s1 = sensitivity(study, samples=40_000)
     s2 = sensitivity(study, samples=40_000, workers=2, executor="processes")
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cl, Client(cl) as c:
+    with (LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cl,
+          Client(cl) as c):
         s3 = sensitivity(study, samples=40_000, executor="dask", scheduler=c)
     assert s2["provenance"]["executor"] == "processes" and s3["provenance"]["executor"] == "dask"
     for doc in (s1, s2, s3):
@@ -253,7 +255,8 @@ def test_batch_sites(tmp_path, capsys):
     assert code == 0 and [r["site"] for r in rows] == ["A", "B"]
     # eq. 6.13a at each site's nominal values: rho Q0 U0^3 / (4 tan(phi) g)
     for r, (u, q) in zip(rows, [(9.0, 13.5), (7.0, 6.0)]):
-        assert r["nominal_energy_kJ"] == pytest.approx(1800 * q * u**3 / (4 * math.tan(math.radians(11)) * 9.81) / 1e3, rel=1e-12)
+        want = 1800 * q * u**3 / (4 * math.tan(math.radians(11)) * 9.81) / 1e3
+        assert r["nominal_energy_kJ"] == pytest.approx(want, rel=1e-12)
     assert (tmp_path / "site_results.csv").exists() and sites.read_text().startswith("site,velocity")
     code, out2, _ = run(["simulate", STUDY, "--sites", sites, "--samples", "20000", "--json",
                          "--workers", "2", "--executor", "processes"], capsys)
@@ -261,7 +264,8 @@ def test_batch_sites(tmp_path, capsys):
     from distributed import Client, LocalCluster
 
     from flexbarrier.jobs import batch
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cl, Client(cl) as c:
+    with (LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cl,
+          Client(cl) as c):
         table = batch(STUDY, sites, samples=20000, executor="dask", scheduler=c)
     assert table.to_dict(orient="records") == rows           # and on a Dask cluster
     bad = tmp_path / "bad.csv"

@@ -322,4 +322,5 @@ def test_hydrograph_cumulative_exact():
         f = lambda s: np.prod([np.interp(s, h.time, c) for c in (h.velocity, h.depth, h.width)])  # noqa: E731
         assert vq == pytest.approx(quad(f, 0, min(t, 5.0), points=[2.0], epsabs=0, epsrel=1e-13)[0], rel=1e-12)
     assert h.time_of(0, h.total_volume / 2) == pytest.approx(
-        __import__("scipy.optimize").optimize.brentq(lambda s: h.cumulative(s)[0] - h.total_volume / 2, 0, 5), rel=1e-12)
+        __import__("scipy.optimize").optimize.brentq(lambda s: h.cumulative(s)[0] - h.total_volume / 2, 0, 5),
+        rel=1e-12)

@@ -6,6 +6,8 @@ throughout Appendix A and Tables B1/B2), and the helpers only shape arrays.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+from importlib import import_module
 from typing import NamedTuple
 
 import numpy as np
@@ -117,3 +119,35 @@ def finish(shape, *arrays):
             a = np.broadcast_to(a, shape)
         out.append(scalar_or_array(a))
     return tuple(out)
+
+
+def compiled(module: str):
+    """A compiled core of this package (``"_kernel"``, ``"_march_kernel"``), importing numba on
+    first use (it costs ~0.5 s to import, so nothing imports it before a job needs it).
+
+    Its threads come from a fork-safe layer (tbb or workqueue, never GNU OpenMP, which hangs a
+    process forked after it ran): the executors fork worker processes that run the cores too."""
+    import os
+
+    import numba
+    if "NUMBA_THREADING_LAYER" not in os.environ:
+        numba.config.THREADING_LAYER = "forksafe"
+    return import_module(f"{__package__}.{module}")
+
+
+@contextmanager
+def numba_threads(threads=None):
+    """Cap numba's threads inside the block: ``threads`` (default: all), one inside a worker
+    process, whose pool is the parallelism."""
+    import multiprocessing
+
+    import numba
+    old = numba.get_num_threads()
+    if multiprocessing.parent_process() is not None:
+        threads = 1
+    if threads:
+        numba.set_num_threads(max(1, min(int(threads), old)))
+    try:
+        yield
+    finally:
+        numba.set_num_threads(old)

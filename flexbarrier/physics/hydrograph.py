@@ -137,28 +137,49 @@ class Hydrograph:
         """Integral of Q0 over the whole hydrograph [m^3]."""
         return float(self.cumulative(self.time[-1])[0])
 
+    def _one(self, which, t):
+        """cumulative[which] at times t and its rate (the flux Q or U h at t), by one Simpson rule."""
+        if not hasattr(self, "_cum"):
+            object.__setattr__(self, "_cum", self._segment_integrals())
+        t = np.minimum(t, self.time[-1])
+        k = np.clip(np.searchsorted(self.time, t, side="right") - 1, 0, len(self.time) - 2)
+        a = self.time[k]
+        fa, fm, fb = (self._flux(s)[which] for s in (a, 0.5 * (a + t), t))
+        return self._cum[which][k] + (t - a) / 6.0 * (fa + 4.0 * fm + fb), fb
+
+    def _table(self, which):
+        """cumulative[which] on a fine grid of the hydrograph's duration (computed once), the
+        brackets of :meth:`time_of`."""
+        name = f"_table{which}"
+        if not hasattr(self, name):
+            grid = np.unique(np.concatenate([np.linspace(0.0, self.duration, 2049), self.time]))
+            object.__setattr__(self, name, (grid, self.cumulative(grid)[which]))
+        return getattr(self, name)
+
     def time_of(self, which: int, target, *, scale=1.0):
         """Earliest time at which ``scale`` x cumulative[which] reaches ``target`` (inf if never).
 
         ``which`` is 0 for the volume, 1 for the volume per unit width. Vectorised over
-        ``target`` and ``scale``; bisection to machine precision inside the bracketing row.
+        ``target`` and ``scale``: the bracket from a table of the cumulative on a fine grid, then
+        Newton's method safeguarded by bisection inside it (the cumulative is a polynomial of
+        degree <= 4 in each row, its derivative the flux), to machine precision.
         """
-        target = np.asarray(target, dtype=float) / np.asarray(scale, dtype=float)
-        target = np.atleast_1d(target)
-        if not hasattr(self, "_cum"):
-            object.__setattr__(self, "_cum", self._segment_integrals())
-        rows = self._cum[which]
-        k = np.searchsorted(rows, target, side="left")  # first row with cumulative >= target
-        never = k >= len(rows)
-        lo = self.time[np.clip(k - 1, 0, len(rows) - 1)]
-        hi = self.time[np.clip(k, 0, len(rows) - 1)]
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            below = self.cumulative(mid)[which] < target
-            lo = np.where(below, mid, lo)
-            hi = np.where(below, hi, mid)
-        out = np.where(never, np.inf, np.where(target <= 0, 0.0, hi))
-        return out
+        target = np.atleast_1d(np.asarray(target, dtype=float) / np.asarray(scale, dtype=float))
+        grid, table = self._table(which)
+        k = np.searchsorted(table, target, side="left")  # first grid time with cumulative >= target
+        never = k >= len(table)
+        k = np.clip(k, 1, len(table) - 1)
+        lo, hi = grid[k - 1], grid[k]
+        with np.errstate(all="ignore"):
+            c_lo, c_hi = table[k - 1], table[k]
+            t = np.where(c_hi > c_lo, lo + (hi - lo) * (target - c_lo) / (c_hi - c_lo), hi)
+            for _ in range(10):
+                c, flux = self._one(which, t)
+                below = c < target
+                lo, hi = np.where(below, t, lo), np.where(below, hi, t)
+                newton = t - (c - target) / flux
+                t = np.where(np.isfinite(newton) & (newton >= lo) & (newton <= hi), newton, 0.5 * (lo + hi))
+        return np.where(never, np.inf, np.where(target <= 0, 0.0, t))
 
     def __eq__(self, other):
         if not isinstance(other, Hydrograph):

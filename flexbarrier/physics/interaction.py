@@ -51,7 +51,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import BarrierCurveError
-from ._common import G, tan_deg
+from ._common import G, compiled, numba_threads, tan_deg
 from .static import static_load
 
 __all__ = ["BarrierCurve", "InteractionResult", "interaction_ivp", "interaction_batch", "interaction_fixed_step",
@@ -289,17 +289,8 @@ def _check(barrier_mass, damping, t_max):
 
 
 def _kernel():
-    """The compiled core (numba is imported here, on first use: it costs ~0.5 s to import).
-
-    Its threads come from a fork-safe layer (tbb or workqueue, never GNU OpenMP, which hangs a
-    process forked after it ran): the executors fork worker processes that run the core too."""
-    import os
-
-    import numba
-    if "NUMBA_THREADING_LAYER" not in os.environ:
-        numba.config.THREADING_LAYER = "forksafe"
-    from . import _kernel as K
-    return K
+    """The compiled core of the dynamic model (numba imported on first use)."""
+    return compiled("_kernel")
 
 
 @dataclass(frozen=True)
@@ -583,23 +574,13 @@ def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_m
     K = _kernel()
     y = np.zeros((n, _N_STATE))
     out = np.zeros((n, K.N_OUT))
-    import multiprocessing
-
-    import numba
     args = (s.params, *s.shared[:3], s.capacity, *s.shared[3:], s.duration, float(t_max), float(max_step),
             float(rtol), _atol(atol), 1 if until == "peak" else 0, bool(stop_at_capacity), float(v_rest),
             REST_TIME, MAX_STEPS, y, out)
-    old = numba.get_num_threads()
-    if multiprocessing.parent_process() is not None:
-        threads = 1                        # in a worker process the pool is the parallelism
-    if threads:
-        numba.set_num_threads(max(1, min(int(threads), old)))
-    try:
-        # (one thread or many: the prange loop compiles to code 2.4x faster per sample than the
-        # same loop without it, measured; so there is no serial twin)
+    # (one thread or many: the prange loop compiles to code 2.4x faster per sample than the
+    # same loop without it, measured; so there is no serial twin)
+    with numba_threads(threads):
         K.integrate_batch(*args)
-    finally:
-        numba.set_num_threads(old)
     stiff = np.flatnonzero(out[:, K.STATUS].astype(int) == K.FAILED)
     for i in stiff:   # too stiff for the explicit step: solve_ivp's LSODA, on the same right-hand side
         xi = {k: float(v[i]) for k, v in x.items()}

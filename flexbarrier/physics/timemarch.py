@@ -4,8 +4,11 @@ Appendix B of GEO Report No. 309 marches the rate equations of Section 6 in time
 notes that the scheme "can be easily adapted to incorporate output from debris mobility
 models such that variations in approaching velocity (U0) and the flow depth (h0) and width
 (w) can be accommodated". :func:`march` is that adaptation: it marches one mechanism over an
-explicit grid ``t_k = k dt`` up to ``t_max``, vectorised over samples (looping over time),
-with constant inflow from the inputs or a time-varying inflow from a :class:`Hydrograph`.
+explicit grid ``t_k = k dt`` up to ``t_max``, with constant inflow from the inputs or a
+time-varying inflow from a :class:`Hydrograph`. A run that keeps the table columns (one scene,
+Tables B1/B2) is stepped by numpy, vectorised over samples and looping over time; a Monte Carlo
+run (no columns) by the same arithmetic compiled, one sample per loop iteration, parallel over
+samples, each sample stopping once it can take no more energy (``_march_kernel``).
 
 Generalised rate equations (constant inflow gives back Section 6 exactly)
 -------------------------------------------------------------------------
@@ -73,7 +76,7 @@ from typing import Mapping
 
 import numpy as np
 
-from ._common import G
+from ._common import G, compiled, numba_threads
 from .hydrograph import Hydrograph
 from .mechanisms import flow_discharge
 from .pileup import hubl2009_coefficient, net_resistance_factor
@@ -331,11 +334,31 @@ def march(inputs: Mapping[str, np.ndarray], mechanism: str, *, dt: float, t_max:
     kernel, t_stop = _kernel_and_stop(mechanism, inflow, p, scheme, volume)
 
     keep = scalar_input if series is None else series
+    if keep:
+        design, t_design, rate, columns, after = _march_rows(kernel, mechanism, scheme, time, t_stop, dt)
+    else:
+        design, t_design, rate = _march_compiled(kernel, mechanism, scheme, time, t_stop)
+        columns, after = {}, None
+    unknown = np.isnan(t_stop)               # e.g. a NaN volume: no energy can be stated
+    if np.any(unknown):
+        design, t_design = np.where(unknown, np.nan, design), np.where(unknown, np.nan, t_design)
+    active = (rate > 0) & (time[-1] < t_stop)
+    status = np.where(active, T_MAX, COMPLETE)
+    message = _march_message(int(np.count_nonzero(active)), t_stop.size, t_max)
+    height_out = kernel.height_at(t_design, t_stop) if mechanism == "run-up" else None
+    return _march_result(shape, mechanism, scheme, dt, t_max, time, columns, after, design, t_design, height_out,
+                         status, message, warnings)
+
+
+def _march_rows(kernel, mechanism, scheme, time, t_stop, dt):
+    """The numpy stepper (vectorised over samples, looping over time), keeping every row: the
+    tables of one scene (Tables B1, B2). Returns the design energy, its time, the last rate, the
+    columns and the after-impact flags."""
     n = t_stop.size
     energy, design, t_design = np.zeros(n), np.zeros(n), np.zeros(n)
     state = kernel.start(t_stop)
-    rows = [kernel.row(0.0, t_stop, energy, state)] if keep else None
-    for k in range(n_steps):
+    rows = [kernel.row(0.0, t_stop, energy, state)]
+    for k in range(time.size - 1):
         t0, t1 = time[k], time[k + 1]
         area, end, area_report = kernel.step(state, t0, t1, t_stop)
         if scheme == "report" and mechanism != "run-up":
@@ -347,19 +370,36 @@ def march(inputs: Mapping[str, np.ndarray], mechanism: str, *, dt: float, t_max:
             energy += area
             design = energy
             t_design = np.where(area > 0, end, t_design)
-        if keep:
-            rows.append(kernel.row(t1, t_stop, energy, state))
-        elif kernel.finished(state, t1, t_stop):
-            break  # no sample can take energy again: later rows change nothing
-    active = (state["rate"] > 0) & (time[-1] < t_stop)
-    status = np.where(active, T_MAX, COMPLETE)
-    message = _march_message(int(np.count_nonzero(active)), n, t_max)
+        rows.append(kernel.row(t1, t_stop, energy, state))
+    after = time[None, :] > t_design[:, None] + 1e-9 * dt
+    return design, t_design, state["rate"], kernel.columns(rows), after
 
-    columns = kernel.columns(rows) if keep else {}
-    after = (time[None, :] > t_design[:, None] + 1e-9 * dt) if keep else None
-    height_out = kernel.height_at(t_design, t_stop) if mechanism == "run-up" else None
-    return _march_result(shape, mechanism, scheme, dt, t_max, time, columns, after, design, t_design, height_out,
-                         status, message, warnings)
+
+def _march_compiled(kernel, mechanism, scheme, time, t_stop, threads=None):
+    """The same march compiled (``_march_kernel``), one sample per loop iteration, parallel over
+    samples, each stopping once it can take no more energy; no rows. Returns the design energy,
+    its time and the last rate."""
+    K = compiled("_march_kernel")
+    alpha, beta = kernel._time(time)             # the base history, once per grid time
+    n = t_stop.size
+    alpha, beta = (np.ascontiguousarray(np.broadcast_to(v, time.shape), dtype=float) for v in (alpha, beta))
+    at_stop = np.where(np.isfinite(t_stop) & (t_stop > 0), t_stop, 0.0)   # used only where it stops in a step
+    full = lambda v: np.ascontiguousarray(np.broadcast_to(v, (n,)), dtype=float)  # noqa: E731
+    if mechanism == "run-up":
+        stop_a, stop_b = kernel.parts_on(at_stop)
+        d = np.zeros(1)
+        code = K.RUNUP
+    else:
+        stop_a, stop_b = kernel.rate_on(at_stop), np.zeros(1)
+        d = kernel.d
+        code = K.PILEUP
+    out = K.zeros(n)
+    scheme_code = {"product": K.PRODUCT, "trapezoid": K.TRAPEZOID, "report": K.REPORT}[scheme]
+    with numba_threads(threads):
+        K.march_batch(code, scheme_code, bool(kernel.inflow.constant), full(kernel.P), full(kernel.R),
+                      full(t_stop), full(stop_a), full(stop_b) if mechanism == "run-up" else stop_b,
+                      full(d) if mechanism != "run-up" else d, alpha, beta, time, out)
+    return out[:, K.DESIGN], out[:, K.T_DESIGN], out[:, K.RATE]
 
 
 def _march_result(shape, mechanism, scheme, dt, t_max, time, columns, after, design, t_design, height_out, status,
@@ -510,11 +550,6 @@ class _PileUp:
         s["rate"] = np.where(t1 < t_stop, rb, 0.0)
         return area, t0 + frac * length, report
 
-    def finished(self, s, t, t_stop):
-        if self.inflow.constant:      # the rate falls (D >= 0) or stays above 0 until spent
-            return bool(np.all((s["rate"] <= 0) & (self.d >= 0) | (t >= t_stop)))
-        return bool(np.all(t >= t_stop))
-
     def row(self, t, t_stop, energy, s):
         u, h, q = self.inflow.rates(t)
         va = self.inflow.cumulative(t, t_stop)[0]
@@ -622,11 +657,6 @@ class _RunUp:
             s["a"], s["psi"] = np.where(live, a1, 0.0), np.where(live, p1, 0.0)
             s["rate"] = np.where(live, rb, 0.0)
         return area, end, area
-
-    def finished(self, s, t, t_stop):
-        if self.inflow.constant:      # the rate only falls: once <= 0 it stays there
-            return bool(np.all((s["rate"] <= 0) | (t >= t_stop)))
-        return bool(np.all(t >= t_stop))
 
     def row(self, t, t_stop, energy, s):
         u, h, q = self.inflow.rates(t)

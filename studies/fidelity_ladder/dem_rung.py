@@ -55,6 +55,7 @@ def _as_dict(study):
     """The study file of :func:`run.study_at` again (it builds a Study; the DEM row needs its tables)."""
     import copy
     import tomllib
+
     from run import A2, EARTH_PRESSURE, WIDTH
     data = copy.deepcopy(tomllib.loads(A2.read_text()))
     data["barrier"] = {"width": WIDTH}

@@ -98,7 +98,8 @@ def run_level(name, study, n, seed, with_selection, n_selection=None):
            "governing_q99_ci_kJ": [float(q.ci_low.iloc[1]), float(q.ci_high.iloc[1])],
            "pileup_lo_median_kJ": float(ql["quantile"].iloc[0]), "pileup_lo_q99_kJ": float(ql["quantile"].iloc[1]),
            "P_governing_gt_3000kJ": float(ex.probability), "P_ci": [float(ex.ci_low), float(ex.ci_high)],
-           "design_force_median_kN": float(qf["quantile"].iloc[0]), "design_force_q99_kN": float(qf["quantile"].iloc[1]),
+           "design_force_median_kN": float(qf["quantile"].iloc[0]),
+           "design_force_q99_kN": float(qf["quantile"].iloc[1]),
            "P_design_force_gt_1000kN": float(exf.probability), "P_force_ci": [float(exf.ci_low), float(exf.ci_high)]}
     row["undefined_samples"] = max(res.undefined(k) for k in res.outputs)
     if "capacity_exceeded" in res.outputs:
@@ -146,7 +147,8 @@ def main(argv=None):
         sels += sel
         kept[name] = (study, model, res)
         print(f"{name:24s} {row['cost_per_sample_ms']:10.4f} ms/sample  q99 = {row['governing_q99_kJ']:8.1f} kJ  "
-              f"pile-up q99 = {row['pileup_lo_q99_kJ']:8.1f} kJ  design force q99 = {row['design_force_q99_kN']:7.1f} kN",
+              f"pile-up q99 = {row['pileup_lo_q99_kJ']:8.1f} kJ  "
+              f"design force q99 = {row['design_force_q99_kN']:7.1f} kN",
               flush=True)
     ladder = pd.DataFrame(rows)
     base = ladder.cost_per_sample_ms.iloc[0]
