@@ -396,15 +396,30 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
         return _result(np.zeros(_N_STATE), 0.0, curve, barrier_mass, x["density"], barrier_height, 0.0, 0.0,
                        0.0, np.nan, "at rest", "no debris arrives (no approach velocity or flow area): no impact",
                        zero, static)
-    from scipy.integrate import solve_ivp  # here: scipy.integrate (and scipy.optimize) cost ~0.1 s to import
-    K = _kernel()
-    p, sh = s.params[0], s.shared
-    volume = x["volume"]
     opts = dict(method=method, rtol=rtol, atol=_atol(atol), max_step=max_step)
     if hydrograph is not None:   # keep steps inside the hydrograph's rows, whose kinks it must see
         opts["max_step"] = min(max_step, float(np.min(np.diff(hydrograph.time))))
-    scale_f = max(x["density"] * G * volume, 1.0)
+    t, y, status, t_all, y_all, cap_times = _ivp_segments(_kernel(), s, x, t_max, opts, v_rest, stop_at_capacity)
+    forces = curve(y_all[0], y_all[3])
+    k = int(np.argmax(y_all[0]))
+    cap_t = float(cap_times[0]) if cap_times else np.nan
+    message = _ivp_message(status, t, cap_t, t_max)
+    history = {"time_s": t_all, "deflection_m": y_all[0], "velocity_m_s": y_all[1],
+               "deposit_volume_m3": y_all[2], "barrier_force_kN": forces / 1e3,
+               "barrier_energy_kJ": y_all[4] / 1e3}
+    return _result(y, t, curve, barrier_mass, x["density"], barrier_height, float(forces.max()),
+                   float(y_all[0].max()), float(y_all[4][k]), cap_t, status, message, history, static)
 
+
+def _ivp_segments(K, s, x, t_max, opts, v_rest, stop_at_capacity):
+    """``solve_ivp`` over stretches of one friction mode each, until rest, capacity or t_max.
+
+    Returns the last time and state, the status, and the history: times, states (one column per
+    time) and the times capacity was exceeded."""
+    from scipy.integrate import solve_ivp  # here: scipy.integrate (and scipy.optimize) cost ~0.1 s to import
+    p, sh = s.params[0], s.shared
+    volume = x["volume"]
+    scale_f = max(x["density"] * G * volume, 1.0)
     t, y, arriving = 0.0, np.zeros(_N_STATE), True
     mode = K.next_mode(t, y, arriving, p, *sh)
     ts, ys, cap_times, status = [np.zeros(1)], [y[:, None].copy()], [], "t_max reached"
@@ -441,38 +456,37 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
         t, y = float(sol.t[-1]), sol.y[:, -1].copy()
         fired = [ev.__name__ for ev, te in zip(events, sol.t_events) if len(te) and ev.terminal
                  and te[-1] >= t - 1e-12 * max(1.0, t)]
-        if "capacity" in fired:
-            status = "capacity exceeded"
+        final, mode, arriving = _after_segment(K, fired, t, y, mode, arr, s, volume)
+        if final:
+            status = final
             break
-        if "at_rest" in fired:
-            status = "at rest"
-            break
-        if "spent" in fired or (arr and not fired and t >= s.duration):
-            arriving = False
-            y[2] = min(y[2], volume)
-        if "stops" in fired:
-            y[1] = 0.0
-            mode = 0
-        if "lets_go" in fired:   # located where the stick test crosses 0: slip the way it points
-            g_down, g_up = K.slip(t, y, arriving, p, *sh)
-            mode = 1 if g_down >= g_up else -1
-        elif mode == 0 and ("stops" in fired or not arriving):
-            mode = K.next_mode(t, y, arriving, p, *sh)
         if not fired and not hold and not (arr and t >= s.duration):
             break                                   # reached t_max
     else:
         status = "segment limit"
-    t_all = np.concatenate(ts)
-    y_all = np.concatenate(ys, axis=1)
-    forces = curve(y_all[0], y_all[3])
-    k = int(np.argmax(y_all[0]))
-    cap_t = float(cap_times[0]) if cap_times else np.nan
-    message = _ivp_message(status, t, cap_t, t_max)
-    history = {"time_s": t_all, "deflection_m": y_all[0], "velocity_m_s": y_all[1],
-               "deposit_volume_m3": y_all[2], "barrier_force_kN": forces / 1e3,
-               "barrier_energy_kJ": y_all[4] / 1e3}
-    return _result(y, t, curve, barrier_mass, x["density"], barrier_height, float(forces.max()),
-                   float(y_all[0].max()), float(y_all[4][k]), cap_t, status, message, history, static)
+    return t, y, status, np.concatenate(ts), np.concatenate(ys, axis=1), cap_times
+
+
+def _after_segment(K, fired, t, y, mode, arriving, s, volume):
+    """What the events that ended a stretch change: (the final status or None, the friction mode,
+    whether debris still arrives); the state ``y`` is changed in place."""
+    if "capacity" in fired:
+        return "capacity exceeded", mode, arriving
+    if "at_rest" in fired:
+        return "at rest", mode, arriving
+    p, sh = s.params[0], s.shared
+    if "spent" in fired or (arriving and not fired and t >= s.duration):
+        arriving = False
+        y[2] = min(y[2], volume)
+    if "stops" in fired:
+        y[1] = 0.0
+        mode = 0
+    if "lets_go" in fired:   # located where the stick test crosses 0: slip the way it points
+        g_down, g_up = K.slip(t, y, arriving, p, *sh)
+        mode = 1 if g_down >= g_up else -1
+    elif mode == 0 and ("stops" in fired or not arriving):
+        mode = K.next_mode(t, y, arriving, p, *sh)
+    return None, mode, arriving
 
 
 def _segment_events(K, p, sh, f, md, arr, capacity_m, volume, scale_f, v_rest, stop_at_capacity):
@@ -551,7 +565,7 @@ def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_m
     Each sample is integrated on its own by an adaptive Dormand-Prince 5(4) step with error
     control (``rtol``, ``atol``; ``max_step`` the largest step), its events located by regula
     falsi, as :func:`interaction_ivp` does one sample with ``solve_ivp``; the two agree to 1e-4
-    in barrier work, peak force and deflection (tests/physics/test_kernel.py). ``until="rest"``
+    in barrier work, peak force and deflection (tests/test_interaction.py). ``until="rest"``
     runs to rest; ``until="peak"`` stops a sample once nothing arrives and its deflection has
     passed its peak (after inflow no energy enters, so the first peak is the largest; the peak
     outputs are final, the residual height is not). Memory holds O(samples), no history.
