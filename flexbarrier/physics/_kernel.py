@@ -247,30 +247,158 @@ def _event(y, mode, arriving, t, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hu
     return g
 
 
+@njit(cache=True, inline="always")
+def _locate_event(t, y, h, g1, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
+                  k, ytmp, ynew, rtol, atol, scale):
+    """The first event inside the step of size h from (t, y), whose end has g1 > 0: located by
+    regula falsi (Illinois) on the step size. Returns (the step to it, the steps tried); ``ynew``
+    holds the state there."""
+    g0 = _event(y, mode, arriving, t, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, scale)
+    g0 = min(g0, 0.0)
+    lo, hi, glo, ghi = 0.0, h, g0, g1
+    side = 0
+    work = 0
+    for _ in range(60):
+        if hi - lo <= 1e-12 * max(1.0, t) + 1e-8 * h:
+            break
+        hm = (lo * ghi - hi * glo) / (ghi - glo) if ghi != glo else 0.5 * (lo + hi)
+        if not (lo < hm < hi):
+            hm = 0.5 * (lo + hi)
+        work += 1
+        _step(t, y, hm, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
+              k, ytmp, ynew, rtol, atol)
+        gm = _event(ynew, mode, arriving, t + hm, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, scale)
+        if gm > 0:
+            hi, ghi = hm, gm
+            if side == 1:
+                glo *= 0.5
+            side = 1
+        else:
+            lo, glo = hm, gm
+            if side == -1:
+                ghi *= 0.5
+            side = -1
+    _step(t, y, hi, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
+          k, ytmp, ynew, rtol, atol)
+    return hi, work
+
+
+@njit(cache=True, inline="always")
+def _attempt(t, y, h, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, k, ytmp, ynew,
+             rtol, atol, scale):
+    """One step of size h from (t, y), cut at the first event inside it. Returns (the error norm,
+    whether an event ends the step, the step taken, the steps tried); ``ynew`` holds the state at its
+    end (to be used only when the error norm is <= 1)."""
+    err = _step(t, y, h, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
+                k, ytmp, ynew, rtol, atol)
+    if not (err <= 1.0):
+        return err, False, h, 1
+    g1 = _event(ynew, mode, arriving, t + h, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, scale)
+    if g1 > 0:   # locate the first event by regula falsi (Illinois) on the step size
+        h_acc, w = _locate_event(t, y, h, g1, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c,
+                                 hubl_a, hubl_b, k, ytmp, ynew, rtol, atol, scale)
+        return err, True, h_acc, 1 + w
+    return err, False, h, 1
+
+
+@njit(cache=True, inline="always")
+def _record_peaks(t_old, t, d_old, y, out, cap, cd, cf, ku):
+    """Keep the largest deflection (and the barrier's work there) and force of an accepted step;
+    True when this step crossed the capacity first (its time interpolated into ``out[CAP_T]``)."""
+    fb = barrier_force(y[0], y[3], cd, cf, ku)
+    if y[0] > out[PEAK_D]:
+        out[PEAK_D] = y[0]
+        out[WB_PEAK] = y[4]
+    if fb > out[PEAK_F]:
+        out[PEAK_F] = fb
+    if out[CAP_T] != out[CAP_T] and y[0] >= cap:
+        out[CAP_T] = t_old + (t - t_old) * (cap - d_old) / (y[0] - d_old) if y[0] > d_old else t
+        return True
+    return False
+
+
+@njit(cache=True, inline="always")
+def _after_event(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b):
+    """What a located event changes: the inflow spent, the deposit stopped (v = 0), or a held
+    deposit letting go. Returns (mode, arriving); ``y`` is changed in place."""
+    if arriving and y[2] >= p[VOLUME] * (1 - 1e-12):
+        y[2] = p[VOLUME]
+        arriving = False
+    if mode != 0 and -mode * y[1] >= -1e-12:
+        y[1] = 0.0
+        mode = 0
+    if mode == 0:
+        mode = next_mode(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
+    return mode, arriving
+
+
+@njit(cache=True, inline="always")
+def _idle(p, held, ht, hu, hh, hx):
+    """Nothing arrives (no approach velocity or flow area): no impact."""
+    u0, h0, hw0 = inflow(0.0, p, held, ht, hu, hh, hx)
+    if held == CONSTANT:
+        return u0 <= 0 or hw0 <= 0 or h0 <= 0
+    return p[KU] <= 0 or p[KH] <= 0
+
+
+@njit(cache=True, inline="always")
+def _inflow_ends(t, y, mode, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b):
+    """Nothing arrives from t on: the retained volume is at most the volume. Returns the mode."""
+    y[2] = min(y[2], p[VOLUME])
+    if mode == 0:
+        mode = next_mode(t, y, False, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
+    return mode
+
+
+@njit(cache=True, inline="always")
+def _settled(t, y, mode, arriving, until, v_rest, rest_time, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c,
+             hubl_a, hubl_b, dy):
+    """After an accepted step: PAST_PEAK (``until`` = 1 and past the peak with nothing arriving),
+    AT_REST (nothing arriving, slow and staying slow), or -1 to go on."""
+    if until == 1 and not arriving and y[1] <= 0:
+        return PAST_PEAK
+    if not arriving and mode != 0:
+        # frictionless or slipping with nothing arriving: at rest once slow and staying slow
+        rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, dy)
+        if abs(y[1]) < v_rest and abs(dy[1]) * rest_time < v_rest:
+            return AT_REST if until == 0 else PAST_PEAK
+    return -1
+
+
+@njit(cache=True, inline="always")
+def _after_step(t, y, mode, arriving, fired, duration, until, v_rest, rest_time, p, cd, cf, ku, held, ht, hu, hh,
+                hx, hubl_c, hubl_a, hubl_b, dy):
+    """What an accepted step changes: the event that ended it (the inflow spent, v = 0, or the held
+    deposit let go), or the end of the hydrograph; then whether the sample is done. Returns (mode,
+    arriving, PAST_PEAK or AT_REST when done, else -1); ``y`` is changed in place."""
+    if fired:
+        was = mode
+        mode, arriving = _after_event(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c,
+                                      hubl_a, hubl_b)
+        if until == 1 and not arriving and was > 0 and mode <= 0:
+            return mode, arriving, PAST_PEAK    # after inflow no energy enters: this peak is the largest
+    elif arriving and t >= duration:
+        arriving = False
+        mode = _inflow_ends(t, y, mode, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
+    return mode, arriving, _settled(t, y, mode, arriving, until, v_rest, rest_time, p, cd, cf, ku, held, ht, hu,
+                                    hh, hx, hubl_c, hubl_a, hubl_b, dy)
+
+
 @njit(cache=True)
 def integrate(p, cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, duration, t_max, max_step,
               rtol, atol, until, stop_at_capacity, v_rest, rest_time, max_steps, y, out):
     """One sample from t = 0 to rest, past its peak (``until`` = 1), capacity (when asked) or t_max.
 
     ``y`` (N_STATE) receives the final state, ``out`` (N_OUT) the peaks, times and outcome."""
-    k = np.zeros((7, N_STATE))
-    ytmp = np.zeros(N_STATE)
-    ynew = np.zeros(N_STATE)
-    dy = np.zeros(N_STATE)
+    k, ytmp, ynew, dy = np.zeros((7, N_STATE)), np.zeros(N_STATE), np.zeros(N_STATE), np.zeros(N_STATE)
     scale = np.array([max(p[RHO] * G * p[VOLUME], 1.0), 1e-3])      # newtons, m/s
-    for i in range(N_STATE):
-        y[i] = 0.0
-    for i in range(N_OUT):
-        out[i] = 0.0
+    y[:] = 0.0
+    out[:] = 0.0
     out[CAP_T] = math.nan
     t = 0.0
     arriving = True
-    u0, h0, hw0 = inflow(0.0, p, held, ht, hu, hh, hx)
-    if held == CONSTANT and (u0 <= 0 or hw0 <= 0 or h0 <= 0):
+    if _idle(p, held, ht, hu, hh, hx):
         out[STATUS] = AT_REST            # nothing arrives: no impact
-        return
-    if held != CONSTANT and (p[KU] <= 0 or p[KH] <= 0):
-        out[STATUS] = AT_REST
         return
     mode = next_mode(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
     h = min(1e-3, max_step)
@@ -286,18 +414,15 @@ def integrate(p, cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, 
         if h <= 1e-14 * max(1.0, t):
             if arriving and t >= duration:    # the hydrograph has ended before the volume
                 arriving = False
-                y[2] = min(y[2], p[VOLUME])
-                if mode == 0:
-                    mode = next_mode(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
+                mode = _inflow_ends(t, y, mode, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
                 h = min(1e-3, max_step)
                 continue
-            if end >= t_max:
-                break
-            status = FAILED
+            if end < t_max:
+                status = FAILED
             break
-        work += 1
-        err = _step(t, y, h, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
-                    k, ytmp, ynew, rtol, atol)
+        err, fired, h_acc, tried = _attempt(t, y, h, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c,
+                                            hubl_a, hubl_b, k, ytmp, ynew, rtol, atol, scale)
+        work += tried
         steps += 1
         if steps > max_steps:
             status = FAILED
@@ -305,93 +430,24 @@ def integrate(p, cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, 
         if not (err <= 1.0):              # rejected (or NaN): smaller step
             h *= max(0.2, 0.9 * err ** -0.2) if err == err else 0.2
             continue
-        g1 = _event(ynew, mode, arriving, t + h, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
-                    scale)
-        fired = g1 > 0
-        h_acc = h
-        if fired:   # locate the first event by regula falsi (Illinois) on the step size
-            g0 = _event(y, mode, arriving, t, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, scale)
-            g0 = min(g0, 0.0)
-            lo, hi, glo, ghi = 0.0, h, g0, g1
-            side = 0
-            for _ in range(60):
-                if hi - lo <= 1e-12 * max(1.0, t) + 1e-8 * h:
-                    break
-                hm = (lo * ghi - hi * glo) / (ghi - glo) if ghi != glo else 0.5 * (lo + hi)
-                if not (lo < hm < hi):
-                    hm = 0.5 * (lo + hi)
-                work += 1
-                _step(t, y, hm, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
-                      k, ytmp, ynew, rtol, atol)
-                gm = _event(ynew, mode, arriving, t + hm, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a,
-                            hubl_b, scale)
-                if gm > 0:
-                    hi, ghi = hm, gm
-                    if side == 1:
-                        glo *= 0.5
-                    side = 1
-                else:
-                    lo, glo = hm, gm
-                    if side == -1:
-                        ghi *= 0.5
-                    side = -1
-            h_acc = hi
-            _step(t, y, h_acc, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
-                  k, ytmp, ynew, rtol, atol)
-        # accept ynew at t + h_acc
-        d_old = y[0]
+        d_old, t_old = y[0], t            # accept ynew at t + h_acc
         for i in range(N_STATE):
             y[i] = ynew[i]
-        t_old = t
         t = t + h_acc
-        fb = barrier_force(y[0], y[3], cd, cf, ku)
-        if y[0] > out[PEAK_D]:
-            out[PEAK_D] = y[0]
-            out[WB_PEAK] = y[4]
-        if fb > out[PEAK_F]:
-            out[PEAK_F] = fb
-        if out[CAP_T] != out[CAP_T] and y[0] >= cap:
-            out[CAP_T] = t_old + (t - t_old) * (cap - d_old) / (y[0] - d_old) if y[0] > d_old else t
-            if stop_at_capacity:
-                status = CAPACITY
-                break
-        if fired:   # which event: the inflow spent, v = 0, or the held deposit let go
-            was = mode
-            if arriving and y[2] >= p[VOLUME] * (1 - 1e-12):
-                y[2] = p[VOLUME]
-                arriving = False
-            if mode != 0 and -mode * y[1] >= -1e-12:
-                y[1] = 0.0
-                mode = 0
-            if mode == 0:
-                mode = next_mode(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
-            if until == 1 and not arriving and was > 0 and mode <= 0:
-                status = PAST_PEAK        # after inflow no energy enters: this peak is the largest
-                break
-        elif arriving and t >= duration:
-            arriving = False
-            y[2] = min(y[2], p[VOLUME])
-            if mode == 0:
-                mode = next_mode(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
-        if until == 1 and not arriving and y[1] <= 0:
-            status = PAST_PEAK            # past the peak with nothing arriving
+        if _record_peaks(t_old, t, d_old, y, out, cap, cd, cf, ku) and stop_at_capacity:
+            status = CAPACITY
             break
-        if not arriving and mode != 0:
-            # frictionless or slipping with nothing arriving: at rest once slow and staying slow
-            rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, dy)
-            if abs(y[1]) < v_rest and abs(dy[1]) * rest_time < v_rest:
-                status = AT_REST if until == 0 else PAST_PEAK
-                break
+        mode, arriving, done = _after_step(t, y, mode, arriving, fired, duration, until, v_rest, rest_time, p, cd, cf,
+                                           ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, dy)
+        if done >= 0:
+            status = done
+            break
         # next step size from the error of the accepted one
         if not fired:
             h = h * min(5.0, max(0.2, 0.9 * err ** -0.2)) if err > 0 else h * 5.0
         else:   # a new stretch starts where the force balance has just changed: a step of the same order
             h = max(h_acc, 1e-6)
-    out[T_END] = t
-    out[STATUS] = status
-    out[STEPS] = steps
-    out[MODE] = mode
-    out[WORK] = work
+    out[T_END], out[STATUS], out[STEPS], out[MODE], out[WORK] = t, status, steps, mode, work
 
 
 @njit(cache=True, parallel=True)
