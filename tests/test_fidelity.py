@@ -3,7 +3,7 @@ below it where it must.
 
 References: Appendix B's time-marching reproduces the closed forms at constant inflow (the
 product scheme is exact there, docs/timemarch.md); the dynamic level is the Section 7 model of
-flexbarrier.physics.interaction, checked against solve_ivp in tests/test_interaction.py.
+flexbarrier.physics.interaction, checked against solve_ivp in tests/physics/test_interaction.py.
 """
 
 import copy

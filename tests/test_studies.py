@@ -105,9 +105,7 @@ def test_validation_table_is_regenerated(tmp_path, monkeypatch, capsys):
     assert (tmp_path / "validation.png").stat().st_size > 10_000
 
 
-def test_section4_quick(tmp_path, monkeypatch, capsys):
-    from conftest import require_yade
-    require_yade()
+def test_section4_quick(tmp_path, monkeypatch, capsys, yade):
     run_study(STUDIES / "geo309_section4" / "run.py", ["--out", tmp_path, "--quick"], monkeypatch)
     res = pd.read_csv(tmp_path / "results.csv")
     assert set(res.material) == {"viscous", "frictional"}

@@ -118,17 +118,10 @@ class Barrier:
         self.work += fb * v * O.dt
 
 
-def chute(spec, out_dir):
-    rng = np.random.default_rng(spec["seed"])
-    alpha = math.radians(spec["slope_deg"])
-    g = 9.81
-    gravity = Vector3(g * math.sin(alpha), 0, -g * math.cos(alpha))
+def _release(spec, mat, rng):
+    """The release block: a jittered lattice at 2.2 r spacing, radii r x U(0.9, 1.1). Returns the
+    bodies' ids, radii, masses and the block's length (its front at x = block length)."""
     r, w = spec["radius"], spec["channel_width"]
-    e = restitution(spec["damping_ratio"])
-    mat = O.materials.append(ViscElMat(tc=spec["contact_time"], en=e, et=e,
-                                       frictionAngle=math.radians(spec["friction_deg"]),
-                                       density=spec["particle_density"]))
-    # release block: a jittered lattice at 2.2 r spacing, its front at x = block_length
     a = 2.2 * r
     ny = max(1, int((w - 2 * r) // a))
     nz = max(1, int(spec["release_layers"]))
@@ -142,11 +135,14 @@ def chute(spec, out_dir):
         ids.append(O.bodies.append(utils.sphere(tuple(c), r * rng.uniform(0.9, 1.1), material=mat)))
     radii = np.array([O.bodies[i].shape.radius for i in ids])
     masses = np.array([O.bodies[i].state.mass for i in ids])
-    block = nx * a + r
-    x_b = block + spec["approach_length"]
-    hb = spec["barrier_height"]
+    return ids, radii, masses, nx * a + r
+
+
+def _channel(spec, mat, x_b, x_end):
+    """The bed, the side walls and the back wall (facets), and the barrier's wall (a box) at x_b.
+    Returns the wall's id."""
+    w, hb = spec["channel_width"], spec["barrier_height"]
     side = hb + 2.0
-    x_end = x_b + spec["runout_length"]
 
     def quad(p1, p2, p3, p4):
         return [utils.facet((p1, p2, p3), material=mat, fixed=True, wire=True),
@@ -156,13 +152,118 @@ def chute(spec, out_dir):
                     + quad((-1, w, 0), (x_end, w, 0), (x_end, w, side), (-1, w, side))
                     + quad((-1, 0, 0), (-1, w, 0), (-1, w, side), (-1, 0, side)))
     t_wall = 0.2
-    bid = O.bodies.append(utils.box(center=(x_b + t_wall / 2, w / 2, hb / 2),
-                                    extents=(t_wall / 2, w / 2 - 0.01, hb / 2),
-                                    material=mat, fixed=True, wire=True))
+    return O.bodies.append(utils.box(center=(x_b + t_wall / 2, w / 2, hb / 2),
+                                     extents=(t_wall / 2, w / 2 - 0.01, hb / 2),
+                                     material=mat, fixed=True, wire=True))
+
+
+def _profile(pos, face, spec):
+    """The deposit's surface behind the barrier face: (x, 95th percentile of z + r) per 0.5 m bin."""
+    r = spec["radius"]
+    edges = np.arange(face - spec["profile_length"], face + 1e-9, 0.5)
+    prof = []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        s = (pos[:, 0] >= lo) & (pos[:, 0] < hi)
+        prof.append((0.5 * (lo + hi), float(np.percentile(pos[s, 2], 95) + r) if s.sum() >= 3 else 0.0))
+    return prof
+
+
+class _Run:
+    """The spheres of a chute run and what is measured of them every coarse period."""
+
+    def __init__(self, spec, ids, masses, x_b, barrier):
+        self.spec, self.ids, self.masses, self.x_b, self.barrier = spec, ids, masses, x_b, barrier
+        self.gauge = (x_b - spec["gauge_from"], x_b - spec["gauge_to"])
+        self.coarse, self.snapshots = [], {}
+        self.t_hit, self.ke_peak = math.nan, 0.0
+        self.snap_times = list(spec["snapshot_after_impact_s"])
+
+    def positions(self):
+        bodies = [O.bodies[i].state for i in self.ids]
+        return np.array([b.pos for b in bodies]), np.array([b.vel for b in bodies])
+
+    def measure(self):
+        """One coarse record (time, spheres in the gauge, their mean velocity and depth, the kinetic
+        energy upstream of the barrier, the front); True once everything behind the barrier is at rest."""
+        spec, r = self.spec, self.spec["radius"]
+        pos, vel = self.positions()
+        inwin = (pos[:, 0] > self.gauge[0]) & (pos[:, 0] < self.gauge[1])
+        k = int(inwin.sum())
+        u = float(vel[inwin, 0].mean()) if k else 0.0
+        h = float(np.percentile(pos[inwin, 2], 95) + r) if k >= 5 else 0.0
+        behind = pos[:, 0] <= self.x_b + self.barrier.deflection()   # what overtops falls on, for ever
+        ke = float(0.5 * np.sum(self.masses[behind] * np.sum(vel[behind] ** 2, axis=1)))
+        front = float(pos[:, 0].max())
+        self.coarse.append((O.time, k, u, h, ke, front))
+        self.ke_peak = max(self.ke_peak, ke)
+        if math.isnan(self.t_hit) and front >= self.x_b - 2 * r:
+            self.t_hit = O.time
+        if math.isnan(self.t_hit):
+            return False
+        while self.snap_times and O.time >= self.t_hit + self.snap_times[0]:
+            self.snapshots[f"{self.snap_times.pop(0):g}"] = _profile(pos, self.x_b + self.barrier.deflection(), spec)
+        slowest = float(np.sqrt(np.max(np.sum(vel[behind] ** 2, axis=1)))) if behind.any() else 0.0
+        return O.time > self.t_hit + spec["settle_s"] and slowest < spec["rest_speed"]
+
+    def gauge_front(self):
+        """The approach front at the gauge: from its arrival there, over the stated window."""
+        spec = self.spec
+        C = np.array(self.coarse) if self.coarse else np.zeros((0, 6))
+        arrive = np.flatnonzero(C[:, 1] >= spec["gauge_min_particles"]) if len(C) else np.array([], int)
+        if not arrive.size:
+            return math.nan, math.nan, math.nan
+        t_a = C[arrive[0], 0]
+        sel = (C[:, 0] >= t_a) & (C[:, 0] <= t_a + spec["gauge_window_s"]) & (C[:, 1] >= spec["gauge_min_particles"])
+        return t_a, float(C[sel, 2].mean()), float(C[sel, 3].mean())
+
+
+def _march(spec, run, every):
+    """Run Yade to rest, to t_end or to the wall-time budget. Returns (status, wall s, CPU s)."""
+    t_end, budget = spec["t_end"], spec["wall_budget_s"]
+    t0, c0 = time.time(), time.process_time()
+    status = "finished"
+    while O.time < t_end:
+        O.run(every * spec["coarse_every"], True)
+        if run.measure():
+            break                          # at rest: every sphere behind the barrier is slow
+        print(f"PROGRESS {O.time:.3f} {t_end:.3f}", flush=True)
+        if time.time() - t0 > budget:
+            status = "wall-time budget spent"
+            break
+    wall, cpu = time.time() - t0, time.process_time() - c0
+    if status == "finished" and O.time >= t_end - 0.5 * O.dt:
+        status = "t_end reached before rest"
+    return status, wall, cpu
+
+
+def _fate(spec, pos, vel, face):
+    """Masks of the spheres past the barrier, lost from the channel, retained at rest behind it,
+    and still in flight."""
+    r, w = spec["radius"], spec["channel_width"]
+    speed = np.sqrt(np.sum(vel * vel, axis=1))
+    over = pos[:, 0] > face                       # past the barrier (over it, or beyond the floor's end)
+    lost = ~over & ((pos[:, 1] < -2 * r) | (pos[:, 1] > w + 2 * r) | (pos[:, 2] < -2 * r) | (pos[:, 0] < -2.0))
+    retained = ~lost & ~over & (speed < spec["rest_speed"]) & (pos[:, 0] > face - spec["profile_length"])
+    return over, lost, retained, ~lost & ~over & ~retained
+
+
+def chute(spec, out_dir):
+    """Debris released on an inclined channel onto a barrier (Section 4): build, run, measure."""
+    rng = np.random.default_rng(spec["seed"])
+    alpha = math.radians(spec["slope_deg"])
+    g = 9.81
+    gravity = Vector3(g * math.sin(alpha), 0, -g * math.cos(alpha))
+    e = restitution(spec["damping_ratio"])
+    mat = O.materials.append(ViscElMat(tc=spec["contact_time"], en=e, et=e,
+                                       frictionAngle=math.radians(spec["friction_deg"]),
+                                       density=spec["particle_density"]))
+    ids, radii, masses, block = _release(spec, mat, rng)
+    x_b = block + spec["approach_length"]
+    bid = _channel(spec, mat, x_b, x_b + spec["runout_length"])
     barrier = Barrier(spec["barrier"], bid, gravity[0])
     O.dt = spec["contact_time"] / 10.0
     every = max(1, int(round(spec["record_s"] / O.dt)))
-    fine, coarse = [], []
+    fine = []
 
     def record_force():
         fine.append((O.time, O.forces.f(bid)[0], barrier.deflection()))
@@ -172,82 +273,20 @@ def chute(spec, out_dir):
     extra = [PyRunner(command="BARRIER.step()", iterPeriod=1)] if spec["barrier"]["kind"] == "curve" else []
     O.engines = engines(gravity, spec["local_damping"], extra) + [PyRunner(command="RECORD()", iterPeriod=every)]
 
-    gauge = (x_b - spec["gauge_from"], x_b - spec["gauge_to"])
-    snapshots = {}
-
-    def positions():
-        return (np.array([O.bodies[i].state.pos for i in ids]), np.array([O.bodies[i].state.vel for i in ids]))
-
-    def profile(pos):
-        face = x_b + barrier.deflection()
-        edges = np.arange(face - spec["profile_length"], face + 1e-9, 0.5)
-        prof = []
-        for lo, hi in zip(edges[:-1], edges[1:]):
-            s = (pos[:, 0] >= lo) & (pos[:, 0] < hi)
-            prof.append((0.5 * (lo + hi), float(np.percentile(pos[s, 2], 95) + r) if s.sum() >= 3 else 0.0))
-        return prof
-
-    t_end, budget = spec["t_end"], spec["wall_budget_s"]
-    t0, c0 = time.time(), time.process_time()
-    status = "finished"
-    t_hit = math.nan
-    ke_peak = 0.0
-    snap_times = list(spec["snapshot_after_impact_s"])
-    while O.time < t_end:
-        O.run(every * spec["coarse_every"], True)
-        if True:
-            pos, vel = positions()
-            inwin = (pos[:, 0] > gauge[0]) & (pos[:, 0] < gauge[1])
-            k = int(inwin.sum())
-            u = float(vel[inwin, 0].mean()) if k else 0.0
-            h = float(np.percentile(pos[inwin, 2], 95) + r) if k >= 5 else 0.0
-            behind = pos[:, 0] <= x_b + barrier.deflection()   # what overtops falls on, for ever
-            ke = float(0.5 * np.sum(masses[behind] * np.sum(vel[behind] ** 2, axis=1)))
-            front = float(pos[:, 0].max())
-            coarse.append((O.time, k, u, h, ke, front))
-            ke_peak = max(ke_peak, ke)
-            if math.isnan(t_hit) and front >= x_b - 2 * r:
-                t_hit = O.time
-            if not math.isnan(t_hit):
-                while snap_times and O.time >= t_hit + snap_times[0]:
-                    snapshots[f"{snap_times.pop(0):g}"] = profile(pos)
-                slowest = float(np.sqrt(np.max(np.sum(vel[behind] ** 2, axis=1)))) if behind.any() else 0.0
-                if O.time > t_hit + spec["settle_s"] and slowest < spec["rest_speed"]:
-                    status = "finished"           # at rest: every sphere behind the barrier is slow
-                    break
-            print(f"PROGRESS {O.time:.3f} {t_end:.3f}", flush=True)
-        if time.time() - t0 > budget:
-            status = "wall-time budget spent"
-            break
-    wall, cpu = time.time() - t0, time.process_time() - c0
-    if status == "finished" and O.time >= t_end - 0.5 * O.dt:
-        status = "t_end reached before rest"
-
-    pos, vel = positions()
+    run = _Run(spec, ids, masses, x_b, barrier)
+    status, wall, cpu = _march(spec, run, every)
+    pos, vel = run.positions()
     face = x_b + barrier.deflection()
-    speed = np.sqrt(np.sum(vel * vel, axis=1))
-    over = pos[:, 0] > face                       # past the barrier (over it, or beyond the floor's end)
-    lost = ~over & ((pos[:, 1] < -2 * r) | (pos[:, 1] > w + 2 * r) | (pos[:, 2] < -2 * r) | (pos[:, 0] < -2.0))
-    retained = ~lost & ~over & (speed < spec["rest_speed"]) & (pos[:, 0] > face - spec["profile_length"])
-    flight = ~lost & ~over & ~retained
+    over, lost, retained, flight = _fate(spec, pos, vel, face)
     vol = 4.0 / 3.0 * math.pi * radii ** 3
-    snapshots["end"] = profile(pos)
-
-    # the approach front: the gauge from the front's arrival there, over the stated window
-    C = np.array(coarse) if coarse else np.zeros((0, 6))
-    arrive = np.flatnonzero(C[:, 1] >= spec["gauge_min_particles"]) if len(C) else np.array([], int)
-    if arrive.size:
-        t_a = C[arrive[0], 0]
-        sel = (C[:, 0] >= t_a) & (C[:, 0] <= t_a + spec["gauge_window_s"]) & (C[:, 1] >= spec["gauge_min_particles"])
-        u0, h0 = float(C[sel, 2].mean()), float(C[sel, 3].mean())
-    else:
-        t_a, u0, h0 = math.nan, math.nan, math.nan
+    run.snapshots["end"] = _profile(pos, face, spec)
+    t_a, u0, h0 = run.gauge_front()
     F = np.array(fine)
     np.savetxt(os.path.join(out_dir, "series.csv"), F, delimiter=",", header="time_s,barrier_force_N,deflection_m",
                comments="")
-    result = {
+    return {
         "status": status, "simulated_s": O.time, "steps": O.iter, "dt_s": O.dt, "wall_time_s": wall, "cpu_s": cpu,
-        "particles": n, "t_first_impact_s": t_hit, "barrier_x_m": x_b, "block_length_m": block,
+        "particles": len(ids), "t_first_impact_s": run.t_hit, "barrier_x_m": x_b, "block_length_m": block,
         "released_solid_volume_m3": float(vol.sum()), "released_mass_kg": float(masses.sum()),
         "retained_solid_volume_m3": float(vol[retained].sum()), "overtopped_solid_volume_m3": float(vol[over].sum()),
         "in_flight_solid_volume_m3": float(vol[flight].sum()), "lost_solid_volume_m3": float(vol[lost].sum()),
@@ -257,11 +296,10 @@ def chute(spec, out_dir):
         "gauge": {"from_barrier_m": [spec["gauge_from"], spec["gauge_to"]], "t_arrival_s": t_a,
                   "window_s": spec["gauge_window_s"], "velocity_m_s": u0, "depth_m": h0},
         "max_deflection_m": float(F[:, 2].max()) if len(F) else 0.0, "final_deflection_m": barrier.deflection(),
-        "barrier_work_J": barrier.work, "kinetic_energy_peak_J": ke_peak,
-        "profiles": snapshots, "coarse": [list(map(float, row)) for row in coarse],
+        "barrier_work_J": barrier.work, "kinetic_energy_peak_J": run.ke_peak,
+        "profiles": run.snapshots, "coarse": [list(map(float, row)) for row in run.coarse],
         "engine": "Yade", "threads": int(os.environ.get("OMP_NUM_THREADS", "1")),
     }
-    return result
 
 
 def main():

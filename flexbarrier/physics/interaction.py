@@ -565,7 +565,7 @@ def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_m
     Each sample is integrated on its own by an adaptive Dormand-Prince 5(4) step with error
     control (``rtol``, ``atol``; ``max_step`` the largest step), its events located by regula
     falsi, as :func:`interaction_ivp` does one sample with ``solve_ivp``; the two agree to 1e-4
-    in barrier work, peak force and deflection (tests/test_interaction.py). ``until="rest"``
+    in barrier work, peak force and deflection (tests/physics/test_interaction.py). ``until="rest"``
     runs to rest; ``until="peak"`` stops a sample once nothing arrives and its deflection has
     passed its peak (after inflow no energy enters, so the first peak is the largest; the peak
     outputs are final, the residual height is not). Memory holds O(samples), no history.

@@ -8,7 +8,7 @@ import pytest
 
 from flexbarrier.cli import main
 
-EX = Path(__file__).resolve().parents[1] / "flexbarrier" / "examples"
+EX = Path(__file__).resolve().parents[2] / "flexbarrier" / "examples"
 
 
 def run(argv, capsys):

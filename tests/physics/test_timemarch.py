@@ -21,7 +21,7 @@ from flexbarrier.io import read_hydrograph
 from flexbarrier.physics.hydrograph import Hydrograph
 from flexbarrier.physics.timemarch import march
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 A2 = dict(volume=300.0, density=1800.0, velocity=9.0, depth=0.5, discharge=13.5,
           basal_friction_angle=11.0, deposit_angle=11.0, path_angle=0.0)
 B2 = dict(A2, ramp_friction_angle=0.0)   # Table B2 is computed with ramp friction 0

@@ -21,7 +21,7 @@ from flexbarrier.io import load_mechanism_map
 from flexbarrier.physics.diagnosis import MechanismMap, diagnosed_energy, froude_number
 from flexbarrier.scene import Scene
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SWEEP = ROOT / "studies" / "geo309_section4" / "results" / "mechanism_map.csv"
 MAP = json.loads((ROOT / "flexbarrier" / "data" / "mechanism_map.json").read_text())
 

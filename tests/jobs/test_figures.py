@@ -13,7 +13,7 @@ import pytest
 from flexbarrier import Study
 from flexbarrier.jobs import calibrate, plots, select, sensitivity, simulate
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PRODUCT = ROOT / "tests" / "data" / "study_product.toml"
 MIN_PT = 9.0
 

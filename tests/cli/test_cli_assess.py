@@ -9,7 +9,7 @@ import pytest
 
 from flexbarrier.cli import main
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "flexbarrier" / "examples" / "a2.toml"
+EXAMPLE = Path(__file__).resolve().parents[2] / "flexbarrier" / "examples" / "a2.toml"
 
 
 def run(argv, capsys):
@@ -157,6 +157,6 @@ def test_assess_and_help_import_no_heavy_library():
             "        pass\n"
             "print(sorted(m for m in ('pandas', 'scipy', 'numba', 'matplotlib', 'sklearn', 'reliability.montecarlo')"
             " if m in sys.modules))\n")
-    out = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).resolve().parents[1], capture_output=True,
+    out = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).resolve().parents[2], capture_output=True,
                          text=True, check=True).stdout.strip().splitlines()[-1]
     assert out == "[]", out

@@ -20,19 +20,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import require_yade  # noqa: E402
 from flexbarrier import dem
 from flexbarrier.scene import Scene
 
 
-@pytest.fixture
-def engine():
-    require_yade()
-
-
 def needs_engine(test):
-    """The engine tests: skipped without Yade, failed without it under CI=true (conftest.require_yade)."""
-    return pytest.mark.usefixtures("engine")(test)
+    """The engine tests: skipped without Yade, failed without it under CI=true (conftest's ``yade``)."""
+    return pytest.mark.usefixtures("yade")(test)
 
 
 SCENE = dict(debris=dict(volume=60.0, density=1800.0, velocity=6.0, depth=0.5, width=2.0),
@@ -132,9 +126,8 @@ def test_contact_law_restitution_of_two_spheres(beta):
 
 
 @pytest.fixture(scope="module")
-def viscous_small(tmp_path_factory):
+def viscous_small(tmp_path_factory, yade):
     """A few hundred viscous spheres in a narrow channel onto a rigid wall, run to rest."""
-    require_yade()                       # a module fixture is set up before the tests' own
     out = tmp_path_factory.mktemp("dem")
     table = {"particles": 400, "particle_density": 1800.0, "channel_width": 1.0, "barrier_height": 3.0,
              "approach_length": 3.0, "duration": 30.0, "time_limit": 240.0}
@@ -215,7 +208,7 @@ def test_the_dem_rung_is_refused_with_a_hydrograph_and_a_bad_dem_table():
             make()
         assert str(e.value).startswith("dem.particles: must be a whole number from 2 to 200,000")
     d = json.loads(json.dumps(RUNG))
-    d["debris"]["hydrograph"] = str(Path(__file__).parents[1] / "flexbarrier" / "examples" / "surge.csv")
+    d["debris"]["hydrograph"] = str(Path(__file__).parents[2] / "flexbarrier" / "examples" / "surge.csv")
     with pytest.raises(Exception) as e:
         Scene.from_dict(d)
     assert "model.fidelity: 'dem' releases one block" in str(e.value)

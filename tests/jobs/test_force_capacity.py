@@ -24,7 +24,7 @@ from flexbarrier.physics.hydrograph import Hydrograph
 from flexbarrier.physics.pileup import impact_force_hubl2009
 from flexbarrier.physics.static import static_load
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "flexbarrier" / "examples"
 PRODUCT = ROOT / "tests" / "data" / "study_product.toml"
 RHO, Q0 = 1800.0, 13.5

@@ -10,7 +10,7 @@ import pytest
 
 from flexbarrier.cli import main
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 STUDY = DATA / "study_product.toml"
 
 

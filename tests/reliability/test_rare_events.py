@@ -19,7 +19,7 @@ from scipy.stats import norm
 from flexbarrier.cli import main
 from reliability import Joint, subset_tail
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PRODUCT = ROOT / "tests" / "data" / "study_product.toml"
 A2 = ROOT / "studies" / "a2_probabilistic" / "a2_study.toml"
 

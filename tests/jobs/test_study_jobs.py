@@ -17,7 +17,7 @@ from scipy.stats import norm
 from flexbarrier.cli import main
 from flexbarrier.study import Study
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 STUDY = DATA / "study_product.toml"
 
 
@@ -444,7 +444,7 @@ def test_unfinished_samples_are_counted_and_bounded(capsys):
     k_short + u_short, sample by sample, and the long run's share inside the short run's interval."""
     from flexbarrier.io import read_toml
     from flexbarrier.jobs import simulate
-    base = read_toml(Path(__file__).parent / "data" / "knife_edge_dynamic.toml")
+    base = read_toml(Path(__file__).resolve().parents[1] / "data" / "knife_edge_dynamic.toml")
     docs = {}
     for duration in (60.0, 1200.0):
         d = json.loads(json.dumps(base))
@@ -466,7 +466,7 @@ def test_a_derived_width_of_kilometres_is_reported():
     (0.27 - 0.001) / 8.999 = 2.99 % (closed form of the uniform)."""
     from flexbarrier.io import read_toml
     from flexbarrier.jobs import simulate
-    d = read_toml(Path(__file__).resolve().parents[1] / "flexbarrier" / "examples" / "a2.toml")
+    d = read_toml(Path(__file__).resolve().parents[2] / "flexbarrier" / "examples" / "a2.toml")
     d["uncertain"] = {"velocity": {"distribution": "uniform", "lower": 0.001, "upper": 9.0}}
     d["analysis"] = {"seed": 5}
     doc = simulate(Study.from_dict(d), samples=100_000)
@@ -479,7 +479,7 @@ def test_a_derived_width_of_kilometres_is_reported():
 
 
 # ------------------------------------------------------------------ long runs (issue 14, item 15)
-A2_STUDY = str(Path(__file__).resolve().parents[1] / "studies" / "a2_probabilistic" / "a2_study.toml")
+A2_STUDY = str(Path(__file__).resolve().parents[2] / "studies" / "a2_probabilistic" / "a2_study.toml")
 
 
 def _json_run(args, capsys):
@@ -489,15 +489,8 @@ def _json_run(args, capsys):
     return json.loads(out)
 
 
-def _same(a, b):
-    import sys
-    sys.path.insert(0, str(Path(__file__).parent))
-    from test_golden import differences, strip
-    return differences(strip(a), strip(b))
-
-
 @pytest.mark.slow
-def test_max_time_then_resume_equals_an_uninterrupted_run(tmp_path, capsys):
+def test_max_time_then_resume_equals_an_uninterrupted_run(tmp_path, capsys, json_differences):
     """A run stopped by --max-time keeps its chunks in DIR/.checkpoint/; --resume continues it to the
     JSON of an uninterrupted run (provenance aside), and the checkpoint is gone once it is complete.
     The stopped run's result is that of --samples of the samples it used."""
@@ -506,10 +499,10 @@ def test_max_time_then_resume_equals_an_uninterrupted_run(tmp_path, capsys):
     assert stopped["stopped"]["reason"] == "time budget spent" and stopped["samples"] == 2**16   # block 0
     assert (d / ".checkpoint").is_dir()
     short = _json_run(["simulate", A2_STUDY, "--samples", str(2**16), "--out", str(tmp_path / "short")], capsys)
-    assert _same({k: v for k, v in stopped.items() if k != "stopped"}, short) == []
+    assert json_differences({k: v for k, v in stopped.items() if k != "stopped"}, short) == []
     resumed = _json_run(["simulate", A2_STUDY, "--samples", "300000", "--resume", "--out", str(d)], capsys)
     fresh = _json_run(["simulate", A2_STUDY, "--samples", "300000", "--out", str(tmp_path / "fresh")], capsys)
-    assert _same(resumed, fresh) == [] and "stopped" not in resumed
+    assert json_differences(resumed, fresh) == [] and "stopped" not in resumed
     assert not (d / ".checkpoint").exists()
 
 
@@ -560,7 +553,7 @@ def test_energy_from_nothing_is_reported():
     from flexbarrier.io import read_toml
     from flexbarrier.jobs import simulate
     from flexbarrier.physics.interaction import BarrierCurve, interaction_ivp
-    d = read_toml(Path(__file__).resolve().parents[1] / "flexbarrier" / "examples" / "a2.toml")
+    d = read_toml(Path(__file__).resolve().parents[2] / "flexbarrier" / "examples" / "a2.toml")
     d["barrier"] = dict(curve="brake", energy_rating_kJ=3000.0, max_deflection=6.0, mass=2000.0, damping=2e4,
                         width=3.0)
     d["model"].update(mechanisms=["pile-up-hubl2009"], static_load="none")
@@ -583,7 +576,7 @@ def test_energy_from_nothing_is_reported():
 
 
 @pytest.mark.slow
-def test_a_time_marching_run_of_a_million_samples_resumes_to_the_uninterrupted_json(tmp_path, capsys):
+def test_a_time_marching_run_of_a_million_samples_resumes_to_the_uninterrupted_json(tmp_path, capsys, json_differences):
     """Issue 14's own case: an interrupted 10^6-sample time-marching simulate, resumed with
     --resume, gives the JSON of an uninterrupted run (provenance aside)."""
     text = Path(A2_STUDY).read_text()
@@ -597,7 +590,7 @@ def test_a_time_marching_run_of_a_million_samples_resumes_to_the_uninterrupted_j
     assert 0 < stopped["samples"] < 10**6 and stopped["stopped"]["reason"] == "time budget spent"
     resumed = _json_run(args + ["--resume"], capsys)
     fresh = _json_run(["simulate", str(f), "--samples", "1e6", "--out", str(tmp_path / "fresh")], capsys)
-    assert resumed["samples"] == 10**6 and _same(resumed, fresh) == []
+    assert resumed["samples"] == 10**6 and json_differences(resumed, fresh) == []
 
 
 def _sobol_study(tmp_path):
@@ -607,7 +600,7 @@ def _sobol_study(tmp_path):
 
 
 @pytest.mark.slow
-def test_sensitivity_max_time_then_resume_equals_an_uninterrupted_run(tmp_path, capsys):
+def test_sensitivity_max_time_then_resume_equals_an_uninterrupted_run(tmp_path, capsys, json_differences):
     """--max-time stops between scrambles once two are done; the indices are those of the first
     scrambles of an uninterrupted run (each on its own child seed); --resume continues to the
     uninterrupted JSON and removes the checkpoint."""
@@ -629,7 +622,7 @@ def test_sensitivity_max_time_then_resume_equals_an_uninterrupted_run(tmp_path, 
     assert stopped["n_calls"] == sum(int(z["calls"]) for z in first)
     resumed = _json_run(args + ["--resume"], capsys)
     fresh = _json_run(["sensitivity", study_file, "--samples", "60000", "--out", str(tmp_path / "fresh")], capsys)
-    assert "stopped" not in resumed and _same(resumed, fresh) == []
+    assert "stopped" not in resumed and json_differences(resumed, fresh) == []
     assert [r["S1"] for r in resumed["indices"]] == list(full.S1)
     assert not (d / ".checkpoint").exists()
 
