@@ -156,38 +156,7 @@ def main(argv=None):
     ladder.to_csv(args.out / "ladder.csv", index=False)
     pd.DataFrame(sels).to_csv(args.out / "selection.csv", index=False)
 
-    # The surrogate against direct runs: hold-out Q^2 of every PCE, and the direct sample's
-    # quantiles of the dynamic pile-up energy against the surrogate's.
-    study_pce, model_pce, res_pce = kept["dynamic (PCE)"]
-    surr = pd.DataFrame([{"output": k, **v.summary()} for k, v in model_pce.surrogates.items()])
-    surr.to_csv(args.out / "surrogate.csv", index=False)
-    _, _, res_direct = kept["dynamic (direct)"]
-    compare = {}
-    for out in ("barrier_work_kJ:pile-up-lo2000", "barrier_work_kJ:pile-up-hubl2009", "max_deflection_m"):
-        qd = res_direct.quantiles(out, (0.5, 0.9))
-        qs = res_pce.quantiles(out, (0.5, 0.9))
-        compare[out] = {"direct": qd["quantile"].tolist(), "direct_ci": [qd.ci_low.tolist(), qd.ci_high.tolist()],
-                        "surrogate": qs["quantile"].tolist(), "p": [0.5, 0.9]}
-
-    # A tail the direct check cannot see: the deflection the surrogate exceeds with P = 1e-4,
-    # confirmed by importance sampling of the dynamic model around the surrogate's FORM point.
-    out = "max_deflection_m:pile-up-lo2000"
-    big = monte_carlo(model_pce, study_pce.joint, 10**5 if q else 10**6, seed=args.seed + 1, progress=False)
-    p_tail = 1e-3 if q else 1e-4
-    d_star = float(big.quantiles(out, (1 - p_tail,))["quantile"].iloc[0])
-    ex = monte_carlo(model_pce, study_pce.joint, 10**5 if q else 10**6, seed=args.seed + 2,
-                     levels={out: [d_star]}, progress=False).exceedance(out).iloc[0]
-    p_sur = float(ex.probability)
-    tail = confirm_tail(study_pce, out, d_star, surrogate_model=model_pce, samples=100 if q else 400,
-                        seed=args.seed + 3, surrogate_probability=p_sur)
-    tail["surrogate_mc_samples"] = 10**5 if q else 10**6
-    # and the event that matters for the barrier: its capacity (6 m) exceeded under Lo's force
-    ex_cap = monte_carlo(model_pce, study_pce.joint, 10**5 if q else 10**6, seed=args.seed + 2,
-                         levels={out: [BARRIER["max_deflection"]]}, progress=False).exceedance(out).iloc[0]
-    cap = confirm_tail(study_pce, out, BARRIER["max_deflection"], surrogate_model=model_pce,
-                       samples=100 if q else 400, seed=args.seed + 4, surrogate_probability=float(ex_cap.probability))
-    tail = {"quantile_1_minus_p_tail": tail, "capacity_exceeded": cap}
-    (args.out / "tail_check.json").write_text(json.dumps(tail, indent=2, default=float))
+    compare, tail = _surrogate_checks(kept, args.out, args.seed, q)
 
     _figures(ladder, curves, args.out)
     summary = {"seed": args.seed, "quick": q, "barrier": BARRIER, "ladder": rows, "selection": sels,
@@ -200,6 +169,44 @@ def main(argv=None):
     print(json.dumps(tail, indent=1, default=float))
     print(f"written: {args.out}")
     return summary
+
+
+def _surrogate_checks(kept, out_dir, seed, q):
+    """The dynamic PCE against the direct runs (its quantiles, hold-out errors) and in a tail the
+    direct check cannot see (importance sampling of the model itself). Returns (compare, tail)."""
+    # The surrogate against direct runs: hold-out Q^2 of every PCE, and the direct sample's
+    # quantiles of the dynamic pile-up energy against the surrogate's.
+    study_pce, model_pce, res_pce = kept["dynamic (PCE)"]
+    surr = pd.DataFrame([{"output": k, **v.summary()} for k, v in model_pce.surrogates.items()])
+    surr.to_csv(out_dir / "surrogate.csv", index=False)
+    _, _, res_direct = kept["dynamic (direct)"]
+    compare = {}
+    for out in ("barrier_work_kJ:pile-up-lo2000", "barrier_work_kJ:pile-up-hubl2009", "max_deflection_m"):
+        qd = res_direct.quantiles(out, (0.5, 0.9))
+        qs = res_pce.quantiles(out, (0.5, 0.9))
+        compare[out] = {"direct": qd["quantile"].tolist(), "direct_ci": [qd.ci_low.tolist(), qd.ci_high.tolist()],
+                        "surrogate": qs["quantile"].tolist(), "p": [0.5, 0.9]}
+
+    # A tail the direct check cannot see: the deflection the surrogate exceeds with P = 1e-4,
+    # confirmed by importance sampling of the dynamic model around the surrogate's FORM point.
+    out = "max_deflection_m:pile-up-lo2000"
+    big = monte_carlo(model_pce, study_pce.joint, 10**5 if q else 10**6, seed=seed + 1, progress=False)
+    p_tail = 1e-3 if q else 1e-4
+    d_star = float(big.quantiles(out, (1 - p_tail,))["quantile"].iloc[0])
+    ex = monte_carlo(model_pce, study_pce.joint, 10**5 if q else 10**6, seed=seed + 2,
+                     levels={out: [d_star]}, progress=False).exceedance(out).iloc[0]
+    p_sur = float(ex.probability)
+    tail = confirm_tail(study_pce, out, d_star, surrogate_model=model_pce, samples=100 if q else 400,
+                        seed=seed + 3, surrogate_probability=p_sur)
+    tail["surrogate_mc_samples"] = 10**5 if q else 10**6
+    # and the event that matters for the barrier: its capacity (6 m) exceeded under Lo's force
+    ex_cap = monte_carlo(model_pce, study_pce.joint, 10**5 if q else 10**6, seed=seed + 2,
+                         levels={out: [BARRIER["max_deflection"]]}, progress=False).exceedance(out).iloc[0]
+    cap = confirm_tail(study_pce, out, BARRIER["max_deflection"], surrogate_model=model_pce,
+                       samples=100 if q else 400, seed=seed + 4, surrogate_probability=float(ex_cap.probability))
+    tail = {"quantile_1_minus_p_tail": tail, "capacity_exceeded": cap}
+    (out_dir / "tail_check.json").write_text(json.dumps(tail, indent=2, default=float))
+    return compare, tail
 
 
 def _figures(ladder, curves, out):

@@ -70,52 +70,11 @@ def main(argv=None):
     # subset simulation: one run, the whole tail
     sus, cpu_sus = _cpu(lambda: subset_tail(lambda x: energy(x)["energy_kJ"], study.joint, n_level, seed=args.seed,
                                             p_min=1e-6))
-    rows = []
-    for name, res, cpu in (("Monte Carlo", mc, cpu_mc), ("randomised QMC (Sobol)", qmc, cpu_qmc)):
-        for r in res.exceedance("energy_kJ").itertuples():
-            rows.append({"method": name, "level_kJ": r.level, "probability": r.probability, "ci_low": r.ci_low,
-                         "ci_high": r.ci_high, "model_runs": res.samples, "cpu_s": cpu})
-    for lv in levels:
-        e = sus.exceedance(lv)
-        rows.append({"method": "subset simulation", "level_kJ": lv, "probability": e["probability"],
-                     "ci_low": e["ci_low"], "ci_high": e["ci_high"], "model_runs": sus.n_calls, "cpu_s": cpu_sus})
-    # importance sampling at the FORM point of each level, with the check for other design points
-    is_rows = []
-    for k, lv in enumerate(levels):
-        def g(x, lv=lv):
-            return lv - energy(x)["energy_kJ"]
-        r, cpu = _cpu(lambda g=g, k=k: importance_sampling(g, study.joint, n_is, seed=args.seed + k, check=True))
-        is_rows.append({"method": "importance sampling", "level_kJ": lv, "probability": r.probability,
-                        "ci_low": r.ci_low, "ci_high": r.ci_high, "model_runs": r.n_calls, "cpu_s": cpu,
-                        "trusted": r.trusted, "warning": r.warning})
-    rows += is_rows
-    curve = pd.DataFrame(rows)
+    is_rows = _importance_rows(energy, study, levels, n_is, args.seed)
+    curve = pd.DataFrame(_sampling_rows(mc, cpu_mc, qmc, cpu_qmc, sus, cpu_sus, levels) + is_rows)
     curve.to_csv(args.out / "curve.csv", index=False)
-
-    # design factors F = E_p / E_nominal at each beta
-    factors = []
-    ps = [float(special.ndtr(-b)) for b in BETAS]
-    for name, res in (("Monte Carlo", mc), ("randomised QMC (Sobol)", qmc)):
-        qt = res.quantiles("energy_kJ", [1 - p_ for p_ in ps])
-        for b, p_, r in zip(BETAS, ps, qt.itertuples()):
-            factors.append({"method": name, "beta": b, "P": p_, "design_energy_kJ": r.quantile,
-                            "F": r.quantile / nominal, "F_ci_low": r.ci_low / nominal, "F_ci_high": r.ci_high / nominal,
-                            "model_runs": res.samples})
-    for b, p_ in zip(BETAS, ps):
-        qq = sus.quantile(p_)
-        factors.append({"method": "subset simulation", "beta": b, "P": p_, "design_energy_kJ": qq["quantile"],
-                        "F": qq["quantile"] / nominal, "F_ci_low": qq["ci_low"] / nominal,
-                        "F_ci_high": qq["ci_high"] / nominal, "model_runs": sus.n_calls})
-    # IS: the level where its curve crosses P, by log-log interpolation between the levels run
     isc = pd.DataFrame(is_rows)
-    ok = isc[isc.probability > 0]
-    for b, p_ in zip(BETAS, ps):
-        lp, ll = np.log(ok.probability.to_numpy()[::-1]), np.log(ok.level_kJ.to_numpy()[::-1])
-        inside = lp.min() <= math.log(p_) <= lp.max()
-        e = float(np.exp(np.interp(math.log(p_), lp, ll))) if inside else math.nan
-        factors.append({"method": "importance sampling", "beta": b, "P": p_, "design_energy_kJ": e, "F": e / nominal,
-                        "F_ci_low": math.nan, "F_ci_high": math.nan, "model_runs": int(isc.model_runs.sum())})
-    fac = pd.DataFrame(factors)
+    fac = pd.DataFrame(_design_factors(mc, qmc, sus, isc, nominal))
     fac.to_csv(args.out / "design_factors.csv", index=False)
     summary = {"seed": args.seed, "quick": q, "nominal_energy_kJ": nominal,
                "cost": {"Monte Carlo": {"model_runs": mc.samples, "cpu_s": cpu_mc},
@@ -131,6 +90,60 @@ def main(argv=None):
     print(json.dumps(summary["cost"], indent=1))
     print(f"written: {args.out}")
     return summary
+
+
+def _sampling_rows(mc, cpu_mc, qmc, cpu_qmc, sus, cpu_sus, levels):
+    """The exceedance curve's rows of plain MC, randomised QMC (counted exactly at every level) and
+    subset simulation (read off its one run)."""
+    rows = []
+    for name, res, cpu in (("Monte Carlo", mc, cpu_mc), ("randomised QMC (Sobol)", qmc, cpu_qmc)):
+        for r in res.exceedance("energy_kJ").itertuples():
+            rows.append({"method": name, "level_kJ": r.level, "probability": r.probability, "ci_low": r.ci_low,
+                         "ci_high": r.ci_high, "model_runs": res.samples, "cpu_s": cpu})
+    for lv in levels:
+        e = sus.exceedance(lv)
+        rows.append({"method": "subset simulation", "level_kJ": lv, "probability": e["probability"],
+                     "ci_low": e["ci_low"], "ci_high": e["ci_high"], "model_runs": sus.n_calls, "cpu_s": cpu_sus})
+    return rows
+
+
+def _importance_rows(energy, study, levels, n_is, seed):
+    """Importance sampling at the FORM point of each level, with the check for other design points."""
+    is_rows = []
+    for k, lv in enumerate(levels):
+        def g(x, lv=lv):
+            return lv - energy(x)["energy_kJ"]
+        r, cpu = _cpu(lambda g=g, k=k: importance_sampling(g, study.joint, n_is, seed=seed + k, check=True))
+        is_rows.append({"method": "importance sampling", "level_kJ": lv, "probability": r.probability,
+                        "ci_low": r.ci_low, "ci_high": r.ci_high, "model_runs": r.n_calls, "cpu_s": cpu,
+                        "trusted": r.trusted, "warning": r.warning})
+    return is_rows
+
+
+def _design_factors(mc, qmc, sus, isc, nominal):
+    """Design factors F = E_p / E_nominal at each beta, from each method."""
+    factors = []
+    ps = [float(special.ndtr(-b)) for b in BETAS]
+    for name, res in (("Monte Carlo", mc), ("randomised QMC (Sobol)", qmc)):
+        qt = res.quantiles("energy_kJ", [1 - p_ for p_ in ps])
+        for b, p_, r in zip(BETAS, ps, qt.itertuples()):
+            factors.append({"method": name, "beta": b, "P": p_, "design_energy_kJ": r.quantile,
+                            "F": r.quantile / nominal, "F_ci_low": r.ci_low / nominal, "F_ci_high": r.ci_high / nominal,
+                            "model_runs": res.samples})
+    for b, p_ in zip(BETAS, ps):
+        qq = sus.quantile(p_)
+        factors.append({"method": "subset simulation", "beta": b, "P": p_, "design_energy_kJ": qq["quantile"],
+                        "F": qq["quantile"] / nominal, "F_ci_low": qq["ci_low"] / nominal,
+                        "F_ci_high": qq["ci_high"] / nominal, "model_runs": sus.n_calls})
+    # IS: the level where its curve crosses P, by log-log interpolation between the levels run
+    ok = isc[isc.probability > 0]
+    for b, p_ in zip(BETAS, ps):
+        lp, ll = np.log(ok.probability.to_numpy()[::-1]), np.log(ok.level_kJ.to_numpy()[::-1])
+        inside = lp.min() <= math.log(p_) <= lp.max()
+        e = float(np.exp(np.interp(math.log(p_), lp, ll))) if inside else math.nan
+        factors.append({"method": "importance sampling", "beta": b, "P": p_, "design_energy_kJ": e, "F": e / nominal,
+                        "F_ci_low": math.nan, "F_ci_high": math.nan, "model_runs": int(isc.model_runs.sum())})
+    return factors
 
 
 def _figure(curve, fac, nominal, path, n_mc):

@@ -67,12 +67,25 @@ def share_verdict(percent):
 
 
 def comparisons():
+    """Every comparison of the tool's rungs with the published measurements, one row each."""
     rows = []
 
     def add(case, comparison, rung, predicted, measured, unit, divides_by, verdict, note=""):
         rows.append(dict(case=case, comparison=comparison, rung=rung, predicted=predicted, measured=measured,
                          unit=unit, ratio_basis=divides_by, verdict=verdict, note=note))
 
+    with_static, dem = rungs("earth", 1.0), dem_rows()
+    _pressure(add)
+    _energy_share(add, with_static, dem)
+    _forces(add, with_static)
+    _mechanism(add, dem)
+    _informative(add)
+    import pandas as pd
+    return pd.DataFrame(rows)
+
+
+def _pressure(add):
+    """V2, V3: the impact law's coefficient against the measured ones."""
     # V2: p = C rho v^2 with C 0.4-0.8, constant over U 2-13 m/s, h 0.3-1.0 m (Fr 0.6-7.6)
     u = np.linspace(2.0, 13.0, 111)
     h = np.linspace(0.3, 1.0, 71)
@@ -89,8 +102,11 @@ def comparisons():
     add("V3", "frontal dynamic coefficient", "closed-form", "1.0 (default gamma)", "about 1", "-",
         "gamma / measured", "calibrated on (the default gamma = 1 rests on V3)")
 
+
+def _energy_share(add, with_static, dem):
+    """V3b, V4: the share of the flow's kinetic energy that reaches the barrier, at every rung."""
     # V3/V3b/V4: share of the flow's kinetic energy 1/2 rho V U0^2 that reaches the barrier
-    with_static, without, flexible = rungs("earth", 1.0), rungs("none"), rungs("earth", 0.6)
+    without, flexible = rungs("none"), rungs("earth", 0.6)
     ke = 0.5 * 1800.0 * 300.0 * 81.0 / 1e3
     for rung, frames in (("closed-form", with_static), ("time-marching", with_static)):
         e = float(frames[rung]["energy_kJ"].max())
@@ -107,7 +123,6 @@ def comparisons():
             A2_NOTE + "; a parametric 3000 kJ brake curve")
         add("V4", "barrier work / flow kinetic energy", f"dynamic, {label}", f"{100 * w / ke:.2f}", "<10", "%",
             "int F_B v dt / (1/2 rho V U0^2)", "capacity exceeded" if cap else "consistent", A2_NOTE)
-    dem = dem_rows()
     if dem is not None:
         for _, r in dem[dem["barrier"] == "curve"].iterrows():
             # the DEM front's kinetic energy: the released mass at the measured front velocity
@@ -118,6 +133,9 @@ def comparisons():
                 "barrier work / (1/2 m U_front^2) of the DEM's released bulk volume at 1,080 kg/m^3",
                 share_verdict(100 * r["barrier_work_kJ"] / kin), "studies/geo309_section4 set-up, not the centrifuge's")
 
+
+def _forces(add, with_static):
+    """V3, V4, V6: the static load of a full barrier."""
     # V3: static load 39 % lower on a flexible barrier than on a rigid one
     add("V3", "static load, flexible / rigid", "dynamic", "1.00", "0.61", "-",
         "static force flexible / rigid", "not represented: F_s = 1/2 K rho g h^2 w_b whatever the barrier",
@@ -133,6 +151,10 @@ def comparisons():
         "would need the overflowing layer's momentum and weight on the net")
     add("V4", "static load builds up during the impact", "dynamic", "yes (F_s grows with the retained volume)",
         "yes", "-", "qualitative", "agrees (by construction of F_s(V_d(t)))", "")
+
+
+def _mechanism(add, dem):
+    """V9: which deposition mechanism, by the closed forms, the mechanism map and the DEM."""
     # V9: the mechanism
     for rung in ("closed-form", "time-marching", "dynamic"):
         add("V9", "deposition mechanism", rung, "both computed, the larger taken", "pile-up / run-up", "-",
@@ -160,7 +182,10 @@ def comparisons():
     else:
         add("V9", "deposition mechanism", "DEM", "not run", "pile-up / run-up", "-", "-",
             "run studies/geo309_section4 first (needs Yade)", "")
-    # V1, V8: no measured number the tool can be held against
+
+
+def _informative(add):
+    """V1, V8: no measured number the tool can be held against."""
     v1 = copy.deepcopy(A2)
     v1["debris"] = dict(volume=10.0, density=2000.0, velocity=7.0, depth=0.3, width=2.0)
     v1["site"]["path_angle"] = 0.0
@@ -169,8 +194,6 @@ def comparisons():
         "kJ", "-", "no comparison: loads are in the OFR, not the abstract",
         "U0 = 7 m/s (mid-range), h0 = 0.3 m assumed (not in the abstract), 2 m flume")
     add("V8", "Illgraben rope forces", "-", "-", "not retrieved", "-", "-", "no comparison: numbers not found", "")
-    import pandas as pd
-    return pd.DataFrame(rows)
 
 
 def figure(df, path):
