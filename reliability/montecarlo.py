@@ -30,15 +30,17 @@ import time
 from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Mapping
+from typing import TYPE_CHECKING, Callable, Mapping
 
 import numpy as np
-import pandas as pd
 from scipy import special
 
 from .distributions import Joint
 from .errors import Notice
 from .executors import EXECUTORS, ordered_map
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["monte_carlo", "MCResult", "ModelError", "SAMPLERS", "Stop", "block_uniforms", "write_tables"]
 
@@ -645,7 +647,13 @@ class MCResult:
                 "seed": self.plan.seed, "sampler": self.plan.sampler}
 
     def exceedance(self, name, conf=0.95) -> pd.DataFrame:
-        """P(Y > level) at the requested levels, counted exactly, with intervals.
+        """P(Y > level) at the requested levels, counted exactly, with intervals: the rows of
+        :meth:`exceedance_rows` as a DataFrame."""
+        import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
+        return pd.DataFrame(self.exceedance_rows(name, conf))
+
+    def exceedance_rows(self, name, conf=0.95) -> list[dict]:
+        """P(Y > level) at the requested levels, counted exactly, with intervals (one dict a level).
 
         Plain MC/LHS: Clopper-Pearson (exact, conservative) and Wilson intervals, and the
         half-width of the simultaneous DKW band for the whole curve. With no exceedance the
@@ -697,10 +705,11 @@ class MCResult:
                          "beta": reliability_index(p) if not math.isnan(p) else math.nan,
                          "beta_lower_bound": reliability_index(upper),
                          "dkw_half_width": dkw, "n_calls": n, "undefined": u, "seed": self.plan.seed})
-        return pd.DataFrame(rows)
+        return rows
 
     def curve(self, name, points: int = 200) -> pd.DataFrame:
         """The whole exceedance curve from the histogram, with the DKW simultaneous band."""
+        import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
         acc = self._total(name)
         lower, upper, cdf = _cdf(acc, self.edges[name])
         keep = acc.hist > 0
@@ -717,7 +726,14 @@ class MCResult:
                              "band": "DKW 95 % simultaneous"})
 
     def quantiles(self, name, ps=(0.05, 0.5, 0.95), conf=0.95) -> pd.DataFrame:
-        """Quantiles from the histogram (error: one bin, stated) with distribution-free CIs."""
+        """Quantiles from the histogram (error: one bin, stated) with distribution-free CIs: the rows
+        of :meth:`quantile_rows` as a DataFrame."""
+        import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
+        return pd.DataFrame(self.quantile_rows(name, ps, conf))
+
+    def quantile_rows(self, name, ps=(0.05, 0.5, 0.95), conf=0.95) -> list[dict]:
+        """Quantiles from the histogram (error: one bin, stated) with distribution-free CIs (one dict
+        a probability)."""
         acc = self._total(name)
         grid = self.edges[name]
         n = self.samples
@@ -739,7 +755,7 @@ class MCResult:
                          "ci_method": "distribution-free (binomial order statistics)"
                          + (f", the {u} undefined samples on either side" if u else ""),
                          "interpolation_error": width, "n_calls": n, "undefined": u, "seed": self.plan.seed})
-        return pd.DataFrame(rows)
+        return rows
 
     def to_dict(self) -> dict:
         """Everything but the provenance: equal across runs with the same seed."""
@@ -752,6 +768,7 @@ class MCResult:
 
     def save(self, folder, parquet: bool = True) -> list[Path]:
         """Write moments, exceedance and quantile tables (CSV, and Parquet if pyarrow is there)."""
+        import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         tables = {

@@ -289,15 +289,13 @@ def _require_seed(study, seed):
 
 def _output_record(res, name):
     m = res.moments(name)
-    q = res.quantiles(name, QUANTILES)
+    q = res.quantile_rows(name, QUANTILES)
     rec = {"mean": m["mean"], "mean_se": m["mean_se"], "std": m["std"], "undefined": m["undefined"],
-           "quantiles": {f"{p:g}": v for p, v in zip(q.p, q["quantile"])},
-           "quantile_ci": {f"{p:g}": [lo, hi] for p, lo, hi in zip(q.p, q.ci_low, q.ci_high)},
-           "quantile_interpolation_error": {f"{p:g}": e for p, e in zip(q.p, q.interpolation_error)}}
-    ex = res.exceedance(name)
-    rec["exceedance"] = [{"level": r.level, "probability": r.probability, "ci_low": r.ci_low,
-                          "ci_high": r.ci_high, "upper_bound": r.upper_bound, "beta": r.beta,
-                          "ci_method": r.ci_method} for r in ex.itertuples()]
+           "quantiles": {f"{r['p']:g}": r["quantile"] for r in q},
+           "quantile_ci": {f"{r['p']:g}": [r["ci_low"], r["ci_high"]] for r in q},
+           "quantile_interpolation_error": {f"{r['p']:g}": r["interpolation_error"] for r in q}}
+    keys = ("level", "probability", "ci_low", "ci_high", "upper_bound", "beta", "ci_method")
+    rec["exceedance"] = [{k: r[k] for k in keys} for r in res.exceedance_rows(name)]
     return rec
 
 

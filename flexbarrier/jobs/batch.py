@@ -5,8 +5,7 @@ from __future__ import annotations
 import math
 from contextlib import closing
 from pathlib import Path
-
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from reliability.executors import ordered_map, with_progress
 from reliability.montecarlo import write_tables
@@ -14,6 +13,9 @@ from reliability.montecarlo import write_tables
 from ..errors import SceneError
 from ._common import _require_seed
 from .simulate import simulate
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 def _site_study(base: dict, row: dict, index: int):
@@ -75,6 +77,8 @@ def batch(study_file, sites_csv, *, samples=None, seed=None, workers=1, executor
     """One results row per site of a CSV (columns named as scene inputs, optional ``site``),
     all sharing the study's uncertainty spec. Sites fan out over processes or Dask, with a
     progress bar over the sites (default: when stderr is a terminal)."""
+    import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
+
     from ..io import read_csv_rows, read_toml
     base = read_toml(study_file)
     rows = read_csv_rows(sites_csv, "has no sites")

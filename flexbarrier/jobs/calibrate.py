@@ -7,7 +7,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 from scipy import special
 
 from reliability.montecarlo import write_tables
@@ -71,6 +70,7 @@ def calibrate_targets(study: Study, targets, *, samples=None, seed=None, workers
 def _calibration(study, model, res, pbs, seed, t0, executor, workers, out, output="energy_kJ"):
     """The design factors of targets ``pbs`` read off a Monte Carlo result of the study's
     model (the quantiles of ``output``: any run of that model and seed will do)."""
+    import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
     quantiles = res.quantiles(output, [1 - p for p, _ in pbs])
     nominal = _nominal_outputs(study, study.model())[output]
     kv = study.velocity_factors([float(q) for q in quantiles["quantile"]], output=output)   # one search

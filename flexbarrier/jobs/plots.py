@@ -9,7 +9,6 @@ import threading
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from ._common import RATING_CAVEAT, _unit
 
@@ -161,6 +160,7 @@ def _force_panel(ax, res, catalogue):
 
 def _subset_frame(curve, points=200):
     """The curve of a subset run on a grid of its own samples' values: level, P and the interval."""
+    import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
     pool = np.unique(np.concatenate([v.ravel() for v in curve.values]))
     grid = pool[np.unique(np.linspace(0, pool.size - 1, min(points, pool.size)).astype(int))]
     rows = [curve.exceedance(v) for v in grid]

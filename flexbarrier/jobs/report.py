@@ -7,8 +7,6 @@ import os
 import time
 from pathlib import Path
 
-import pandas as pd
-
 from .. import __version__
 from ..study import Study
 from ._common import RATING_CAVEAT, _require_seed, _target
@@ -100,6 +98,7 @@ def _answer(cal, sel, rating) -> str:
 
 def _energy_tables(e):
     """The exceedance and quantile tables of E_B, with units in their headers."""
+    import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
     ex = pd.DataFrame(e["exceedance"])[["level", "probability", "ci_low", "ci_high", "upper_bound", "beta",
                                         "ci_method"]]
     # beta is -inf at P = 1 and +inf at P = 0: a dash says "not a reliability index" better (issue 14)
@@ -116,6 +115,7 @@ def _energy_tables(e):
 
 def _design_tables(cal, sel, rating):
     """The design-factor and selection tables."""
+    import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
     calt = pd.DataFrame([{"target P [-]": c["target"], "beta [-]": c["beta"],
                           "nominal E_B [kJ]": c["nominal_energy_kJ"],
                           "design E_B [kJ]": c["design_energy_kJ"], "F [-]": c["design_factor"],
@@ -133,6 +133,8 @@ def _design_tables(cal, sel, rating):
 def _input_tables(study):
     """The uncertain inputs and the scene (a table of its inputs with the units of docs/inputs.md)."""
     import json as _json
+
+    import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
     inputs = pd.DataFrame([{"input": k, **{kk: (str(vv) if isinstance(vv, list) else vv) for kk, vv in v.items()}}
                            for k, v in study.joint.describe().items()])
 
@@ -169,6 +171,8 @@ def _page(study, out, seed, rating, sim, sens, cal, sel, stops) -> str:
     import html
     from importlib import resources
     from string import Template
+
+    import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
 
     def img(name):
         data = base64.b64encode((out / name).read_bytes()).decode()

@@ -6,7 +6,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from reliability.montecarlo import write_tables
 
@@ -177,6 +176,7 @@ def _row(c, i, forced, est, **extra):
 
 def _select_rows(model, usable, forced, res):
     """One row per candidate from a Monte Carlo run of the failure indicators."""
+    import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
     rows = []
     energy_ex = res.exceedance("energy_kJ").set_index("level")
     for i, c in enumerate(usable):
@@ -222,6 +222,7 @@ def _select_rows_is(study, model, usable, forced, pbs, seed, samples, workers, e
 def _select_docs(study, rows, pbs, seed, runs, judged_on, event, rating, skipped, fidelity, note, t0,
                  executor, workers, out, method="sampling"):
     """The selection of each target from the candidates' rows (the smallest that qualifies)."""
+    import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
     docs = []
     for p, b in pbs:
         judged = [dict(r, qualifies=bool(r["upper_bound_95"] <= p and r.get("trusted", True) is not False))

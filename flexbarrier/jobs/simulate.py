@@ -5,8 +5,6 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import pandas as pd
-
 from reliability.montecarlo import write_tables
 
 from ..errors import SceneError
@@ -62,6 +60,7 @@ def _levels(study, catalogue):
 
 
 def _simulate_subset(study, *, samples, seed, workers, executor, out, progress, catalogue):
+    import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
     t0 = time.perf_counter()
     seed = _require_seed(study, seed)
     products, capacities, e_levels, f_levels, h_levels = _levels(study, catalogue)
@@ -108,14 +107,14 @@ FORCE_LEVELS_KN = (100.0, 200.0, 500.0, 1000.0, 2000.0, 5000.0)
 
 def _width_domain(res, limit) -> dict:
     """How many samples' derived flow width Q0/(U0 h0) exceeds ``limit`` (issue 14, item 5)."""
-    ex = res.exceedance("flow_width_m").iloc[0]
-    q = res.quantiles("flow_width_m", (0.5, 0.99)).set_index("p")["quantile"]
-    k = int(ex.exceedances)
-    rec = {"flow_width_limit_m": float(limit), "samples_beyond": k, "share": float(ex.probability),
-           "flow_width_median_m": float(q.loc[0.5]), "flow_width_q99_m": float(q.loc[0.99]),
+    ex = res.exceedance_rows("flow_width_m")[0]
+    median, q99 = (r["quantile"] for r in res.quantile_rows("flow_width_m", (0.5, 0.99)))
+    k = int(ex["exceedances"])
+    rec = {"flow_width_limit_m": float(limit), "samples_beyond": k, "share": float(ex["probability"]),
+           "flow_width_median_m": float(median), "flow_width_q99_m": float(q99),
            "flow_width_max_m": float(res.moments("flow_width_m")["max"])}
     if k:
-        rec["message"] = (f"{k:,} of {res.samples:,} samples ({ex.probability:.2%}) derive a flow width "
+        rec["message"] = (f"{k:,} of {res.samples:,} samples ({ex['probability']:.2%}) derive a flow width "
                           f"Q0/(U0 h0) above {limit:g} m (the largest {rec['flow_width_max_m']:.3g} m): the held "
                           "discharge squeezed through a slow, shallow flow -- outside the channelised flows the "
                           "report treats; they are in the results (raise [analysis] max_flow_width_m to accept them)")
@@ -126,8 +125,8 @@ def diagnosed_record(res, settings=None) -> dict:
     """The diagnosed mechanism rule's part of a job's JSON (issue 15): E_diag's curve beside the
     maximum's, the mean p(pile-up) over the samples inside the mechanism map, and how many fell
     outside it (and took the maximum)."""
-    ex = res.exceedance("outside_mechanism_map").iloc[0]
-    k = int(ex.exceedances)
+    ex = res.exceedance_rows("outside_mechanism_map")[0]
+    k = int(ex["exceedances"])
     p = res.moments("pileup_probability")
     rec = {"rule": "diagnosed", "basis": ("E_diag = p E_pile-up + (1 - p) E_run-up, p = p(pile-up | phi, Fr, theta) "
                                           "of the DEM's mechanism map (flexbarrier/data/mechanism_map.json); "
@@ -135,15 +134,16 @@ def diagnosed_record(res, settings=None) -> dict:
                                           "sample lies outside the map's region"),
            "energy_diagnosed_kJ": _output_record(res, "energy_diagnosed_kJ"),
            "pileup_probability_mean": p["mean"] if res.samples > k else None,
-           "samples_outside_map": k, "share_outside_map": float(ex.probability)}
+           "samples_outside_map": k, "share_outside_map": float(ex["probability"])}
     if k:
-        rec["message"] = (f"{k:,} of {res.samples:,} samples ({ex.probability:.2%}) lie outside the region the "
+        rec["message"] = (f"{k:,} of {res.samples:,} samples ({ex['probability']:.2%}) lie outside the region the "
                           "mechanism map was fitted on: they take the maximum of the mechanisms")
     return rec
 
 
 def _write(out, res, study, outputs, products):
     """The tables (exceedance, quantiles, the E_B curve) and the figure of a simulate run."""
+    import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
     curves = outputs + [f"energy_kJ:{m}" for m in study.scene.mechanisms] + (
         ["energy_diagnosed_kJ"] if "energy_diagnosed_kJ" in res.outputs else [])
     tables = {"exceedance": pd.concat([res.exceedance(n) for n in curves], ignore_index=True),
@@ -159,9 +159,9 @@ def _domain(res, max_flow_width_m) -> dict | None:
     domain = _width_domain(res, max_flow_width_m) if "flow_width_m" in res.outputs else None
     if "energy_from_nothing" not in res.outputs:
         return domain
-    ex = res.exceedance("energy_from_nothing").iloc[0]
-    k = int(ex.exceedances)
-    rec = {"samples_taking_more_than_arrived": k, "share": float(ex.probability)}
+    ex = res.exceedance_rows("energy_from_nothing")[0]
+    k = int(ex["exceedances"])
+    rec = {"samples_taking_more_than_arrived": k, "share": float(ex["probability"])}
     domain = domain or {}
     domain["energy"] = rec
     if k:
@@ -221,10 +221,11 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
     if "energy_diagnosed_kJ" in res.outputs:
         doc["mechanism_rule"] = diagnosed_record(res, study.settings)
     if "design_force_kN" in outputs:
-        ex = res.exceedance("design_force_kN").set_index("level")
+        ex = {r["level"]: r for r in res.exceedance_rows("design_force_kN")}
         doc["force_capacity"] = [
             {"name": b.name, "height_m": b.height_m, "force_capacity_kN": b.force_capacity_kN,
-             **{k: float(ex.loc[b.force_capacity_kN, k]) for k in ("probability", "ci_low", "ci_high", "upper_bound")}}
+             **{k: float(ex[float(b.force_capacity_kN)][k])
+                for k in ("probability", "ci_low", "ci_high", "upper_bound")}}
             for b in capacities]
     if out is not None:
         _write(Path(out), res, study, outputs, products)

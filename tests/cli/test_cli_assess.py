@@ -160,3 +160,20 @@ def test_assess_and_help_import_no_heavy_library():
     out = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).resolve().parents[2], capture_output=True,
                          text=True, check=True).stdout.strip().splitlines()[-1]
     assert out == "[]", out
+
+
+def test_simulate_without_tables_imports_no_pandas(tmp_path):
+    """Issue 12: `simulate` that writes no table (no --out) needs no pandas or matplotlib; with --out
+    it writes them (and imports both)."""
+    code = ("import sys, contextlib, io\n"
+            "import flexbarrier.cli as c\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            "    c.main(['simulate', 'studies/a2_probabilistic/a2_study.toml', '--samples', '2000'] + sys.argv[1:])\n"
+            "print(sorted(m for m in ('pandas', 'matplotlib') if m in sys.modules))\n")
+    root = Path(__file__).resolve().parents[2]
+    without = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True, check=True)
+    assert without.stdout.strip().splitlines()[-1] == "[]", without.stdout
+    with_out = subprocess.run([sys.executable, "-c", code, "--out", str(tmp_path)], cwd=root, capture_output=True,
+                              text=True, check=True)
+    assert with_out.stdout.strip().splitlines()[-1] == "['matplotlib', 'pandas']", with_out.stdout
+    assert (tmp_path / "exceedance.csv").exists()

@@ -576,7 +576,8 @@ def test_energy_from_nothing_is_reported():
 
 
 @pytest.mark.slow
-def test_a_time_marching_run_of_a_million_samples_resumes_to_the_uninterrupted_json(tmp_path, capsys, json_differences):
+def test_a_time_marching_run_of_a_million_samples_resumes_to_the_uninterrupted_json(tmp_path, capsys,
+                                                                                    json_differences):
     """Issue 14's own case: an interrupted 10^6-sample time-marching simulate, resumed with
     --resume, gives the JSON of an uninterrupted run (provenance aside)."""
     text = Path(A2_STUDY).read_text()
@@ -585,7 +586,9 @@ def test_a_time_marching_run_of_a_million_samples_resumes_to_the_uninterrupted_j
     f.write_text(text.replace("[model]", '[model]\nfidelity = "time-marching"', 1))
     d = tmp_path / "run"
     args = ["simulate", str(f), "--samples", "1e6", "--out", str(d)]
-    stopped = _json_run(args + ["--max-time", "4"], capsys)
+    # --max-time 0: stop at the first block boundary (the march is compiled since issue 12, so a
+    # budget of seconds would let a fast machine finish: the stop must not depend on its speed)
+    stopped = _json_run(args + ["--max-time", "0"], capsys)
     assert stopped["fidelity"]["level"] == "time-marching"
     assert 0 < stopped["samples"] < 10**6 and stopped["stopped"]["reason"] == "time budget spent"
     resumed = _json_run(args + ["--resume"], capsys)
