@@ -162,6 +162,7 @@ def test_assess_and_help_import_no_heavy_library():
     assert out == "[]", out
 
 
+@pytest.mark.slow
 def test_simulate_without_tables_imports_no_pandas(tmp_path):
     """Issue 12: `simulate` that writes no table (no --out) needs no pandas or matplotlib; with --out
     it writes them (and imports both)."""

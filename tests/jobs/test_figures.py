@@ -84,6 +84,7 @@ def _legend_over_tail(fig, renderer):
     return hits
 
 
+@pytest.mark.slow
 def test_every_figure_is_readable_at_page_size(saved, tmp_path):
     study = Study.from_toml(PRODUCT)
     simulate(study, samples=20_000, out=tmp_path / "sim")

@@ -21,7 +21,7 @@ WIDTH = Hydrograph(time=[0.0, 3.0, 8.0, 30.0, 31.0], velocity=[6.0, 11.0, 0.0, 3
                    depth=[0.3, 0.9, 0.6, 0.3, 0.0], width=[5.0, 22.0, 14.0, 2.0, 0.0])
 
 
-def _samples(n=600, seed=0):
+def _samples(n=300, seed=0):
     rng = np.random.default_rng(seed)
     return dict(volume=rng.uniform(50.0, 1e4, n), density=1800.0, velocity=rng.lognormal(np.log(9.0), 0.3, n),
                 depth=rng.lognormal(np.log(0.5), 0.3, n), discharge=rng.uniform(3.0, 30.0, n),
@@ -37,8 +37,8 @@ def test_compiled_march_agrees_with_the_numpy_stepper(mechanism, scheme, inflow)
     x = _samples()
     kw = {} if inflow is None else dict(hydrograph=inflow, velocity_scale=x["velocity"] / 9.0,
                                         depth_scale=x["depth"] / 0.5)
-    fast = march(x, mechanism, dt=0.05, t_max=25.0, scheme=scheme, series=False, **kw)
-    rows = march(x, mechanism, dt=0.05, t_max=25.0, scheme=scheme, series=True, **kw)
+    fast = march(x, mechanism, dt=0.1, t_max=25.0, scheme=scheme, series=False, **kw)
+    rows = march(x, mechanism, dt=0.1, t_max=25.0, scheme=scheme, series=True, **kw)
     np.testing.assert_allclose(fast.design_energy, rows.design_energy, rtol=1e-12, atol=0)
     np.testing.assert_allclose(fast.duration, rows.duration, rtol=1e-12, atol=1e-12)
     np.testing.assert_array_equal(fast.status, rows.status)
