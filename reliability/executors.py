@@ -46,15 +46,31 @@ def ordered_map(fn: Callable, items: Iterable[tuple], *, workers: int = 1, execu
         from distributed import Client
         client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
         try:
-            futures = client.map(fn, *(list(column) for column in zip(*items)), pure=False)
-            try:
-                for f in futures:
-                    yield f.result()
-            finally:
-                client.cancel(futures)
+            yield from _dask_map(fn, items, workers, client)
         finally:
             if client is not scheduler:
                 client.close()
+
+
+def _dask_map(fn, items, workers, client):
+    """``fn(*item)`` on Dask, a bounded window in flight (twice the cluster's threads, or
+    ``workers`` if more), yielded in order; each result is let go on the cluster once it is here,
+    so neither the workers nor the scheduler hold finished chunks (issue 12: submitting every chunk
+    at once kept every result on the workers to the end, 320 MiB at 10^8 samples)."""
+    threads = sum(client.nthreads().values()) if hasattr(client, "nthreads") else 0
+    window = 2 * max(int(workers), int(threads), 1)
+    pending, it = deque(), iter(items)
+    try:
+        pending.extend(client.submit(fn, *item, pure=False) for item in islice(it, window))
+        while pending:
+            future = pending.popleft()
+            result = future.result()
+            future.release()
+            pending.extend(client.submit(fn, *item, pure=False) for item in islice(it, 1))
+            yield result
+    finally:
+        if pending:
+            client.cancel(list(pending))
 
 
 _STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
