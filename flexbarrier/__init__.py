@@ -13,16 +13,9 @@ from reliability._lazy import lazy_attributes
 from .assess import assess, assessment_record
 from .errors import CostNotice, InputError, SceneError
 from .physics._common import LIMITS, G, MechanismResult, limit_names
+from .physics.barrier import BarrierCurve, residual_height
 from .physics.existing import lumped_mass, lumped_mass_energy, wartmann_salzmann
 from .physics.hydrograph import Hydrograph
-from .physics.interaction import (
-    BarrierCurve,
-    InteractionResult,
-    interaction_batch,
-    interaction_fixed_step,
-    interaction_ivp,
-    residual_height,
-)
 from .physics.mechanisms import DEFAULT_MECHANISMS, MECHANISMS, evaluate, governing
 from .physics.pileup import (
     hubl2009_coefficient,
@@ -55,6 +48,9 @@ _LAZY = {
     "select": "jobs", "select_targets": "jobs", "report": "jobs", "batch": "jobs",
     "confirm_tail": "jobs", "RATING_CAVEAT": "jobs",
     "calculation_sheet": "sheet",
+    # the dynamic model (Section 7): loaded when first used, not by `flexbarrier assess` at the closed forms
+    "InteractionResult": "physics.interaction", "interaction_batch": "physics.interaction",
+    "interaction_fixed_step": "physics.interaction", "interaction_ivp": "physics.interaction",
 }
 
 __all__ = [
@@ -67,8 +63,7 @@ __all__ = [
     "energy_height", "runup", "runup_deposit_height", "runup_energy_rate",
     "runup_impact_velocity", "runup_loss_factor",
     "Hydrograph", "SCHEMES", "MarchResult", "march",
-    "BarrierCurve", "InteractionResult", "interaction_batch", "interaction_fixed_step", "interaction_ivp",
-    "residual_height",
+    "BarrierCurve", "residual_height",
     "Scene", "SceneError", "InputError", "CostNotice",
     *_LAZY,
     "__version__",

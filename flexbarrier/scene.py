@@ -16,7 +16,7 @@ from typing import Any, Mapping
 
 from .errors import CostNotice, SceneError
 from .io import read_hydrograph, read_toml
-from .physics.interaction import BarrierCurve
+from .physics.barrier import BarrierCurve
 from .physics.mechanisms import DEFAULT_MECHANISMS, MECHANISMS, required_inputs
 from .physics.static import STATIC_LOADS
 from .physics.timemarch import MARCH_MECHANISMS

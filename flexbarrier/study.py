@@ -26,8 +26,8 @@ from reliability import Joint, SpecError, distribution
 from .analysis import AnalysisSettings
 from .fidelity import Level, design_forces, evaluate_level
 from .io import Barrier, load_catalogue, load_mechanism_map, read_catalogue, read_csv_rows, read_toml
+from .physics.barrier import BarrierCurve
 from .physics.diagnosis import diagnosed_energy
-from .physics.interaction import BarrierCurve
 from .physics.runup import energy_height
 from .scene import PILEUP_FORMS, Scene, SceneError, where
 

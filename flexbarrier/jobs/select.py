@@ -146,7 +146,7 @@ def _curve_basis(study, model, usable) -> dict | None:
         return {"curve": "the scene's table curve: the scene's barrier only; candidates are judged by E_B "
                          "against their rating, as at the closed forms"}
     from ..fidelity import evaluate_level
-    from ..physics.interaction import BarrierCurve
+    from ..physics.barrier import BarrierCurve
     kind, dmax = model.parametric
     x = model.inputs({k: np.asarray([v], dtype=float) for k, v in study.nominal().items()
                       if k in study.joint.uncertain})

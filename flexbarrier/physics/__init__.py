@@ -8,6 +8,7 @@ only :mod:`flexbarrier.errors`; no files, no scenes, no randomness (docs/archite
 - :mod:`.runup` -- the run-up mechanism, eqs. 6.14-6.24
 - :mod:`.mechanisms` -- the registry of mechanisms and the vectorised evaluation of a set
 - :mod:`.hydrograph` -- an inflow history at the barrier
-- :mod:`.timemarch` -- the time-marching checks of Appendix B
-- :mod:`.interaction` -- the dynamic debris-barrier interaction of Section 7
+- :mod:`.timemarch` -- the time-marching checks of Appendix B (compiled core: ``_march_kernel``)
+- :mod:`.barrier` -- the barrier's force-deflection curve (eq. 7.1) and residual height
+- :mod:`.interaction` -- the dynamic debris-barrier interaction of Section 7 (compiled core: ``_kernel``)
 """
