@@ -172,6 +172,48 @@ def _domain(res, max_flow_width_m) -> dict | None:
     return domain
 
 
+#: direct runs of the dynamic model that check a surrogate's capacity probability (issue 12):
+#: ~1 s at the compiled model's 0.4-0.8 ms a sample; IS around the surrogate's design point where
+#: the probability is too small for them to see
+TAIL_CHECK_RUNS, TAIL_CHECK_IS_RUNS = 2000, 400
+
+
+def surrogate_tail_check(study, model, res, seed) -> dict:
+    """The surrogate's P(max deflection > capacity) against the direct dynamic model (issue 12).
+
+    Plain Monte Carlo of ``TAIL_CHECK_RUNS`` direct runs (fresh draws) where the surrogate says
+    P >= 10/TAIL_CHECK_RUNS; below that, importance sampling of the direct model around the
+    surrogate's FORM design point (:func:`confirm_tail`). ``agrees``: the surrogate's estimate lies
+    inside the direct 95 % interval."""
+    from reliability import monte_carlo
+
+    from .sensitivity import confirm_tail
+    cap = float(model.level.curve.capacity)
+    p_sur = float(res.exceedance_rows("max_deflection_m")[0]["probability"])
+    t0 = time.perf_counter()
+    if p_sur >= 10.0 / TAIL_CHECK_RUNS:
+        direct = study.model(model.candidates)
+        mc = monte_carlo(direct, study.joint, TAIL_CHECK_RUNS, seed=seed + 7919, block=TAIL_CHECK_RUNS,
+                         levels={"max_deflection_m": [cap]}, progress=False, undefined="count")
+        ex = mc.exceedance_rows("max_deflection_m")[0]
+        p, lo, hi, runs, method = ex["probability"], ex["ci_low"], ex["ci_high"], mc.samples, "Monte Carlo"
+    else:
+        c = confirm_tail(study, "max_deflection_m", cap, surrogate_model=model, samples=TAIL_CHECK_IS_RUNS,
+                         seed=seed + 7919)
+        p, (lo, hi), runs = c["is_probability"], c["is_ci"], c["is_model_runs"]
+        method = "importance sampling at the surrogate's FORM point"
+    agrees = bool(lo <= p_sur <= hi) if p > 0 or p_sur > 0 else True
+    rec = {"output": "max_deflection_m", "level": cap, "event": "capacity exceeded",
+           "surrogate_probability": p_sur, "direct_probability": float(p), "direct_ci": [float(lo), float(hi)],
+           "direct_method": method, "direct_model_runs": int(runs), "wall_time_s": time.perf_counter() - t0,
+           "agrees": agrees}
+    if not agrees:
+        rec["message"] = (f"the surrogate's P(capacity exceeded) = {p_sur:.3g} lies outside the direct model's "
+                          f"95 % interval [{lo:.3g}, {hi:.3g}] ({int(runs):,} direct runs): use the direct model "
+                          "(drop [analysis] surrogate) for the tail")
+    return rec
+
+
 def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progress, catalogue=None, resume=False,
               max_time=None, yes=False, checkpoint=".checkpoint", keep_checkpoint=False):
     """:func:`simulate`, also returning the Monte Carlo result and the model it ran (which
@@ -210,6 +252,12 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
            "mechanisms": {m: _output_record(res, f"energy_kJ:{m}") for m in study.scene.mechanisms},
            "nominal_energy_kJ": study.nominal_energy_kJ(), "caveat": RATING_CAVEAT,
            "inputs": study.echo()}
+    if model.level.name == "dynamic" and model.surrogates:
+        check = surrogate_tail_check(study, model, res, seed)
+        doc["fidelity"]["surrogate_tail_check"] = check
+        if not check["agrees"]:
+            doc["fidelity"]["surrogate_warning"] = " ".join(filter(None, (
+                doc["fidelity"].get("surrogate_warning"), check["message"])))
     note = undefined_note(res, outputs, model.level)
     if note:
         doc["undefined"] = note

@@ -680,3 +680,40 @@ def test_a_surrogate_without_skill_is_said():
     assert "b (corrected leave-one-out error 1.8)" in d["surrogate_warning"] and "a (" not in d["surrogate_warning"]
     model.surrogates = {"a": P(0.05)}
     assert "surrogate_warning" not in _fidelity(study, model)
+
+
+@pytest.mark.slow
+def test_the_surrogate_tail_check_holds_the_surrogate_to_the_direct_model():
+    """Issue 12: where the dynamic level runs on a PCE, simulate checks the surrogate's P(capacity
+    exceeded) against direct runs and says when they disagree. Reference: with K ~ U(0.3, 0.8) the
+    static load K rho g V tan(11 deg) = K x 1,029.7 kN exceeds the 3000 kJ brake plateau (526.3 kN,
+    tests/data/knife_edge_dynamic.toml) for K > 0.5111, so the barrier is driven to its capacity with
+    P = (0.8 - 0.5111) / 0.5 = 0.578 (closed form of the uniform)."""
+    from types import SimpleNamespace
+
+    from flexbarrier.io import read_toml
+    from flexbarrier.jobs.simulate import surrogate_tail_check
+    d = read_toml(DATA / "knife_edge_dynamic.toml")
+    d["model"]["duration"] = 600.0
+    d["uncertain"]["earth_pressure_coefficient"] = {"distribution": "uniform", "lower": 0.3, "upper": 0.8}
+    d["analysis"]["surrogate"] = "pce"
+    study = Study.from_dict(d)
+    model = study.surrogate_model(seed=1, samples=16)
+
+    def said(p):
+        return SimpleNamespace(exceedance_rows=lambda name: [{"probability": p}])
+    right = surrogate_tail_check(study, model, said(0.578), seed=3)
+    lo, hi = right["direct_ci"]
+    assert lo <= 0.578 <= hi and right["agrees"] and right["direct_model_runs"] == 2000
+    wrong = surrogate_tail_check(study, model, said(0.2), seed=3)
+    assert not wrong["agrees"] and "outside the direct model's 95 % interval" in wrong["message"]
+    assert wrong["direct_probability"] == right["direct_probability"]      # the same direct runs
+    # and simulate runs it and puts it in its JSON
+    from flexbarrier.jobs import simulate
+    d["analysis"]["surrogate_samples"] = 16
+    doc = simulate(Study.from_dict(d), samples=4096)
+    check = doc["fidelity"]["surrogate_tail_check"]
+    assert check["event"] == "capacity exceeded" and check["direct_model_runs"] == 2000
+    assert check["surrogate_probability"] == doc["outputs"]["max_deflection_m"]["exceedance"][0]["probability"]
+    if not check["agrees"]:
+        assert check["message"] in doc["fidelity"]["surrogate_warning"]
