@@ -184,7 +184,8 @@ def surrogate_tail_check(study, model, res, seed) -> dict:
     Plain Monte Carlo of ``TAIL_CHECK_RUNS`` direct runs (fresh draws) where the surrogate says
     P >= 10/TAIL_CHECK_RUNS; below that, importance sampling of the direct model around the
     surrogate's FORM design point (:func:`confirm_tail`). ``agrees``: the surrogate's estimate lies
-    inside the direct 95 % interval."""
+    inside the direct 95 % interval; None (not a yes or no) where no direct run near the design point
+    went beyond the level."""
     from reliability import monte_carlo
 
     from .sensitivity import confirm_tail
@@ -203,11 +204,15 @@ def surrogate_tail_check(study, model, res, seed) -> dict:
         p, (lo, hi), runs = c["is_probability"], c["is_ci"], c["is_model_runs"]
         method = "importance sampling at the surrogate's FORM point"
     agrees = bool(lo <= p_sur <= hi) if p > 0 or p_sur > 0 else True
+    if method != "Monte Carlo" and p == 0:
+        agrees = None        # no direct run went beyond the level near the design point: inconclusive
     rec = {"output": "max_deflection_m", "level": cap, "event": "capacity exceeded",
            "surrogate_probability": p_sur, "direct_probability": float(p), "direct_ci": [float(lo), float(hi)],
            "direct_method": method, "direct_model_runs": int(runs), "wall_time_s": time.perf_counter() - t0,
            "agrees": agrees}
-    if not agrees:
+    if agrees is None:
+        rec["message"] = c["note"]
+    elif not agrees:
         rec["message"] = (f"the surrogate's P(capacity exceeded) = {p_sur:.3g} lies outside the direct model's "
                           f"95 % interval [{lo:.3g}, {hi:.3g}] ({int(runs):,} direct runs): use the direct model "
                           "(drop [analysis] surrogate) for the tail")
@@ -255,7 +260,7 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
     if model.level.name == "dynamic" and model.surrogates:
         check = surrogate_tail_check(study, model, res, seed)
         doc["fidelity"]["surrogate_tail_check"] = check
-        if not check["agrees"]:
+        if check["agrees"] is False:
             doc["fidelity"]["surrogate_warning"] = " ".join(filter(None, (
                 doc["fidelity"].get("surrogate_warning"), check["message"])))
     note = undefined_note(res, outputs, model.level)

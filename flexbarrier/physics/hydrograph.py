@@ -162,7 +162,9 @@ class Hydrograph:
         ``which`` is 0 for the volume, 1 for the volume per unit width. Vectorised over
         ``target`` and ``scale``: the bracket from a table of the cumulative on a fine grid, then
         Newton's method safeguarded by bisection inside it (the cumulative is a polynomial of
-        degree <= 4 in each row, its derivative the flux), to machine precision.
+        degree <= 4 in each row, its derivative the flux): the cumulative at the time found is the
+        target to ~1e-12 relative; where the flux vanishes (the cumulative flat) the time itself is
+        less sharp, without effect on what arrives.
         """
         target = np.atleast_1d(np.asarray(target, dtype=float) / np.asarray(scale, dtype=float))
         grid, table = self._table(which)

@@ -375,10 +375,10 @@ def _march_rows(kernel, mechanism, scheme, time, t_stop, dt):
     return design, t_design, state["rate"], kernel.columns(rows), after
 
 
-def _march_compiled(kernel, mechanism, scheme, time, t_stop, threads=None):
+def _march_compiled(kernel, mechanism, scheme, time, t_stop):
     """The same march compiled (``_march_kernel``), one sample per loop iteration, parallel over
-    samples, each stopping once it can take no more energy; no rows. Returns the design energy,
-    its time and the last rate."""
+    samples (one thread inside a worker process), each stopping once it can take no more energy;
+    no rows. Returns the design energy, its time and the last rate."""
     K = compiled("_march_kernel")
     alpha, beta = kernel._time(time)             # the base history, once per grid time
     n = t_stop.size
@@ -395,7 +395,7 @@ def _march_compiled(kernel, mechanism, scheme, time, t_stop, threads=None):
         code = K.PILEUP
     out = K.zeros(n)
     scheme_code = {"product": K.PRODUCT, "trapezoid": K.TRAPEZOID, "report": K.REPORT}[scheme]
-    with numba_threads(threads):
+    with numba_threads():
         K.march_batch(code, scheme_code, bool(kernel.inflow.constant), full(kernel.P), full(kernel.R),
                       full(t_stop), full(stop_a), full(stop_b) if mechanism == "run-up" else stop_b,
                       full(d) if mechanism != "run-up" else d, alpha, beta, time, out)
