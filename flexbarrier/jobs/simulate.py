@@ -219,6 +219,14 @@ def surrogate_tail_check(study, model, res, seed) -> dict:
     return rec
 
 
+def _add_tail_check(fidelity: dict, check: dict) -> None:
+    """Put the surrogate's tail check into the job's ``fidelity`` record; a disagreement joins its
+    ``surrogate_warning`` (the CLI's ``note:`` line)."""
+    fidelity["surrogate_tail_check"] = check
+    if check["agrees"] is False:
+        fidelity["surrogate_warning"] = " ".join(filter(None, (fidelity.get("surrogate_warning"), check["message"])))
+
+
 def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progress, catalogue=None, resume=False,
               max_time=None, yes=False, checkpoint=".checkpoint", keep_checkpoint=False):
     """:func:`simulate`, also returning the Monte Carlo result and the model it ran (which
@@ -258,11 +266,7 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
            "nominal_energy_kJ": study.nominal_energy_kJ(), "caveat": RATING_CAVEAT,
            "inputs": study.echo()}
     if model.level.name == "dynamic" and model.surrogates:
-        check = surrogate_tail_check(study, model, res, seed)
-        doc["fidelity"]["surrogate_tail_check"] = check
-        if check["agrees"] is False:
-            doc["fidelity"]["surrogate_warning"] = " ".join(filter(None, (
-                doc["fidelity"].get("surrogate_warning"), check["message"])))
+        _add_tail_check(doc["fidelity"], surrogate_tail_check(study, model, res, seed))
     note = undefined_note(res, outputs, model.level)
     if note:
         doc["undefined"] = note
