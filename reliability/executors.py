@@ -57,8 +57,7 @@ def _dask_map(fn, items, workers, client):
     ``workers`` if more), yielded in order; each result is let go on the cluster once it is here,
     so neither the workers nor the scheduler hold finished chunks (issue 12: submitting every chunk
     at once kept every result on the workers to the end, 320 MiB at 10^8 samples)."""
-    threads = sum(client.nthreads().values()) if hasattr(client, "nthreads") else 0
-    window = 2 * max(int(workers), int(threads), 1)
+    window = 2 * max(int(workers), sum(client.nthreads().values()), 1)
     pending, it = deque(), iter(items)
     try:
         pending.extend(client.submit(fn, *item, pure=False) for item in islice(it, window))

@@ -122,15 +122,8 @@ class Hydrograph:
 
     def cumulative(self, t):
         """Arrived volume [m^3] and arrived volume per unit width [m^2] by time(s) t (exact)."""
-        if not hasattr(self, "_cum"):
-            object.__setattr__(self, "_cum", self._segment_integrals())
-        cum_q, cum_uh = self._cum
-        t = np.minimum(np.asarray(t, dtype=float), self.time[-1])
-        k = np.clip(np.searchsorted(self.time, t, side="right") - 1, 0, len(self.time) - 2)
-        a = self.time[k]
-        q = cum_q[k] + _simpson(lambda s: self._flux(s)[0], a, t)
-        uh = cum_uh[k] + _simpson(lambda s: self._flux(s)[1], a, t)
-        return q, uh
+        t = np.asarray(t, dtype=float)
+        return self._one(0, t)[0], self._one(1, t)[0]
 
     @property
     def total_volume(self) -> float:

@@ -385,20 +385,15 @@ def _march_compiled(kernel, mechanism, scheme, time, t_stop):
     alpha, beta = (np.ascontiguousarray(np.broadcast_to(v, time.shape), dtype=float) for v in (alpha, beta))
     at_stop = np.where(np.isfinite(t_stop) & (t_stop > 0), t_stop, 0.0)   # used only where it stops in a step
     full = lambda v: np.ascontiguousarray(np.broadcast_to(v, (n,)), dtype=float)  # noqa: E731
-    if mechanism == "run-up":
-        stop_a, stop_b = kernel.parts_on(at_stop)
-        d = np.zeros(1)
-        code = K.RUNUP
-    else:
-        stop_a, stop_b = kernel.rate_on(at_stop), np.zeros(1)
-        d = kernel.d
-        code = K.PILEUP
+    if mechanism == "run-up":          # the rate's two parts where the inflow stops; no net resistance
+        (stop_a, stop_b), d, code = kernel.parts_on(at_stop), 0.0, K.RUNUP
+    else:                              # the rate where the inflow stops; D of eq. 6.2
+        (stop_a, stop_b), d, code = (kernel.rate_on(at_stop), 0.0), kernel.d, K.PILEUP
     out = K.zeros(n)
     scheme_code = {"product": K.PRODUCT, "trapezoid": K.TRAPEZOID, "report": K.REPORT}[scheme]
     with numba_threads():
         K.march_batch(code, scheme_code, bool(kernel.inflow.constant), full(kernel.P), full(kernel.R),
-                      full(t_stop), full(stop_a), full(stop_b) if mechanism == "run-up" else stop_b,
-                      full(d) if mechanism != "run-up" else d, alpha, beta, time, out)
+                      full(t_stop), full(stop_a), full(stop_b), full(d), alpha, beta, time, out)
     return out[:, K.DESIGN], out[:, K.T_DESIGN], out[:, K.RATE]
 
 
