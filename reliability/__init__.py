@@ -23,7 +23,9 @@ _LAZY = {
     "design_points": "rare",
     "replicate": "replication",
     "PCE": "surrogate", "fit_pce": "surrogate",
-    "base_samples": "sensitivity", "sobol_indices": "sensitivity",
+    "base_samples": "sensitivity", "sobol_indices": "sensitivity", "sobol": "sensitivity",
+    "SobolResult": "sensitivity",
+    "Result": "results", "ProbabilityEstimate": "results",
 }
 
 __all__ = [
@@ -31,7 +33,7 @@ __all__ = [
     "SAMPLERS", "MCResult", "ModelError", "Stop", "block_uniforms", "monte_carlo",
     "FORMResult", "ISResult", "SubsetResult", "form", "importance_sampling", "subset_simulation",
     "subset_tail", "SubsetCurve", "design_points", "replicate", "PCE", "fit_pce",
-    "base_samples", "sobol_indices",
+    "base_samples", "sobol_indices", "sobol", "SobolResult", "Result", "ProbabilityEstimate",
 ]
 
 

@@ -38,6 +38,7 @@ from scipy import special
 from .distributions import Joint
 from .errors import Notice
 from .executors import EXECUTORS, ordered_map
+from .results import ProbabilityEstimate, Result
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -594,8 +595,15 @@ def reliability_index(p: float) -> float:
 
 
 @dataclass(frozen=True, eq=False)
-class MCResult:
-    """Partial sums of a Monte Carlo run, and the estimates they give with their errors."""
+class MCResult(Result):
+    """Partial sums of a Monte Carlo run, and the estimates they give with their errors.
+
+    A :class:`~reliability.results.Result`: ``status`` is "complete" (the whole budget run) or
+    "stopped" (a :class:`Stop` target or a time budget ended it: ``stopped`` says which); a
+    stopped run's estimates are sound, only made of fewer samples, so both count as ``success``.
+    """
+
+    SUCCESS = ("complete", "stopped")
 
     plan: _Plan
     per_replicate: list
@@ -608,6 +616,33 @@ class MCResult:
     def samples(self) -> int:
         """Model evaluations actually made (fewer than the budget if a Stop target was met)."""
         return sum(next(iter(rep.values())).n + next(iter(rep.values())).undefined for rep in self.per_replicate)
+
+    @property
+    def status(self) -> str:
+        return "stopped" if self.stopped else "complete"
+
+    @property
+    def message(self) -> str:
+        line = f"{self.samples:,} samples ({self.plan.sampler}, seed {self.plan.seed})"
+        if self.stopped:
+            line += f", stopped: {self.stopped.get('reason', 'target met')}"
+        undefined = {n: self.undefined(n) for n in self.outputs if self.undefined(n)}
+        if undefined:
+            line += "; undefined (NaN) samples: " + ", ".join(f"{n} {k:,}" for n, k in undefined.items())
+        return line
+
+    def estimate(self, name, level, conf=0.95) -> ProbabilityEstimate:
+        """P(``name`` > ``level``) as a :class:`~reliability.results.ProbabilityEstimate` (the row of
+        :meth:`exceedance_rows` at that level, which must be one of the run's levels)."""
+        rows = [r for r in self.exceedance_rows(name, conf) if r["level"] == float(level)]
+        if not rows:
+            raise ValueError(f"{level!r} is not one of the levels of {name!r} in this run")
+        r = rows[0]
+        p = r["probability"]
+        cov = r["se"] / p if p > 0 else (math.inf if p == 0 else math.nan)
+        return ProbabilityEstimate(probability=p, cov=cov, ci_low=r["ci_low"], ci_high=r["ci_high"],
+                                   n_calls=r["n_calls"], seed=self.plan.seed, ci_method=r["ci_method"],
+                                   status=self.status, message=f"{r['exceedances']:,} exceedances in {self.message}")
 
     def undefined(self, name) -> int:
         """Samples whose ``name`` was NaN (outside the model's domain; with ``undefined="count"``)."""
@@ -761,10 +796,15 @@ class MCResult:
         """Everything but the provenance: equal across runs with the same seed."""
         return {"samples": self.samples, "sampler": self.plan.sampler, "seed": self.plan.seed,
                 "stopped": self.stopped,
-                "outputs": {n: {"moments": self.moments(n),
-                                "exceedance": self.exceedance(n).to_dict(orient="records"),
-                                "quantiles": self.quantiles(n).to_dict(orient="records")}
-                            for n in self.outputs}}
+                "outputs": {n: {"moments": self.moments(n), "exceedance": self.exceedance_rows(n),
+                                "quantiles": self.quantile_rows(n)}
+                            for n in self.outputs},
+                "status": self.status, "message": self.message, "success": self.success}
+
+    def to_frame(self):
+        """The exceedance rows of every output, one DataFrame (pandas imported on the call)."""
+        import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
+        return pd.DataFrame([r for n in self.outputs for r in self.exceedance_rows(n)])
 
     def save(self, folder, parquet: bool = True) -> list[Path]:
         """Write moments, exceedance and quantile tables (CSV, and Parquet if pyarrow is there)."""

@@ -16,27 +16,45 @@ from scipy import special
 
 from .distributions import Joint
 from .montecarlo import reliability_index
+from .results import ProbabilityEstimate, Result
 
 __all__ = ["form", "FORMResult", "design_points", "importance_sampling", "ISResult", "subset_simulation",
            "SubsetResult", "subset_tail", "SubsetCurve"]
 
 
-@dataclass(frozen=True)
-class FORMResult:
-    """First-order reliability: beta, P = Phi(-beta), design point and sensitivity factors."""
+@dataclass(frozen=True, kw_only=True)
+class FORMResult(ProbabilityEstimate):
+    """First-order reliability: beta, P = Phi(-beta), design point and sensitivity factors.
+
+    A :class:`~reliability.results.ProbabilityEstimate` without a sampling error: ``cov``,
+    ``ci_low`` and ``ci_high`` are NaN (FORM's error is its linearisation's). ``status``:
+    "converged", "not converged", "no gradient" (flat at the start: beta and P NaN) or "mean
+    fails" (the mean point already lies in the failure domain: beta < 0, P > 1/2).
+    """
+
+    SUCCESS = ("converged",)
+    OMIT = ("design_point_u",)
 
     beta: float
-    probability: float
     design_point_u: np.ndarray
     design_point: dict
     alpha: dict            # u*/beta per input: the share of each input in beta (sum of squares 1)
-    n_calls: int
     iterations: int
     converged: bool
-    message: str
     #: the mean point (u = 0) already lies in the failure domain: beta < 0 and P > 1/2, a point where
     #: FORM's linearisation is no rare-event estimate (issue 13)
     mean_fails: bool = False
+    cov: float = math.nan
+    ci_low: float = math.nan
+    ci_high: float = math.nan
+    ci_method: str = "none: FORM's error is its linearisation's, not a sampling one"
+
+
+def _form_result(beta, p, u, x, alpha, calls, it, converged, message, mean_fails) -> FORMResult:
+    status = ("no gradient" if math.isnan(beta) else "mean fails" if mean_fails
+              else "converged" if converged else "not converged")
+    return FORMResult(beta=beta, probability=p, design_point_u=u, design_point=x, alpha=alpha, n_calls=calls,
+                      iterations=it, converged=converged, message=message, mean_fails=mean_fails, status=status)
 
 
 def form(g, joint: Joint, *, tol: float = 1e-8, max_iter: int = 200, step: float = 1e-6,
@@ -69,10 +87,11 @@ def form(g, joint: Joint, *, tol: float = 1e-8, max_iter: int = 200, step: float
         if norm2 == 0:
             if it == 1 and start is None:   # flat at the mean: no direction to search, no beta to state
                 x = joint.from_normal(u[None, :])
-                return FORMResult(math.nan, math.nan, u, {n: float(np.asarray(v).reshape(-1)[0]) for n, v in x.items()},
-                                  {n: math.nan for n in names}, calls, it, False,
-                                  f"the limit state has no gradient at the mean point (step {step:g} in U): "
-                                  "FORM cannot search; use sampling", g0 <= 0)
+                return _form_result(math.nan, math.nan, u, {n: float(np.asarray(v).reshape(-1)[0])
+                                                            for n, v in x.items()},
+                                    {n: math.nan for n in names}, calls, it, False,
+                                    f"the limit state has no gradient at the mean point (step {step:g} in U): "
+                                    "FORM cannot search; use sampling", bool(g0 <= 0))
             message = "the limit state has no gradient at the current point"
             break
         new = (grad @ u - g0) / norm2 * grad
@@ -105,8 +124,8 @@ def form(g, joint: Joint, *, tol: float = 1e-8, max_iter: int = 200, step: float
                     "not a rare event -- FORM's P is a rough figure here; use sampling")
     x = joint.from_normal(u[None, :])
     alpha = {n: float(u[k] / abs(beta)) if beta else 0.0 for k, n in enumerate(names)}
-    return FORMResult(beta, float(special.ndtr(-beta)), u, {n: float(np.asarray(v).reshape(-1)[0])
-                      for n, v in x.items()}, alpha, calls, it, converged, message, mean_fails)
+    return _form_result(beta, float(special.ndtr(-beta)), u, {n: float(np.asarray(v).reshape(-1)[0])
+                        for n, v in x.items()}, alpha, calls, it, converged, message, bool(mean_fails))
 
 
 def design_points(g, joint: Joint, *, radius: float = 2.0, max_starts: int = 41, angle: float = 0.9,
@@ -129,15 +148,14 @@ def design_points(g, joint: Joint, *, radius: float = 2.0, max_starts: int = 41,
     return [f for f in found if f.beta <= found[0].beta + spread] if found else []
 
 
-@dataclass(frozen=True)
-class ISResult:
-    probability: float
+@dataclass(frozen=True, kw_only=True)
+class ISResult(ProbabilityEstimate):
+    """Importance sampling at a design point: a :class:`~reliability.results.ProbabilityEstimate`
+    with its standard error and the check of its design points. ``status``: "complete",
+    "untrusted" (``trusted`` False: ``warning`` says why) or "no failure" (no sample failed: P = 0
+    with no finite upper bound)."""
+
     se: float
-    cov: float
-    ci_low: float
-    ci_high: float
-    n_calls: int
-    seed: int
     ci_method: str = "normal (CLT) on the weighted indicator"
     #: whether the estimate can be trusted: False where several design points carry the failure
     #: (a density at one of them misses the others, and its interval is over-confident) or the
@@ -149,6 +167,15 @@ class ISResult:
     @property
     def beta(self):
         return reliability_index(self.probability)
+
+
+def _is_result(p, se, cov, lo, hi, calls, seed, trusted, warning, found_n, ci_method=None) -> ISResult:
+    status = "untrusted" if trusted is False else ("no failure" if p == 0 else "complete")
+    message = warning or (f"P = {p:.4g} (CoV {cov:.3g}) from {calls:,} model runs" if p else
+                          f"no failure among the samples ({calls:,} model runs): no finite upper bound")
+    extra = {"ci_method": ci_method} if ci_method else {}
+    return ISResult(probability=p, se=se, cov=cov, ci_low=lo, ci_high=hi, n_calls=calls, seed=seed, trusted=trusted,
+                    warning=warning, design_points_found=found_n, status=status, message=message, **extra)
 
 
 def importance_sampling(g, joint: Joint, samples: int, *, seed: int, center=None, form_result=None,
@@ -212,23 +239,23 @@ def importance_sampling(g, joint: Joint, samples: int, *, seed: int, center=None
         # No sample failed: the estimate is 0 and its CLT interval would be [0, 0], which says
         # far more than the run knows. Without the weights of the failure region there is no
         # finite upper bound, so none is claimed.
-        return ISResult(0.0, 0.0, math.inf, 0.0, math.inf, n + extra, seed,
-                        f"none: no failure among {n} samples (no finite upper bound without the "
-                        "weights of the failure region)", trusted, warning, found_n)
+        return _is_result(0.0, 0.0, math.inf, 0.0, math.inf, n + extra, seed, trusted, warning, found_n,
+                          f"none: no failure among {n} samples (no finite upper bound without the "
+                          "weights of the failure region)")
     var = max(s2 / n - p * p, 0.0) / n
     se = math.sqrt(var)
     z = float(special.ndtri(0.5 + conf / 2))
-    return ISResult(p, se, se / p, max(p - z * se, 0.0), p + z * se, n + extra, seed, trusted=trusted,
-                    warning=warning, design_points_found=found_n)
+    return _is_result(p, se, se / p, max(p - z * se, 0.0), p + z * se, n + extra, seed, trusted, warning, found_n)
 
 
-@dataclass(frozen=True)
-class SubsetResult:
-    probability: float
-    cov: float                  # Au & Beck (2001) estimate, chain correlation included
+@dataclass(frozen=True, kw_only=True)
+class SubsetResult(ProbabilityEstimate):
+    """Subset simulation of one failure probability: a
+    :class:`~reliability.results.ProbabilityEstimate` with the intermediate thresholds of g and a
+    lognormal interval P exp(-/+ z sigma), sigma^2 = ln(1 + CoV^2)."""
+
     levels: tuple               # intermediate thresholds of g
-    n_calls: int
-    seed: int
+    ci_method: str = "lognormal, from the Au & Beck (2001) CoV"
     cov_method: str = "Au & Beck (2001), chain correlation estimated from the chains"
 
     @property
@@ -307,12 +334,18 @@ def subset_simulation(g, joint: Joint, samples_per_level: int, *, seed: int, p0:
         gamma = _chain_gamma((chain_g <= nxt).astype(float))
     else:
         raise ValueError(f"subset simulation did not reach g <= 0 in {max_levels} levels")
-    return SubsetResult(float(prob), math.sqrt(cov2), tuple(thresholds), calls, seed)
+    cov = math.sqrt(cov2)
+    z = float(special.ndtri(0.975))
+    sigma = math.sqrt(math.log1p(cov2))
+    return SubsetResult(probability=float(prob), cov=cov, ci_low=prob * math.exp(-z * sigma),
+                        ci_high=min(prob * math.exp(z * sigma), 1.0), levels=tuple(thresholds), n_calls=calls,
+                        seed=seed, message=f"P = {prob:.4g} (CoV {cov:.3g}) in {len(thresholds)} levels, "
+                                           f"{calls:,} model runs")
 
 
 # ---------------------------------------------------------------------- subset simulation of a tail
 @dataclass(frozen=True, eq=False)
-class SubsetCurve:
+class SubsetCurve(Result):
     """The upper tail of one scalar output Y by subset simulation, down to ``p_min`` and below.
 
     Level 0 is plain Monte Carlo; level k holds ``n`` samples of Y conditional on Y >= b_k
@@ -331,6 +364,35 @@ class SubsetCurve:
     seed: int
     p0: float
     note: str = ""
+
+    OMIT = ("values", "note")
+    status = "complete"
+
+    @property
+    def message(self) -> str:
+        """One line: how deep the curve goes, at what cost (and the run's note, if any)."""
+        deepest = float(np.prod(self.shares)) if self.shares else 1.0
+        line = (f"upper tail down to P = {deepest:.3g} in {len(self.thresholds)} levels of {self.n:,} samples, "
+                f"{self.n_calls:,} model runs")
+        return f"{line}; {self.note}" if self.note else line
+
+    def estimate(self, y, conf: float = 0.95) -> ProbabilityEstimate:
+        """P(Y > y) as a :class:`~reliability.results.ProbabilityEstimate` (:meth:`exceedance`)."""
+        e = self.exceedance(y, conf)
+        return ProbabilityEstimate(probability=e["probability"], cov=e["cov"], ci_low=e["ci_low"],
+                                   ci_high=e["ci_high"], n_calls=self.n_calls, seed=self.seed,
+                                   ci_method="lognormal, from the Au & Beck (2001) CoV" if e["probability"] else
+                                   "no exceedance in the deepest level: the bound of 0 in its effective samples",
+                                   message=f"P(Y > {float(y):.6g}) read in subset level {e['subset_level']}")
+
+    def to_frame(self, points: int = 200):
+        """The curve on a grid of its own samples' values (at most ``points``): level, P, CoV, the
+        interval, the one-sided bound and the subset level it was read in; where P > 0."""
+        import pandas as pd  # on the call: a job that writes no table does not import it (issue 12)
+        pool = np.unique(np.concatenate([v.ravel() for v in self.values]))
+        grid = pool[np.unique(np.linspace(0, pool.size - 1, min(points, pool.size)).astype(int))]
+        rows = [self.exceedance(v) for v in grid]
+        return pd.DataFrame([r for r in rows if r["probability"] > 0])
 
     def _level(self, y):
         """The deepest level whose threshold is <= y (level 0 below the first)."""

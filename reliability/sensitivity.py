@@ -12,17 +12,69 @@ from __future__ import annotations
 
 import math
 from contextlib import closing
+from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
 from SALib.analyze import sobol as sobol_analyze
 from SALib.sample import sobol as sobol_sample
 from scipy import special
 
 from .distributions import Joint, SpecError
 from .executors import ordered_map, with_progress
+from .results import Result, frame
 
-__all__ = ["sobol_indices", "base_samples", "replicate_plan"]
+__all__ = ["sobol", "sobol_indices", "SobolResult", "base_samples", "replicate_plan"]
+
+
+@dataclass(frozen=True, eq=False)
+class SobolResult(Result):
+    """First-order and total Sobol indices of one output, with their intervals.
+
+    ``S1``, ``ST`` and their half-widths ``S1_conf``, ``ST_conf`` are arrays in the order of
+    ``inputs``. ``status``: "complete", or "stopped" (a time budget ended a replicated run:
+    ``stopped`` says after how many scrambles; the indices are those of the scrambles done).
+    """
+
+    output: str
+    inputs: tuple
+    S1: np.ndarray
+    S1_conf: np.ndarray
+    ST: np.ndarray
+    ST_conf: np.ndarray
+    ci_method: str
+    replicates: int          # independent scrambles (0: one design, SALib's bootstrap interval)
+    base_N: int
+    n_calls: int
+    seed: int
+    stopped: dict | None = None
+
+    SUCCESS = ("complete", "stopped")
+
+    @property
+    def status(self) -> str:
+        return "stopped" if self.stopped else "complete"
+
+    @property
+    def message(self) -> str:
+        top = int(np.argmax(self.ST)) if len(self.inputs) else None
+        line = f"{self.n_calls:,} model runs (base N {self.base_N}, {self.ci_method})"
+        if top is not None:
+            line = f"largest total index: {self.inputs[top]} (ST = {self.ST[top]:.3f}); " + line
+        if self.stopped:
+            line += f"; stopped after {self.stopped['scrambles']} of {self.stopped['planned']} scrambles"
+        return line
+
+    def to_frame(self):
+        """One row per input: input, S1, S1_conf, ST, ST_conf, ci_method, replicates, base_N,
+        n_calls, seed (the table :func:`sobol_indices` returns; ``attrs["stopped"]`` when stopped)."""
+        n = len(self.inputs)
+        df = frame({"input": list(self.inputs), "S1": self.S1, "S1_conf": self.S1_conf, "ST": self.ST,
+                    "ST_conf": self.ST_conf, "ci_method": [self.ci_method] * n,
+                    "replicates": [self.replicates] * n, "base_N": [self.base_N] * n,
+                    "n_calls": [self.n_calls] * n, "seed": [self.seed] * n})
+        if self.stopped:
+            df.attrs["stopped"] = dict(self.stopped)
+        return df
 
 
 def base_samples(budget: int, d: int, second_order: bool = False) -> int:
@@ -74,10 +126,16 @@ def _scramble(model, output, joint, n, seed, second_order):
     return np.asarray(res["S1"]), np.asarray(res["ST"]), calls
 
 
-def sobol_indices(model, output: str, joint: Joint, budget: int, *, seed: int, replicates: int = 0,
-                  second_order: bool = False, conf: float = 0.95, workers: int = 1,
-                  executor: str = "local", scheduler=None, progress: bool | None = None, store=None,
-                  max_seconds: float | None = None) -> pd.DataFrame:
+def sobol_indices(model, output: str, joint: Joint, budget: int, **kw):
+    """:func:`sobol` as a DataFrame, one row per input (:meth:`SobolResult.to_frame`): the form the
+    jobs write as a table."""
+    return sobol(model, output, joint, budget, **kw).to_frame()
+
+
+def sobol(model, output: str, joint: Joint, budget: int, *, seed: int, replicates: int = 0,
+          second_order: bool = False, conf: float = 0.95, workers: int = 1,
+          executor: str = "local", scheduler=None, progress: bool | None = None, store=None,
+          max_seconds: float | None = None) -> SobolResult:
     """First-order and total Sobol indices of one output, with confidence intervals.
 
     Parameters
@@ -99,7 +157,7 @@ def sobol_indices(model, output: str, joint: Joint, budget: int, *, seed: int, r
     max_seconds : float, optional
         With R >= 2: start no scramble after this many seconds once two are done (a Student t
         interval needs two). The result is that of the scrambles done -- the first k, each on its
-        own child seed -- and ``attrs["stopped"]`` says how many of how many.
+        own child seed -- and ``stopped`` says how many of how many.
     """
     if joint.correlated:
         raise SpecError("sensitivity", "Sobol indices need independent inputs; this study has correlations")
@@ -116,24 +174,19 @@ def sobol_indices(model, output: str, joint: Joint, budget: int, *, seed: int, r
         s1, st = np.array(s1), np.array(st)
         t = float(special.stdtrit(replicates - 1, 0.5 + conf / 2))   # Student t quantile
         half = lambda a: t * a.std(axis=0, ddof=1) / math.sqrt(replicates)  # noqa: E731
-        out = pd.DataFrame({"input": joint.uncertain, "S1": s1.mean(0), "S1_conf": half(s1),
-                            "ST": st.mean(0), "ST_conf": half(st)})
+        idx = (s1.mean(0), half(s1), st.mean(0), half(st))
         method = f"student-t over {replicates} independent scrambles"
     else:
         n = base_samples(budget, d, second_order)
         problem, y, calls = _one(model, output, joint, n, seed, second_order)
         res = sobol_analyze.analyze(problem, y, calc_second_order=second_order, conf_level=conf, seed=seed)
-        out = pd.DataFrame({"input": joint.uncertain, "S1": res["S1"], "S1_conf": res["S1_conf"],
-                            "ST": res["ST"], "ST_conf": res["ST_conf"]})
+        idx = tuple(np.asarray(res[k], dtype=float) for k in ("S1", "S1_conf", "ST", "ST_conf"))
         method = "SALib bootstrap"
-    out["ci_method"] = method
-    out["replicates"] = replicates if replicates and replicates >= 2 else 0
-    out["base_N"] = n
-    out["n_calls"] = calls
-    out["seed"] = seed
+    stopped = None
     if replicates and replicates >= 2 and replicates < planned:
-        out.attrs["stopped"] = {"reason": "time budget", "scrambles": replicates, "planned": planned}
-    return out
+        stopped = {"reason": "time budget", "scrambles": replicates, "planned": planned}
+    return SobolResult(output, tuple(joint.uncertain), *idx, method, replicates if replicates and replicates >= 2
+                       else 0, n, calls, seed, stopped)
 
 
 def _save_scramble(result, fh):

@@ -158,15 +158,6 @@ def _force_panel(ax, res, catalogue):
     ax.legend(fontsize=TEXT_PT, loc="upper right")
 
 
-def _subset_frame(curve, points=200):
-    """The curve of a subset run on a grid of its own samples' values: level, P and the interval."""
-    import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
-    pool = np.unique(np.concatenate([v.ravel() for v in curve.values]))
-    grid = pool[np.unique(np.linspace(0, pool.size - 1, min(points, pool.size)).astype(int))]
-    rows = [curve.exceedance(v) for v in grid]
-    return pd.DataFrame([r for r in rows if r["probability"] > 0])
-
-
 def _figure_subset(curves, study, catalogue, path):
     """P(E_B > level) and P(design force > level) from subset simulation, with 95 % intervals."""
     plt = _plt()
@@ -178,7 +169,7 @@ def _figure_subset(curves, study, catalogue, path):
                                          *(((axes[0][1], "design_force_kN", "design force", "kN",
                                              [b.force_capacity_kN for b in catalogue if b.force_capacity_kN]),)
                                            if force else ())):
-        c = _subset_frame(curves[name])
+        c = curves[name].to_frame()
         ax.loglog(c.level, c.probability, color="C0", label=f"{label} (subset simulation)")
         ax.fill_between(c.level, c.ci_low, c.ci_high, color="C0", alpha=0.25, label="95 % interval (Au & Beck CoV)")
         for v in lines:

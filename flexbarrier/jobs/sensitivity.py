@@ -52,9 +52,9 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
                     "summary": f"{output} does not vary with the uncertain inputs: no sensitivity to report"})
         doc["provenance"] = _provenance(t0, "local", 1)    # nothing was run
         return doc
-    from reliability import sobol_indices
+    from reliability import sobol
     try:
-        df = sobol_indices(model, output, study.joint, budget, seed=seed, replicates=reps, workers=workers,
+        res = sobol(model, output, study.joint, budget, seed=seed, replicates=reps, workers=workers,
                            executor=executor, scheduler=scheduler, progress=progress, store=store,
                            max_seconds=max_time)
     except ValueError as exc:
@@ -62,14 +62,14 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
             raise SceneError("--resume", f"{store} holds a run with other settings (study, seed, --samples "
                              "or output changed): run without --resume to start afresh") from None
         raise
-    stopped = df.attrs.get("stopped")
+    df, stopped = res.to_frame(), res.stopped
     if store is not None and stopped is None and not keep_checkpoint:
         shutil.rmtree(store, ignore_errors=True)      # complete: nothing left to resume
     doc["indices"] = [{"input": r.input, "S1": r.S1, "S1_conf": r.S1_conf, "ST": r.ST, "ST_conf": r.ST_conf}
                       for r in df.itertuples()]
-    doc["ci_method"] = df.ci_method.iloc[0]
-    doc["n_calls"] = int(df.n_calls.iloc[0])
-    doc["base_N"] = int(df.base_N.iloc[0])
+    doc["ci_method"] = res.ci_method
+    doc["n_calls"] = int(res.n_calls)
+    doc["base_N"] = int(res.base_N)
     doc["summary"] = _sensitivity_sentence(df, output)
     if stopped:
         doc["stopped"] = {**stopped, "message": f"stopped by --max-time after {stopped['scrambles']} of "

@@ -12,6 +12,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from reliability.results import Result, jsonable
+
 #: Gravitational acceleration used by GEO Report No. 309 (Tables B1, B2) [m/s^2].
 G = 9.81
 
@@ -22,8 +24,20 @@ LIMITS: tuple[str | None, ...] = (None, "volume", "lumped-mass", "barrier-height
 NO_LIMIT, VOLUME, LUMPED_MASS, BARRIER_HEIGHT = 0, 1, 2, 3
 
 
-class MechanismResult(NamedTuple):
+class _MechanismFields(NamedTuple):
+    energy: np.ndarray
+    duration: np.ndarray
+    runup_height: np.ndarray | None
+    limit: np.ndarray
+
+
+class MechanismResult(_MechanismFields, Result):
     """Outcome of one deposition mechanism, element-wise over the samples.
+
+    A NamedTuple (``energy, duration, height, limit = pile_up(...)`` unpacks it) and a member of
+    the result family (:class:`reliability.results.Result`): ``status`` is "complete" where the
+    energy is a number and "undefined" where it is NaN (an input outside the model's domain),
+    ``message`` counts both and the limits that bound the result, ``to_dict()`` / ``to_frame()``.
 
     Attributes
     ----------
@@ -39,10 +53,31 @@ class MechanismResult(NamedTuple):
         Which limit bound the result: an index into :data:`LIMITS`.
     """
 
-    energy: np.ndarray
-    duration: np.ndarray
-    runup_height: np.ndarray | None
-    limit: np.ndarray
+    __slots__ = ()
+
+    @property
+    def status(self):
+        """"complete" or "undefined" (NaN energy), per sample (a str for a scalar result)."""
+        energy = np.asarray(self.energy)
+        status = np.where(np.isnan(energy), "undefined", "complete")
+        return str(status) if status.ndim == 0 else status
+
+    @property
+    def message(self) -> str:
+        energy = np.asarray(self.energy)
+        n, nan = energy.size, int(np.count_nonzero(np.isnan(energy)))
+        codes = np.asarray(self.limit).reshape(-1)
+        bound = ", ".join(f"{LIMITS[c]} {k:,}" for c, k in enumerate(np.bincount(codes, minlength=len(LIMITS)))
+                          if c and k)
+        line = f"{n:,} sample{'s' if n != 1 else ''}"
+        if nan:
+            line += f", {nan:,} undefined (NaN energy: outside the model's domain)"
+        return line + (f"; limited by {bound}" if bound else "; no limit bound")
+
+    def to_dict(self) -> dict:
+        out = super().to_dict()
+        out["limited_by"] = jsonable(limit_names(self.limit))
+        return out
 
 
 def limit_names(limit) -> np.ndarray | str | None:

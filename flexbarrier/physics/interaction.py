@@ -50,6 +50,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from reliability.results import Result, jsonable
+
 from ..errors import BarrierCurveError
 from ._common import G, compiled, numba_threads, tan_deg
 from .barrier import BarrierCurve, first_contact_period, residual_height
@@ -60,8 +62,18 @@ __all__ = ["BarrierCurve", "InteractionResult", "interaction_ivp", "interaction_
 
 
 @dataclass(frozen=True, eq=False)
-class InteractionResult:
-    """Outcome of the dynamic interaction (arrays for the fixed-step integrator)."""
+class InteractionResult(Result):
+    """Outcome of the dynamic interaction (arrays for the fixed-step integrator).
+
+    ``status``: "at rest", "past its peak" (both: the barrier took all it will take),
+    "capacity exceeded" (the barrier's answer, found), "t_max reached" or "failed" (the
+    computation did not finish: no ``success``); for a batch, the summary of
+    :attr:`sample_status`. ``history`` (the time series, or the batch's per-sample codes and step
+    counts) is left out of ``to_dict()``.
+    """
+
+    SUCCESS = ("at rest", "past its peak", "capacity exceeded")
+    OMIT = ("history",)
 
     peak_force: np.ndarray            # max F_B [N]
     max_deflection: np.ndarray        # max Delta [m]
@@ -83,6 +95,25 @@ class InteractionResult:
     status: str
     message: str
     history: dict = field(default_factory=dict)
+
+    @property
+    def sample_status(self):
+        """The status of each sample (array of str) for a batch; the status itself for one run."""
+        code = self.history.get("status_code") if isinstance(self.history, dict) else None
+        if code is None:
+            return self.status
+        return np.array([_STATUS[c] for c in range(len(_STATUS))], dtype=object)[np.asarray(code)]
+
+    @property
+    def success(self) -> bool:
+        status = np.asarray(self.sample_status, dtype=object).reshape(-1)
+        return bool(status.size) and all(s in self.SUCCESS for s in status)
+
+    def to_dict(self) -> dict:
+        out = super().to_dict()
+        if "status_code" in (self.history or {}):
+            out["sample_status"] = jsonable(self.sample_status)
+        return out
 
 
 def _barrier_width(inputs):

@@ -76,6 +76,8 @@ from typing import Mapping
 
 import numpy as np
 
+from reliability.results import Result, frame
+
 from ._common import G, compiled, numba_threads
 from .hydrograph import Hydrograph
 from .mechanisms import flow_discharge
@@ -91,7 +93,7 @@ COMPLETE, T_MAX = "complete", "t_max reached"
 
 
 @dataclass(frozen=True, eq=False)
-class MarchResult:
+class MarchResult(Result):
     """Outcome of :func:`march`.
 
     Attributes
@@ -135,9 +137,16 @@ class MarchResult:
     message: str
     warnings: tuple = field(default=())
 
-    @property
-    def success(self):
-        return bool(np.all(np.asarray(self.status) == COMPLETE))
+    SUCCESS = (COMPLETE,)
+    OMIT = ("columns", "after_impact")
+
+    def to_frame(self):
+        """With the series: the table, one row per time step (time [s] and every column). Without:
+        one row per sample (:meth:`reliability.results.Result.to_frame`)."""
+        if not self.columns or np.ndim(next(iter(self.columns.values()))) != 1:
+            return super().to_frame()
+        extra = {} if self.after_impact is None else {"after_impact": self.after_impact}
+        return frame({"time_s": self.time, **self.columns, **extra})
 
 
 # ---------------------------------------------------------------------- inflow providers
