@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from .documents import AssessDocument
 from .fidelity import FORCE_MECHANISMS, Level, design_forces, evaluate_level
 from .physics._common import limit_names
 from .physics.existing import lumped_mass_energy
@@ -262,4 +263,4 @@ def assessment_record(df) -> dict:
         out["unfinished"] = list(df.attrs["unfinished"])
         out["message"] = (f"{', '.join(df.attrs['unfinished'])} did not finish within model.duration = "
                           f"{df.attrs['scene']['duration']:g} s: no governing mechanism (raise model.duration)")
-    return out
+    return AssessDocument(**out).to_dict()

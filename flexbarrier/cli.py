@@ -238,14 +238,13 @@ def cmd_march(args) -> int:
     if args.json:
         rows = [{k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in rec.items()}
                 for rec in df.to_dict(orient="records")]
-        print(dumps({
-            "mechanism": result.mechanism, "scheme": result.scheme, "dt_s": result.dt,
-            "t_max_s": result.t_max, "rows": rows,
-            "design_energy_kJ": result.design_energy / 1e3, "duration_s": result.duration,
-            "runup_height_m": result.runup_height, "status": result.status,
-            "message": result.message, "warnings": list(result.warnings),
-            "inflow": "hydrograph" if hydrograph is not None else "constant",
-        }))
+        from .documents import MarchDocument
+        print(dumps(MarchDocument(
+            mechanism=result.mechanism, scheme=result.scheme, dt_s=result.dt, t_max_s=result.t_max, rows=rows,
+            design_energy_kJ=result.design_energy / 1e3, duration_s=result.duration,
+            runup_height_m=result.runup_height, status=result.status, message=result.message,
+            warnings=list(result.warnings), inflow="hydrograph" if hydrograph is not None else "constant",
+        ).to_dict()))
         return 0
     shown = df.copy()
     for c in shown.columns:

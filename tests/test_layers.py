@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 #: Layer of each module, bottom first; a module may import its own layer and those below.
 LAYERS = [
     ("reliability", "reliability"),
-    ("errors", ("flexbarrier.errors", "flexbarrier._version")),
+    ("errors", ("flexbarrier.errors", "flexbarrier._version", "flexbarrier.documents")),   # leaves
     ("physics", "flexbarrier.physics"),
     ("io", "flexbarrier.io"),
     ("scene", ("flexbarrier.scene", "flexbarrier.analysis")),

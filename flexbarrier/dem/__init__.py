@@ -39,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..documents import DemDocument
 from ..errors import EngineMissing, SceneError
 
 __all__ = ["MATERIALS", "DEM_DEFAULTS", "DEM_OUTPUTS", "DemRung", "engine", "dem_spec", "run", "diagnose",
@@ -299,6 +300,7 @@ def rediagnose(doc: dict) -> dict:
     documents saved before a change of the criterion's fit)."""
     st = doc["setup"]
     angle = surface_angle(doc["profiles"].get("end", []), st["slope_deg"], st["radius"], st["barrier_height"])
+    # a plain dict, not a DemDocument: a document saved by an older version may hold other keys
     return dict(doc, deposit_surface_angle_deg=None if not math.isfinite(angle) else angle,
                 diagnosed_mechanism=diagnose(angle, doc["friction_angle_deg"]), criterion=_CRITERION)
 
@@ -349,7 +351,7 @@ def _document(scene, spec, raw, series) -> dict:
                           "force_kN": (smooth[:: max(1, len(t) // 400)] / 1e3).tolist()},
     }
     doc["predictions"] = _predictions(scene, spec, u0, h0)
-    return doc
+    return DemDocument(**doc).to_dict()
 
 
 def _predictions(scene, spec, u0, h0) -> dict | None:

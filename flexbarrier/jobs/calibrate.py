@@ -11,6 +11,7 @@ from scipy import special
 
 from reliability.montecarlo import write_tables
 
+from ..documents import CalibrateDocument
 from ..study import Study
 from ._common import (
     _check_output,
@@ -100,7 +101,7 @@ def _calibration(study, model, res, pbs, seed, t0, executor, workers, out, outpu
         if stopped_record(res):
             doc["stopped"] = stopped_record(res)
         doc["provenance"] = _provenance(t0, executor, workers)
-        docs.append(doc)
+        docs.append(CalibrateDocument(**doc).to_dict())
     if out is not None:
         out = Path(out)
         write_tables(out, {"calibration": pd.DataFrame([
@@ -138,7 +139,7 @@ def _calibration_subset(study, model, curve, pbs, seed, t0, output):
         if "note" in q:
             doc["warning"] = f"the target lies {q['note']}: increase subset_samples_per_level"
         doc["provenance"] = _provenance(t0, "local", 1)
-        docs.append(doc)
+        docs.append(CalibrateDocument(**doc).to_dict())
     return docs
 
 
@@ -191,4 +192,4 @@ def _calibration_is(study, model, output, p, b, seed, t0, *, samples, workers, e
     if not e["trusted"]:
         doc["warning"] = f"importance sampling cannot be trusted here ({e['warning']}): use --method subset"
     doc["provenance"] = _provenance(t0, "local", 1)
-    return doc
+    return CalibrateDocument(**doc).to_dict()

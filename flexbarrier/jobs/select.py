@@ -9,6 +9,7 @@ import numpy as np
 
 from reliability.montecarlo import write_tables
 
+from ..documents import SelectDocument
 from ..errors import SceneError
 from ..io import load_catalogue
 from ..study import Study
@@ -241,7 +242,7 @@ def _select_docs(study, rows, pbs, seed, runs, judged_on, event, rating, skipped
                               f"{judged[-1]['name']}, has P = {judged[-1]['probability']:.3g} "
                               f"(upper bound {judged[-1]['upper_bound_95']:.3g})")
         doc["provenance"] = _provenance(t0, executor, workers)
-        docs.append(doc)
+        docs.append(SelectDocument(**doc).to_dict())
     if out is not None:
         out = Path(out)
         write_tables(out, {"candidates": pd.DataFrame(rows).assign(rating=rating.upper()),

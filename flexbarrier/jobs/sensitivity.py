@@ -11,6 +11,7 @@ import numpy as np
 
 from reliability.montecarlo import write_tables
 
+from ..documents import SensitivityDocument
 from ..errors import SceneError
 from ..study import Study
 from ._common import _announce_cost, _check_output, _fidelity, _provenance, _require_seed, check_long_run
@@ -51,7 +52,7 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
         doc.update({"indices": [], "variance": 0.0,
                     "summary": f"{output} does not vary with the uncertain inputs: no sensitivity to report"})
         doc["provenance"] = _provenance(t0, "local", 1)    # nothing was run
-        return doc
+        return SensitivityDocument(**doc).to_dict()
     from reliability import sobol
     try:
         res = sobol(model, output, study.joint, budget, seed=seed, replicates=reps, workers=workers,
@@ -80,7 +81,7 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
         write_tables(out, {f"sobol_{output}": df})
         _figure_sobol(df, output, doc["n_calls"], out / f"sobol_{output}.png")
     doc["provenance"] = _provenance(t0, executor, workers)
-    return doc
+    return SensitivityDocument(**doc).to_dict()
 
 
 def _figure_sobol(df, output, n_calls, path):

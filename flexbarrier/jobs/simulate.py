@@ -7,6 +7,7 @@ from pathlib import Path
 
 from reliability.montecarlo import write_tables
 
+from ..documents import SimulateDocument
 from ..errors import SceneError
 from ..io import load_catalogue
 from ..study import Study
@@ -97,7 +98,7 @@ def _simulate_subset(study, *, samples, seed, workers, executor, out, progress, 
                                                       for r in rec["exceedance"]])})
         _figure_subset(curves, study, products, out / "exceedance.png")
     doc["provenance"] = _provenance(t0, "local", 1)
-    return doc
+    return SimulateDocument(**doc).to_dict()
 
 
 #: Levels of P(design force > level) when neither [analysis] force_levels_kN nor a catalogue's
@@ -287,4 +288,4 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
     if out is not None:
         _write(Path(out), res, study, outputs, products)
     doc["provenance"] = _provenance(t0, executor, workers)
-    return doc, res, model
+    return SimulateDocument(**doc).to_dict(), res, model
