@@ -200,7 +200,7 @@ class CalibrateDocument(_Stated, Document):
 class SelectDocument(Document):
     """``flexbarrier select --json``: the smallest catalogue barrier that meets one target."""
 
-    SUCCESS = ("complete",)
+    SUCCESS = ("complete", "stopped", "none qualifies")   # "none qualifies" is an answer found
 
     study: str
     target: float
@@ -219,11 +219,16 @@ class SelectDocument(Document):
     fidelity: dict
     caveat: str
     message: str = ABSENT
+    curve_basis: dict = ABSENT      # the dynamic level: which barrier curve each candidate was judged with
+    stopped: dict = ABSENT
+    mechanism_rule: dict = ABSENT   # [model] mechanism_rule = "diagnosed"
     provenance: dict
 
     @property
     def status(self) -> str:
-        return "complete" if self.selected is not None else "none qualifies"
+        if self.selected is None:
+            return "none qualifies"
+        return "stopped" if self.stopped else "complete"
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -39,7 +39,8 @@ def test_absent_keys_are_left_out_and_none_is_null():
     doc = SelectDocument(**dict(golden, selected=None, provenance=PROVENANCE))
     d = doc.to_dict()
     assert d["selected"] is None and "undefined" not in d
-    assert doc.undefined is ABSENT and doc.status == "none qualifies" and not doc.success
+    # no barrier qualifying is an answer the selection found, not a failure to compute one
+    assert doc.undefined is ABSENT and doc.status == "none qualifies" and doc.success
 
 
 def test_documents_are_of_the_result_family():

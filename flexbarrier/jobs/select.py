@@ -134,7 +134,7 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
         if res is not None and "energy_diagnosed_kJ" in res.outputs:
             # the blend's exceedance at each candidate's rating, beside the selection on the maximum
             d["mechanism_rule"] = diagnosed_record(res)
-    return docs
+    return [SelectDocument(**d).to_dict() for d in docs]
 
 
 def _curve_basis(study, model, usable) -> dict | None:
@@ -242,7 +242,7 @@ def _select_docs(study, rows, pbs, seed, runs, judged_on, event, rating, skipped
                               f"{judged[-1]['name']}, has P = {judged[-1]['probability']:.3g} "
                               f"(upper bound {judged[-1]['upper_bound_95']:.3g})")
         doc["provenance"] = _provenance(t0, executor, workers)
-        docs.append(SelectDocument(**doc).to_dict())
+        docs.append(doc)
     if out is not None:
         out = Path(out)
         write_tables(out, {"candidates": pd.DataFrame(rows).assign(rating=rating.upper()),

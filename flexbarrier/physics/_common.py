@@ -80,6 +80,33 @@ class MechanismResult(_MechanismFields, Result):
         return out
 
 
+#: numpydoc entries of the approaching flow, shared by the physics functions (one text each, in
+#: the style of scipy.stats' shared docstrings): ``%(volume density velocity discharge)s`` in a
+#: docstring becomes those four parameters' entries, in that order (filled in by :func:`fill_doc`).
+_FLOW_ENTRIES = {
+    "volume": "Total active volume V [m^3], > 0.",
+    "density": "Bulk density rho [kg/m^3].",
+    "velocity": "Approach velocity U0 [m/s], >= 0.",
+    "depth": "Approach flow depth h0 [m], > 0.",
+    "discharge": "Discharge Q0 [m^3/s], > 0 (Q0 = U0 h0 w).",
+    "width": "Flow width w [m], > 0.",
+}
+
+
+class _Entries(dict):
+    """``%(a b c)s`` -> the entries of parameters a, b and c, one after the other."""
+
+    def __missing__(self, key):
+        return "\n    ".join(f"{n} : array_like\n        {_FLOW_ENTRIES[n]}" for n in key.split())
+
+
+def fill_doc(function):
+    """Fill the shared parameter entries (``%(volume density)s``) into ``function``'s docstring."""
+    if function.__doc__:          # None under python -OO
+        function.__doc__ = function.__doc__ % _Entries()
+    return function
+
+
 def limit_names(limit) -> np.ndarray | str | None:
     """Translate limit codes into the ``limited_by`` strings of :data:`LIMITS`."""
     codes = np.asarray(limit)

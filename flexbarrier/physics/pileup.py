@@ -40,6 +40,7 @@ from ._common import (
     VOLUME,
     G,
     MechanismResult,
+    fill_doc,
     finish,
     prepare_flow,
     scalar_or_array,
@@ -100,17 +101,13 @@ def hubl2009_pressure(density, velocity, depth):
                            * np.power(velocity, HUBL_VELOCITY_EXPONENT))  # Eq. (6.3b) of [1], per unit h0 w
 
 
+@fill_doc
 def impact_force_lo2000(density, velocity, discharge, pressure_coefficient=1.0):
     r"""Compaction force of the approaching debris, Lo (2000) form, eq. 6.4a (= 6.3a).
 
     Parameters
     ----------
-    density : array_like
-        Bulk density rho [kg/m^3].
-    velocity : array_like
-        Approach velocity U0 [m/s].
-    discharge : array_like
-        Discharge Q0 = U0 h0 w [m^3/s].
+    %(density velocity discharge)s
     pressure_coefficient : array_like, default 1.0
         Dynamic pressure coefficient gamma [-].
 
@@ -160,19 +157,13 @@ def _hubl_depth_term(depth):
     return HUBL_FACTOR * np.asarray(depth, dtype=float) ** HUBL_DEPTH_EXPONENT  # Eq. (6.3b) of [1]
 
 
+@fill_doc
 def impact_force_hubl2009(density, velocity, depth, width):
     r"""Compaction force of the approaching debris, Hübl et al. (2009) form, eq. 6.3b.
 
     Parameters
     ----------
-    density : array_like
-        Bulk density rho [kg/m^3].
-    velocity : array_like
-        Approach velocity U0 [m/s].
-    depth : array_like
-        Approach flow depth h0 [m].
-    width : array_like
-        Flow width w [m].
+    %(density velocity depth width)s
 
     Returns
     -------
@@ -269,20 +260,14 @@ def _pileup_hubl2009(flow, velocity, depth, resistance):
     return _pileup(flow, inv_duration)
 
 
+@fill_doc
 def pileup_lo2000(volume, density, velocity, discharge, basal_friction_angle,
                   path_angle=0.0, pressure_coefficient=1.0) -> MechanismResult:
     r"""Pile-up mechanism with the Lo (2000) impact force: eqs. 6.11a, 6.12, 6.13a.
 
     Parameters
     ----------
-    volume : array_like
-        Total active volume V [m^3], > 0.
-    density : array_like
-        Bulk density rho [kg/m^3].
-    velocity : array_like
-        Approach velocity U0 [m/s], >= 0.
-    discharge : array_like
-        Discharge Q0 [m^3/s], > 0.
+    %(volume density velocity discharge)s
     basal_friction_angle : array_like
         Friction angle phi of the deposit on the channel bed [deg], mu = tan(phi).
     path_angle : array_like, default 0.0
@@ -324,22 +309,14 @@ def pileup_lo2000(volume, density, velocity, discharge, basal_friction_angle,
                           np.asarray(pressure_coefficient, dtype=float))
 
 
+@fill_doc
 def pileup_hubl2009(volume, density, velocity, depth, discharge, basal_friction_angle,
                     path_angle=0.0) -> MechanismResult:
     r"""Pile-up mechanism with the Hübl et al. (2009) impact force: 6.11b, 6.12, 6.13b.
 
     Parameters
     ----------
-    volume : array_like
-        Total active volume V [m^3], > 0.
-    density : array_like
-        Bulk density rho [kg/m^3].
-    velocity : array_like
-        Approach velocity U0 [m/s], >= 0.
-    depth : array_like
-        Approach flow depth h0 [m], > 0.
-    discharge : array_like
-        Discharge Q0 = U0 h0 w [m^3/s], > 0.
+    %(volume density velocity depth discharge)s
     basal_friction_angle : array_like
         Friction angle phi of the deposit on the channel bed [deg].
     path_angle : array_like, default 0.0

@@ -38,6 +38,7 @@ from ._common import (
     VOLUME,
     G,
     MechanismResult,
+    fill_doc,
     finish,
     floats,
     prepare_flow,
@@ -123,22 +124,14 @@ def runup_energy_rate(t, density, velocity, depth, discharge, deposit_angle,
     return scalar_or_array(e0 - loss)  # Eq. (6.16) of [1]
 
 
+@fill_doc
 def runup(volume, density, velocity, depth, discharge, deposit_angle, path_angle,
           ramp_friction_angle, barrier_height=np.inf) -> MechanismResult:
     r"""Run-up mechanism: eqs. 6.16-6.19 (6.20/6.21 at mu = 0) and 6.22-6.24.
 
     Parameters
     ----------
-    volume : array_like
-        Total active volume V [m^3], > 0.
-    density : array_like
-        Bulk density rho [kg/m^3].
-    velocity : array_like
-        Approach velocity U0 [m/s], >= 0.
-    depth : array_like
-        Approach flow depth h0 [m], > 0.
-    discharge : array_like
-        Discharge Q0 [m^3/s], > 0.
+    %(volume density velocity depth discharge)s
     deposit_angle : array_like
         Inclination theta of the deposit surface (the run-up ramp) [deg].
     path_angle : array_like
