@@ -4,42 +4,33 @@ Pure, vectorised physics (SI units, angles in degrees): every function takes arr
 Monte Carlo samples and returns arrays, or floats for scalar input. Above the physics: scenes,
 the fidelity ladder, studies and the jobs engineers run (docs/architecture.md).
 
-The study layer and the jobs are imported on first use (PEP 562): they pull in the
-uncertainty engine, which a deterministic assessment does not need.
+Every name is imported on first use (PEP 562): ``import flexbarrier`` loads nothing heavy, so
+the console entry point can set up the process (one BLAS thread, flexbarrier._entry) before
+numpy is imported, and a deterministic assessment never loads the uncertainty engine.
 """
 
 from reliability._lazy import lazy_attributes
 
-from .assess import assess, assessment_record
-from .errors import CostNotice, InputError, SceneError
-from .physics._common import LIMITS, G, MechanismResult, limit_names
-from .physics.barrier import BarrierCurve, residual_height
-from .physics.existing import lumped_mass, lumped_mass_energy, wartmann_salzmann
-from .physics.hydrograph import Hydrograph
-from .physics.mechanisms import DEFAULT_MECHANISMS, MECHANISMS, evaluate, governing
-from .physics.pileup import (
-    hubl2009_coefficient,
-    impact_force_hubl2009,
-    impact_force_lo2000,
-    net_resistance_factor,
-    pileup_energy_rate,
-    pileup_hubl2009,
-    pileup_lo2000,
-)
-from .physics.runup import (
-    energy_height,
-    runup,
-    runup_deposit_height,
-    runup_energy_rate,
-    runup_impact_velocity,
-    runup_loss_factor,
-)
-from .physics.timemarch import SCHEMES, MarchResult, march
-from .scene import Scene
-
 #: Names imported on first use, and the module that holds each.
 _LAZY = {
     "__version__": "_version",
+    "assess": "assessment", "assessment_record": "assessment",
+    "CostNotice": "errors", "InputError": "errors", "SceneError": "errors",
+    "LIMITS": "physics._common", "G": "physics._common", "MechanismResult": "physics._common",
+    "limit_names": "physics._common",
+    "BarrierCurve": "physics.barrier", "residual_height": "physics.barrier",
+    "lumped_mass": "physics.existing", "lumped_mass_energy": "physics.existing",
+    "wartmann_salzmann": "physics.existing",
+    "Hydrograph": "physics.hydrograph",
+    "DEFAULT_MECHANISMS": "physics.mechanisms", "MECHANISMS": "physics.mechanisms",
+    "evaluate": "physics.mechanisms", "governing": "physics.mechanisms", "SCHEMES": "physics.mechanisms",
+    **{name: "physics.pileup" for name in ("hubl2009_coefficient", "impact_force_hubl2009", "impact_force_lo2000",
+                                           "net_resistance_factor", "pileup_energy_rate", "pileup_hubl2009",
+                                           "pileup_lo2000")},
+    **{name: "physics.runup" for name in ("energy_height", "runup", "runup_deposit_height", "runup_energy_rate",
+                                          "runup_impact_velocity", "runup_loss_factor")},
+    "MarchResult": "physics.timemarch", "march": "physics.timemarch",
+    "Scene": "scene",
     "Study": "study", "StudyModel": "study",
     "Level": "fidelity", "evaluate_level": "fidelity",
     "read_toml": "io", "read_hydrograph": "io", "read_catalogue": "io", "load_catalogue": "io",
@@ -48,26 +39,11 @@ _LAZY = {
     "select": "jobs", "select_targets": "jobs", "report": "jobs", "batch": "jobs",
     "confirm_tail": "jobs", "RATING_CAVEAT": "jobs",
     "calculation_sheet": "sheet",
-    # the dynamic model (Section 7): loaded when first used, not by `flexbarrier assess` at the closed forms
     "InteractionResult": "physics.interaction", "interaction_batch": "physics.interaction",
     "interaction_fixed_step": "physics.interaction", "interaction_ivp": "physics.interaction",
 }
 
-__all__ = [
-    "G", "LIMITS", "MechanismResult", "limit_names",
-    "assess", "assessment_record",
-    "lumped_mass", "lumped_mass_energy", "wartmann_salzmann",
-    "DEFAULT_MECHANISMS", "MECHANISMS", "evaluate", "governing",
-    "hubl2009_coefficient", "impact_force_hubl2009", "impact_force_lo2000",
-    "net_resistance_factor", "pileup_energy_rate", "pileup_hubl2009", "pileup_lo2000",
-    "energy_height", "runup", "runup_deposit_height", "runup_energy_rate",
-    "runup_impact_velocity", "runup_loss_factor",
-    "Hydrograph", "SCHEMES", "MarchResult", "march",
-    "BarrierCurve", "residual_height",
-    "Scene", "SceneError", "InputError", "CostNotice",
-    *_LAZY,
-    "__version__",
-]
+__all__ = list(_LAZY)
 
 
 __getattr__, __dir__ = lazy_attributes(__name__, globals(), _LAZY, __all__)

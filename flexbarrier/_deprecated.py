@@ -15,6 +15,7 @@ import warnings
 #: old module -> new module
 MOVED = {f"flexbarrier.{m}": f"flexbarrier.physics.{m}"
          for m in ("existing", "pileup", "runup", "mechanisms", "hydrograph", "timemarch", "interaction")}
+MOVED["flexbarrier.assess"] = "flexbarrier.assessment"   # issue 12: the module had the function's name
 
 
 class _Moved(types.ModuleType):
@@ -38,5 +39,6 @@ def redirect(old: str) -> None:
                   DeprecationWarning, stacklevel=3)
     module = importlib.import_module(new)
     package = sys.modules["flexbarrier"]
-    same_name = package.__dict__.get(old.rpartition(".")[2])
+    # the package's names load on first use: ask it (its __getattr__), not its __dict__
+    same_name = getattr(package, old.rpartition(".")[2], None)
     sys.modules[old] = _Moved(old, module, same_name if callable(same_name) else None)

@@ -19,10 +19,10 @@ import numpy as np
 
 from reliability.executors import EXECUTORS
 
-from .assess import assessment, assessment_record
+from .assessment import assessment, assessment_record
 from .errors import InputError, Notice, SceneError
 from .io import finish_output, start_output, write_text_atomic
-from .physics.timemarch import MARCH_MECHANISMS, SCHEMES
+from .physics.mechanisms import MARCH_MECHANISMS, SCHEMES
 from .scene import Scene
 from .sheet import calculation_sheet
 
@@ -110,7 +110,7 @@ def _text_table(header, rows) -> str:
 
 
 def _table(a) -> str:
-    """The assessment's table (an :class:`~flexbarrier.assess.Assessment`), without pandas."""
+    """The assessment's table (an :class:`~flexbarrier.assessment.Assessment`), without pandas."""
     extra = [c for c in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m", "capacity_exceeded")
              if c in a.columns]
 

@@ -78,15 +78,15 @@ class AssessDocument(Document):
 
     SUCCESS = ("complete",)
 
-    mechanisms: list           # one record per mechanism (flexbarrier.assess._record): energy_kJ, duration_s, ...
+    mechanisms: list           # one record per mechanism (flexbarrier.assessment._record): energy_kJ, duration_s, ...
     governing: dict | None     # the mechanism record with the largest E_B (null where one is NaN)
     governing_force: dict | None  # the mechanism record with the largest design force (null: none known)
     energy_height_m: float     # U0^2 / 2g [m]
     held: list                 # the flow quantities the scene holds (the others are derived)
     fidelity: dict             # the level run and why (Level.describe)
     scene: dict                # the scene's inputs as read
-    mechanism_rule: dict = ABSENT   # [model] mechanism_rule = "diagnosed" (flexbarrier.assess.diagnosed)
-    dem: dict = ABSENT              # fidelity = "dem": one DEM run's record (flexbarrier.assess.DEM_FIELDS)
+    mechanism_rule: dict = ABSENT   # [model] mechanism_rule = "diagnosed" (flexbarrier.assessment.diagnosed)
+    dem: dict = ABSENT              # fidelity = "dem": one DEM run's record (flexbarrier.assessment.DEM_FIELDS)
     unfinished: list = ABSENT       # mechanisms whose dynamic run did not finish within model.duration
     message: str = ABSENT           # why there is no governing mechanism
 

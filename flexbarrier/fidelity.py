@@ -39,7 +39,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .physics._common import MechanismResult
-from .physics.mechanisms import evaluate, flow_discharge
+from .physics.mechanisms import MARCH_MECHANISMS, evaluate, flow_discharge
 from .physics.pileup import (
     HUBL_DEPTH_EXPONENT,
     HUBL_VELOCITY_EXPONENT,
@@ -47,7 +47,6 @@ from .physics.pileup import (
     impact_force_lo2000,
 )
 from .physics.static import deposit_height, static_load
-from .physics.timemarch import MARCH_MECHANISMS, T_MAX, march
 
 __all__ = ["Level", "evaluate_level", "design_forces", "FORCE_MECHANISMS"]
 
@@ -134,6 +133,7 @@ def evaluate_level(inputs: Mapping[str, np.ndarray], mechanisms, level: Level, *
         results = dict(evaluate(inputs, closed)) if closed else {}
         for m in mechanisms:
             if level.marched(m):
+                from .physics.timemarch import T_MAX, march  # here: an assessment at the closed forms does not load it
                 r = march(inputs, m, dt=level.time_step, t_max=level.duration, hydrograph=level.hydrograph,
                           scheme=level.scheme, series=False, velocity_scale=ku, depth_scale=kh)
                 bad = np.asarray(r.status) == T_MAX

@@ -17,9 +17,8 @@ from typing import Any, Mapping
 from .errors import CostNotice, SceneError
 from .io import read_hydrograph, read_toml
 from .physics.barrier import BarrierCurve
-from .physics.mechanisms import DEFAULT_MECHANISMS, MECHANISMS, required_inputs
+from .physics.mechanisms import DEFAULT_MECHANISMS, MARCH_MECHANISMS, MECHANISMS, required_inputs
 from .physics.static import STATIC_LOADS
-from .physics.timemarch import MARCH_MECHANISMS
 
 __all__ = ["Scene", "SceneError", "CostNotice", "SCENE_KEYS", "FIDELITY_LEVELS"]
 

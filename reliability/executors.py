@@ -11,7 +11,6 @@ from __future__ import annotations
 import signal
 import sys
 from collections import deque
-from concurrent.futures import ProcessPoolExecutor
 from itertools import islice
 from typing import Callable, Iterable, Iterator
 
@@ -98,6 +97,7 @@ def _submit(pool, fn, item):
 
 def _pool_map(fn, items, workers):
     """``fn(*item)`` on a pool, a bounded window in flight, yielded in order."""
+    from concurrent.futures import ProcessPoolExecutor  # here: the CLI reads EXECUTORS without loading it
     pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts)
     pending, it, finished = deque(), iter(items), False
     try:

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from flexbarrier import Scene, assess
-from flexbarrier.assess import assessment_record
+from flexbarrier.assessment import assessment_record
 from flexbarrier.io import read_hydrograph, read_toml
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "flexbarrier" / "examples"

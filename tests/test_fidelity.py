@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from flexbarrier import Scene
-from flexbarrier.assess import assess
+from flexbarrier.assessment import assess
 from flexbarrier.errors import SceneError
 from flexbarrier.physics.interaction import BarrierCurve, interaction_ivp
 from flexbarrier.study import Study
@@ -229,8 +229,8 @@ def test_an_unfinished_mechanism_is_neither_governing_nor_a_yes(monkeypatch):
     The level's evaluation is made to return what an unfinished run returns (NaN energy and a NaN
     capacity indicator for pile-up), and assess itself must not turn it into a governing row or a yes."""
     import sys
-    assess_module = sys.modules["flexbarrier.assess"]   # (flexbarrier.assess is also the function)
-    from flexbarrier.assess import assessment_record
+    assess_module = sys.modules["flexbarrier.assessment"]
+    from flexbarrier.assessment import assessment_record
     from flexbarrier.physics._common import MechanismResult
     real = assess_module.evaluate_level
 

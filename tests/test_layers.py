@@ -23,9 +23,9 @@ LAYERS = [
     ("scene", ("flexbarrier.scene", "flexbarrier.analysis")),
     ("fidelity", "flexbarrier.fidelity"),
     ("dem", "flexbarrier.dem"),          # the DEM job's driver, figure and the engine's own script
-    ("study", ("flexbarrier.study", "flexbarrier.assess", "flexbarrier.sheet")),
+    ("study", ("flexbarrier.study", "flexbarrier.assessment", "flexbarrier.sheet")),
     ("jobs", ("flexbarrier.jobs", "flexbarrier.plots")),
-    ("cli", ("flexbarrier.cli", "flexbarrier.__main__")),
+    ("cli", ("flexbarrier.cli", "flexbarrier.__main__", "flexbarrier._entry")),
 ]
 #: Third-party packages the physics may use (besides the standard library).
 PHYSICS_THIRD_PARTY = {"numpy", "scipy", "numba"}
@@ -157,3 +157,46 @@ def test_importing_the_old_runup_module_leaves_the_function_callable():
     r = flexbarrier.runup(volume=300, density=1800, velocity=9, depth=0.5, discharge=13.5,
                           ramp_friction_angle=11, deposit_angle=11, path_angle=0)
     assert round(r.energy / 1e3, 1) == 799.0
+
+
+def test_importing_the_old_assess_module_leaves_the_function_callable():
+    """The module flexbarrier.assess (now flexbarrier.assessment) had the name of the public
+    function: after the old import the name still assesses (A.2 governed by the pile-up, Lo form,
+    2,322 kJ: Appendix A.2 of the report, erratum E5)."""
+    import flexbarrier
+    from flexbarrier import Scene
+    sys.modules.pop("flexbarrier.assess", None)
+    with pytest.warns(DeprecationWarning, match=r"flexbarrier\.assessment"):
+        import flexbarrier.assess  # noqa: F401
+    df = flexbarrier.assess(Scene(volume=300.0, density=1800.0, velocity=9.0, depth=0.5, discharge=13.5,
+                                  basal_friction_angle=11.0, deposit_angle=11.0, path_angle=0.0))
+    gov = df[df.governing].iloc[0]
+    assert gov.mechanism == "pile-up-lo2000" and round(gov.energy_kJ) == 2322
+
+
+def _fresh(code: str) -> str:
+    import subprocess
+    return subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
+                          check=True).stdout.strip()
+
+
+def test_importing_the_package_loads_no_numpy():
+    """Issue 12: every name of the facade loads on first use, so the console entry point sets up
+    the process before numpy is imported."""
+    assert _fresh("import sys, flexbarrier; print('numpy' in sys.modules)") == "False"
+    assert _fresh("import sys, flexbarrier; flexbarrier.pileup_lo2000; print('numpy' in sys.modules)") == "True"
+
+
+@pytest.mark.parametrize("preset, expected", [(None, "1"), ("3", "3")])
+def test_the_entry_point_asks_one_blas_thread_unless_told(preset, expected):
+    import os
+    code = ("import os, flexbarrier.cli as c, flexbarrier._entry as e\n"
+            "c.run = lambda: print(os.environ.get('OPENBLAS_NUM_THREADS'))\n"
+            "e.run()\n")
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if preset is not None:
+        env["OPENBLAS_NUM_THREADS"] = preset
+    import subprocess
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True,
+                         env=env).stdout.strip()
+    assert out == expected

@@ -21,7 +21,7 @@ from .runup import _loss
 from .runup import _runup as _runup_kernel
 
 __all__ = ["Mechanism", "MECHANISMS", "DEFAULT_MECHANISMS", "evaluate", "governing",
-           "flow_discharge", "required_inputs"]
+           "flow_discharge", "required_inputs", "MARCH_MECHANISMS", "SCHEMES"]
 
 
 @dataclass(frozen=True)
@@ -138,6 +138,11 @@ MECHANISMS: dict[str, Mechanism] = {
 #: The deposition mechanisms (Section 6): both pile-up forms and run-up. Lumped mass and
 #: Wartmann & Salzmann are the report's "existing methods", evaluated only when asked for.
 DEFAULT_MECHANISMS: tuple[str, ...] = ("pile-up-lo2000", "pile-up-hubl2009", "run-up")
+#: The mechanisms :func:`~flexbarrier.physics.timemarch.march` steps in time (Appendix B), and its
+#: integration schemes: registries here, beside MECHANISMS, so that the scene layer and the CLI
+#: read them without loading the time-marching module (issue 12: start-up).
+MARCH_MECHANISMS: tuple[str, ...] = ("pile-up-lo2000", "pile-up-hubl2009", "run-up")
+SCHEMES: tuple[str, ...] = ("product", "trapezoid", "report")
 
 
 def required_inputs(mechanisms) -> set[str]:

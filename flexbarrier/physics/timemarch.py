@@ -80,14 +80,12 @@ from reliability.results import Result, frame
 
 from ._common import G, compiled, numba_threads
 from .hydrograph import Hydrograph
-from .mechanisms import flow_discharge
+from .mechanisms import MARCH_MECHANISMS, SCHEMES, flow_discharge
 from .pileup import hubl2009_coefficient, net_resistance_factor
 from .runup import runup_loss_factor
 
 __all__ = ["march", "MarchResult", "SCHEMES", "MARCH_MECHANISMS"]
 
-SCHEMES = ("product", "trapezoid", "report")
-MARCH_MECHANISMS = ("pile-up-lo2000", "pile-up-hubl2009", "run-up")
 
 COMPLETE, T_MAX = "complete", "t_max reached"
 

@@ -197,7 +197,7 @@ RUNG = dict(SCENE, model=dict(fidelity="dem"),
 
 
 def test_the_dem_rung_is_refused_with_a_hydrograph_and_a_bad_dem_table():
-    from flexbarrier.assess import assessment
+    from flexbarrier.assessment import assessment
     from flexbarrier.study import Study
     bad = dict(RUNG, dem=dict(RUNG["dem"], particles=1))
     for make in (lambda: assessment(Scene.from_dict(bad)),
@@ -230,7 +230,7 @@ def test_probabilistic_jobs_at_the_dem_rung_need_a_surrogate_and_a_custom_materi
 @needs_engine
 @pytest.mark.slow
 def test_assess_at_the_dem_rung_gives_the_closed_forms_and_one_dem_run():
-    from flexbarrier.assess import assessment, assessment_record
+    from flexbarrier.assessment import assessment, assessment_record
     rec = assessment_record(assessment(Scene.from_dict(RUNG)))
     closed = json.loads(json.dumps(RUNG))
     closed["model"]["fidelity"] = "closed-form"

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from flexbarrier.assess import assessment, assessment_record
+from flexbarrier.assessment import assessment, assessment_record
 from flexbarrier.errors import SceneError
 from flexbarrier.io import load_mechanism_map
 from flexbarrier.physics.diagnosis import MechanismMap, diagnosed_energy, froude_number

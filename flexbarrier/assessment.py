@@ -1,0 +1,266 @@
+"""Deterministic assessment of a scene: one row per requested mechanism, and the governing one."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .fidelity import FORCE_MECHANISMS, Level, design_forces, evaluate_level
+from .physics._common import limit_names
+from .physics.existing import lumped_mass_energy
+from .physics.mechanisms import MECHANISMS
+from .physics.runup import energy_height
+from .scene import Scene
+
+__all__ = ["assess", "assessment_record", "design_force"]
+
+COLUMNS = ["mechanism", "title", "equations", "energy_kJ", "duration_s", "runup_height_m",
+           "limited_by", "governing"]
+DYNAMIC_COLUMNS = ["barrier_work_kJ", "barrier_work_share_of_flow_energy", "peak_force_kN", "max_deflection_m",
+                   "capacity_exceeded"]
+#: The design force of every mechanism (issue 16): always present, None where undefined.
+FORCE_COLUMNS = ["design_force_kN", "design_force_basis", "static_force_kN", "earth_pressure_coefficient",
+                 "deposit_height_m", "barrier_width_m"]
+
+
+def design_force(scene: Scene, mechanism: str, level: Level, peak_force_kN: float | None = None,
+                 capacity_exceeded: bool | None = None) -> dict:
+    """The design force of one mechanism at the scene's level (issue 16), with its basis.
+
+    Pile-up: the larger of the impact force F_A (eq. 6.3; at the time-marching level its largest
+    value over the inflow) and the static load of the retained deposit; at the dynamic level the
+    model's peak barrier force, which carries the static load. Run-up: the static load. The lumped
+    mass and Wartmann & Salzmann give an energy only: None. The static load needs the barrier's
+    width: without one (the discharge held, no ``[barrier] width``) it is None, and so is every
+    design force that rests on it, with a basis that says why. The numbers are
+    :func:`flexbarrier.fidelity.design_forces`' (the study's model uses the same function).
+    """
+    k = scene.earth_pressure_coefficient
+    out = dict.fromkeys(FORCE_COLUMNS)
+    if mechanism not in FORCE_MECHANISMS:
+        out["design_force_basis"] = "none: an energy method, it gives no force"
+        return out
+    wb = scene.barrier_width
+    out.update(earth_pressure_coefficient=k, barrier_width_m=wb)
+    peak = {mechanism: np.nan if peak_force_kN is None else peak_force_kN * 1e3}
+    rec = design_forces(scene.inputs(), (mechanism,), level, peak).get(mechanism)
+    static = None
+    if k > 0 and wb is not None:
+        out["deposit_height_m"] = float(rec["deposit_height"])
+        static = float(rec["static_force"])
+        out["static_force_kN"] = static / 1e3
+        why_static = f"static load of the retained deposit, 1/2 K rho g h^2 w_b with K = {k:g}"
+    elif k > 0:
+        why_static = "no static load: no barrier.width (the discharge is held and a flow width is not a barrier's)"
+    else:
+        why_static = "no static load (model.static_load = 'none')"
+    if mechanism == "run-up":
+        out["design_force_kN"] = None if static is None else static / 1e3
+        out["design_force_basis"] = why_static if static is None else f"run-up: {why_static}"
+        return out
+    if level.dynamic(mechanism):
+        out["design_force_kN"] = peak_force_kN
+        out["design_force_basis"] = ("peak barrier force of the Section 7 model"
+                                     + ("" if static is None else ", static load included"))
+        if capacity_exceeded:   # the peak is then the locked-up net's reaction: a failure, not a load to design for
+            out["design_force_basis"] += ("; the barrier's capacity was exceeded, so this is the reaction of the "
+                                          "locked-up net (a failure), not a force this barrier is designed for")
+        return out
+    f_a = float(rec["impact_force"])
+    when = "largest over the inflow" if scene.hydrograph is not None and level.name != "closed-form" else "eq. 6.3"
+    out["design_force_kN"] = float(rec["design_force"]) / 1e3
+    if static is None:
+        out["design_force_basis"] = f"impact force F_A ({when}); {why_static}"
+    else:
+        out["design_force_basis"] = (f"the larger of the impact force F_A ({when}, {f_a / 1e3:,.1f} kN) and the "
+                                     f"{why_static} ({static / 1e3:,.1f} kN)")
+    return out
+
+
+def _none_if_nan(x):
+    x = float(x)
+    return None if math.isnan(x) else x
+
+
+class Assessment:
+    """What :func:`assessment` computes, without pandas: ``rows`` (one dict per mechanism, in the
+    scene's order, keys ``columns``) and ``attrs`` (as :func:`assess`'s frame). The CLI prints and
+    shapes it directly, so `flexbarrier assess` does not import pandas (issue 12)."""
+
+    def __init__(self, rows, columns, attrs):
+        self.rows, self.columns, self.attrs = rows, columns, attrs
+
+    def frame(self):
+        """The pandas.DataFrame of :func:`assess`."""
+        import pandas as pd  # here: `flexbarrier --help` and `flexbarrier assess` do not pay for it (issue 12)
+        df = pd.DataFrame(self.rows, columns=self.columns)
+        df.attrs.update(self.attrs)
+        return df
+
+
+def assessment(scene: Scene, *, progress=None, threads: int = 1) -> Assessment:
+    """The rows of :func:`assess`, as plain dicts (see there for the fields). At ``fidelity =
+    "dem"`` one DEM run of the scene (``progress``: its callback) gives ``attrs["dem"]``."""
+    level = Level.of(scene)
+    if level.name == "dem":    # the [dem] table is checked before anything is computed
+        from .dem import dem_spec
+        dem_spec(scene, dict(scene.dem_table or {}))
+    results, extras = evaluate_level(scene.inputs(), scene.mechanisms, level)
+    rows = []
+    for mech_id, r in results.items():
+        dyn = {k: float(np.asarray(v).reshape(-1)[0]) for k, v in extras.get(mech_id, {}).items()}
+        if "barrier_work_kJ" in dyn:   # against what the measurements divide by: 1/2 rho V U0^2
+            dyn["barrier_work_share_of_flow_energy"] = dyn["barrier_work_kJ"] * 1e3 / float(
+                lumped_mass_energy(scene.volume, scene.density, scene.velocity))
+        if "capacity_exceeded" in dyn:   # NaN (not finished) is neither yes nor no
+            v = dyn["capacity_exceeded"]
+            dyn["capacity_exceeded"] = None if math.isnan(v) else bool(v)
+        rows.append({**dyn,
+            "mechanism": mech_id,
+            "title": MECHANISMS[mech_id].title,
+            "equations": MECHANISMS[mech_id].equations,
+            "energy_kJ": float(np.asarray(r.energy).reshape(-1)[0]) / 1e3,
+            "duration_s": _none_if_nan(np.asarray(r.duration).reshape(-1)[0]),
+            "runup_height_m": None if r.runup_height is None else float(np.asarray(r.runup_height).reshape(-1)[0]),
+            "limited_by": limit_names(np.asarray(r.limit).reshape(-1)[0]),
+            **design_force(scene, mech_id, level, dyn.get("peak_force_kN"), dyn.get("capacity_exceeded")),
+        })
+    cols = COLUMNS[:-1] + (DYNAMIC_COLUMNS if extras else []) + FORCE_COLUMNS + ["governing"]
+    for row in rows:
+        for c in cols:
+            row.setdefault(c, math.nan)
+        row["governing"] = False
+    energies = np.array([row["energy_kJ"] for row in rows], dtype=float)
+    work = np.array([row["barrier_work_kJ"] for row in rows], dtype=float) if extras else np.zeros(len(rows))
+    unfinished = [row["mechanism"] for row, e, w in zip(rows, energies, work)
+                  if math.isnan(e) or (row["mechanism"] in extras and math.isnan(w))]
+    if not np.isnan(energies).any():   # a NaN is not smaller than anything: no governing without all
+        rows[int(np.argmax(energies))]["governing"] = True
+    attrs = {"unfinished": unfinished, "energy_height_m": float(energy_height(scene.velocity)),
+             "held": scene.held, "fidelity": {**level.describe(), "reason": scene.fidelity_reason},
+             "scene": scene.echo()}
+    if scene.mechanism_rule == "diagnosed":
+        attrs["mechanism_rule"] = diagnosed(scene, {r["mechanism"]: r["energy_kJ"] for r in rows})
+    if level.name == "dem":
+        attrs["dem"] = dem_record(scene, progress=progress, threads=threads)
+    return Assessment(rows, cols, attrs)
+
+
+#: The fields of a DEM run that ``assess`` carries at the dem rung (the whole document is
+#: ``flexbarrier dem --json``'s).
+DEM_FIELDS = ("status", "diagnosed_mechanism", "criterion", "deposit_surface_angle_deg", "peak_force_kN",
+              "final_force_kN", "force_filter", "max_deflection_m", "barrier_work_kJ", "retained_volume_m3",
+              "overtopped_volume_m3", "front_velocity_m_s", "front_depth_m", "front_window", "particles",
+              "material", "friction_angle_deg", "seed", "predictions", "provenance")
+
+
+def dem_record(scene: Scene, *, progress=None, threads: int = 1) -> dict:
+    """One DEM run of the scene's ``[dem]`` set-up (the dem rung, issue 15): the diagnosed
+    mechanism and the barrier force the DEM measures, beside the closed forms' rows."""
+    from . import dem
+    doc = dem.run(scene, dict(scene.dem_table or {}), progress=progress, threads=threads)
+    return {k: doc[k] for k in DEM_FIELDS}
+
+
+def diagnosed(scene: Scene, energies: dict) -> dict:
+    """``[model] mechanism_rule = "diagnosed"`` for one scene (issue 15): the DEM's p(pile-up), its
+    90 % bootstrap band, and E_diag = p E_pile-up + (1 - p) E_run-up beside the maximum; outside
+    the mechanism map's region p is None and E_diag the maximum, and the record says so."""
+    from .io import load_mechanism_map
+    from .physics.diagnosis import diagnosed_energy, froude_number
+    from .scene import PILEUP_FORMS
+    mmap = load_mechanism_map()
+    x = scene.inputs()
+    args = (x["basal_friction_angle"], x["velocity"], x["depth"], x.get("path_angle", 0.0))
+    p = float(mmap.probability(*args))
+    lo, hi = (float(v) for v in mmap.band(*args))
+    # a NaN energy (a mechanism not finished) stays NaN: neither it nor the blend is a number then
+    pile = float(np.max([energies[m] for m in PILEUP_FORMS if m in energies]))
+    maximum = float(np.max(list(energies.values())))
+    e = float(diagnosed_energy(p, pile, energies["run-up"], maximum))
+    rec = {"rule": "diagnosed", "pileup_probability": _none_if_nan(p), "pileup_probability_band_90": None
+           if math.isnan(lo) else [lo, hi], "energy_diagnosed_kJ": e, "energy_maximum_kJ": maximum,
+           "inputs": {"friction_angle_deg": float(args[0]), "froude_number": float(froude_number(args[1], args[2])),
+                      "path_angle_deg": float(args[3])},
+           "region": mmap.region, "source": mmap.source}
+    if math.isnan(p):
+        r = mmap.region
+        rec["message"] = ("outside the mechanism map (fitted on phi {0[0]:g}-{0[1]:g} deg, Fr {1[0]:.2g}-{1[1]:.2g}, "
+                          "theta {2[0]:g}-{2[1]:g} deg, theta - phi >= {3:g} deg): the maximum of the mechanisms is "
+                          "used").format(r["friction_angle_deg"], r["froude_number"], r["path_angle_deg"],
+                                         r.get("path_minus_friction_deg_min", 0.0))
+    return rec
+
+
+def assess(scene: Scene) -> "pandas.DataFrame":  # noqa: F821 (pandas is imported on use)
+    """Evaluate the mechanisms the scene asks for.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per mechanism, in the scene's order, with ``energy_kJ``,
+        ``duration_s`` (None for the lumped mass), ``runup_height_m`` (the deposit
+        height of eq. 6.18 at the duration used; None where not applicable),
+        ``limited_by`` (None, "volume", "lumped-mass" or "barrier-height") and a
+        boolean ``governing`` (largest energy; the first on a tie). At the dynamic level
+        the pile-up rows also carry ``barrier_work_kJ`` (the work the barrier absorbs in the
+        Section 7 model), ``peak_force_kN``, ``max_deflection_m`` and ``capacity_exceeded``;
+        ``energy_kJ`` stays the report's E_B, so that ``governing`` compares like with like.
+        ``attrs`` holds ``energy_height_m`` (U0^2/2g), ``held``, ``fidelity`` (the level of
+        the ladder used, and why) and the scene echo.
+
+    Examples
+    --------
+    >>> from flexbarrier import Scene, assess
+    >>> s = Scene(volume=300, density=1800, velocity=9, depth=0.5, discharge=13.5,
+    ...           basal_friction_angle=11, deposit_angle=11, path_angle=0)
+    >>> df = assess(s)
+    >>> df.loc[df.governing, "mechanism"].item(), round(df.loc[df.governing, "energy_kJ"].item())
+    ('pile-up-lo2000', 2322)
+    """
+    return assessment(scene).frame()
+
+
+def _record(row: dict) -> dict:
+    def clean(v):
+        if v is None or (isinstance(v, float) and math.isnan(v)):
+            return None
+        return v.item() if hasattr(v, "item") else v
+    keys = ["mechanism", "title", "equations", "energy_kJ", "duration_s", "runup_height_m", "limited_by"]
+    keys += [k for k in DYNAMIC_COLUMNS if k in row and not _missing(row[k])]
+    keys += FORCE_COLUMNS
+    return {k: clean(row[k]) for k in keys}
+
+
+def _missing(v):
+    return v is None or (isinstance(v, float) and math.isnan(v))
+
+
+def assessment_record(df) -> dict:
+    """The JSON form of :func:`assess` (a DataFrame) or :func:`assessment`: mechanisms, governing
+    record, energy height, scene."""
+    rows = df.rows if isinstance(df, Assessment) else df.to_dict("records")
+    mechanisms = [_record(row) for row in rows]
+    gov = np.flatnonzero([bool(row["governing"]) for row in rows])
+    forces = [m["design_force_kN"] for m in mechanisms]
+    known = [i for i, f in enumerate(forces) if f is not None]
+    out = {
+        "mechanisms": mechanisms,
+        "governing": mechanisms[int(gov[0])] if gov.size else None,
+        "governing_force": mechanisms[max(known, key=lambda i: forces[i])] if known else None,
+        "energy_height_m": df.attrs["energy_height_m"],
+        "held": df.attrs["held"],
+        "fidelity": df.attrs["fidelity"],
+        "scene": df.attrs["scene"],
+    }
+    if "mechanism_rule" in df.attrs:
+        out["mechanism_rule"] = df.attrs["mechanism_rule"]
+    if "dem" in df.attrs:
+        out["dem"] = df.attrs["dem"]
+    if df.attrs.get("unfinished"):
+        out["unfinished"] = list(df.attrs["unfinished"])
+        out["message"] = (f"{', '.join(df.attrs['unfinished'])} did not finish within model.duration = "
+                          f"{df.attrs['scene']['duration']:g} s: no governing mechanism (raise model.duration)")
+    from .documents import AssessDocument  # here: `flexbarrier assess` without --json does not build the classes
+    return AssessDocument(**out).to_dict()
