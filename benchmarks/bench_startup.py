@@ -3,8 +3,9 @@ import costs on the same machine in the same run.
 
     python benchmarks/bench_startup.py [--runs 7]      # writes benchmarks/results/startup.json
 
-Each command runs ``--runs`` times, the commands taken in turn (so the host's load falls on all of
-them alike); CPU is user + system of the child (``resource.getrusage``). "old entry" is the CLI
+Each command runs ``--runs`` times after one warm-up, the commands taken in turn (so the host's load
+falls on all of them alike), with the bytecode caches an installed package has; CPU is user +
+system of the child (``resource.getrusage``). "old entry" is the CLI
 started as before this change (``flexbarrier.cli:run``, numpy imported with OpenBLAS's default
 thread pool) -- the ratio to the current entry point is the entry point's own effect.
 """
@@ -36,7 +37,9 @@ COMMANDS = {
 
 
 def cpu_of(cmd, extra_env) -> float:
-    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    # as an installed package runs: with its bytecode caches (pip compiles them at install; a shell
+    # with PYTHONDONTWRITEBYTECODE would compile every module of the tool at every start, ~0.1 s)
+    env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "PYTHONDONTWRITEBYTECODE")}
     env.update(extra_env)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     subprocess.run(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
@@ -49,6 +52,8 @@ def main(argv=None):
     p.add_argument("--runs", type=int, default=7)
     args = p.parse_args(argv)
     times = {name: [] for name in COMMANDS}
+    for cmd, env in COMMANDS.values():    # warm-up: writes the bytecode caches
+        cpu_of(cmd, env)
     for _ in range(args.runs):
         for name, (cmd, env) in COMMANDS.items():
             times[name].append(cpu_of(cmd, env))
