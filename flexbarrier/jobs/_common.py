@@ -241,9 +241,8 @@ def _is_estimate(study, model, output, level, seed, *, samples=None, workers=1, 
             trusted = False
             warning = (warning + "; " if warning else "") + (
                 f"a plain Monte Carlo pilot ({fails} in {n_pilot:,}: [{lo:.3g}, {hi:.3g}]) disagrees with it")
-    z = float(special.ndtri(0.95))
     return {"probability": r.probability, "cov": r.cov, "ci_low": r.ci_low, "ci_high": r.ci_high,
-            "upper_bound": (min(r.probability + z * r.se, 1.0) if r.probability > 0 else math.inf),
+            "upper_bound": r.upper_bound,   # P exp(1.645 sigma), sigma^2 = ln(1 + CoV^2): one definition
             "model_runs": r.n_calls + n_pilot, "trusted": bool(trusted), "warning": warning,
             "design_points_found": r.design_points_found, "pilot": pilot}
 

@@ -313,6 +313,9 @@ def test_select_is_never_acts_on_an_untrusted_estimate(capsys):
     assert r["trusted"] and abs(r["probability"] - m["probability"]) < 4 * math.hypot(
         r["cov"] * r["probability"], math.sqrt(m["probability"] * (1 - m["probability"]) / 2e5))
     assert doc["selected"]["name"] == json.loads(out)["selected"]["name"]
+    # judged on the one-sided bound of issue 13: P exp(1.645 sigma), sigma^2 = ln(1 + CoV^2)
+    sigma = math.sqrt(math.log1p(r["cov"] ** 2))
+    assert r["upper_bound_95"] == pytest.approx(r["probability"] * math.exp(1.6448536269514722 * sigma), rel=1e-9)
 
 
 def test_simulate_refuses_is_in_one_line(capsys):
