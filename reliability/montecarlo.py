@@ -38,7 +38,7 @@ from scipy import special
 from .distributions import Joint
 from .errors import Notice
 from .executors import EXECUTORS, ordered_map
-from .results import ProbabilityEstimate, Result
+from .results import ProbabilityEstimate, Result, reliability_index
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -587,11 +587,6 @@ def _wilson_p(p, n, conf=0.95):
 def _wilson(k, n, conf=0.95):
     lo, hi = _wilson_p(k / n, n, conf)
     return float(lo), float(hi)
-
-
-def reliability_index(p: float) -> float:
-    """beta = -Phi^-1(p): +inf for p = 0 (never -- or 0 -- for no failure), -inf for p = 1."""
-    return math.inf if p <= 0 else (-math.inf if p >= 1 else float(-special.ndtri(p)))
 
 
 @dataclass(frozen=True, eq=False)

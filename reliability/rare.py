@@ -15,7 +15,6 @@ import numpy as np
 from scipy import special
 
 from .distributions import Joint
-from .montecarlo import reliability_index
 from .results import ProbabilityEstimate, Result
 
 __all__ = ["form", "FORMResult", "design_points", "importance_sampling", "ISResult", "subset_simulation",
@@ -166,7 +165,7 @@ class ISResult(ProbabilityEstimate):
 
     @property
     def beta(self):
-        return reliability_index(self.probability)
+        return self.reliability_index
 
 
 def _is_result(p, se, cov, lo, hi, calls, seed, trusted, warning, found_n, ci_method=None) -> ISResult:
@@ -260,7 +259,7 @@ class SubsetResult(ProbabilityEstimate):
 
     @property
     def beta(self):
-        return reliability_index(self.probability)
+        return self.reliability_index
 
 
 def _chain_gamma(ind):

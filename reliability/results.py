@@ -27,7 +27,7 @@ from dataclasses import dataclass, fields, is_dataclass
 
 import numpy as np
 
-__all__ = ["Result", "ProbabilityEstimate", "frame", "jsonable", "lognormal_upper_bound"]
+__all__ = ["Result", "ProbabilityEstimate", "frame", "jsonable", "lognormal_upper_bound", "reliability_index"]
 
 
 def jsonable(x):
@@ -52,6 +52,16 @@ def frame(columns: dict, rows: int | None = None):
     -- numpy only -- can give a table without importing it)."""
     import pandas as pd  # on the call: a job that writes no table does not import it (issue 12)
     return pd.DataFrame(columns, index=None if rows is None else range(rows))
+
+
+def reliability_index(p: float) -> float:
+    """beta = -Phi^-1(p): +inf for p = 0 (never -- or 0 -- for no failure), -inf for p = 1, NaN for
+    NaN. (``statistics.NormalDist``, Wichura's AS 241: within 1e-15 of scipy's ``ndtri`` from 1e-300
+    to 0.99, and no scipy on the physics' import path.)"""
+    from statistics import NormalDist
+    if math.isnan(p):
+        return math.nan
+    return math.inf if p <= 0 else (-math.inf if p >= 1 else -NormalDist().inv_cdf(p))
 
 
 def lognormal_upper_bound(probability: float, cov: float, conf: float = 0.95) -> float:
@@ -162,12 +172,8 @@ class ProbabilityEstimate(Result):
 
     @property
     def reliability_index(self) -> float:
-        """beta = -Phi^-1(P): +inf for P = 0, -inf for P = 1."""
-        from statistics import NormalDist
-        p = self.probability
-        if not math.isfinite(p):
-            return math.nan
-        return math.inf if p <= 0 else (-math.inf if p >= 1 else -NormalDist().inv_cdf(p))
+        """beta = -Phi^-1(P) (:func:`reliability_index`)."""
+        return reliability_index(self.probability)
 
     def to_dict(self) -> dict:
         out = super().to_dict()

@@ -186,3 +186,14 @@ def test_sobol_result_frame_is_the_indices_table():
     assert res.status == "complete" and "S" in res.message.split(";")[0]
     d = json_round_trip(res)
     assert d["inputs"] == ["R", "S"] and len(d["S1"]) == 2
+
+
+def test_reliability_index_is_scipys_inverse_normal():
+    from scipy import special
+
+    from reliability.results import reliability_index
+    ps = np.concatenate([np.logspace(-300, -1, 300), np.linspace(0.01, 0.99, 99)])
+    ours = np.array([reliability_index(p) for p in ps])
+    np.testing.assert_allclose(ours, -special.ndtri(ps), rtol=1e-14, atol=1e-15)
+    assert reliability_index(0.0) == math.inf and reliability_index(1.0) == -math.inf
+    assert math.isnan(reliability_index(math.nan))
