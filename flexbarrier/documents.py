@@ -14,7 +14,7 @@ The documents are members of the result family (:class:`reliability.results.Resu
 
 A key added to a job's JSON without being declared here fails that job (the constructor
 refuses unknown keys): the schema cannot drift from this file. Contract: keys are added, never
-renamed or dropped without a deprecation (DESIGN.md, CHANGELOG.md).
+renamed or dropped without a deprecation (CONTRIBUTING.md, CHANGELOG.md).
 """
 
 from __future__ import annotations
