@@ -200,3 +200,16 @@ def test_the_entry_point_asks_one_blas_thread_unless_told(preset, expected):
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True,
                          env=env).stdout.strip()
     assert out == expected
+
+
+def test_the_code_cites_only_documents_in_the_repository():
+    """Issue 11: a docstring's or comment's citation of a Markdown file names one that exists (nine
+    once cited a DESIGN.md the repository does not have). ``FILE.md`` is the CLI's placeholder for
+    a file the user names (``--sheet FILE.md``)."""
+    import re
+    missing = set()
+    for path in sources():
+        for name in re.findall(r"[A-Za-z0-9_./-]+\.md\b", path.read_text()):
+            if name != "FILE.md" and not (ROOT / name).exists():
+                missing.add(f"{path.relative_to(ROOT)}: {name}")
+    assert not missing, sorted(missing)
