@@ -2,11 +2,11 @@
 plain Monte Carlo, randomised QMC, importance sampling and subset simulation, each with its cost
 and interval, and the design factors at beta = 3.09, 3.72, 4.26 and 4.75 from each.
 
-    python studies/rare_events/run.py [--quick] [--out DIR] [--mc 1e8]
+    python studies/rare_events/run.py [--quick] [--out DIR] [--mc 1e9]
 
 The study is studies/a2_probabilistic at the closed forms (velocity and depth lognormal, friction
-angle and pressure coefficient triangular; discharge held). Plain Monte Carlo at 10^8 samples is
-the reference the closed forms afford (10^-6 is then seen 100 times). Writes curve.csv,
+angle and pressure coefficient triangular; discharge held). Plain Monte Carlo at 10^9 samples is
+the reference the closed forms afford (10^-6 is then seen about 1,000 times; 5 minutes of CPU). Writes curve.csv,
 design_factors.csv, summary.json and rare_events.png.
 """
 
@@ -44,7 +44,8 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="small sample counts (the test suite runs this)")
     p.add_argument("--out", type=Path, default=HERE / "output")
-    p.add_argument("--mc", type=float, default=1e8, help="plain Monte Carlo samples (reference)")
+    p.add_argument("--mc", type=float, default=1e9, help="plain Monte Carlo samples (the reference; 1e8 for a "
+                   "quicker one)")
     p.add_argument("--seed", type=int, default=309)
     args = p.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -157,10 +158,14 @@ def _figure(curve, fac, nominal, path, n_mc):
         a.loglog(g.level_kJ, g.probability, color=col, ls=ls, label=f"{name} ({runs:,} runs)")
         a.fill_between(g.level_kJ, np.maximum(g.ci_low, 1e-9), g.ci_high, color=col, alpha=0.12)
     a.set_xlabel("governing E_B [kJ]")
-    a.set_ylabel("P(E_B > level)")
+    a.set_ylabel("P(E_B > level) [-]")
     a.set_ylim(1e-7, 1)
-    a.set_title(f"A.2 study: exceedance of E_B, 95 % intervals (reference: {n_mc:,} Monte Carlo samples)", fontsize=9)
-    a.legend(fontsize=7)
+    ticks = [2000, 5000, 10000, 20000, 50000]
+    a.set_xticks(ticks, [f"{t:,}" for t in ticks])
+    a.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    a.set_title(f"P(E_B > level) with 95 % intervals: every method follows the {n_mc:,.0e}-sample\n"
+                "Monte Carlo reference down to 10⁻⁶".replace("+0", ""), fontsize=10)
+    a.legend(fontsize=8)
     for name, g in fac.groupby("method", sort=False):
         col, ls = styles[name]
         err = np.array([g.F - g.F_ci_low, g.F_ci_high - g.F])
@@ -168,9 +173,13 @@ def _figure(curve, fac, nominal, path, n_mc):
                    capsize=3, label=name)
     b.set_xlabel("target reliability index beta [-]")
     b.set_ylabel(f"design factor F on the nominal E_B ({nominal:,.0f} kJ) [-]")
-    b.set_title("Design factors from each method", fontsize=9)
-    b.legend(fontsize=7)
-    fig.text(0.01, 0.005, RATING_CAVEAT, fontsize=5, color="0.3")
+    top = fac[(fac.method == "Monte Carlo") & (fac.beta == max(BETAS))].iloc[0]
+    sus = fac[(fac.method == "subset simulation") & (fac.beta == max(BETAS))].iloc[0]
+    held = "holds it" if sus.F_ci_low <= top.F <= sus.F_ci_high else "misses it"
+    b.set_title(f"Design factor at beta = {top.beta:g}: F = {top.F:.1f} [{top.F_ci_low:.1f}, {top.F_ci_high:.1f}]"
+                f" (Monte Carlo);\nsubset simulation's interval ({int(sus.model_runs):,} runs) {held}", fontsize=10)
+    b.legend(fontsize=8)
+    fig.supxlabel(RATING_CAVEAT, fontsize=7, color="0.3")   # constrained layout keeps room for it
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
