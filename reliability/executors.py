@@ -58,17 +58,27 @@ def _dask_map(fn, items, workers, client):
     at once kept every result on the workers to the end, 320 MiB at 10^8 samples)."""
     window = 2 * max(int(workers), sum(client.nthreads().values()), 1)
     pending, it = deque(), iter(items)
+    # The function (the model, with its study) goes to the workers once; each task names it. Sent
+    # with every task, the scheduler kept each copy it had unpickled: the job process, which hosts
+    # a local cluster's scheduler, grew by ~50 MiB from 10^7 to 10^8 samples (issue 12).
+    shared = client.scatter(fn, broadcast=True, hash=False)
     try:
-        pending.extend(client.submit(fn, *item, pure=False) for item in islice(it, window))
+        pending.extend(client.submit(_call, shared, *item, pure=False) for item in islice(it, window))
         while pending:
             future = pending.popleft()
             result = future.result()
             future.release()
-            pending.extend(client.submit(fn, *item, pure=False) for item in islice(it, 1))
+            pending.extend(client.submit(_call, shared, *item, pure=False) for item in islice(it, 1))
             yield result
     finally:
         if pending:
             client.cancel(list(pending))
+        shared.release()
+
+
+def _call(fn, *args):
+    """``fn(*args)``: a Dask task whose function was scattered (:func:`_dask_map`)."""
+    return fn(*args)
 
 
 _STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
@@ -82,6 +92,20 @@ def _ignore_interrupts():
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+
+
+#: In a worker process of :func:`_pool_map`: the function of its map (set once, at its start).
+_INSTALLED = None
+
+
+def _start_worker(fn):
+    global _INSTALLED
+    _ignore_interrupts()
+    _INSTALLED = fn
+
+
+def _call_installed(*args):
+    return _INSTALLED(*args)
 
 
 def _submit(pool, fn, item):
@@ -98,13 +122,16 @@ def _submit(pool, fn, item):
 def _pool_map(fn, items, workers):
     """``fn(*item)`` on a pool, a bounded window in flight, yielded in order."""
     from concurrent.futures import ProcessPoolExecutor  # here: the CLI reads EXECUTORS without loading it
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts)
+    # the function goes to each worker once, at its start; a task carries only its item (sent with
+    # every task, a Monte Carlo run's plan of all blocks was pickled and unpickled per chunk: ~5 ms
+    # a chunk at 10^8 samples, growing with the samples)
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_start_worker, initargs=(fn,))
     pending, it, finished = deque(), iter(items), False
     try:
-        pending.extend(_submit(pool, fn, item) for item in islice(it, 2 * workers))
+        pending.extend(_submit(pool, _call_installed, item) for item in islice(it, 2 * workers))
         while pending:
             result = pending.popleft().result()
-            pending.extend(_submit(pool, fn, item) for item in islice(it, 1))   # keep the window full
+            pending.extend(_submit(pool, _call_installed, item) for item in islice(it, 1))   # keep the window full
             yield result
         finished = True
     finally:

@@ -29,6 +29,7 @@ import sys
 import time
 from contextlib import closing
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable, Mapping
 
@@ -447,9 +448,11 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
 
     def results_in_order():
         """(chunk index, blocks) for every chunk, in chunk order, from the chosen executor."""
-        fresh = ordered_map(_run_blocks, [(model, joint, plan, chunks[k], levels, edges, None, undefined)
-                                          for k in todo],
-                            workers=workers, executor=executor, scheduler=scheduler)
+        # what every chunk shares (the model, the plan of all blocks, the grids) is bound once into
+        # the function, which Dask sends to its workers once; a task carries only its chunk
+        run = partial(_run_blocks, model, joint, plan, levels=levels, grids=edges, undefined=undefined)
+        fresh = ordered_map(run, [(chunks[k],) for k in todo], workers=workers, executor=executor,
+                            scheduler=scheduler)
         try:
             for k in range(len(chunks)):
                 yield k, done[k] if k in done else next(fresh)
