@@ -58,9 +58,10 @@ def _dask_map(fn, items, workers, client):
     at once kept every result on the workers to the end, 320 MiB at 10^8 samples)."""
     window = 2 * max(int(workers), sum(client.nthreads().values()), 1)
     pending, it = deque(), iter(items)
-    # The function (the model, with its study) goes to the workers once; each task names it. Sent
-    # with every task, the scheduler kept each copy it had unpickled: the job process, which hosts
-    # a local cluster's scheduler, grew by ~50 MiB from 10^7 to 10^8 samples (issue 12).
+    # The function (for a Monte Carlo run: the model and the plan of all blocks) goes to the workers
+    # once; each task names it. Sent with every task, it was unpickled and kept by the scheduler
+    # once per task: the job process, which hosts a local cluster's scheduler, grew by ~50 MiB from
+    # 10^7 to 10^8 samples (issue 12; traced with tracemalloc).
     shared = client.scatter(fn, broadcast=True, hash=False)
     try:
         pending.extend(client.submit(_call, shared, *item, pure=False) for item in islice(it, window))
