@@ -204,8 +204,8 @@ def test_the_entry_point_asks_one_blas_thread_unless_told(preset, expected):
 
 def test_the_code_cites_only_documents_in_the_repository():
     """Issue 11: a docstring's or comment's citation of a Markdown file names one that exists (nine
-    once cited a DESIGN.md the repository does not have). ``FILE.md`` is the CLI's placeholder for
-    a file the user names (``--sheet FILE.md``)."""
+    once cited a DESIGN.md the repository does not have). ``FILE.md`` is the metavar of the CLI
+    flag for a file the user names (``--sheet FILE.md``)."""
     import re
     missing = set()
     for path in sources():
