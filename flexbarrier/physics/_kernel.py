@@ -202,6 +202,18 @@ _A = np.array([
 ])
 _B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0])
 _E = np.array([71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])   # b - b*
+#: The continuous extension of Dormand-Prince 5(4) (Hairer, Norsett & Wanner; the coefficients of
+#: scipy's RK45.P): y(t + theta h) = y + h sum_j k_j sum_m _P[j, m] theta^(m + 1), 4th order, from the
+#: seven stages a step already has (the seventh is f at its end).
+_P = np.array([
+    [1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
+    [0.0, 0.0, 0.0, 0.0],
+    [0.0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799],
+    [0.0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072],
+    [0.0, 127303824393 / 49829197408, -318862633887 / 49829197408, 701980252875 / 199316789632],
+    [0.0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
+    [0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423],
+])
 
 
 @njit(cache=True)
@@ -247,17 +259,61 @@ def _event(y, mode, arriving, t, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hu
     return g
 
 
+@njit(cache=True)
+def _dense(y, h, k, theta, out):
+    """``out`` = the state at t + theta h on the step's continuous extension (:data:`_P`)."""
+    t2 = theta * theta
+    w0, w1, w2, w3 = theta, t2, t2 * theta, t2 * t2
+    for i in range(N_STATE):
+        acc = 0.0
+        for j in range(7):
+            acc += k[j, i] * (_P[j, 0] * w0 + _P[j, 1] * w1 + _P[j, 2] * w2 + _P[j, 3] * w3)
+        out[i] = y[i] + h * acc
+
+
 @njit(cache=True, inline="always")
 def _locate_event(t, y, h, g1, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
                   k, ytmp, ynew, rtol, atol, scale):
-    """The first event inside the step of size h from (t, y), whose end has g1 > 0: located by
-    regula falsi (Illinois) on the step size. Returns (the step to it, the steps tried); ``ynew``
-    holds the state there."""
+    """The first event inside the step of size h from (t, y), whose end has g1 > 0. Located by
+    regula falsi (Illinois) on the step's continuous extension (no new steps: ``k`` holds the
+    step's stages), then stepped to once; where that state has not yet crossed (the interpolant's
+    error), by regula falsi on real steps between there and h. Returns (the step to it, the steps
+    tried); ``ynew`` holds the state there."""
     g0 = _event(y, mode, arriving, t, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, scale)
     g0 = min(g0, 0.0)
     lo, hi, glo, ghi = 0.0, h, g0, g1
     side = 0
-    work = 0
+    for _ in range(60):
+        if hi - lo <= 1e-12 * max(1.0, t) + 1e-8 * h:
+            break
+        hm = (lo * ghi - hi * glo) / (ghi - glo) if ghi != glo else 0.5 * (lo + hi)
+        if not (lo < hm < hi):
+            hm = 0.5 * (lo + hi)
+        _dense(y, h, k, hm / h, ytmp)
+        gm = _event(ytmp, mode, arriving, t + hm, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, scale)
+        if gm > 0:
+            hi, ghi = hm, gm
+            if side == 1:
+                glo *= 0.5
+            side = 1
+        else:
+            lo, glo = hm, gm
+            if side == -1:
+                ghi *= 0.5
+            side = -1
+    work = 1
+    if hi < h:
+        _step(t, y, hi, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
+              k, ytmp, ynew, rtol, atol)
+        g_hi = _event(ynew, mode, arriving, t + hi, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
+                      scale)
+        if g_hi > 0:
+            return hi, work
+        lo, glo = hi, min(g_hi, 0.0)    # not crossed yet: the event lies in (hi, h] of the real steps
+    else:
+        lo, glo = 0.0, g0
+    hi, ghi = h, g1
+    side = 0
     for _ in range(60):
         if hi - lo <= 1e-12 * max(1.0, t) + 1e-8 * h:
             break

@@ -342,3 +342,21 @@ def test_a_segment_limit_in_the_fallback_is_not_reported_as_t_max():
                         static_work=0.0, peak_force=1.0, barrier_energy=1.0, time_capacity=np.nan, duration=5.0)
     _put_ivp(K, y, out, 0, r)
     assert int(out[0, K.STATUS]) == K.FAILED
+
+
+def test_the_continuous_extension_ends_at_the_step_and_integrates_cubics_exactly():
+    """The event location's interpolant (issue 12): Dormand-Prince's 4th-order continuous
+    extension (Hairer, Norsett & Wanner II.6; scipy's RK45.P). At theta = 1 its weights are the
+    step's b (the state it interpolates ends where the step does), and on y' = f(t) with f a cubic
+    it gives the exact integral at every theta (closed form of the quadrature)."""
+    from flexbarrier.physics import _kernel as K
+    np.testing.assert_allclose(K._P.sum(axis=1), K._B, rtol=0, atol=1e-15)
+    coeffs = np.array([0.7, -1.3, 2.1, 0.9])                       # f(t) = sum c_m t^m
+    t0, h = 0.4, 0.25
+    k = np.zeros((7, K.N_STATE))
+    k[:, 0] = np.polyval(coeffs[::-1], t0 + K._C * h)              # the stages of y' = f(t)
+    exact = np.polynomial.polynomial.Polynomial(coeffs).integ()
+    out = np.zeros(K.N_STATE)
+    for theta in (0.0, 0.13, 0.5, 0.87, 1.0):
+        K._dense(np.zeros(K.N_STATE), h, k, theta, out)
+        assert out[0] == pytest.approx(exact(t0 + theta * h) - exact(t0), rel=1e-13, abs=1e-15)
