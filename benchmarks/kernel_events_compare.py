@@ -38,9 +38,9 @@ def main(argv=None):
 
 def run(args):
     import numba
+    from bench_interaction import KW, draws
 
     import flexbarrier.physics.interaction as interaction
-    from bench_interaction import KW, draws
     from flexbarrier import BarrierCurve
     from flexbarrier.physics._common import compiled
     numba.set_num_threads(1)
