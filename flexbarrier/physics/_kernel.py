@@ -272,25 +272,29 @@ def _dense(y, h, k, theta, out):
 
 
 @njit(cache=True, inline="always")
-def _locate_event(t, y, h, g1, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
-                  k, ytmp, ynew, rtol, atol, scale):
-    """The first event inside the step of size h from (t, y), whose end has g1 > 0. Located by
-    regula falsi (Illinois) on the step's continuous extension (no new steps: ``k`` holds the
-    step's stages), then stepped to once; where that state has not yet crossed (the interpolant's
-    error), by regula falsi on real steps between there and h. Returns (the step to it, the steps
-    tried); ``ynew`` holds the state there."""
-    g0 = _event(y, mode, arriving, t, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, scale)
-    g0 = min(g0, 0.0)
-    lo, hi, glo, ghi = 0.0, h, g0, g1
+def _illinois(t, y, h, lo, glo, hi, ghi, dense, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c,
+              hubl_a, hubl_b, k, ytmp, ynew, rtol, atol, scale):
+    """Regula falsi (Illinois) on the step size for the event in (lo, hi] of the step h from (t, y),
+    g(lo) <= 0 < g(hi): on the step's continuous extension (``dense``: ``k`` holds its stages, no
+    new step) or on real steps. Returns (lo, glo, hi, the real steps taken)."""
     side = 0
+    work = 0
     for _ in range(60):
         if hi - lo <= 1e-12 * max(1.0, t) + 1e-8 * h:
             break
         hm = (lo * ghi - hi * glo) / (ghi - glo) if ghi != glo else 0.5 * (lo + hi)
         if not (lo < hm < hi):
             hm = 0.5 * (lo + hi)
-        _dense(y, h, k, hm / h, ytmp)
-        gm = _event(ytmp, mode, arriving, t + hm, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, scale)
+        if dense:
+            _dense(y, h, k, hm / h, ytmp)
+            state = ytmp
+        else:
+            work += 1
+            _step(t, y, hm, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
+                  k, ytmp, ynew, rtol, atol)
+            state = ynew
+        gm = _event(state, mode, arriving, t + hm, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
+                    scale)
         if gm > 0:
             hi, ghi = hm, gm
             if side == 1:
@@ -301,42 +305,34 @@ def _locate_event(t, y, h, g1, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, 
             if side == -1:
                 ghi *= 0.5
             side = -1
-    work = 1
+    return lo, glo, hi, work
+
+
+@njit(cache=True, inline="always")
+def _locate_event(t, y, h, g1, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
+                  k, ytmp, ynew, rtol, atol, scale):
+    """The first event inside the step of size h from (t, y), whose end has g1 > 0. Located on the
+    step's continuous extension (:func:`_illinois`), then stepped to once; where that state has not
+    yet crossed (the interpolant's error), on real steps between there and h. Returns (the step to
+    it, the steps tried); ``ynew`` holds the state there."""
+    g0 = _event(y, mode, arriving, t, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, scale)
+    g0 = min(g0, 0.0)
+    _, _, hi, _ = _illinois(t, y, h, 0.0, g0, h, g1, True, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx,
+                            hubl_c, hubl_a, hubl_b, k, ytmp, ynew, rtol, atol, scale)
+    lo, glo = 0.0, g0
     if hi < h:
         _step(t, y, hi, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
               k, ytmp, ynew, rtol, atol)
         g_hi = _event(ynew, mode, arriving, t + hi, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
                       scale)
         if g_hi > 0:
-            return hi, work
+            return hi, 1
         lo, glo = hi, min(g_hi, 0.0)    # not crossed yet: the event lies in (hi, h] of the real steps
-    else:
-        lo, glo = 0.0, g0
-    hi, ghi = h, g1
-    side = 0
-    for _ in range(60):
-        if hi - lo <= 1e-12 * max(1.0, t) + 1e-8 * h:
-            break
-        hm = (lo * ghi - hi * glo) / (ghi - glo) if ghi != glo else 0.5 * (lo + hi)
-        if not (lo < hm < hi):
-            hm = 0.5 * (lo + hi)
-        work += 1
-        _step(t, y, hm, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
-              k, ytmp, ynew, rtol, atol)
-        gm = _event(ynew, mode, arriving, t + hm, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, scale)
-        if gm > 0:
-            hi, ghi = hm, gm
-            if side == 1:
-                glo *= 0.5
-            side = 1
-        else:
-            lo, glo = hm, gm
-            if side == -1:
-                ghi *= 0.5
-            side = -1
+    _, _, hi, work = _illinois(t, y, h, lo, glo, h, g1, False, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx,
+                               hubl_c, hubl_a, hubl_b, k, ytmp, ynew, rtol, atol, scale)
     _step(t, y, hi, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
           k, ytmp, ynew, rtol, atol)
-    return hi, work
+    return hi, 1 + work
 
 
 @njit(cache=True, inline="always")
