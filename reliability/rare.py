@@ -247,15 +247,36 @@ def importance_sampling(g, joint: Joint, samples: int, *, seed: int, center=None
     return _is_result(p, se, se / p, max(p - z * se, 0.0), p + z * se, n + extra, seed, trusted, warning, found_n)
 
 
+#: pCN's correlation: u' = rho u + sqrt(1 - rho^2) z (Papaioannou et al. 2015's default)
+PCN_RHO = 0.8
+#: the axes kernel's acceptance aimed at, by adapting its scale lambda between levels (Papaioannou
+#: et al. 2015 recommend 0.44); the gain of that adaptation and lambda's range
+AXES_ACCEPTANCE, AXES_GAIN, AXES_LAMBDA = 0.44, 2.0, (0.05, 20.0)
+#: the smallest spread along an axis the axes kernel steps with (a collapsed direction still moves)
+AXES_MIN_SPREAD = 0.05
+#: the share of chains given to the kernel that mixed better at the previous level (the rest keep
+#: the other one under watch); at the first conditional level each kernel has half
+FAVOURED_SHARE = 0.8
+
+
+#: how every subset estimate states its error (the CoV below and the lognormal interval on it)
+SUBSET_COV_METHOD = "genealogical: contributions of every level grouped by their level-0 ancestor"
+SUBSET_CI_METHOD = "lognormal, from the genealogical CoV (contributions grouped by level-0 ancestor)"
+
+
 @dataclass(frozen=True, kw_only=True)
 class SubsetResult(ProbabilityEstimate):
     """Subset simulation of one failure probability: a
     :class:`~reliability.results.ProbabilityEstimate` with the intermediate thresholds of g and a
-    lognormal interval P exp(-/+ z sigma), sigma^2 = ln(1 + CoV^2)."""
+    lognormal interval P exp(-/+ z sigma), sigma^2 = ln(1 + CoV^2); ``curve`` is the run's
+    :class:`SubsetCurve` (of Y = -g)."""
+
+    OMIT = ("curve",)
 
     levels: tuple               # intermediate thresholds of g
-    ci_method: str = "lognormal, from the Au & Beck (2001) CoV"
-    cov_method: str = "Au & Beck (2001), chain correlation estimated from the chains"
+    curve: "SubsetCurve | None" = None
+    ci_method: str = SUBSET_CI_METHOD
+    cov_method: str = SUBSET_COV_METHOD
 
     @property
     def beta(self):
@@ -285,61 +306,25 @@ def _levels_plan(samples_per_level, p0):
     return n, n_seed, n // n_seed
 
 
-def subset_simulation(g, joint: Joint, samples_per_level: int, *, seed: int, p0: float = 0.1,
-                      rho: float = 0.8, max_levels: int = 20) -> SubsetResult:
-    """Subset simulation (Au & Beck 2001) with conditional sampling in standard normal space.
+#: the largest float below 0: -g > _BELOW_ZERO is g <= 0 exactly, for every float g
+_BELOW_ZERO = -5e-324
 
-    Each level keeps the p0 N samples with the smallest g as seeds of Markov chains whose
-    proposal u' = rho u + sqrt(1 - rho^2) z leaves the standard normal invariant (Papaioannou
-    et al. 2015); a proposal is accepted if it stays in the current subset. The coefficient
-    of variation is Au & Beck's, with the correlation of the chains estimated from them.
-    """
-    d = joint.dimension
-    n, n_seed, steps = _levels_plan(samples_per_level, p0)
-    rng = np.random.default_rng(np.random.SeedSequence(seed))
-    u = rng.standard_normal((n, d))
-    gv = np.asarray(g(joint.from_normal(u)), dtype=float)
-    calls = n
-    thresholds = []
-    prob, cov2 = 1.0, 0.0
-    gamma = 0.0                      # level 0: independent samples
-    for _ in range(max_levels):
-        order = np.argsort(gv)
-        b = gv[order[n_seed - 1]]
-        if b <= 0:                   # the last level: count the failures among these samples
-            pf = float(np.mean(gv <= 0))
-            prob *= pf
-            cov2 += (1 - pf) / (pf * n) * (1 + gamma)
-            thresholds.append(0.0)
-            break
-        thresholds.append(float(b))
-        prob *= p0
-        cov2 += (1 - p0) / (p0 * n) * (1 + gamma)
-        cu, cg = u[order[:n_seed]].copy(), gv[order[:n_seed]].copy()
-        chain_u = np.empty((n_seed, steps, d))
-        chain_g = np.empty((n_seed, steps))
-        s = math.sqrt(1 - rho * rho)
-        for k in range(steps):
-            cand = rho * cu + s * rng.standard_normal(cu.shape)
-            cand_g = np.asarray(g(joint.from_normal(cand)), dtype=float)
-            calls += n_seed
-            accept = cand_g <= b
-            cu = np.where(accept[:, None], cand, cu)
-            cg = np.where(accept, cand_g, cg)
-            chain_u[:, k], chain_g[:, k] = cu, cg
-        u, gv = chain_u.reshape(n, d), chain_g.reshape(n)
-        # correlation along the chains of the next level's indicator (Au & Beck's gamma)
-        nxt = max(float(np.sort(gv)[n_seed - 1]), 0.0)
-        gamma = _chain_gamma((chain_g <= nxt).astype(float))
-    else:
+
+def subset_simulation(g, joint: Joint, samples_per_level: int, *, seed: int, p0: float = 0.1,
+                      rho: float = PCN_RHO, max_levels: int = 40) -> SubsetResult:
+    """P(g <= 0) by subset simulation (Au & Beck 2001): :func:`subset_tail` of Y = -g up to the
+    level 0, read there. The same chains (:func:`subset_tail`) and the same genealogical CoV; the
+    levels are the intermediate thresholds of g, ending at 0."""
+    curve = subset_tail(lambda x: -np.asarray(g(x), dtype=float), joint, samples_per_level, seed=seed, p0=p0, rho=rho,
+                        p_min=1e-300, level=_BELOW_ZERO, max_levels=max_levels)
+    if curve.note.startswith("stopped after"):
         raise ValueError(f"subset simulation did not reach g <= 0 in {max_levels} levels")
-    cov = math.sqrt(cov2)
-    z = float(special.ndtri(0.975))
-    sigma = math.sqrt(math.log1p(cov2))
-    return SubsetResult(probability=float(prob), cov=cov, ci_low=prob * math.exp(-z * sigma),
-                        ci_high=min(prob * math.exp(z * sigma), 1.0), levels=tuple(thresholds), n_calls=calls,
-                        seed=seed, message=f"P = {prob:.4g} (CoV {cov:.3g}) in {len(thresholds)} levels, "
-                                           f"{calls:,} model runs")
+    e = curve.exceedance(_BELOW_ZERO)
+    prob, cov = e["probability"], e["cov"]
+    levels = tuple(-t for t in curve.thresholds) + (0.0,)
+    return SubsetResult(probability=float(prob), cov=cov, ci_low=e["ci_low"], ci_high=e["ci_high"], levels=levels,
+                        n_calls=curve.n_calls, seed=seed, curve=curve,
+                        message=f"P = {prob:.4g} (CoV {cov:.3g}) in {len(levels)} levels, {curve.n_calls:,} model runs")
 
 
 # ---------------------------------------------------------------------- subset simulation of a tail
@@ -351,7 +336,9 @@ class SubsetCurve(Result):
     (``thresholds[k - 1]``), drawn by Markov chains from the level's seeds. P(Y >= b_k) is the
     product of the levels' shares ``shares[:k]`` (p0 each where Y is continuous; more where Y has an
     atom at b_k, which is then sampled through, not assumed away). ``values[k]`` has shape
-    (chains, steps): Y along each chain of level k (level 0: (n, 1), independent).
+    (chains, steps): Y along each chain of level k (level 0: (n, 1), independent); ``ancestors[k]``
+    the same shape, the index of each state's level-0 ancestor, from which the CoV is estimated
+    (:meth:`exceedance`). ``gammas`` are Au & Beck's chain factors, a diagnostic.
     """
 
     thresholds: tuple
@@ -363,9 +350,13 @@ class SubsetCurve(Result):
     seed: int
     p0: float
     note: str = ""
+    ancestors: tuple = ()
+    #: per conditional level: the share of chains moved in the seeds' principal axes (the rest pCN)
+    kernels: tuple = ()
 
-    OMIT = ("values", "note")
+    OMIT = ("values", "note", "ancestors")
     status = "complete"
+    cov_method = SUBSET_COV_METHOD
 
     @property
     def message(self) -> str:
@@ -380,7 +371,7 @@ class SubsetCurve(Result):
         e = self.exceedance(y, conf)
         return ProbabilityEstimate(probability=e["probability"], cov=e["cov"], ci_low=e["ci_low"],
                                    ci_high=e["ci_high"], n_calls=self.n_calls, seed=self.seed,
-                                   ci_method="lognormal, from the Au & Beck (2001) CoV" if e["probability"] else
+                                   ci_method=SUBSET_CI_METHOD if e["probability"] else
                                    "no exceedance in the deepest level: the bound of 0 in its effective samples",
                                    message=f"P(Y > {float(y):.6g}) read in subset level {e['subset_level']}")
 
@@ -397,19 +388,49 @@ class SubsetCurve(Result):
         """The deepest level whose threshold is <= y (level 0 below the first)."""
         return int(np.searchsorted(np.asarray(self.thresholds), y, side="right"))
 
+    def _trunk(self, k):
+        """The genealogical contributions of levels 0 .. k-1 (their shares), per level-0 ancestor:
+        sum over the level's states j of root e of (1[y_j >= b] - share) / (n share)."""
+        cache = self.__dict__.setdefault("_trunks", {})
+        if k not in cache:
+            z = np.zeros(self.n)
+            for j in range(k):
+                hit = (self.values[j].ravel() >= self.thresholds[j]).astype(float)
+                z += np.bincount(self.ancestors[j].ravel(), weights=hit - self.shares[j], minlength=self.n) / (
+                    self.n * self.shares[j])
+            cache[k] = z
+        return cache[k]
+
+    def _cov2(self, k, ind, pf):
+        """The squared CoV of prod(shares[:k]) * pf, pf the mean of ``ind`` over level k.
+
+        Linearised, the relative error of the product is the sum of the levels' relative errors,
+        and each level's is a sum over its states; grouping every state by its level-0 ancestor
+        (independent draws) gives independent terms whose sum of squares is the variance. It holds
+        the correlation along each chain (Au & Beck's gamma) and, unlike Au & Beck's formula, that
+        between levels which share ancestors (the estimators of sequential Monte Carlo: Chan & Lai
+        2013, Lee & Whiteley 2018, and for adaptive levels Du & Guyader 2021). On plain Monte Carlo
+        (k = 0) it is (1 - p) / (n p) exactly. Without ancestors (a curve built by hand) it falls back
+        on Au & Beck's formula."""
+        if not self.ancestors:
+            cov2 = sum((1 - p) / (p * self.n) * (1 + g) for p, g in zip(self.shares[:k], self.gammas[:k]))
+            return cov2 + (1 - pf) / (pf * self.n) * (1 + (0.0 if k == 0 else _chain_gamma(ind)))
+        z = self._trunk(k) + np.bincount(self.ancestors[k].ravel(), weights=ind.ravel() - pf,
+                                         minlength=self.n) / (self.n * pf)
+        return float(z @ z)
+
     def exceedance(self, y, conf: float = 0.95) -> dict:
-        """P(Y > y) with its coefficient of variation (Au & Beck 2001, the chains' correlation
-        estimated from them) and a lognormal interval P exp(-/+ z sigma), sigma^2 = ln(1 + CoV^2);
-        ``upper_bound`` is the one-sided bound P exp(z' sigma) at ``conf`` (z' = 1.645 at 95 %).
-        Where no sample of the deepest level exceeds y the estimate is 0 and the bound that of 0
-        exceedances in that level's effective sample (n / (1 + gamma) independent draws)."""
+        """P(Y > y) with its coefficient of variation (:meth:`_cov2`: the contributions of every
+        level grouped by their level-0 ancestor) and a lognormal interval P exp(-/+ z sigma),
+        sigma^2 = ln(1 + CoV^2); ``upper_bound`` is the one-sided bound P exp(z' sigma) at ``conf``
+        (z' = 1.645 at 95 %). Where no sample of the deepest level exceeds y the estimate is 0 and
+        the bound that of 0 exceedances in that level's effective sample (n / (1 + gamma)
+        independent draws)."""
         k = self._level(y)
         base = float(np.prod(self.shares[:k])) if k else 1.0
-        cov2 = sum((1 - p) / (p * self.n) * (1 + g) for p, g in zip(self.shares[:k], self.gammas[:k]))
         vals = self.values[k]
         ind = (vals > y).astype(float)
         pf = float(ind.mean())
-        gamma = 0.0 if k == 0 else _chain_gamma(ind)
         z2 = float(special.ndtri(0.5 + conf / 2))
         z1 = float(special.ndtri(conf))
         if pf == 0:
@@ -418,7 +439,7 @@ class SubsetCurve(Result):
             return {"level": float(y), "probability": 0.0, "cov": math.inf, "ci_low": 0.0,
                     "ci_high": base * (1 - ((1 - conf) / 2) ** (1 / n_eff)), "upper_bound": upper,
                     "subset_level": k}
-        cov2 += (1 - pf) / (pf * self.n) * (1 + gamma)
+        cov2 = self._cov2(k, ind, pf)
         p = base * pf
         s = math.sqrt(math.log1p(cov2))
         return {"level": float(y), "probability": p, "cov": math.sqrt(cov2), "ci_low": p * math.exp(-z2 * s),
@@ -449,38 +470,94 @@ class SubsetCurve(Result):
                 "ci_high": float(max(hi_ok)) if hi_ok and max(hi_ok) < pool[-1] else math.inf}
 
 
-def _chains(evaluate, cu, cy, b, steps, rho, rng):
-    """Markov chains from the seeds (cu, cy) conditioned on Y >= b: ``steps`` steps of the
-    conditional sampler (rho, sqrt(1 - rho^2)) each; the states and outputs of every step."""
+def _axes(seeds, lam):
+    """The principal axes of the seeds (eigenvectors of their covariance) and, along each, the
+    step min(1, lam sigma_j) and the correlation sqrt(1 - step^2) of the axes kernel."""
+    cov = np.atleast_2d(np.cov(seeds, rowvar=False))
+    w, v = np.linalg.eigh(cov)
+    step = np.minimum(1.0, lam * np.sqrt(np.maximum(w, AXES_MIN_SPREAD ** 2)))
+    return v, step, np.sqrt(1.0 - step * step)
+
+
+def _chains(evaluate, cu, cy, b, steps, rng, axes_chain, lam, rho=PCN_RHO):
+    """Markov chains from the seeds (cu, cy) conditioned on Y >= b, ``steps`` steps each; one model
+    call per step for all chains.
+
+    Two kernels, each leaving the standard normal restricted to {Y >= b} invariant (a candidate is
+    accepted if it stays in the subset): pCN, u' = rho u + sqrt(1 - rho^2) z (Papaioannou et al.
+    2015), and the same move in the seeds' principal axes with a step min(1, lam sigma_j) along axis
+    j -- short where the subset is thin (along the design direction), a fresh draw across it.
+    ``axes_chain`` (bool per chain) says which chains use the axes kernel. Returns the states,
+    the outputs and the axes kernel's acceptance rate (NaN without axes chains)."""
     s = math.sqrt(1 - rho * rho)
     n_seed, d = cu.shape
+    use_axes = bool(axes_chain.any())
+    if use_axes:
+        v, step, rho_ax = _axes(cu, lam)
     cu, cy = cu.copy(), cy.copy()
     chain_u = np.empty((n_seed, steps, d))
     chain_y = np.empty((n_seed, steps))
+    accepted_axes = 0
     for k in range(steps):
-        cand = rho * cu + s * rng.standard_normal(cu.shape)
+        z = rng.standard_normal(cu.shape)
+        cand = rho * cu + s * z
+        if use_axes:
+            cand[axes_chain] = (rho_ax * (cu[axes_chain] @ v) + step * z[axes_chain]) @ v.T
         cand_y = evaluate(cand)
         accept = cand_y >= b
+        accepted_axes += int(np.count_nonzero(accept[axes_chain]))
         cu = np.where(accept[:, None], cand, cu)
         cy = np.where(accept, cand_y, cy)
         chain_u[:, k], chain_y[:, k] = cu, cy
-    return chain_u, chain_y
+    rate = accepted_axes / (steps * np.count_nonzero(axes_chain)) if use_axes else math.nan
+    return chain_u, chain_y, rate
+
+
+def _finite_output(f, joint):
+    """The output of ``f`` at points of U, refused where it is not finite (in no subset or all)."""
+    def evaluate(u):
+        y = np.asarray(f(joint.from_normal(u)), dtype=float)
+        if not np.all(np.isfinite(y)):
+            k = int(np.argmax(~np.isfinite(y)))
+            at = {name: float(np.asarray(v).reshape(-1)[k]) for name, v in joint.from_normal(u[k:k + 1]).items()}
+            raise ValueError(f"the output is {y[k]} at {at}: subset simulation needs it finite everywhere")
+        return y
+    return evaluate
+
+
+def _next_kernels(hit, axes_chain, rate, lam):
+    """The next level's axes scale (adapted toward the aimed acceptance) and share of axes chains
+    (FAVOURED_SHARE if its chains' indicator of the next threshold, ``hit``, was less correlated)."""
+    lam = float(np.clip(lam * math.exp(AXES_GAIN * (rate - AXES_ACCEPTANCE)), *AXES_LAMBDA))
+    axes_better = _chain_gamma(hit[axes_chain]) < _chain_gamma(hit[~axes_chain])
+    return lam, FAVOURED_SHARE if axes_better else 1 - FAVOURED_SHARE
 
 
 def subset_tail(f, joint: Joint, samples_per_level: int, *, seed: int, p0: float = 0.1, p_min: float = 1e-6,
-                rho: float = 0.8, max_levels: int = 40, level: float | None = None,
-                progress: bool = False) -> SubsetCurve:
+                rho: float = PCN_RHO, max_levels: int = 40, level: float | None = None,
+                progress: bool = False, axes: bool = True) -> SubsetCurve:
     """Subset simulation of the upper tail of the scalar output ``f(inputs)`` down to ``p_min``.
 
-    As :func:`subset_simulation` (Au & Beck 2001; the conditional sampler of Papaioannou et al.
-    2015), but it keeps every level: one run gives the whole curve P(Y > y) from 1 down past
-    ``p_min``, with a CoV at each y. Conditioning is on Y >= b, so an atom of Y (a value many
-    samples share, such as a force at a brake plateau) is sampled through: the level's share is
-    then the counted P(Y >= b | previous level), larger than p0. It stops when the product of the
-    shares reaches ``p_min``, where the next threshold would pass ``level`` (P(Y > level) is then
-    read in the deepest level, where it is at least p0), or where Y has an upper limit (every
-    seed at the same value; ``note``). A NaN or infinite output is an error (it would be neither
-    inside nor outside a subset). ``progress`` shows a bar over the levels.
+    Subset simulation (Au & Beck 2001) that keeps every level: one run gives the whole curve
+    P(Y > y) from 1 down past ``p_min``, with a CoV at each y (:meth:`SubsetCurve.exceedance`).
+    Each level keeps the p0 N samples with the largest Y as seeds of Markov chains of 1/p0 states
+    (:func:`_chains`): pCN (correlation ``rho``), and pCN in the seeds' principal axes, whose scale is adapted between
+    levels toward an acceptance of 0.44; at each level the kernel whose chains were less correlated
+    at the previous one (Au & Beck's gamma) runs ``FAVOURED_SHARE`` of the chains. Every choice is
+    made before the level's chains start, so each chain's kernel is fixed and leaves the
+    conditional law invariant. The axes kernel is used only with at least 10 seeds per input
+    dimension (the covariance it needs is otherwise not estimated), and not with ``axes=False``
+    (pCN alone, the sampler of Papaioannou et al. 2015 as earlier versions ran it).
+
+    Conditioning is on Y >= b, so an atom of Y (a value many samples share, such as a force at a
+    brake plateau) is sampled through: the level's share is then the counted P(Y >= b | previous
+    level), larger than p0. It stops as soon as the deepest level can answer from at least n p0 / 2
+    of its states (half a level's seeds): the probability ``p_min`` (p_min >= P(deepest level) p0 /
+    2) or P(Y > ``level``) (a share of at least p0 / 2 of the level above it); or where Y has an
+    upper limit (every seed at the same value; ``note``). A further level would cost n runs to
+    replace a share read from n p0 / 2 states or more by one read from n p0. A NaN or
+    infinite output is an error (it would be neither inside nor outside a subset). ``progress``
+    shows a bar over the levels.
     """
     if not (0 < p0 < 1):
         raise ValueError(f"p0 must lie within (0, 1), {p0!r} was given")
@@ -489,32 +566,27 @@ def subset_tail(f, joint: Joint, samples_per_level: int, *, seed: int, p0: float
     d = joint.dimension
     n, n_seed, steps = _levels_plan(samples_per_level, p0)
     rng = np.random.default_rng(np.random.SeedSequence(seed))
-
-    def evaluate(u):
-        y = np.asarray(f(joint.from_normal(u)), dtype=float)
-        if not np.all(np.isfinite(y)):
-            k = int(np.argmax(~np.isfinite(y)))
-            at = {name: float(np.asarray(v).reshape(-1)[k]) for name, v in joint.from_normal(u[k:k + 1]).items()}
-            raise ValueError(f"the output is {y[k]} at {at}: subset simulation needs it finite everywhere")
-        return y
-
+    evaluate = _finite_output(f, joint)
     u = rng.standard_normal((n, d))
     y = evaluate(u)
     calls = n
     values, thresholds, shares, gammas = [y.reshape(n, 1)], [], [], [0.0]
+    ancestors = [np.arange(n).reshape(n, 1)]
+    kernels = []
     prob, note = 1.0, ""
+    axes_ok = axes and n_seed >= 10 * d
+    lam, axes_share = 1.0, (0.5 if axes_ok else 0.0)
     bar = None
     if progress:
         from tqdm.auto import tqdm
-        bar = tqdm(total=max(1, math.ceil(math.log(p_min) / math.log(p0))), unit="level", desc="subset simulation")
+        bar = tqdm(total=max(1, math.ceil(math.log(2 * p_min / p0) / math.log(p0))), unit="level",
+                   desc="subset simulation")
     for _ in range(max_levels):
-        if prob <= p_min:
-            break
+        if p_min >= prob * p0 / 2 or level is not None and np.mean(y > level) >= p0 / 2:
+            break                    # the target is read in this level, from at least n p0 / 2 of its states
         order = np.argsort(-y, kind="stable")
         b = float(y[order[n_seed - 1]])
         share = float(np.mean(y >= b))
-        if level is not None and b > level:
-            break
         if thresholds and b <= thresholds[-1] or share >= 1.0:
             note = (f"the output reaches no higher than {b:.6g} (P(Y >= it) = {prob * share:.3g}): "
                     "an upper limit, the curve ends there")
@@ -522,13 +594,21 @@ def subset_tail(f, joint: Joint, samples_per_level: int, *, seed: int, p0: float
         thresholds.append(b)
         shares.append(share)
         prob *= share
-        chain_u, chain_y = _chains(evaluate, u[order[:n_seed]], y[order[:n_seed]], b, steps, rho, rng)
+        axes_chain = np.zeros(n_seed, dtype=bool)
+        axes_chain[rng.permutation(n_seed)[:int(round(axes_share * n_seed))]] = True
+        kernels.append(float(axes_chain.mean()))
+        seeds = order[:n_seed]
+        chain_u, chain_y, rate = _chains(evaluate, u[seeds], y[seeds], b, steps, rng, axes_chain, lam, rho)
         calls += n_seed * steps
+        ancestors.append(np.repeat(ancestors[-1].ravel()[seeds], steps).reshape(n_seed, steps))
         u, y = chain_u.reshape(n, d), chain_y.reshape(n)
         values.append(chain_y)
-        # the chain factor of this level's share of the next threshold (Au & Beck's gamma)
+        # the chain factor of this level's share of the next threshold (Au & Beck's gamma), per kernel
         nxt = float(np.sort(y)[::-1][n_seed - 1])
-        gammas.append(_chain_gamma((chain_y >= nxt).astype(float)))
+        hit = (chain_y >= nxt).astype(float)
+        gammas.append(_chain_gamma(hit))
+        if axes_ok:
+            lam, axes_share = _next_kernels(hit, axes_chain, rate, lam)
         if bar:
             bar.update()
     else:
@@ -536,4 +616,4 @@ def subset_tail(f, joint: Joint, samples_per_level: int, *, seed: int, p0: float
     if bar:
         bar.close()
     return SubsetCurve(tuple(thresholds), tuple(shares), tuple(values), tuple(gammas[:len(shares)]), n, calls,
-                       int(seed), float(p0), note)
+                       int(seed), float(p0), note, tuple(ancestors), tuple(kernels))

@@ -249,6 +249,7 @@ def _is_estimate(study, model, output, level, seed, *, samples=None, workers=1, 
 
 def _subset_record(curve, levels, quantiles=QUANTILES) -> dict:
     """An output record of a subset run, shaped as :func:`_output_record`'s where it can be."""
+    from reliability.rare import SUBSET_CI_METHOD
     y0 = curve.values[0].ravel()       # level 0 is plain Monte Carlo: the body of the distribution
     qs = {f"{q:g}": curve.quantile(1 - q) for q in quantiles}
     rows = []
@@ -257,7 +258,7 @@ def _subset_record(curve, levels, quantiles=QUANTILES) -> dict:
         rows.append({"level": float(lv), "probability": e["probability"], "ci_low": e["ci_low"],
                      "ci_high": e["ci_high"], "upper_bound": e["upper_bound"], "cov": e["cov"],
                      "beta": None if e["probability"] in (0.0, 1.0) else float(-special.ndtri(e["probability"])),
-                     "ci_method": "subset simulation: lognormal interval from the Au & Beck CoV"})
+                     "ci_method": "subset simulation: " + SUBSET_CI_METHOD})
     return {"method": "subset", "model_runs": curve.n_calls, "samples_per_level": curve.n, "p0": curve.p0,
             "levels": len(curve.thresholds), "mean": float(y0.mean()),
             "mean_se": float(y0.std(ddof=1) / math.sqrt(y0.size)), "std": float(y0.std(ddof=1)), "undefined": 0,

@@ -54,9 +54,10 @@ def run(args, capsys):
 
 def test_subset_tail_one_seed_reads_the_whole_curve():
     """One run gives P(Y > y) from the body to 1e-6, each inside its stated interval here, and the
-    quantile at 1e-5 inside its inverted interval; fewer than 10^5 model runs."""
+    quantile at 1e-5 inside its inverted interval. Levels 0-5 (60,000 model runs): 10^-6 is read in
+    level 5 (P = p0^5 = 1e-5) from about a tenth of its states; a sixth would not be needed."""
     c = subset_tail(ln_product, Joint(LN), 10_000, seed=2, p_min=1e-6)
-    assert c.n_calls <= 10**5 and len(c.thresholds) >= 6
+    assert c.n_calls == 60_000 and len(c.thresholds) == 5
     for p in (0.3, 1e-2, 1e-4, 1e-6):
         y = math.exp(_MA + _MB + math.sqrt(_SA + _SB) * norm.isf(p))
         e = c.exceedance(y)
@@ -69,8 +70,11 @@ def test_subset_tail_one_seed_reads_the_whole_curve():
 @pytest.mark.slow
 @pytest.mark.parametrize("case", ["lognormal product", "linear, 100 dimensions"])
 def test_subset_tail_intervals_over_60_seeds(case):
-    """The estimator is unbiased, its stated CoV is its real scatter, and its 95 % interval covers the
-    closed form in about 95 % of seeds (60 seeds; bounds allow for their own sampling error)."""
+    """The estimator is unbiased to within its O(1/N) bias, its stated CoV is its real scatter, and
+    its 95 % interval covers the closed form in about 95 % of seeds (60 seeds; bounds allow for their
+    own sampling error). Subset simulation's product of m level estimates is biased by their
+    correlation, at most sum_{i<j} delta_i delta_j <= (m - 1) / 2 delta^2 (Au & Beck 2001, Sec. 5;
+    Cauchy-Schwarz), here under 1 % at 1e-2 and a few % at 1e-6."""
     if case == "lognormal product":
         joint, f, sf = Joint(LN), ln_product, ln_product_sf
         levels = [math.exp(_MA + _MB + math.sqrt(_SA + _SB) * norm.isf(p)) for p in (1e-2, 1e-4, 1e-6)]
@@ -89,7 +93,9 @@ def test_subset_tail_intervals_over_60_seeds(case):
         cov = np.array([c.exceedance(y)["cov"] for c in curves])
         cover = np.mean([c.exceedance(y)["ci_low"] <= p <= c.exceedance(y)["ci_high"] for c in curves])
         scatter = est.std(ddof=1) / est.mean()
-        assert abs(est.mean() / p - 1) < 3 * scatter / math.sqrt(60), (y, est.mean() / p)
+        m = np.mean([c.exceedance(y)["subset_level"] for c in curves]) + 1     # factors in the product
+        bias = (m - 1) / 2 * np.mean(cov) ** 2
+        assert abs(est.mean() / p - 1) < 3 * scatter / math.sqrt(60) + bias, (y, est.mean() / p, bias)
         assert 0.7 < np.mean(cov) / scatter < 1.4, (y, np.mean(cov), scatter)
         assert cover >= 0.85, (y, cover)
 
@@ -138,7 +144,8 @@ def test_simulate_subset_reaches_1e6(tmp_path, capsys):
     assert code == 0, err
     doc = json.loads(out)
     e = doc["outputs"]["energy_kJ"]
-    assert e["method"] == "subset" and e["levels"] >= 6 and doc["samples"] == sum(
+    # 10^-6 is read in level 5 (p0^5 = 1e-5), from about a tenth of its states
+    assert e["method"] == "subset" and e["levels"] == 5 and doc["samples"] == sum(
         r["model_runs"] for r in [*doc["outputs"].values(), *doc["mechanisms"].values()])
     assert all(math.isfinite(r["cov"]) for r in e["exceedance"])
     assert (tmp_path / "exceedance.png").exists() and (tmp_path / "exceedance.csv").exists()
