@@ -1,15 +1,21 @@
 """Rare events on the A.2 study at the closed forms (issue 13): model runs and CPU time to reach
-P = 1e-6 with subset simulation, its stated CoV against its scatter over many seeds, and the CLI's
-design factor at beta = 4.75 by subset simulation, timed as a whole process.
+P = 1e-6 by subset simulation, its stated CoV against its real scatter over many seeds, the coverage
+of its intervals against the 10^9-sample Monte Carlo reference, and the CLI's design factor at
+beta = 4.75 by subset simulation, timed as a whole process.
 
-    python benchmarks/bench_rare.py [--seeds 50] [--per-level 10000]
+    python benchmarks/bench_rare.py [--seeds 400]
 
-The A.2 study (studies/a2_probabilistic): the level y6 with P(E_B > y6) = 1e-6 is first found
-by one long subset run (10 x the per-level samples); each seed's run then estimates P(E_B > y6).
-Writes benchmarks/results/rare.json.
+The A.2 study (studies/a2_probabilistic): the level y6 with P(E_B > y6) = 1e-6 is first found by one
+long subset run (10^5 a level). Each configuration then runs --seeds independent subset runs and
+reads P(E_B > y6) (scatter, stated CoV) and P(E_B > 68,602 kJ), whose 10^9-sample Monte Carlo value
+(studies/rare_events/output/curve.csv) the intervals should cover. Configurations: pCN alone
+(``axes=False``, the sampler of earlier versions) and the default kernels, at 10^4 a level, and the
+default at 16,000 a level (96,000 runs). Au & Beck's CoV (the same runs without their genealogy) is
+reported beside the stated one. Writes benchmarks/results/rare.json.
 """
 
 import argparse
+import dataclasses
 import json
 import math
 import subprocess
@@ -18,18 +24,44 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from flexbarrier import Study
 from reliability import subset_tail
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDY = ROOT / "studies" / "a2_probabilistic" / "a2_study.toml"
+MC_CURVE = ROOT / "studies" / "rare_events" / "output" / "curve.csv"
+CONFIGS = {"pCN alone, 10^4 a level": (10_000, False), "default, 10^4 a level": (10_000, True),
+           "default, 16,000 a level": (16_000, True)}
+
+
+def _config(f, joint, n, axes, seeds, y6, ref):
+    est, covs, ab, cover, calls, cpu = [], [], [], [], [], []
+    for seed in seeds:
+        t0 = time.process_time()
+        c = subset_tail(f, joint, n, seed=seed, p_min=1e-6, axes=axes)
+        cpu.append(time.process_time() - t0)
+        e = c.exceedance(y6)
+        est.append(e["probability"])
+        covs.append(e["cov"])
+        ab.append(dataclasses.replace(c, ancestors=()).exceedance(y6)["cov"])
+        r = c.exceedance(ref.level_kJ)
+        cover.append(r["ci_low"] <= ref.probability <= r["ci_high"])
+        calls.append(c.n_calls)
+    est = np.array(est)
+    scatter = float(est.std(ddof=1) / est.mean())
+    return {"samples_per_level": n, "model_runs_per_estimate": int(np.mean(calls)),
+            "cpu_s_per_estimate": float(np.median(cpu)), "mean_estimate_over_1e-6": float(est.mean() / 1e-6),
+            "scatter_cov": scatter, "scatter_cov_se": scatter / math.sqrt(2 * (len(est) - 1)),
+            "stated_cov_mean": float(np.mean(covs)), "au_beck_cov_mean": float(np.mean(ab)),
+            "coverage_of_mc_reference": float(np.mean(cover)),
+            "runs_for_10pct_cov": int(np.mean(calls) * (scatter / 0.1) ** 2)}
 
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--seeds", type=int, default=50)
-    p.add_argument("--per-level", type=int, default=10_000)
+    p.add_argument("--seeds", type=int, default=400)
     args = p.parse_args(argv)
     study = Study.from_toml(STUDY)
     model = study.model()
@@ -37,30 +69,24 @@ def main(argv=None):
     def f(x):
         return np.asarray(model(x)["energy_kJ"], dtype=float)
 
-    ref = subset_tail(f, study.joint, 10 * args.per_level, seed=10**6, p_min=1e-6)
-    y6 = ref.quantile(1e-6)["quantile"]
-    est, covs, calls, cpu = [], [], [], []
-    for seed in range(args.seeds):
-        t0 = time.process_time()
-        c = subset_tail(f, study.joint, args.per_level, seed=seed, p_min=1e-6)
-        cpu.append(time.process_time() - t0)
-        e = c.exceedance(y6)
-        est.append(e["probability"])
-        covs.append(e["cov"])
-        calls.append(c.n_calls)
-    est = np.array(est)
+    mc = pd.read_csv(MC_CURVE)
+    ref = mc[(mc.method == "Monte Carlo") & (mc.level_kJ.round() == 68602)].iloc[0]
+    long = subset_tail(f, study.joint, 100_000, seed=10**6, p_min=1e-6)
+    y6 = long.quantile(1e-6)["quantile"]
+    out = {"y_1e-6_kJ": y6, "reference_model_runs": long.n_calls, "seeds": args.seeds,
+           "mc_reference": {"level_kJ": float(ref.level_kJ), "probability": float(ref.probability),
+                            "ci": [float(ref.ci_low), float(ref.ci_high)], "samples": int(ref.model_runs)}}
+    for name, (n, axes) in CONFIGS.items():
+        out[name] = _config(f, study.joint, n, axes, range(args.seeds), y6, ref)
+        print(name, json.dumps(out[name]), flush=True)
     t0 = time.perf_counter()
     done = subprocess.run([sys.executable, "-m", "flexbarrier", "calibrate", str(STUDY), "--beta", "4.75",
                            "--method", "subset", "--json"], capture_output=True, text=True, check=True, cwd=ROOT)
     wall = time.perf_counter() - t0
     doc = json.loads(done.stdout)
-    out = {"y_1e-6_kJ": y6, "reference_model_runs": ref.n_calls, "per_level": args.per_level, "seeds": args.seeds,
-           "model_runs_per_estimate": int(np.mean(calls)), "cpu_s_per_estimate": float(np.mean(cpu)),
-           "mean_estimate_over_1e-6": float(est.mean() / 1e-6), "scatter_cov": float(est.std(ddof=1) / est.mean()),
-           "stated_cov_mean": float(np.mean(covs)),
-           "cli_calibrate_beta_4.75": {"wall_s": wall, "design_factor": doc["design_factor"], "ci": doc["ci"],
-                                       "model_runs": doc["samples"]},
-           "plain_mc_runs_for_10pct_cov_at_1e-6": int(math.ceil((1 - 1e-6) / (1e-6 * 0.1**2)))}
+    out["cli_calibrate_beta_4.75"] = {"wall_s": wall, "design_factor": doc["design_factor"], "ci": doc["ci"],
+                                      "model_runs": doc["samples"]}
+    out["plain_mc_runs_for_10pct_cov_at_1e-6"] = int(math.ceil((1 - 1e-6) / (1e-6 * 0.1**2)))
     res = ROOT / "benchmarks" / "results"
     res.mkdir(exist_ok=True)
     (res / "rare.json").write_text(json.dumps(out, indent=2))

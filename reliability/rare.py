@@ -529,6 +529,8 @@ def _next_kernels(hit, axes_chain, rate, lam):
     """The next level's axes scale (adapted toward the aimed acceptance) and share of axes chains
     (FAVOURED_SHARE if its chains' indicator of the next threshold, ``hit``, was less correlated)."""
     lam = float(np.clip(lam * math.exp(AXES_GAIN * (rate - AXES_ACCEPTANCE)), *AXES_LAMBDA))
+    if axes_chain.all() or not axes_chain.any():     # one kernel ran: nothing to compare
+        return lam, float(axes_chain.mean())
     axes_better = _chain_gamma(hit[axes_chain]) < _chain_gamma(hit[~axes_chain])
     return lam, FAVOURED_SHARE if axes_better else 1 - FAVOURED_SHARE
 
