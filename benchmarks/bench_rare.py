@@ -8,7 +8,7 @@ beta = 4.75 by subset simulation, timed as a whole process.
 The A.2 study (studies/a2_probabilistic): the level y6 with P(E_B > y6) = 1e-6 is first found by one
 long subset run (10^5 a level). Each configuration then runs --seeds independent subset runs and
 reads P(E_B > y6) (scatter, stated CoV) and P(E_B > 68,602 kJ), whose 10^9-sample Monte Carlo value
-(studies/rare_events/output/curve.csv) the intervals should cover. Configurations: pCN alone
+(tests/data/a2_mc_1e9.csv, from studies/rare_events) the intervals should cover. Configurations: pCN alone
 (``axes=False``, the sampler of earlier versions) and the default kernels, at 10^4 a level, and the
 default at 16,000 a level (96,000 runs). Au & Beck's CoV (the same runs without their genealogy) is
 reported beside the stated one. Writes benchmarks/results/rare.json.
@@ -22,16 +22,18 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
+from scipy.stats import beta
 
 from flexbarrier import Study
 from reliability import subset_tail
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDY = ROOT / "studies" / "a2_probabilistic" / "a2_study.toml"
-MC_CURVE = ROOT / "studies" / "rare_events" / "output" / "curve.csv"
+MC_REF = ROOT / "tests" / "data" / "a2_mc_1e9.csv"
 CONFIGS = {"pCN alone, 10^4 a level": (10_000, False), "default, 10^4 a level": (10_000, True),
            "default, 16,000 a level": (16_000, True)}
 
@@ -69,8 +71,12 @@ def main(argv=None):
     def f(x):
         return np.asarray(model(x)["energy_kJ"], dtype=float)
 
-    mc = pd.read_csv(MC_CURVE)
-    ref = mc[(mc.method == "Monte Carlo") & (mc.level_kJ.round() == 68602)].iloc[0]
+    mc = pd.read_csv(MC_REF, comment="#")
+    row = mc[mc.level_kJ.round() == 68602].iloc[0]
+    k, n_mc = int(row.exceedances), int(row.samples)
+    ref = SimpleNamespace(level_kJ=float(row.level_kJ), probability=k / n_mc, model_runs=n_mc,   # Clopper-Pearson
+                          ci_low=float(beta.ppf(0.025, k, n_mc - k + 1)),
+                          ci_high=float(beta.ppf(0.975, k + 1, n_mc - k)))
     long = subset_tail(f, study.joint, 100_000, seed=10**6, p_min=1e-6)
     y6 = long.quantile(1e-6)["quantile"]
     out = {"y_1e-6_kJ": y6, "reference_model_runs": long.n_calls, "seeds": args.seeds,

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from scipy.stats import truncnorm
+from scipy.stats import beta, truncnorm
 
 from flexbarrier import Study
 from reliability import Joint, subset_tail
@@ -23,7 +23,7 @@ from reliability.rare import SubsetCurve, _chains
 
 ROOT = Path(__file__).resolve().parents[2]
 A2 = ROOT / "studies" / "a2_probabilistic" / "a2_study.toml"
-MC_CURVE = ROOT / "studies" / "rare_events" / "output" / "curve.csv"
+MC_REF = ROOT / "tests" / "data" / "a2_mc_1e9.csv"      # 10^9 samples, by studies/rare_events
 
 
 @pytest.mark.parametrize("kernel", ["pCN", "axes"])
@@ -107,13 +107,16 @@ def test_axes_kernel_needs_ten_seeds_per_dimension():
 @pytest.mark.slow   # 100 subset runs of the A.2 study, ~10 s
 def test_a2_stated_cov_is_the_scatter_and_intervals_cover_monte_carlo():
     """The A.2 study at the closed forms, P(E_B > 68,602 kJ) = 7.88e-7 by 10^9 Monte Carlo samples
-    (studies/rare_events/output/curve.csv, its 95 % interval +/- 7 %), estimated by 100 subset runs of
+    (788 exceedances, tests/data/a2_mc_1e9.csv from studies/rare_events; Clopper-Pearson 95 % interval
+    +/- 7 %), estimated by 100 subset runs of
     10^4 a level (60,000 model runs each). The mean stated CoV is within 20 % of the scatter over the
     seeds (the scatter's own error at 100 seeds is about 7 %), the 95 % intervals cover the reference in
     at least 88 % of the seeds, and Au & Beck's CoV (no genealogy) states less than the genealogical
     one: it leaves out the correlation between levels."""
-    mc = pd.read_csv(MC_CURVE)
-    ref = mc[(mc.method == "Monte Carlo") & (mc.level_kJ.round() == 68602)].iloc[0]
+    mc = pd.read_csv(MC_REF, comment="#")
+    ref = mc[mc.level_kJ.round() == 68602].iloc[0]
+    p_ref = ref.exceedances / ref.samples
+    p_high = beta.ppf(0.975, ref.exceedances + 1, ref.samples - ref.exceedances)
     study = Study.from_toml(A2)
     model = study.model()
     curves = [subset_tail(lambda x: np.asarray(model(x)["energy_kJ"], dtype=float), study.joint, 10_000, seed=s,
@@ -122,9 +125,9 @@ def test_a2_stated_cov_is_the_scatter_and_intervals_cover_monte_carlo():
     est = np.array([x["probability"] for x in e])
     cov = np.array([x["cov"] for x in e])
     scatter = est.std(ddof=1) / est.mean()
-    assert abs(est.mean() / ref.probability - 1) < 3 * scatter / 10 + (ref.ci_high / ref.probability - 1)
+    assert abs(est.mean() / p_ref - 1) < 3 * scatter / 10 + (p_high / p_ref - 1)
     assert 0.8 < cov.mean() / scatter < 1.25, (cov.mean(), scatter)
-    cover = np.mean([x["ci_low"] <= ref.probability <= x["ci_high"] for x in e])
+    cover = np.mean([x["ci_low"] <= p_ref <= x["ci_high"] for x in e])
     assert cover >= 0.88, cover
     au_beck = np.mean([dataclasses.replace(c, ancestors=()).exceedance(ref.level_kJ)["cov"] for c in curves])
     assert au_beck < cov.mean()
