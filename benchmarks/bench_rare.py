@@ -11,7 +11,9 @@ reads P(E_B > y6) (scatter, stated CoV) and P(E_B > 68,602 kJ), whose 10^9-sampl
 (tests/data/a2_mc_1e9.csv, from studies/rare_events) the intervals should cover. Configurations: pCN alone
 (``axes=False``, the sampler of earlier versions) and the default kernels, at 10^4 a level, and the
 default at 16,000 a level (96,000 runs). Au & Beck's CoV (the same runs without their genealogy) is
-reported beside the stated one. Writes benchmarks/results/rare.json.
+reported beside the stated one. Importance sampling at the FORM point of P(E_B > 68,602 kJ) (its
+scatter and coverage at that level), 1,500 and 3,000 samples, the search for other design points
+counted in each estimate's runs. Writes benchmarks/results/rare.json.
 """
 
 import argparse
@@ -29,7 +31,7 @@ import pandas as pd
 from scipy.stats import beta
 
 from flexbarrier import Study
-from reliability import subset_tail
+from reliability import design_points, importance_sampling, subset_tail
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDY = ROOT / "studies" / "a2_probabilistic" / "a2_study.toml"
@@ -61,6 +63,32 @@ def _config(f, joint, n, axes, seeds, y6, ref):
             "runs_for_10pct_cov": int(np.mean(calls) * (scatter / 0.1) ** 2)}
 
 
+def _importance(f, joint, ref, seeds, n):
+    """Importance sampling at the FORM point of P(E_B > ref level), with the check for other design
+    points done once (deterministic: its runs are counted in every estimate's)."""
+    def g(x):
+        return ref.level_kJ - f(x)
+    first = importance_sampling(g, joint, n, seed=0, check=True)
+    start = design_points(g, joint)[0]
+    est, covs, cover, cpu = [], [], [], []
+    for seed in seeds:
+        t0 = time.process_time()
+        r = importance_sampling(g, joint, n, seed=seed, form_result=start)
+        cpu.append(time.process_time() - t0)
+        est.append(r.probability)
+        covs.append(r.cov)
+        cover.append(r.ci_low <= ref.probability <= r.ci_high)
+    est = np.array(est)
+    scatter = float(est.std(ddof=1) / est.mean())
+    runs = first.n_calls
+    return {"samples": n, "model_runs_per_estimate": runs, "form_check_runs": runs - n, "trusted": first.trusted,
+            "cpu_s_per_estimate_after_form": float(np.median(cpu)),
+            "mean_estimate_over_mc": float(est.mean() / ref.probability), "scatter_cov": scatter,
+            "scatter_cov_se": scatter / math.sqrt(2 * (len(est) - 1)), "stated_cov_mean": float(np.mean(covs)),
+            "coverage_of_mc_reference": float(np.mean(cover)),
+            "runs_for_10pct_cov": int(runs - n + n * (scatter / 0.1) ** 2)}
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, default=400)
@@ -84,6 +112,10 @@ def main(argv=None):
                             "ci": [float(ref.ci_low), float(ref.ci_high)], "samples": int(ref.model_runs)}}
     for name, (n, axes) in CONFIGS.items():
         out[name] = _config(f, study.joint, n, axes, range(args.seeds), y6, ref)
+        print(name, json.dumps(out[name]), flush=True)
+    for n in (1500, 3000):
+        name = f"importance sampling at the FORM point, {n:,} samples (at the MC level)"
+        out[name] = _importance(f, study.joint, ref, range(args.seeds), n)
         print(name, json.dumps(out[name]), flush=True)
     t0 = time.perf_counter()
     done = subprocess.run([sys.executable, "-m", "flexbarrier", "calibrate", str(STUDY), "--beta", "4.75",
