@@ -3,7 +3,8 @@
 
 References (closed forms): a product of lognormals is lognormal, so P(Y > y) = Phi(-(ln y - mu)/sigma)
 with mu, sigma the sums of the logs' means and variances; a linear limit state in d standard normals,
-Y = sum(u_i)/sqrt(d), is standard normal (P(Y > 4.7534) = 1e-6). The lognormal-product study
+Y = sum(u_i)/sqrt(d), is standard normal (P(Y > 4.7534) = 1e-6); a series system of two standard
+normals, Y = max(u0, u1), has P(Y > y) = 1 - Phi(y)^2 (two design points). The lognormal-product study
 (tests/data/study_product.toml) has E_B = rho Q0 gamma U0^3 / (4 tan(phi) g) (eq. 6.13a with V/Q0 not
 binding), lognormal with ln E = ln c + ln gamma + 3 ln U0.
 """
@@ -68,7 +69,7 @@ def test_subset_tail_one_seed_reads_the_whole_curve():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("case", ["lognormal product", "linear, 100 dimensions"])
+@pytest.mark.parametrize("case", ["lognormal product", "linear, 100 dimensions", "series, two design points"])
 def test_subset_tail_intervals_over_60_seeds(case):
     """The estimator is unbiased to within its O(1/N) bias, its stated CoV is its real scatter, and
     its 95 % interval covers the closed form in about 95 % of seeds (60 seeds; bounds allow for their
@@ -78,6 +79,16 @@ def test_subset_tail_intervals_over_60_seeds(case):
     if case == "lognormal product":
         joint, f, sf = Joint(LN), ln_product, ln_product_sf
         levels = [math.exp(_MA + _MB + math.sqrt(_SA + _SB) * norm.isf(p)) for p in (1e-2, 1e-4, 1e-6)]
+    elif case == "series, two design points":
+        # Y = max(u0, u1): P(Y > y) = 1 - Phi(y)^2, failure at two design points (y, 0) and (0, y)
+        joint = Joint({f"u{i}": {"distribution": "normal", "mean": 0.0, "std": 1.0} for i in range(2)})
+
+        def f(x):
+            return np.maximum(x["u0"], x["u1"])
+
+        def sf(y):
+            return float(-np.expm1(2 * norm.logcdf(y)))
+        levels = [norm.isf(p / 2) for p in (1e-2, 1e-4, 1e-6)]
     else:
         joint = Joint({f"u{i}": {"distribution": "normal", "mean": 0.0, "std": 1.0} for i in range(100)})
 
