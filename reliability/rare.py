@@ -519,7 +519,7 @@ def _finite_output(f, joint):
         y = np.asarray(f(joint.from_normal(u)), dtype=float)
         if not np.all(np.isfinite(y)):
             k = int(np.argmax(~np.isfinite(y)))
-            at = {name: float(np.asarray(v).reshape(-1)[k]) for name, v in joint.from_normal(u[k:k + 1]).items()}
+            at = {name: float(np.asarray(v).reshape(-1)[0]) for name, v in joint.from_normal(u[k:k + 1]).items()}
             raise ValueError(f"the output is {y[k]} at {at}: subset simulation needs it finite everywhere")
         return y
     return evaluate
