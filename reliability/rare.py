@@ -543,9 +543,10 @@ def subset_tail(f, joint: Joint, samples_per_level: int, *, seed: int, p0: float
     Subset simulation (Au & Beck 2001) that keeps every level: one run gives the whole curve
     P(Y > y) from 1 down past ``p_min``, with a CoV at each y (:meth:`SubsetCurve.exceedance`).
     Each level keeps the p0 N samples with the largest Y as seeds of Markov chains of 1/p0 states
-    (:func:`_chains`): pCN (correlation ``rho``), and pCN in the seeds' principal axes, whose scale is adapted between
-    levels toward an acceptance of 0.44; at each level the kernel whose chains were less correlated
-    at the previous one (Au & Beck's gamma) runs ``FAVOURED_SHARE`` of the chains. Every choice is
+    (:func:`_chains`): pCN (correlation ``rho``), and pCN in the seeds' principal axes, whose scale
+    is adapted between levels toward an acceptance of 0.44; at each level the kernel whose chains
+    were less correlated at the previous one (Au & Beck's gamma) runs ``FAVOURED_SHARE`` of the
+    chains (half each at the first). Every choice is
     made before the level's chains start, so each chain's kernel is fixed and leaves the
     conditional law invariant. The axes kernel is used only with at least 10 seeds per input
     dimension (the covariance it needs is otherwise not estimated), and not with ``axes=False``
@@ -597,7 +598,8 @@ def subset_tail(f, joint: Joint, samples_per_level: int, *, seed: int, p0: float
         shares.append(share)
         prob *= share
         axes_chain = np.zeros(n_seed, dtype=bool)
-        axes_chain[rng.permutation(n_seed)[:int(round(axes_share * n_seed))]] = True
+        if axes_ok:                  # (pCN alone draws exactly the random numbers it always drew)
+            axes_chain[rng.permutation(n_seed)[:int(round(axes_share * n_seed))]] = True
         kernels.append(float(axes_chain.mean()))
         seeds = order[:n_seed]
         chain_u, chain_y, rate = _chains(evaluate, u[seeds], y[seeds], b, steps, rng, axes_chain, lam, rho)
@@ -605,7 +607,8 @@ def subset_tail(f, joint: Joint, samples_per_level: int, *, seed: int, p0: float
         ancestors.append(np.repeat(ancestors[-1].ravel()[seeds], steps).reshape(n_seed, steps))
         u, y = chain_u.reshape(n, d), chain_y.reshape(n)
         values.append(chain_y)
-        # the chain factor of this level's share of the next threshold (Au & Beck's gamma), per kernel
+        # the chain factor of this level's share of the next threshold (Au & Beck's gamma; per kernel
+        # in _next_kernels, which chooses the next level's kernels from it)
         nxt = float(np.sort(y)[::-1][n_seed - 1])
         hit = (chain_y >= nxt).astype(float)
         gammas.append(_chain_gamma(hit))
