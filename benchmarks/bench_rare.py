@@ -10,7 +10,7 @@ long subset run (10^5 a level). Each configuration then runs --seeds independent
 reads P(E_B > y6) (scatter, stated CoV) and P(E_B > 68,602 kJ), whose 10^9-sample Monte Carlo value
 (tests/data/a2_mc_1e9.csv, from studies/rare_events) the intervals should cover. Configurations: pCN alone
 (``axes=False``, the sampler of earlier versions) and the default kernels, at 10^4 a level, and the
-default at 16,000 a level (96,000 runs). Au & Beck's CoV (the same runs without their genealogy) is
+default at 16,000 and 16,600 a level (96,000 and 99,600 runs). Au & Beck's CoV (the same runs without their genealogy) is
 reported beside the stated one. Importance sampling at the FORM point of P(E_B > 68,602 kJ) (its
 scatter and coverage at that level), 1,500 and 3,000 samples, the search for other design points
 counted in each estimate's runs. Writes benchmarks/results/rare.json.
@@ -37,7 +37,7 @@ ROOT = Path(__file__).resolve().parents[1]
 STUDY = ROOT / "studies" / "a2_probabilistic" / "a2_study.toml"
 MC_REF = ROOT / "tests" / "data" / "a2_mc_1e9.csv"
 CONFIGS = {"pCN alone, 10^4 a level": (10_000, False), "default, 10^4 a level": (10_000, True),
-           "default, 16,000 a level": (16_000, True)}
+           "default, 16,000 a level": (16_000, True), "default, 16,600 a level": (16_600, True)}
 
 
 def _config(f, joint, n, axes, seeds, y6, ref):
