@@ -8,12 +8,13 @@ beta = 4.75 by subset simulation, timed as a whole process.
 The A.2 study (studies/a2_probabilistic): the level y6 with P(E_B > y6) = 1e-6 is first found by one
 long subset run (10^5 a level). Each configuration then runs --seeds independent subset runs and
 reads P(E_B > y6) (scatter, stated CoV) and P(E_B > 68,602 kJ), whose 10^9-sample Monte Carlo value
-(tests/data/a2_mc_1e9.csv, from studies/rare_events) the intervals should cover. Configurations: pCN alone
-(``axes=False``, the sampler of earlier versions) and the default kernels, at 10^4 a level, and the
-default at 16,000 and 16,600 a level (96,000 and 99,600 runs). Au & Beck's CoV (the same runs without their genealogy) is
-reported beside the stated one. Importance sampling at the FORM point of P(E_B > 68,602 kJ) (its
-scatter and coverage at that level), 1,500 and 3,000 samples, the search for other design points
-counted in each estimate's runs. Writes benchmarks/results/rare.json.
+(tests/data/a2_mc_1e9.csv, from studies/rare_events) the intervals should cover. Configurations:
+pCN alone (``axes=False``, the sampler of earlier versions) and the default kernels, at 10^4 a
+level, and the default at 16,000 and 16,600 a level (96,000 and 99,600 runs). Au & Beck's CoV (the
+same runs without their genealogy) is reported beside the stated one. Importance sampling at the
+FORM point of P(E_B > 68,602 kJ) (its scatter and coverage at that level), 1,500 and 3,000
+samples, the search for other design points counted in each estimate's runs. Writes
+benchmarks/results/rare.json.
 """
 
 import argparse

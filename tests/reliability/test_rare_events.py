@@ -74,8 +74,8 @@ def test_subset_tail_intervals_over_60_seeds(case):
     """The estimator is unbiased to within its O(1/N) bias, its stated CoV is its real scatter, and
     its 95 % interval covers the closed form in about 95 % of seeds (60 seeds; bounds allow for their
     own sampling error). Subset simulation's product of m level estimates is biased by their
-    correlation, at most sum_{i<j} delta_i delta_j <= (m - 1) / 2 delta^2 (Au & Beck 2001, Sec. 5;
-    Cauchy-Schwarz), here under 1 % at 1e-2 and a few % at 1e-6."""
+    correlation, at most sum_{i<j} delta_i delta_j <= (m - 1) / 2 delta^2 (Au & Beck 2001; the
+    inequality by Cauchy-Schwarz), here under 1 % at 1e-2 and a few % at 1e-6."""
     if case == "lognormal product":
         joint, f, sf = Joint(LN), ln_product, ln_product_sf
         levels = [math.exp(_MA + _MB + math.sqrt(_SA + _SB) * norm.isf(p)) for p in (1e-2, 1e-4, 1e-6)]
