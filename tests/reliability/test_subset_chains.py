@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.stats import beta, truncnorm
 
 from flexbarrier import Study
@@ -132,3 +134,36 @@ def test_a2_stated_cov_is_the_scatter_and_intervals_cover_monte_carlo():
     au_beck = np.mean([dataclasses.replace(c, ancestors=()).exceedance(ref.level_kJ)["cov"] for c in curves])
     assert au_beck < cov.mean()
     assert all(c.n_calls == 60_000 for c in curves)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10**6), p0=st.sampled_from([0.1, 0.2, 0.25, 0.5]), d=st.integers(1, 5),
+       p_min=st.sampled_from([1e-2, 1e-4, 1e-6]))
+def test_subset_tail_bookkeeping(seed, p0, d, p_min):
+    """For any seed, level share, dimension and depth: one model run per state (n per level), the
+    thresholds rise, every share is at least p0, the deepest level answers p_min from at least
+    n p0 / 2 states, every state's ancestor is a level-0 index whose level-0 value it descends from
+    (a state of level k lies above the thresholds of levels 1 .. k, so its ancestor above the first),
+    and P(Y > y) falls with y with a finite CoV wherever it is positive."""
+    joint = Joint({f"u{i}": {"distribution": "normal", "mean": 0.0, "std": 1.0} for i in range(d)})
+    w = np.arange(1.0, d + 1)
+
+    def f(x):
+        return sum(w[i] * x[f"u{i}"] for i in range(d))
+    n = 2000
+    c = subset_tail(f, joint, n, seed=seed, p0=p0, p_min=p_min)
+    k = len(c.thresholds)
+    assert c.n_calls == n * (1 + k) and len(c.values) == len(c.ancestors) == k + 1 == len(c.kernels) + 1
+    assert all(b2 > b1 for b1, b2 in zip(c.thresholds, c.thresholds[1:]))
+    assert all(s >= p0 for s in c.shares)
+    assert p_min >= float(np.prod(c.shares)) * p0 / 2
+    level0 = c.values[0].ravel()
+    for j in range(1, k + 1):
+        a = c.ancestors[j].ravel()
+        assert c.ancestors[j].shape == c.values[j].shape and np.all((0 <= a) & (a < n))
+        assert np.all(level0[a] >= c.thresholds[0]) and np.all(c.values[j] >= c.thresholds[j - 1])
+    ys = np.quantile(np.concatenate([v.ravel() for v in c.values]), np.linspace(0, 1, 15))
+    ex = [c.exceedance(y) for y in ys]
+    probs = [e["probability"] for e in ex]
+    assert all(p2 <= p1 * (1 + 1e-12) for p1, p2 in zip(probs, probs[1:]))
+    assert all(math.isfinite(e["cov"]) for e in ex if e["probability"] > 0)
