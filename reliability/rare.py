@@ -15,7 +15,7 @@ import numpy as np
 from scipy import special
 
 from .distributions import Joint
-from .results import ProbabilityEstimate, Result
+from .results import ProbabilityEstimate, Result, lognormal_upper_bound
 
 __all__ = ["form", "FORMResult", "design_points", "importance_sampling", "ISResult", "subset_simulation",
            "SubsetResult", "subset_tail", "SubsetCurve"]
@@ -432,7 +432,6 @@ class SubsetCurve(Result):
         ind = (vals > y).astype(float)
         pf = float(ind.mean())
         z2 = float(special.ndtri(0.5 + conf / 2))
-        z1 = float(special.ndtri(conf))
         if pf == 0:
             n_eff = self.n / (1 + (self.gammas[k - 1] if k else 0.0))
             upper = base * (1 - (1 - conf) ** (1 / n_eff))
@@ -443,8 +442,8 @@ class SubsetCurve(Result):
         p = base * pf
         s = math.sqrt(math.log1p(cov2))
         return {"level": float(y), "probability": p, "cov": math.sqrt(cov2), "ci_low": p * math.exp(-z2 * s),
-                "ci_high": min(p * math.exp(z2 * s), 1.0), "upper_bound": min(p * math.exp(z1 * s), 1.0),
-                "subset_level": k}
+                "ci_high": min(p * math.exp(z2 * s), 1.0),
+                "upper_bound": lognormal_upper_bound(p, math.sqrt(cov2), conf), "subset_level": k}
 
     def quantile(self, p: float, conf: float = 0.95) -> dict:
         """The level y with P(Y > y) = p, read in the level whose share brackets p, and its
