@@ -171,7 +171,7 @@ def _figure_subset(curves, study, catalogue, path):
                                            if force else ())):
         c = curves[name].to_frame()
         ax.loglog(c.level, c.probability, color="C0", label=f"{label} (subset simulation)")
-        ax.fill_between(c.level, c.ci_low, c.ci_high, color="C0", alpha=0.25, label="95 % interval (Au & Beck CoV)")
+        ax.fill_between(c.level, c.ci_low, c.ci_high, color="C0", alpha=0.25, label="95 % interval (genealogical CoV)")
         for v in lines:
             ax.axvline(v, color="0.6", lw=0.6)
         ax.set_xlabel(f"{label} [{unit}]" + (" (grey: catalogue ratings)" if lines else ""))

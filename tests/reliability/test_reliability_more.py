@@ -169,7 +169,8 @@ def test_subset_simulation_cov_confirmed_by_replication():
 
     check = replicate(est, range(30))
     summary = check["summary"]
-    # Au-Beck's CoV is an approximation: the observed scatter must be within a factor 1.6 of it
+    # the stated (genealogical) CoV is a linearised estimate from one run: over 30 seeds the observed
+    # scatter must be within a factor 1.6 of it
     assert 1 / 1.6 <= summary["ratio"] <= 1.6, summary
     assert abs(summary["mean_estimate"] - 1e-4) <= 3 * summary["observed_std"] / math.sqrt(30)
 
