@@ -100,11 +100,12 @@ def test_subset_tail_intervals_over_60_seeds(case):
     curves = [subset_tail(f, joint, 5000, seed=s, p_min=1e-6) for s in seeds]
     for y in levels:
         p = sf(y)
-        est = np.array([c.exceedance(y)["probability"] for c in curves])
-        cov = np.array([c.exceedance(y)["cov"] for c in curves])
-        cover = np.mean([c.exceedance(y)["ci_low"] <= p <= c.exceedance(y)["ci_high"] for c in curves])
+        ex = [c.exceedance(y) for c in curves]
+        est = np.array([e["probability"] for e in ex])
+        cov = np.array([e["cov"] for e in ex])
+        cover = np.mean([e["ci_low"] <= p <= e["ci_high"] for e in ex])
         scatter = est.std(ddof=1) / est.mean()
-        m = np.mean([c.exceedance(y)["subset_level"] for c in curves]) + 1     # factors in the product
+        m = np.mean([e["subset_level"] for e in ex]) + 1     # factors in the product
         bias = (m - 1) / 2 * np.mean(cov) ** 2
         assert abs(est.mean() / p - 1) < 3 * scatter / math.sqrt(60) + bias, (y, est.mean() / p, bias)
         assert 0.7 < np.mean(cov) / scatter < 1.4, (y, np.mean(cov), scatter)
