@@ -640,7 +640,8 @@ class MCResult(Result):
         cov = r["se"] / p if p > 0 else (math.inf if p == 0 else math.nan)
         return ProbabilityEstimate(probability=p, cov=cov, ci_low=r["ci_low"], ci_high=r["ci_high"],
                                    n_calls=r["n_calls"], seed=self.plan.seed, ci_method=r["ci_method"],
-                                   status=self.status, message=f"{r['exceedances']:,} exceedances in {self.message}")
+                                   status=self.status, message=f"{r['exceedances']:,} exceedances in {self.message}",
+                                   bound=r["upper_bound"])
 
     def undefined(self, name) -> int:
         """Samples whose ``name`` was NaN (outside the model's domain; with ``undefined="count"``)."""

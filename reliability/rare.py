@@ -373,7 +373,8 @@ class SubsetCurve(Result):
                                    ci_high=e["ci_high"], n_calls=self.n_calls, seed=self.seed,
                                    ci_method=SUBSET_CI_METHOD if e["probability"] else
                                    "no exceedance in the deepest level: the bound of 0 in its effective samples",
-                                   message=f"P(Y > {float(y):.6g}) read in subset level {e['subset_level']}")
+                                   message=f"P(Y > {float(y):.6g}) read in subset level {e['subset_level']}",
+                                   bound=e["upper_bound"])
 
     def to_frame(self, points: int = 200):
         """The curve on a grid of its own samples' values (at most ``points``): level, P, CoV, the

@@ -153,6 +153,10 @@ class ProbabilityEstimate(Result):
         How the interval was made.
     status, message : str
         "complete" where the estimate stands as stated; otherwise the method's reason.
+    bound : float or None
+        The one-sided 95 % upper bound the estimator computed itself, where it has one (Monte
+        Carlo: Clopper-Pearson's, 1 - 0.05^(1/N) at zero hits; subset simulation: the bound of
+        its deepest level); None: :func:`lognormal_upper_bound` of the estimate and its CoV.
     """
 
     probability: float
@@ -164,11 +168,13 @@ class ProbabilityEstimate(Result):
     ci_method: str = ""
     status: str = "complete"
     message: str = ""
+    bound: float | None = None
 
     @property
     def upper_bound(self) -> float:
-        """The one-sided 95 % upper bound (:func:`lognormal_upper_bound`)."""
-        return lognormal_upper_bound(self.probability, self.cov)
+        """The one-sided 95 % upper bound: the estimator's own (``bound``), else
+        :func:`lognormal_upper_bound` of the estimate and its CoV."""
+        return lognormal_upper_bound(self.probability, self.cov) if self.bound is None else self.bound
 
     @property
     def reliability_index(self) -> float:
@@ -177,5 +183,6 @@ class ProbabilityEstimate(Result):
 
     def to_dict(self) -> dict:
         out = super().to_dict()
+        out.pop("bound", None)       # it is the upper_bound below where given
         out["upper_bound"] = self.upper_bound
         return out

@@ -176,6 +176,23 @@ def test_monte_carlo_estimate_is_its_exceedance_row():
         res.estimate("y", 1.0)
 
 
+def test_monte_carlo_estimate_carries_its_own_bound_at_zero_hits():
+    """Issue 25: the JSON row of a zero-hit level said 1 - 0.05^(1/N) where estimate().upper_bound
+    said inf (the lognormal bound of P = 0 with an infinite CoV). The estimate now carries the
+    bound its estimator computed: the exact one-sided Clopper-Pearson bound of 0 hits in N."""
+    n = 20_000
+    res = monte_carlo(lambda x: {"y": x["S"] - x["R"]}, RS, n, seed=2, levels={"y": [1e9, -2.0]})
+    zero = res.estimate("y", 1e9)
+    assert zero.probability == 0.0 and zero.upper_bound == pytest.approx(1 - 0.05 ** (1 / n), rel=1e-12)
+    rows = {r["level"]: r for r in res.exceedance_rows("y")}
+    assert zero.upper_bound == rows[1e9]["upper_bound"]
+    hits = res.estimate("y", -2.0)
+    k = rows[-2.0]["exceedances"]
+    # with hits: the one-sided Clopper-Pearson bound at 95 %, the upper end of the 90 % two-sided interval
+    assert hits.upper_bound == pytest.approx(stats.beta.ppf(0.95, k + 1, n - k), rel=1e-9)
+    assert zero.to_dict()["upper_bound"] == zero.upper_bound and "bound" not in zero.to_dict()
+
+
 def test_sobol_result_frame_is_the_indices_table():
     kw = dict(seed=7, replicates=4)
     res = sobol(lambda x: {"y": x["R"] + 2 * x["S"]}, "y", RS, 4 * 4 * 2**8, **kw)
