@@ -15,7 +15,28 @@ import numpy as np
 
 from ..errors import BarrierCurveError
 
-__all__ = ["BarrierCurve", "residual_height", "first_contact_period"]
+__all__ = ["BarrierCurve", "residual_height", "first_contact_period", "capacity_exceeded", "capacity_ratio"]
+
+#: The one capacity rule (issue 25): a deflection within this relative tolerance of the capacity
+#: has reached it (a run stopped *at* its capacity event lands on it to rounding).
+CAPACITY_RTOL = 1e-9
+
+
+def capacity_exceeded(deflection, capacity):
+    """1.0 where the deflection has reached the capacity (to :data:`CAPACITY_RTOL`), 0.0 where not,
+    NaN where the deflection is NaN (a run that did not finish is neither).
+
+    >>> capacity_exceeded([0.5, 1.0 - 1e-12, float("nan")], 1.0).tolist()
+    [0.0, 1.0, nan]
+    """
+    d = np.asarray(deflection, dtype=float)
+    return np.where(np.isnan(d), np.nan, (d >= capacity * (1 - CAPACITY_RTOL)).astype(float))
+
+
+def capacity_ratio(deflection, capacity):
+    """Deflection over capacity as a margin's ratio: > 1 wherever :func:`capacity_exceeded` is 1
+    (the capacity is shrunk by twice the rule's tolerance, so the two never disagree)."""
+    return np.asarray(deflection, dtype=float) / (capacity * (1 - 2 * CAPACITY_RTOL))
 
 
 @dataclass(frozen=True, eq=False)

@@ -54,7 +54,7 @@ from reliability.results import Result, jsonable
 
 from ..errors import BarrierCurveError
 from ._common import G, compiled, numba_threads, tan_deg
-from .barrier import BarrierCurve, first_contact_period, residual_height
+from .barrier import BarrierCurve, capacity_exceeded, first_contact_period, residual_height
 from .static import static_load
 
 __all__ = ["BarrierCurve", "InteractionResult", "interaction_ivp", "interaction_batch", "interaction_fixed_step",
@@ -164,7 +164,7 @@ def _result(y, t_end, curve, barrier_mass, rho, barrier_height, peak_f, peak_d, 
     wb, wc, wf, wg, loss, kin, ws = y[4], y[5], y[6], y[7], y[8], y[9], y[10]
     with np.errstate(divide="ignore", invalid="ignore"):
         resid = (kin + ws - (wb + wc + wf - wg + loss + ke)) / np.where(kin > 0, kin, 1.0)
-    exceeded = (np.asarray(peak_d) >= curve.capacity * (1 - 1e-9)) | ~np.isnan(np.asarray(cap_time, dtype=float))
+    exceeded = (capacity_exceeded(peak_d, curve.capacity) > 0) | ~np.isnan(np.asarray(cap_time, dtype=float))
     h_res = residual_height(np.nan if barrier_height is None else barrier_height, y[0])
     return InteractionResult(peak_f, peak_d, wb_at_peak, wc, wf, loss, wg, kin, ke, ws, static_force, resid,
                              exceeded if np.ndim(exceeded) else bool(exceeded), cap_time, t_end,

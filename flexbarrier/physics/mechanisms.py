@@ -21,18 +21,34 @@ from .runup import _loss
 from .runup import _runup as _runup_kernel
 
 __all__ = ["Mechanism", "MECHANISMS", "DEFAULT_MECHANISMS", "evaluate", "governing",
-           "flow_discharge", "required_inputs", "MARCH_MECHANISMS", "SCHEMES"]
+           "flow_discharge", "required_inputs", "MARCH_MECHANISMS", "SCHEMES",
+           "PILEUP_FORMS", "FORCE_MECHANISMS"]
 
 
 @dataclass(frozen=True)
 class Mechanism:
-    """A method of the report: its id, title, equations and the inputs it reads."""
+    """A method of the report: its id, title, equations, the inputs it reads, and what the model
+    layer asks of it (issue 25: one place, not lists and ``startswith("pile-up")`` at each site).
+
+    ``pileup``: a pile-up form (eq. 6.1-6.13), which the Section 7 model follows dynamically
+    (its ``form``); ``marchable``: stepped in time by Appendix B's march; ``gives_force``: the
+    mechanism has a design force (the pile-up forms an impact force and the static load, the
+    run-up the static load); ``reads_height``: its E_B depends on the barrier height (6.19/6.23).
+    """
 
     id: str
     title: str
     equations: str
     inputs: tuple[str, ...]
     function: Callable[[Mapping[str, np.ndarray], "_Shared"], MechanismResult]
+    pileup: bool = False
+    marchable: bool = False
+    gives_force: bool = False
+    form: str | None = None
+
+    @property
+    def reads_height(self) -> bool:
+        return "barrier_height" in self.inputs
 
 
 class _Shared:
@@ -125,13 +141,15 @@ MECHANISMS: dict[str, Mechanism] = {
                   _FLOW + ("discharge", "wartmann_duration"), _ws),
         Mechanism("pile-up-lo2000", "Pile-up, impact force of Lo (2000)", "6.4a, 6.11a-6.13a",
                   _FLOW + ("discharge", "basal_friction_angle", "path_angle",
-                           "pressure_coefficient"), _lo),
+                           "pressure_coefficient"), _lo, pileup=True, marchable=True, gives_force=True,
+                  form="lo2000"),
         Mechanism("pile-up-hubl2009", "Pile-up, impact force of Hübl et al. (2009)",
                   "6.3b, 6.11b-6.13b",
-                  _FLOW + ("depth", "discharge", "basal_friction_angle", "path_angle"), _hubl),
+                  _FLOW + ("depth", "discharge", "basal_friction_angle", "path_angle"), _hubl,
+                  pileup=True, marchable=True, gives_force=True, form="hubl2009"),
         Mechanism("run-up", "Run-up", "6.16-6.24",
                   _FLOW + ("depth", "discharge", "deposit_angle", "path_angle",
-                           "ramp_friction_angle", "barrier_height"), _runup),
+                           "ramp_friction_angle", "barrier_height"), _runup, marchable=True, gives_force=True),
     )
 }
 
@@ -141,7 +159,10 @@ DEFAULT_MECHANISMS: tuple[str, ...] = ("pile-up-lo2000", "pile-up-hubl2009", "ru
 #: The mechanisms :func:`~flexbarrier.physics.timemarch.march` steps in time (Appendix B), and its
 #: integration schemes: registries here, beside MECHANISMS, so that the scene layer and the CLI
 #: read them without loading the time-marching module (issue 12: start-up).
-MARCH_MECHANISMS: tuple[str, ...] = ("pile-up-lo2000", "pile-up-hubl2009", "run-up")
+MARCH_MECHANISMS: tuple[str, ...] = tuple(m.id for m in MECHANISMS.values() if m.marchable)
+#: The pile-up forms (the Section 7 model's two impact laws) and the mechanisms with a design force.
+PILEUP_FORMS: tuple[str, ...] = tuple(m.id for m in MECHANISMS.values() if m.pileup)
+FORCE_MECHANISMS: tuple[str, ...] = tuple(m.id for m in MECHANISMS.values() if m.gives_force)
 SCHEMES: tuple[str, ...] = ("product", "trapezoid", "report")
 
 
