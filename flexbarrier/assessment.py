@@ -6,11 +6,8 @@ import math
 
 import numpy as np
 
-from .fidelity import FORCE_MECHANISMS, Level, design_forces, evaluate_level
-from .physics._common import limit_names
-from .physics.existing import lumped_mass_energy
-from .physics.mechanisms import MECHANISMS
-from .physics.runup import energy_height
+from . import model
+from .model import FORCE_MECHANISMS, MECHANISMS, Level, limit_names
 from .scene import Scene
 
 __all__ = ["assess", "assessment_record", "design_force"]
@@ -24,7 +21,7 @@ FORCE_COLUMNS = ["design_force_kN", "design_force_basis", "static_force_kN", "ea
                  "deposit_height_m", "barrier_width_m"]
 
 
-def design_force(scene: Scene, mechanism: str, level: Level, peak_force_kN: float | None = None,
+def design_force(scene: Scene, mechanism: str, level: Level, rec: dict | None, peak_force_kN: float | None = None,
                  capacity_exceeded: bool | None = None) -> dict:
     """The design force of one mechanism at the scene's level (issue 16), with its basis.
 
@@ -33,8 +30,8 @@ def design_force(scene: Scene, mechanism: str, level: Level, peak_force_kN: floa
     model's peak barrier force, which carries the static load. Run-up: the static load. The lumped
     mass and Wartmann & Salzmann give an energy only: None. The static load needs the barrier's
     width: without one (the discharge held, no ``[barrier] width``) it is None, and so is every
-    design force that rests on it, with a basis that says why. The numbers are
-    :func:`flexbarrier.fidelity.design_forces`' (the study's model uses the same function).
+    design force that rests on it, with a basis that says why. ``rec`` is the mechanism's force
+    record of the scene's :class:`~flexbarrier.model.Evaluation` (the study's model reads the same).
     """
     k = scene.earth_pressure_coefficient
     out = dict.fromkeys(FORCE_COLUMNS)
@@ -43,8 +40,6 @@ def design_force(scene: Scene, mechanism: str, level: Level, peak_force_kN: floa
         return out
     wb = scene.barrier_width
     out.update(earth_pressure_coefficient=k, barrier_width_m=wb)
-    peak = {mechanism: np.nan if peak_force_kN is None else peak_force_kN * 1e3}
-    rec = design_forces(scene.inputs(), (mechanism,), level, peak).get(mechanism)
     static = None
     if k > 0 and wb is not None:
         out["deposit_height_m"] = float(rec["deposit_height"])
@@ -106,13 +101,20 @@ def assessment(scene: Scene, *, progress=None, threads: int = 1) -> Assessment:
     if level.name == "dem":    # the [dem] table is checked before anything is computed
         from .dem import dem_spec
         dem_spec(scene, dict(scene.dem_table or {}))
-    results, extras = evaluate_level(scene.inputs(), scene.mechanisms, level)
+    mmap = None
+    if scene.mechanism_rule == "diagnosed":
+        from .io import load_mechanism_map
+        mmap = load_mechanism_map()
+    ev = model.evaluate(model.plan(scene.inputs(), scene.mechanisms, level, mechanism_map=mmap), {})
+    run = ev.run() if ev.plan.dynamic_mechanisms else None
+    extras = {m: {q: run[f"{q}:{m}"] for q in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m",
+                                                "capacity_exceeded")}
+              for m in ev.plan.dynamic_mechanisms}
     rows = []
-    for mech_id, r in results.items():
+    for mech_id, r in ev.results.items():
         dyn = {k: float(np.asarray(v).reshape(-1)[0]) for k, v in extras.get(mech_id, {}).items()}
         if "barrier_work_kJ" in dyn:   # against what the measurements divide by: 1/2 rho V U0^2
-            dyn["barrier_work_share_of_flow_energy"] = dyn["barrier_work_kJ"] * 1e3 / float(
-                lumped_mass_energy(scene.volume, scene.density, scene.velocity))
+            dyn["barrier_work_share_of_flow_energy"] = dyn["barrier_work_kJ"] / float(ev.flow_energy_kJ())
         if "capacity_exceeded" in dyn:   # NaN (not finished) is neither yes nor no
             v = dyn["capacity_exceeded"]
             dyn["capacity_exceeded"] = None if math.isnan(v) else bool(v)
@@ -124,7 +126,8 @@ def assessment(scene: Scene, *, progress=None, threads: int = 1) -> Assessment:
             "duration_s": _none_if_nan(np.asarray(r.duration).reshape(-1)[0]),
             "runup_height_m": None if r.runup_height is None else float(np.asarray(r.runup_height).reshape(-1)[0]),
             "limited_by": limit_names(np.asarray(r.limit).reshape(-1)[0]),
-            **design_force(scene, mech_id, level, dyn.get("peak_force_kN"), dyn.get("capacity_exceeded")),
+            **design_force(scene, mech_id, level, ev.forces[0].get(mech_id), dyn.get("peak_force_kN"),
+                           dyn.get("capacity_exceeded")),
         })
     cols = COLUMNS[:-1] + (DYNAMIC_COLUMNS if extras else []) + FORCE_COLUMNS + ["governing"]
     for row in rows:
@@ -137,11 +140,11 @@ def assessment(scene: Scene, *, progress=None, threads: int = 1) -> Assessment:
                   if math.isnan(e) or (row["mechanism"] in extras and math.isnan(w))]
     if not np.isnan(energies).any():   # a NaN is not smaller than anything: no governing without all
         rows[int(np.argmax(energies))]["governing"] = True
-    attrs = {"unfinished": unfinished, "energy_height_m": float(energy_height(scene.velocity)),
+    attrs = {"unfinished": unfinished, "energy_height_m": float(ev.derived["energy_height_m"]),
              "held": scene.held, "fidelity": {**level.describe(), "reason": scene.fidelity_reason},
              "scene": scene.echo()}
     if scene.mechanism_rule == "diagnosed":
-        attrs["mechanism_rule"] = diagnosed(scene, {r["mechanism"]: r["energy_kJ"] for r in rows})
+        attrs["mechanism_rule"] = diagnosed(ev, {r["mechanism"]: r["energy_kJ"] for r in rows})
     if level.name == "dem":
         attrs["dem"] = dem_record(scene, progress=progress, threads=threads)
     return Assessment(rows, cols, attrs)
@@ -163,25 +166,22 @@ def dem_record(scene: Scene, *, progress=None, threads: int = 1) -> dict:
     return {k: doc[k] for k in DEM_FIELDS}
 
 
-def diagnosed(scene: Scene, energies: dict) -> dict:
-    """``[model] mechanism_rule = "diagnosed"`` for one scene (issue 15): the DEM's p(pile-up), its
-    90 % bootstrap band, and E_diag = p E_pile-up + (1 - p) E_run-up beside the maximum; outside
-    the mechanism map's region p is None and E_diag the maximum, and the record says so."""
-    from .io import load_mechanism_map
-    from .physics.diagnosis import diagnosed_energy, froude_number
-    from .scene import PILEUP_FORMS
-    mmap = load_mechanism_map()
-    x = scene.inputs()
+def diagnosed(ev, energies: dict) -> dict:
+    """``[model] mechanism_rule = "diagnosed"`` for one scene (issue 15), from its evaluation: the
+    DEM's p(pile-up), its 90 % bootstrap band, and E_diag = p E_pile-up + (1 - p) E_run-up beside
+    the maximum; outside the mechanism map's region p is None and E_diag the maximum, and the
+    record says so."""
+    mmap = ev.plan.mechanism_map
+    x = ev.inputs
     args = (x["basal_friction_angle"], x["velocity"], x["depth"], x.get("path_angle", 0.0))
-    p = float(mmap.probability(*args))
+    p = float(ev.derived["pileup_probability"])
     lo, hi = (float(v) for v in mmap.band(*args))
     # a NaN energy (a mechanism not finished) stays NaN: neither it nor the blend is a number then
-    pile = float(np.max([energies[m] for m in PILEUP_FORMS if m in energies]))
     maximum = float(np.max(list(energies.values())))
-    e = float(diagnosed_energy(p, pile, energies["run-up"], maximum))
+    e = float(ev.derived["energy_diagnosed_kJ"])
     rec = {"rule": "diagnosed", "pileup_probability": _none_if_nan(p), "pileup_probability_band_90": None
            if math.isnan(lo) else [lo, hi], "energy_diagnosed_kJ": e, "energy_maximum_kJ": maximum,
-           "inputs": {"friction_angle_deg": float(args[0]), "froude_number": float(froude_number(args[1], args[2])),
+           "inputs": {"friction_angle_deg": float(args[0]), "froude_number": float(ev.froude_number()),
                       "path_angle_deg": float(args[3])},
            "region": mmap.region, "source": mmap.source}
     if math.isnan(p):

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from .fidelity import Level
+from .model import Level
 from .physics._common import G
 from .physics.mechanisms import required_inputs
 from .physics.pileup import hubl2009_coefficient, net_resistance_factor

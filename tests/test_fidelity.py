@@ -228,20 +228,22 @@ def test_an_unfinished_mechanism_is_neither_governing_nor_a_yes(monkeypatch):
     """Issue 14, item 2: NaN energy picked by argmax and bool(NaN) printed 'capacity exceeded: yes'.
     The level's evaluation is made to return what an unfinished run returns (NaN energy and a NaN
     capacity indicator for pile-up), and assess itself must not turn it into a governing row or a yes."""
-    import sys
-    assess_module = sys.modules["flexbarrier.assessment"]
+    import dataclasses
+
+    from flexbarrier import model
     from flexbarrier.assessment import assessment_record
     from flexbarrier.physics._common import MechanismResult
-    real = assess_module.evaluate_level
+    real = model.evaluate
 
     def unfinished(*args, **kwargs):
-        results, extras = real(*args, **kwargs)
+        ev = real(*args, **kwargs)
+        results = dict(ev.results)
         r = results["pile-up-lo2000"]
         results["pile-up-lo2000"] = MechanismResult(np.full_like(np.asarray(r.energy, dtype=float), np.nan),
                                                     r.duration, r.runup_height, r.limit)
-        extras["pile-up-lo2000"] = dict(extras["pile-up-lo2000"], capacity_exceeded=np.array([np.nan]))
-        return results, extras
-    monkeypatch.setattr(assess_module, "evaluate_level", unfinished)
+        run = dict(ev.dynamic[0], **{"capacity_exceeded:pile-up-lo2000": np.array([np.nan])})
+        return dataclasses.replace(ev, results=results, dynamic=(run,) + ev.dynamic[1:])
+    monkeypatch.setattr(model, "evaluate", unfinished)
     df = assess(scene(barrier=BARRIER))
     assert not df["governing"].any()
     rec = assessment_record(df)

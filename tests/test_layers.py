@@ -21,8 +21,8 @@ LAYERS = [
     ("physics", "flexbarrier.physics"),
     ("io", "flexbarrier.io"),
     ("scene", ("flexbarrier.scene", "flexbarrier.analysis")),
-    ("fidelity", "flexbarrier.fidelity"),
     ("dem", "flexbarrier.dem"),          # the DEM job's driver, figure and the engine's own script
+    ("model", "flexbarrier.model"),      # the model pipeline: plan, evaluate, judge, outputs (issue 25)
     ("study", ("flexbarrier.study", "flexbarrier.assessment", "flexbarrier.sheet")),
     ("jobs", ("flexbarrier.jobs", "flexbarrier.plots")),
     ("cli", ("flexbarrier.cli", "flexbarrier.__main__", "flexbarrier._entry")),
@@ -117,6 +117,29 @@ def test_the_check_fails_when_physics_imports_upward(line):
 def test_the_check_fails_when_reliability_imports_flexbarrier():
     assert violations("from flexbarrier.physics import pileup", "reliability.montecarlo")
     assert not violations("from .errors import InputError", "reliability.distributions")
+
+
+def _module_imports(rel: str):
+    path = ROOT / rel
+    return [t for t, _ in imports(path.read_text(), module_name(path), path.name == "__init__.py")]
+
+
+def test_the_study_layer_reaches_the_physics_only_through_the_model():
+    """Issue 25: study.py, assessment.py and the jobs import nothing from physics/ (the sheet may:
+    it shows the equations); they read the mechanism facts through flexbarrier.model."""
+    files = ["flexbarrier/study.py", "flexbarrier/assessment.py"] + [
+        str(p.relative_to(ROOT)) for p in sorted((ROOT / "flexbarrier" / "jobs").glob("*.py"))]
+    found = [(f, t) for f in files for t in _module_imports(f) if t.startswith("flexbarrier.physics")]
+    assert found == []
+
+
+def test_the_judge_imports_numpy_only():
+    assert set(_module_imports("flexbarrier/model/judge.py")) <= {"__future__", "numpy"}
+
+
+def test_the_physics_check_of_the_study_layer_can_fail():
+    assert [t for t, _ in imports("from .physics.runup import energy_height", "flexbarrier.study", False)
+            if t.startswith("flexbarrier.physics")]
 
 
 def test_errors_import_nothing_of_flexbarrier():

@@ -43,9 +43,7 @@ def _rated(barriers, rating, open_rating_kJ, study):
         if not any(c.sel_kJ for c in barriers):
             raise SceneError("--rating", "sel needs a catalogue with an sel_kJ column (the shipped ETAG 027 "
                              "table carries MEL only: its SEL row could not be checked against the document)")
-        from ..fidelity import Level
-        level = Level.of(study.scene)
-        if level.name == "dynamic" and level.curve is not None and level.curve.kind != "table":
+        if study.model().parametric is not None:
             raise SceneError("--rating", "sel is not modelled at the dynamic level, where each candidate is "
                              "judged by its own curve's capacity (built from its MEL)")
     height = study.scene.barrier_height   # a product without a height gets the scene's
@@ -133,19 +131,16 @@ def _curve_basis(study, model, usable) -> dict | None:
     if model.parametric is None:
         return {"curve": "the scene's table curve: the scene's barrier only; candidates are judged by E_B "
                          "against their rating, as at the closed forms"}
-    from ..fidelity import evaluate_level
-    from ..physics.barrier import BarrierCurve
+    from .. import model as pipeline
     kind, dmax = model.parametric
-    x = model.inputs({k: np.asarray([v], dtype=float) for k, v in study.nominal().items()
-                      if k in study.joint.uncertain})
-    dyn = tuple(m for m in model.mechanisms if model.level.dynamic(m))
+    x = {k: np.asarray([v], dtype=float) for k, v in study.nominal().items() if k in study.joint.uncertain}
+    dyn = model.plan.dynamic_mechanisms
+    evs = {ef: pipeline.evaluate(pipeline.plan(model.fixed, model.mechanisms, model.level, usable, elastic_fraction=ef),
+                                 x) for ef in (0.05, 0.1, 0.2)}
     rows = []
-    for c in usable:
-        d = {}
-        for ef in (0.05, 0.1, 0.2):
-            curve = BarrierCurve.from_rating(kind, c.energy_rating_kJ, dmax, elastic_fraction=ef)
-            ex = evaluate_level(x, dyn, model.level, curve=curve, only_dynamic=True)[1]
-            d[f"{ef:g}"] = max(float(np.asarray(ex[m]["max_deflection_m"]).reshape(-1)[0]) for m in dyn)
+    for i, c in enumerate(usable):
+        d = {f"{ef:g}": max(float(np.asarray(ev.run(i + 1)[f"max_deflection_m:{m}"]).reshape(-1)[0]) for m in dyn)
+             for ef, ev in evs.items()}
         rows.append({"name": c.name, "nominal_max_deflection_m": d})
     return {"curve": f"parametric '{kind}' curves built from each candidate's MEL (elastic fraction 0.1, "
                      f"capacity {dmax:g} m), not a product's own force-deflection curve",

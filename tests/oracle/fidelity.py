@@ -1,4 +1,8 @@
-"""The fidelity ladder: evaluate a scene's mechanisms at the level it calls for.
+"""ORACLE (issue 25): a frozen copy of ``flexbarrier/fidelity.py`` at ea3111e, importing only
+``flexbarrier.physics``. It is what the model pipeline (``flexbarrier/model/``) is checked against
+by tests/test_model_equivalence.py for the change's life. Do not edit it to follow the new code.
+
+The fidelity ladder: evaluate a scene's mechanisms at the level it calls for.
 
 The levels, cheapest first (the DEM is the costliest, but it is a different kind of model: it
 stands beside the dynamic level, not above it in the report):
@@ -38,15 +42,15 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .physics._common import MechanismResult
-from .physics.mechanisms import MARCH_MECHANISMS, evaluate, flow_discharge
-from .physics.pileup import (
+from flexbarrier.physics._common import MechanismResult
+from flexbarrier.physics.mechanisms import MARCH_MECHANISMS, evaluate, flow_discharge
+from flexbarrier.physics.pileup import (
     HUBL_DEPTH_EXPONENT,
     HUBL_VELOCITY_EXPONENT,
     impact_force_hubl2009_discharge,
     impact_force_lo2000,
 )
-from .physics.static import deposit_height, static_load
+from flexbarrier.physics.static import deposit_height, static_load
 
 __all__ = ["Level", "evaluate_level", "design_forces", "FORCE_MECHANISMS"]
 
@@ -133,7 +137,7 @@ def evaluate_level(inputs: Mapping[str, np.ndarray], mechanisms, level: Level, *
         results = dict(evaluate(inputs, closed)) if closed else {}
         for m in mechanisms:
             if level.marched(m):
-                from .physics.timemarch import T_MAX, march  # here: an assessment at the closed forms does not load it
+                from flexbarrier.physics.timemarch import T_MAX, march
                 r = march(inputs, m, dt=level.time_step, t_max=level.duration, hydrograph=level.hydrograph,
                           scheme=level.scheme, series=False, velocity_scale=ku, depth_scale=kh)
                 bad = np.asarray(r.status) == T_MAX
@@ -149,7 +153,7 @@ def evaluate_level(inputs: Mapping[str, np.ndarray], mechanisms, level: Level, *
 
 def _dynamic(inputs, mechanism, level, curve, ku, kh) -> dict:
     """The Section 7 model of one pile-up form: its outputs, NaN where a sample did not finish."""
-    from .physics.interaction import interaction_batch
+    from flexbarrier.physics.interaction import interaction_batch
     form = "lo2000" if mechanism == "pile-up-lo2000" else "hubl2009"
     r = interaction_batch(inputs, curve, barrier_mass=level.barrier_mass, damping=level.damping,
                           max_step=level.max_step, t_max=level.duration, form=form, until="peak",

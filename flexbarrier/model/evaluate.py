@@ -1,0 +1,230 @@
+"""Evaluate: one batch of samples through the physics, once (issue 25).
+
+:func:`evaluate` runs every stage a :class:`~flexbarrier.model.Plan` asks for -- E_B per
+mechanism (closed form or marched; the run-up once per distinct barrier height), the Section 7
+model per pile-up form and run (or its surrogates' prediction: a stage implementation, chosen by
+the caller), the design forces per mechanism and variant, and the derived quantities (energy
+height, diagnosed mechanism, flow width) -- into one frozen :class:`Evaluation`. Nothing here
+judges a barrier (:mod:`flexbarrier.model.judge` does) or names an output
+(:mod:`flexbarrier.model.outputs`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..physics.diagnosis import diagnosed_energy, froude_number
+from ..physics.existing import lumped_mass_energy
+from ..physics.mechanisms import FORCE_MECHANISMS, MECHANISMS, PILEUP_FORMS
+from ..physics.runup import energy_height
+from . import stages
+from .plan import Plan
+
+__all__ = ["Evaluation", "evaluate", "DirectDynamic", "SurrogateDynamic", "raw_names"]
+
+#: The Section 7 outputs of the scene's run, and of a candidate's run (what a surrogate is fitted to)
+SCENE_RUN = ("barrier_work_kJ", "peak_force_kN", "max_deflection_m")
+CANDIDATE_RUN = ("max_deflection_m", "peak_force_kN")
+
+
+def raw_names(plan: Plan) -> list[str]:
+    """The smooth outputs of the dynamic model a plan runs (what a surrogate is fitted to): per
+    run and pile-up form, ``<quantity>:<mechanism><suffix>``."""
+    dyn = plan.dynamic_mechanisms
+    names = [f"{q}:{m}" for m in dyn for q in SCENE_RUN]
+    names += [f"{q}:{m}{r.suffix}" for r in plan.runs[1:] for m in dyn for q in CANDIDATE_RUN]
+    return names
+
+
+class DirectDynamic:
+    """The Section 7 model itself, one :func:`~flexbarrier.interaction_batch` per pile-up form and
+    run; with ``energy_check`` also the energy that was available to the barrier of the scene's
+    run (``available_energy_kJ:<m>``)."""
+
+    def __init__(self, energy_check: bool = True):
+        self.energy_check = energy_check
+
+    def __call__(self, plan: Plan, full) -> dict:
+        out = {}
+        dyn = plan.dynamic_mechanisms
+        for j, r in enumerate(plan.runs):
+            runs = {m: stages.dynamic_run(full, m, plan.level, r.curve, r.height) for m in dyn}
+            quantities = SCENE_RUN + (("available_energy_kJ",) if self.energy_check else ()) if j == 0 \
+                else CANDIDATE_RUN
+            for m in dyn:
+                for q in quantities:
+                    out[f"{q}:{m}{r.suffix}"] = runs[m][q]
+        return out
+
+
+class SurrogateDynamic:
+    """The dynamic model's surrogates (``name -> fitted model``, each ``p(x)[p.output]``) in its
+    place: their predictions at the sampled inputs they were fitted over."""
+
+    def __init__(self, surrogates: dict):
+        self.surrogates = surrogates
+
+    def __call__(self, plan: Plan, full) -> dict:
+        first = next(iter(self.surrogates.values()))
+        x = {k: np.asarray(full[k], dtype=float) for k in first.joint.uncertain}
+        return {k: np.asarray(p(x)[p.output]) for k, p in self.surrogates.items()}
+
+
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """One batch, evaluated: arrays per sample, and along a leading variant axis where a quantity
+    depends on the barrier (read them through the methods, which take the variant's index).
+
+    ``results``: mechanism -> :class:`~flexbarrier.MechanismResult` (the height-reading run-up
+    with a leading axis over ``plan.heights`` where there is more than one); ``dynamic``: per
+    Section 7 run of ``plan.runs`` a dict ``<quantity>:<mechanism>`` -> array, with the capacity
+    indicator ``capacity_exceeded:<m>`` and the margin's ``capacity_ratio:<m>`` against the run's
+    curve; ``forces``: per variant None (not asked for) or mechanism -> dict of ``design_force``,
+    ``impact_force``, ``static_force`` [N] and ``deposit_height`` [m]; ``derived``: the energy
+    height, and where the plan has them the diagnosed mechanism's, flow width and DEM outputs.
+    """
+
+    plan: Plan
+    inputs: dict
+    results: dict
+    dynamic: tuple
+    forces: tuple
+    derived: dict
+    raw: dict
+
+    def _row(self, a, variant, mechanism=None):
+        if len(self.plan.heights) == 1 or (mechanism is not None and not MECHANISMS[mechanism].reads_height):
+            return a
+        return np.asarray(a)[self.plan.variant_height[variant]]
+
+    def energy_kJ(self, mechanism: str, variant: int = 0) -> np.ndarray:
+        """E_B of a mechanism at a variant's barrier [kJ]."""
+        return self._row(np.asarray(self.results[mechanism].energy), variant, mechanism) / 1e3
+
+    def runup_height_m(self, variant: int = 0):
+        """The run-up's deposit height of eq. 6.18 at a variant's barrier [m] (None without run-up)."""
+        r = self.results.get("run-up")
+        return None if r is None else np.asarray(self._row(np.asarray(r.runup_height), variant, "run-up"))
+
+    def run(self, variant: int = 0) -> dict | None:
+        """The Section 7 outputs of a variant's run (None where it needs none)."""
+        j = self.plan.variant_run[variant] if self.plan.variant_run else -1
+        return None if j < 0 else self.dynamic[j]
+
+    def flow_energy_kJ(self) -> np.ndarray:
+        """The flow's whole kinetic energy 1/2 rho V U0^2 [kJ] (what measured barrier work shares
+        are divided by; eq. 2.1's lumped mass)."""
+        x = self.inputs
+        return np.asarray(lumped_mass_energy(x["volume"], x["density"], x["velocity"])) / 1e3
+
+    def froude_number(self) -> np.ndarray:
+        """U0 / sqrt(g h0) of the approaching front [-] (the mechanism map's and Hübl's)."""
+        return np.asarray(froude_number(self.inputs["velocity"], self.inputs["depth"]))
+
+    def design_forces_kN(self, variant: int = 0) -> dict:
+        """Design force of each force-giving mechanism at a variant's barrier [kN]."""
+        f = self.forces[variant]
+        return {} if f is None else {m: np.asarray(r["design_force"]) / 1e3 for m, r in f.items()}
+
+
+_DIRECT = DirectDynamic()
+
+
+def _runs(plan, raw) -> tuple:
+    dyn = plan.dynamic_mechanisms
+    out = []
+    for j, r in enumerate(plan.runs):
+        d = {}
+        for m in dyn:
+            for q in SCENE_RUN + ("available_energy_kJ",) if j == 0 else CANDIDATE_RUN:
+                if f"{q}:{m}{r.suffix}" in raw:
+                    d[f"{q}:{m}"] = raw[f"{q}:{m}{r.suffix}"]
+            d[f"capacity_exceeded:{m}"], d[f"capacity_ratio:{m}"] = stages.capacity(d[f"max_deflection_m:{m}"], r.curve)
+        out.append(d)
+    return tuple(out)
+
+
+def _forces(plan, full, dynamic) -> tuple:
+    """Per variant (those that are judged on a force, and the scene's) the design forces."""
+    k = np.asarray(full.get("earth_pressure_coefficient", 0.0), dtype=float)
+    static_all, height_all = stages.static_forces(full, plan.heights)
+    stacked = len(plan.heights) > 1
+    impact = {}
+    out = []
+    for v in plan.variants:
+        if v.index > 0 and v.force_capacity is None:
+            out.append(None)
+            continue
+        row = plan.variant_height[v.index]
+        static = None if static_all is None else (static_all[row] if stacked else static_all)
+        height = None if height_all is None else (height_all[row] if stacked else height_all)
+        recs = {}
+        for m in plan.mechanisms:
+            if m not in FORCE_MECHANISMS or (m == "run-up" and static is None):
+                continue
+            nan = np.full(np.shape(static) if static is not None else (), np.nan)
+            rec = {"static_force": nan if static is None else np.where(k > 0, static, np.nan),
+                   "deposit_height": nan if height is None else height, "impact_force": nan}
+            if m == "run-up":
+                rec["design_force"] = static
+            elif plan.level.dynamic(m):
+                run = dynamic[plan.variant_run[v.index]]
+                rec["design_force"] = np.asarray(np.asarray(run[f"peak_force_kN:{m}"]) * 1e3, dtype=float)
+            else:
+                if m not in impact:
+                    impact[m] = np.asarray(stages.impact_force(full, m, plan.level), dtype=float)
+                rec["impact_force"] = impact[m]
+                rec["design_force"] = impact[m] if static is None else np.maximum(impact[m], static)
+            recs[m] = rec
+        out.append(recs)
+    return tuple(out)
+
+
+def _derived(plan, full, results, stage) -> dict:
+    d = {"energy_height_m": np.asarray(energy_height(full["velocity"]))}
+    if plan.mechanism_map is not None:
+        energies = {m: np.asarray(results[m].energy)[0] / 1e3 if (len(plan.heights) > 1 and
+                                                                 MECHANISMS[m].reads_height)
+                    else np.asarray(results[m].energy) / 1e3 for m in plan.mechanisms}
+        mmap = plan.mechanism_map
+        p = mmap.probability(full["basal_friction_angle"], full["velocity"], full["depth"],
+                             full.get("path_angle", 0.0))
+        pile = np.max([energies[m] for m in PILEUP_FORMS if m in energies], axis=0)
+        maximum = np.max([energies[m] for m in plan.mechanisms], axis=0)
+        d.update(pileup_probability=p, outside_mechanism_map=np.isnan(p).astype(float),
+                 energy_diagnosed_kJ=diagnosed_energy(p, pile, energies["run-up"], maximum))
+    if plan.dem is not None and isinstance(stage, SurrogateDynamic):   # the DEM's forces, beside E_B
+        d.update(stage(plan, full))
+    if "discharge" in full and "width" not in full and plan.level.hydrograph is None:
+        d["flow_width_m"] = flow_width(full)
+    return d
+
+
+def flow_width(full):
+    """The flow width the held discharge implies, Q0 / (U0 h0): a sample whose width runs to
+    kilometres has left the channelised flows the report treats (issue 14, item 5). Kept finite
+    (at most the largest float; 0 without a flow) so that the engine can count it."""
+    uh = np.asarray(full["velocity"], dtype=float) * np.asarray(full["depth"], dtype=float)
+    q = np.asarray(full["discharge"], dtype=float)
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        w = np.where(uh > 0, q / uh, np.where(q > 0, np.inf, 0.0))
+    return np.minimum(w, np.finfo(float).max)
+
+
+def evaluate(plan: Plan, x, dynamic: Any = None) -> Evaluation:
+    """Evaluate a batch: the plan's fixed inputs with the sampled ``x`` over them.
+
+    ``dynamic`` is the Section 7 stage: :class:`DirectDynamic` (default) or
+    :class:`SurrogateDynamic`; it is called only where the plan has a dynamic mechanism (and, at
+    the DEM rung, for the DEM's forces).
+    """
+    full = dict(plan.fixed)
+    full.update(x)
+    stage = _DIRECT if dynamic is None else dynamic
+    results = stages.energies(full, plan.mechanisms, plan.level, plan.heights)
+    raw = stage(plan, full) if plan.dynamic_mechanisms else {}
+    runs = _runs(plan, raw)
+    return Evaluation(plan, full, results, runs, _forces(plan, full, runs), _derived(plan, full, results, stage), raw)

@@ -1,0 +1,75 @@
+"""Judge: each candidate barrier against an :class:`~flexbarrier.model.Evaluation` (issue 25).
+
+Numpy only: it reads what Evaluate computed -- at the candidate's own height, curve and rating
+-- and computes nothing of the physics. A candidate fails when any of its modes does:
+
+``energy``
+    E_B above its rating (MEL or SEL), over the mechanisms not judged dynamically;
+``overtopping``
+    the overtopping height (the energy height U0^2/2g, or the run-up deposit of eq. 6.18 where
+    the study asks for it) above its height, where it gives one;
+``capacity``
+    at the dynamic level with its own curve, its pile-up deflection at the curve's capacity;
+``force``
+    the design force above its ``force_capacity_kN``, where it gives one.
+
+Its margin is the largest demand over capacity, less 1: > 0 exactly where it fails (the limit
+state of the rare-event routes), NaN where the sample is.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["Verdict", "judge", "judge_variant"]
+
+
+class Verdict:
+    """A candidate's failure indicator, margin, force indicator (None without a force capacity)
+    and modes (``energy``, ``overtopping``, ``capacity``, ``force``: 0/1, NaN where undefined)."""
+
+    __slots__ = ("fail", "margin", "force_exceeded", "modes")
+
+    def __init__(self, fail, margin, force_exceeded, modes):
+        self.fail, self.margin, self.force_exceeded, self.modes = fail, margin, force_exceeded, modes
+
+
+def judge_variant(ev, index: int) -> Verdict:
+    """The verdict on variant ``index`` (a candidate, >= 1) of the evaluation ``ev``."""
+    plan = ev.plan
+    v = plan.variants[index]
+    dyn = plan.dynamic_mechanisms
+    n = int(np.broadcast(*(np.asarray(ev.energy_kJ(m, index)) for m in plan.mechanisms),
+                         np.asarray(ev.derived["energy_height_m"])).size)
+    judged = [m for m in plan.mechanisms if not (v.own_curve and m in dyn)]
+    energies = [ev.energy_kJ(m, index) for m in judged]
+    energy = np.max(np.broadcast_arrays(*energies), axis=0) if energies else np.zeros(n)
+    h_deposit = ev.runup_height_m(index)
+    height = ev.derived["energy_height_m"] if plan.overtopping == "energy" or h_deposit is None else h_deposit
+    over = (height > v.height) if v.checks_height else np.zeros(n, bool)
+    run = ev.run(index) if v.own_curve else None
+    dyn_fail = np.max([run[f"capacity_exceeded:{m}"] for m in dyn], axis=0) if run is not None else np.zeros(n)
+    modes = {"energy": (energy > v.rating).astype(float), "overtopping": np.asarray(over, dtype=float),
+             "capacity": np.asarray(dyn_fail, dtype=float)}
+    fail = ((energy > v.rating) | over | (np.asarray(dyn_fail) > 0)).astype(float)
+    ratios = [np.asarray(energy, dtype=float) / v.rating]
+    if v.checks_height:
+        ratios.append(np.asarray(height, dtype=float) / v.height)
+    if run is not None:   # a sample the dynamic model could not finish stays NaN
+        fail = np.where(np.isnan(dyn_fail), np.nan, fail)
+        ratios += [np.asarray(run[f"capacity_ratio:{m}"], dtype=float) for m in dyn]
+    over_force = None
+    forces = ev.design_forces_kN(index)
+    if v.force_capacity is not None and forces:
+        force = np.max(np.broadcast_arrays(*forces.values()), axis=0)
+        over_force = np.where(np.isnan(force), np.nan, (force > v.force_capacity).astype(float))
+        modes["force"] = over_force
+        fail = np.where(np.isnan(over_force), np.nan, np.fmax(fail, over_force))
+        ratios.append(force / v.force_capacity)
+    margin = np.max(np.broadcast_arrays(*ratios), axis=0) - 1.0
+    return Verdict(fail, margin, over_force, modes)
+
+
+def judge(ev) -> list[Verdict]:
+    """The verdict on every candidate of the evaluation's plan, in its order."""
+    return [judge_variant(ev, v.index) for v in ev.plan.candidates]

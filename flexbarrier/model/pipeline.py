@@ -1,0 +1,77 @@
+"""Plan -> Evaluate -> Judge -> named outputs: one batch of a study's model (issue 25).
+
+:func:`run` is the one entry the study layer calls per batch: it evaluates the plan's physics
+once (:func:`~flexbarrier.model.evaluate`), judges every candidate on that evaluation
+(:func:`~flexbarrier.model.judge`), and names the outputs from the registry
+(:mod:`flexbarrier.model.outputs`), every array broadcast to the batch's samples.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..physics.barrier import capacity_exceeded
+from .evaluate import Evaluation, SurrogateDynamic, evaluate
+from .judge import judge
+from .outputs import name
+from .plan import Plan
+
+__all__ = ["run", "named_outputs"]
+
+
+def _dynamic_quantities(ev: Evaluation, direct: bool) -> dict:
+    """The Section 7 model's work, peak force, deflection and capacity check of the scene's
+    barrier, per mechanism and largest over them, and (direct runs) whether the barrier took more
+    than was available."""
+    dyn = ev.plan.dynamic_mechanisms
+    run = ev.dynamic[0]
+    out = {}
+    for q in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m"):
+        for m in dyn:
+            out[name(q, m)] = run[f"{q}:{m}"]
+        out[q] = np.max([run[f"{q}:{m}"] for m in dyn], axis=0)
+    for m in dyn:
+        out[name("capacity_exceeded", m)] = run[f"capacity_exceeded:{m}"]
+    out["capacity_exceeded"] = capacity_exceeded(out["max_deflection_m"], ev.plan.level.curve.capacity)
+    if direct:   # 1 where the barrier took more than was available (NaN: unfinished)
+        over = [np.where(np.isnan(run[f"barrier_work_kJ:{m}"]), np.nan,
+                         (run[f"barrier_work_kJ:{m}"] > run[f"available_energy_kJ:{m}"] * (1 + 1e-6)
+                          + 1e-9).astype(float)) for m in dyn]
+        out["energy_from_nothing"] = np.max(over, axis=0)
+    return out
+
+
+def named_outputs(ev: Evaluation, *, direct: bool = True) -> dict:
+    """The named outputs of an evaluation: the scene's barrier, then each candidate's verdict."""
+    plan = ev.plan
+    mechs = plan.mechanisms
+    energies = {m: ev.energy_kJ(m) for m in mechs}
+    out = {"energy_kJ": np.asarray(np.max([energies[m] for m in mechs], axis=0)),
+           "energy_height_m": ev.derived["energy_height_m"]}
+    for m in mechs:
+        out[name("energy_kJ", m)] = energies[m]
+    if "run-up" in ev.results:
+        out["runup_height_m"] = ev.runup_height_m()
+    out.update((k, v) for k, v in ev.derived.items() if k != "energy_height_m")
+    if plan.dynamic_mechanisms:   # the Section 7 model's own quantities, beside E_B (never maximised with it)
+        out.update(_dynamic_quantities(ev, direct))
+    forces = ev.design_forces_kN()
+    for m, f in forces.items():
+        out[name("design_force_kN", m)] = f
+    if forces:
+        out["design_force_kN"] = np.max(np.broadcast_arrays(*forces.values()), axis=0)
+    n = max(np.size(v) for v in out.values())
+    out = {k: np.broadcast_to(v, (n,)) for k, v in out.items()}
+    for v, verdict in zip(plan.candidates, judge(ev)):
+        if verdict.force_exceeded is not None:
+            out[name("force_exceeded", v.key)] = np.broadcast_to(verdict.force_exceeded, (n,))
+        out[name("fail", v.key)] = np.broadcast_to(np.asarray(verdict.fail, dtype=float), (n,))
+        out[name("margin", v.key)] = np.broadcast_to(verdict.margin, (n,))
+    return out
+
+
+def run(plan: Plan, x, dynamic=None) -> dict:
+    """One batch: the named outputs of ``plan`` at the sampled inputs ``x`` (``dynamic``: the
+    Section 7 stage, :class:`~flexbarrier.model.DirectDynamic` by default)."""
+    ev = evaluate(plan, x, dynamic)
+    return named_outputs(ev, direct=not isinstance(dynamic, SurrogateDynamic))

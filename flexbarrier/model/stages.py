@@ -1,0 +1,186 @@
+"""The stages of Evaluate that call the physics (issue 25): E_B per mechanism (closed form or
+marched, the run-up once per distinct barrier height), the Section 7 model per pile-up form and
+run, and the design forces (impact force F_A and the static load, the heights broadcast along
+the variant axis).
+
+A sample whose impact is still under way at the level's ``duration`` gets NaN (the Monte Carlo
+engine stops there and names the inputs): a longer duration is the fix, never a silent value.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..physics._common import MechanismResult
+from ..physics.barrier import capacity_exceeded, capacity_ratio
+from ..physics.mechanisms import MECHANISMS, evaluate, flow_discharge
+from ..physics.pileup import (
+    HUBL_DEPTH_EXPONENT,
+    HUBL_VELOCITY_EXPONENT,
+    impact_force_hubl2009_discharge,
+    impact_force_lo2000,
+)
+from ..physics.static import deposit_height, static_load
+
+__all__ = ["scales", "stack_heights", "energies", "dynamic_run", "impact_force", "static_forces"]
+
+
+def scales(x, level):
+    """k_u, k_h: a sample's velocity and depth over the hydrograph's nominal ones (1 without)."""
+    if level.hydrograph is None:
+        return 1.0, 1.0
+    return (np.asarray(x["velocity"], dtype=float) / level.nominal_velocity,
+            np.asarray(x["depth"], dtype=float) / level.nominal_depth)
+
+
+def height_values(full, heights):
+    """The barrier height of each distinct plan height (None: the inputs' own, fixed or sampled)."""
+    return [full.get("barrier_height", np.inf) if h is None else h for h in heights]
+
+
+def stack_heights(full, heights):
+    """The barrier heights along a leading variant axis: shape (H, 1) where every height is one
+    number, (H, n) where one is sampled; the inputs' own height where the plan has one height."""
+    values = height_values(full, heights)
+    if len(values) == 1:
+        return values[0]
+    arrays = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in values))
+    stacked = np.stack(arrays)
+    return stacked if stacked.ndim > 1 else stacked[:, None]
+
+
+def _marched(full, mechanism, level, ku, kh) -> MechanismResult:
+    from ..physics.timemarch import T_MAX, march  # here: an assessment at the closed forms does not load it
+    r = march(full, mechanism, dt=level.time_step, t_max=level.duration, hydrograph=level.hydrograph,
+              scheme=level.scheme, series=False, velocity_scale=ku, depth_scale=kh)
+    bad = np.asarray(r.status) == T_MAX
+    energy = np.where(bad, np.nan, r.design_energy)
+    height = None if r.runup_height is None else np.where(bad, np.nan, r.runup_height)
+    return MechanismResult(energy, np.asarray(r.duration), height, np.zeros(np.shape(energy), np.int8))
+
+
+def energies(full, mechanisms, level, heights=(None,)) -> dict:
+    """E_B of each mechanism (a :class:`~flexbarrier.MechanismResult`), in the order asked for.
+
+    The closed forms in one :func:`~flexbarrier.evaluate` call, the barrier heights stacked along
+    a leading axis (:func:`stack_heights`): a mechanism that reads the height (the run-up) comes
+    out with that axis, the others without. Marched mechanisms (Appendix B) are stepped once, the
+    run-up once per distinct height, and stacked the same way.
+    """
+    ku, kh = scales(full, level)
+    closed = [m for m in mechanisms if not level.marched(m)]
+    x = full if len(heights) == 1 else dict(full, barrier_height=stack_heights(full, heights))
+    results = dict(evaluate(x, closed)) if closed else {}
+    for m in mechanisms:
+        if not level.marched(m):
+            continue
+        if len(heights) == 1 or not MECHANISMS[m].reads_height:
+            results[m] = _marched(full, m, level, ku, kh)
+            continue
+        rows = [_marched(dict(full, barrier_height=h), m, level, ku, kh) for h in height_values(full, heights)]
+        results[m] = MechanismResult(*(None if rows[0][j] is None else
+                                       np.stack(np.broadcast_arrays(*(np.asarray(r[j]) for r in rows)))
+                                       for j in range(4)))
+    return {m: results[m] for m in mechanisms}
+
+
+def dynamic_run(full, mechanism, level, curve, height=None) -> dict:
+    """The Section 7 model of one pile-up form against ``curve`` at the barrier ``height`` (None:
+    the inputs' own): its outputs, NaN where a sample did not finish."""
+    from ..physics.interaction import interaction_batch
+    ku, kh = scales(full, level)
+    x = full if height is None else dict(full, barrier_height=height)
+    r = interaction_batch(x, curve, barrier_mass=level.barrier_mass, damping=level.damping,
+                          max_step=level.max_step, t_max=level.duration, form=MECHANISMS[mechanism].form,
+                          until="peak", hydrograph=level.hydrograph, velocity_scale=ku, depth_scale=kh)
+    bad = ~r.history["done"]
+
+    def nan(a):
+        return np.where(bad, np.nan, a)
+    # what the barrier could have been given: the kinetic energy that arrived, the static load's
+    # work (the deposit's potential energy) and gravity's; more than that is energy from nothing,
+    # a sample outside the model's domain (issue 14, item 5: Hübl's thrust at U0 -> 0)
+    available = r.kinetic_in + r.static_work + np.maximum(r.gravity_work, 0.0)
+    return {"barrier_work_kJ": nan(r.barrier_energy / 1e3), "peak_force_kN": nan(r.peak_force / 1e3),
+            "max_deflection_m": nan(r.max_deflection),
+            "capacity_exceeded": nan(np.asarray(r.capacity_exceeded, dtype=float)),
+            "available_energy_kJ": nan(available / 1e3)}
+
+
+def capacity(deflection, curve):
+    """The capacity indicator and the margin's ratio of a deflection against a curve's capacity."""
+    return capacity_exceeded(deflection, curve.capacity), capacity_ratio(deflection, curve.capacity)
+
+
+def _hydrograph_force_peak(hydrograph, mechanism) -> float:
+    """max over t of the impact-force shape of a hydrograph [N per unit density (and gamma)].
+
+    F_A(t) is smooth between the hydrograph's rows: the best of a fine grid, then a ternary
+    search in the grid cells on either side of it (unimodal there) to machine precision. The
+    search depends on the hydrograph and the form only, so it is done once and kept on the
+    hydrograph (as its cumulative volumes are), not again for every block of a Monte Carlo run.
+    """
+    cache = hydrograph.__dict__.setdefault("_force_peak", {})
+    if mechanism not in cache:
+        cache[mechanism] = _search_force_peak(hydrograph, mechanism)
+    return cache[mechanism]
+
+
+def _search_force_peak(hydrograph, mechanism) -> float:
+    def shape(t):
+        u, h, q = hydrograph.at(t)
+        if mechanism == "pile-up-lo2000":
+            return impact_force_lo2000(1.0, u, q, 1.0)
+        return impact_force_hubl2009_discharge(1.0, u, h, q)
+
+    at = lambda t: np.asarray(shape(t), dtype=float)  # noqa: E731
+    t = np.linspace(0.0, hydrograph.duration, 64 * (len(hydrograph.time) - 1) + 1)
+    k = int(np.argmax(at(t)))
+    lo, hi = t[max(k - 1, 0)], t[min(k + 1, len(t) - 1)]
+    for _ in range(100):
+        m1, m2 = lo + (hi - lo) / 3, hi - (hi - lo) / 3
+        if at(m1) < at(m2):
+            lo = m1
+        else:
+            hi = m2
+    return float(max(at(t).max(), at(0.5 * (lo + hi))))
+
+
+def impact_force(inputs, mechanism, level) -> np.ndarray:
+    """F_A of eq. 6.3 per sample [N]: at constant inflow, or -- at the time-marching level with a
+    hydrograph -- its largest value over the inflow. A sample's velocity and depth scale the
+    hydrograph's columns by k_u, k_h (:func:`scales`); both forms are power laws of u, h and q,
+    so the largest force of a sample is its factor times the largest of the nominal shape."""
+    rho = np.asarray(inputs["density"], dtype=float)
+    if level.hydrograph is None or level.name == "closed-form":
+        u, h = np.asarray(inputs["velocity"], dtype=float), np.asarray(inputs["depth"], dtype=float)
+        q = flow_discharge(inputs)
+        if mechanism == "pile-up-lo2000":
+            return impact_force_lo2000(rho, u, q, inputs.get("pressure_coefficient", 1.0))
+        return impact_force_hubl2009_discharge(rho, u, h, q)
+    ku, kh = scales(inputs, level)
+    kq = ku * kh if level.hydrograph.held == "width" else 1.0
+    peak = _hydrograph_force_peak(level.hydrograph, mechanism)
+    if mechanism == "pile-up-lo2000":       # F = gamma rho q u
+        factor = np.asarray(inputs.get("pressure_coefficient", 1.0), dtype=float) * ku * kq
+    else:                                    # F = 5 g^0.6 rho h^0.6 u^-0.2 q (eq. 6.3b, w = q / (u h))
+        factor = ku ** (HUBL_VELOCITY_EXPONENT - 1.0) * kh ** HUBL_DEPTH_EXPONENT * kq
+    return rho * factor * peak
+
+
+def static_forces(inputs, heights=(None,)):
+    """The static load F_s = 1/2 K rho g h_dep^2 w_b and the deposit height h_dep per sample [N, m],
+    at each distinct barrier height (a leading axis where the plan has more than one), or
+    ``(None, None)`` where there is none: no barrier width (``barrier_width``, else a held flow
+    ``width``), or K = 0 everywhere. Both are 0 (load) and NaN (height) where K = 0, NaN where the
+    deposit is outside the model's domain."""
+    k = np.asarray(inputs.get("earth_pressure_coefficient", 0.0), dtype=float)
+    wb = inputs.get("barrier_width", inputs.get("width"))
+    if not (np.any(k > 0) and wb is not None):
+        return None, None
+    hb = stack_heights(inputs, heights)
+    args = (inputs["volume"], wb, inputs.get("deposit_angle", inputs["basal_friction_angle"]),
+            inputs.get("path_angle", 0.0), hb)
+    height = np.where(k > 0, deposit_height(*args), np.nan)
+    static = np.where(k > 0, static_load(args[0], inputs["density"], *args[1:], k), 0.0)
+    return static, height

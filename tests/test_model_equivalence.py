@@ -1,0 +1,184 @@
+"""The model pipeline keeps every number (issue 25).
+
+``flexbarrier.model`` replaced ``fidelity.py`` and the model half of ``study.py``. Its outputs
+are checked against a frozen copy of that code (``tests/oracle/``, importing only the physics):
+over levels (closed form, marched with a hydrograph, dynamic with a table or a parametric curve),
+mechanism subsets, the static load on and off, both mechanism rules, 0-3 candidates with and
+without heights and force capacities, and 1-64 samples, every output equals the old one to
+rtol 1e-12 (NaN where NaN) -- except where a candidate gives a height other than the scene's:
+the old code judged its static load and its dynamic runs at the scene's height (the defect the
+issue names), so such a candidate's outputs are checked against the old code run on the scene
+built at that candidate's height instead.
+"""
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from flexbarrier import model as pipeline
+from flexbarrier.io import Barrier, load_mechanism_map
+from flexbarrier.study import Study
+from tests.oracle.study import StudyModel as OracleModel
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "flexbarrier" / "examples"
+A2 = {"debris": dict(volume=300.0, density=1800.0, velocity=9.0, depth=0.5, discharge=13.5),
+      "site": dict(basal_friction_angle=11.0, deposit_angle=11.0, path_angle=0.0)}
+ALL = ["lumped-mass", "wartmann-salzmann", "pile-up-lo2000", "pile-up-hubl2009", "run-up"]
+LEVELS = ["closed-form", "time-marching", "dynamic-table", "dynamic-parametric"]
+
+
+def study(level, mechanisms, static, rule, scene_height, hold="discharge"):
+    d = copy.deepcopy(A2)
+    if hold == "width":
+        d["debris"].pop("discharge")
+        d["debris"]["width"] = 3.0
+    d["model"] = {"mechanisms": mechanisms, "mechanism_rule": rule}
+    d["barrier"] = {"width": 3.0}
+    if scene_height is not None:
+        d["barrier"]["height"] = scene_height
+    if not static:
+        d["model"]["static_load"] = "none"
+    if level == "time-marching":
+        d["debris"]["hydrograph"] = str(EXAMPLES / "surge.csv")
+        d["model"].update(fidelity="time-marching", time_step=0.05)
+    elif level == "dynamic-parametric":
+        d["barrier"].update(curve="brake", energy_rating_kJ=3000.0, max_deflection=6.0, mass=2000.0, damping=2e4)
+    elif level == "dynamic-table":
+        d["barrier"].update(curve={"deflection_m": [0.0, 1.0, 4.0], "force_kN": [0.0, 300.0, 400.0]},
+                            mass=2000.0, damping=2e4)
+    d["uncertain"] = {"velocity": dict(distribution="lognormal", mean=9.0, std=2.5),
+                      "basal_friction_angle": dict(distribution="uniform", lower=8.0, upper=30.0)}
+    d["analysis"] = {"seed": 1}
+    return Study.from_dict(d)
+
+
+def oracle(model, candidates, fixed=None):
+    return OracleModel(dict(model.fixed if fixed is None else fixed), model.mechanisms, model.overtopping,
+                       tuple(candidates), model.level, mechanism_map=model.mechanism_map)
+
+
+def assert_same(new, old, keys=None):
+    for k in (old if keys is None else keys):
+        np.testing.assert_allclose(np.asarray(new[k], dtype=float), np.asarray(old[k[0]] if isinstance(k, tuple)
+                                                                                 else old[k], dtype=float),
+                                   rtol=1e-12, atol=0, equal_nan=True, err_msg=str(k))
+
+
+def check(s, candidates, x):
+    model = s.model(candidates)
+    new = model(x)
+    old = oracle(model, candidates)(x)
+    scene_h = model.fixed.get("barrier_height")
+    # the scene's outputs, and the set of names, are the old ones; every name is in the registry
+    assert list(new) == list(old)
+    for k in new:
+        pipeline.spec(k)
+    cand = ("fail:", "margin:", "force_exceeded:")
+    assert_same(new, old, [k for k in old if not k.startswith(cand)])
+    for i, c in enumerate(candidates):
+        names = [f"{p}{model.candidate_key(i)}" for p in cand if f"{p}{model.candidate_key(i)}" in old]
+        if c.height_m is None or c.height_m == scene_h:
+            assert_same(new, old, names)
+            continue
+        # judged as itself: the old code on the scene built at this candidate's height
+        alone = oracle(model, [c], dict(model.fixed, barrier_height=c.height_m))(x)
+        for name in names:
+            np.testing.assert_allclose(new[name], alone[name.replace(model.candidate_key(i), f"0:{c.name}")],
+                                       rtol=1e-12, atol=0, equal_nan=True, err_msg=name)
+
+
+candidate = st.builds(lambda r, h, f, k: Barrier(f"C{k}", r, h, force_capacity_kN=f),
+                      st.sampled_from([500.0, 1000.0, 3000.0, 5000.0]), st.sampled_from([None, 3.0, 5.0, 6.0, 8.0]),
+                      st.sampled_from([None, 300.0, 800.0, 5000.0]), st.integers(0, 9))
+
+
+@st.composite
+def cases(draw, levels):
+    level = draw(st.sampled_from(levels))
+    mech = draw(st.lists(st.sampled_from(ALL), min_size=1, max_size=5, unique=True))
+    if level != "closed-form" and not any(m.startswith(("pile-up", "run-up")) for m in mech):
+        mech.append("pile-up-lo2000")
+    if level.startswith("dynamic") and not any(m.startswith("pile-up") for m in mech):
+        mech.append("pile-up-hubl2009")
+    mech = [m for m in ALL if m in mech]
+    rule = "maximum"
+    if "run-up" in mech and any(m.startswith("pile-up") for m in mech) and draw(st.booleans()):
+        rule = "diagnosed"
+    static = draw(st.booleans())
+    scene_h = draw(st.sampled_from([None, 5.0]))
+    hold = "width" if level == "closed-form" and draw(st.booleans()) else "discharge"
+    cands = draw(st.lists(candidate, max_size=3))
+    n = draw(st.integers(1, 64 if level in ("closed-form", "time-marching") else 8))
+    seed = draw(st.integers(0, 2**16))
+    return level, mech, static, rule, scene_h, hold, cands, n, seed
+
+
+def _inputs(n, seed):
+    rng = np.random.default_rng(seed)
+    return {"velocity": rng.uniform(2.0, 14.0, n), "basal_friction_angle": rng.uniform(8.0, 30.0, n)}
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(cases(["closed-form", "time-marching"]))
+def test_pipeline_equals_the_old_model_at_the_closed_forms_and_marched(case):
+    level, mech, static, rule, scene_h, hold, cands, n, seed = case
+    check(study(level, mech, static, rule, scene_h, hold), cands, _inputs(n, seed))
+
+
+@pytest.mark.slow
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(cases(["dynamic-table", "dynamic-parametric"]))
+def test_pipeline_equals_the_old_model_at_the_dynamic_level(case):
+    level, mech, static, rule, scene_h, hold, cands, n, seed = case
+    check(study(level, mech, static, rule, scene_h, hold), cands, _inputs(n, seed))
+
+
+def test_the_oracle_is_the_old_code_on_the_mechanism_map():
+    """The diagnosed rule's outputs need the shipped mechanism map, which the oracle receives as an
+    object: the same object as the new model's (a check that the comparison compares something)."""
+    s = study("closed-form", ["pile-up-lo2000", "run-up"], True, "diagnosed", None)
+    model = s.model()
+    assert model.mechanism_map is not None and isinstance(model.mechanism_map, type(load_mechanism_map()))
+    out = model(_inputs(16, 3))
+    assert np.isfinite(out["energy_diagnosed_kJ"]).any()
+
+
+def test_a_candidate_is_judged_with_its_own_height():
+    """The regression of issue 25: on the A.2 flow with a 5 m scene barrier (hydrostatic static load,
+    K = 1, 3 m barrier width), a 6 m candidate carries its own static load,
+    1/2 x 1800 x 9.81 x 6^2 x 3 = 953.5 kN (the 300 m^3 wedge at 11 deg stands 6.24 m high, so a 6 m
+    barrier is full), not the scene's 1/2 x 1800 x 9.81 x 5^2 x 3 = 662.2 kN: with an 800 kN force
+    capacity it fails on force (the old code checked it against 662.2 kN and passed it)."""
+    d = copy.deepcopy(A2)
+    d["barrier"] = {"height": 5.0, "width": 3.0}
+    d["model"] = {"static_load": "hydrostatic"}
+    d["uncertain"] = {"velocity": dict(distribution="lognormal", mean=9.0, std=1.8)}
+    s = Study.from_dict(d)
+    full = 0.5 * 1800 * 9.81 * 6.0**2 * 3.0 / 1e3
+    scene = 0.5 * 1800 * 9.81 * 5.0**2 * 3.0 / 1e3
+    assert round(full, 1) == 953.5 and round(scene, 1) == 662.2
+    cands = [Barrier("low", 5000.0, 5.0, force_capacity_kN=800.0),
+             Barrier("tall", 5000.0, 6.0, force_capacity_kN=800.0)]
+    model = s.model(cands)
+    x = {"velocity": np.array([9.0])}
+    ev = pipeline.evaluate(model.plan, x)
+    assert ev.design_forces_kN(1)["run-up"][0] == pytest.approx(scene, rel=1e-12)
+    assert ev.design_forces_kN(2)["run-up"][0] == pytest.approx(full, rel=1e-12)
+    out = model(x)
+    assert out["force_exceeded:0:low"][0] == 0.0 and out["force_exceeded:1:tall"][0] == 1.0
+    assert out["fail:1:tall"][0] == 1.0
+    # the old code passed it: the check is against a real defect
+    old = oracle(model, cands)(x)
+    assert old["force_exceeded:1:tall"][0] == 0.0
+
+
+def test_the_registry_refuses_what_no_model_gives():
+    for bad in ("energy", "fail", "energy_height_m:run-up", "energy_kJ_total"):
+        with pytest.raises(KeyError):
+            pipeline.spec(bad)
+    assert pipeline.spec("fail:0:RX-050").family == "indicator"
+    assert pipeline.spec("design_force_kN:run-up").unit == "kN"
