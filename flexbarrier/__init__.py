@@ -32,7 +32,7 @@ _LAZY = {
     "MarchResult": "physics.timemarch", "march": "physics.timemarch",
     "Scene": "scene",
     "Study": "study", "StudyModel": "study",
-    "Level": "fidelity", "evaluate_level": "fidelity",
+    "Level": "model", "evaluate_level": "model",
     "read_toml": "io", "read_hydrograph": "io", "read_catalogue": "io", "load_catalogue": "io",
     "Barrier": "io", "write_text_atomic": "io",
     "simulate": "jobs", "sensitivity": "jobs", "calibrate": "jobs", "calibrate_targets": "jobs",
@@ -40,7 +40,7 @@ _LAZY = {
     "confirm_tail": "jobs", "RATING_CAVEAT": "jobs",
     "calculation_sheet": "sheet",
     "InteractionResult": "physics.interaction", "interaction_batch": "physics.interaction",
-    "interaction_fixed_step": "physics.interaction", "interaction_ivp": "physics.interaction",
+    "interaction_ivp": "physics.interaction",
 }
 
 __all__ = list(_LAZY)

@@ -7,7 +7,6 @@ from __future__ import annotations
 import ast
 import importlib
 import sys
-import warnings
 from pathlib import Path
 
 import pytest
@@ -30,7 +29,7 @@ LAYERS = [
 #: Third-party packages the physics may use (besides the standard library).
 PHYSICS_THIRD_PARTY = {"numpy", "scipy", "numba"}
 #: The package facades and the deprecated shims are exempt: they only re-export.
-EXEMPT = {"flexbarrier", "flexbarrier._deprecated", "reliability"}
+EXEMPT = {"flexbarrier", "reliability"}
 
 
 def layer_of(module: str) -> int | None:
@@ -104,8 +103,7 @@ def test_every_module_imports_only_its_layer_or_below():
 def test_every_module_has_a_layer():
     missing = [module_name(p) for p in sources()
                if layer_of(module_name(p)) is None and module_name(p) not in EXEMPT]
-    shims = {m for m in importlib.import_module("flexbarrier._deprecated").MOVED}
-    assert set(missing) <= shims, sorted(set(missing) - shims)
+    assert missing == []
 
 
 @pytest.mark.parametrize("line", ["from ..scene import Scene", "from flexbarrier.study import Study",
@@ -147,19 +145,6 @@ def test_errors_import_nothing_of_flexbarrier():
     assert [t for t, _ in imports(src, "flexbarrier.errors", False) if t.startswith("flexbarrier")] == []
 
 
-@pytest.mark.parametrize("old", sorted(importlib.import_module("flexbarrier._deprecated").MOVED))
-def test_old_module_paths_warn_and_give_the_new_module(old):
-    new = importlib.import_module("flexbarrier._deprecated").MOVED[old]
-    sys.modules.pop(old, None)
-    with pytest.warns(DeprecationWarning, match=new.replace(".", r"\.")):
-        mod = importlib.import_module(old)
-    target = importlib.import_module(new)
-    assert all(getattr(mod, name) is getattr(target, name) for name in target.__all__)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        importlib.import_module(new)
-
-
 def test_user_errors_share_one_base():
     from flexbarrier.errors import BarrierCurveError, HydrographError, SceneError
     from reliability import InputError, SpecError
@@ -170,27 +155,19 @@ def test_user_errors_share_one_base():
                                                    "debris.volume: must be > 0 m^3, got -3.0")
 
 
-def test_importing_the_old_runup_module_leaves_the_function_callable():
-    """flexbarrier.runup is a public function and was a module: after the old import the name
-    still computes the run-up (A.2: 799.0 kJ, Appendix A.2 of the report)."""
+@pytest.mark.parametrize("old", ["existing", "pileup", "runup", "mechanisms", "hydrograph", "timemarch",
+                                 "interaction", "assess"])
+def test_the_removed_module_shims_are_gone_and_the_functions_stay(old):
+    """Issue 25 removed the never-released shims of the old module paths (CHANGELOG): importing
+    one fails plainly, and the public functions that shared two of their names still compute
+    (A.2: run-up 799.0 kJ, Appendix A.2; governed by the pile-up, Lo form, 2,322 kJ, erratum E5)."""
     import flexbarrier
-    sys.modules.pop("flexbarrier.runup", None)
-    with pytest.warns(DeprecationWarning):
-        import flexbarrier.runup  # noqa: F401
+    from flexbarrier import Scene
+    with pytest.raises(ModuleNotFoundError):
+        importlib.import_module(f"flexbarrier.{old}")
     r = flexbarrier.runup(volume=300, density=1800, velocity=9, depth=0.5, discharge=13.5,
                           ramp_friction_angle=11, deposit_angle=11, path_angle=0)
     assert round(r.energy / 1e3, 1) == 799.0
-
-
-def test_importing_the_old_assess_module_leaves_the_function_callable():
-    """The module flexbarrier.assess (now flexbarrier.assessment) had the name of the public
-    function: after the old import the name still assesses (A.2 governed by the pile-up, Lo form,
-    2,322 kJ: Appendix A.2 of the report, erratum E5)."""
-    import flexbarrier
-    from flexbarrier import Scene
-    sys.modules.pop("flexbarrier.assess", None)
-    with pytest.warns(DeprecationWarning, match=r"flexbarrier\.assessment"):
-        import flexbarrier.assess  # noqa: F401
     df = flexbarrier.assess(Scene(volume=300.0, density=1800.0, velocity=9.0, depth=0.5, discharge=13.5,
                                   basal_friction_angle=11.0, deposit_angle=11.0, path_angle=0.0))
     gov = df[df.governing].iloc[0]

@@ -15,7 +15,7 @@ from ..physics.mechanisms import FORCE_MECHANISMS, MECHANISMS, PILEUP_FORMS
 from .evaluate import DirectDynamic, Evaluation, SurrogateDynamic, evaluate, raw_names
 from .judge import Verdict, judge
 from .outputs import OUTPUTS, Output, candidate_key, name, spec
-from .pipeline import named_outputs, run
+from .pipeline import evaluate_level, named_outputs, run
 from .plan import DynamicRun, Level, Plan, Variant, plan
 
 #: The mechanism facts (id, title, equations, pile-up form, marchable, gives a force) and the
@@ -23,4 +23,5 @@ from .plan import DynamicRun, Level, Plan, Variant, plan
 __all__ = ["MECHANISMS", "FORCE_MECHANISMS", "PILEUP_FORMS", "limit_names",
            "Level", "Variant", "DynamicRun", "Plan", "plan",
            "Evaluation", "evaluate", "DirectDynamic", "SurrogateDynamic", "raw_names",
-           "Verdict", "judge", "OUTPUTS", "Output", "candidate_key", "name", "spec", "named_outputs", "run"]
+           "Verdict", "judge", "OUTPUTS", "Output", "candidate_key", "name", "spec",
+           "named_outputs", "run", "evaluate_level"]

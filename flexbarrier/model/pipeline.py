@@ -16,7 +16,7 @@ from .judge import judge
 from .outputs import name
 from .plan import Plan
 
-__all__ = ["run", "named_outputs"]
+__all__ = ["run", "named_outputs", "evaluate_level"]
 
 
 def _dynamic_quantities(ev: Evaluation, direct: bool) -> dict:
@@ -75,3 +75,22 @@ def run(plan: Plan, x, dynamic=None) -> dict:
     Section 7 stage, :class:`~flexbarrier.model.DirectDynamic` by default)."""
     ev = evaluate(plan, x, dynamic)
     return named_outputs(ev, direct=not isinstance(dynamic, SurrogateDynamic))
+
+
+def evaluate_level(inputs, mechanisms, level, *, curve=None, only_dynamic: bool = False, dynamic: bool = True):
+    """Deprecated (issue 25): the model's stages, called one by one as ``fidelity.evaluate_level``
+    did; use :func:`flexbarrier.model.plan` and :func:`flexbarrier.model.evaluate`.
+
+    Returns ``(results, extras)`` as before: each mechanism's :class:`~flexbarrier.MechanismResult`
+    (empty with ``only_dynamic``) and each dynamically modelled mechanism's Section 7 outputs
+    against ``curve`` (the level's where None; empty with ``dynamic=False``).
+    """
+    import warnings
+
+    from . import stages
+    warnings.warn("flexbarrier.evaluate_level is deprecated: use flexbarrier.model.plan and "
+                  "flexbarrier.model.evaluate (one Evaluation of every variant)", DeprecationWarning, stacklevel=2)
+    results = {} if only_dynamic else stages.energies(inputs, list(mechanisms), level)
+    extras = {m: stages.dynamic_run(inputs, m, level, level.curve if curve is None else curve)
+              for m in mechanisms if dynamic and level.dynamic(m)}
+    return results, extras

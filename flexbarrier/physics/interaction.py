@@ -45,7 +45,6 @@ one sample per loop iteration, parallel over samples) for Monte Carlo; they agre
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -57,7 +56,7 @@ from ._common import G, compiled, numba_threads, tan_deg
 from .barrier import BarrierCurve, capacity_exceeded, first_contact_period, residual_height
 from .static import static_load
 
-__all__ = ["BarrierCurve", "InteractionResult", "interaction_ivp", "interaction_batch", "interaction_fixed_step",
+__all__ = ["BarrierCurve", "InteractionResult", "interaction_ivp", "interaction_batch",
            "residual_height", "first_contact_period"]
 
 
@@ -509,22 +508,3 @@ def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_m
                    out[:, K.PEAK_D], out[:, K.WB_PEAK], out[:, K.CAP_T], status, message,
                    {"done": done, "status_code": code, "steps": out[:, K.STEPS].astype(np.int64),
                     "step_evaluations": out[:, K.WORK].astype(np.int64)}, static)
-
-
-def interaction_fixed_step(inputs, curve: BarrierCurve, *, barrier_mass, damping, dt: float, t_max: float,
-                           form: str = "lo2000", v_reg=None, v_rest: float = 1e-3,
-                           until: str = "rest", hydrograph=None, velocity_scale=1.0, depth_scale=1.0,
-                           barrier_height=None, verify: bool = True) -> InteractionResult:
-    """Deprecated since 0.6: :func:`interaction_batch` (adaptive, compiled) with ``max_step=dt``.
-
-    The fixed-step numpy integrator it named is gone (issue 12): the compiled core is 20-100x
-    cheaper, has no stability limit to warn about, and needs no solve_ivp fallback (``verify``
-    is accepted and ignored).
-    """
-    warnings.warn("interaction_fixed_step is deprecated: use interaction_batch (dt becomes max_step)",
-                  DeprecationWarning, stacklevel=2)
-    if not (math.isfinite(dt) and dt > 0):
-        raise BarrierCurveError("model.time_step", "must be > 0 s", dt)
-    return interaction_batch(inputs, curve, barrier_mass=barrier_mass, damping=damping, t_max=t_max, form=form,
-                             until=until, max_step=dt, v_rest=v_rest, hydrograph=hydrograph,
-                             velocity_scale=velocity_scale, depth_scale=depth_scale, barrier_height=barrier_height)

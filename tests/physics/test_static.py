@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from flexbarrier import BarrierCurve, interaction_batch, interaction_fixed_step, interaction_ivp
+from flexbarrier import BarrierCurve, interaction_batch, interaction_ivp
 from flexbarrier.physics.static import deposit_height, static_load
 
 RHO, G = 1800.0, 9.81
@@ -90,12 +90,3 @@ def test_the_largest_step_does_not_change_the_answer():
     for dt in (0.04, 0.1, np.inf):
         b = interaction_batch(x, curve, barrier_mass=2000.0, damping=2e4, t_max=60.0, max_step=dt)
         assert float(b.barrier_energy[0]) == pytest.approx(ref.barrier_energy, rel=1e-4), dt
-
-
-def test_the_fixed_step_name_is_deprecated_and_forwards():
-    x = dict(volume=300.0, density=RHO, velocity=9.0, depth=0.5, discharge=13.5, basal_friction_angle=11.0)
-    curve = BarrierCurve.from_rating("brake", 3000, 6.0)
-    with pytest.warns(DeprecationWarning, match="use interaction_batch"):
-        old = interaction_fixed_step(x, curve, barrier_mass=2000.0, damping=2e4, dt=0.005, t_max=60.0)
-    new = interaction_batch(x, curve, barrier_mass=2000.0, damping=2e4, t_max=60.0, max_step=0.005)
-    assert float(old.barrier_energy[0]) == float(new.barrier_energy[0])
