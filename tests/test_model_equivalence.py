@@ -182,3 +182,33 @@ def test_the_registry_refuses_what_no_model_gives():
             pipeline.spec(bad)
     assert pipeline.spec("fail:0:RX-050").family == "indicator"
     assert pipeline.spec("design_force_kN:run-up").unit == "kN"
+
+
+@pytest.mark.parametrize("level", ["closed-form", "time-marching", "dynamic-parametric"])
+def test_the_deprecated_evaluate_level_answers_as_before(level):
+    """``flexbarrier.evaluate_level`` (kept, deprecated) gives the old function's results and
+    extras, its flags included (oracle: ea3111e's fidelity.evaluate_level)."""
+    import warnings
+
+    import flexbarrier
+    from tests.oracle.fidelity import evaluate_level as old_evaluate_level
+    s = study(level, ["lumped-mass", "pile-up-lo2000", "pile-up-hubl2009", "run-up"], True, "maximum", 5.0)
+    model = s.model()
+    x = dict(model.fixed, **_inputs(6, 11))
+    dynamic = []
+    for flags in ({}, {"only_dynamic": True}, {"dynamic": False}):
+        with pytest.warns(DeprecationWarning, match="model.evaluate"):
+            new_r, new_e = flexbarrier.evaluate_level(x, model.mechanisms, model.level, **flags)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            old_r, old_e = old_evaluate_level(x, model.mechanisms, model.level, **flags)
+        assert list(new_r) == list(old_r) and list(new_e) == list(old_e)
+        dynamic.append(bool(old_e))
+        for m in old_r:
+            for a, b in zip(new_r[m], old_r[m]):
+                if b is not None:
+                    np.testing.assert_allclose(a, b, rtol=1e-12, atol=0, equal_nan=True)
+        for m in old_e:
+            for k in old_e[m]:
+                np.testing.assert_allclose(new_e[m][k], old_e[m][k], rtol=1e-12, atol=0, equal_nan=True)
+    assert dynamic == ([True, True, False] if level == "dynamic-parametric" else [False] * 3)
