@@ -126,15 +126,15 @@ class SimulateDocument(_Stated, Document):
     seed: int
     sampler: str
     held: list
-    fidelity: dict             # flexbarrier.jobs._common._fidelity (+ surrogate_tail_check)
-    outputs: dict              # per output: flexbarrier.jobs._common._output_record / _subset_record
+    fidelity: dict             # flexbarrier.jobs.records._fidelity (+ surrogate_tail_check)
+    outputs: dict              # per output: flexbarrier.jobs.records._output_record / rare_routes._subset_record
     mechanisms: dict           # per mechanism: the record of its E_B
     nominal_energy_kJ: float
     caveat: str
     inputs: dict               # the study's uncertain inputs, echoed
     seeds: str = ABSENT        # method "subset": which seed each output ran on
     undefined: dict = ABSENT   # samples with a NaN output (flexbarrier.jobs.undefined_note)
-    stopped: dict = ABSENT     # the run ended early (flexbarrier.jobs._common.stopped_record)
+    stopped: dict = ABSENT     # the run ended early (flexbarrier.jobs.engine.stopped_record)
     domain: dict = ABSENT      # samples outside the model's domain (flexbarrier.jobs.simulate._domain)
     mechanism_rule: dict = ABSENT   # [model] mechanism_rule = "diagnosed"
     force_capacity: list = ABSENT   # P(design force > each catalogue force capacity)

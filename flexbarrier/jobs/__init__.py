@@ -6,15 +6,16 @@ figures (PNG) -- through temporary files renamed into place, so a failed job lea
 that looks complete.
 
 One module a job (``simulate``, ``sensitivity``, ``calibrate``, ``select``, ``report``,
-``batch``), what they share in ``_common`` (the engine run, the rare-event routes, output
-records) and their figures in ``plots`` (issue 11: jobs.py had grown to 1,200 lines of six jobs,
-figures and an HTML template).
+``batch``); what they share in ``engine`` (the engine's run of a study's model), ``rare_routes``
+(the rare-event routes) and ``records`` (output records); their figures in ``plots`` (issue 11:
+jobs.py had grown to 1,200 lines of six jobs, figures and an HTML template; issue 25 split its
+``_common`` by what it held).
 """
 
 from ..errors import CostNotice
-from ._common import QUANTILES, RATING_CAVEAT, undefined_note
 from .batch import batch
 from .calibrate import calibrate, calibrate_targets
+from .records import QUANTILES, RATING_CAVEAT, undefined_note
 from .report import report
 from .select import select, select_targets
 from .sensitivity import _sensitivity_sentence, confirm_tail, sensitivity

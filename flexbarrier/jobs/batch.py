@@ -11,7 +11,7 @@ from reliability.executors import ordered_map, with_progress
 from reliability.montecarlo import write_tables
 
 from ..errors import SceneError
-from ._common import _require_seed
+from .engine import _require_seed
 from .simulate import simulate
 
 if TYPE_CHECKING:

@@ -13,22 +13,10 @@ from reliability.montecarlo import write_tables
 
 from ..documents import CalibrateDocument
 from ..study import Study
-from ._common import (
-    _check_output,
-    _fidelity,
-    _is_estimate,
-    _method,
-    _nominal_outputs,
-    _provenance,
-    _require_seed,
-    _run,
-    _subset_run,
-    _target,
-    _unit,
-    stopped_record,
-    undefined_note,
-)
+from .engine import _provenance, _require_seed, _run, stopped_record
 from .plots import _figure_calibrate, _preload_figures
+from .rare_routes import _is_estimate, _method, _subset_run
+from .records import _check_output, _fidelity, _nominal_outputs, _target, _unit, undefined_note
 
 
 def calibrate(study: Study, *, target=None, beta=None, samples=None, seed=None, workers=1,

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._common import RATING_CAVEAT, _unit
+from .records import RATING_CAVEAT, _unit
 
 #: The smallest text on a figure [pt]: readable when the figure is pasted at page width (issue 14).
 TEXT_PT = 9

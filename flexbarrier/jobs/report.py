@@ -9,8 +9,9 @@ from pathlib import Path
 
 from .. import __version__
 from ..study import Study
-from ._common import RATING_CAVEAT, _require_seed, _target
 from .calibrate import _calibration
+from .engine import _require_seed
+from .records import RATING_CAVEAT, _target
 from .select import select_targets
 from .sensitivity import sensitivity
 from .simulate import _simulate

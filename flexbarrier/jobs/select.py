@@ -13,7 +13,7 @@ from ..documents import SelectDocument
 from ..errors import SceneError
 from ..io import load_catalogue
 from ..study import Study
-from . import _common as common
+from . import engine, rare_routes, records
 from .plots import _figure_select, _preload_figures
 from .simulate import diagnosed_record
 
@@ -26,7 +26,7 @@ def select(study: Study, *, target=None, beta=None, catalogue=None, samples=None
     ``rating="mel"`` compares the impact energy with each product's maximum energy level;
     ``"sel"`` with its service energy level, for a catalogue that declares one (``sel_kJ``).
     """
-    p, _ = common._target(target, beta, study)
+    p, _ = records._target(target, beta, study)
     return select_targets(study, [p], catalogue=catalogue, samples=samples, seed=seed, workers=workers,
                           executor=executor, scheduler=scheduler, progress=progress,
                           open_rating_kJ=open_rating_kJ, rating=rating, out=out, method=method, resume=resume,
@@ -70,8 +70,8 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
     ``out``, the tables ``candidates`` and ``selection`` and the figure ``selection.png``."""
     from ..io import read_catalogue
     t0 = time.perf_counter()
-    pbs = [common._target(t, None) for t in targets]
-    seed = common._require_seed(study, seed)
+    pbs = [records._target(t, None) for t in targets]
+    seed = engine._require_seed(study, seed)
     _preload_figures(out)
     barriers = read_catalogue(catalogue) if catalogue else load_catalogue()
     usable, skipped = _rated(barriers, rating, open_rating_kJ, study)
@@ -79,26 +79,26 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
     model = study.job_model(usable, seed=seed)
     levels = {model.failure_output(i): [0.5] for i in range(len(usable))}
     levels["energy_kJ"] = [c.energy_rating_kJ for c in usable]
-    probe = common._nominal_outputs(study, model)
+    probe = records._nominal_outputs(study, model)
     forced = [i for i in range(len(usable)) if model.force_output(i) in probe]
     levels.update({model.force_output(i): [0.5] for i in forced})
     if "energy_diagnosed_kJ" in probe:   # [model] mechanism_rule = "diagnosed": P(E_diag > rating) beside
         levels.update(energy_diagnosed_kJ=[c.energy_rating_kJ for c in usable], outside_mechanism_map=[0.5],
                       pileup_probability=[0.5])
-    m = common._method(study, method)
+    m = rare_routes._method(study, method)
     if m in ("subset", "is"):
         rows, runs = (_select_rows_subset if m == "subset" else _select_rows_is)(
             study, model, usable, forced, pbs, seed, samples, workers, executor, progress)
         note = None
         res = None
     else:
-        res = common._run(study, model, samples, seed, levels, workers, executor, scheduler, progress, out=out,
+        res = engine._run(study, model, samples, seed, levels, workers, executor, scheduler, progress, out=out,
                    resume=resume, max_time=max_time, yes=yes, checkpoint=checkpoint,
                    keep_checkpoint=keep_checkpoint)
         rows = _select_rows(model, usable, forced, res)
         runs = res.samples
-        note = common.undefined_note(res, [model.failure_output(i) for i in range(len(usable))], model.level)
-    fidelity = common._fidelity(study, model)
+        note = records.undefined_note(res, [model.failure_output(i) for i in range(len(usable))], model.level)
+    fidelity = records._fidelity(study, model)
     checked = [r["overtopping_checked"] for r in rows]
     event = ("energy exceeded or overtopped" if all(checked) else
              "energy exceeded; overtopping not checked" if not any(checked) else
@@ -114,8 +114,8 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
     for d in docs:
         if basis:
             d["curve_basis"] = basis
-        if res is not None and common.stopped_record(res):
-            d["stopped"] = common.stopped_record(res)
+        if res is not None and engine.stopped_record(res):
+            d["stopped"] = engine.stopped_record(res)
         if res is not None and "energy_diagnosed_kJ" in res.outputs:
             # the blend's exceedance at each candidate's rating, beside the selection on the maximum
             d["mechanism_rule"] = diagnosed_record(res)
@@ -177,10 +177,11 @@ def _select_rows_subset(study, model, usable, forced, pbs, seed, samples, worker
     of the governing E_B for the energy exceedance at every rating."""
     p_min = 0.1 * min(p for p, _ in pbs)
     kw = dict(samples=samples, workers=workers, executor=executor, progress=progress)
-    energy = common._subset_run(study, model, "energy_kJ", seed, p_min=p_min, **kw)
+    energy = rare_routes._subset_run(study, model, "energy_kJ", seed, p_min=p_min, **kw)
     rows, runs = [], energy.n_calls
     for i, c in enumerate(usable):
-        curve = common._subset_run(study, model, model.margin_output(i), seed + 1 + i, p_min=p_min, level=0.0, **kw)
+        curve = rare_routes._subset_run(study, model, model.margin_output(i), seed + 1 + i, p_min=p_min, level=0.0,
+                                        **kw)
         runs += curve.n_calls
         e = curve.exceedance(0.0)
         rows.append(_row(c, i, forced, e, cov=e["cov"], model_runs=curve.n_calls,
@@ -194,7 +195,7 @@ def _select_rows_is(study, model, usable, forced, pbs, seed, samples, workers, e
     never qualifies."""
     rows, runs = [], 0
     for i, c in enumerate(usable):
-        e = common._is_estimate(study, model, model.margin_output(i), 0.0, seed + 1 + i, samples=samples,
+        e = rare_routes._is_estimate(study, model, model.margin_output(i), 0.0, seed + 1 + i, samples=samples,
                                 workers=workers, executor=executor)
         runs += e["model_runs"]
         rows.append(_row(c, i, forced, e, cov=e["cov"], model_runs=e["model_runs"], trusted=e["trusted"],
@@ -218,12 +219,12 @@ def _select_docs(study, rows, pbs, seed, runs, judged_on, event, rating, skipped
                "rating": rating.upper(), "skipped": skipped,
                **({"undefined": note} if note else {}),
                "overtopping_height": study.settings.overtopping_height,
-               "fidelity": dict(fidelity), "caveat": common.RATING_CAVEAT}
+               "fidelity": dict(fidelity), "caveat": records.RATING_CAVEAT}
         if chosen is None:
             doc["message"] = (f"no barrier in the catalogue reaches P <= {p:g}: the largest, "
                               f"{judged[-1]['name']}, has P = {judged[-1]['probability']:.3g} "
                               f"(upper bound {judged[-1]['upper_bound_95']:.3g})")
-        doc["provenance"] = common._provenance(t0, executor, workers)
+        doc["provenance"] = engine._provenance(t0, executor, workers)
         docs.append(doc)
     if out is not None:
         out = Path(out)

@@ -14,8 +14,9 @@ from reliability.montecarlo import write_tables
 from ..documents import SensitivityDocument
 from ..errors import SceneError
 from ..study import Study
-from ._common import _announce_cost, _check_output, _fidelity, _provenance, _require_seed, check_long_run
+from .engine import _announce_cost, _provenance, _require_seed, check_long_run
 from .plots import TEXT_PT, _plt, _preload_figures, _save_figure
+from .records import _check_output, _fidelity
 
 
 def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, out=None, replicates=None,

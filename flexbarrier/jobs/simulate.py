@@ -11,22 +11,10 @@ from ..documents import SimulateDocument
 from ..errors import SceneError
 from ..io import load_catalogue
 from ..study import Study
-from ._common import (
-    QUANTILES,
-    RATING_CAVEAT,
-    _fidelity,
-    _method,
-    _nominal_outputs,
-    _output_record,
-    _provenance,
-    _require_seed,
-    _run,
-    _subset_record,
-    _subset_run,
-    stopped_record,
-    undefined_note,
-)
+from .engine import _provenance, _require_seed, _run, stopped_record
 from .plots import _figure_simulate, _figure_subset, _preload_figures
+from .rare_routes import _method, _subset_record, _subset_run
+from .records import QUANTILES, RATING_CAVEAT, _fidelity, _nominal_outputs, _output_record, undefined_note
 
 
 def simulate(study: Study, *, samples=None, seed=None, workers=1, executor="local", scheduler=None,

@@ -666,7 +666,7 @@ def test_a_surrogate_without_skill_is_said():
     the mean of its runs: the job's fidelity record says so, naming the output."""
     from types import SimpleNamespace
 
-    from flexbarrier.jobs._common import _fidelity
+    from flexbarrier.jobs.records import _fidelity
 
     class P:
         def __init__(self, e):
