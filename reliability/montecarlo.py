@@ -22,8 +22,6 @@ laid on the first block (its interpolation error, one bin, is stated with every 
 from __future__ import annotations
 
 import math
-import os
-import pickle
 import platform
 import sys
 import time
@@ -36,10 +34,12 @@ from typing import TYPE_CHECKING, Callable, Mapping
 import numpy as np
 from scipy import special
 
+from .checkpoints import _Checkpoints
 from .distributions import Joint
-from .errors import Notice
 from .executors import EXECUTORS, ordered_map
+from .intervals import _cp, _wilson, _wilson_p
 from .results import ProbabilityEstimate, Result, reliability_index
+from .writers import write_tables
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -534,64 +534,6 @@ def _combine(ordered, plan, n_chunks, done, keep, bar, stop, levels, edges, budg
     return per_rep, stopped
 
 
-class _Checkpoints:
-    """A results folder of finished units of work (``store=``): ``manifest.txt`` holds the run's
-    key (a folder of another run is refused), one file a unit (``name`` formatted with its index),
-    written atomically by ``dump(result, fh)`` and read by ``load(fh)``. Without a folder it keeps
-    nothing. Monte Carlo keeps its chunks here, the Sobol indices their scrambles."""
-
-    def __init__(self, store, key, name="chunk-{:06d}.pkl", dump=pickle.dump, load=pickle.load):
-        self.dir = Path(store) if store is not None else None
-        self.name, self._dump, self._load = name, dump, load
-        if self.dir is None:
-            return
-        self.dir.mkdir(parents=True, exist_ok=True)
-        manifest = self.dir / "manifest.txt"
-        if manifest.exists() and manifest.read_text() != key:
-            raise ValueError(f"{self.dir}: holds a run with other settings; use another folder")
-        manifest.write_text(key)
-
-    def load(self, n) -> dict:
-        """The units already finished, by index."""
-        done = {}
-        for k in range(n if self.dir is not None else 0):
-            f = self.dir / self.name.format(k)
-            if f.exists():
-                with f.open("rb") as fh:
-                    done[k] = self._load(fh)
-        return done
-
-    def keep(self, k, result):
-        """Checkpoint a finished chunk (only with a results folder; never held in memory)."""
-        if self.dir is not None:
-            tmp = self.dir / f".{self.name.format(k)}.part"
-            with tmp.open("wb") as fh:
-                self._dump(result, fh)
-            os.replace(tmp, self.dir / self.name.format(k))
-
-
-# ---------------------------------------------------------------------- results
-def _cp(k, n, conf=0.95):
-    a = (1 - conf) / 2
-    # quantiles of the beta law (what scipy.stats.beta.ppf computes), without scipy.stats
-    lo = 0.0 if k == 0 else float(special.betaincinv(k, n - k + 1, a))
-    hi = 1.0 if k == n else float(special.betaincinv(k + 1, n - k, 1 - a))
-    return lo, hi
-
-
-def _wilson_p(p, n, conf=0.95):
-    """Wilson interval of proportions p (arrays welcome) of n trials."""
-    z = float(special.ndtri(0.5 + conf / 2))
-    c = (p + z * z / (2 * n)) / (1 + z * z / n)
-    h = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return np.maximum(c - h, 0.0), np.minimum(c + h, 1.0)
-
-
-def _wilson(k, n, conf=0.95):
-    lo, hi = _wilson_p(k / n, n, conf)
-    return float(lo), float(hi)
-
-
 @dataclass(frozen=True, eq=False)
 class MCResult(Result):
     """Partial sums of a Monte Carlo run, and the estimates they give with their errors.
@@ -818,26 +760,3 @@ class MCResult(Result):
         return write_tables(folder, tables, parquet=parquet)
 
 
-def write_tables(folder, tables: dict, parquet: bool = True) -> list[Path]:
-    """Write each DataFrame as CSV (and Parquet where pyarrow is installed), each through a
-    temporary file renamed into place, so nothing half-written looks complete."""
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    written, skipped = [], []
-    for name, df in tables.items():
-        for ext in ("csv", "parquet") if parquet else ("csv",):
-            path = folder / f"{name}.{ext}"
-            tmp = folder / f".{name}.{ext}.part"
-            try:
-                df.to_csv(tmp, index=False) if ext == "csv" else df.to_parquet(tmp, index=False)
-            except ImportError:
-                skipped.append(path.name)
-                tmp.unlink(missing_ok=True)
-                continue
-            os.replace(tmp, path)
-            written.append(path)
-    if skipped:
-        import warnings
-        warnings.warn(Notice(f"Parquet not written ({', '.join(skipped)}): pyarrow is not installed; "
-                             "the CSV tables are (pip install 'flexbarrier[parquet]' for Parquet)"), stacklevel=2)
-    return written

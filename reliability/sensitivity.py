@@ -204,7 +204,7 @@ def _scrambles(model, output, joint, n, children, second_order, workers, executo
     """S1, ST of each scramble (from ``store`` where kept there) and the calls they spent."""
     import time
 
-    from .montecarlo import _Checkpoints
+    from .checkpoints import _Checkpoints
     t0 = time.perf_counter()
     kept = _Checkpoints(store, repr((output, joint.describe(), n, children, second_order, repr(model))),
                         name="scramble-{:04d}.npz", dump=_save_scramble, load=_load_scramble)

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from reliability.executors import ordered_map, with_progress
-from reliability.montecarlo import write_tables
+from reliability.writers import write_tables
 
 from ..errors import SceneError
 from .engine import _require_seed

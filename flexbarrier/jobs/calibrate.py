@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 from scipy import special
 
-from reliability.montecarlo import write_tables
+from reliability.writers import write_tables
 
 from ..documents import CalibrateDocument
 from ..study import Study

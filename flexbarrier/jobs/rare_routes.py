@@ -54,7 +54,7 @@ def _is_estimate(study, model, output, level, seed, *, samples=None, workers=1, 
     is_pilot_samples) whose interval, where it sees failures, must meet the estimate's. Either
     failing makes ``trusted`` False, and the jobs then do not act on the number."""
     from reliability import importance_sampling
-    from reliability.montecarlo import _cp
+    from reliability.intervals import _cp
     if workers > 1 or executor != "local":
         raise SceneError("--method", "importance sampling runs here: drop --workers/--executor", "is")
     if study.joint.dimension == 0:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from reliability.montecarlo import write_tables
+from reliability.writers import write_tables
 
 from ..documents import SelectDocument
 from ..errors import SceneError

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from reliability.montecarlo import write_tables
+from reliability.writers import write_tables
 
 from ..documents import SensitivityDocument
 from ..errors import SceneError

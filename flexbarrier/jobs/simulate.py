@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from reliability.montecarlo import write_tables
+from reliability.writers import write_tables
 
 from ..documents import SimulateDocument
 from ..errors import SceneError
