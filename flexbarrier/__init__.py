@@ -37,7 +37,7 @@ _LAZY = {
     "Barrier": "io", "write_text_atomic": "io",
     "simulate": "jobs", "sensitivity": "jobs", "calibrate": "jobs", "calibrate_targets": "jobs",
     "select": "jobs", "select_targets": "jobs", "report": "jobs", "batch": "jobs",
-    "confirm_tail": "jobs", "RATING_CAVEAT": "jobs",
+    "confirm_tail": "jobs", "RATING_CAVEAT": "jobs", "RunOptions": "jobs",
     "calculation_sheet": "sheet",
     "InteractionResult": "physics.interaction", "interaction_batch": "physics.interaction",
     "interaction_ivp": "physics.interaction",

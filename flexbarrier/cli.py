@@ -13,6 +13,7 @@ import os
 import signal
 import sys
 import warnings
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -92,7 +93,7 @@ def _finite(obj):
     """Replace non-finite floats by None so the JSON is standard."""
     if isinstance(obj, float):
         return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
+    if isinstance(obj, Mapping):    # a dict, or a job's document (a mapping over its JSON)
         return {k: _finite(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [_finite(v) for v in obj]
@@ -266,40 +267,39 @@ def cmd_march(args) -> int:
     return 0
 
 
-def _study_common(args):
-    from .study import Study
+def _run_options(args):
+    """The run settings of the command line (:class:`~flexbarrier.jobs.RunOptions`)."""
+    from .jobs import RunOptions
     if args.samples is not None and args.samples < 1:
         raise SceneError("--samples", "must be >= 1", args.samples)
-    study = Study.from_toml(args.study)
-    args.seed_used = study.seed if args.seed is None else args.seed    # for the output's manifest
-    return study, dict(samples=args.samples, seed=args.seed)
-
-
-def _executor_kw(args):
-    """--workers N alone means N processes; --executor processes with one worker runs here."""
     if args.workers < 1:
         raise SceneError("--workers", "must be >= 1", args.workers)
+    # --workers N alone means N processes; --executor processes with one worker runs here
     executor = args.executor or ("processes" if args.workers > 1 else "local")
     if executor == "processes" and args.workers == 1:
         executor = "local"
-    return dict(workers=args.workers, executor=executor, scheduler=args.scheduler)
+    long = {k: getattr(args, k) for k in ("resume", "max_time", "yes") if hasattr(args, k)}
+    return RunOptions(samples=args.samples, seed=args.seed, workers=args.workers, executor=executor,
+                      scheduler=args.scheduler, out=args.out, **long)
 
 
-def _print_doc(args, doc, text):
+def _study_common(args):
+    """The study and the run settings."""
+    from .study import Study
+    opts = _run_options(args)
+    study = Study.from_toml(args.study)
+    args.seed_used = study.seed if args.seed is None else args.seed    # for the output's manifest
+    return study, opts
+
+
+def _print_doc(args, doc, title, written=None):
+    """The document's JSON (--json) or its text, and where its files went."""
     if args.json:
         print(dumps(doc))
-    else:
-        print(text)
-        if isinstance(doc, dict) and doc.get("undefined"):
-            print(f"note: {doc['undefined']['message']}")
-        if isinstance(doc, dict) and (doc.get("domain") or {}).get("message"):
-            print(f"note: {doc['domain']['message']}")
-        if isinstance(doc, dict) and doc.get("stopped"):
-            print(f"note: {doc['stopped']['message']}")
-        if isinstance(doc, dict) and (doc.get("fidelity") or {}).get("surrogate_warning"):
-            print(f"note: {doc['fidelity']['surrogate_warning']}")
-        if isinstance(doc, dict) and (doc.get("mechanism_rule") or {}).get("message"):
-            print(f"note: {doc['mechanism_rule']['message']}")
+        return
+    print(doc.text(title))
+    if written and args.out:
+        print(f"{written} written to {args.out}")
 
 
 def cmd_simulate(args) -> int:
@@ -307,113 +307,37 @@ def cmd_simulate(args) -> int:
     if args.sites:
         if args.catalogue:
             raise SceneError("--catalogue", "is not used with --sites (a batch reports the governing E_B per site)")
-        table = batch(args.study, args.sites, samples=args.samples, seed=args.seed, out=args.out,
-                      **_executor_kw(args))
-        if args.json:
-            print(dumps({"sites": table.to_dict(orient="records")}))
-        else:
-            print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+        table = batch(args.study, args.sites, options=_run_options(args))
+        print(dumps({"sites": table.to_dict(orient="records")}) if args.json
+              else table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
         return 0
-    study, kw = _study_common(args)
-    doc = simulate(study, out=args.out, catalogue=args.catalogue, method=args.method, resume=args.resume,
-                   max_time=args.max_time, yes=args.yes, **kw, **_executor_kw(args))
-    e = doc["outputs"]["energy_kJ"]
-    subset = doc.get("method") == "subset"
-    how = (f"subset simulation, {doc['samples']:,} model runs ({doc['samples_per_level']:,} per level)" if subset
-           else f"{doc['samples']:,} samples")
-    band = "[95 % interval, CoV]" if subset else "[95 % Clopper-Pearson]"
-
-    def ex_line(r, unit):
-        cov = f"  CoV {r['cov']:.2f}" if subset and math.isfinite(r["cov"]) else ""
-        return (f"  {r['level']:>8,.0f} {unit}  {r['probability']:.4g}  [{r['ci_low']:.3g}, {r['ci_high']:.3g}]{cov}"
-                + ("  (none exceeded: P <= %.2g)" % r["upper_bound"] if r["probability"] == 0 else ""))
-    lines = [f"{study.name or args.study}: {how}, seed {doc['seed']}, {doc['held']} held",
-             f"governing E_B: mean {e['mean']:,.1f} kJ (s.e. {e['mean_se']:.2g}), std {e['std']:,.1f} kJ; "
-             f"nominal {doc['nominal_energy_kJ']:,.1f} kJ",
-             "quantiles [kJ]: " + ", ".join(f"{p}: {v:,.0f}" for p, v in e["quantiles"].items()),
-             "", f"P(E_B > level)  {band}"]
-    for r in e["exceedance"]:
-        lines.append(ex_line(r, "kJ"))
-    f = doc["outputs"].get("design_force_kN")
-    if f is not None:
-        lines += ["", f"design force: mean {f['mean']:,.1f} kN (s.e. {f['mean_se']:.2g}); quantiles [kN]: "
-                  + ", ".join(f"{p}: {v:,.0f}" for p, v in f["quantiles"].items())]
-        named = {r["force_capacity_kN"]: r["name"] for r in doc.get("force_capacity", [])}
-        lines.append(f"P(design force > level)  {band}")
-        for r in f["exceedance"]:
-            who = f"  ({named[r['level']]}'s force capacity)" if r["level"] in named else ""
-            lines.append(ex_line(r, "kN") + who)
-    lines += ["", doc["caveat"]]
-    if args.out:
-        lines.append(f"tables and figure written to {args.out}")
-    _print_doc(args, doc, "\n".join(lines))
+    study, opts = _study_common(args)
+    doc = simulate(study, catalogue=args.catalogue, method=args.method, options=opts)
+    _print_doc(args, doc, study.name or args.study, "tables and figure")
     return 0
 
 
 def cmd_sensitivity(args) -> int:
     from .jobs import sensitivity
-    study, kw = _study_common(args)
-    doc = sensitivity(study, output=args.output, out=args.out, resume=args.resume, max_time=args.max_time,
-                      yes=args.yes, **kw, **_executor_kw(args))
-    lines = [f"{study.name or args.study}: Sobol indices of {doc['output']}"]
-    if doc["indices"]:
-        lines.append(f"({doc['n_calls']:,} model runs, base N {doc['base_N']}, {doc['ci_method']})")
-        lines.append(f"{'input':24s} {'S1':>14s} {'ST':>14s}")
-        for r in doc["indices"]:
-            lines.append(f"{r['input']:24s} {r['S1']:6.3f} +- {r['S1_conf']:5.3f} "
-                         f"{r['ST']:6.3f} +- {r['ST_conf']:5.3f}")
-    lines += ["", doc["summary"]]
-    _print_doc(args, doc, "\n".join(lines))
+    study, opts = _study_common(args)
+    _print_doc(args, sensitivity(study, output=args.output, options=opts), study.name or args.study)
     return 0
 
 
 def cmd_calibrate(args) -> int:
     from .jobs import calibrate
-    study, kw = _study_common(args)
-    doc = calibrate(study, target=args.target, beta=args.beta, out=args.out, output=args.output,
-                    method=args.method, resume=args.resume, max_time=args.max_time, yes=args.yes, **kw,
-                    **_executor_kw(args))
-    y = "E_B" if doc["output"] == "energy_kJ" else doc["output"]
-    unit = doc["unit"]
-    runs = (f"{_METHOD_NAMES[doc['method']]}, {doc['samples']:,} model runs" if doc.get("method") in _METHOD_NAMES
-            else f"{doc['samples']:,} samples")
-    text = (f"{study.name or args.study}: target P = {doc['target']:.3g} (beta = {doc['beta']:.3f}), "
-            f"{runs}\n"
-            f"nominal {y} {doc['nominal_value']:,.4g} {unit}; design {y} {doc['design_value']:,.4g} {unit} "
-            f"[{doc['design_value_ci'][0]:,.4g}, {_bound(doc['design_value_ci'][1], ',.4g')}]\n"
-            f"design factor F = {doc['design_factor']:.3f} [{doc['ci'][0]:.3f}, {_bound(doc['ci'][1])}]; "
-            f"velocity factor k = {doc['velocity_factor']:.3f}"
-            + (f"\nwarning: {doc['warning']}" if "warning" in doc else ""))
-    _print_doc(args, doc, text)
+    study, opts = _study_common(args)
+    doc = calibrate(study, target=args.target, beta=args.beta, output=args.output, method=args.method, options=opts)
+    _print_doc(args, doc, study.name or args.study)
     return 0
-
-
-#: How the rare-event methods are named in the jobs' text.
-_METHOD_NAMES = {"subset": "subset simulation", "is": "importance sampling"}
 
 
 def cmd_select(args) -> int:
     from .jobs import select
-    study, kw = _study_common(args)
+    study, opts = _study_common(args)
     doc = select(study, target=args.target, beta=args.beta, catalogue=args.catalogue,
-                 open_rating_kJ=args.open_rating, rating=args.rating, out=args.out, method=args.method,
-                 resume=args.resume, max_time=args.max_time, yes=args.yes, **kw, **_executor_kw(args))
-    how = (f" ({_METHOD_NAMES[doc['method']]}, {doc['samples']:,} model runs)" if doc.get("method") in _METHOD_NAMES
-           else f" ({doc['samples']:,} samples)")
-    lines = [f"{study.name or args.study}: target P = {doc['target']:.3g}, judged on {doc['judged_on']}{how}",
-             f"{'barrier':24s} {doc['rating'] + ' kJ':>8s} {'H m':>5s} {'P(fail)':>10s} {'upper 95%':>10s}"]
-    for r in doc["candidates"]:
-        h = f"{r['height_m']:.1f}" if r["height_m"] else "-"
-        lines.append(f"{r['name']:24s} {r['energy_rating_kJ']:8,.0f} {h:>5s} {r['probability']:10.3g} "
-                     f"{r['upper_bound_95']:10.3g}"
-                     f"{'  <- selected' if doc['selected'] and r['name'] == doc['selected']['name'] else ''}")
-    lines.append("")
-    if doc["skipped"]:
-        how = "open-ended: --open-rating KJ gives one" if doc["rating"] == "MEL" else "not declared in the catalogue"
-        lines.append(f"left out (no {doc['rating']} value; {how}): {', '.join(doc['skipped'])}")
-    lines.append(f"selected: {doc['selected']['name']}" if doc["selected"] else doc["message"])
-    lines.append(doc["caveat"])
-    _print_doc(args, doc, "\n".join(lines))
+                 open_rating_kJ=args.open_rating, rating=args.rating, method=args.method, options=opts)
+    _print_doc(args, doc, study.name or args.study)
     return 0
 
 
@@ -421,10 +345,9 @@ def cmd_report(args) -> int:
     from .jobs import report
     if not args.out:
         raise SceneError("--out", "is required: the folder for report.html")
-    study, kw = _study_common(args)
-    path = report(study, args.out, catalogue=args.catalogue, rating=args.rating, resume=args.resume,
-                  max_time=args.max_time, yes=args.yes, **kw, **_executor_kw(args))
-    _print_doc(args, {"report": str(path)}, f"report written to {path}")
+    study, opts = _study_common(args)
+    path = report(study, args.out, catalogue=args.catalogue, rating=args.rating, options=opts)
+    print(dumps({"report": str(path)}) if args.json else f"report written to {path}")
     return 0
 
 
@@ -452,32 +375,8 @@ def cmd_dem(args) -> int:
         from .dem.figure import dem_figure
         write_text_atomic(os.path.join(args.out, "dem.json"), dumps(doc) + "\n")
         dem_figure(doc, os.path.join(args.out, "dem.png"))
-    if args.json:
-        print(dumps(doc))
-    else:
-        mech = doc["diagnosed_mechanism"] or "none (no deposit to judge)"
-        ang = doc["deposit_surface_angle_deg"]
-        shown = "n/a" if ang is None else f"{ang:+.1f}"
-        print(f"diagnosed mechanism: {mech} (deposit surface {shown} deg from the horizontal; {doc['criterion']})")
-        print(f"status: {doc['status']}; {doc['particles']} particles of {doc['material']} debris, seed {doc['seed']}, "
-              f"{doc['provenance']['wall_time_s']:.0f} s of wall time")
-        u, h = doc["front_velocity_m_s"], doc["front_depth_m"]
-        print(f"front at the gauge: U = {u if u is None else round(u, 2)} m/s, h = {h if h is None else round(h, 2)} m")
-        print(f"barrier force: peak {doc['peak_force_kN']:,.1f} kN, at the end {doc['final_force_kN']:,.1f} kN "
-              f"({doc['force_filter']})")
-        pr = doc["predictions"]
-        if pr:
-            dyn = pr.get("dynamic_peak_force_kN")
-            print(f"for the same front: Lo (gamma 1) {pr['lo2000_gamma1_kN']:,.1f} kN, "
-                  f"Hubl {pr['hubl2009_kN']:,.1f} kN, "
-                  f"dynamic model {'n/a' if dyn is None else f'{dyn:,.1f} kN'}")
-        print(f"volumes (bulk): released {doc['released_volume_m3']:.1f} m^3, "
-              f"retained {doc['retained_volume_m3']:.1f}, "
-              f"overtopped {doc['overtopped_volume_m3']:.1f}, in flight {doc['in_flight_volume_m3']:.1f}")
-        if doc["max_deflection_m"] is not None:
-            print(f"barrier: max deflection {doc['max_deflection_m']:.3f} m, work {doc['barrier_work_kJ']:,.1f} kJ")
-        if args.out:
-            print(f"written to {args.out}: dem.json, dem.png, engine/")
+    print(dumps(doc) if args.json else doc.text()
+          + (f"\nwritten to {args.out}: dem.json, dem.png, engine/" if args.out else ""))
     return 0 if doc["status"] == "finished" else EXIT_INCOMPLETE
 
 

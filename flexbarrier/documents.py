@@ -1,11 +1,14 @@
 """The JSON of every command, in one place (issue 11): one frozen document class per command.
 
-Each job builds its document and returns its ``to_dict()``; the CLI prints that (``--json``) and
-writes it. The fields below are the top-level keys of the JSON, in the order they are written;
-a field left at :data:`ABSENT` is not written (a key that only some runs have -- ``stopped``,
-``undefined``, ``warning``...), while ``None`` is written as ``null`` (a value that is not
-known, e.g. no barrier selected). Nested records are described where they are made (the
-``flexbarrier.jobs`` helpers named in each field's comment).
+Each job builds its document and returns it (issue 25): a read-only mapping over its
+``to_dict()`` -- ``doc["selected"]`` and ``dict(doc)`` work as on the dict the jobs returned
+before -- with ``to_frame()`` (its main table) and ``text()`` (what the CLI prints without
+``--json``); the CLI prints one or the other, and writes the JSON. The fields below are the
+top-level keys of the JSON, in the order they are written; a field left at :data:`ABSENT` is
+not written (a key that only some runs have -- ``stopped``, ``undefined``, ``warning``...),
+while ``None`` is written as ``null`` (a value that is not known, e.g. no barrier selected).
+Nested records are described where they are made (the ``flexbarrier.jobs`` helpers named in
+each field's comment).
 
 The documents are members of the result family (:class:`reliability.results.Result`): each has a
 ``status`` ("complete"; "stopped" where a time budget or a stopping target ended the run) and a
@@ -19,7 +22,10 @@ renamed or dropped without a deprecation (CONTRIBUTING.md, CHANGELOG.md).
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
+from functools import cached_property
 
 from reliability.results import Result, jsonable
 
@@ -42,19 +48,60 @@ class _Absent:
 ABSENT = _Absent()
 
 
-class Document(Result):
-    """Base of the command documents: ``to_dict()`` is the command's JSON, key for key."""
+class _Keys:
+    """``Document.keys()`` on the class: every top-level key the JSON may have, in order;
+    ``doc.keys()`` on a document: the keys it has (a mapping's own)."""
 
-    __slots__ = ()
+    def __get__(self, doc, cls):
+        if doc is None:
+            return lambda: [f.name for f in fields(cls)]
+        return doc._json.keys
+
+
+class Document(Result, Mapping):
+    """Base of the command documents: ``to_dict()`` is the command's JSON, key for key, and the
+    document reads as that dict (a read-only :class:`~collections.abc.Mapping`)."""
+
     SUCCESS = ("complete", "stopped")
-
-    @classmethod
-    def keys(cls) -> list[str]:
-        """Every top-level key the command's JSON may have, in order."""
-        return [f.name for f in fields(cls)]
+    keys = _Keys()
 
     def to_dict(self) -> dict:
         return {f.name: jsonable(v) for f in fields(self) if (v := getattr(self, f.name)) is not ABSENT}
+
+    @cached_property
+    def _json(self) -> dict:
+        return self.to_dict()
+
+    def __getitem__(self, key):
+        return self._json[key]
+
+    def __iter__(self):
+        return iter(self._json)
+
+    def __len__(self):
+        return len(self._json)
+
+    def __eq__(self, other):
+        return dict(self) == dict(other) if isinstance(other, Mapping) else NotImplemented
+
+    __hash__ = None
+
+    def notes(self) -> list[str]:
+        """The document's one-line notes (undefined samples, the model's domain, a stopped run, a
+        surrogate or mechanism-map warning), as the CLI prints them after the text."""
+        found = [(self.get("undefined") or {}).get("message"), (self.get("domain") or {}).get("message"),
+                 (self.get("stopped") or {}).get("message"),
+                 (self.get("fidelity") or {}).get("surrogate_warning"),
+                 (self.get("mechanism_rule") or {}).get("message")]
+        return [f"note: {m}" for m in found if m]
+
+    def text(self, title: str | None = None) -> str:
+        """What ``flexbarrier <command>`` prints without ``--json`` (``title``: the study's name or
+        file), its notes included."""
+        return "\n".join([self._text(title or self.get("study") or "study"), *self.notes()])
+
+    def _text(self, title: str) -> str:
+        raise NotImplementedError
 
 
 class _Stated:
@@ -72,7 +119,117 @@ class _Stated:
         return (stopped or {}).get("message", "") or getattr(self, "warning", None) or ""
 
 
-@dataclass(frozen=True, kw_only=True)
+# ---------------------------------------------------------------------- the documents' text
+#: How the rare-event methods are named in the jobs' text.
+METHOD_NAMES = {"subset": "subset simulation", "is": "importance sampling"}
+
+
+def _bound(x, spec=".3f") -> str:
+    """An interval's end; an infinite one is open (the samples cannot see that far)."""
+    return "open" if x is None or not math.isfinite(x) else format(x, spec)
+
+
+def _simulate_text(doc, title) -> str:
+    e = doc["outputs"]["energy_kJ"]
+    subset = doc.get("method") == "subset"
+    how = (f"subset simulation, {doc['samples']:,} model runs ({doc['samples_per_level']:,} per level)" if subset
+           else f"{doc['samples']:,} samples")
+    band = "[95 % interval, CoV]" if subset else "[95 % Clopper-Pearson]"
+
+    def ex_line(r, unit):
+        cov = f"  CoV {r['cov']:.2f}" if subset and math.isfinite(r["cov"]) else ""
+        return (f"  {r['level']:>8,.0f} {unit}  {r['probability']:.4g}  [{r['ci_low']:.3g}, {r['ci_high']:.3g}]{cov}"
+                + ("  (none exceeded: P <= %.2g)" % r["upper_bound"] if r["probability"] == 0 else ""))
+    lines = [f"{title}: {how}, seed {doc['seed']}, {doc['held']} held",
+             f"governing E_B: mean {e['mean']:,.1f} kJ (s.e. {e['mean_se']:.2g}), std {e['std']:,.1f} kJ; "
+             f"nominal {doc['nominal_energy_kJ']:,.1f} kJ",
+             "quantiles [kJ]: " + ", ".join(f"{p}: {v:,.0f}" for p, v in e["quantiles"].items()),
+             "", f"P(E_B > level)  {band}"]
+    lines += [ex_line(r, "kJ") for r in e["exceedance"]]
+    f = doc["outputs"].get("design_force_kN")
+    if f is not None:
+        lines += ["", f"design force: mean {f['mean']:,.1f} kN (s.e. {f['mean_se']:.2g}); quantiles [kN]: "
+                  + ", ".join(f"{p}: {v:,.0f}" for p, v in f["quantiles"].items())]
+        named = {r["force_capacity_kN"]: r["name"] for r in doc.get("force_capacity", [])}
+        lines.append(f"P(design force > level)  {band}")
+        for r in f["exceedance"]:
+            who = f"  ({named[r['level']]}'s force capacity)" if r["level"] in named else ""
+            lines.append(ex_line(r, "kN") + who)
+    return "\n".join(lines + ["", doc["caveat"]])
+
+
+def _sensitivity_text(doc, title) -> str:
+    lines = [f"{title}: Sobol indices of {doc['output']}"]
+    if doc["indices"]:
+        lines.append(f"({doc['n_calls']:,} model runs, base N {doc['base_N']}, {doc['ci_method']})")
+        lines.append(f"{'input':24s} {'S1':>14s} {'ST':>14s}")
+        for r in doc["indices"]:
+            lines.append(f"{r['input']:24s} {r['S1']:6.3f} +- {r['S1_conf']:5.3f} "
+                         f"{r['ST']:6.3f} +- {r['ST_conf']:5.3f}")
+    return "\n".join(lines + ["", doc["summary"]])
+
+
+def _calibrate_text(doc, title) -> str:
+    y = "E_B" if doc["output"] == "energy_kJ" else doc["output"]
+    unit = doc["unit"]
+    runs = (f"{METHOD_NAMES[doc['method']]}, {doc['samples']:,} model runs" if doc.get("method") in METHOD_NAMES
+            else f"{doc['samples']:,} samples")
+    return (f"{title}: target P = {doc['target']:.3g} (beta = {doc['beta']:.3f}), {runs}\n"
+            f"nominal {y} {doc['nominal_value']:,.4g} {unit}; design {y} {doc['design_value']:,.4g} {unit} "
+            f"[{doc['design_value_ci'][0]:,.4g}, {_bound(doc['design_value_ci'][1], ',.4g')}]\n"
+            f"design factor F = {doc['design_factor']:.3f} [{doc['ci'][0]:.3f}, {_bound(doc['ci'][1])}]; "
+            f"velocity factor k = {doc['velocity_factor']:.3f}"
+            + (f"\nwarning: {doc['warning']}" if "warning" in doc else ""))
+
+
+def _select_text(doc, title) -> str:
+    how = (f" ({METHOD_NAMES[doc['method']]}, {doc['samples']:,} model runs)" if doc.get("method") in METHOD_NAMES
+           else f" ({doc['samples']:,} samples)")
+    lines = [f"{title}: target P = {doc['target']:.3g}, judged on {doc['judged_on']}{how}",
+             f"{'barrier':24s} {doc['rating'] + ' kJ':>8s} {'H m':>5s} {'P(fail)':>10s} {'upper 95%':>10s}"]
+    for r in doc["candidates"]:
+        h = f"{r['height_m']:.1f}" if r["height_m"] else "-"
+        lines.append(f"{r['name']:24s} {r['energy_rating_kJ']:8,.0f} {h:>5s} {r['probability']:10.3g} "
+                     f"{r['upper_bound_95']:10.3g}"
+                     f"{'  <- selected' if doc['selected'] and r['name'] == doc['selected']['name'] else ''}")
+    lines.append("")
+    if doc["skipped"]:
+        how = "open-ended: --open-rating KJ gives one" if doc["rating"] == "MEL" else "not declared in the catalogue"
+        lines.append(f"left out (no {doc['rating']} value; {how}): {', '.join(doc['skipped'])}")
+    lines.append(f"selected: {doc['selected']['name']}" if doc["selected"] else doc["message"])
+    return "\n".join(lines + [doc["caveat"]])
+
+
+def _dem_text(doc, title) -> str:
+    mech = doc["diagnosed_mechanism"] or "none (no deposit to judge)"
+    ang = doc["deposit_surface_angle_deg"]
+    shown = "n/a" if ang is None else f"{ang:+.1f}"
+    u, h = doc["front_velocity_m_s"], doc["front_depth_m"]
+    lines = [f"diagnosed mechanism: {mech} (deposit surface {shown} deg from the horizontal; {doc['criterion']})",
+             f"status: {doc['status']}; {doc['particles']} particles of {doc['material']} debris, seed {doc['seed']}, "
+             f"{doc['provenance']['wall_time_s']:.0f} s of wall time",
+             f"front at the gauge: U = {u if u is None else round(u, 2)} m/s, h = {h if h is None else round(h, 2)} m",
+             f"barrier force: peak {doc['peak_force_kN']:,.1f} kN, at the end {doc['final_force_kN']:,.1f} kN "
+             f"({doc['force_filter']})"]
+    pr = doc.get("predictions")
+    if pr:
+        dyn = pr.get("dynamic_peak_force_kN")
+        lines.append(f"for the same front: Lo (gamma 1) {pr['lo2000_gamma1_kN']:,.1f} kN, "
+                     f"Hubl {pr['hubl2009_kN']:,.1f} kN, dynamic model {'n/a' if dyn is None else f'{dyn:,.1f} kN'}")
+    lines.append(f"volumes (bulk): released {doc['released_volume_m3']:.1f} m^3, "
+                 f"retained {doc['retained_volume_m3']:.1f}, overtopped {doc['overtopped_volume_m3']:.1f}, "
+                 f"in flight {doc['in_flight_volume_m3']:.1f}")
+    if doc["max_deflection_m"] is not None:
+        lines.append(f"barrier: max deflection {doc['max_deflection_m']:.3f} m, work {doc['barrier_work_kJ']:,.1f} kJ")
+    return "\n".join(lines)
+
+
+def _frame(rows):
+    import pandas as pd  # on use (issue 12)
+    return pd.DataFrame(rows)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
 class AssessDocument(Document):
     """``flexbarrier assess --json``: the deterministic assessment of one scene."""
 
@@ -94,8 +251,12 @@ class AssessDocument(Document):
     def status(self) -> str:
         return "unfinished" if self.unfinished else "complete"
 
+    def to_frame(self):
+        """One row per mechanism: E_B, duration, run-up height, design force..."""
+        return _frame(self["mechanisms"])
 
-@dataclass(frozen=True, kw_only=True)
+
+@dataclass(frozen=True, kw_only=True, eq=False)
 class MarchDocument(Document):
     """``flexbarrier march --json``: the time-marching solution of Appendix B, row by row."""
 
@@ -114,8 +275,12 @@ class MarchDocument(Document):
     warnings: list
     inflow: str                # "constant" or "hydrograph"
 
+    def to_frame(self):
+        """The march's rows (the columns of the report's Tables B1/B2)."""
+        return _frame(self["rows"])
 
-@dataclass(frozen=True, kw_only=True)
+
+@dataclass(frozen=True, kw_only=True, eq=False)
 class SimulateDocument(_Stated, Document):
     """``flexbarrier simulate --json``: exceedance curves of E_B, the heights and the design force."""
 
@@ -140,8 +305,15 @@ class SimulateDocument(_Stated, Document):
     force_capacity: list = ABSENT   # P(design force > each catalogue force capacity)
     provenance: dict
 
+    def to_frame(self):
+        """The exceedance rows of every output: output, level, probability, interval."""
+        return _frame([{"output": name, **r} for name, rec in self["outputs"].items() for r in rec["exceedance"]])
 
-@dataclass(frozen=True, kw_only=True)
+    def _text(self, title: str) -> str:
+        return _simulate_text(self, title)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
 class SensitivityDocument(_Stated, Document):
     """``flexbarrier sensitivity --json``: Sobol indices of one output."""
 
@@ -158,8 +330,15 @@ class SensitivityDocument(_Stated, Document):
     stopped: dict = ABSENT
     provenance: dict
 
+    def to_frame(self):
+        """The Sobol indices: input, S1, S1_conf, ST, ST_conf."""
+        return _frame(self["indices"])
 
-@dataclass(frozen=True, kw_only=True)
+    def _text(self, title: str) -> str:
+        return _sensitivity_text(self, title)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
 class CalibrateDocument(_Stated, Document):
     """``flexbarrier calibrate --json``: the design factor at one target probability."""
 
@@ -195,8 +374,15 @@ class CalibrateDocument(_Stated, Document):
     stopped: dict = ABSENT
     provenance: dict
 
+    def to_frame(self):
+        """One row: the target, the design value and factor, the velocity factor."""
+        return _frame([{k: v for k, v in self.items() if not isinstance(v, (dict, list))}])
 
-@dataclass(frozen=True, kw_only=True)
+    def _text(self, title: str) -> str:
+        return _calibrate_text(self, title)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
 class SelectDocument(Document):
     """``flexbarrier select --json``: the smallest catalogue barrier that meets one target."""
 
@@ -230,8 +416,15 @@ class SelectDocument(Document):
             return "none qualifies"
         return "stopped" if self.stopped else "complete"
 
+    def to_frame(self):
+        """One row per candidate: its rating, height, P(fail) and bound, whether it qualifies."""
+        return _frame(self["candidates"])
 
-@dataclass(frozen=True, kw_only=True)
+    def _text(self, title: str) -> str:
+        return _select_text(self, title)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
 class DemDocument(Document):
     """``flexbarrier dem --json`` (and ``dem.json``): one DEM run of the Section 4 set-up."""
 
@@ -273,6 +466,13 @@ class DemDocument(Document):
     def message(self) -> str:
         mech = self.diagnosed_mechanism or "no deposit to judge"
         return f"{self.status}: {mech}, {self.particles} particles, seed {self.seed}"
+
+    def to_frame(self):
+        """The force on the barrier over time (time_s, force_kN; filtered, thinned)."""
+        return _frame(self["force_history"])
+
+    def _text(self, title: str) -> str:
+        return _dem_text(self, title)
 
 
 #: The document class of each command that prints JSON.

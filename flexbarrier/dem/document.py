@@ -18,7 +18,7 @@ from .setup import dem_spec
 
 
 def run(scene, table=None, *, material=None, particles=None, barrier="rigid", seed=None, out=None,
-        time_limit=None, progress=None, threads=1) -> dict:
+        time_limit=None, progress=None, threads=1) -> DemDocument:
     """Run the Section 4 set-up for ``scene``; the document of ``flexbarrier dem --json``."""
     spec = dem_spec(scene, table, material=material, particles=particles, barrier=barrier, seed=seed,
                     time_limit=time_limit)
@@ -81,7 +81,7 @@ def _document(scene, spec, raw, series) -> dict:
                           "force_kN": (smooth[:: max(1, len(t) // 400)] / 1e3).tolist()},
     }
     doc["predictions"] = _predictions(scene, spec, u0, h0)
-    return DemDocument(**doc).to_dict()
+    return DemDocument(**doc)
 
 
 def _predictions(scene, spec, u0, h0) -> dict | None:

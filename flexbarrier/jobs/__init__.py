@@ -15,14 +15,16 @@ jobs.py had grown to 1,200 lines of six jobs, figures and an HTML template; issu
 from ..errors import CostNotice
 from .batch import batch
 from .calibrate import calibrate, calibrate_targets
+from .options import RunOptions
 from .records import QUANTILES, RATING_CAVEAT, undefined_note
 from .report import report
 from .select import select, select_targets
 from .sensitivity import _sensitivity_sentence, confirm_tail, sensitivity
 from .simulate import FORCE_LEVELS_KN, simulate
 
-__all__ = ["CostNotice", "simulate", "sensitivity", "calibrate", "calibrate_targets", "select", "select_targets",
-           "batch", "report", "confirm_tail", "RATING_CAVEAT", "QUANTILES", "FORCE_LEVELS_KN", "undefined_note"]
+__all__ = ["CostNotice", "RunOptions", "simulate", "sensitivity", "calibrate", "calibrate_targets", "select",
+           "select_targets", "batch", "report", "confirm_tail", "RATING_CAVEAT", "QUANTILES", "FORCE_LEVELS_KN",
+           "undefined_note"]
 
 
 _PRIVATE_USED_BY_TESTS = (_sensitivity_sentence,)

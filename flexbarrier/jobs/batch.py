@@ -12,6 +12,7 @@ from reliability.writers import write_tables
 
 from ..errors import SceneError
 from .engine import _require_seed
+from .options import RunOptions
 from .simulate import simulate
 
 if TYPE_CHECKING:
@@ -58,7 +59,7 @@ def _site_study(base: dict, row: dict, index: int):
 
 
 def _site_row(name, study, samples, seed):
-    doc = simulate(study, samples=samples, seed=seed)
+    doc = simulate(study, options=RunOptions(samples=samples, seed=seed))
     e = doc["outputs"]["energy_kJ"]
     row = {"site": name, "nominal_energy_kJ": doc["nominal_energy_kJ"], "mean_energy_kJ": e["mean"],
            "mean_se_kJ": e["mean_se"], "std_energy_kJ": e["std"]}
@@ -72,12 +73,16 @@ def _site_row(name, study, samples, seed):
     return row
 
 
-def batch(study_file, sites_csv, *, samples=None, seed=None, workers=1, executor="local", scheduler=None,
-          out=None, progress=None) -> pd.DataFrame:
+def batch(study_file, sites_csv, *, options: RunOptions | None = None, **settings) -> pd.DataFrame:
     """One results row per site of a CSV (columns named as scene inputs, optional ``site``),
     all sharing the study's uncertainty spec. Sites fan out over processes or Dask, with a
-    progress bar over the sites (default: when stderr is a terminal)."""
+    progress bar over the sites (default: when stderr is a terminal). How it runs: ``options``
+    (:class:`~flexbarrier.jobs.RunOptions`: samples, seed, workers, executor, scheduler, out,
+    progress), or its fields as keywords."""
     import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
+
+    opts = RunOptions.of(options, settings)
+    samples, out = opts.samples, opts.out
 
     from ..io import read_csv_rows, read_toml
     base = read_toml(study_file)
@@ -93,10 +98,11 @@ def batch(study_file, sites_csv, *, samples=None, seed=None, workers=1, executor
             raise SceneError(f"sites: site, row {i}", f"repeats row {seen[name]} (each site once)", name)
         seen[name] = i
     studies = [_site_study(base, r, i + 1) for i, r in enumerate(rows)]   # validate every site first
-    seed = _require_seed(studies[0][1], seed)
+    seed = _require_seed(studies[0][1], opts.seed)
     args = [(name, st, samples, seed) for name, st in studies]
-    with closing(ordered_map(_site_row, args, workers=workers, executor=executor, scheduler=scheduler)) as runs:
-        result = list(with_progress(runs, total=len(args), unit="site", desc="Sites", show=progress))
+    with closing(ordered_map(_site_row, args, workers=opts.workers, executor=opts.executor,
+                             scheduler=opts.scheduler)) as runs:
+        result = list(with_progress(runs, total=len(args), unit="site", desc="Sites", show=opts.progress))
     table = pd.DataFrame(result)
     if out is not None:
         write_tables(Path(out), {"site_results": table})

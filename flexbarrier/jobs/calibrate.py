@@ -14,52 +14,51 @@ from reliability.writers import write_tables
 from ..documents import CalibrateDocument
 from ..study import Study
 from .engine import _provenance, _require_seed, _run, stopped_record
+from .options import RunOptions
 from .plots import _figure_calibrate, _preload_figures
 from .rare_routes import _is_estimate, _method, _subset_run
 from .records import _check_output, _fidelity, _nominal_outputs, _target, _unit, undefined_note
 
 
-def calibrate(study: Study, *, target=None, beta=None, samples=None, seed=None, workers=1,
-              executor="local", scheduler=None, progress=None, out=None, output="energy_kJ", method=None,
-              resume=False, max_time=None, yes=False) -> dict:
+def calibrate(study: Study, *, target=None, beta=None, output="energy_kJ", method=None,
+              options: RunOptions | None = None, **settings) -> CalibrateDocument:
     """Design factor F with P(Y > F Y_nominal) = target, and the partial factor on velocity, of the
     output Y (default the governing E_B; also ``design_force_kN``, ``max_deflection_m`` at the
-    dynamic level, ``runup_height_m``...: any continuous output of the study's model)."""
+    dynamic level, ``runup_height_m``...: any continuous output of the study's model). How it
+    runs: ``options`` (:class:`~flexbarrier.jobs.RunOptions`), or its fields as keywords."""
     p, _ = _target(target, beta, study)
-    return calibrate_targets(study, [p], samples=samples, seed=seed, workers=workers, executor=executor,
-                             scheduler=scheduler, progress=progress, out=out, output=output, method=method,
-                             resume=resume, max_time=max_time, yes=yes)[0]
+    return calibrate_targets(study, [p], output=output, method=method, options=RunOptions.of(options, settings))[0]
 
 
-def calibrate_targets(study: Study, targets, *, samples=None, seed=None, workers=1, executor="local",
-                      scheduler=None, progress=None, out=None, output="energy_kJ", method=None, resume=False,
-                      max_time=None, yes=False) -> list[dict]:
+def calibrate_targets(study: Study, targets, *, output="energy_kJ", method=None, options: RunOptions | None = None,
+                      **settings) -> list[CalibrateDocument]:
     """:func:`calibrate` for several targets from one Monte Carlo run (its quantiles), or one subset
     simulation of the output (``method="subset"``); with ``out``, the table ``calibration`` and
     the figure ``design_factor.png``."""
+    opts = RunOptions.of(options, settings)
     t0 = time.perf_counter()
     pbs = [_target(t, None) for t in targets]
-    seed = _require_seed(study, seed)
-    _preload_figures(out)
+    seed = _require_seed(study, opts.seed)
+    opts = opts.with_(seed=seed)
+    _preload_figures(opts.out)
     model = study.job_model(seed=seed)
     _check_output(output, _nominal_outputs(study, model))
     m = _method(study, method)
     if m == "subset":
-        curve = _subset_run(study, model, output, seed, p_min=min(p for p, _ in pbs), samples=samples,
-                            workers=workers, executor=executor, progress=progress)
+        curve = _subset_run(study, model, output, seed, p_min=min(p for p, _ in pbs), opts=opts)
         return _calibration_subset(study, model, curve, pbs, seed, t0, output)
     if m == "is":
-        return [_calibration_is(study, model, output, p, b, seed + k, t0, samples=samples, workers=workers,
-                                executor=executor) for k, (p, b) in enumerate(pbs)]
-    res = _run(study, model, samples, seed, {}, workers, executor, scheduler, progress, keep=[output], out=out,
-               resume=resume, max_time=max_time, yes=yes)
-    return _calibration(study, model, res, pbs, seed, t0, executor, workers, out, output)
+        return [_calibration_is(study, model, output, (p, b), seed + k, t0, opts=opts)
+                for k, (p, b) in enumerate(pbs)]
+    res = _run(study, model, {}, opts, keep=[output])
+    return _calibration(study, model, res, pbs, t0, opts, output)
 
 
-def _calibration(study, model, res, pbs, seed, t0, executor, workers, out, output="energy_kJ"):
+def _calibration(study, model, res, pbs, t0, opts, output="energy_kJ"):
     """The design factors of targets ``pbs`` read off a Monte Carlo result of the study's
     model (the quantiles of ``output``: any run of that model and seed will do)."""
     import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
+    seed, out = opts.seed, opts.out
     quantiles = res.quantiles(output, [1 - p for p, _ in pbs])
     nominal = _nominal_outputs(study, study.model())[output]
     kv = study.velocity_factors([float(q) for q in quantiles["quantile"]], output=output)   # one search
@@ -88,8 +87,8 @@ def _calibration(study, model, res, pbs, seed, t0, executor, workers, out, outpu
             doc["undefined"] = note
         if stopped_record(res):
             doc["stopped"] = stopped_record(res)
-        doc["provenance"] = _provenance(t0, executor, workers)
-        docs.append(CalibrateDocument(**doc).to_dict())
+        doc["provenance"] = _provenance(t0, opts.executor, opts.workers)
+        docs.append(CalibrateDocument(**doc))
     if out is not None:
         out = Path(out)
         write_tables(out, {"calibration": pd.DataFrame([
@@ -127,15 +126,16 @@ def _calibration_subset(study, model, curve, pbs, seed, t0, output):
         if "note" in q:
             doc["warning"] = f"the target lies {q['note']}: increase subset_samples_per_level"
         doc["provenance"] = _provenance(t0, "local", 1)
-        docs.append(CalibrateDocument(**doc).to_dict())
+        docs.append(CalibrateDocument(**doc))
     return docs
 
 
-def _calibration_is(study, model, output, p, b, seed, t0, *, samples, workers, executor):
+def _calibration_is(study, model, output, target, seed, t0, *, opts):
     """The design value at target ``p`` by importance sampling: the level y* where FORM's beta is the
     target's (inverse FORM, bisection in log y), importance sampling there, and the estimate mapped
     to the target along FORM's local slope s = d ln P / d ln y: y = y* (p / P_IS)^(1/s)."""
     from reliability import form
+    p, b = target
     nominal = _nominal_outputs(study, study.model())[output]
     runs = [0]
 
@@ -160,7 +160,7 @@ def _calibration_is(study, model, output, p, b, seed, t0, *, samples, workers, e
     h = 0.01
     slope = (math.log(special.ndtr(-beta(y_star * (1 + h)))) - math.log(special.ndtr(-beta(y_star / (1 + h))))) / (
         2 * math.log1p(h))
-    e = _is_estimate(study, model, output, y_star, seed, samples=samples, workers=workers, executor=executor)
+    e = _is_estimate(study, model, output, y_star, seed, opts=opts)
     runs[0] += e["model_runs"]
 
     def along(prob):
@@ -180,4 +180,4 @@ def _calibration_is(study, model, output, p, b, seed, t0, *, samples, workers, e
     if not e["trusted"]:
         doc["warning"] = f"importance sampling cannot be trusted here ({e['warning']}): use --method subset"
     doc["provenance"] = _provenance(t0, "local", 1)
-    return CalibrateDocument(**doc).to_dict()
+    return CalibrateDocument(**doc)

@@ -14,6 +14,7 @@ from reliability import ModelError, monte_carlo
 
 from .. import __version__
 from ..errors import CostNotice, SceneError
+from .options import RunOptions
 
 
 def _provenance(t0, executor, workers, extra=None):
@@ -84,8 +85,7 @@ def check_long_run(resume, out, max_time):
         raise SceneError("--max-time", "must be a finite number of seconds >= 0", max_time)
 
 
-def _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, keep=None, *, out=None,
-         resume=False, max_time=None, yes=False, checkpoint=".checkpoint", keep_checkpoint=False):
+def _run(study, model, levels, opts: RunOptions, keep=None):
     """Monte Carlo of the study's model; ``keep``: the outputs the job reads (default: those with
     levels), the only ones the engine accumulates.
 
@@ -96,14 +96,16 @@ def _run(study, model, samples, seed, levels, workers, executor, scheduler, prog
     equals a run of that many samples. ``keep_checkpoint`` leaves a completed run's checkpoint for
     the caller to remove (``report`` resumes its finished parts from theirs)."""
     import shutil
-    samples = int(samples or study.settings.samples)
+    samples = int(opts.samples or study.settings.samples)
+    seed, workers, executor, out, resume, max_time = (opts.seed, opts.workers, opts.executor, opts.out, opts.resume,
+                                                      opts.max_time)
     store = None
     check_long_run(resume, out, max_time)
     if max_time is not None and study.settings.sampler not in ("mc", "lhs"):
         raise SceneError("--max-time", "needs [analysis] sampler 'mc' or 'lhs' (a QMC estimate needs whole "
                          "scrambles)", study.settings.sampler)
     if out is not None:
-        store = Path(out) / checkpoint
+        store = Path(out) / opts.checkpoint
         if not resume and store.exists():
             shutil.rmtree(store)
     run_model = _Only(model, list(levels) + [k for k in (keep or ()) if k not in levels])
@@ -115,15 +117,15 @@ def _run(study, model, samples, seed, levels, workers, executor, scheduler, prog
         # block 0 is done; the other blocks are shared out, so no more workers help than blocks remain
         busy = max(1, min(parallel, blocks - 1))
         _announce_cost("Monte Carlo", samples, seconds * blocks / samples, busy, model, upper=False,
-                       confirm=not yes and max_time is None)
+                       confirm=not opts.yes and max_time is None)
 
     try:
         # A NaN output is a sample outside the model's domain (at the closed forms), or still under
         # way at model.duration (above them, fidelity.py): counted and reported, never averaged in
         # (issue 14, item 5). An infinite one is a model error.
         res = monte_carlo(run_model, study.joint, samples, seed=seed, sampler=sampler, levels=levels,
-                          block=block, workers=workers, executor=executor, scheduler=scheduler,
-                          progress=progress, on_first_block=announce, undefined="count", store=store,
+                          block=block, workers=workers, executor=executor, scheduler=opts.scheduler,
+                          progress=opts.progress, on_first_block=announce, undefined="count", store=store,
                           max_seconds=max_time)
     except ModelError as exc:
         raise SceneError("model", f"gives a non-finite output: {exc}") from None
@@ -132,7 +134,7 @@ def _run(study, model, samples, seed, levels, workers, executor, scheduler, prog
             raise SceneError("--resume", f"{store} holds a run with other settings (study, seed, --samples "
                              "or levels changed): run without --resume to start afresh") from None
         raise
-    if store is not None and not keep_checkpoint and (res.stopped is None
+    if store is not None and not opts.keep_checkpoint and (res.stopped is None
                                                       or res.stopped["reason"] == "budget of calls spent"):
         shutil.rmtree(store, ignore_errors=True)      # complete: nothing left to resume
     return res

@@ -11,7 +11,10 @@ import numpy as np
 from scipy import special
 
 from ..errors import SceneError
+from .options import RunOptions
 from .records import QUANTILES
+
+_DEFAULT = RunOptions()
 
 
 def _method(study, method) -> str:
@@ -23,13 +26,13 @@ def _method(study, method) -> str:
     return m
 
 
-def _subset_run(study, model, output, seed, *, p_min, level=None, samples=None, workers=1, executor="local",
-                progress=None):
-    """Subset simulation of ``output``'s upper tail (issue 13): ``samples`` (default [analysis]
+def _subset_run(study, model, output, seed, *, p_min, level=None, opts: RunOptions = _DEFAULT):
+    """Subset simulation of ``output``'s upper tail (issue 13): ``opts.samples`` (default [analysis]
     subset_samples_per_level) per level, levels of share [analysis] subset_p0, down to ``p_min`` (or
     until the next threshold passes ``level``)."""
     from reliability import subset_tail
-    if workers > 1 or executor != "local":
+    samples, progress = opts.samples, opts.progress
+    if opts.workers > 1 or opts.executor != "local":
         raise SceneError("--method", "subset simulation runs its levels one after another, here: drop "
                          "--workers/--executor (or use --method sampling)", "subset")
     if study.joint.dimension == 0:
@@ -48,14 +51,15 @@ def _subset_run(study, model, output, seed, *, p_min, level=None, samples=None, 
                          hint="--method sampling counts undefined samples instead") from None
 
 
-def _is_estimate(study, model, output, level, seed, *, samples=None, workers=1, executor="local") -> dict:
+def _is_estimate(study, model, output, level, seed, *, opts: RunOptions = _DEFAULT) -> dict:
     """P(output > level) by importance sampling at the FORM design point (issue 13), checked two
     ways: a search for other design points, and a plain Monte Carlo pilot ([analysis]
     is_pilot_samples) whose interval, where it sees failures, must meet the estimate's. Either
     failing makes ``trusted`` False, and the jobs then do not act on the number."""
     from reliability import importance_sampling
     from reliability.intervals import _cp
-    if workers > 1 or executor != "local":
+    samples = opts.samples
+    if opts.workers > 1 or opts.executor != "local":
         raise SceneError("--method", "importance sampling runs here: drop --workers/--executor", "is")
     if study.joint.dimension == 0:
         raise SceneError("--method", "importance sampling needs at least one uncertain input", "is")

@@ -11,6 +11,7 @@ from .. import __version__
 from ..study import Study
 from .calibrate import _calibration
 from .engine import _require_seed
+from .options import RunOptions
 from .records import RATING_CAVEAT, _target
 from .select import select_targets
 from .sensitivity import sensitivity
@@ -24,8 +25,8 @@ _UNITS = {"volume": "m^3", "density": "kg/m^3", "velocity": "m/s", "depth": "m",
           "barrier_damping": "N s/m"}
 
 
-def report(study: Study, out, *, samples=None, seed=None, workers=1, executor="local", scheduler=None,
-           progress=None, catalogue=None, rating="mel", resume=False, max_time=None, yes=False) -> Path:
+def report(study: Study, out, *, catalogue=None, rating="mel", options: RunOptions | None = None,
+           **settings) -> Path:
     """One self-contained HTML report (figures embedded) of simulate, sensitivity, calibrate
     and select (against ``rating``, MEL or SEL), with the inputs, seed, sample counts,
     accuracy and software version.
@@ -34,18 +35,19 @@ def report(study: Study, out, *, samples=None, seed=None, workers=1, executor="l
     that ``resume`` takes a finished part whole and continues the interrupted one with the numbers
     of an uninterrupted run); ``max_time`` [s] is the budget of the whole report, each part taking
     what the ones before it left (at least one block or two scrambles), and the report says which
-    parts it stopped. The page is ``flexbarrier/data/report.html`` filled in."""
+    parts it stopped. The page is ``flexbarrier/data/report.html`` filled in. How it runs:
+    ``options`` (:class:`~flexbarrier.jobs.RunOptions`; its ``out`` is this ``out``), or its
+    fields as keywords."""
     import shutil
-    seed = _require_seed(study, seed)
+    opts = RunOptions.of(options, settings)
+    seed = _require_seed(study, opts.seed)
     if catalogue:   # read first: a bad catalogue must stop the report before any job writes
         from ..io import read_catalogue
         read_catalogue(catalogue)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    parts = _run_parts(study, out, seed=seed, samples=samples, workers=workers, executor=executor,
-                       scheduler=scheduler, progress=progress, catalogue=catalogue, rating=rating, resume=resume,
-                       max_time=max_time, yes=yes)
-    body = _page(study, out, seed, rating, *parts)
+    parts = _run_parts(study, opts.with_(seed=seed, out=out), catalogue=catalogue, rating=rating)
+    body = _page(study, out, seed, rating, parts)
     path = out / "report.html"
     tmp = out / ".report.html.part"
     tmp.write_text(body, encoding="utf-8")
@@ -56,28 +58,27 @@ def report(study: Study, out, *, samples=None, seed=None, workers=1, executor="l
     return path
 
 
-def _run_parts(study, out, *, seed, samples, workers, executor, scheduler, progress, catalogue, rating, resume,
-               max_time, yes):
+def _run_parts(study, opts, *, catalogue, rating):
     """The jobs of the report: (simulate, sensitivity, calibration, selection, what stopped)."""
-    kw = dict(samples=samples, seed=seed, workers=workers, executor=executor, scheduler=scheduler)
     t0 = time.perf_counter()
+    max_time = opts.max_time
 
     def left():   # what the parts before left of --max-time [s]
         return None if max_time is None else max(0.0, max_time - (time.perf_counter() - t0))
-    long = dict(resume=resume, yes=yes, keep_checkpoint=True)
-    sim, res, model = _simulate(study, out=out, progress=progress, catalogue=catalogue, max_time=left(),
-                                checkpoint=".checkpoint-simulate", **long, **kw)
+    opts = opts.with_(keep_checkpoint=True)
+    sim, res, model = _simulate(study, opts.with_(max_time=left(), checkpoint=".checkpoint-simulate"),
+                                catalogue=catalogue)
     # --samples is the budget of every part, the Sobol indices' included (issue 14, item 8)
     reps = study.settings.replicates
-    sens = sensitivity(study, seed=seed, samples=samples, out=out, workers=workers, executor=executor,
-                       scheduler=scheduler, progress=progress, checkpoint=".checkpoint-sobol",
-                       max_time=left() if reps >= 2 else None, resume=resume and reps >= 2,
-                       yes=yes or max_time is not None, keep_checkpoint=True)
+    sens = sensitivity(study, options=opts.with_(checkpoint=".checkpoint-sobol",
+                                                 max_time=left() if reps >= 2 else None,
+                                                 resume=opts.resume and reps >= 2,
+                                                 yes=opts.yes or max_time is not None))
     targets = list(study.settings.target_probabilities or [1e-2, 1e-3])
     # the design factors are quantiles of the run simulate just made: read them off it
-    cal = _calibration(study, model, res, [_target(t, None) for t in targets], seed, t0, executor, workers, out)
-    sel = select_targets(study, targets, catalogue=catalogue, progress=progress, rating=rating, out=out,
-                         max_time=left(), checkpoint=".checkpoint-select", **long, **kw)
+    cal = _calibration(study, model, res, [_target(t, None) for t in targets], t0, opts)
+    sel = select_targets(study, targets, catalogue=catalogue, rating=rating,
+                         options=opts.with_(max_time=left(), checkpoint=".checkpoint-select"))
     stops = [f"{name}: {d['stopped']['message']}" for name, d in (("curves", sim), ("Sobol indices", sens),
                                                                   ("selection", sel[0])) if d.get("stopped")]
     return sim, sens, cal, sel, stops
@@ -166,8 +167,10 @@ def _diagnosed_paragraph(sim) -> str:
     return f"<p>{html.escape(text)}</p>"
 
 
-def _page(study, out, seed, rating, sim, sens, cal, sel, stops) -> str:
-    """The report's HTML: ``flexbarrier/data/report.html`` with every field filled in."""
+def _page(study, out, seed, rating, parts) -> str:
+    """The report's HTML: ``flexbarrier/data/report.html`` with every field filled in; ``parts``:
+    what :func:`_run_parts` gives (simulate, sensitivity, calibration, selection, what stopped)."""
+    sim, sens, cal, sel, stops = parts
     import base64
     import html
     from importlib import resources

@@ -14,23 +14,22 @@ from ..errors import SceneError
 from ..io import load_catalogue
 from ..study import Study
 from . import engine, rare_routes, records
+from .options import RunOptions
 from .plots import _figure_select, _preload_figures
 from .simulate import diagnosed_record
 
 
-def select(study: Study, *, target=None, beta=None, catalogue=None, samples=None, seed=None, workers=1,
-           executor="local", scheduler=None, progress=None, open_rating_kJ=None, rating="mel", out=None,
-           method=None, resume=False, max_time=None, yes=False) -> dict:
+def select(study: Study, *, target=None, beta=None, catalogue=None, open_rating_kJ=None, rating="mel",
+           method=None, options: RunOptions | None = None, **settings) -> SelectDocument:
     """The smallest-rated barrier whose failure probability (energy or overtopping) is <= target.
 
     ``rating="mel"`` compares the impact energy with each product's maximum energy level;
     ``"sel"`` with its service energy level, for a catalogue that declares one (``sel_kJ``).
+    How it runs: ``options`` (:class:`~flexbarrier.jobs.RunOptions`), or its fields as keywords.
     """
     p, _ = records._target(target, beta, study)
-    return select_targets(study, [p], catalogue=catalogue, samples=samples, seed=seed, workers=workers,
-                          executor=executor, scheduler=scheduler, progress=progress,
-                          open_rating_kJ=open_rating_kJ, rating=rating, out=out, method=method, resume=resume,
-                          max_time=max_time, yes=yes)[0]
+    return select_targets(study, [p], catalogue=catalogue, open_rating_kJ=open_rating_kJ, rating=rating,
+                          method=method, options=RunOptions.of(options, settings))[0]
 
 
 def _rated(barriers, rating, open_rating_kJ, study):
@@ -62,17 +61,17 @@ def _rated(barriers, rating, open_rating_kJ, study):
     return usable, skipped
 
 
-def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=None, workers=1,
-                   executor="local", scheduler=None, progress=None, open_rating_kJ=None,
-                   rating="mel", out=None, method=None, resume=False, max_time=None,
-                   yes=False, checkpoint=".checkpoint", keep_checkpoint=False) -> list[dict]:
+def select_targets(study: Study, targets, *, catalogue=None, open_rating_kJ=None, rating="mel", method=None,
+                   options: RunOptions | None = None, **settings) -> list[SelectDocument]:
     """:func:`select` for several targets from one Monte Carlo run of every candidate; with
     ``out``, the tables ``candidates`` and ``selection`` and the figure ``selection.png``."""
     from ..io import read_catalogue
+    opts = RunOptions.of(options, settings)
     t0 = time.perf_counter()
     pbs = [records._target(t, None) for t in targets]
-    seed = engine._require_seed(study, seed)
-    _preload_figures(out)
+    seed = engine._require_seed(study, opts.seed)
+    opts = opts.with_(seed=seed)
+    _preload_figures(opts.out)
     barriers = read_catalogue(catalogue) if catalogue else load_catalogue()
     usable, skipped = _rated(barriers, rating, open_rating_kJ, study)
     usable.sort(key=lambda c: (c.energy_rating_kJ, c.height_m or 0))
@@ -88,13 +87,11 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
     m = rare_routes._method(study, method)
     if m in ("subset", "is"):
         rows, runs = (_select_rows_subset if m == "subset" else _select_rows_is)(
-            study, model, usable, forced, pbs, seed, samples, workers, executor, progress)
+            study, model, usable, forced, pbs, opts)
         note = None
         res = None
     else:
-        res = engine._run(study, model, samples, seed, levels, workers, executor, scheduler, progress, out=out,
-                   resume=resume, max_time=max_time, yes=yes, checkpoint=checkpoint,
-                   keep_checkpoint=keep_checkpoint)
+        res = engine._run(study, model, levels, opts)
         rows = _select_rows(model, usable, forced, res)
         runs = res.samples
         note = records.undefined_note(res, [model.failure_output(i) for i in range(len(usable))], model.level)
@@ -108,8 +105,9 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
                   ", or design force above the force capacity where the catalogue gives one")
     judged_on = f"one-sided 95 % upper bound of P({event})" + (
         "" if any(checked) else ": no barrier height (give [barrier] height or a catalogue height_m)")
-    docs = _select_docs(study, rows, pbs, seed, runs, judged_on, event, rating, skipped, fidelity, note, t0,
-                        executor, workers, out, method=m)
+    judgement = {"judged_on": judged_on, "failure_event": event, "rating": rating, "skipped": skipped,
+                 "fidelity": fidelity, "undefined": note}
+    docs = _select_docs(study, rows, pbs, runs, judgement, opts, t0, method=m)
     basis = _curve_basis(study, model, usable)
     for d in docs:
         if basis:
@@ -119,7 +117,7 @@ def select_targets(study: Study, targets, *, catalogue=None, samples=None, seed=
         if res is not None and "energy_diagnosed_kJ" in res.outputs:
             # the blend's exceedance at each candidate's rating, beside the selection on the maximum
             d["mechanism_rule"] = diagnosed_record(res)
-    return [SelectDocument(**d).to_dict() for d in docs]
+    return [SelectDocument(**d) for d in docs]
 
 
 def _curve_basis(study, model, usable) -> dict | None:
@@ -172,11 +170,11 @@ def _select_rows(model, usable, forced, res):
     return rows
 
 
-def _select_rows_subset(study, model, usable, forced, pbs, seed, samples, workers, executor, progress):
+def _select_rows_subset(study, model, usable, forced, pbs, opts):
     """One row per candidate from a subset simulation of its margin (> 0 where it fails), and one
     of the governing E_B for the energy exceedance at every rating."""
-    p_min = 0.1 * min(p for p, _ in pbs)
-    kw = dict(samples=samples, workers=workers, executor=executor, progress=progress)
+    p_min, seed = 0.1 * min(p for p, _ in pbs), opts.seed
+    kw = dict(opts=opts)
     energy = rare_routes._subset_run(study, model, "energy_kJ", seed, p_min=p_min, **kw)
     rows, runs = [], energy.n_calls
     for i, c in enumerate(usable):
@@ -189,24 +187,25 @@ def _select_rows_subset(study, model, usable, forced, pbs, seed, samples, worker
     return rows, runs
 
 
-def _select_rows_is(study, model, usable, forced, pbs, seed, samples, workers, executor, progress):
+def _select_rows_is(study, model, usable, forced, pbs, opts):
     """One row per candidate from importance sampling of its margin at its design point; a
     candidate whose estimate cannot be trusted (several design points, a pilot that disagrees)
     never qualifies."""
     rows, runs = [], 0
     for i, c in enumerate(usable):
-        e = rare_routes._is_estimate(study, model, model.margin_output(i), 0.0, seed + 1 + i, samples=samples,
-                                workers=workers, executor=executor)
+        e = rare_routes._is_estimate(study, model, model.margin_output(i), 0.0, opts.seed + 1 + i, opts=opts)
         runs += e["model_runs"]
         rows.append(_row(c, i, forced, e, cov=e["cov"], model_runs=e["model_runs"], trusted=e["trusted"],
                          warning=e["warning"], energy_exceedance=None))
     return rows, runs
 
 
-def _select_docs(study, rows, pbs, seed, runs, judged_on, event, rating, skipped, fidelity, note, t0,
-                 executor, workers, out, method="sampling"):
-    """The selection of each target from the candidates' rows (the smallest that qualifies)."""
+def _select_docs(study, rows, pbs, runs, judgement, opts, t0, method="sampling"):
+    """The selection of each target from the candidates' rows (the smallest that qualifies);
+    ``judgement``: what they were judged on (judged_on, failure_event, rating, skipped, fidelity,
+    and the note of undefined samples)."""
     import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
+    seed, out, rating, note = opts.seed, opts.out, judgement["rating"], judgement["undefined"]
     docs = []
     for p, b in pbs:
         judged = [dict(r, qualifies=bool(r["upper_bound_95"] <= p and r.get("trusted", True) is not False))
@@ -215,16 +214,16 @@ def _select_docs(study, rows, pbs, seed, runs, judged_on, event, rating, skipped
         doc = {"study": study.name, "target": p, "beta": b, "samples": runs, "seed": seed, "method": method,
                "selected": None if chosen is None else {k: chosen[k] for k in ("name", "energy_rating_kJ", "height_m",
                                                                                "probability", "upper_bound_95")},
-               "candidates": judged, "judged_on": judged_on, "failure_event": event,
-               "rating": rating.upper(), "skipped": skipped,
+               "candidates": judged, "judged_on": judgement["judged_on"],
+               "failure_event": judgement["failure_event"], "rating": rating.upper(), "skipped": judgement["skipped"],
                **({"undefined": note} if note else {}),
                "overtopping_height": study.settings.overtopping_height,
-               "fidelity": dict(fidelity), "caveat": records.RATING_CAVEAT}
+               "fidelity": dict(judgement["fidelity"]), "caveat": records.RATING_CAVEAT}
         if chosen is None:
             doc["message"] = (f"no barrier in the catalogue reaches P <= {p:g}: the largest, "
                               f"{judged[-1]['name']}, has P = {judged[-1]['probability']:.3g} "
                               f"(upper bound {judged[-1]['upper_bound_95']:.3g})")
-        doc["provenance"] = engine._provenance(t0, executor, workers)
+        doc["provenance"] = engine._provenance(t0, opts.executor, opts.workers)
         docs.append(doc)
     if out is not None:
         out = Path(out)

@@ -15,49 +15,52 @@ from ..documents import SensitivityDocument
 from ..errors import SceneError
 from ..study import Study
 from .engine import _announce_cost, _provenance, _require_seed, check_long_run
+from .options import RunOptions
 from .plots import TEXT_PT, _plt, _preload_figures, _save_figure
 from .records import _check_output, _fidelity
 
 
-def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, out=None, replicates=None,
-                workers=1, executor="local", scheduler=None, progress=None, resume=False, max_time=None,
-                yes=False, checkpoint=".checkpoint", keep_checkpoint=False) -> dict:
+def sensitivity(study: Study, *, output="energy_kJ", replicates=None, options: RunOptions | None = None,
+                **settings) -> SensitivityDocument:
     """First-order and total Sobol indices of one output, with intervals (the independent
     scrambles run on the executor given).
 
     With ``out`` each finished scramble is kept in ``out/<checkpoint>/`` and removed when the run
     completes; ``resume`` continues from it with the numbers of an uninterrupted run; ``max_time``
     [s] starts no scramble after it once two are done (the result is that of the scrambles done,
-    and says so). Both need ``[analysis] replicates`` >= 2 (SALib's bootstrap is one run)."""
+    and says so). Both need ``[analysis] replicates`` >= 2 (SALib's bootstrap is one run). How it
+    runs: ``options`` (:class:`~flexbarrier.jobs.RunOptions`), or its fields as keywords."""
     import shutil
+    opts = RunOptions.of(options, settings)
+    out, max_time, workers, executor = opts.out, opts.max_time, opts.workers, opts.executor
     t0 = time.perf_counter()
-    seed = _require_seed(study, seed)
+    seed = _require_seed(study, opts.seed)
     if study.joint.dimension == 0:
         raise SceneError("uncertain", "sensitivity needs at least one uncertain input")
     if output == "runup_height_m" and "run-up" not in study.scene.mechanisms:
         raise SceneError("--output", "runup_height_m needs the run-up mechanism", output)
     # Sobol designs need far more runs than a curve: default 2 x 10^6 calls (about 2 s on the
     # closed forms, half-widths below 0.01 on the A.2 study; docs/performance.md)
-    budget = int(samples or study.settings.sensitivity_samples)
+    budget = int(opts.samples or study.settings.sensitivity_samples)
     reps = int(study.settings.replicates if replicates is None else replicates)
-    store = _long_run_store(out, checkpoint, resume, max_time, reps)
+    store = _long_run_store(opts, reps)
     _preload_figures(out)
     model = study.job_model(seed=seed)
     t_probe = time.perf_counter()
     probe = model(study.joint.from_uniform(np.random.default_rng(seed).random((256, study.joint.dimension))))
     _check_output(output, probe)
     _announce_cost("sensitivity", budget, (time.perf_counter() - t_probe) / 256,
-                   workers if executor != "local" else 1, model, confirm=not yes and max_time is None)
+                   workers if executor != "local" else 1, model, confirm=not opts.yes and max_time is None)
     doc = {"study": study.name, "output": output, "seed": seed, "fidelity": _fidelity(study, model)}
     if np.ptp(probe[output]) == 0:
         doc.update({"indices": [], "variance": 0.0,
                     "summary": f"{output} does not vary with the uncertain inputs: no sensitivity to report"})
         doc["provenance"] = _provenance(t0, "local", 1)    # nothing was run
-        return SensitivityDocument(**doc).to_dict()
+        return SensitivityDocument(**doc)
     from reliability import sobol
     try:
         res = sobol(model, output, study.joint, budget, seed=seed, replicates=reps, workers=workers,
-                           executor=executor, scheduler=scheduler, progress=progress, store=store,
+                    executor=executor, scheduler=opts.scheduler, progress=opts.progress, store=store,
                            max_seconds=max_time)
     except ValueError as exc:
         if store is not None and "holds a run with other settings" in str(exc):
@@ -65,7 +68,7 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
                              "or output changed): run without --resume to start afresh") from None
         raise
     df, stopped = res.to_frame(), res.stopped
-    if store is not None and stopped is None and not keep_checkpoint:
+    if store is not None and stopped is None and not opts.keep_checkpoint:
         shutil.rmtree(store, ignore_errors=True)      # complete: nothing left to resume
     doc["indices"] = [{"input": r.input, "S1": r.S1, "S1_conf": r.S1_conf, "ST": r.ST, "ST_conf": r.ST_conf}
                       for r in df.itertuples()]
@@ -82,7 +85,7 @@ def sensitivity(study: Study, *, output="energy_kJ", samples=None, seed=None, ou
         write_tables(out, {f"sobol_{output}": df})
         _figure_sobol(df, output, doc["n_calls"], out / f"sobol_{output}.png")
     doc["provenance"] = _provenance(t0, executor, workers)
-    return SensitivityDocument(**doc).to_dict()
+    return SensitivityDocument(**doc)
 
 
 def _figure_sobol(df, output, n_calls, path):
@@ -100,16 +103,17 @@ def _figure_sobol(df, output, n_calls, path):
     plt.close(fig)
 
 
-def _long_run_store(out, checkpoint, resume, max_time, reps):
+def _long_run_store(opts, reps):
     """The checkpoint folder of a Sobol run (None without --out), after the long-run flags' checks."""
     import shutil
+    out, resume, max_time = opts.out, opts.resume, opts.max_time
     check_long_run(resume, out, max_time)
     if (resume or max_time is not None) and reps < 2:
         raise SceneError("--resume" if resume else "--max-time", "needs [analysis] replicates >= 2: it works "
                          "between independent scrambles (SALib's bootstrap interval is one run)", reps)
     if out is None or reps < 2:
         return None
-    store = Path(out) / checkpoint
+    store = Path(out) / opts.checkpoint
     if not resume and store.exists():
         shutil.rmtree(store)
     return store

@@ -12,27 +12,27 @@ from ..errors import SceneError
 from ..io import load_catalogue
 from ..study import Study
 from .engine import _provenance, _require_seed, _run, stopped_record
+from .options import RunOptions
 from .plots import _figure_simulate, _figure_subset, _preload_figures
 from .rare_routes import _method, _subset_record, _subset_run
 from .records import QUANTILES, RATING_CAVEAT, _fidelity, _nominal_outputs, _output_record, undefined_note
 
 
-def simulate(study: Study, *, samples=None, seed=None, workers=1, executor="local", scheduler=None,
-             out=None, progress=None, catalogue=None, method=None, resume=False, max_time=None, yes=False) -> dict:
+def simulate(study: Study, *, catalogue=None, method=None, options: RunOptions | None = None,
+             **settings) -> SimulateDocument:
     """Exceedance curves of the governing E_B, the heights and the design force, with confidence
     bands; with a ``catalogue`` CSV, at its ratings (and its ``force_capacity_kN`` where given).
     ``method="subset"`` (or [analysis] method): subset simulation of each output's upper tail down
-    to 10^-6 (or the smallest target probability), ``samples`` per level."""
+    to 10^-6 (or the smallest target probability), ``samples`` per level. How it runs:
+    ``options`` (:class:`~flexbarrier.jobs.RunOptions`), or its fields as keywords."""
+    opts = RunOptions.of(options, settings)
     m = _method(study, method)
     if m == "is":
         raise SceneError("--method", "importance sampling gives one probability per level, each needing its "
                          "own design point: for curves use subset (calibrate and select take is)", "is")
     if m == "subset":
-        return _simulate_subset(study, samples=samples, seed=seed, workers=workers, executor=executor,
-                                out=out, progress=progress, catalogue=catalogue)
-    return _simulate(study, samples=samples, seed=seed, workers=workers, executor=executor,
-                     scheduler=scheduler, out=out, progress=progress, catalogue=catalogue, resume=resume,
-                     max_time=max_time, yes=yes)[0]
+        return _simulate_subset(study, opts, catalogue=catalogue)
+    return _simulate(study, opts, catalogue=catalogue)[0]
 
 
 def _levels(study, catalogue):
@@ -48,10 +48,11 @@ def _levels(study, catalogue):
     return products, capacities, e_levels, f_levels, [hb] if hb else [2.0, 3.0, 4.0, 5.0, 6.0, 8.0]
 
 
-def _simulate_subset(study, *, samples, seed, workers, executor, out, progress, catalogue):
+def _simulate_subset(study, opts, *, catalogue):
     import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
     t0 = time.perf_counter()
-    seed = _require_seed(study, seed)
+    seed = _require_seed(study, opts.seed)
+    out = opts.out
     products, capacities, e_levels, f_levels, h_levels = _levels(study, catalogue)
     _preload_figures(out)
     model = study.job_model(seed=seed)
@@ -65,8 +66,7 @@ def _simulate_subset(study, *, samples, seed, workers, executor, out, progress, 
     p_min = min([1e-6] + list(study.settings.target_probabilities or []))
     curves, records = {}, {}
     for k, name in enumerate(outputs + [f"energy_kJ:{m}" for m in study.scene.mechanisms]):
-        curves[name] = _subset_run(study, model, name, seed + k, p_min=p_min, samples=samples, workers=workers,
-                                   executor=executor, progress=progress)
+        curves[name] = _subset_run(study, model, name, seed + k, p_min=p_min, opts=opts)
         records[name] = _subset_record(curves[name], levels.get(name.split(":")[0], e_levels))
     doc = {"study": study.name, "method": "subset", "samples": sum(r["model_runs"] for r in records.values()),
            "samples_per_level": curves["energy_kJ"].n, "seed": seed, "sampler": "subset simulation",
@@ -86,7 +86,7 @@ def _simulate_subset(study, *, samples, seed, workers, executor, out, progress, 
                                                       for r in rec["exceedance"]])})
         _figure_subset(curves, study, products, out / "exceedance.png")
     doc["provenance"] = _provenance(t0, "local", 1)
-    return SimulateDocument(**doc).to_dict()
+    return SimulateDocument(**doc)
 
 
 #: Levels of P(design force > level) when neither [analysis] force_levels_kN nor a catalogue's
@@ -216,12 +216,12 @@ def _add_tail_check(fidelity: dict, check: dict) -> None:
         fidelity["surrogate_warning"] = " ".join(filter(None, (fidelity.get("surrogate_warning"), check["message"])))
 
 
-def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progress, catalogue=None, resume=False,
-              max_time=None, yes=False, checkpoint=".checkpoint", keep_checkpoint=False):
+def _simulate(study, opts: RunOptions, *, catalogue=None):
     """:func:`simulate`, also returning the Monte Carlo result and the model it ran (which
     :func:`report` reuses for the design factors instead of running them again)."""
     t0 = time.perf_counter()
-    seed = _require_seed(study, seed)
+    seed = _require_seed(study, opts.seed)
+    opts, out = opts.with_(seed=seed), opts.out
     products, capacities, e_levels, f_levels, h_levels = _levels(study, catalogue)
     _preload_figures(out)
     model = study.job_model(seed=seed)
@@ -246,8 +246,7 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
             levels[name] = f_levels
     if "energy_diagnosed_kJ" in probe:   # [model] mechanism_rule = "diagnosed" (issue 15)
         levels.update(energy_diagnosed_kJ=e_levels, outside_mechanism_map=[0.5], pileup_probability=[0.5])
-    res = _run(study, model, samples, seed, levels, workers, executor, scheduler, progress, keep=outputs, out=out,
-               resume=resume, max_time=max_time, yes=yes, checkpoint=checkpoint, keep_checkpoint=keep_checkpoint)
+    res = _run(study, model, levels, opts, keep=outputs)
     doc = {"study": study.name, "method": "sampling", "samples": res.samples, "seed": seed,
            "sampler": res.plan.sampler, "held": study.scene.held, "fidelity": _fidelity(study, model),
            "outputs": {name: _output_record(res, name) for name in outputs},
@@ -275,5 +274,5 @@ def _simulate(study, *, samples, seed, workers, executor, scheduler, out, progre
             for b in capacities]
     if out is not None:
         _write(Path(out), res, study, outputs, products)
-    doc["provenance"] = _provenance(t0, executor, workers)
-    return SimulateDocument(**doc).to_dict(), res, model
+    doc["provenance"] = _provenance(t0, opts.executor, opts.workers)
+    return SimulateDocument(**doc), res, model

@@ -147,11 +147,10 @@ def test_same_seed_same_json_across_executors(capsys):
     with (LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cl,
           Client(cl) as c):
         d = simulate(study, samples=30_000, executor="dask", scheduler=c)
-    for doc in (a, b, d):
-        doc.pop("provenance")
+    # the documents are read-only mappings: compare their JSON without the provenance block
+    a, b, d = ({k: v for k, v in doc.items() if k != "provenance"} for doc in (a, b, d))
     assert a == b == d
-    e = simulate(study, samples=30_000, seed=99)
-    e.pop("provenance")
+    e = {k: v for k, v in simulate(study, samples=30_000, seed=99).items() if k != "provenance"}
     assert e != a
     # the Sobol scrambles fan out the same way: identical indices on every executor
     from flexbarrier.jobs import sensitivity
@@ -161,8 +160,7 @@ def test_same_seed_same_json_across_executors(capsys):
           Client(cl) as c):
         s3 = sensitivity(study, samples=40_000, executor="dask", scheduler=c)
     assert s2["provenance"]["executor"] == "processes" and s3["provenance"]["executor"] == "dask"
-    for doc in (s1, s2, s3):
-        doc.pop("provenance")
+    s1, s2, s3 = ({k: v for k, v in doc.items() if k != "provenance"} for doc in (s1, s2, s3))
     assert s1 == s2 == s3
 
 

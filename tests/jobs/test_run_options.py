@@ -1,0 +1,54 @@
+"""The jobs' run settings travel as one RunOptions, and their documents read as the JSON (issue 25)."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from flexbarrier.documents import SelectDocument, SimulateDocument
+from flexbarrier.jobs import RunOptions, simulate
+from flexbarrier.study import Study
+
+ROOT = Path(__file__).resolve().parents[2]
+STUDY = ROOT / "studies" / "a2_probabilistic" / "a2_study.toml"
+GOLDEN = ROOT / "tests" / "golden"
+
+
+def test_keywords_are_the_options_fields():
+    """``simulate(study, samples=..., seed=...)`` is ``simulate(study, options=RunOptions(...))``; a
+    keyword beside ``options`` overrides its field; a keyword that is not a setting fails."""
+    study = Study.from_toml(STUDY)
+    a = simulate(study, samples=4096, seed=5)
+    b = simulate(study, options=RunOptions(samples=4096, seed=5))
+    c = simulate(study, options=RunOptions(samples=4096, seed=6), seed=5)
+    strip = [{k: v for k, v in d.items() if k != "provenance"} for d in (a, b, c)]
+    assert strip[0] == strip[1] == strip[2] and a["samples"] == 4096 and a["seed"] == 5
+    with pytest.raises(TypeError, match="'sample'"):
+        simulate(study, sample=10)
+    with pytest.raises(TypeError, match="RunOptions"):
+        simulate(study, options={"samples": 10})
+
+
+def test_a_document_is_a_read_only_mapping_of_its_json():
+    golden = json.loads((GOLDEN / "select_a2.json").read_text())
+    doc = SelectDocument(**dict(golden, provenance={"wall_time_s": 0.0}))
+    assert doc["selected"] == golden["selected"] and dict(doc) == doc.to_dict() == json.loads(json.dumps(dict(doc)))
+    assert list(doc) == list(doc.to_dict()) and len(doc) == len(doc.to_dict())
+    assert list(SelectDocument.keys())[:3] == ["study", "target", "beta"]      # the schema, on the class
+    with pytest.raises(TypeError):
+        doc["selected"] = None
+    # its table: one row per candidate, as in the JSON
+    frame = doc.to_frame()
+    assert list(frame["name"]) == [c["name"] for c in golden["candidates"]]
+    # its text: the answer in the last lines, the rating caveat after it
+    text = doc.text("A2").splitlines()
+    assert text[0].startswith("A2: target P = 0.001") and text[-2] == golden["message"]
+
+
+def test_the_documents_text_has_its_notes():
+    golden = json.loads((GOLDEN / "simulate_a2.json").read_text())
+    undefined = {"counts": {"energy_kJ": 3}, "share": 1.5e-4, "message": "3 of 20,000 samples undefined"}
+    doc = SimulateDocument(**dict(golden, provenance={}, undefined=undefined))
+    assert doc.text().splitlines()[-1] == "note: 3 of 20,000 samples undefined"
+    assert doc.text().startswith(f"{golden['study']}: 20,000 samples")
+    assert set(doc.to_frame()["output"]) == set(golden["outputs"])
