@@ -555,6 +555,18 @@ def _manifest_record(args, argv) -> dict:
     return record
 
 
+#: The jobs name a bad keyword by its name (``method``); the command line says its flag.
+FLAGS = {"method": "--method", "max_time": "--max-time", "resume": "--resume", "yes": "--yes",
+         "output": "--output", "rating": "--rating", "catalogue": "--catalogue", "target": "--target",
+         "target/beta": "--target/--beta", "samples": "--samples", "seed": "--seed", "workers": "--workers"}
+
+
+def _as_flag(exc: InputError) -> InputError:
+    """The error as the command line says it: a job's keyword named by its flag."""
+    flag = FLAGS.get(exc.field)
+    return exc if flag is None else type(exc)(flag, exc.rule, exc.value, exc.hint)
+
+
 def _end_children() -> None:
     """End every worker process this one started (the executors end theirs; this is for one an
     interrupt caught between the pool's steps), so that none is left computing."""
@@ -601,7 +613,7 @@ def main(argv=None) -> int:
     except InputError as exc:
         if args.debug:
             raise
-        print(f"flexbarrier: error: {exc}", file=sys.stderr)
+        print(f"flexbarrier: error: {_as_flag(exc)}", file=sys.stderr)
         return EXIT_USER_ERROR
     except BrokenPipeError:  # output piped into head & co.: not an error
         sys.stdout = open(os.devnull, "w")

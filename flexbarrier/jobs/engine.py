@@ -52,7 +52,7 @@ def _announce_cost(job, runs, seconds_per_run, workers, model, threshold_s=120.0
         hint += ' or [analysis] surrogate = "pce"'
     up = "up to " if upper else ""
     if confirm and projected > CONFIRM_ABOVE_S:
-        raise SceneError("--yes", f"{job}: {runs:,} runs of the {model.level.name} model are projected to take "
+        raise SceneError("yes", f"{job}: {runs:,} runs of the {model.level.name} model are projected to take "
                          f"{up}about {span} on {max(1, workers)} worker(s)",
                          hint=f"give --max-time S to cap it, --yes to run it whole, or cut it with {hint}")
     warnings.warn(CostNotice(f"{job}: {runs:,} runs of the {model.level.name} model at {up}"
@@ -80,9 +80,9 @@ class _Only:
 def check_long_run(resume, out, max_time):
     """--resume needs --out (the checkpoint lives there); --max-time is a finite time >= 0."""
     if resume and out is None:
-        raise SceneError("--resume", "needs --out DIR: the checkpoint lives in DIR/.checkpoint/")
+        raise SceneError("resume", "needs --out DIR: the checkpoint lives in DIR/.checkpoint/")
     if max_time is not None and not (math.isfinite(max_time) and max_time >= 0):
-        raise SceneError("--max-time", "must be a finite number of seconds >= 0", max_time)
+        raise SceneError("max_time", "must be a finite number of seconds >= 0", max_time)
 
 
 def _run(study, model, levels, opts: RunOptions, keep=None):
@@ -102,7 +102,7 @@ def _run(study, model, levels, opts: RunOptions, keep=None):
     store = None
     check_long_run(resume, out, max_time)
     if max_time is not None and study.settings.sampler not in ("mc", "lhs"):
-        raise SceneError("--max-time", "needs [analysis] sampler 'mc' or 'lhs' (a QMC estimate needs whole "
+        raise SceneError("max_time", "needs [analysis] sampler 'mc' or 'lhs' (a QMC estimate needs whole "
                          "scrambles)", study.settings.sampler)
     if out is not None:
         store = Path(out) / opts.checkpoint
@@ -131,7 +131,7 @@ def _run(study, model, levels, opts: RunOptions, keep=None):
         raise SceneError("model", f"gives a non-finite output: {exc}") from None
     except ValueError as exc:
         if store is not None and "holds a run with other settings" in str(exc):
-            raise SceneError("--resume", f"{store} holds a run with other settings (study, seed, --samples "
+            raise SceneError("resume", f"{store} holds a run with other settings (study, seed, --samples "
                              "or levels changed): run without --resume to start afresh") from None
         raise
     if store is not None and not opts.keep_checkpoint and (res.stopped is None

@@ -22,7 +22,7 @@ def _method(study, method) -> str:
     from ..analysis import METHODS
     m = study.settings.method if method is None else method
     if m not in METHODS:
-        raise SceneError("--method", "must be one of " + ", ".join(METHODS), m)
+        raise SceneError("method", "must be one of " + ", ".join(METHODS), m)
     return m
 
 
@@ -33,10 +33,10 @@ def _subset_run(study, model, output, seed, *, p_min, level=None, opts: RunOptio
     from reliability import subset_tail
     samples, progress = opts.samples, opts.progress
     if opts.workers > 1 or opts.executor != "local":
-        raise SceneError("--method", "subset simulation runs its levels one after another, here: drop "
+        raise SceneError("method", "subset simulation runs its levels one after another, here: drop "
                          "--workers/--executor (or use --method sampling)", "subset")
     if study.joint.dimension == 0:
-        raise SceneError("--method", "subset simulation needs at least one uncertain input", "subset")
+        raise SceneError("method", "subset simulation needs at least one uncertain input", "subset")
     n = int(samples or study.settings.subset_samples_per_level)
     study.settings.check_subset(n=n)
     show = sys.stderr.isatty() if progress is None else progress
@@ -47,7 +47,7 @@ def _subset_run(study, model, output, seed, *, p_min, level=None, opts: RunOptio
         return subset_tail(f, study.joint, n, seed=seed, p0=study.settings.subset_p0, p_min=p_min, level=level,
                            progress=show)
     except ValueError as exc:
-        raise SceneError("--method", f"subset simulation of {output}: {exc}",
+        raise SceneError("method", f"subset simulation of {output}: {exc}",
                          hint="--method sampling counts undefined samples instead") from None
 
 
@@ -60,9 +60,9 @@ def _is_estimate(study, model, output, level, seed, *, opts: RunOptions = _DEFAU
     from reliability.intervals import _cp
     samples = opts.samples
     if opts.workers > 1 or opts.executor != "local":
-        raise SceneError("--method", "importance sampling runs here: drop --workers/--executor", "is")
+        raise SceneError("method", "importance sampling runs here: drop --workers/--executor", "is")
     if study.joint.dimension == 0:
-        raise SceneError("--method", "importance sampling needs at least one uncertain input", "is")
+        raise SceneError("method", "importance sampling needs at least one uncertain input", "is")
 
     def g(x):
         return level - np.asarray(model(x)[output], dtype=float)
@@ -70,7 +70,7 @@ def _is_estimate(study, model, output, level, seed, *, opts: RunOptions = _DEFAU
     try:
         r = importance_sampling(g, study.joint, n, seed=seed, check=True)
     except ValueError as exc:
-        raise SceneError("--method", f"importance sampling of {output}: {exc}",
+        raise SceneError("method", f"importance sampling of {output}: {exc}",
                          hint="--method sampling counts undefined samples instead") from None
     trusted, warning = r.trusted, r.warning
     n_pilot = int(study.settings.is_pilot_samples)

@@ -66,7 +66,7 @@ def _nominal_outputs(study, model) -> dict:
     return {k: float(np.asarray(v).reshape(-1)[0]) for k, v in model(x).items()}
 
 
-def _check_output(output, available, flag="--output"):
+def _check_output(output, available, flag="output"):
     """One line when ``output`` is not a continuous output of this study's model."""
     names = [k for k in available if ":" not in k and k != "capacity_exceeded"]
     if output not in names:
@@ -83,9 +83,9 @@ def _target(target, beta, study=None):
         targets = list(study.settings.target_probabilities or [])
         target = targets[0] if targets else None
     if target is not None and beta is not None:
-        raise SceneError("--target/--beta", "give a probability or a reliability index, not both")
+        raise SceneError("target/beta", "give a probability or a reliability index, not both")
     if beta is not None:
         target = float(special.ndtr(-beta))
     if target is None or not 0 < target < 1:
-        raise SceneError("--target", "must lie within (0, 1)", target)
+        raise SceneError("target", "must lie within (0, 1)", target)
     return float(target), float(-special.ndtri(target))

@@ -37,13 +37,13 @@ def _rated(barriers, rating, open_rating_kJ, study):
     names of those left out for want of one."""
     from ..io import Barrier
     if rating not in ("mel", "sel"):
-        raise SceneError("--rating", "must be mel or sel", rating)
+        raise SceneError("rating", "must be mel or sel", rating)
     if rating == "sel":
         if not any(c.sel_kJ for c in barriers):
-            raise SceneError("--rating", "sel needs a catalogue with an sel_kJ column (the shipped ETAG 027 "
+            raise SceneError("rating", "sel needs a catalogue with an sel_kJ column (the shipped ETAG 027 "
                              "table carries MEL only: its SEL row could not be checked against the document)")
         if study.model().parametric is not None:
-            raise SceneError("--rating", "sel is not modelled at the dynamic level, where each candidate is "
+            raise SceneError("rating", "sel is not modelled at the dynamic level, where each candidate is "
                              "judged by its own curve's capacity (built from its MEL)")
     height = study.scene.barrier_height   # a product without a height gets the scene's
     usable, skipped = [], []
@@ -57,7 +57,7 @@ def _rated(barriers, rating, open_rating_kJ, study):
         usable.append(Barrier(c.name, value, c.height_m if c.height_m is not None else height, c.source, c.sel_kJ,
                               c.force_capacity_kN))
     if not usable:
-        raise SceneError("--catalogue", f"no barrier with an energy rating ({rating.upper()})")
+        raise SceneError("catalogue", f"no barrier with an energy rating ({rating.upper()})")
     return usable, skipped
 
 

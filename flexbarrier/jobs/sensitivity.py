@@ -38,7 +38,7 @@ def sensitivity(study: Study, *, output="energy_kJ", replicates=None, options: R
     if study.joint.dimension == 0:
         raise SceneError("uncertain", "sensitivity needs at least one uncertain input")
     if output == "runup_height_m" and "run-up" not in study.scene.mechanisms:
-        raise SceneError("--output", "runup_height_m needs the run-up mechanism", output)
+        raise SceneError("output", "runup_height_m needs the run-up mechanism", output)
     # Sobol designs need far more runs than a curve: default 2 x 10^6 calls (about 2 s on the
     # closed forms, half-widths below 0.01 on the A.2 study; docs/performance.md)
     budget = int(opts.samples or study.settings.sensitivity_samples)
@@ -64,7 +64,7 @@ def sensitivity(study: Study, *, output="energy_kJ", replicates=None, options: R
                            max_seconds=max_time)
     except ValueError as exc:
         if store is not None and "holds a run with other settings" in str(exc):
-            raise SceneError("--resume", f"{store} holds a run with other settings (study, seed, --samples "
+            raise SceneError("resume", f"{store} holds a run with other settings (study, seed, --samples "
                              "or output changed): run without --resume to start afresh") from None
         raise
     df, stopped = res.to_frame(), res.stopped
@@ -109,7 +109,7 @@ def _long_run_store(opts, reps):
     out, resume, max_time = opts.out, opts.resume, opts.max_time
     check_long_run(resume, out, max_time)
     if (resume or max_time is not None) and reps < 2:
-        raise SceneError("--resume" if resume else "--max-time", "needs [analysis] replicates >= 2: it works "
+        raise SceneError("resume" if resume else "max_time", "needs [analysis] replicates >= 2: it works "
                          "between independent scrambles (SALib's bootstrap interval is one run)", reps)
     if out is None or reps < 2:
         return None

@@ -28,7 +28,7 @@ def simulate(study: Study, *, catalogue=None, method=None, options: RunOptions |
     opts = RunOptions.of(options, settings)
     m = _method(study, method)
     if m == "is":
-        raise SceneError("--method", "importance sampling gives one probability per level, each needing its "
+        raise SceneError("method", "importance sampling gives one probability per level, each needing its "
                          "own design point: for curves use subset (calibrate and select take is)", "is")
     if m == "subset":
         return _simulate_subset(study, opts, catalogue=catalogue)

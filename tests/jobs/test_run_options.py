@@ -52,3 +52,16 @@ def test_the_documents_text_has_its_notes():
     assert doc.text().splitlines()[-1] == "note: 3 of 20,000 samples undefined"
     assert doc.text().startswith(f"{golden['study']}: 20,000 samples")
     assert set(doc.to_frame()["output"]) == set(golden["outputs"])
+
+
+def test_the_library_names_a_keyword_and_the_command_line_its_flag(capsys):
+    """Issue 25: a job names the keyword it was given (``method``), the CLI the flag (``--method``)."""
+    from flexbarrier.cli import main
+    from flexbarrier.errors import SceneError
+    study = Study.from_toml(STUDY)
+    with pytest.raises(SceneError) as info:
+        simulate(study, method="is", samples=100)
+    assert info.value.field == "method"
+    assert main(["simulate", str(STUDY), "--method", "is", "--samples", "100"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("flexbarrier: error: --method: importance sampling gives one probability") and "\n" not in err

@@ -531,7 +531,7 @@ def test_a_run_projected_beyond_an_hour_needs_max_time_or_yes():
     from flexbarrier import jobs
     from flexbarrier.errors import CostNotice, SceneError
     study = Study.from_toml(STUDY)
-    with pytest.raises(SceneError, match=r"--yes.*projected.*h"):
+    with pytest.raises(SceneError, match=r"yes: .*projected.*h"):
         jobs.simulate(study, samples=10**11)
     with warnings.catch_warnings():
         warnings.simplefilter("error", CostNotice)
@@ -633,7 +633,7 @@ def test_sensitivity_long_run_flags_need_scrambles():
     there is no boundary to stop or resume at."""
     from flexbarrier.errors import SceneError
     from flexbarrier.jobs import sensitivity
-    with pytest.raises(SceneError, match=r"--max-time: needs \[analysis\] replicates >= 2"):
+    with pytest.raises(SceneError, match=r"max_time: needs \[analysis\] replicates >= 2"):
         sensitivity(Study.from_toml(A2_STUDY), samples=1000, replicates=0, max_time=5.0)
 
 
