@@ -23,6 +23,7 @@ from reliability.executors import EXECUTORS
 from .assessment import assessment, assessment_record
 from .errors import InputError, Notice, SceneError
 from .io import finish_output, start_output, write_text_atomic
+from .model.outputs import GOVERNING, OUTPUTS, continuous
 from .physics.mechanisms import MARCH_MECHANISMS, SCHEMES
 from .scene import Scene
 from .sheet import calculation_sheet
@@ -482,6 +483,11 @@ def _add_scene_commands(sub):
     m.set_defaults(func=cmd_march)
 
 
+#: The continuous outputs a study's model may give (model.OUTPUTS), for --output's help.
+_OUTPUT_HELP = (f"{GOVERNING} (default), " + ", ".join(k for k in continuous(OUTPUTS) if k != GOVERNING)
+                + " (as the study's model gives them)")
+
+
 def _add_study_commands(sub):
     """simulate, sensitivity, calibrate, select and report: a study file."""
     j = _add_study_job(sub, "simulate", cmd_simulate, "exceedance curves of E_B and run-up height")
@@ -492,8 +498,7 @@ def _add_study_commands(sub):
     _add_method(j)
     _add_long_run(j)
     j = _add_study_job(sub, "sensitivity", cmd_sensitivity, "first-order and total Sobol indices")
-    j.add_argument("--output", default="energy_kJ",
-                   help="energy_kJ (default), runup_height_m, energy_height_m, design_force_kN, ...")
+    j.add_argument("--output", default=GOVERNING, help=_OUTPUT_HELP)
     _add_long_run(j, "the first scramble boundary after S seconds, two scrambles done (the indices are those "
                      "of the scrambles done)")
     for name, func, help_ in (("calibrate", cmd_calibrate, "design factor for a target probability"),
@@ -505,9 +510,7 @@ def _add_study_commands(sub):
         _add_method(j)
         _add_long_run(j)
         if name == "calibrate":
-            j.add_argument("--output", default="energy_kJ",
-                           help="the output to factor: energy_kJ (default), design_force_kN, max_deflection_m "
-                                "(dynamic level), runup_height_m, ...")
+            j.add_argument("--output", default=GOVERNING, help="the output to factor: " + _OUTPUT_HELP)
         if name == "select":
             j.add_argument("--catalogue", metavar="FILE.csv",
                            help="name, energy_rating_kJ[, height_m, sel_kJ, force_capacity_kN]")

@@ -68,7 +68,8 @@ def _nominal_outputs(study, model) -> dict:
 
 def _check_output(output, available, flag="output"):
     """One line when ``output`` is not a continuous output of this study's model."""
-    names = [k for k in available if ":" not in k and k != "capacity_exceeded"]
+    from ..model.outputs import continuous
+    names = continuous(available)
     if output not in names:
         raise SceneError(flag, "must be an output of this study's model: " + ", ".join(names), output)
 

@@ -10,6 +10,8 @@ from reliability.writers import write_tables
 from ..documents import SimulateDocument
 from ..errors import SceneError
 from ..io import load_catalogue
+from ..model.outputs import OUTPUTS
+from ..model.outputs import levels as output_levels
 from ..study import Study
 from .engine import _provenance, _require_seed, _run, stopped_record
 from .options import RunOptions
@@ -48,6 +50,17 @@ def _levels(study, catalogue):
     return products, capacities, e_levels, f_levels, [hb] if hb else [2.0, 3.0, 4.0, 5.0, 6.0, 8.0]
 
 
+def _level_sources(study, model, e_levels, f_levels, h_levels) -> dict:
+    """What the registry's study-dependent levels are read from (model.outputs.levels)."""
+    return {"ratings": e_levels, "heights": h_levels, "forces": f_levels,
+            "capacity": [model.level.curve.capacity] if model.level.name == "dynamic" else [],
+            "flow_width_limit": [study.settings.max_flow_width_m]}
+
+
+#: The outputs whose tail ``simulate --method subset`` runs (one subset simulation each).
+SUBSET_OUTPUTS = ("energy_kJ", "energy_height_m", "runup_height_m", "design_force_kN", "max_deflection_m")
+
+
 def _simulate_subset(study, opts, *, catalogue):
     import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
     t0 = time.perf_counter()
@@ -57,12 +70,9 @@ def _simulate_subset(study, opts, *, catalogue):
     _preload_figures(out)
     model = study.job_model(seed=seed)
     probe = _nominal_outputs(study, model)
-    levels = {"energy_kJ": e_levels, "energy_height_m": h_levels, "runup_height_m": h_levels,
-              "design_force_kN": f_levels}
-    outputs = [k for k in ("energy_kJ", "energy_height_m", "runup_height_m", "design_force_kN") if k in probe]
-    if model.level.name == "dynamic":
-        outputs.append("max_deflection_m")
-        levels["max_deflection_m"] = [model.level.curve.capacity]
+    levels = output_levels(probe, _level_sources(study, model, e_levels, f_levels, h_levels))
+    # a subset run a tail: the energies' and heights' curves, the design force's and the deflection's
+    outputs = [k for k in SUBSET_OUTPUTS if k in probe]
     p_min = min([1e-6] + list(study.settings.target_probabilities or []))
     curves, records = {}, {}
     for k, name in enumerate(outputs + [f"energy_kJ:{m}" for m in study.scene.mechanisms]):
@@ -225,27 +235,10 @@ def _simulate(study, opts: RunOptions, *, catalogue=None):
     products, capacities, e_levels, f_levels, h_levels = _levels(study, catalogue)
     _preload_figures(out)
     model = study.job_model(seed=seed)
-    outputs = ["energy_kJ", "energy_height_m"] + (["runup_height_m"] if "run-up" in study.scene.mechanisms else [])
-    levels = {"energy_kJ": e_levels, "energy_height_m": h_levels, "runup_height_m": h_levels}
-    if model.level.name == "dynamic":   # the Section 7 model's own outputs, beside E_B
-        outputs += ["barrier_work_kJ", "peak_force_kN", "max_deflection_m", "capacity_exceeded"]
-        levels.update(barrier_work_kJ=e_levels, max_deflection_m=[model.level.curve.capacity],
-                      capacity_exceeded=[0.5])
     probe = _nominal_outputs(study, model)
-    if "design_force_kN" in probe:   # a mechanism that gives a force (issue 16)
-        outputs.append("design_force_kN")
-        levels["design_force_kN"] = f_levels
-    levels.update({f"energy_kJ:{m}": e_levels for m in study.scene.mechanisms})
-    if "flow_width_m" in probe:
-        levels["flow_width_m"] = [study.settings.max_flow_width_m]
-    if "energy_from_nothing" in probe:
-        levels["energy_from_nothing"] = [0.5]
-    for name in ("dem_peak_force_kN", "dem_final_force_kN"):   # the DEM rung's forces, from its PCE (issue 15)
-        if name in probe:
-            outputs.append(name)
-            levels[name] = f_levels
-    if "energy_diagnosed_kJ" in probe:   # [model] mechanism_rule = "diagnosed" (issue 15)
-        levels.update(energy_diagnosed_kJ=e_levels, outside_mechanism_map=[0.5], pileup_probability=[0.5])
+    # the outputs with a curve, and the levels of every output the model gives: from the registry
+    outputs = [k for k, o in OUTPUTS.items() if o.curve and k in probe]
+    levels = output_levels(probe, _level_sources(study, model, e_levels, f_levels, h_levels))
     res = _run(study, model, levels, opts, keep=outputs)
     doc = {"study": study.name, "method": "sampling", "samples": res.samples, "seed": seed,
            "sampler": res.plan.sampler, "held": study.scene.held, "fidelity": _fidelity(study, model),

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Output", "OUTPUTS", "spec", "name", "candidate_key"]
+__all__ = ["Output", "OUTPUTS", "GOVERNING", "spec", "name", "candidate_key", "continuous", "levels"]
 
 
 @dataclass(frozen=True)
@@ -19,9 +19,16 @@ class Output:
 
     ``family`` is what it measures: ``energy``, ``force``, ``height``, ``deflection``, ``width``,
     ``probability``, ``indicator`` (0/1 per sample) or ``margin``; ``per`` is what a name
-    qualifies (``mechanism``, ``candidate`` or None); ``levels`` the default levels of an
-    exceedance curve where they do not depend on the study (an indicator's 0.5); ``when`` says
-    which studies have it.
+    qualifies (``mechanism``, ``candidate`` or None); ``when`` says which studies have it.
+
+    ``levels`` are the levels of its exceedance curve in a Monte Carlo job: a tuple where they do
+    not depend on the study (an indicator's 0.5), else what they are read from -- ``"ratings"``
+    (the energy levels: [analysis] energy_levels_kJ, else the catalogue's ratings), ``"heights"``
+    (the scene's barrier height, else a grid), ``"forces"`` (force_levels_kN, else the
+    catalogue's force capacities, else a 1-2-5 grid), ``"capacity"`` (the barrier curve's
+    deflection capacity), ``"flow_width_limit"`` ([analysis] max_flow_width_m); None: no curve.
+    ``curve`` says whether ``simulate`` reports its curve under ``outputs`` (the others it tracks
+    for a record of their own: the domain, the mechanism map).
     """
 
     base: str
@@ -30,41 +37,72 @@ class Output:
     family: str
     when: str
     per: tuple = ()
-    levels: tuple | None = None
+    levels: tuple | str | None = None
+    curve: bool = False
 
 
-def _o(base, label, unit, family, when, per=(), levels=None):
-    return Output(base, label, unit, family, when, per, levels)
+def _o(base, label, unit, family, when, per=(), levels=None, curve=False):
+    return Output(base, label, unit, family, when, per, levels, curve)
 
 
 _HALF = (0.5,)
+#: In the order ``simulate`` writes its ``outputs``.
 OUTPUTS: dict[str, Output] = {o.base: o for o in (
-    _o("energy_kJ", "impact energy E_B (governing)", "kJ", "energy", "always", ("", "mechanism")),
-    _o("energy_height_m", "energy height U0^2/2g", "m", "height", "always"),
-    _o("runup_height_m", "run-up deposit height (eq. 6.18)", "m", "height", "with the run-up mechanism"),
-    _o("design_force_kN", "design force", "kN", "force", "where a mechanism gives a force", ("", "mechanism")),
-    _o("flow_width_m", "flow width Q0/(U0 h0)", "m", "width", "the discharge held, no hydrograph"),
-    _o("pileup_probability", "probability of pile-up (mechanism map)", "-", "probability",
-       "mechanism_rule = 'diagnosed'"),
-    _o("outside_mechanism_map", "outside the mechanism map", "-", "indicator", "mechanism_rule = 'diagnosed'",
-       levels=_HALF),
-    _o("energy_diagnosed_kJ", "diagnosed impact energy p E_pile-up + (1 - p) E_run-up", "kJ", "energy",
-       "mechanism_rule = 'diagnosed'"),
-    _o("barrier_work_kJ", "work done on the barrier", "kJ", "energy", "the dynamic level", ("", "mechanism")),
-    _o("peak_force_kN", "peak barrier force", "kN", "force", "the dynamic level", ("", "mechanism")),
+    _o("energy_kJ", "impact energy E_B (governing)", "kJ", "energy", "always", ("", "mechanism"), "ratings", True),
+    _o("energy_height_m", "energy height U0^2/2g", "m", "height", "always", levels="heights", curve=True),
+    _o("runup_height_m", "run-up deposit height (eq. 6.18)", "m", "height", "with the run-up mechanism",
+       levels="heights", curve=True),
+    _o("barrier_work_kJ", "work done on the barrier", "kJ", "energy", "the dynamic level", ("", "mechanism"),
+       "ratings", True),
+    _o("peak_force_kN", "peak barrier force", "kN", "force", "the dynamic level", ("", "mechanism"), curve=True),
     _o("max_deflection_m", "largest barrier deflection", "m", "deflection", "the dynamic level",
-       ("", "mechanism")),
+       ("", "mechanism"), "capacity", True),
     _o("capacity_exceeded", "barrier capacity exceeded", "-", "indicator", "the dynamic level",
-       ("", "mechanism"), _HALF),
+       ("", "mechanism"), _HALF, True),
+    _o("design_force_kN", "design force", "kN", "force", "where a mechanism gives a force", ("", "mechanism"),
+       "forces", True),
+    _o("dem_peak_force_kN", "DEM peak barrier force", "kN", "force", "the DEM rung (its PCE)", levels="forces",
+       curve=True),
+    _o("dem_final_force_kN", "DEM final barrier force", "kN", "force", "the DEM rung (its PCE)", levels="forces",
+       curve=True),
+    _o("flow_width_m", "flow width Q0/(U0 h0)", "m", "width", "the discharge held, no hydrograph",
+       levels="flow_width_limit"),
     _o("energy_from_nothing", "barrier took more energy than was available", "-", "indicator",
        "the dynamic level, direct runs", levels=_HALF),
-    _o("dem_peak_force_kN", "DEM peak barrier force", "kN", "force", "the DEM rung (its PCE)"),
-    _o("dem_final_force_kN", "DEM final barrier force", "kN", "force", "the DEM rung (its PCE)"),
+    _o("energy_diagnosed_kJ", "diagnosed impact energy p E_pile-up + (1 - p) E_run-up", "kJ", "energy",
+       "mechanism_rule = 'diagnosed'", levels="ratings"),
+    _o("outside_mechanism_map", "outside the mechanism map", "-", "indicator", "mechanism_rule = 'diagnosed'",
+       levels=_HALF),
+    _o("pileup_probability", "probability of pile-up (mechanism map)", "-", "probability",
+       "mechanism_rule = 'diagnosed'", levels=_HALF),
     _o("fail", "candidate fails", "-", "indicator", "a catalogue", ("candidate",), _HALF),
     _o("margin", "candidate's margin (> 0: fails)", "-", "margin", "a catalogue", ("candidate",)),
     _o("force_exceeded", "design force above the candidate's force capacity", "-", "indicator",
        "a catalogue with force_capacity_kN", ("candidate",), _HALF),
 )}
+
+#: The governing impact energy: the output every job reports first and factors by default.
+GOVERNING = "energy_kJ"
+
+
+def continuous(names) -> list[str]:
+    """The outputs among ``names`` a design value can be read off: unqualified, not a 0/1
+    indicator (what ``calibrate --output`` and ``sensitivity --output`` take)."""
+    return [k for k in names if ":" not in k and k in OUTPUTS and OUTPUTS[k].family != "indicator"
+            and (not OUTPUTS[k].per or "" in OUTPUTS[k].per)]
+
+
+def levels(names, sources: dict) -> dict:
+    """The exceedance levels of each output among ``names`` that has them: the registry's tuple, or
+    ``sources[kind]`` for the study-dependent kinds (``ratings``, ``heights``, ...); a
+    mechanism's ``energy_kJ:<m>`` takes its base's levels. Names without levels are left out."""
+    out = {}
+    for k in names:
+        o = OUTPUTS.get(k.partition(":")[0])
+        if o is None or o.levels is None or (":" in k and o.base != GOVERNING):
+            continue
+        out[k] = list(o.levels) if isinstance(o.levels, tuple) else list(sources[o.levels])
+    return out
 
 
 def candidate_key(index: int, candidate_name: str) -> str:
