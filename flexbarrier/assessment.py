@@ -263,4 +263,4 @@ def assessment_record(df) -> dict:
         out["message"] = (f"{', '.join(df.attrs['unfinished'])} did not finish within model.duration = "
                           f"{df.attrs['scene']['duration']:g} s: no governing mechanism (raise model.duration)")
     from .documents import AssessDocument  # here: `flexbarrier assess` without --json does not build the classes
-    return AssessDocument(**out).to_dict()
+    return AssessDocument(**out)

@@ -129,6 +129,68 @@ def _bound(x, spec=".3f") -> str:
     return "open" if x is None or not math.isfinite(x) else format(x, spec)
 
 
+def _text_table(header, rows) -> str:
+    """Columns right-justified and joined by one space (as pandas' ``to_string(index=False)``)."""
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
+    return "\n".join(" ".join(c.rjust(w) for c, w in zip(line, widths)) for line in [header, *rows])
+
+
+def _assess_table(doc) -> str:
+    """The mechanisms' table of ``flexbarrier assess``, the governing one starred."""
+    rows_in = doc["mechanisms"]
+    extra = [c for c in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m", "capacity_exceeded")
+             if any(c in r for r in rows_in)]
+    gov = (doc.get("governing") or {}).get("mechanism")
+
+    def fmt(v, spec):
+        return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, spec)
+    header = [" ", "mechanism", "energy_kJ", "duration_s", "runup_height_m", "limited_by", "design_force_kN",
+              *extra]
+    rows = []
+    for r in rows_in:
+        line = ["*" if r["mechanism"] == gov else "", r["mechanism"], fmt(r["energy_kJ"], ",.1f"),
+                fmt(r["duration_s"], ".2f"), fmt(r["runup_height_m"], ".2f"),
+                r["limited_by"] if isinstance(r["limited_by"], str) else "-", fmt(r["design_force_kN"], ",.1f")]
+        line += [fmt(r.get(c), ",.2f") for c in extra[:3]]
+        if "capacity_exceeded" in extra:
+            v = r.get("capacity_exceeded")
+            line.append("-" if not isinstance(v, bool) else ("yes" if v else "no"))
+        rows.append(line)
+    return _text_table(header, rows)
+
+
+def _assess_text(doc, title) -> str:
+    sc = doc["scene"]
+    q0 = sc["discharge"] if sc.get("discharge") is not None else sc["velocity"] * sc["depth"] * sc["width"]
+    lines = [f"{title}: {doc['held']} held, Q0 = {q0:g} m^3/s", f"fidelity: {sc['fidelity']} ({sc['fidelity_reason']})"]
+    if sc["defaults"]:
+        lines.append("defaults used: " + ", ".join(f"{d} = {sc[d]}" for d in sc["defaults"]))
+    lines += ["", _assess_table(doc), ""]
+    if doc.get("unfinished"):
+        lines.append(f"governing: none -- {', '.join(doc['unfinished'])} did not finish within model.duration = "
+                     f"{sc['duration']:g} s (raise model.duration)")
+    else:
+        lines.append(f"governing (*): {doc['governing']['mechanism']}, E_B = {doc['governing']['energy_kJ']:,.1f} kJ")
+    g = doc.get("governing_force")
+    lines.append(f"governing force: {g['mechanism']}, {g['design_force_kN']:,.1f} kN ({g['design_force_basis']})"
+                 if g else f"design force: none ({doc['mechanisms'][0]['design_force_basis']})")
+    d = doc.get("mechanism_rule")
+    if d and d["pileup_probability"] is None:
+        lines.append(f"diagnosed mechanism: none -- {d['message']}")
+    elif d:
+        lo, hi = d["pileup_probability_band_90"] or (math.nan, math.nan)
+        lines.append(f"diagnosed (DEM mechanism map): p(pile-up) = {d['pileup_probability']:.2f} [90 %: {lo:.2f}, "
+                     f"{hi:.2f}], E_diag = {d['energy_diagnosed_kJ']:,.1f} kJ beside the maximum "
+                     f"{d['energy_maximum_kJ']:,.1f} kJ")
+    d = doc.get("dem")
+    if d:
+        lines.append(f"DEM (Section 4, {d['particles']:,} particles, {d['provenance']['wall_time_s']:.0f} s): "
+                     f"{d['diagnosed_mechanism'] or 'no deposit to judge'}; barrier force peak "
+                     f"{d['peak_force_kN']:,.1f} kN, at the end {d['final_force_kN']:,.1f} kN; status {d['status']}")
+    lines.append(f"energy height U0^2/2g = {doc['energy_height_m']:.2f} m")
+    return "\n".join(lines)
+
+
 def _simulate_text(doc, title) -> str:
     e = doc["outputs"]["energy_kJ"]
     subset = doc.get("method") == "subset"
@@ -250,6 +312,10 @@ class AssessDocument(Document):
     @property
     def status(self) -> str:
         return "unfinished" if self.unfinished else "complete"
+
+    def text(self, title: str | None = None) -> str:
+        """What ``flexbarrier assess`` prints (``title``: default "Scene '<name>'")."""
+        return _assess_text(self, title or f"Scene {self['scene'].get('name')!r}")
 
     def to_frame(self):
         """One row per mechanism: E_B, duration, run-up height, design force..."""

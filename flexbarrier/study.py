@@ -14,116 +14,26 @@ height of eq. 6.18.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
-from reliability import Joint, SpecError, distribution
+from reliability import Joint, SpecError
 
 from . import model
 from .analysis import AnalysisSettings
 from .io import Barrier, load_catalogue, load_mechanism_map, read_catalogue, read_csv_rows, read_toml
 from .model import Level
-from .scene import Scene, SceneError, where
+from .model.surrogates import _Log, _LogPCE, _Memo
+from .scene import Scene, SceneError
+from .uncertain import UNCERTAIN_INPUTS, _check_uncertain, _marginal, _pairs, _spec_error
 
 __all__ = ["Study", "StudyModel", "UNCERTAIN_INPUTS"]
 # Barrier, load_catalogue, read_catalogue and read_csv_rows moved to flexbarrier.io; the names
 # stay importable from here for the scripts that took them from this module.
 _MOVED = (Barrier, load_catalogue, read_catalogue, read_csv_rows)
-
-#: Inputs a study may mark uncertain, with the interval their support must lie in.
-UNCERTAIN_INPUTS = {
-    "volume": (0.0, math.inf), "density": (500.0, 3000.0),
-    "velocity": (0.0, math.inf), "depth": (0.0, math.inf),
-    "width": (0.0, math.inf), "discharge": (0.0, math.inf),
-    "basal_friction_angle": (0.0, 90.0), "ramp_friction_angle": (0.0, 90.0),
-    "deposit_angle": (0.0, 90.0), "path_angle": (0.0, 90.0),
-    "pressure_coefficient": (0.0, math.inf), "barrier_height": (0.0, math.inf),
-    "barrier_width": (0.0, math.inf), "earth_pressure_coefficient": (0.0, 5.0),
-    "wartmann_duration": (0.0, math.inf),
-}
-
-
-def _support_ok(name, dist):
-    """The distribution's support lies inside the field's rule (an end point itself has
-    probability zero, so a lognormal's support [0, inf) suits a field that must be > 0)."""
-    lo, hi = UNCERTAIN_INPUTS[name]
-    s_lo, s_hi = dist.support
-    return s_lo >= lo and s_hi <= hi
-
-
-def _rule_text(name):
-    lo, hi = UNCERTAIN_INPUTS[name]
-    return f"[{lo:g}, {hi:g}]"
-
-
-def _marginal(name, spec):
-    """The distribution of ``[uncertain.NAME]``, checked against the input's rule."""
-    if name not in UNCERTAIN_INPUTS:
-        known = ", ".join(UNCERTAIN_INPUTS)
-        raise SceneError(f"uncertain.{name}", "unknown input", hint=f"known: {known}")
-    try:
-        dist = distribution(spec, f"uncertain.{name}")
-    except SpecError as exc:
-        raise _spec_error(exc) from None
-    if not _support_ok(name, dist):
-        hint = None
-        if dist.kind == "normal":
-            hint = "a normal distribution reaches outside it; use lognormal or truncated-normal"
-        raise SceneError(f"uncertain.{name}", f"support must lie within {_rule_text(name)} "
-                         f"(the rule of {where(name)})", f"{dist.kind} with support {list(dist.support)}",
-                         hint=hint)
-    return dist
-
-
-def _check_uncertain(scene, unc):
-    """What is uncertain fits the scene: the held one of width and discharge, the DEM's material."""
-    if {"width", "discharge"} & set(unc) and scene.width is not None and scene.discharge is not None:
-        raise SceneError("uncertain", "the scene gives both width and discharge: give one, so that "
-                         "it is clear which is held")
-    if scene.width is not None and scene.discharge is not None and {"velocity", "depth"} & set(unc):
-        raise SceneError("debris.discharge", "width and discharge are both given while velocity or depth "
-                         "is uncertain: give the one to hold fixed")
-    if scene.fidelity == "dem":      # the [dem] table, as `flexbarrier dem` checks it (no engine needed)
-        from .dem import dem_spec
-        dem_spec(scene, dict(scene.dem_table or {}))
-        material = (scene.dem_table or {}).get("material", "viscous")
-        if "basal_friction_angle" in unc and material != "custom":
-            raise SceneError("uncertain.basal_friction_angle", "at model.fidelity = 'dem' a sampled friction angle "
-                             "sets the DEM's material: it needs [dem] material = 'custom' (with damping_ratio)",
-                             material)
-    if "width" in unc and scene.held == "discharge":
-        raise SceneError("uncertain.width", "the scene holds the discharge; make the discharge uncertain "
-                         "or give the width in the scene")
-    if "discharge" in unc and scene.held == "width":
-        raise SceneError("uncertain.discharge", "the scene holds the width; make the width uncertain "
-                         "or give the discharge in the scene")
-
-
-def _pairs(corr, marginals) -> dict:
-    """The correlations of ``[correlation.A] B = rho``, between inputs marked uncertain."""
-    pairs = {}
-    for a, inner in corr.items():
-        if a == "kind":
-            continue
-        if not isinstance(inner, Mapping):
-            raise SceneError(f"correlation.{a}", "must be a table of correlations, e.g. [correlation.velocity] "
-                             "depth = 0.5")
-        for b, rho in inner.items():
-            for n in (a, b):
-                if n not in marginals:
-                    raise SceneError(f"correlation.{a}.{b}", f"{n!r} is not marked uncertain")
-            if isinstance(rho, bool) or not isinstance(rho, (int, float)) or not math.isfinite(rho):
-                raise SceneError(f"correlation.{a}.{b}", "must be a number within (-1, 1)", rho)
-            pairs[(a, b)] = float(rho)
-    return pairs
-
-
-def _spec_error(exc: SpecError) -> SceneError:
-    return SceneError(exc.field, exc.rule, exc.value, exc.hint)
 
 
 @dataclass(frozen=True, eq=False)
@@ -215,52 +125,6 @@ class StudyModel:
 
     def __call__(self, x):
         return model.run(self.plan, x, model.SurrogateDynamic(self.surrogates) if self.surrogates else None)
-
-
-class _Memo:
-    """One run of the dynamic model per design, shared by the PCEs of all its outputs."""
-
-    def __init__(self, f):
-        self.f, self.cache = f, {}
-
-    def __call__(self, x):
-        key = tuple((k, np.asarray(v).tobytes()) for k, v in sorted(x.items()))
-        if key not in self.cache:
-            self.cache[key] = self.f(x)
-        return self.cache[key]
-
-
-class _Log:
-    """The logarithm of a positive output: energies, forces and deflections span decades and
-    grow like powers of the velocity, which a polynomial in the log follows far better."""
-
-    def __init__(self, f, name):
-        self.f, self.name = f, name
-
-    def __call__(self, x):
-        y = np.asarray(self.f(x)[self.name], dtype=float)
-        return {self.name: np.log(np.maximum(y, 1e-300))}
-
-
-@dataclass(frozen=True, eq=False)
-class _LogPCE:
-    """exp of a PCE of the log; its error statements are of the log (relative errors)."""
-
-    pce: Any
-
-    @property
-    def joint(self):
-        return self.pce.joint
-
-    @property
-    def output(self):
-        return self.pce.output
-
-    def __call__(self, x):
-        return {self.output: np.exp(self.pce(x)[self.output])}
-
-    def summary(self) -> dict:
-        return {**self.pce.summary(), "fitted_to": "log of the output (errors are of the log)"}
 
 
 @dataclass(frozen=True, eq=False)

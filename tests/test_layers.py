@@ -22,9 +22,9 @@ LAYERS = [
     ("scene", ("flexbarrier.scene", "flexbarrier.analysis")),
     ("dem", "flexbarrier.dem"),          # the DEM job's driver, figure and the engine's own script
     ("model", "flexbarrier.model"),      # the model pipeline: plan, evaluate, judge, outputs (issue 25)
-    ("study", ("flexbarrier.study", "flexbarrier.assessment", "flexbarrier.sheet")),
+    ("study", ("flexbarrier.study", "flexbarrier.uncertain", "flexbarrier.assessment", "flexbarrier.sheet")),
     ("jobs", ("flexbarrier.jobs", "flexbarrier.plots")),
-    ("cli", ("flexbarrier.cli", "flexbarrier.__main__", "flexbarrier._entry")),
+    ("cli", ("flexbarrier.cli", "flexbarrier.cli_args", "flexbarrier.__main__", "flexbarrier._entry")),
 ]
 #: Third-party packages the physics may use (besides the standard library).
 PHYSICS_THIRD_PARTY = {"numpy", "scipy", "numba"}
