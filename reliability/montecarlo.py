@@ -464,7 +464,8 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
     # collected (which may be never before the interpreter waits for them at exit)
     try:
         with closing(results_in_order()) as ordered:
-            per_rep, stopped = _combine(ordered, plan, len(chunks), done, keep, bar, stop, levels, edges, budget)
+            per_rep, stopped = _combine(ordered, plan, len(chunks), done, keep, bar, stop=stop, levels=levels,
+                                        edges=edges, budget=budget)
     finally:
         if bar:
             bar.close()
@@ -506,7 +507,7 @@ def _bar(progress, total, initial):
     return tqdm(total=total, initial=initial, unit="chunk", desc="Monte Carlo")
 
 
-def _combine(ordered, plan, n_chunks, done, keep, bar, stop, levels, edges, budget):
+def _combine(ordered, plan, n_chunks, done, keep, bar, *, stop, levels, edges, budget):
     """Fold the chunks, in block order, into one accumulator per output and replicate (the
     replicates side by side). Adaptive stopping and the time budget are checked after every chunk
     -- a block, where either is set -- so where a run stops does not depend on chunking."""

@@ -49,7 +49,7 @@ class FORMResult(ProbabilityEstimate):
     ci_method: str = "none: FORM's error is its linearisation's, not a sampling one"
 
 
-def _form_result(beta, p, u, x, alpha, calls, it, converged, message, mean_fails) -> FORMResult:
+def _form_result(beta, p, u, x, alpha, calls, *, it, converged, message, mean_fails) -> FORMResult:
     status = ("no gradient" if math.isnan(beta) else "mean fails" if mean_fails
               else "converged" if converged else "not converged")
     return FORMResult(beta=beta, probability=p, design_point_u=u, design_point=x, alpha=alpha, n_calls=calls,
@@ -88,9 +88,9 @@ def form(g, joint: Joint, *, tol: float = 1e-8, max_iter: int = 200, step: float
                 x = joint.from_normal(u[None, :])
                 return _form_result(math.nan, math.nan, u, {n: float(np.asarray(v).reshape(-1)[0])
                                                             for n, v in x.items()},
-                                    {n: math.nan for n in names}, calls, it, False,
-                                    f"the limit state has no gradient at the mean point (step {step:g} in U): "
-                                    "FORM cannot search; use sampling", bool(g0 <= 0))
+                                    {n: math.nan for n in names}, calls, it=it, converged=False,
+                                    message=f"the limit state has no gradient at the mean point (step {step:g} "
+                                    "in U): FORM cannot search; use sampling", mean_fails=bool(g0 <= 0))
             message = "the limit state has no gradient at the current point"
             break
         new = (grad @ u - g0) / norm2 * grad
@@ -124,7 +124,8 @@ def form(g, joint: Joint, *, tol: float = 1e-8, max_iter: int = 200, step: float
     x = joint.from_normal(u[None, :])
     alpha = {n: float(u[k] / abs(beta)) if beta else 0.0 for k, n in enumerate(names)}
     return _form_result(beta, float(special.ndtr(-beta)), u, {n: float(np.asarray(v).reshape(-1)[0])
-                        for n, v in x.items()}, alpha, calls, it, converged, message, bool(mean_fails))
+                        for n, v in x.items()}, alpha, calls, it=it, converged=converged, message=message,
+                        mean_fails=bool(mean_fails))
 
 
 def design_points(g, joint: Joint, *, radius: float = 2.0, max_starts: int = 41, angle: float = 0.9,
@@ -168,7 +169,7 @@ class ISResult(ProbabilityEstimate):
         return self.reliability_index
 
 
-def _is_result(p, se, cov, lo, hi, calls, seed, trusted, warning, found_n, ci_method=None) -> ISResult:
+def _is_result(p, se, cov, lo, hi, calls, seed, *, trusted, warning, found_n, ci_method=None) -> ISResult:
     status = "untrusted" if trusted is False else ("no failure" if p == 0 else "complete")
     message = warning or (f"P = {p:.4g} (CoV {cov:.3g}) from {calls:,} model runs" if p else
                           f"no failure among the samples ({calls:,} model runs): no finite upper bound")
@@ -238,13 +239,15 @@ def importance_sampling(g, joint: Joint, samples: int, *, seed: int, center=None
         # No sample failed: the estimate is 0 and its CLT interval would be [0, 0], which says
         # far more than the run knows. Without the weights of the failure region there is no
         # finite upper bound, so none is claimed.
-        return _is_result(0.0, 0.0, math.inf, 0.0, math.inf, n + extra, seed, trusted, warning, found_n,
-                          f"none: no failure among {n} samples (no finite upper bound without the "
-                          "weights of the failure region)")
+        return _is_result(0.0, 0.0, math.inf, 0.0, math.inf, n + extra, seed, trusted=trusted,
+                          warning=warning, found_n=found_n,
+                          ci_method=f"none: no failure among {n} samples (no finite upper bound without the "
+                                    "weights of the failure region)")
     var = max(s2 / n - p * p, 0.0) / n
     se = math.sqrt(var)
     z = float(special.ndtri(0.5 + conf / 2))
-    return _is_result(p, se, se / p, max(p - z * se, 0.0), p + z * se, n + extra, seed, trusted, warning, found_n)
+    return _is_result(p, se, se / p, max(p - z * se, 0.0), p + z * se, n + extra, seed, trusted=trusted,
+                      warning=warning, found_n=found_n)
 
 
 #: pCN's correlation: u' = rho u + sqrt(1 - rho^2) z (Papaioannou et al. 2015's default)
@@ -479,7 +482,7 @@ def _axes(seeds, lam):
     return v, step, np.sqrt(1.0 - step * step)
 
 
-def _chains(evaluate, cu, cy, b, steps, rng, axes_chain, lam, rho=PCN_RHO):
+def _chains(evaluate, cu, cy, b, steps, rng, axes_chain, *, lam, rho=PCN_RHO):
     """Markov chains from the seeds (cu, cy) conditioned on Y >= b, ``steps`` steps each; one model
     call per step for all chains.
 
@@ -602,7 +605,7 @@ def subset_tail(f, joint: Joint, samples_per_level: int, *, seed: int, p0: float
             axes_chain[rng.permutation(n_seed)[:int(round(axes_share * n_seed))]] = True
         kernels.append(float(axes_chain.mean()))
         seeds = order[:n_seed]
-        chain_u, chain_y, rate = _chains(evaluate, u[seeds], y[seeds], b, steps, rng, axes_chain, lam, rho)
+        chain_u, chain_y, rate = _chains(evaluate, u[seeds], y[seeds], b, steps, rng, axes_chain, lam=lam, rho=rho)
         calls += n_seed * steps
         ancestors.append(np.repeat(ancestors[-1].ravel()[seeds], steps).reshape(n_seed, steps))
         u, y = chain_u.reshape(n, d), chain_y.reshape(n)

@@ -168,8 +168,9 @@ def sobol(model, output: str, joint: Joint, budget: int, *, seed: int, replicate
         n, replicates = replicate_plan(budget, d, replicates, second_order)
         children = [int(np.random.SeedSequence(seed, spawn_key=(r,)).generate_state(1)[0]) for r in range(replicates)]
         planned = replicates
-        s1, st, calls = _scrambles(model, output, joint, n, children, second_order, workers, executor, scheduler,
-                                   progress, store, max_seconds)
+        s1, st, calls = _scrambles(model, output, joint, n, children, second_order, workers=workers,
+                                   executor=executor, scheduler=scheduler, progress=progress, store=store,
+                                   max_seconds=max_seconds)
         replicates = len(s1)
         s1, st = np.array(s1), np.array(st)
         t = float(special.stdtrit(replicates - 1, 0.5 + conf / 2))   # Student t quantile
@@ -199,7 +200,7 @@ def _load_scramble(fh):
         return z["s1"], z["st"], int(z["calls"])
 
 
-def _scrambles(model, output, joint, n, children, second_order, workers, executor, scheduler, progress, store,
+def _scrambles(model, output, joint, n, children, second_order, *, workers, executor, scheduler, progress, store,
                max_seconds):
     """S1, ST of each scramble (from ``store`` where kept there) and the calls they spent."""
     import time

@@ -155,8 +155,10 @@ MAX_STEPS = 200_000
 _STATUS = {0: "at rest", 1: "past its peak", 2: "capacity exceeded", 3: "t_max reached", 4: "failed"}
 
 
-def _result(y, t_end, curve, barrier_mass, rho, barrier_height, peak_f, peak_d, wb_at_peak, cap_time,
-            status, message, history, static=None):
+def _result(y, t_end, curve, barrier_mass, rho, barrier_height, *, peak, status, message, history, static=None):
+    """The result of a run: ``peak`` is (the peak force, the largest deflection, the barrier's work
+    there, the time capacity was reached or NaN)."""
+    peak_f, peak_d, wb_at_peak, cap_time = peak
     md = rho * y[2]
     static_force = static(y[2]) if static is not None else np.zeros_like(y[2])
     ke = 0.5 * (barrier_mass + md) * y[1] ** 2
@@ -196,7 +198,7 @@ class _Setup:
     idle: np.ndarray
 
 
-def _setup(x, n, curve, barrier_mass, damping, form, hydrograph, velocity_scale, depth_scale) -> _Setup:
+def _setup(x, n, curve, barrier_mass, damping, form, *, hydrograph, velocity_scale, depth_scale) -> _Setup:
     """Pack the inputs ``x`` (arrays of n, or scalars with n = 0) into the core's rows."""
     K = _kernel()
     from .pileup import HUBL_DEPTH_EXPONENT, HUBL_FACTOR, HUBL_VELOCITY_EXPONENT
@@ -282,11 +284,13 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
     static = _static_terms(x)
     zero = {"time_s": np.zeros(1), "deflection_m": np.zeros(1), "velocity_m_s": np.zeros(1),
             "deposit_volume_m3": np.zeros(1), "barrier_force_kN": np.zeros(1), "barrier_energy_kJ": np.zeros(1)}
-    s = _setup(x, 0, curve, barrier_mass, damping, form, hydrograph, velocity_scale, depth_scale)
+    s = _setup(x, 0, curve, barrier_mass, damping, form, hydrograph=hydrograph, velocity_scale=velocity_scale,
+               depth_scale=depth_scale)
     if bool(s.idle[0]):
-        return _result(np.zeros(_N_STATE), 0.0, curve, barrier_mass, x["density"], barrier_height, 0.0, 0.0,
-                       0.0, np.nan, "at rest", "no debris arrives (no approach velocity or flow area): no impact",
-                       zero, static)
+        return _result(np.zeros(_N_STATE), 0.0, curve, barrier_mass, x["density"], barrier_height,
+                       peak=(0.0, 0.0, 0.0, np.nan), status="at rest",
+                       message="no debris arrives (no approach velocity or flow area): no impact", history=zero,
+                       static=static)
     opts = dict(method=method, rtol=rtol, atol=_atol(atol), max_step=max_step)
     if hydrograph is not None:   # keep steps inside the hydrograph's rows, whose kinks it must see
         opts["max_step"] = min(max_step, float(np.min(np.diff(hydrograph.time))))
@@ -298,8 +302,9 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
     history = {"time_s": t_all, "deflection_m": y_all[0], "velocity_m_s": y_all[1],
                "deposit_volume_m3": y_all[2], "barrier_force_kN": forces / 1e3,
                "barrier_energy_kJ": y_all[4] / 1e3}
-    return _result(y, t, curve, barrier_mass, x["density"], barrier_height, float(forces.max()),
-                   float(y_all[0].max()), float(y_all[4][k]), cap_t, status, message, history, static)
+    return _result(y, t, curve, barrier_mass, x["density"], barrier_height,
+                   peak=(float(forces.max()), float(y_all[0].max()), float(y_all[4][k]), cap_t), status=status,
+                   message=message, history=history, static=static)
 
 
 def _ivp_segments(K, s, x, t_max, opts, v_rest, stop_at_capacity):
@@ -333,7 +338,8 @@ def _ivp_segments(K, s, x, t_max, opts, v_rest, stop_at_capacity):
             K.rhs(t_, y_, md, arr, p, *sh, dy)
             return dy
 
-        events = _segment_events(K, p, sh, f, md, arr, s.capacity, volume, scale_f, v_rest, stop_at_capacity)
+        events = _segment_events(K, p, sh, f, md, arr, capacity_m=s.capacity, volume=volume, scale_f=scale_f,
+                                 v_rest=v_rest, stop_at_capacity=stop_at_capacity)
         end = min(t_max, s.duration) if arr else t_max
         if hold:
             events, end = events[:1], min(end, t + 1e-6)
@@ -380,7 +386,7 @@ def _after_segment(K, fired, t, y, mode, arriving, s, volume):
     return None, mode, arriving
 
 
-def _segment_events(K, p, sh, f, md, arr, capacity_m, volume, scale_f, v_rest, stop_at_capacity):
+def _segment_events(K, p, sh, f, md, arr, *, capacity_m, volume, scale_f, v_rest, stop_at_capacity):
     """The events that end one stretch of a friction mode: capacity (first: the one kept while the
     stick boundary is held), the inflow spent, the deposit stopping or letting go, and rest."""
     def capacity(t_, y_):
@@ -475,7 +481,8 @@ def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_m
                      np.asarray(barrier_mass), np.asarray(damping)).size
     x = {k: np.broadcast_to(v, (n,)) for k, v in x.items()}
     mb = np.broadcast_to(np.asarray(barrier_mass, dtype=float), (n,))
-    s = _setup(x, n, curve, mb, damping, form, hydrograph, velocity_scale, depth_scale)
+    s = _setup(x, n, curve, mb, damping, form, hydrograph=hydrograph, velocity_scale=velocity_scale,
+               depth_scale=depth_scale)
     K = _kernel()
     y = np.zeros((n, _N_STATE))
     out = np.zeros((n, K.N_OUT))
@@ -504,7 +511,8 @@ def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_m
         message += (f"; {stiff.size} sample(s) too stiff for the explicit step (more than {MAX_STEPS:,} steps) "
                     "were integrated with solve_ivp's LSODA")
     static = _static_terms(x)
-    return _result(y.T, out[:, K.T_END], curve, mb, x["density"], barrier_height, out[:, K.PEAK_F],
-                   out[:, K.PEAK_D], out[:, K.WB_PEAK], out[:, K.CAP_T], status, message,
-                   {"done": done, "status_code": code, "steps": out[:, K.STEPS].astype(np.int64),
-                    "step_evaluations": out[:, K.WORK].astype(np.int64)}, static)
+    return _result(y.T, out[:, K.T_END], curve, mb, x["density"], barrier_height,
+                   peak=(out[:, K.PEAK_F], out[:, K.PEAK_D], out[:, K.WB_PEAK], out[:, K.CAP_T]), status=status,
+                   message=message, history={"done": done, "status_code": code,
+                                             "steps": out[:, K.STEPS].astype(np.int64),
+                                             "step_evaluations": out[:, K.WORK].astype(np.int64)}, static=static)

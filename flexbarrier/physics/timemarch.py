@@ -353,8 +353,8 @@ def march(inputs: Mapping[str, np.ndarray], mechanism: str, *, dt: float, t_max:
     status = np.where(active, T_MAX, COMPLETE)
     message = _march_message(int(np.count_nonzero(active)), t_stop.size, t_max)
     height_out = kernel.height_at(t_design, t_stop) if mechanism == "run-up" else None
-    return _march_result(shape, mechanism, scheme, dt, t_max, time, columns, after, design, t_design, height_out,
-                         status, message, warnings)
+    return _march_result(shape, mechanism, scheme, dt, t_max, time, columns, after, design=design,
+                         t_design=t_design, height_out=height_out, status=status, message=message, warnings=warnings)
 
 
 def _march_rows(kernel, mechanism, scheme, time, t_stop, dt):
@@ -404,7 +404,7 @@ def _march_compiled(kernel, mechanism, scheme, time, t_stop):
     return out[:, K.DESIGN], out[:, K.T_DESIGN], out[:, K.RATE]
 
 
-def _march_result(shape, mechanism, scheme, dt, t_max, time, columns, after, design, t_design, height_out, status,
+def _march_result(shape, mechanism, scheme, dt, t_max, time, columns, after, *, design, t_design, height_out, status,
                   message, warnings) -> MarchResult:
     """The march's flat per-sample arrays in the inputs' shape (scalars for scalar input)."""
     scalar_input = shape == ()

@@ -42,7 +42,7 @@ def test_each_kernel_keeps_the_conditional_law(kernel):
     w = rng.standard_normal((n, 4))
     u0 = s0[:, None] * a + (w - np.outer(w @ a, a))
     axes_chain = np.full(n, kernel == "axes")
-    cu, cy, rate = _chains(lambda u: u @ a, u0, u0 @ a, t, 10, rng, axes_chain, 1.0)
+    cu, cy, rate = _chains(lambda u: u @ a, u0, u0 @ a, t, 10, rng, axes_chain, lam=1.0)
     u, s = cu[:, -1], cy[:, -1]
     assert np.all(s >= t) and np.allclose(s, u @ a)
     m, v = truncnorm.stats(t, np.inf, moments="mv")
