@@ -52,6 +52,8 @@ def measure():
                 model(x)
                 times.append(time.process_time() - t0)
             out[f"{level}, {k} candidates"] = {"samples": n, "cpu_s": min(times), "us_per_sample": min(times) / n * 1e6}
+    import flexbarrier
+    out["_tree"] = str(Path(flexbarrier.__file__).resolve().parents[1])   # which checkout was measured
     return out
 
 
@@ -76,6 +78,8 @@ def main():
         for _ in range(3):
             rounds["before"].append(_run(Path(a.compare).resolve()))
             rounds["after"].append(_run(HERE))
+        trees = {r.pop("_tree") for side in rounds.values() for r in side}
+        assert len(trees) == 2, f"both sides measured the same tree: {trees}"
         rows = {}
         for key in rounds["after"][0]:
             b = [r[key]["us_per_sample"] for r in rounds["before"]]
@@ -87,6 +91,8 @@ def main():
         (HERE / "benchmarks" / "results" / "model.json").write_text(json.dumps(rows, indent=2) + "\n")
         return
     out = measure()
+    if not a.json:
+        out.pop("_tree")
     print(json.dumps(out) if a.json else "\n".join(f"{k}: {v['us_per_sample']:.3f} us/sample" for k, v in out.items()))
 
 

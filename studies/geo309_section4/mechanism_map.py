@@ -82,7 +82,7 @@ def run_all(points, out_dir, threads):
                          damping_ratio=round(damping(p["friction_angle"]), 4), slope=p["slope"],
                          approach_length=p["approach_length"], particles=2000, particle_density=1800.0,
                          channel_width=2.0, barrier_height=4.0, duration=25.0, time_limit=600.0)
-            d = dem.run(scene, table, seed=309 + p["run"], threads=threads)
+            d = dict(dem.run(scene, table, seed=309 + p["run"], threads=threads))   # a plain dict to edit
             d.pop("force_history", None)
             saved.write_text(json.dumps(d, default=float))
             print(f"run {p['run']:3d}: phi {p['friction_angle']:5.1f}, theta {p['slope']:4.1f}, "

@@ -82,8 +82,8 @@ def main(argv=None):
         if saved.exists() and not args.fresh:      # a finished case is kept: the study resumes
             d = dem.rediagnose(json.loads(saved.read_text()))
         else:
-            d = dem.run(scene(base, c["barrier"] == "curve"), table, material=c["material"],
-                        particles=c["particles"], barrier=c["barrier"], seed=309, threads=args.threads)
+            d = dict(dem.run(scene(base, c["barrier"] == "curve"), table, material=c["material"],
+                             particles=c["particles"], barrier=c["barrier"], seed=309, threads=args.threads))
             saved.parent.mkdir(exist_ok=True)
             saved.write_text(json.dumps(d, default=float))
         docs[c["label"]] = d
