@@ -6,8 +6,10 @@
 
 Times ``StudyModel.__call__`` (CPU, one thread) on the A.2 flow at the closed forms (2^16
 samples, velocity, friction, depth and gamma uncertain) and at the dynamic level (the 3000 kJ
-brake curve, 512 samples), each with 0 and 3 catalogue candidates (with heights and force
-capacities), best of 5 calls after a warm-up. ``--compare`` runs the two trees alternately,
+brake curve, 512 samples), each with 0 and 3 catalogue candidates (with heights of 4, 5 and 6 m
+and force capacities; and the same 3 without heights, i.e. at the scene's 5 m: the same physics
+before and after, since the old code judged every candidate at the scene's height), best of 5
+calls after a warm-up. ``--compare`` runs the two trees alternately,
 three rounds each, and writes the ratios to benchmarks/results/model.json.
 """
 
@@ -43,15 +45,16 @@ def measure():
                              "pressure_coefficient": dict(distribution="uniform", lower=0.5, upper=3.0)}
         study = Study.from_dict(data)
         x = study.joint.draw(np.random.default_rng(1), n)
-        for k in (0, 3):
-            model = study.model(cands[:k])
+        same = [Barrier(c.name, c.energy_rating_kJ, None, force_capacity_kN=c.force_capacity_kN) for c in cands]
+        for k, chosen in (("0 candidates", []), ("3 candidates", cands), ("3 candidates at the scene's height", same)):
+            model = study.model(chosen)
             model(x)
             times = []
             for _ in range(5):
                 t0 = time.process_time()
                 model(x)
                 times.append(time.process_time() - t0)
-            out[f"{level}, {k} candidates"] = {"samples": n, "cpu_s": min(times), "us_per_sample": min(times) / n * 1e6}
+            out[f"{level}, {k}"] = {"samples": n, "cpu_s": min(times), "us_per_sample": min(times) / n * 1e6}
     import flexbarrier
     out["_tree"] = str(Path(flexbarrier.__file__).resolve().parents[1])   # which checkout was measured
     return out
@@ -86,7 +89,7 @@ def main():
             f = [r[key]["us_per_sample"] for r in rounds["after"]]
             rows[key] = {"before_us": statistics.median(b), "after_us": statistics.median(f),
                          "after_over_before": statistics.median(f) / statistics.median(b)}
-            print(f"{key:28s} before {rows[key]['before_us']:9.3f} us  after {rows[key]['after_us']:9.3f} us  "
+            print(f"{key:48s} before {rows[key]['before_us']:9.3f} us  after {rows[key]['after_us']:9.3f} us  "
                   f"ratio {rows[key]['after_over_before']:.2f}")
         (HERE / "benchmarks" / "results" / "model.json").write_text(json.dumps(rows, indent=2) + "\n")
         return

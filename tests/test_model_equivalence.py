@@ -168,6 +168,9 @@ def test_a_candidate_is_judged_with_its_own_height():
     ev = pipeline.evaluate(model.plan, x)
     assert ev.design_forces_kN(1)["run-up"][0] == pytest.approx(scene, rel=1e-12)
     assert ev.design_forces_kN(2)["run-up"][0] == pytest.approx(full, rel=1e-12)
+    verdicts = pipeline.judge(ev)
+    assert [float(v.modes["force"][0]) for v in verdicts] == [0.0, 1.0]
+    assert not verdicts[1].modes["energy"][0] and not verdicts[1].modes["overtopping"][0]
     out = model(x)
     assert out["force_exceeded:0:low"][0] == 0.0 and out["force_exceeded:1:tall"][0] == 1.0
     assert out["fail:1:tall"][0] == 1.0

@@ -11,7 +11,7 @@ judges a barrier (:mod:`flexbarrier.model.judge` does) or names an output
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -94,6 +94,8 @@ class Evaluation:
     forces: tuple
     derived: dict
     raw: dict
+    #: the forces in kN, per record of ``forces`` (variants at one height share theirs)
+    _kN: dict = field(default_factory=dict, repr=False)
 
     def _row(self, a, variant, mechanism=None):
         if len(self.plan.heights) == 1 or (mechanism is not None and not MECHANISMS[mechanism].reads_height):
@@ -127,7 +129,11 @@ class Evaluation:
     def design_forces_kN(self, variant: int = 0) -> dict:
         """Design force of each force-giving mechanism at a variant's barrier [kN]."""
         f = self.forces[variant]
-        return {} if f is None else {m: np.asarray(r["design_force"]) / 1e3 for m, r in f.items()}
+        if f is None:
+            return {}
+        if id(f) not in self._kN:
+            self._kN[id(f)] = {m: np.asarray(r["design_force"]) / 1e3 for m, r in f.items()}
+        return dict(self._kN[id(f)])
 
 
 _DIRECT = DirectDynamic()
@@ -148,17 +154,22 @@ def _runs(plan, raw) -> tuple:
 
 
 def _forces(plan, full, dynamic) -> tuple:
-    """Per variant (those that are judged on a force, and the scene's) the design forces."""
+    """Per variant (those that are judged on a force, and the scene's) the design forces: one
+    record per distinct (barrier height, Section 7 run), shared by the variants that have it."""
     k = np.asarray(full.get("earth_pressure_coefficient", 0.0), dtype=float)
     static_all, height_all = stages.static_forces(full, plan.heights)
     stacked = len(plan.heights) > 1
-    impact = {}
+    impact, shared = {}, {}
     out = []
     for v in plan.variants:
         if v.index > 0 and v.force_capacity is None:
             out.append(None)
             continue
         row = plan.variant_height[v.index]
+        key = (row, plan.variant_run[v.index] if plan.variant_run else -1)
+        if key in shared:             # a variant at the same height and run as one before: its forces
+            out.append(shared[key])
+            continue
         static = None if static_all is None else (static_all[row] if stacked else static_all)
         height = None if height_all is None else (height_all[row] if stacked else height_all)
         recs = {}
@@ -179,6 +190,7 @@ def _forces(plan, full, dynamic) -> tuple:
                 rec["impact_force"] = impact[m]
                 rec["design_force"] = impact[m] if static is None else np.maximum(impact[m], static)
             recs[m] = rec
+        shared[key] = recs
         out.append(recs)
     return tuple(out)
 

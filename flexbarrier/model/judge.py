@@ -26,7 +26,8 @@ __all__ = ["Verdict", "judge", "judge_variant"]
 
 class Verdict:
     """A candidate's failure indicator, margin, force indicator (None without a force capacity)
-    and modes (``energy``, ``overtopping``, ``capacity``, ``force``: 0/1, NaN where undefined)."""
+    and modes: ``energy`` and ``overtopping`` (bool per sample), ``capacity`` and ``force`` (0/1, NaN
+    where the sample is undefined); ``fail`` is 1 where any mode is."""
 
     __slots__ = ("fail", "margin", "force_exceeded", "modes")
 
@@ -34,24 +35,40 @@ class Verdict:
         self.fail, self.margin, self.force_exceeded, self.modes = fail, margin, force_exceeded, modes
 
 
-def judge_variant(ev, index: int) -> Verdict:
-    """The verdict on variant ``index`` (a candidate, >= 1) of the evaluation ``ev``."""
+def largest(arrays):
+    """The elementwise maximum of arrays that broadcast together (NaN where any is NaN), without
+    stacking them into one array first (what ``np.max(..., axis=0)`` of a list does)."""
+    it = iter(arrays)
+    out = np.asarray(next(it))
+    for a in it:
+        out = np.maximum(out, a)
+    return out
+
+
+def judge_variant(ev, index: int, cache: dict | None = None) -> Verdict:
+    """The verdict on variant ``index`` (a candidate, >= 1) of the evaluation ``ev``; ``cache``
+    keeps the governing energy of each (barrier height, mechanisms judged) for the next candidate
+    that shares them."""
     plan = ev.plan
     v = plan.variants[index]
     dyn = plan.dynamic_mechanisms
-    n = int(np.broadcast(*(np.asarray(ev.energy_kJ(m, index)) for m in plan.mechanisms),
-                         np.asarray(ev.derived["energy_height_m"])).size)
-    judged = [m for m in plan.mechanisms if not (v.own_curve and m in dyn)]
-    energies = [ev.energy_kJ(m, index) for m in judged]
-    energy = np.max(np.broadcast_arrays(*energies), axis=0) if energies else np.zeros(n)
+    # samples: the last axis of any energy (a leading one runs over barrier heights)
+    n = max([np.size(ev.derived["energy_height_m"])]
+            + [np.shape(ev.results[m].energy)[-1] if np.ndim(ev.results[m].energy) else 1 for m in plan.mechanisms])
+    judged = tuple(m for m in plan.mechanisms if not (v.own_curve and m in dyn))
+    key = (plan.variant_height[index] if len(plan.heights) > 1 else 0, judged)
+    cache = {} if cache is None else cache
+    if key not in cache:
+        cache[key] = largest(ev.energy_kJ(m, index) for m in judged) if judged else np.zeros(n)
+    energy = cache[key]
     h_deposit = ev.runup_height_m(index)
     height = ev.derived["energy_height_m"] if plan.overtopping == "energy" or h_deposit is None else h_deposit
     over = (height > v.height) if v.checks_height else np.zeros(n, bool)
     run = ev.run(index) if v.own_curve else None
-    dyn_fail = np.max([run[f"capacity_exceeded:{m}"] for m in dyn], axis=0) if run is not None else np.zeros(n)
-    modes = {"energy": (energy > v.rating).astype(float), "overtopping": np.asarray(over, dtype=float),
-             "capacity": np.asarray(dyn_fail, dtype=float)}
-    fail = ((energy > v.rating) | over | (np.asarray(dyn_fail) > 0)).astype(float)
+    dyn_fail = largest(run[f"capacity_exceeded:{m}"] for m in dyn) if run is not None else np.zeros(n)
+    exceeded = energy > v.rating
+    modes = {"energy": exceeded, "overtopping": over, "capacity": dyn_fail}
+    fail = (exceeded | over | (np.asarray(dyn_fail) > 0)).astype(float)
     ratios = [np.asarray(energy, dtype=float) / v.rating]
     if v.checks_height:
         ratios.append(np.asarray(height, dtype=float) / v.height)
@@ -61,15 +78,17 @@ def judge_variant(ev, index: int) -> Verdict:
     over_force = None
     forces = ev.design_forces_kN(index)
     if v.force_capacity is not None and forces:
-        force = np.max(np.broadcast_arrays(*forces.values()), axis=0)
+        force = largest(forces.values())
         over_force = np.where(np.isnan(force), np.nan, (force > v.force_capacity).astype(float))
         modes["force"] = over_force
         fail = np.where(np.isnan(over_force), np.nan, np.fmax(fail, over_force))
         ratios.append(force / v.force_capacity)
-    margin = np.max(np.broadcast_arrays(*ratios), axis=0) - 1.0
+    margin = np.broadcast_to(largest(ratios), (n,)) - 1.0
     return Verdict(fail, margin, over_force, modes)
 
 
-def judge(ev) -> list[Verdict]:
-    """The verdict on every candidate of the evaluation's plan, in its order."""
-    return [judge_variant(ev, v.index) for v in ev.plan.candidates]
+def judge(ev, cache: dict | None = None) -> list[Verdict]:
+    """The verdict on every candidate of the evaluation's plan, in its order (``cache``: governing
+    energies already known, as :func:`judge_variant` keys them)."""
+    cache = {} if cache is None else cache
+    return [judge_variant(ev, v.index, cache) for v in ev.plan.candidates]

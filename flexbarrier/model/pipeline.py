@@ -12,7 +12,7 @@ import numpy as np
 
 from ..physics.barrier import capacity_exceeded
 from .evaluate import Evaluation, SurrogateDynamic, evaluate
-from .judge import judge
+from .judge import judge, largest
 from .outputs import name
 from .plan import Plan
 
@@ -29,7 +29,7 @@ def _dynamic_quantities(ev: Evaluation, direct: bool) -> dict:
     for q in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m"):
         for m in dyn:
             out[name(q, m)] = run[f"{q}:{m}"]
-        out[q] = np.max([run[f"{q}:{m}"] for m in dyn], axis=0)
+        out[q] = largest(run[f"{q}:{m}"] for m in dyn)
     for m in dyn:
         out[name("capacity_exceeded", m)] = run[f"capacity_exceeded:{m}"]
     out["capacity_exceeded"] = capacity_exceeded(out["max_deflection_m"], ev.plan.level.curve.capacity)
@@ -37,7 +37,7 @@ def _dynamic_quantities(ev: Evaluation, direct: bool) -> dict:
         over = [np.where(np.isnan(run[f"barrier_work_kJ:{m}"]), np.nan,
                          (run[f"barrier_work_kJ:{m}"] > run[f"available_energy_kJ:{m}"] * (1 + 1e-6)
                           + 1e-9).astype(float)) for m in dyn]
-        out["energy_from_nothing"] = np.max(over, axis=0)
+        out["energy_from_nothing"] = largest(over)
     return out
 
 
@@ -46,7 +46,7 @@ def named_outputs(ev: Evaluation, *, direct: bool = True) -> dict:
     plan = ev.plan
     mechs = plan.mechanisms
     energies = {m: ev.energy_kJ(m) for m in mechs}
-    out = {"energy_kJ": np.asarray(np.max([energies[m] for m in mechs], axis=0)),
+    out = {"energy_kJ": largest(energies[m] for m in mechs),
            "energy_height_m": ev.derived["energy_height_m"]}
     for m in mechs:
         out[name("energy_kJ", m)] = energies[m]
@@ -59,10 +59,12 @@ def named_outputs(ev: Evaluation, *, direct: bool = True) -> dict:
     for m, f in forces.items():
         out[name("design_force_kN", m)] = f
     if forces:
-        out["design_force_kN"] = np.max(np.broadcast_arrays(*forces.values()), axis=0)
+        out["design_force_kN"] = largest(forces.values())
     n = max(np.size(v) for v in out.values())
     out = {k: np.broadcast_to(v, (n,)) for k, v in out.items()}
-    for v, verdict in zip(plan.candidates, judge(ev)):
+    # the scene's governing energy is the judge's for a candidate at the scene's height
+    known = {(plan.variant_height[0] if len(plan.heights) > 1 else 0, tuple(mechs)): out["energy_kJ"]}
+    for v, verdict in zip(plan.candidates, judge(ev, known)):
         if verdict.force_exceeded is not None:
             out[name("force_exceeded", v.key)] = np.broadcast_to(verdict.force_exceeded, (n,))
         out[name("fail", v.key)] = np.broadcast_to(np.asarray(verdict.fail, dtype=float), (n,))
