@@ -74,16 +74,17 @@ class StudyModel:
     #: the DEM rung (:class:`flexbarrier.dem.DemRung`) at ``fidelity = "dem"``: its forces come
     #: from ``surrogates`` fitted on a few of its runs (issue 15)
     dem: Any = None
+    #: the tied defaults that follow a sampled input (:func:`flexbarrier.model.plan.untie`)
+    ties: tuple = ()
 
     def __post_init__(self):
         object.__setattr__(self, "plan", model.plan(self.fixed, self.mechanisms, self.level, self.candidates,
-                                                    overtopping=self.overtopping,
-                                                    mechanism_map=self.mechanism_map, dem=self.dem))
+                                                    overtopping=self.overtopping, mechanism_map=self.mechanism_map,
+                                                    dem=self.dem, ties=self.ties))
 
     def inputs(self, x: Mapping[str, np.ndarray]) -> dict:
-        full = dict(self.fixed)
-        full.update(x)
-        return full
+        """The full inputs of a batch: the fixed ones, the sampled ``x``, the ties resolved."""
+        return model.full_inputs(self.plan, x)
 
     @property
     def parametric(self) -> tuple | None:
@@ -177,17 +178,14 @@ class Study:
     def model(self, candidates=()) -> StudyModel:
         fixed = {k: v for k, v in self.scene.inputs().items() if k not in self.joint.uncertain}
         # a tied default must follow the sampled input, not stay at the scene's copy of it
-        for tied, source in (("ramp_friction_angle", "basal_friction_angle"),
-                             ("deposit_angle", "basal_friction_angle"), ("barrier_width", "width")):
-            if tied in self.scene.defaults and source in self.joint.uncertain:
-                fixed.pop(tied, None)
+        fixed, ties = model.untie(fixed, self.scene.defaults, self.joint.uncertain)
         mmap = load_mechanism_map() if self.scene.mechanism_rule == "diagnosed" else None
         rung = None
         if self.scene.fidelity == "dem":
             from .dem import DemRung
             rung = DemRung(self.scene, dict(self.scene.dem_table or {}))
         return StudyModel(fixed, self.scene.mechanisms, self.settings.overtopping_height,
-                          tuple(candidates), Level.of(self.scene), mechanism_map=mmap, dem=rung)
+                          tuple(candidates), Level.of(self.scene), mechanism_map=mmap, dem=rung, ties=ties)
 
     def job_model(self, candidates=(), *, seed: int) -> StudyModel:
         """The model a job runs: :meth:`model`, or its PCE stand-in where the study asks for one."""

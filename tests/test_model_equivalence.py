@@ -215,3 +215,29 @@ def test_the_deprecated_evaluate_level_answers_as_before(level):
             for k in old_e[m]:
                 np.testing.assert_allclose(new_e[m][k], old_e[m][k], rtol=1e-12, atol=0, equal_nan=True)
     assert dynamic == ([True, True, False] if level == "dynamic-parametric" else [False] * 3)
+
+
+def test_tied_defaults_follow_the_sampled_friction_once_a_batch():
+    """The ramp friction (and a deposit angle) the scene defaulted to its basal friction (11 deg)
+    follow the sampled basal friction, sample by sample, resolved in the plan's full inputs (issue
+    25); a deposit angle the scene gives (A.2's 11 deg) stays the scene's."""
+    s = study("closed-form", ["pile-up-lo2000", "run-up"], True, "maximum", 5.0)
+    model = s.model()
+    assert model.plan.ties == (("ramp_friction_angle", "basal_friction_angle"),)
+    assert "ramp_friction_angle" not in model.fixed and model.fixed["deposit_angle"] == 11.0
+    x = _inputs(5, 2)
+    full = model.inputs(x)
+    np.testing.assert_array_equal(full["ramp_friction_angle"], x["basal_friction_angle"])
+    assert full["deposit_angle"] == 11.0
+    d = copy.deepcopy(A2)
+    del d["site"]["deposit_angle"]
+    d["uncertain"] = {"basal_friction_angle": dict(distribution="uniform", lower=8.0, upper=30.0)}
+    both = Study.from_dict(d).model()
+    assert dict(both.plan.ties) == {"ramp_friction_angle": "basal_friction_angle",
+                                    "deposit_angle": "basal_friction_angle"}
+    np.testing.assert_array_equal(both.inputs(x)["deposit_angle"], x["basal_friction_angle"])
+    # a tie whose source is not sampled is the scene's resolved value, fixed
+    d = copy.deepcopy(A2)
+    d["uncertain"] = {"velocity": dict(distribution="lognormal", mean=9.0, std=2.5)}
+    fixed_model = Study.from_dict(d).model()
+    assert fixed_model.plan.ties == () and fixed_model.fixed["ramp_friction_angle"] == 11.0

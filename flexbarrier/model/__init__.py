@@ -12,16 +12,16 @@
 
 from ..physics._common import limit_names
 from ..physics.mechanisms import FORCE_MECHANISMS, MECHANISMS, PILEUP_FORMS
-from .evaluate import DirectDynamic, Evaluation, SurrogateDynamic, evaluate, raw_names
+from .evaluate import DirectDynamic, Evaluation, SurrogateDynamic, evaluate, full_inputs, raw_names
 from .judge import Verdict, judge
 from .outputs import OUTPUTS, Output, candidate_key, name, spec
 from .pipeline import evaluate_level, named_outputs, run
-from .plan import DynamicRun, Level, Plan, Variant, plan
+from .plan import TIES, DynamicRun, Level, Plan, Variant, plan, untie
 
 #: The mechanism facts (id, title, equations, pile-up form, marchable, gives a force) and the
 #: limit codes' names, for the layers above: they read the registry through the model.
 __all__ = ["MECHANISMS", "FORCE_MECHANISMS", "PILEUP_FORMS", "limit_names",
-           "Level", "Variant", "DynamicRun", "Plan", "plan",
+           "Level", "Variant", "DynamicRun", "Plan", "plan", "TIES", "untie", "full_inputs",
            "Evaluation", "evaluate", "DirectDynamic", "SurrogateDynamic", "raw_names",
            "Verdict", "judge", "OUTPUTS", "Output", "candidate_key", "name", "spec",
            "named_outputs", "run", "evaluate_level"]

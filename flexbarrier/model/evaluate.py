@@ -226,6 +226,17 @@ def flow_width(full):
     return np.minimum(w, np.finfo(float).max)
 
 
+def full_inputs(plan: Plan, x) -> dict:
+    """The plan's fixed inputs with the sampled ``x`` over them, each tied default following its
+    sampled source sample by sample (:func:`~flexbarrier.model.plan.untie`)."""
+    full = dict(plan.fixed)
+    full.update(x)
+    for tied, source in plan.ties:
+        if tied not in full and source in full:
+            full[tied] = full[source]
+    return full
+
+
 def evaluate(plan: Plan, x, dynamic: Any = None) -> Evaluation:
     """Evaluate a batch: the plan's fixed inputs with the sampled ``x`` over them.
 
@@ -233,8 +244,7 @@ def evaluate(plan: Plan, x, dynamic: Any = None) -> Evaluation:
     :class:`SurrogateDynamic`; it is called only where the plan has a dynamic mechanism (and, at
     the DEM rung, for the DEM's forces).
     """
-    full = dict(plan.fixed)
-    full.update(x)
+    full = full_inputs(plan, x)
     stage = _DIRECT if dynamic is None else dynamic
     results = stages.energies(full, plan.mechanisms, plan.level, plan.heights)
     raw = stage(plan, full) if plan.dynamic_mechanisms else {}

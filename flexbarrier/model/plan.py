@@ -19,7 +19,19 @@ from typing import Any
 from ..physics.barrier import BarrierCurve
 from ..physics.mechanisms import MECHANISMS
 
-__all__ = ["Level", "Variant", "DynamicRun", "Plan", "plan"]
+__all__ = ["Level", "Variant", "DynamicRun", "Plan", "plan", "TIES", "untie"]
+
+#: The tied defaults of docs/inputs.md: (the default, the input it follows).
+TIES = (("ramp_friction_angle", "basal_friction_angle"), ("deposit_angle", "basal_friction_angle"),
+        ("barrier_width", "width"))
+
+
+def untie(fixed, defaults, sampled) -> tuple[dict, tuple]:
+    """The fixed inputs without each tied default whose source is sampled, and those ties: a
+    default the scene resolved from its own value must follow the sampled one instead, per sample
+    (:func:`flexbarrier.model.evaluate` resolves them, once a batch)."""
+    ties = tuple((tied, source) for tied, source in TIES if tied in defaults and source in sampled)
+    return {k: v for k, v in fixed.items() if k not in {t for t, _ in ties}}, ties
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,6 +162,8 @@ class Plan:
     #: the Section 7 runs, and the index into them of each variant (-1: none needed)
     runs: tuple = ()
     variant_run: tuple = ()
+    #: tied defaults resolved per sample: (default, the sampled input it follows)
+    ties: tuple = ()
 
     @property
     def dynamic_mechanisms(self) -> tuple:
@@ -176,7 +190,7 @@ def _scene_height(fixed):
 
 
 def plan(fixed, mechanisms, level: Level, candidates=(), *, overtopping="energy", mechanism_map=None,
-         dem=None, elastic_fraction=None) -> Plan:
+         dem=None, elastic_fraction=None, ties=()) -> Plan:
     """The :class:`Plan` of a study: ``candidates`` are catalogue products (``name``,
     ``energy_rating_kJ``, ``height_m``, ``force_capacity_kN``), judged each as itself; at the
     dynamic level with a parametric scene curve each gets a curve of its own from its rating
@@ -222,4 +236,4 @@ def plan(fixed, mechanisms, level: Level, candidates=(), *, overtopping="energy"
                                    "" if v.index == 0 else f"@{v.key}"))
         variant_run.append(seen[spec])
     return Plan(dict(fixed), mechanisms, level, tuple(variants), overtopping, mechanism_map, dem,
-                tuple(heights), tuple(variant_height), tuple(runs), tuple(variant_run))
+                tuple(heights), tuple(variant_height), tuple(runs), tuple(variant_run), tuple(ties))
