@@ -81,6 +81,15 @@ def read_toml(path) -> dict:
 
 _COLUMNS = ("time_s", "velocity", "depth", "width", "discharge")
 
+_NAME = __import__("re").compile(r"[A-Za-z_][A-Za-z0-9_ .()/^-]{0,39}")
+
+
+def shown(cell: str) -> str:
+    """A header cell as an error may quote it: its repr where it looks like a column name (a typo
+    worth showing), else only its length -- an error never echoes a line of a file that is not a
+    table (``hydrograph = "/etc/passwd"`` quoted a password-file line, issue 28)."""
+    return repr(cell) if _NAME.fullmatch(cell) else f"<{len(cell)} characters, not a name>"
+
 
 def read_hydrograph(path) -> Hydrograph:
     """Read a hydrograph CSV (header ``time_s, velocity, depth`` and ``width`` or ``discharge``).
@@ -99,7 +108,7 @@ def read_hydrograph(path) -> Hydrograph:
     header = [h.strip() for h in next(reader)]
     for h in header:
         if h not in _COLUMNS:
-            raise HydrographError(f"{path.name}: column {h!r}", "unknown column",
+            raise HydrographError(f"{path.name}: column {shown(h)}", "unknown column",
                                   hint="expected time_s, velocity, depth and width or discharge")
     for need in ("time_s", "velocity", "depth"):
         if need not in header:
@@ -167,7 +176,7 @@ def read_csv_rows(path, empty: str) -> list[dict]:
         if not h:
             raise SceneError(f"{path.name}: column {k + 1}", "has no name")
         if h in header[:k]:
-            raise SceneError(f"{path.name}: column {h!r}", "appears twice")
+            raise SceneError(f"{path.name}: column {shown(h)}", "appears twice")
     rows = []
     for lineno, cells in enumerate(reader, start=2):
         if len(cells) != len(header):
@@ -190,7 +199,7 @@ def read_catalogue(path) -> list[Barrier]:
             raise SceneError(f"{path.name}", f"missing column {need!r}")
     unknown = sorted(set(rows[0]) - set(CATALOGUE_COLUMNS))
     if unknown:
-        raise SceneError(f"{path.name}: column {unknown[0]!r}", "unknown column",
+        raise SceneError(f"{path.name}: column {shown(unknown[0])}", "unknown column",
                          hint="known: " + ", ".join(CATALOGUE_COLUMNS))
     out, seen = [], {}
     for i, r in enumerate(rows, start=2):

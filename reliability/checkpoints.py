@@ -1,43 +1,101 @@
-"""Checkpoints of long runs: a folder of finished units of work, keyed by the run's settings."""
+"""Checkpoints of long runs: a folder of finished units of work, keyed by the run's content.
+
+A unit is stored as data -- a NumPy ``.npz`` of plain arrays, read with ``allow_pickle=False`` --
+so that a checkpoint folder received from someone else cannot run code when resumed (issue 28;
+the chunks were pickles). Each file carries the run's key, its own index and a SHA-256 of its
+arrays; a file that fails to load or any of those checks is refused in one line naming it, and
+never mixed into the run. ``manifest.txt`` holds the key: the fingerprint of everything the run
+depends on (:func:`reliability.fingerprint.fingerprint`), so a folder of another run -- another
+study, seed, correlation, input file or version of the code -- is refused as a whole.
+"""
 
 from __future__ import annotations
 
+import hashlib
 import os
-import pickle
+import zipfile
 from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = ["CheckpointError", "_Checkpoints"]
+
+#: Bumped when the layout of a unit changes: a folder of the old layout is another run's.
+FORMAT = "flexbarrier-checkpoint-2"
+
+
+class CheckpointError(InputError):
+    """A checkpoint file that is damaged, truncated, foreign or not data: refused, never used."""
+
+
+def _digest(arrays: dict) -> str:
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(f"{name}:{a.dtype.str}{a.shape};".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
 
 
 class _Checkpoints:
-    """A results folder of finished units of work (``store=``): ``manifest.txt`` holds the run's
-    key (a folder of another run is refused), one file a unit (``name`` formatted with its index),
-    written atomically by ``dump(result, fh)`` and read by ``load(fh)``. Without a folder it keeps
-    nothing. Monte Carlo keeps its chunks here, the Sobol indices their scrambles."""
+    """A results folder of finished units of work (``store=``), keyed by ``key``.
 
-    def __init__(self, store, key, name="chunk-{:06d}.pkl", dump=pickle.dump, load=pickle.load):
+    ``encode(result) -> {name: array}`` and ``decode(arrays) -> result`` turn a unit into plain
+    arrays and back; one ``.npz`` a unit (``name`` formatted with its index), written atomically.
+    Without a folder it keeps nothing. Monte Carlo keeps its chunks here, the Sobol indices their
+    scrambles.
+    """
+
+    def __init__(self, store, key: str, name: str, encode, decode):
         self.dir = Path(store) if store is not None else None
-        self.name, self._dump, self._load = name, dump, load
+        self.key = hashlib.sha256(f"{FORMAT}:{key}".encode()).hexdigest()
+        self.name, self._encode, self._decode = name, encode, decode
         if self.dir is None:
             return
         self.dir.mkdir(parents=True, exist_ok=True)
         manifest = self.dir / "manifest.txt"
-        if manifest.exists() and manifest.read_text() != key:
+        if manifest.exists() and manifest.read_text().strip() != self.key:
             raise ValueError(f"{self.dir}: holds a run with other settings; use another folder")
-        manifest.write_text(key)
+        manifest.write_text(self.key + "\n")
 
     def load(self, n) -> dict:
-        """The units already finished, by index."""
+        """The units already finished, by index (each checked; one that fails is refused)."""
         done = {}
         for k in range(n if self.dir is not None else 0):
             f = self.dir / self.name.format(k)
             if f.exists():
-                with f.open("rb") as fh:
-                    done[k] = self._load(fh)
+                done[k] = self._decode(self._read(f, k))
         return done
 
+    def _read(self, path: Path, k: int) -> dict:
+        def refuse(why):
+            return CheckpointError(str(path), f"{why}: not a chunk of this run", None,
+                                   hint="remove the checkpoint folder, or run without --resume to start afresh")
+        try:
+            with path.open("rb") as fh, np.load(fh, allow_pickle=False) as z:
+                arrays = {name: z[name] for name in z.files}
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+            raise refuse(f"cannot be read as data ({type(exc).__name__})") from None
+        meta = {m: arrays.pop(m, None) for m in ("__key__", "__index__", "__digest__")}
+        if any(v is None for v in meta.values()):
+            raise refuse("has no key, index or digest")
+        if str(meta["__key__"]) != self.key:
+            raise refuse("belongs to another run (its key differs)")
+        if int(meta["__index__"]) != k:
+            raise refuse(f"holds unit {int(meta['__index__'])} under the name of unit {k}")
+        if str(meta["__digest__"]) != _digest(arrays):
+            raise refuse("is damaged (its digest does not match its arrays)")
+        return arrays
+
     def keep(self, k, result):
-        """Checkpoint a finished chunk (only with a results folder; never held in memory)."""
-        if self.dir is not None:
-            tmp = self.dir / f".{self.name.format(k)}.part"
-            with tmp.open("wb") as fh:
-                self._dump(result, fh)
-            os.replace(tmp, self.dir / self.name.format(k))
+        """Checkpoint a finished unit (only with a results folder; never held in memory)."""
+        if self.dir is None:
+            return
+        arrays = {name: np.asarray(a) for name, a in self._encode(result).items()}
+        tmp = self.dir / f".{self.name.format(k)}.part"
+        with tmp.open("wb") as fh:
+            np.savez(fh, **arrays, __key__=np.array(self.key), __index__=np.array(k, dtype=np.int64),
+                     __digest__=np.array(_digest(arrays)))
+        os.replace(tmp, self.dir / self.name.format(k))

@@ -37,6 +37,7 @@ from scipy import special
 from .checkpoints import _Checkpoints
 from .distributions import Joint
 from .executors import EXECUTORS, ordered_map
+from .fingerprint import fingerprint, source_digest
 from .intervals import _cp, _wilson, _wilson_p
 from .results import ProbabilityEstimate, Result, reliability_index
 from .writers import write_tables
@@ -189,6 +190,57 @@ class _Acc:
             hist = self.hist + other.hist
         return _Acc(n, mean, m2, min(self.lo, other.lo), max(self.hi, other.hi),
                     self.counts + other.counts, hist, self.undefined + other.undefined)
+
+
+def _chunk_store(store, key, run) -> _Checkpoints:
+    """The checkpoint folder of a run, keyed by everything its numbers depend on, by content: the
+    ``run`` (plan, levels, joint, model, chunk layout), the engine's code, and the caller's
+    ``key`` for what the engine cannot see (the study's tables, its input files, their code)."""
+    digest = fingerprint((key, run, source_digest("reliability"))) if store is not None else ""
+    return _Checkpoints(store, digest, name="chunk-{:06d}.npz", encode=_encode_chunk, decode=_decode_chunk)
+
+
+def _encode_chunk(result) -> dict:
+    """A chunk's accumulators as plain arrays (a checkpoint holds data, never a pickle): per
+    output its per-block moments and counts, and its histograms per replicate as sparse counts."""
+    blocks, hists = result
+    names = sorted(blocks[0][2]) if blocks else []
+    out = {"names": np.array(names, dtype=str), "block": np.array([b[0] for b in blocks], dtype=np.int64),
+           "replicate": np.array([b[1] for b in blocks], dtype=np.int64)}
+    for i, name in enumerate(names):
+        accs = [b[2][name] for b in blocks]
+        out[f"n{i}"] = np.array([a.n for a in accs], dtype=np.int64)
+        out[f"undefined{i}"] = np.array([a.undefined for a in accs], dtype=np.int64)
+        for field_ in ("mean", "m2", "lo", "hi"):
+            out[f"{field_}{i}"] = np.array([getattr(a, field_) for a in accs], dtype=float)
+        out[f"counts{i}"] = np.array([np.asarray(a.counts, dtype=np.int64) for a in accs],
+                                     dtype=np.int64).reshape(len(accs), np.size(accs[0].counts))
+    keys = sorted(hists, key=lambda rn: (rn[0], names.index(rn[1])))
+    out["hist_replicate"] = np.array([r for r, _ in keys], dtype=np.int64)
+    out["hist_output"] = np.array([names.index(n) for _, n in keys], dtype=np.int64)
+    for k, rn in enumerate(keys):
+        h = np.asarray(hists[rn], dtype=np.int64)
+        nz = np.flatnonzero(h)
+        out[f"hist{k}_at"], out[f"hist{k}_count"], out[f"hist{k}_size"] = nz, h[nz], np.array(h.size)
+    return out
+
+
+def _decode_chunk(a: dict):
+    """:func:`_encode_chunk` undone (the same accumulators, bit for bit)."""
+    names = [str(n) for n in a["names"]]
+    blocks = []
+    for b, (j, r) in enumerate(zip(a["block"].tolist(), a["replicate"].tolist())):
+        accs = {name: _Acc(int(a[f"n{i}"][b]), float(a[f"mean{i}"][b]), float(a[f"m2{i}"][b]),
+                           float(a[f"lo{i}"][b]), float(a[f"hi{i}"][b]), a[f"counts{i}"][b].copy(), None,
+                           int(a[f"undefined{i}"][b]))
+                for i, name in enumerate(names)}
+        blocks.append((j, r, accs))
+    hists = {}
+    for k, (r, i) in enumerate(zip(a["hist_replicate"].tolist(), a["hist_output"].tolist())):
+        h = np.zeros(int(a[f"hist{k}_size"]), dtype=np.int64)
+        h[a[f"hist{k}_at"]] = a[f"hist{k}_count"]
+        hists[(r, names[i])] = h
+    return blocks, hists
 
 
 def _cdf(acc: _Acc, grid: _Grid):
@@ -365,7 +417,7 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
                 block: int = 2**14, chunk_blocks: int = 8, replicates: int = 10, workers: int = 1,
                 executor: str = "local", scheduler=None, store=None, progress: bool | None = None,
                 stop: "Stop | None" = None, on_first_block: Callable | None = None,
-                undefined: str = "stop", max_seconds: float | None = None) -> "MCResult":
+                undefined: str = "stop", max_seconds: float | None = None, key: str = "") -> "MCResult":
     """Monte Carlo (or randomised QMC) of ``model`` under ``joint``.
 
     Parameters
@@ -393,8 +445,13 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
         ``executor="local"`` (default), ``"processes"`` (a pool of ``workers``) or ``"dask"``
         (``scheduler`` a ``distributed.Client`` or a scheduler address).
     store : path, optional
-        A results folder: each finished chunk is kept there, and a rerun with the same
-        settings resumes where an interrupted run stopped (same numbers as uninterrupted).
+        A results folder: each finished chunk is kept there (as data, :mod:`reliability.checkpoints`),
+        and a rerun with the same settings resumes where an interrupted run stopped (same numbers
+        as uninterrupted). A folder of another run -- any other value of the model, plan, levels,
+        joint (its correlations included), ``key`` or engine code -- is refused.
+    key : str
+        What else the run depends on that the engine cannot see (a study's tables and input
+        files, the caller's code), as an opaque string: it joins the checkpoint's key.
     progress : bool, optional
         Progress bar (default: when stderr is a terminal).
     stop : Stop, optional
@@ -432,8 +489,7 @@ def monte_carlo(model: Callable[[Mapping[str, np.ndarray]], Mapping[str, np.ndar
     edges = {name: _Grid(np.broadcast_to(np.asarray(v, float), (j0[3],))) for name, v in y0.items()}
     one = stop is not None or max_seconds is not None or store is not None
     chunks = _chunks(plan, 1 if one else chunk_blocks, workers if executor != "local" else 1)
-    checkpoints = _Checkpoints(store, repr((plan, {k: v.tolist() for k, v in levels.items()}, joint.describe(),
-                                            getattr(model, "__qualname__", repr(model)), [len(c) for c in chunks])))
+    checkpoints = _chunk_store(store, key, (plan, levels, joint, model, [len(c) for c in chunks]))
     done = checkpoints.load(len(chunks))
     keep = checkpoints.keep
     resumed = len(done)

@@ -135,7 +135,7 @@ def sobol_indices(model, output: str, joint: Joint, budget: int, **kw):
 def sobol(model, output: str, joint: Joint, budget: int, *, seed: int, replicates: int = 0,
           second_order: bool = False, conf: float = 0.95, workers: int = 1,
           executor: str = "local", scheduler=None, progress: bool | None = None, store=None,
-          max_seconds: float | None = None) -> SobolResult:
+          max_seconds: float | None = None, key: str = "") -> SobolResult:
     """First-order and total Sobol indices of one output, with confidence intervals.
 
     Parameters
@@ -153,7 +153,10 @@ def sobol(model, output: str, joint: Joint, budget: int, *, seed: int, replicate
         A progress bar over the scrambles (default: when stderr is a terminal).
     store : path, optional
         With R >= 2: each finished scramble is kept there (``scramble-NNNN.npz``), and a rerun with
-        the same settings takes them instead of running them again (same numbers as uninterrupted).
+        the same settings takes them instead of running them again (same numbers as uninterrupted);
+        a folder of another run (any other value of the model, joint, design or ``key``) is refused.
+    key : str
+        What else the run depends on that the engine cannot see (as :func:`monte_carlo`'s).
     max_seconds : float, optional
         With R >= 2: start no scramble after this many seconds once two are done (a Student t
         interval needs two). The result is that of the scrambles done -- the first k, each on its
@@ -170,7 +173,7 @@ def sobol(model, output: str, joint: Joint, budget: int, *, seed: int, replicate
         planned = replicates
         s1, st, calls = _scrambles(model, output, joint, n, children, second_order, workers=workers,
                                    executor=executor, scheduler=scheduler, progress=progress, store=store,
-                                   max_seconds=max_seconds)
+                                   max_seconds=max_seconds, key=key)
         replicates = len(s1)
         s1, st = np.array(s1), np.array(st)
         t = float(special.stdtrit(replicates - 1, 0.5 + conf / 2))   # Student t quantile
@@ -190,25 +193,26 @@ def sobol(model, output: str, joint: Joint, budget: int, *, seed: int, replicate
                        else 0, n, calls, seed, stopped)
 
 
-def _save_scramble(result, fh):
+def _save_scramble(result) -> dict:
     s1, st, calls = result
-    np.savez(fh, s1=s1, st=st, calls=calls)
+    return {"s1": np.asarray(s1, dtype=float), "st": np.asarray(st, dtype=float), "calls": np.array(calls)}
 
 
-def _load_scramble(fh):
-    with np.load(fh) as z:
-        return z["s1"], z["st"], int(z["calls"])
+def _load_scramble(a: dict):
+    return a["s1"], a["st"], int(a["calls"])
 
 
 def _scrambles(model, output, joint, n, children, second_order, *, workers, executor, scheduler, progress, store,
-               max_seconds):
+               max_seconds, key=""):
     """S1, ST of each scramble (from ``store`` where kept there) and the calls they spent."""
     import time
 
     from .checkpoints import _Checkpoints
     t0 = time.perf_counter()
-    kept = _Checkpoints(store, repr((output, joint.describe(), n, children, second_order, repr(model))),
-                        name="scramble-{:04d}.npz", dump=_save_scramble, load=_load_scramble)
+    from .fingerprint import fingerprint, source_digest
+    key = fingerprint((key, output, joint, n, children, second_order, model, source_digest("reliability"))) \
+        if store is not None else ""
+    kept = _Checkpoints(store, key, name="scramble-{:04d}.npz", encode=_save_scramble, decode=_load_scramble)
     done = kept.load(len(children))
     s1 = [done[r][0] for r in sorted(done)]
     st = [done[r][1] for r in sorted(done)]

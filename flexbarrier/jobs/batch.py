@@ -11,6 +11,7 @@ from reliability.executors import ordered_map, with_progress
 from reliability.writers import write_tables
 
 from ..errors import SceneError
+from ..io import shown
 from .engine import _require_seed
 from .options import RunOptions
 from .simulate import simulate
@@ -35,7 +36,7 @@ def _site_study(base: dict, row: dict, index: int):
         if col == "site" or value in ("", None):
             continue
         if col not in where:
-            raise SceneError(f"sites: column {col!r}", "is not a scene input", hint="e.g. volume, velocity, depth")
+            raise SceneError(f"sites: column {shown(col)}", "is not a scene input", hint="e.g. volume, velocity, depth")
         try:
             value = float(value)
         except ValueError:

@@ -85,6 +85,15 @@ def check_long_run(resume, out, max_time):
         raise SceneError("max_time", "must be a finite number of seconds >= 0", max_time)
 
 
+def run_key(study) -> str:
+    """What a checkpoint of ``study`` depends on that the engine cannot see (issue 28): every value
+    of the study -- its scene with the hydrograph's and barrier curve's rows, the uncertain tables,
+    the correlations, [analysis] -- and the code of flexbarrier. The engine adds the model (the
+    catalogue's candidates in it), the plan, levels, joint and its own code."""
+    from reliability.fingerprint import fingerprint, source_digest
+    return fingerprint((study, source_digest("flexbarrier")))
+
+
 def _run(study, model, levels, opts: RunOptions, keep=None):
     """Monte Carlo of the study's model; ``keep``: the outputs the job reads (default: those with
     levels), the only ones the engine accumulates.
@@ -126,7 +135,7 @@ def _run(study, model, levels, opts: RunOptions, keep=None):
         res = monte_carlo(run_model, study.joint, samples, seed=seed, sampler=sampler, levels=levels,
                           block=block, workers=workers, executor=executor, scheduler=opts.scheduler,
                           progress=opts.progress, on_first_block=announce, undefined="count", store=store,
-                          max_seconds=max_time)
+                          max_seconds=max_time, key=run_key(study) if store is not None else "")
     except ModelError as exc:
         raise SceneError("model", f"gives a non-finite output: {exc}") from None
     except ValueError as exc:

@@ -14,7 +14,7 @@ from reliability.writers import write_tables
 from ..documents import SensitivityDocument
 from ..errors import SceneError
 from ..study import Study
-from .engine import _announce_cost, _provenance, _require_seed, check_long_run
+from .engine import _announce_cost, _provenance, _require_seed, check_long_run, run_key
 from .options import RunOptions
 from .plots import TEXT_PT, _plt, _preload_figures, _save_figure
 from .records import _check_output, _fidelity
@@ -61,7 +61,7 @@ def sensitivity(study: Study, *, output="energy_kJ", replicates=None, options: R
     try:
         res = sobol(model, output, study.joint, budget, seed=seed, replicates=reps, workers=workers,
                     executor=executor, scheduler=opts.scheduler, progress=opts.progress, store=store,
-                           max_seconds=max_time)
+                    max_seconds=max_time, key=run_key(study) if store is not None else "")
     except ValueError as exc:
         if store is not None and "holds a run with other settings" in str(exc):
             raise SceneError("resume", f"{store} holds a run with other settings (study, seed, --samples "

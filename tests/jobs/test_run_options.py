@@ -65,3 +65,31 @@ def test_the_library_names_a_keyword_and_the_command_line_its_flag(capsys):
     assert main(["simulate", str(STUDY), "--method", "is", "--samples", "100"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("flexbarrier: error: --method: importance sampling gives one probability") and "\n" not in err
+
+
+@pytest.mark.parametrize("edit", ["correlation", "hydrograph row"])
+def test_resume_after_editing_the_study_or_its_file_is_refused(tmp_path, capsys, edit):
+    """Issue 28: the checkpoint's key held the marginals only, so a correlation edited between the
+    stop and --resume mixed two studies' chunks (exit 0). Every value of the study, and every row
+    of a file it names, is in the key now: the resume is refused in one line, nothing mixed."""
+    from flexbarrier.cli import main
+    text = STUDY.read_text() + "\n[correlation.velocity]\ndepth = 0.3\n"
+    if edit == "hydrograph row":
+        csv = tmp_path / "h.csv"
+        csv.write_text("time_s,velocity,depth,width\n0,9.0,0.5,3\n20,9.0,0.5,3\n40,0.0,0.0,3\n")
+        text = text.replace("[model]", '[model]\nfidelity = "time-marching"\ntime_step = 0.05\n', 1)
+        text = text.replace("discharge = 13.5", f'width = 3.0\nhydrograph = "{csv.name}"', 1)
+    study = tmp_path / "study.toml"
+    study.write_text(text)
+    out = tmp_path / "run"
+    argv = ["simulate", str(study), "--samples", "200000", "--out", str(out), "--json"]
+    assert main([*argv, "--max-time", "0"]) == 0
+    capsys.readouterr()
+    assert (out / ".checkpoint").is_dir()
+    if edit == "correlation":
+        study.write_text(text.replace("depth = 0.3", "depth = 0.31"))
+    else:
+        csv.write_text("time_s,velocity,depth,width\n0,9.0,0.5,3\n20,9.5,0.5,3\n40,0.0,0.0,3\n")
+    code = main([*argv, "--resume"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "--resume" in err and "other settings" in err and "\n" not in err

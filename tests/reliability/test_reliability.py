@@ -199,7 +199,7 @@ def test_resume_gives_the_uninterrupted_result(tmp_path):
     full = monte_carlo(product, j, 20_000, **kw).to_dict()
     with pytest.raises(Interrupt):
         monte_carlo(Flaky(9), j, 20_000, store=tmp_path, **kw)        # dies half-way
-    kept = sorted(tmp_path.glob("chunk-*.pkl"))
+    kept = sorted(tmp_path.glob("chunk-*.npz"))
     assert 0 < len(kept) < 10 and not list(tmp_path.glob("*.part"))
     resumed = monte_carlo(Flaky(10**6), j, 20_000, store=tmp_path, **kw)
     assert resumed.provenance["resumed_chunks"] == len(kept)
