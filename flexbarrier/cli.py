@@ -18,7 +18,7 @@ from pathlib import Path
 from .assessment import assessment, assessment_record
 from .cli_args import EXIT_USER_ERROR, _package_version, build_parser
 from .errors import InputError, Notice, SceneError
-from .io import finish_output, start_output, write_text_atomic
+from .io import OutputFolder, write_text_atomic
 from .scene import Scene
 from .sheet import calculation_sheet
 
@@ -56,6 +56,8 @@ def _assess_exit(a) -> int:
 
 
 def cmd_assess(args) -> int:
+    if args.sheet:
+        _output_file(args, "--sheet", args.sheet)
     scene = Scene.from_toml(args.scene)
     bar = None
     if scene.fidelity == "dem":   # one DEM run: the engine is needed, and the run shows its progress
@@ -99,6 +101,8 @@ def cmd_march(args) -> int:
     from .io import read_hydrograph
     from .physics.timemarch import march
 
+    if args.csv:
+        _output_file(args, "--csv", args.csv)
     for name, value in (("--dt", args.dt), ("--t-max", args.t_max)):
         if not (math.isfinite(value) and value > 0):
             raise SceneError(name, "must be > 0 s", value)
@@ -160,7 +164,7 @@ def _run_options(args):
         executor = "local"
     long = {k: getattr(args, k) for k in ("resume", "max_time", "yes") if hasattr(args, k)}
     return RunOptions(samples=args.samples, seed=args.seed, workers=args.workers, executor=executor,
-                      scheduler=args.scheduler, out=args.out, **long)
+                      scheduler=args.scheduler, out=args.out, keep_checkpoint=True, **long)
 
 
 def _study_common(args):
@@ -308,6 +312,20 @@ def _as_flag(exc: InputError) -> InputError:
     return exc if flag is None else type(exc)(flag, exc.rule, exc.value, exc.hint)
 
 
+def _inputs(args) -> list[str]:
+    """The files a command reads (none may be written over)."""
+    return [getattr(args, k, None) for k in ("study", "scene", "catalogue", "sites", "hydrograph")]
+
+
+def _output_file(args, flag: str, path) -> None:
+    """One line where an output file is one of the command's inputs (``--sheet scene.toml``
+    overwrote the scene, issue 28)."""
+    target = Path(path).resolve()
+    for given in _inputs(args):
+        if given and Path(given).resolve() == target:
+            raise SceneError(flag, "is an input of this command: it would be written over", str(path))
+
+
 def _end_children() -> None:
     """End every worker process this one started (the executors end theirs; this is for one an
     interrupt caught between the pool's steps), so that none is left computing."""
@@ -334,15 +352,20 @@ def main(argv=None) -> int:
 
     previous = signal.signal(signal.SIGTERM, terminated)
     out = getattr(args, "out", None)
+    if out == "":
+        print("flexbarrier: error: --out: must name a folder, got ''", file=sys.stderr)
+        return EXIT_USER_ERROR
+    folder = None
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("always", Notice)
             warnings.showwarning = note
             if out:
-                start_output(out)
+                folder = OutputFolder(out, args.command, _inputs(args), getattr(args, "overwrite", False)).open()
             code = COMMANDS[args.command](args)
-            if out and code == 0 and os.path.isdir(out):
-                finish_output(out, _manifest_record(args, argv))
+            if folder is not None and code == 0:
+                folder.finish(_manifest_record(args, argv))
+                folder = None
             return code
     except KeyboardInterrupt:
         if args.debug:
@@ -362,9 +385,12 @@ def main(argv=None) -> int:
     except OSError as exc:
         if args.debug:
             raise
-        print(f"flexbarrier: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        where = exc.filename or (f"--out {out}" if out else None)      # the path, never an empty ': '
+        print(f"flexbarrier: error: {where + ': ' if where else ''}{exc.strerror or exc}", file=sys.stderr)
         return EXIT_USER_ERROR
     finally:
+        if folder is not None:     # refused, interrupted or failed: a folder it wrote nothing to keeps its manifest
+            folder.refused()
         signal.signal(signal.SIGTERM, previous)
 
 

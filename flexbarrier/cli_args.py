@@ -87,6 +87,8 @@ def _add_study_job(sub, name, help_):
                    help="where the work runs (default: processes when --workers > 1, else here)")
     j.add_argument("--scheduler", metavar="ADDRESS", help="dask scheduler address")
     j.add_argument("--out", metavar="DIR", help="write tables (CSV, Parquet) and figures (PNG)")
+    j.add_argument("--overwrite", action="store_true",
+                   help="replace another job's output in --out (refused without it)")
     j.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     return j
 
@@ -198,5 +200,6 @@ def _add_dem_command(sub):
     d.add_argument("--time-limit", type=positive, metavar="S", help="wall time the engine may take [s]")
     d.add_argument("--threads", type=count, default=1, help="engine threads (OpenMP)")
     d.add_argument("--out", metavar="DIR", help="write dem.json, dem.png and the engine's files here")
+    d.add_argument("--overwrite", action="store_true", help="replace another job's output in --out")
     d.add_argument("--json", action="store_true", help="print JSON instead of a summary")
     d.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)

@@ -20,18 +20,36 @@ from pathlib import Path
 from .errors import HydrographError, SceneError
 from .physics.hydrograph import Hydrograph
 
-__all__ = ["write_text_atomic", "start_output", "finish_output", "MANIFEST", "read_toml", "read_hydrograph",
-           "read_csv_rows", "read_catalogue", "load_catalogue", "Barrier"]
+__all__ = ["write_text_atomic", "OutputFolder", "start_output", "finish_output", "MANIFEST", "COMPLETE", "read_toml",
+           "read_hydrograph", "read_csv_rows", "read_catalogue", "load_catalogue", "Barrier"]
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def write_text_atomic(path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file renamed into place."""
+    """Write ``text`` to ``path`` through a temporary file renamed into place, with the mode the
+    umask gives (``mkstemp``'s 0600 is not what a user's folder expects, issue 28).
+
+    A symbolic link is written through (its target replaced, the link kept); a path that is not
+    a regular file -- ``/dev/stdout``, a pipe -- is written to directly, never replaced.
+    """
     path = Path(path)
+    if path.is_symlink():
+        path = path.resolve()
+    if path.exists() and not path.is_file():
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        return
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -39,25 +57,166 @@ def write_text_atomic(path, text: str) -> None:
 
 
 MANIFEST = "MANIFEST.json"
+#: The lock a run holds on its output folder while it writes there.
+LOCK = ".lock"
+#: Where a run sets the folder's previous manifest aside until it writes its own.
+_PREVIOUS = ".MANIFEST.json.previous"
+
+
+def _listing(folder: Path) -> dict:
+    """Every visible file under ``folder`` (hidden files and folders -- checkpoints, the lock,
+    temporary files -- are not outputs) with what tells a rewrite: size, mtime, inode."""
+    out = {}
+    for p in sorted(folder.rglob("*")):
+        rel = p.relative_to(folder)
+        if any(part.startswith(".") for part in rel.parts) or p.name == MANIFEST or not p.is_file():
+            continue
+        st = p.stat()
+        out[str(rel)] = (st.st_size, st.st_mtime_ns, st.st_ino)
+    return out
+
+
+class OutputFolder:
+    """One run's hold on its ``--out`` folder (issue 28): one writer, one run, one manifest.
+
+    :meth:`open` takes the lock (a second writer is refused in one line), refuses a folder that
+    holds another command's complete output (``overwrite`` removes it first), never a path that is
+    one of the run's ``inputs``, and sets the folder's manifest aside; :meth:`refused` puts it back
+    when the run wrote nothing (a refused run leaves a complete folder as it was);
+    :meth:`finish` writes ``MANIFEST.json`` listing exactly the files this run wrote.
+    """
+
+    def __init__(self, folder, command: str, inputs=(), overwrite: bool = False):
+        self.folder, self.command, self.overwrite = Path(folder), command, overwrite
+        self.inputs = {Path(i).resolve() for i in inputs if i}
+        self.before: dict = {}
+        self._locked = False
+        self._created: list = []
+
+    def open(self) -> "OutputFolder":
+        f = self.folder
+        if f.exists() and not f.is_dir():
+            raise SceneError("--out", "must be a folder, not a file", str(f))
+        self._created = [p for p in (f, *f.parents) if not p.exists()][::-1]    # removed again if refused
+        f.mkdir(parents=True, exist_ok=True)
+        self._lock()
+        try:
+            self._check_previous()
+        except BaseException:
+            self.close()
+            raise
+        self.before = _listing(f)
+        if (f / MANIFEST).exists():
+            os.replace(f / MANIFEST, f / _PREVIOUS)
+        return self
+
+    def _lock(self):
+        lock = self.folder / LOCK
+        for _ in range(2):
+            try:
+                fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                try:
+                    pid = int(lock.read_text().strip() or 0)
+                    os.kill(pid, 0)          # alive: another run writes here
+                except (ValueError, ProcessLookupError, FileNotFoundError):
+                    lock.unlink(missing_ok=True)    # a run that died (SIGKILL) left it: take it over
+                    continue
+                except PermissionError:
+                    pass
+                raise SceneError("--out", f"is being written by another run (process {pid}): wait for it, or "
+                                 "give another folder", str(self.folder)) from None
+            with os.fdopen(fd, "w") as fh:
+                fh.write(str(os.getpid()))
+            self._locked = True
+            return
+
+    def _check_previous(self):
+        import json
+        m = self.folder / MANIFEST
+        if not m.exists():
+            return
+        try:
+            previous = json.loads(m.read_text()).get("command", [])
+        except (ValueError, OSError):
+            previous = []
+        other = previous[1] if len(previous) > 1 else None
+        if other is not None and other != self.command:
+            if not self.overwrite:
+                raise SceneError("--out", f"holds the output of another job ({other}): give another folder, or "
+                                 "--overwrite to replace it", str(self.folder))
+            import shutil
+            for rel in json.loads(m.read_text()).get("files", {}):
+                (self.folder / rel).unlink(missing_ok=True)
+            for d in self.folder.glob(".checkpoint*"):
+                shutil.rmtree(d, ignore_errors=True)
+            m.unlink()
+
+    def written(self) -> list[str]:
+        """The files this run wrote (new or rewritten since :meth:`open`)."""
+        now = _listing(self.folder)
+        return [k for k, v in now.items() if self.before.get(k) != v]
+
+    def refused(self):
+        """The run stopped before its end: a folder it wrote nothing to keeps its manifest."""
+        prev = self.folder / _PREVIOUS
+        untouched = not self.written()
+        if prev.exists() and untouched:
+            os.replace(prev, self.folder / MANIFEST)
+        self.close()
+        for p in reversed(self._created if untouched else []):   # folders this run made, left empty
+            try:
+                p.rmdir()
+            except OSError:
+                break
+
+    def finish(self, record: dict) -> Path:
+        """Write ``MANIFEST.json`` last: ``record`` and every file this run wrote, with its size
+        and SHA-256; then drop a completed run's checkpoint (kept until now, so that a failure in
+        the final writes loses no samples)."""
+        import hashlib
+        import json
+        import shutil
+        files = {}
+        for rel in self.written():
+            p = self.folder / rel
+            files[rel] = {"bytes": p.stat().st_size, "sha256": hashlib.sha256(p.read_bytes()).hexdigest()}
+        path = self.folder / MANIFEST
+        write_text_atomic(path, json.dumps({**record, "files": files}, indent=2, default=str) + "\n")
+        (self.folder / _PREVIOUS).unlink(missing_ok=True)
+        for d in self.folder.glob(".checkpoint*"):
+            if (d / COMPLETE).exists():
+                shutil.rmtree(d, ignore_errors=True)
+        self.close()
+        return path
+
+    def close(self):
+        if self._locked:
+            (self.folder / LOCK).unlink(missing_ok=True)
+            self._locked = False
+
+
+#: The marker a completed run leaves in its checkpoint folder: removed with it once the outputs
+#: and the manifest are written (:meth:`OutputFolder.finish`).
+COMPLETE = "complete"
 
 
 def start_output(folder) -> None:
-    """Mark an output folder as being written: its manifest (if any, from an earlier run) goes
-    first, so a folder without one is visibly incomplete until :func:`finish_output`."""
+    """Deprecated (issue 28): :class:`OutputFolder`. Marks a folder as being written (its manifest
+    goes first)."""
     Path(folder, MANIFEST).unlink(missing_ok=True)
 
 
 def finish_output(folder, record: dict) -> Path:
-    """Write ``MANIFEST.json`` last: ``record`` (what run produced the folder) and every file in
-    it with its size and SHA-256. Its presence says the folder is complete."""
+    """Deprecated (issue 28): :meth:`OutputFolder.finish`, which lists only the run's own files.
+    Writes ``MANIFEST.json`` of every visible file in ``folder``."""
     import hashlib
     import json
     folder = Path(folder)
     files = {}
-    for p in sorted(folder.rglob("*")):
-        if p.is_file() and p.name != MANIFEST and not p.name.startswith("."):
-            files[str(p.relative_to(folder))] = {"bytes": p.stat().st_size,
-                                                 "sha256": hashlib.sha256(p.read_bytes()).hexdigest()}
+    for rel in _listing(folder):
+        p = folder / rel
+        files[rel] = {"bytes": p.stat().st_size, "sha256": hashlib.sha256(p.read_bytes()).hexdigest()}
     path = folder / MANIFEST
     write_text_atomic(path, json.dumps({**record, "files": files}, indent=2, default=str) + "\n")
     return path

@@ -94,8 +94,12 @@ class _Checkpoints:
         if self.dir is None:
             return
         arrays = {name: np.asarray(a) for name, a in self._encode(result).items()}
-        tmp = self.dir / f".{self.name.format(k)}.part"
-        with tmp.open("wb") as fh:
-            np.savez(fh, **arrays, __key__=np.array(self.key), __index__=np.array(k, dtype=np.int64),
-                     __digest__=np.array(_digest(arrays)))
-        os.replace(tmp, self.dir / self.name.format(k))
+        tmp = self.dir / f".{self.name.format(k)}.{os.getpid()}.part"
+        try:
+            with tmp.open("wb") as fh:
+                np.savez(fh, **arrays, __key__=np.array(self.key), __index__=np.array(k, dtype=np.int64),
+                         __digest__=np.array(_digest(arrays)))
+            os.replace(tmp, self.dir / self.name.format(k))
+        except BaseException:           # a full disk, a signal: no half-written chunk is left behind
+            tmp.unlink(missing_ok=True)
+            raise

@@ -24,6 +24,9 @@ def write_tables(folder, tables: dict, parquet: bool = True) -> list[Path]:
                 skipped.append(path.name)
                 tmp.unlink(missing_ok=True)
                 continue
+            except BaseException:       # a full disk, a signal: no half-written file is left behind
+                tmp.unlink(missing_ok=True)
+                raise
             os.replace(tmp, path)
             written.append(path)
     if skipped:

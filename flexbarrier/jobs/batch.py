@@ -20,7 +20,7 @@ if TYPE_CHECKING:
     import pandas as pd
 
 
-def _site_study(base: dict, row: dict, index: int):
+def _site_study(base: dict, row: dict, index: int, folder=None):
     """The study of one site: the base study's tables with the row's scene inputs in them.
 
     A row value for an input the study marks uncertain moves that distribution so that its
@@ -50,11 +50,14 @@ def _site_study(base: dict, row: dict, index: int):
             if "mean" not in spec or "std" not in spec or spec.get("distribution") == "truncated-normal":
                 raise SceneError(f"sites: {col}, {name}", "a site value can move only a mean/std distribution "
                                  "(normal, lognormal, gumbel) of the shared uncertainty spec")
+            if spec["mean"] == 0:
+                raise SceneError(f"uncertain.{col}.mean", "must not be 0 where a site moves the distribution "
+                                 "(the site keeps its coefficient of variation std / mean)", spec["mean"])
             cov = spec["std"] / spec["mean"]
             spec["mean"], spec["std"] = value, abs(value * cov)
     data["name"] = name
     try:
-        return name, Study.from_dict(data)
+        return name, Study.from_dict(data, base=folder)
     except SceneError as exc:     # the site's values broke a scene rule: say which site
         raise SceneError(f"sites: {name}: {exc.field}", exc.rule, exc.value, exc.hint) from None
 
@@ -98,7 +101,12 @@ def batch(study_file, sites_csv, *, options: RunOptions | None = None, **setting
         if name in seen:
             raise SceneError(f"sites: site, row {i}", f"repeats row {seen[name]} (each site once)", name)
         seen[name] = i
-    studies = [_site_study(base, r, i + 1) for i, r in enumerate(rows)]   # validate every site first
+    # the base study first (a string or zero mean is its error, not a site's), then every site, each
+    # reading a relative file (a hydrograph) from the study's folder, as simulate does
+    from ..study import Study
+    folder = Path(study_file).resolve().parent
+    Study.from_dict(base, base=folder)
+    studies = [_site_study(base, r, i + 1, folder) for i, r in enumerate(rows)]
     seed = _require_seed(studies[0][1], opts.seed)
     args = [(name, st, samples, seed) for name, st in studies]
     with closing(ordered_map(_site_row, args, workers=opts.workers, executor=opts.executor,

@@ -94,6 +94,19 @@ def run_key(study) -> str:
     return fingerprint((study, source_digest("flexbarrier")))
 
 
+def finished(store: Path, opts: RunOptions) -> None:
+    """A completed run's checkpoint: removed, or -- ``keep_checkpoint``, as the command line asks
+    -- marked complete for the caller to remove once the outputs and their manifest are written
+    (a kill or a full disk during those writes then loses no samples, issue 28)."""
+    import shutil
+
+    from ..io import COMPLETE
+    if opts.keep_checkpoint:
+        (Path(store) / COMPLETE).touch()
+    else:
+        shutil.rmtree(store, ignore_errors=True)      # complete: nothing left to resume
+
+
 def _run(study, model, levels, opts: RunOptions, keep=None):
     """Monte Carlo of the study's model; ``keep``: the outputs the job reads (default: those with
     levels), the only ones the engine accumulates.
@@ -143,9 +156,8 @@ def _run(study, model, levels, opts: RunOptions, keep=None):
             raise SceneError("resume", f"{store} holds a run with other settings (study, seed, --samples "
                              "or levels changed): run without --resume to start afresh") from None
         raise
-    if store is not None and not opts.keep_checkpoint and (res.stopped is None
-                                                      or res.stopped["reason"] == "budget of calls spent"):
-        shutil.rmtree(store, ignore_errors=True)      # complete: nothing left to resume
+    if store is not None and (res.stopped is None or res.stopped["reason"] == "budget of calls spent"):
+        finished(store, opts)
     return res
 
 

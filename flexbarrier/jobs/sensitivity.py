@@ -14,7 +14,7 @@ from reliability.writers import write_tables
 from ..documents import SensitivityDocument
 from ..errors import SceneError
 from ..study import Study
-from .engine import _announce_cost, _provenance, _require_seed, check_long_run, run_key
+from .engine import _announce_cost, _provenance, _require_seed, check_long_run, finished, run_key
 from .options import RunOptions
 from .plots import TEXT_PT, _plt, _preload_figures, _save_figure
 from .records import _check_output, _fidelity
@@ -30,7 +30,6 @@ def sensitivity(study: Study, *, output="energy_kJ", replicates=None, options: R
     [s] starts no scramble after it once two are done (the result is that of the scrambles done,
     and says so). Both need ``[analysis] replicates`` >= 2 (SALib's bootstrap is one run). How it
     runs: ``options`` (:class:`~flexbarrier.jobs.RunOptions`), or its fields as keywords."""
-    import shutil
     opts = RunOptions.of(options, settings)
     out, max_time, workers, executor = opts.out, opts.max_time, opts.workers, opts.executor
     t0 = time.perf_counter()
@@ -68,8 +67,8 @@ def sensitivity(study: Study, *, output="energy_kJ", replicates=None, options: R
                              "or output changed): run without --resume to start afresh") from None
         raise
     df, stopped = res.to_frame(), res.stopped
-    if store is not None and stopped is None and not opts.keep_checkpoint:
-        shutil.rmtree(store, ignore_errors=True)      # complete: nothing left to resume
+    if store is not None and stopped is None:
+        finished(store, opts)
     doc["indices"] = [{"input": r.input, "S1": r.S1, "S1_conf": r.S1_conf, "ST": r.ST, "ST_conf": r.ST_conf}
                       for r in df.itertuples()]
     doc["ci_method"] = res.ci_method

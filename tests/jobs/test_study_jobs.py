@@ -415,10 +415,29 @@ def test_an_output_folder_is_complete_only_with_its_manifest(tmp_path, capsys):
     assert set(man["files"]) == {p.name for p in out_dir.iterdir() if p.name != "MANIFEST.json"}
     for name, f in man["files"].items():
         assert f["sha256"] == hashlib.sha256((out_dir / name).read_bytes()).hexdigest()
+    # issue 28: a refused run leaves a complete folder as it was (it removed the manifest) ...
+    before = {p.name: p.read_bytes() for p in out_dir.iterdir()}
     bad = tmp_path / "cat.csv"
     bad.write_text("name,energy_rating_kJ\nx,-1\n")
-    code, _, err = run(["select", STUDY, "--target", "1e-2", "--catalogue", bad, "--out", out_dir], capsys)
-    assert code == 2 and not (out_dir / "MANIFEST.json").exists()
+    for argv in (["select", STUDY, "--target", "1e-2", "--catalogue", bad],       # another job, and a bad file
+                 ["simulate", STUDY, "--samples", "1e4", "--max-time", "nan"],   # a bad flag
+                 ["simulate", tmp_path / "no-such-study.toml"]):                # a study that is not there
+        code, _, err = run([*argv, "--out", out_dir], capsys)
+        assert code == 2 and err.count("\n") == 1
+        assert {p.name: p.read_bytes() for p in out_dir.iterdir()} == before
+    # ... while a run that dies after writing some of its files leaves the folder without one
+    import importlib
+    sim = importlib.import_module("flexbarrier.jobs.simulate")
+
+    def broken(*a, **k):
+        raise RuntimeError("the figure could not be drawn")
+    orig, sim._figure_simulate = sim._figure_simulate, broken
+    try:
+        with pytest.raises(RuntimeError):
+            run(["simulate", STUDY, "--samples", "1e4", "--seed", "5", "--out", out_dir], capsys)
+    finally:
+        sim._figure_simulate = orig
+    assert not (out_dir / "MANIFEST.json").exists() and not (out_dir / ".lock").exists()
 
 
 def test_parquet_left_out_is_said(tmp_path, capsys, monkeypatch):

@@ -1,0 +1,116 @@
+"""One writer, one run, one manifest (issue 28): the output folder says only what this run wrote,
+a second writer is refused, a refused run removes nothing, an input is never written over, and a
+completed run's checkpoint stays until its outputs and manifest are written."""
+
+import importlib
+import json
+import os
+import stat
+from pathlib import Path
+
+import pytest
+
+from flexbarrier.cli import main
+from flexbarrier.io import OutputFolder
+
+ROOT = Path(__file__).resolve().parents[2]
+STUDY = ROOT / "studies" / "a2_probabilistic" / "a2_study.toml"
+SCENE = ROOT / "flexbarrier" / "examples" / "a2.toml"
+
+
+def run(argv, capsys):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_the_manifest_lists_only_this_runs_files(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("the user's own file")
+    assert run(["calibrate", STUDY, "--target", "1e-2", "--samples", "1e4", "--out", out], capsys)[0] == 0
+    files = set(json.loads((out / "MANIFEST.json").read_text())["files"])
+    assert "notes.txt" not in files and "calibration.csv" in files
+    # another job into the folder is refused in one line, the folder as it was ...
+    code, _, err = run(["simulate", STUDY, "--samples", "1e4", "--out", out], capsys)
+    assert code == 2 and "another job (calibrate)" in err and err.count("\n") == 1
+    # ... and with --overwrite it replaces the other job's files, not the user's
+    assert run(["simulate", STUDY, "--samples", "1e4", "--out", out, "--overwrite"], capsys)[0] == 0
+    files = set(json.loads((out / "MANIFEST.json").read_text())["files"])
+    assert "calibration.csv" not in files and not (out / "calibration.csv").exists()
+    assert "exceedance.csv" in files and (out / "notes.txt").exists()
+
+
+def test_a_second_writer_is_refused_and_a_dead_ones_lock_taken_over(tmp_path):
+    from flexbarrier.errors import SceneError
+    out = tmp_path / "out"
+    first = OutputFolder(out, "simulate").open()
+    with pytest.raises(SceneError, match="is being written by another run"):
+        OutputFolder(out, "simulate").open()
+    first.refused()
+    assert not (out / ".lock").exists()
+    out.mkdir()
+    (out / ".lock").write_text("999999999")          # a run killed with SIGKILL left its lock
+    OutputFolder(out, "simulate").open().refused()
+
+
+def test_files_follow_the_umask(tmp_path, capsys):
+    old = os.umask(0o022)
+    try:
+        out = tmp_path / "out"
+        assert run(["simulate", STUDY, "--samples", "1e4", "--out", out], capsys)[0] == 0
+        sheet = tmp_path / "sheet.md"
+        assert run(["assess", SCENE, "--sheet", sheet], capsys)[0] == 0
+    finally:
+        os.umask(old)
+    for p in (out / "MANIFEST.json", out / "exceedance.csv", sheet):
+        assert stat.S_IMODE(p.stat().st_mode) == 0o644, p
+
+
+def test_an_input_is_never_written_over_and_a_link_is_written_through(tmp_path, capsys):
+    scene = tmp_path / "scene.toml"
+    scene.write_text(SCENE.read_text())
+    code, _, err = run(["assess", scene, "--sheet", scene], capsys)
+    assert code == 2 and "--sheet: is an input of this command" in err
+    assert scene.read_text() == SCENE.read_text()
+    target = tmp_path / "real.md"
+    target.write_text("old")
+    link = tmp_path / "link.md"
+    link.symlink_to(target)
+    assert run(["assess", scene, "--sheet", link], capsys)[0] == 0
+    assert link.is_symlink() and target.read_text().startswith("# Calculation sheet")
+
+
+def test_a_completed_runs_checkpoint_outlives_a_failed_final_write(tmp_path, capsys):
+    """The checkpoint was removed before the tables were written: a kill or a full disk in the
+    last write lost every sample. Now it stays (marked complete) until the manifest is written, and
+    --resume finishes from it without running a sample again."""
+    out = tmp_path / "out"
+    sim = importlib.import_module("flexbarrier.jobs.simulate")
+    orig = sim._write
+
+    def full_disk(*a, **k):
+        raise OSError(28, "No space left on device")
+    sim._write = full_disk
+    try:
+        code, _, err = run(["simulate", STUDY, "--samples", "2e5", "--out", out], capsys)
+    finally:
+        sim._write = orig
+    assert code == 2 and not (out / "MANIFEST.json").exists()
+    assert err.strip() == f"flexbarrier: error: --out {out}: No space left on device"
+    chunks = sorted((out / ".checkpoint").glob("chunk-*.npz"))
+    assert chunks and (out / ".checkpoint" / "complete").exists()
+    mc = importlib.import_module("reliability.montecarlo")
+    ran, orig_blocks = [], mc._run_blocks
+
+    def counting(*a, **k):
+        ran.append(1)
+        return orig_blocks(*a, **k)
+    mc._run_blocks = counting
+    try:
+        code, stdout, _ = run(["simulate", STUDY, "--samples", "2e5", "--out", out, "--resume", "--json"], capsys)
+    finally:
+        mc._run_blocks = orig_blocks
+    doc = json.loads(stdout)
+    assert code == 0 and doc["samples"] == 200_000 and ran == []     # every chunk read back, none run
+    assert (out / "MANIFEST.json").exists() and not (out / ".checkpoint").exists()
