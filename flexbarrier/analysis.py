@@ -12,6 +12,8 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
+from reliability.errors import finite_number
+
 from .errors import SceneError
 
 __all__ = ["AnalysisSettings", "ANALYSIS_KEYS", "METHODS"]
@@ -19,10 +21,21 @@ __all__ = ["AnalysisSettings", "ANALYSIS_KEYS", "METHODS"]
 
 def _whole(key, value, minimum):
     """A whole number >= minimum; 1e6 written as a float is accepted when it is whole."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-            or value != int(value) or value < minimum:
+    if finite_number(value) is None or value != int(value) or value < minimum:
         raise SceneError(f"analysis.{key}", f"must be a whole number >= {minimum}", value)
     return int(value)
+
+
+def _max_samples() -> int:
+    from reliability.montecarlo import MAX_SAMPLES  # on use: reading a scene does not load the engine
+    return MAX_SAMPLES
+
+
+def _at_most(key, value, maximum):
+    if value > maximum:
+        raise SceneError(f"analysis.{key}", f"must be <= {maximum:.0e} (more is several runs on their own seeds)",
+                         value)
+    return value
 
 
 def _numbers(key, value, rule, ok):
@@ -55,7 +68,7 @@ def _choice(key, value, choices):
 
 #: key -> (default, parser of a given value). The default is what the jobs use when the key is absent.
 _SCHEMA = {
-    "samples": (10**5, lambda v: _whole("samples", v, 1)),
+    "samples": (10**5, lambda v: _at_most("samples", _whole("samples", v, 1), _max_samples())),
     "sampler": ("mc", lambda v: _choice("sampler", v, _samplers())),
     "seed": (None, lambda v: _whole("seed", v, 0)),
     "energy_levels_kJ": (None, lambda v: _numbers("energy_levels_kJ", v, "a finite number > 0 kJ",

@@ -19,7 +19,7 @@ from .assessment import assessment, assessment_record
 from .cli_args import EXIT_USER_ERROR, _package_version, build_parser
 from .errors import InputError, Notice, SceneError
 from .io import OutputFolder, write_text_atomic
-from .scene import Scene
+from .scene import MAX_STEPS, Scene
 from .sheet import calculation_sheet
 
 #: The job ran, but a result it owes is missing (a mechanism did not finish): said in its output.
@@ -106,8 +106,8 @@ def cmd_march(args) -> int:
     for name, value in (("--dt", args.dt), ("--t-max", args.t_max)):
         if not (math.isfinite(value) and value > 0):
             raise SceneError(name, "must be > 0 s", value)
-    if args.t_max / args.dt > 10**7:
-        raise SceneError("--dt", f"gives more than 10^7 steps to --t-max {args.t_max:g} s", args.dt)
+    if args.t_max / args.dt > MAX_STEPS:
+        raise SceneError("--dt", f"gives more than {MAX_STEPS:.0e} steps to --t-max {args.t_max:g} s", args.dt)
     scene = Scene.from_toml(args.scene)
     hydrograph = read_hydrograph(args.hydrograph) if args.hydrograph else None
     inputs = scene.inputs()
@@ -154,8 +154,6 @@ def cmd_march(args) -> int:
 def _run_options(args):
     """The run settings of the command line (:class:`~flexbarrier.jobs.RunOptions`)."""
     from .jobs import RunOptions
-    if args.samples is not None and args.samples < 1:
-        raise SceneError("--samples", "must be >= 1", args.samples)
     if args.workers < 1:
         raise SceneError("--workers", "must be >= 1", args.workers)
     # --workers N alone means N processes; --executor processes with one worker runs here
@@ -189,8 +187,11 @@ def _print_doc(args, doc, title, written=None):
 def cmd_simulate(args) -> int:
     from .jobs import batch, simulate
     if args.sites:
-        if args.catalogue:
-            raise SceneError("--catalogue", "is not used with --sites (a batch reports the governing E_B per site)")
+        for flag, given in (("--catalogue", args.catalogue), ("--method", args.method), ("--resume", args.resume),
+                            ("--max-time", args.max_time is not None)):
+            if given:      # a batch runs each site's plain Monte Carlo to the end, one table of E_B
+                raise SceneError(flag, "is not used with --sites (a batch runs each site's sampling to the end "
+                                 "and reports the governing E_B per site)")
         table = batch(args.study, args.sites, options=_run_options(args))
         print(dumps({"sites": table.to_dict(orient="records")}) if args.json
               else table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
@@ -303,7 +304,8 @@ def _manifest_record(args, argv) -> dict:
 #: The jobs name a bad keyword by its name (``method``); the command line says its flag.
 FLAGS = {"method": "--method", "max_time": "--max-time", "resume": "--resume", "yes": "--yes",
          "output": "--output", "rating": "--rating", "catalogue": "--catalogue", "target": "--target",
-         "target/beta": "--target/--beta", "samples": "--samples", "seed": "--seed", "workers": "--workers"}
+         "target/beta": "--target/--beta", "samples": "--samples", "seed": "--seed", "workers": "--workers",
+         "scheduler": "--scheduler", "out": "--out", "executor": "--executor"}
 
 
 def _as_flag(exc: InputError) -> InputError:
@@ -335,9 +337,23 @@ def _end_children() -> None:
         p.join(timeout=5)
 
 
+def _refused_up_front(args) -> str | None:
+    """What no command can run with, said before anything starts."""
+    if sys.stdout is None:      # started with stdout closed (>&-): print() would drop every result silently
+        return "standard output is closed: there is nowhere to print the result"
+    if getattr(args, "out", None) == "":      # taken as no --out before (issue 28)
+        return "--out: must name a folder, got ''"
+    return None
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    refused = _refused_up_front(args)
+    if refused:
+        if sys.stderr is not None:
+            print(f"flexbarrier: error: {refused}", file=sys.stderr)
+        return EXIT_USER_ERROR
 
     shown = warnings.showwarning
 
@@ -352,9 +368,6 @@ def main(argv=None) -> int:
 
     previous = signal.signal(signal.SIGTERM, terminated)
     out = getattr(args, "out", None)
-    if out == "":
-        print("flexbarrier: error: --out: must name a folder, got ''", file=sys.stderr)
-        return EXIT_USER_ERROR
     folder = None
     try:
         with warnings.catch_warnings():

@@ -222,12 +222,41 @@ def finish_output(folder, record: dict) -> Path:
     return path
 
 
+#: Tables and arrays nested deeper than this are not a study (tomllib recursed into a 3,000-line
+#: RecursionError at depth ~1,000, issue 28).
+MAX_TOML_DEPTH = 16
+
+
+def _checked(value, where: str, path: Path, depth: int = 0):
+    """The TOML value, with every number one a float holds: an integer beyond TOML's 64-bit range
+    (tomllib reads 10**400) is refused where it enters, in one line, not as an OverflowError in
+    whichever check first meets it."""
+    if depth > MAX_TOML_DEPTH:
+        raise SceneError(f"{path}: {where or 'the file'}", f"is nested more than {MAX_TOML_DEPTH} levels deep")
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, int) and not -2**63 <= value < 2**63:
+        digits = str(abs(value))
+        raise SceneError(f"{path}: {where}", "must be a number within TOML's 64-bit integer range",
+                         f"{'-' if value < 0 else ''}{digits[:6]}...({len(digits)} digits)")
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _checked(v, f"{where}.{k}" if where else str(k), path, depth + 1)
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            _checked(v, f"{where}[{i}]", path, depth + 1)
+    return value
+
+
 def read_toml(path) -> dict:
-    """Read a TOML file; a missing file or a syntax error is a :class:`SceneError`."""
+    """Read a TOML file; a missing file, a syntax error, an integer beyond 64 bits or a nesting
+    deeper than :data:`MAX_TOML_DEPTH` is a :class:`SceneError`."""
     path = Path(path)
     try:
         with path.open("rb") as fh:
-            return tomllib.load(fh)
+            return _checked(tomllib.load(fh), "", path)
+    except RecursionError:
+        raise SceneError(str(path), f"is nested more than {MAX_TOML_DEPTH} levels deep") from None
     except FileNotFoundError:
         raise SceneError(str(path), "file not found") from None
     except IsADirectoryError:

@@ -14,6 +14,8 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Mapping
 
+from reliability.errors import finite_number
+
 from .errors import CostNotice, SceneError
 from .io import read_hydrograph, read_toml
 from .physics.barrier import BarrierCurve
@@ -73,10 +75,15 @@ def _unknown(name: str, allowed, context: str) -> SceneError:
 def _number(name: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise SceneError(where(name), "must be a number", value)
-    value = float(value)
-    if not math.isfinite(value):
+    x = finite_number(value)
+    if x is None:
         raise SceneError(where(name), "must be finite", value)
-    return value
+    return x
+
+
+#: The most time steps a scene's model.time_step may give over model.duration (as ``flexbarrier
+#: march`` refuses more for --dt over --t-max).
+MAX_STEPS = 10**7
 
 
 @dataclass(frozen=True)
@@ -278,6 +285,10 @@ class Scene:
                              self.duration, hint=f"raise it above {inflow:.4g} s, or leave it out")
         if self.time_step >= self.duration:
             raise SceneError("model.time_step", "must be smaller than model.duration", self.time_step)
+        if self.duration / self.time_step > MAX_STEPS:     # 1e-9 s asked march for 4.4 TiB (issue 28)
+            raise SceneError("model.time_step", f"gives more than {MAX_STEPS:.0e} steps to model.duration = "
+                             f"{self.duration:g} s", self.time_step,
+                             hint="a larger time step, or a shorter duration")
 
     def _check_dem(self):
         """The ``[dem]`` table of the DEM rung (issue 15) is a table; its keys are checked by
@@ -385,8 +396,10 @@ class Scene:
                 kwargs["dem_table"] = content
                 continue
             if table in ("name", "description"):
+                if not isinstance(content, str):     # [name] written as a table named the study "{'first': 'x'}"
+                    raise SceneError(table, "must be a string", content)
                 if table == "name":
-                    kwargs["name"] = str(content)
+                    kwargs["name"] = content
                 continue
             if not isinstance(content, Mapping):
                 raise SceneError(table, "must be a table", content)

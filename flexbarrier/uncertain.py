@@ -9,6 +9,7 @@ import math
 from typing import Mapping
 
 from reliability import SpecError, distribution
+from reliability.errors import finite_number
 
 from .scene import SceneError, where
 
@@ -94,8 +95,11 @@ def _pairs(corr, marginals) -> dict:
             for n in (a, b):
                 if n not in marginals:
                     raise SceneError(f"correlation.{a}.{b}", f"{n!r} is not marked uncertain")
-            if isinstance(rho, bool) or not isinstance(rho, (int, float)) or not math.isfinite(rho):
+            if finite_number(rho) is None:
                 raise SceneError(f"correlation.{a}.{b}", "must be a number within (-1, 1)", rho)
+            if (b, a) in pairs:          # the later one was used and both echoed (issue 28)
+                raise SceneError(f"correlation.{a}.{b}", f"gives the pair again (correlation.{b}.{a} = "
+                                 f"{pairs[(b, a)]:g}): give each pair once", rho)
             pairs[(a, b)] = float(rho)
     return pairs
 

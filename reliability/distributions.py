@@ -27,7 +27,7 @@ from typing import Mapping
 import numpy as np
 from scipy import special
 
-from .errors import SpecError
+from .errors import SpecError, finite_number
 
 __all__ = ["SpecError", "Distribution", "distribution", "Joint", "PARAMETERS"]
 
@@ -188,9 +188,10 @@ class Distribution:
 
 
 def _num(name, key, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    x = finite_number(value)
+    if x is None:
         raise SpecError(f"{name}.{key}", "must be a finite number", value)
-    return float(value)
+    return x
 
 
 def distribution(spec: Mapping, name: str = "input") -> Distribution:

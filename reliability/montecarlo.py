@@ -49,6 +49,11 @@ __all__ = ["monte_carlo", "MCResult", "ModelError", "SAMPLERS", "Stop", "block_u
 
 SAMPLERS = ("mc", "lhs", "sobol", "halton")
 
+#: The most samples one run plans (10^11: about 3 h a core at the closed forms' 10^7 a second, a
+#: plan of 1.5 million blocks at 2^16; 10^20 asked for a list of 10^15 blocks, issue 28). More is
+#: several runs on their own seeds.
+MAX_SAMPLES = 10**11
+
 
 class ModelError(RuntimeError):
     """The model returned NaN or inf: the message names the output and the inputs."""
@@ -317,6 +322,9 @@ def _plan(sampler, samples, seed, d, block, replicates):
         raise ValueError(f"sampler must be one of {', '.join(SAMPLERS)}, {sampler!r} was given")
     if samples < 1:
         raise ValueError(f"samples must be >= 1, {samples!r} was given")
+    if samples > MAX_SAMPLES:
+        raise ValueError(f"samples must be <= {MAX_SAMPLES:.0e} (its plan of blocks is held in memory), "
+                         f"{samples!r} was given")
     if sampler in ("mc", "lhs"):
         n_blocks = -(-samples // block)
         sizes = [block] * (n_blocks - 1) + [samples - block * (n_blocks - 1)]

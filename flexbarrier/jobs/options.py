@@ -17,6 +17,14 @@ from pathlib import Path
 __all__ = ["RunOptions"]
 
 
+def _cores() -> int:
+    import os
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:        # not on Linux
+        return os.cpu_count() or 1
+
+
 @dataclass(frozen=True)
 class RunOptions:
     """The run settings of a job.
@@ -64,6 +72,32 @@ class RunOptions:
     yes: bool = False
     checkpoint: str = ".checkpoint"
     keep_checkpoint: bool = False
+
+    def __post_init__(self):
+        """Each setting checked where it enters (issue 28), in one line naming it."""
+        from reliability.errors import finite_number
+        from reliability.montecarlo import MAX_SAMPLES
+
+        from ..errors import SceneError
+        ok = finite_number(self.samples) is not None and 1 <= self.samples <= MAX_SAMPLES
+        if self.samples is not None and not (ok and self.samples == int(self.samples)):
+            raise SceneError("samples", f"must be a whole number within [1, {MAX_SAMPLES:.0e}]", self.samples)
+        if self.seed is not None and not (isinstance(self.seed, int) and not isinstance(self.seed, bool)
+                                          and 0 <= self.seed < 2**128):
+            raise SceneError("seed", "must be a whole number >= 0 (below 2^128)", self.seed)
+        if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:
+            raise SceneError("workers", "must be a whole number >= 1", self.workers)
+        if self.max_time is not None and not (finite_number(self.max_time) is not None and self.max_time >= 0):
+            raise SceneError("max_time", "must be a finite number of seconds >= 0", self.max_time)
+        if self.executor == "processes" and self.workers > _cores():
+            raise SceneError("workers", f"must be <= {_cores()} for the process pool (the cores this process may "
+                             "use; Dask's workers are the cluster's)", self.workers)
+        if self.scheduler is not None and self.executor != "dask":
+            raise SceneError("scheduler", "is Dask's: give executor 'dask' with it", self.scheduler)
+        if self.resume and self.out is None:
+            raise SceneError("resume", "needs out (the checkpoint lives in its folder)")
+        if self.out is not None and str(self.out) == "":
+            raise SceneError("out", "must name a folder", self.out)
 
     @classmethod
     def of(cls, options: "RunOptions | None" = None, settings: dict | None = None) -> "RunOptions":

@@ -29,6 +29,20 @@ def _save_figure(fig, path: Path):
     os.replace(tmp, path)
 
 
+def plain_text(figure):
+    """Draw a figure function's text as written: a study's or a catalogue's name "$\\foo$" was
+    parsed as mathtext and ended the job after its tables (issue 28). No label of ours uses
+    mathtext; the user's own matplotlib settings are left as they were (a context, not rcParams)."""
+    import functools
+
+    @functools.wraps(figure)
+    def drawn(*args, **kwargs):
+        import matplotlib
+        with matplotlib.rc_context({"text.parse_math": False}):
+            return figure(*args, **kwargs)
+    return drawn
+
+
 def _plt():
     import matplotlib
     matplotlib.use("Agg")
@@ -73,6 +87,7 @@ def _plain_log_ticks(ax, x=True, y=True, minor_y=False):
         ax.yaxis.set_minor_formatter(ticker.FuncFormatter(prob) if minor_y else ticker.NullFormatter())
 
 
+@plain_text
 def _figure_simulate(res, study, catalogue, path):
     """simulate's figure: E_B (with each mechanism and the catalogue's classes), the heights, and
     the design force where a mechanism gives one."""
@@ -158,6 +173,7 @@ def _force_panel(ax, res, catalogue):
     ax.legend(fontsize=TEXT_PT, loc="upper right")
 
 
+@plain_text
 def _figure_subset(curves, study, catalogue, path):
     """P(E_B > level) and P(design force > level) from subset simulation, with 95 % intervals."""
     plt = _plt()
@@ -191,6 +207,7 @@ _SYMBOL = {"energy_kJ": "E_B", "design_force_kN": "design force", "max_deflectio
            "energy_height_m": "energy height"}
 
 
+@plain_text
 def _figure_calibrate(res, study, docs, nominal, path, output="energy_kJ"):
     """P(Y > F Y_nominal) against F, with each target and the factor read off it."""
     plt = _plt()
@@ -219,6 +236,7 @@ def _figure_calibrate(res, study, docs, nominal, path, output="energy_kJ"):
     plt.close(fig)
 
 
+@plain_text
 def _figure_select(rows, docs, rating, samples, study, path):
     """Each candidate's failure probability with its interval and upper bound, against the targets."""
     plt = _plt()

@@ -17,6 +17,15 @@ from .records import QUANTILES
 _DEFAULT = RunOptions()
 
 
+def _no_long_run(opts: RunOptions, method: str) -> None:
+    """max_time and resume work between Monte Carlo blocks: a rare-event method has none to stop
+    or resume at, and said nothing when given them (issue 28)."""
+    for name, given in (("max_time", opts.max_time is not None), ("resume", opts.resume)):
+        if given:
+            raise SceneError(name, f"is not honoured by {method} (it has no block boundary to stop or resume "
+                             "at): drop it, or use method 'sampling'")
+
+
 def _method(study, method) -> str:
     """--method, else [analysis] method; one line for anything else."""
     from ..analysis import METHODS
@@ -32,6 +41,7 @@ def _subset_run(study, model, output, seed, *, p_min, level=None, opts: RunOptio
     until the next threshold passes ``level``)."""
     from reliability import subset_tail
     samples, progress = opts.samples, opts.progress
+    _no_long_run(opts, "subset simulation")
     if opts.workers > 1 or opts.executor != "local":
         raise SceneError("method", "subset simulation runs its levels one after another, here: drop "
                          "--workers/--executor (or use --method sampling)", "subset")
@@ -59,6 +69,7 @@ def _is_estimate(study, model, output, level, seed, *, opts: RunOptions = _DEFAU
     from reliability import importance_sampling
     from reliability.intervals import _cp
     samples = opts.samples
+    _no_long_run(opts, "importance sampling")
     if opts.workers > 1 or opts.executor != "local":
         raise SceneError("method", "importance sampling runs here: drop --workers/--executor", "is")
     if study.joint.dimension == 0:

@@ -16,7 +16,7 @@ from ..errors import SceneError
 from ..study import Study
 from .engine import _announce_cost, _provenance, _require_seed, check_long_run, finished, run_key
 from .options import RunOptions
-from .plots import TEXT_PT, _plt, _preload_figures, _save_figure
+from .plots import TEXT_PT, _plt, _preload_figures, _save_figure, plain_text
 from .records import _check_output, _fidelity
 
 
@@ -42,6 +42,10 @@ def sensitivity(study: Study, *, output="energy_kJ", replicates=None, options: R
     # closed forms, half-widths below 0.01 on the A.2 study; docs/performance.md)
     budget = int(opts.samples or study.settings.sensitivity_samples)
     reps = int(study.settings.replicates if replicates is None else replicates)
+    need = 2 * (study.joint.dimension + 2) * max(reps, 1)     # two base points a scramble, at least
+    if budget < need:
+        raise SceneError("samples", f"must be >= {need} for Sobol indices of {study.joint.dimension} inputs in "
+                         f"{max(reps, 1)} scramble(s)", budget)
     store = _long_run_store(opts, reps)
     _preload_figures(out)
     model = study.job_model(seed=seed)
@@ -87,6 +91,7 @@ def sensitivity(study: Study, *, output="energy_kJ", replicates=None, options: R
     return SensitivityDocument(**doc)
 
 
+@plain_text
 def _figure_sobol(df, output, n_calls, path):
     """First-order and total indices as bars with their 95 % intervals."""
     plt = _plt()

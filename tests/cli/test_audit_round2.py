@@ -1,0 +1,114 @@
+"""The defective cases of the second trust audit (../shared/audit/round2.md, at ea3111e) that
+issue 28's first part fixes at their roots, one row each: what the input holds, the case's id,
+and what must come of it -- a refusal in one line naming the key or file, exit 2, no traceback,
+nothing written -- or the right answer. (The checkpoint and output-folder cases are in
+tests/reliability/test_checkpoints.py and tests/cli/test_output_folder.py.)"""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from flexbarrier.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+STUDY = (ROOT / "studies" / "a2_probabilistic" / "a2_study.toml").read_text()
+SCENE = (ROOT / "flexbarrier" / "examples" / "a2.toml").read_text()
+BIG = "1" + "0" * 400
+
+
+def _study(text=STUDY, **replace):
+    for a, b in replace.items():
+        text = text.replace(a, b, 1)
+    return text
+
+
+#: (case ids, command after the file, file text, what the one error line must name)
+REFUSED = [
+    ("T12 volume 10^400", ["assess"], SCENE.replace("volume = 300.0", f"volume = {BIG}", 1), "debris.volume"),
+    ("T31 mean 10^400", ["simulate", "--samples", "1000"], _study(**{"mean = 9.0": f"mean = {BIG}"}),
+     "uncertain.velocity.mean"),
+    ("T32 samples 10^400", ["simulate"], _study(**{"samples = 1000000": f"samples = {BIG}"}), "analysis.samples"),
+    ("T34 seed 10^400", ["simulate", "--samples", "1000"], _study(**{"seed = 309": f"seed = {BIG}"}),
+     "analysis.seed"),
+    ("T35 correlation 10^400", ["simulate", "--samples", "1000"],
+     STUDY + f"\n[correlation.velocity]\ndepth = {BIG}\n", "correlation.velocity.depth"),
+    ("T18 nested arrays", ["assess"], "a = " + "[" * 3000 + "]" * 3000 + "\n", "nested more than"),
+    ("P11 time step 1e-9", ["assess"],
+     SCENE.replace("[model]", '[model]\nfidelity = "time-marching"\ntime_step = 1e-9', 1), "model.time_step"),
+    ("P12 duration 1e9", ["assess"],
+     SCENE.replace("[model]", '[model]\nfidelity = "time-marching"\nduration = 1e9', 1), "model.time_step"),
+    ("F03 samples 1e20", ["simulate", "--samples", "1e20"], STUDY, "--samples"),
+    ("M21 sensitivity samples 1", ["sensitivity", "--samples", "1"], STUDY, "--samples"),
+    ("F13 max-time with subset", ["simulate", "--method", "subset", "--max-time", "5", "--samples", "1000"], STUDY,
+     "--max-time: is not honoured by subset simulation"),
+    ("F17 scheduler without dask", ["simulate", "--scheduler", "tcp://127.0.0.1:1", "--samples", "1000"], STUDY,
+     "--scheduler"),
+    ("F07 a thousand workers", ["simulate", "--workers", "1000", "--samples", "1000"], STUDY, "--workers"),
+    ("M24 --out ''", ["simulate", "--samples", "1000", "--out", ""], STUDY, "--out"),
+    ("D19 one pair twice", ["simulate", "--samples", "1000"],
+     STUDY + "\n[correlation.velocity]\ndepth = 0.7\n[correlation.depth]\nvelocity = -0.7\n",
+     "correlation.depth.velocity: gives the pair again"),
+    ("T22 [name] as a table", ["simulate", "--samples", "1000"],
+     _study(**{'name = "GEO 309 A.2, probabilistic"': ""}) + "\n[name]\nfirst = 'x'\n", "name: must be a string"),
+]
+
+
+@pytest.mark.parametrize("case, command, text, names", REFUSED, ids=[r[0] for r in REFUSED])
+def test_refused_in_one_line(tmp_path, capsys, case, command, text, names):
+    f = tmp_path / "input.toml"
+    f.write_text(text)
+    out = tmp_path / "out"
+    argv = [command[0], str(f), *command[1:]]
+    if "--out" not in argv and command[0] != "assess":
+        argv += ["--out", str(out)]
+    code = main(argv)
+    captured = capsys.readouterr()
+    err = captured.err.strip()
+    assert code == 2 and names in err and "\n" not in err and "Traceback" not in err, err
+    assert not out.exists(), "a refused run wrote its folder"
+
+
+def test_s08_sites_with_a_zero_mean_name_the_study(tmp_path, capsys):
+    study = tmp_path / "study.toml"
+    study.write_text(_study(**{"[uncertain.velocity]          # debris mobility output: CoV 0.2\n"
+                               "distribution = \"lognormal\"\nmean = 9.0\nstd = 1.8":
+                               "[uncertain.velocity]\ndistribution = \"normal\"\nmean = 0.0\nstd = 1.8"}))
+    sites = tmp_path / "sites.csv"
+    sites.write_text("site,velocity\nA,9\n")
+    code = main(["simulate", str(study), "--sites", str(sites), "--samples", "1000"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and err.startswith("flexbarrier: error: uncertain.velocity") and "\n" not in err
+
+
+def test_s13_sites_read_the_hydrograph_beside_the_study(tmp_path, capsys, monkeypatch):
+    """--sites read a relative hydrograph from the working folder: another h.csv there modelled
+    another event (exit 0); none there refused a valid study."""
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    (sub / "h.csv").write_text("time_s,velocity,depth,width\n0,9.0,0.5,3\n30,9.0,0.5,3\n60,0.0,0.0,3\n")
+    text = _study(**{"discharge = 13.5": 'width = 3.0\nhydrograph = "h.csv"'})
+    (sub / "study.toml").write_text(text)
+    (tmp_path / "h.csv").write_text("time_s,velocity,depth,width\n0,0.5,0.05,3\n30,0.5,0.05,3\n60,0,0,3\n")
+    (tmp_path / "sites.csv").write_text("site,volume\nA,300\n")
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", str(sub / "study.toml"), "--sites", "sites.csv", "--samples", "2000", "--json"]) == 0
+    row = json.loads(capsys.readouterr().out)["sites"][0]
+    assert main(["simulate", str(sub / "study.toml"), "--samples", "2000", "--json"]) == 0
+    alone = json.loads(capsys.readouterr().out)
+    assert row["nominal_energy_kJ"] == pytest.approx(alone["nominal_energy_kJ"], rel=1e-12)
+
+
+def test_m01_a_mathtext_name_is_drawn_as_text(tmp_path, capsys):
+    study = tmp_path / "study.toml"
+    study.write_text(_study(**{'name = "GEO 309 A.2, probabilistic"': 'name = "$\\\\foo$ site"'}))
+    out = tmp_path / "out"
+    assert main(["simulate", str(study), "--samples", "2000", "--out", str(out)]) == 0
+    assert (out / "exceedance.png").stat().st_size > 10_000 and (out / "MANIFEST.json").exists()
+
+
+def test_m08_a_closed_stdout_is_an_error(monkeypatch, capsys):
+    import sys
+    monkeypatch.setattr(sys, "stdout", None)
+    assert main(["assess", str(ROOT / "flexbarrier" / "examples" / "a2.toml")]) == 2
+    assert "standard output is closed" in capsys.readouterr().err
