@@ -130,14 +130,17 @@ study_values = st.fixed_dictionaries({
 @settings(max_examples=40, deadline=None)
 @given(study_values, st.sampled_from(["mean", "std", "rho", "level"]), st.integers(1, 10**6))
 def test_any_edited_value_changes_the_key(values, field, ulp):
-    """A property test: one value of the joint or the levels moved (by one part in 10^12 or more)
-    gives another fingerprint; the same values give the same one."""
+    """A property test: one value of the joint or the levels moved (by as little as one ulp) gives
+    another fingerprint; the same values give the same one."""
     def key(v):
         joint = Joint({"a": {"distribution": "lognormal", "mean": v["mean"], "std": v["std"]}, "b": LN["b"]},
                       {("a", "b"): v["rho"]})
         return fingerprint((joint, {"y": np.array([v["level"]])}))
+    import math
     edited = dict(values)
-    edited[field] = values[field] * (1 + ulp * 1e-12) if values[field] else 1e-12
+    edited[field] = math.nextafter(values[field], math.inf)       # the smallest edit a float has
+    for _ in range(ulp % 7):
+        edited[field] = math.nextafter(edited[field], math.inf)
     assert key(values) == key(dict(values))
     assert key(values) != key(edited)
 
