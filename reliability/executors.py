@@ -8,6 +8,7 @@ order gets the same numbers on every executor.
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 from collections import deque
@@ -99,9 +100,26 @@ def _ignore_interrupts():
 _INSTALLED = None
 
 
-def _start_worker(fn):
+def _end_with_parent(parent: int) -> None:
+    """Ask Linux to end this worker when its parent dies (``PR_SET_PDEATHSIG``): a SIGKILL of the
+    job left its pool's workers alive, sleeping, for ever (issue 28). Elsewhere a no-op."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)          # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent:       # the parent died before the request was made
+        os._exit(1)
+
+
+def _start_worker(fn, parent=None):
     global _INSTALLED
     _ignore_interrupts()
+    if parent is not None:
+        _end_with_parent(parent)
     _INSTALLED = fn
 
 
@@ -126,7 +144,7 @@ def _pool_map(fn, items, workers):
     # the function goes to each worker once, at its start; a task carries only its item (sent with
     # every task, a Monte Carlo run's plan of all blocks was pickled and unpickled per chunk: ~5 ms
     # a chunk at 10^8 samples, growing with the samples)
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=_start_worker, initargs=(fn,))
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_start_worker, initargs=(fn, os.getpid()))
     pending, it, finished = deque(), iter(items), False
     try:
         pending.extend(_submit(pool, _call_installed, item) for item in islice(it, 2 * workers))

@@ -210,6 +210,45 @@ def test_a_signal_stops_a_parallel_job_in_one_line_and_leaves_no_worker(tmp_path
     assert not (out_dir / "exceedance.png").exists()
 
 
+def _running(pids):
+    alive = []
+    for w in pids:
+        try:
+            with open(f"/proc/{w}/stat") as fh:
+                if fh.read().split()[2] != "Z":
+                    alive.append(w)
+        except FileNotFoundError:
+            pass
+    return alive
+
+
+@pytest.mark.slow
+def test_sigkill_of_a_parallel_job_leaves_no_worker(tmp_path):
+    """Issue 28 (K02): SIGKILL of a --workers 2 run left both workers alive, sleeping, 30 s later:
+    a worker now ends with its parent (Linux PR_SET_PDEATHSIG)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+    proc = subprocess.Popen([sys.executable, "-m", "flexbarrier", "simulate", str(STUDY), "--samples", "5e7",
+                             "--workers", "2", "--yes", "--out", str(tmp_path / "out")],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    workers = []
+    for _ in range(300):
+        workers = [w for c in _children(proc.pid) for w in [c, *_children(c)]]
+        if len(workers) >= 2:
+            break
+        time.sleep(0.05)
+    assert len(workers) >= 2, "the pool never started"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=10)
+    for _ in range(50):                # within 5 s
+        if not _running(workers):
+            break
+        time.sleep(0.1)
+    assert not _running(workers), f"workers left after SIGKILL: {_running(workers)}"
+
+
 # ---------------------------------------------------------------- the scene, from its schema
 from flexbarrier.scene import _OBJECT_FIELDS, SCENE_KEYS  # noqa: E402  (the schema the cases come from)
 
