@@ -357,6 +357,16 @@ class Scene:
         if self.width is None and self.velocity == 0:
             raise SceneError(where("velocity"), "must be > 0 when the discharge is held "
                              "(a discharge cannot arrive at zero velocity)", self.velocity)
+        # the model's domain in floating point: the energies grow as U0^2 to U0^5, the inflow time as
+        # V / Q0; beyond a float's range they were null energies with exit 0 (issue 28, T05)
+        u, v, h = self.velocity, self.volume, self.depth
+        uh = u * h
+        terms = (0.5 * self.density * v * u * u, self.density * u * u * u * u * u / h,
+                 v / uh if uh > 0 else (math.inf if u > 0 else 0.0), uh * (self.width or 0.0))
+        if not all(math.isfinite(t) for t in terms):
+            name = "velocity" if math.isfinite(terms[2]) and math.isfinite(terms[3]) else "depth"
+            raise SceneError(where(name), "with the other flow values gives energies or times beyond a float's "
+                             "range (1/2 rho V U0^2, rho U0^5 / h0, V / (U0 h0))", getattr(self, name))
 
     def _check_angles(self, mech, defaults):
         set_ = object.__setattr__

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .model import Level
 from .physics._common import G
 from .physics.mechanisms import required_inputs
@@ -27,6 +29,8 @@ def _f(x, digits=4):
 
 
 def _limit_text(limited_by):
+    if not (limited_by is None or isinstance(limited_by, str)):    # NaN: the energy is undefined
+        return "no result: the energy is undefined at these inputs (outside the model's domain)."
     return {
         None: "no limit bound the result.",
         "volume": "the duration was limited by the debris volume, T <= V/Q0 (eq. 6.12); "
@@ -48,8 +52,8 @@ def _basis(scene: Scene, mech: str) -> str | None:
 
 
 def _section(scene: Scene, row) -> list[str]:
-    rho, V, U = scene.density, scene.volume, scene.velocity
-    Q = scene.flow_discharge
+    rho, V, U = (np.float64(v) for v in (scene.density, scene.volume, scene.velocity))
+    Q = np.float64(scene.flow_discharge)
     mech = row["mechanism"]
     basis = _basis(scene, mech)
     lines = [f"## {row['title']} (`{mech}`, eq. {row['equations']})", ""]
@@ -75,8 +79,10 @@ def _section(scene: Scene, row) -> list[str]:
 
 def _pileup_lines(scene: Scene, mech) -> list[str]:
     """The pile-up forms' closed forms with the scene's numbers (eqs. 6.2, 6.3b, 6.11, 6.13)."""
-    rho, V, U, h = scene.density, scene.volume, scene.velocity, scene.depth
-    Q = scene.flow_discharge
+    # numpy floats: a term that overflows or a zero inflow prints inf, as the physics gives it
+    # (Python floats raised OverflowError and ZeroDivisionError in the sheet, issue 28)
+    rho, V, U, h = (np.float64(v) for v in (scene.density, scene.volume, scene.velocity, scene.depth))
+    Q = np.float64(scene.flow_discharge)
     lines = []
     d = float(net_resistance_factor(scene.basal_friction_angle, scene.path_angle))   # eq. 6.2
     lines += [f"mu cos(theta) - sin(theta) = tan({_f(scene.basal_friction_angle)} deg) x "
@@ -111,8 +117,10 @@ def _pileup_lines(scene: Scene, mech) -> list[str]:
 
 def _runup_lines(scene: Scene, row) -> list[str]:
     """The run-up's closed forms with the scene's numbers (eqs. 6.14, 6.17-6.19, 6.22)."""
-    rho, V, U, h = scene.density, scene.volume, scene.velocity, scene.depth
-    Q = scene.flow_discharge
+    # numpy floats: a term that overflows or a zero inflow prints inf, as the physics gives it
+    # (Python floats raised OverflowError and ZeroDivisionError in the sheet, issue 28)
+    rho, V, U, h = (np.float64(v) for v in (scene.density, scene.volume, scene.velocity, scene.depth))
+    Q = np.float64(scene.flow_discharge)
     lines = []
     th, al = scene.deposit_angle, scene.path_angle
     phr = scene.ramp_friction_angle
@@ -174,6 +182,11 @@ def _result_lines(scene: Scene, row, basis) -> list[str]:
 
 def calculation_sheet(scene: Scene, df) -> str:
     """Markdown calculation sheet for a scene and its :func:`~flexbarrier.assess` result."""
+    with np.errstate(all="ignore"):
+        return _sheet(scene, df)
+
+
+def _sheet(scene: Scene, df) -> str:
     e = scene.echo()
     lines = [f"# Calculation sheet{': ' + scene.name if scene.name else ''}", "",
              "Method: GEO Report No. 309 (Sun & Law, 2015). Energies in kJ, g = 9.81 m/s^2.", "",

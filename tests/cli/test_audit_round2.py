@@ -33,6 +33,8 @@ REFUSED = [
      "analysis.seed"),
     ("T35 correlation 10^400", ["simulate", "--samples", "1000"],
      STUDY + f"\n[correlation.velocity]\ndepth = {BIG}\n", "correlation.velocity.depth"),
+    ("T05 velocity 1e308", ["assess"], SCENE.replace("velocity = 9.0", "velocity = 1e308", 1), "debris.velocity"),
+    ("T08 subnormal depth", ["assess"], SCENE.replace("depth = 0.5", "depth = 5e-324", 1), "debris.depth"),
     ("T18 nested arrays", ["assess"], "a = " + "[" * 3000 + "]" * 3000 + "\n", "nested more than"),
     ("P11 time step 1e-9", ["assess"],
      SCENE.replace("[model]", '[model]\nfidelity = "time-marching"\ntime_step = 1e-9', 1), "model.time_step"),
@@ -105,6 +107,17 @@ def test_m01_a_mathtext_name_is_drawn_as_text(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["simulate", str(study), "--samples", "2000", "--out", str(out)]) == 0
     assert (out / "exceedance.png").stat().st_size > 10_000 and (out / "MANIFEST.json").exists()
+
+
+def test_t08b_the_sheet_of_a_flow_that_does_not_arrive(tmp_path, capsys):
+    """U0 = 0 with the width held is "no impact" (docs/inputs.md): the sheet said so with a
+    ZeroDivisionError (V/Q0); it now shows V/Q0 = inf and E_B = 0."""
+    scene = tmp_path / "scene.toml"
+    scene.write_text(SCENE.replace("velocity = 9.0", "velocity = 0.0", 1).replace("discharge = 13.5", "width = 3.0", 1))
+    sheet = tmp_path / "sheet.md"
+    assert main(["assess", str(scene), "--sheet", str(sheet)]) == 0
+    text = sheet.read_text()
+    assert "V/Q0 = 300 / 0 = inf s" in text and "Traceback" not in capsys.readouterr().err
 
 
 def test_m08_a_closed_stdout_is_an_error(monkeypatch, capsys):
