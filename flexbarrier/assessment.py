@@ -8,6 +8,7 @@ import numpy as np
 
 from . import model
 from .model import FORCE_MECHANISMS, MECHANISMS, Level, limit_names
+from .plausibility import scene_notes
 from .scene import Scene
 
 __all__ = ["assess", "assessment_record", "design_force"]
@@ -142,7 +143,7 @@ def assessment(scene: Scene, *, progress=None, threads: int = 1) -> Assessment:
         rows[int(np.argmax(energies))]["governing"] = True
     attrs = {"unfinished": unfinished, "energy_height_m": float(ev.derived["energy_height_m"]),
              "held": scene.held, "fidelity": {**level.describe(), "reason": scene.fidelity_reason},
-             "scene": scene.echo()}
+             "scene": scene.echo(), "warnings": [n.to_dict() for n in scene_notes(scene)]}
     if scene.mechanism_rule == "diagnosed":
         attrs["mechanism_rule"] = diagnosed(ev, {r["mechanism"]: r["energy_kJ"] for r in rows})
     if level.name == "dem":
@@ -258,6 +259,8 @@ def assessment_record(df) -> dict:
         out["mechanism_rule"] = df.attrs["mechanism_rule"]
     if "dem" in df.attrs:
         out["dem"] = df.attrs["dem"]
+    if df.attrs.get("warnings"):
+        out["warnings"] = df.attrs["warnings"]
     if df.attrs.get("unfinished"):
         out["unfinished"] = list(df.attrs["unfinished"])
         out["message"] = (f"{', '.join(df.attrs['unfinished'])} did not finish within model.duration = "

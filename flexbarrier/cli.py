@@ -59,6 +59,9 @@ def cmd_assess(args) -> int:
     if args.sheet:
         _output_file(args, "--sheet", args.sheet)
     scene = Scene.from_toml(args.scene)
+    if args.strict:
+        from .plausibility import refuse, scene_notes
+        refuse(scene_notes(scene))
     bar = None
     if scene.fidelity == "dem":   # one DEM run: the engine is needed, and the run shows its progress
         from . import dem
@@ -170,6 +173,9 @@ def _study_common(args):
     from .study import Study
     opts = _run_options(args)
     study = Study.from_toml(args.study)
+    if getattr(args, "strict", False):
+        from .plausibility import refuse, study_notes
+        refuse(study_notes(study))
     args.seed_used = study.seed if args.seed is None else args.seed    # for the output's manifest
     return study, opts
 

@@ -89,6 +89,8 @@ def _add_study_job(sub, name, help_):
     j.add_argument("--out", metavar="DIR", help="write tables (CSV, Parquet) and figures (PNG)")
     j.add_argument("--overwrite", action="store_true",
                    help="replace another job's output in --out (refused without it)")
+    j.add_argument("--strict", action="store_true",
+                   help="refuse an implausible value (a velocity above 30 m/s, ...) instead of noting it")
     j.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     return j
 
@@ -128,6 +130,8 @@ def _add_scene_commands(sub):
     a.add_argument("scene", help="scene file (TOML)")
     a.add_argument("--json", action="store_true", help="print JSON instead of a table")
     a.add_argument("--sheet", metavar="FILE.md", help="write a calculation sheet (Appendix A style)")
+    a.add_argument("--strict", action="store_true",
+                   help="refuse an implausible value (a velocity above 30 m/s, ...) instead of noting it")
     a.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
 
     m = sub.add_parser("march", help="time-marching solution of Appendix B (optionally with a hydrograph)")

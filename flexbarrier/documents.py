@@ -89,7 +89,9 @@ class Document(Result, Mapping):
     def notes(self) -> list[str]:
         """The document's one-line notes (undefined samples, the model's domain, a stopped run, a
         surrogate or mechanism-map warning), as the CLI prints them after the text."""
-        found = [(self.get("undefined") or {}).get("message"), (self.get("domain") or {}).get("message"),
+        found = [w["message"] for w in self.get("warnings") or []
+                 if w.get("key") != "calibrate"]      # calibrate's own is its text's warning line
+        found += [(self.get("undefined") or {}).get("message"), (self.get("domain") or {}).get("message"),
                  (self.get("stopped") or {}).get("message"),
                  (self.get("fidelity") or {}).get("surrogate_warning"),
                  (self.get("mechanism_rule") or {}).get("message")]
@@ -220,6 +222,13 @@ def _simulate_text(doc, title) -> str:
     return "\n".join(lines + ["", doc["caveat"]])
 
 
+def _own_warnings(doc) -> list:
+    """The job's own warnings (the plausibility notes are printed as notes)."""
+    if doc.get("warnings"):
+        return [w for w in doc["warnings"] if w.get("key") == "calibrate"]
+    return [{"message": doc["warning"]}] if doc.get("warning") else []
+
+
 def _sensitivity_text(doc, title) -> str:
     lines = [f"{title}: Sobol indices of {doc['output']}"]
     if doc["indices"]:
@@ -241,7 +250,7 @@ def _calibrate_text(doc, title) -> str:
             f"[{doc['design_value_ci'][0]:,.4g}, {_bound(doc['design_value_ci'][1], ',.4g')}]\n"
             f"design factor F = {doc['design_factor']:.3f} [{doc['ci'][0]:.3f}, {_bound(doc['ci'][1])}]; "
             f"velocity factor k = {doc['velocity_factor']:.3f}"
-            + (f"\nwarning: {doc['warning']}" if "warning" in doc else ""))
+            + "".join(f"\nwarning: {w['message']}" for w in _own_warnings(doc)))
 
 
 def _select_text(doc, title) -> str:
@@ -308,14 +317,16 @@ class AssessDocument(Document):
     dem: dict = ABSENT              # fidelity = "dem": one DEM run's record (flexbarrier.assessment.DEM_FIELDS)
     unfinished: list = ABSENT       # mechanisms whose dynamic run did not finish within model.duration
     message: str = ABSENT           # why there is no governing mechanism
+    warnings: list = ABSENT     # implausible values, each {key, value, rule, message} (flexbarrier.plausibility)
 
     @property
     def status(self) -> str:
         return "unfinished" if self.unfinished else "complete"
 
     def text(self, title: str | None = None) -> str:
-        """What ``flexbarrier assess`` prints (``title``: default "Scene '<name>'")."""
-        return _assess_text(self, title or f"Scene {self['scene'].get('name')!r}")
+        """What ``flexbarrier assess`` prints (``title``: default "Scene '<name>'"), its notes after."""
+        return "\n".join([_assess_text(self, title or f"Scene {self['scene'].get('name')!r}"),
+                          *(f"note: {w['message']}" for w in self.get("warnings") or [])])
 
     def to_frame(self):
         """One row per mechanism: E_B, duration, run-up height, design force..."""
@@ -369,6 +380,7 @@ class SimulateDocument(_Stated, Document):
     domain: dict = ABSENT      # samples outside the model's domain (flexbarrier.jobs.simulate._domain)
     mechanism_rule: dict = ABSENT   # [model] mechanism_rule = "diagnosed"
     force_capacity: list = ABSENT   # P(design force > each catalogue force capacity)
+    warnings: list = ABSENT     # implausible values, each {key, value, rule, message} (flexbarrier.plausibility)
     provenance: dict
 
     def to_frame(self):
@@ -394,6 +406,7 @@ class SensitivityDocument(_Stated, Document):
     base_N: int = ABSENT
     summary: str
     stopped: dict = ABSENT
+    warnings: list = ABSENT     # implausible values, each {key, value, rule, message} (flexbarrier.plausibility)
     provenance: dict
 
     def to_frame(self):
@@ -435,7 +448,8 @@ class CalibrateDocument(_Stated, Document):
     nominal: dict
     fidelity: dict
     ci_note: str = ABSENT
-    warning: str = ABSENT
+    warning: str = ABSENT       # deprecated: the first entry of warnings
+    warnings: list = ABSENT     # implausible values, each {key, value, rule, message} (flexbarrier.plausibility)
     undefined: dict = ABSENT
     stopped: dict = ABSENT
     provenance: dict
@@ -474,6 +488,7 @@ class SelectDocument(Document):
     curve_basis: dict = ABSENT      # the dynamic level: which barrier curve each candidate was judged with
     stopped: dict = ABSENT
     mechanism_rule: dict = ABSENT   # [model] mechanism_rule = "diagnosed"
+    warnings: list = ABSENT     # implausible values, each {key, value, rule, message} (flexbarrier.plausibility)
     provenance: dict
 
     @property

@@ -19,7 +19,7 @@ LAYERS = [
     ("errors", ("flexbarrier.errors", "flexbarrier._version", "flexbarrier.documents")),   # leaves
     ("physics", "flexbarrier.physics"),
     ("io", "flexbarrier.io"),
-    ("scene", ("flexbarrier.scene", "flexbarrier.analysis")),
+    ("scene", ("flexbarrier.scene", "flexbarrier.analysis", "flexbarrier.plausibility")),
     ("dem", "flexbarrier.dem"),          # the DEM job's driver, figure and the engine's own script
     ("model", "flexbarrier.model"),      # the model pipeline: plan, evaluate, judge, outputs (issue 25)
     ("study", ("flexbarrier.study", "flexbarrier.uncertain", "flexbarrier.assessment", "flexbarrier.sheet")),

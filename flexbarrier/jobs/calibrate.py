@@ -17,7 +17,7 @@ from .engine import _provenance, _require_seed, _run, stopped_record
 from .options import RunOptions
 from .plots import _figure_calibrate, _preload_figures
 from .rare_routes import _is_estimate, _method, _subset_run
-from .records import _check_output, _fidelity, _nominal_outputs, _target, _unit, undefined_note
+from .records import _check_output, _fidelity, _nominal_outputs, _target, _unit, add_warnings, undefined_note
 
 
 def calibrate(study: Study, *, target=None, beta=None, output="energy_kJ", method=None,
@@ -88,7 +88,7 @@ def _calibration(study, model, res, pbs, t0, opts, output="energy_kJ"):
         if stopped_record(res):
             doc["stopped"] = stopped_record(res)
         doc["provenance"] = _provenance(t0, opts.executor, opts.workers)
-        docs.append(CalibrateDocument(**doc))
+        docs.append(CalibrateDocument(**add_warnings(doc, study, first_as_warning=True)))
     if out is not None:
         out = Path(out)
         write_tables(out, {"calibration": pd.DataFrame([
@@ -126,7 +126,7 @@ def _calibration_subset(study, model, curve, pbs, seed, t0, output):
         if "note" in q:
             doc["warning"] = f"the target lies {q['note']}: increase subset_samples_per_level"
         doc["provenance"] = _provenance(t0, "local", 1)
-        docs.append(CalibrateDocument(**doc))
+        docs.append(CalibrateDocument(**add_warnings(doc, study, first_as_warning=True)))
     return docs
 
 
@@ -180,4 +180,4 @@ def _calibration_is(study, model, output, target, seed, t0, *, opts):
     if not e["trusted"]:
         doc["warning"] = f"importance sampling cannot be trusted here ({e['warning']}): use --method subset"
     doc["provenance"] = _provenance(t0, "local", 1)
-    return CalibrateDocument(**doc)
+    return CalibrateDocument(**add_warnings(doc, study, first_as_warning=True))

@@ -78,6 +78,21 @@ def _unit(output) -> str:
     return output.rsplit("_", 1)[-1] if output.rsplit("_", 1)[-1] in ("kJ", "kN", "m") else ""
 
 
+def add_warnings(doc: dict, study, *, first_as_warning: bool = False) -> dict:
+    """The document's ``warnings``: the study's implausible values (flexbarrier.plausibility), after
+    the job's own ``warning`` where it has one; ``first_as_warning`` (calibrate) keeps the old
+    ``warning`` string, deprecated, equal to the list's first entry."""
+    from ..plausibility import study_notes
+    own = [{"key": "calibrate", "value": None, "rule": doc["warning"], "message": doc["warning"]}] \
+        if doc.get("warning") else []
+    found = own + [n.to_dict() for n in study_notes(study)]
+    if found:
+        doc["warnings"] = found
+        if first_as_warning:
+            doc["warning"] = found[0]["message"]
+    return doc
+
+
 def _target(target, beta, study=None):
     """(P, beta) from --target or --beta, else the study's first target probability."""
     if target is None and beta is None and study is not None:

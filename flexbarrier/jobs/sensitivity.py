@@ -17,7 +17,7 @@ from ..study import Study
 from .engine import _announce_cost, _provenance, _require_seed, check_long_run, finished, run_key
 from .options import RunOptions
 from .plots import TEXT_PT, _plt, _preload_figures, _save_figure, plain_text
-from .records import _check_output, _fidelity
+from .records import _check_output, _fidelity, add_warnings
 
 
 def sensitivity(study: Study, *, output="energy_kJ", replicates=None, options: RunOptions | None = None,
@@ -59,7 +59,7 @@ def sensitivity(study: Study, *, output="energy_kJ", replicates=None, options: R
         doc.update({"indices": [], "variance": 0.0,
                     "summary": f"{output} does not vary with the uncertain inputs: no sensitivity to report"})
         doc["provenance"] = _provenance(t0, "local", 1)    # nothing was run
-        return SensitivityDocument(**doc)
+        return SensitivityDocument(**add_warnings(doc, study))
     from reliability import sobol
     try:
         res = sobol(model, output, study.joint, budget, seed=seed, replicates=reps, workers=workers,
@@ -88,7 +88,7 @@ def sensitivity(study: Study, *, output="energy_kJ", replicates=None, options: R
         write_tables(out, {f"sobol_{output}": df})
         _figure_sobol(df, output, doc["n_calls"], out / f"sobol_{output}.png")
     doc["provenance"] = _provenance(t0, executor, workers)
-    return SensitivityDocument(**doc)
+    return SensitivityDocument(**add_warnings(doc, study))
 
 
 @plain_text

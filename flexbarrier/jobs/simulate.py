@@ -17,7 +17,7 @@ from .engine import _provenance, _require_seed, _run, stopped_record
 from .options import RunOptions
 from .plots import _figure_simulate, _figure_subset, _preload_figures
 from .rare_routes import _method, _subset_record, _subset_run
-from .records import QUANTILES, RATING_CAVEAT, _fidelity, _nominal_outputs, _output_record, undefined_note
+from .records import QUANTILES, RATING_CAVEAT, _fidelity, _nominal_outputs, _output_record, add_warnings, undefined_note
 
 
 def simulate(study: Study, *, catalogue=None, method=None, options: RunOptions | None = None,
@@ -96,7 +96,7 @@ def _simulate_subset(study, opts, *, catalogue):
                                                       for r in rec["exceedance"]])})
         _figure_subset(curves, study, products, out / "exceedance.png")
     doc["provenance"] = _provenance(t0, "local", 1)
-    return SimulateDocument(**doc)
+    return SimulateDocument(**add_warnings(doc, study))
 
 
 #: Levels of P(design force > level) when neither [analysis] force_levels_kN nor a catalogue's
@@ -268,4 +268,4 @@ def _simulate(study, opts: RunOptions, *, catalogue=None):
     if out is not None:
         _write(Path(out), res, study, outputs, products)
     doc["provenance"] = _provenance(t0, opts.executor, opts.workers)
-    return SimulateDocument(**doc), res, model
+    return SimulateDocument(**add_warnings(doc, study)), res, model

@@ -125,3 +125,68 @@ def test_m08_a_closed_stdout_is_an_error(monkeypatch, capsys):
     monkeypatch.setattr(sys, "stdout", None)
     assert main(["assess", str(ROOT / "flexbarrier" / "examples" / "a2.toml")]) == 2
     assert "standard output is closed" in capsys.readouterr().err
+
+
+#: (case id, the scene text, the key its note names): accepted with a note, refused with --strict
+IMPLAUSIBLE = [
+    ("P02 velocity 900 m/s", SCENE.replace("velocity = 9.0", "velocity = 900.0", 1), "debris.velocity"),
+    ("P03 friction 89.9 deg", SCENE.replace("basal_friction_angle = 11.0", "basal_friction_angle = 89.9", 1),
+     "site.basal_friction_angle"),
+    ("P04 1 m^3 flowing 50 m deep", SCENE.replace("volume = 300.0", "volume = 1.0", 1)
+     .replace("depth = 0.5", "depth = 50.0", 1).replace("discharge = 13.5", "width = 3.0", 1), "debris.depth"),
+    ("P05 a 1 mm barrier", SCENE + "\n[barrier]\nheight = 0.001\n", "barrier.height"),
+    ("P06 volume 1e-9", SCENE.replace("volume = 300.0", "volume = 1e-9", 1), "debris.volume"),
+    ("P07 a 1000 km wide flow", SCENE.replace("discharge = 13.5", "width = 1e6", 1), "debris.width"),
+    ("P08 gamma 1000", SCENE.replace("pressure_coefficient = 1.0", "pressure_coefficient = 1000.0", 1),
+     "model.pressure_coefficient"),
+    ("P09 T_s 1e-9 s", SCENE.replace("pressure_coefficient = 1.0", "pressure_coefficient = 1.0\nwartmann_duration = "
+                                     "1e-9", 1).replace('mechanisms = ["pile-up-lo2000"',
+                                                        'mechanisms = ["wartmann-salzmann", "pile-up-lo2000"', 1),
+     "model.wartmann_duration"),
+    ("tan(phi) as degrees", SCENE.replace("basal_friction_angle = 11.0", "basal_friction_angle = 0.19", 1),
+     "site.basal_friction_angle"),
+]
+
+
+@pytest.mark.parametrize("case, text, key", IMPLAUSIBLE, ids=[r[0] for r in IMPLAUSIBLE])
+def test_an_implausible_value_is_noted_and_refused_with_strict(tmp_path, capsys, case, text, key):
+    f = tmp_path / "scene.toml"
+    f.write_text(text)
+    assert main(["assess", str(f), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert key in [w["key"] for w in doc["warnings"]], doc.get("warnings")
+    assert main(["assess", str(f)]) == 0
+    assert f"note: {key} = " in capsys.readouterr().out
+    assert main(["assess", str(f), "--strict"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"flexbarrier: error: {key}: ") and "--strict" in err and "\n" not in err
+
+
+def test_a_nominal_value_outside_its_distribution_is_noted(tmp_path, capsys):
+    """A lognormal given on the log scale (mean 2.2, std 0.2 for a 9 m/s velocity) leaves the
+    scene's 9 m/s far outside its own distribution: a note in every document, --strict refuses."""
+    f = tmp_path / "study.toml"
+    f.write_text(_study(**{"mean = 9.0\nstd = 1.8": "mean = 2.2\nstd = 0.2"}))
+    assert main(["simulate", str(f), "--samples", "2000", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert [w["key"] for w in doc["warnings"]] == ["debris.velocity"]
+    assert "central 98 %" in doc["warnings"][0]["rule"]
+    assert main(["calibrate", str(f), "--samples", "2000", "--target", "0.05", "--json"]) == 0
+    cal = json.loads(capsys.readouterr().out)
+    assert cal["warning"] == cal["warnings"][0]["message"]
+    assert main(["simulate", str(f), "--samples", "2000", "--strict"]) == 2
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "flexbarrier" / "examples").glob("*.toml"))
+                         + sorted((ROOT / "studies").glob("*/*.toml")), ids=lambda p: p.name)
+def test_the_bundled_examples_are_plausible(path):
+    """The report's examples, the bundled studies and the DEM scene give no note: the bounds are
+    not so tight that a real input trips them."""
+    from flexbarrier.plausibility import scene_notes, study_notes
+    from flexbarrier.scene import Scene
+    from flexbarrier.study import Study
+    text = path.read_text()
+    if "[uncertain" in text:
+        assert study_notes(Study.from_toml(path)) == []
+    elif "[debris]" in text:
+        assert scene_notes(Scene.from_toml(path)) == []
