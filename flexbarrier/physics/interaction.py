@@ -45,6 +45,7 @@ one sample per loop iteration, parallel over samples) for Monte Carlo; they agre
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -343,9 +344,12 @@ def _ivp_segments(K, s, x, t_max, opts, v_rest, stop_at_capacity):
         end = min(t_max, s.duration) if arr else t_max
         if hold:
             events, end = events[:1], min(end, t + 1e-6)
-        sol = solve_ivp(f, (t, end), y, events=events, **opts)
-        if not sol.success:
-            raise RuntimeError(f"solve_ivp failed: {sol.message}")
+        with warnings.catch_warnings():     # LSODA's own complaints: the status below says it
+            warnings.simplefilter("ignore", UserWarning)
+            sol = solve_ivp(f, (t, end), y, events=events, **opts)
+        if not sol.success:       # e.g. a damping of 1e15 N s/m: a sample the model cannot integrate
+            status = "failed"     # (a RuntimeError ended the whole job before, issue 28)
+            break
         ts.append(sol.t[1:])
         ys.append(sol.y[:, 1:])
         cap_times += list(sol.t_events[0])
@@ -424,6 +428,9 @@ def _ivp_message(status, t, cap_t, t_max) -> str:
     if status == "segment limit":   # (not t_max: the friction mode changed MAX_SEGMENTS times first)
         return (f"gave up at t = {t:.3f} s after {MAX_SEGMENTS:,} stick-slip segments, before t_max = "
                 f"{t_max:g} s: the deposit chatters between sticking and sliding")
+    if status == "failed":
+        return (f"the integrator failed at t = {t:.3f} s (stiffness beyond LSODA's reach: an extreme damping "
+                "or mass?)")
     return f"still moving at t_max = {t_max:g} s: increase t_max"
 
 
@@ -449,7 +456,7 @@ def _put_ivp(K, y, out, i, r):
     out[i, K.CAP_T], out[i, K.T_END] = r.time_capacity, r.duration
     # a segment limit is not t_max: more time would not finish it (the deposit chatters)
     out[i, K.STATUS] = {"at rest": K.AT_REST, "capacity exceeded": K.CAPACITY,
-                        "segment limit": K.FAILED}.get(r.status, K.T_MAX)
+                        "segment limit": K.FAILED, "failed": K.FAILED}.get(r.status, K.T_MAX)
 
 
 def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_max: float,
