@@ -128,7 +128,20 @@ METHOD_NAMES = {"subset": "subset simulation", "is": "importance sampling"}
 
 def _bound(x, spec=".3f") -> str:
     """An interval's end; an infinite one is open (the samples cannot see that far)."""
-    return "open" if x is None or not math.isfinite(x) else format(x, spec)
+    return "open" if x is None or not math.isfinite(x) else (sig(x) if spec == "sig" else format(x, spec))
+
+
+def sig(x, digits: int = 4) -> str:
+    """``x`` to ``digits`` significant figures, grouped, without an exponent between 1e-3 and 1e9
+    (``.4g`` printed 20,000 kJ as "2e+04", issue 29)."""
+    if x is None or not math.isfinite(x):
+        return "open" if x is not None and x > 0 else str(x)
+    if x == 0:
+        return "0"
+    mag = math.floor(math.log10(abs(x)))
+    if -3 <= mag < 9:
+        return f"{x:,.{max(digits - 1 - mag, 0)}f}"
+    return f"{x:.{digits - 1}e}"
 
 
 def _text_table(header, rows) -> str:
@@ -201,9 +214,11 @@ def _simulate_text(doc, title) -> str:
     band = "[95 % interval, CoV]" if subset else "[95 % Clopper-Pearson]"
 
     def ex_line(r, unit):
+        # the estimate and its interval to the same precision (".3g" printed 0.9997 in [1, 1], issue 29)
         cov = f"  CoV {r['cov']:.2f}" if subset and math.isfinite(r["cov"]) else ""
-        return (f"  {r['level']:>8,.0f} {unit}  {r['probability']:.4g}  [{r['ci_low']:.3g}, {r['ci_high']:.3g}]{cov}"
-                + ("  (none exceeded: P <= %.2g)" % r["upper_bound"] if r["probability"] == 0 else ""))
+        return (f"  {r['level']:>8,.0f} {unit}  {r['probability']:.4g}  [{r['ci_low']:.4g}, {r['ci_high']:.4g}]{cov}"
+                + (f"  (none exceeded: P <= {r['upper_bound']:.2g} one-sided 95 %)" if r["probability"] == 0
+                   else ""))
     lines = [f"{title}: {how}, seed {doc['seed']}, {doc['held']} held",
              f"governing E_B: mean {e['mean']:,.1f} kJ (s.e. {e['mean_se']:.2g}), std {e['std']:,.1f} kJ; "
              f"nominal {doc['nominal_energy_kJ']:,.1f} kJ",
@@ -246,8 +261,8 @@ def _calibrate_text(doc, title) -> str:
     runs = (f"{METHOD_NAMES[doc['method']]}, {doc['samples']:,} model runs" if doc.get("method") in METHOD_NAMES
             else f"{doc['samples']:,} samples")
     return (f"{title}: target P = {doc['target']:.3g} (beta = {doc['beta']:.3f}), {runs}\n"
-            f"nominal {y} {doc['nominal_value']:,.4g} {unit}; design {y} {doc['design_value']:,.4g} {unit} "
-            f"[{doc['design_value_ci'][0]:,.4g}, {_bound(doc['design_value_ci'][1], ',.4g')}]\n"
+            f"nominal {y} {sig(doc['nominal_value'])} {unit}; design {y} {sig(doc['design_value'])} {unit} "
+            f"[{sig(doc['design_value_ci'][0])}, {_bound(doc['design_value_ci'][1], 'sig')}]\n"
             f"design factor F = {doc['design_factor']:.3f} [{doc['ci'][0]:.3f}, {_bound(doc['ci'][1])}]; "
             f"velocity factor k = {doc['velocity_factor']:.3f}"
             + "".join(f"\nwarning: {w['message']}" for w in _own_warnings(doc)))

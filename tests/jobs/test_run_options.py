@@ -93,3 +93,20 @@ def test_resume_after_editing_the_study_or_its_file_is_refused(tmp_path, capsys,
     code = main([*argv, "--resume"])
     err = capsys.readouterr().err.strip()
     assert code == 2 and "--resume" in err and "other settings" in err and "\n" not in err
+
+
+def test_the_texts_print_numbers_a_designer_can_paste():
+    """Issue 29, item 1: "design E_B 2e+04 kJ" (one significant figure of 20,000 kJ); an estimate
+    printed outside its own interval (0.9997 in [1, 1]); two zero-hit bounds on one line unlabelled."""
+    from flexbarrier.documents import CalibrateDocument, sig
+    assert [sig(x) for x in (20000.0, 19150.3, 0.8123, 1.2e-5)] == ["20,000", "19,150", "0.8123", "1.200e-05"]
+    golden = json.loads((GOLDEN / "calibrate_a2.json").read_text())
+    doc = CalibrateDocument(**dict(golden, provenance={}, design_value=20000.0, design_value_ci=[19150.3, 21180.0]))
+    assert "design E_B 20,000 kJ [19,150, 21,180]" in doc.text("A2")
+    sim = json.loads((GOLDEN / "simulate_a2.json").read_text())
+    rows = sim["outputs"]["energy_kJ"]["exceedance"]
+    rows[0] = dict(rows[0], probability=0.99965, ci_low=0.99951, ci_high=0.99978)
+    rows[-1] = dict(rows[-1], probability=0.0, ci_low=0.0, ci_high=1.84e-4, upper_bound=1.5e-4)
+    text = SimulateDocument(**dict(sim, provenance={})).text("A2")
+    assert "0.9997  [0.9995, 0.9998]" in text
+    assert "[0, 0.000184]  (none exceeded: P <= 0.00015 one-sided 95 %)" in text
