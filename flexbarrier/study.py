@@ -158,6 +158,9 @@ class Study:
             joint = Joint(marginals, _pairs(corr, marginals), kind=corr.get("kind", "linear"))
         except SpecError as exc:
             raise _spec_error(exc) from None
+        if joint.dimension == 0:     # "simulated" as 10^5 identical samples, "calibrated" to F = 1 (issue 29)
+            raise SceneError("uncertain", "a study needs at least one uncertain input ([uncertain.NAME] with a "
+                             "distribution that is not fixed): a scene without any is `flexbarrier assess`")
         if settings.overtopping_height == "deposit" and "run-up" not in scene.mechanisms:
             raise SceneError("analysis.overtopping_height", "'deposit' needs the run-up mechanism")
         return cls(scene, dict(unc), joint, dict(analysis), str(data.get("name", "")), settings)

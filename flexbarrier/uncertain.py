@@ -42,8 +42,10 @@ def _rule_text(name):
 def _marginal(name, spec):
     """The distribution of ``[uncertain.NAME]``, checked against the input's rule."""
     if name not in UNCERTAIN_INPUTS:
-        known = ", ".join(UNCERTAIN_INPUTS)
-        raise SceneError(f"uncertain.{name}", "unknown input", hint=f"known: {known}")
+        import difflib
+        close = difflib.get_close_matches(name, list(UNCERTAIN_INPUTS), n=1)
+        hint = f"did you mean {close[0]!r}?" if close else "known: " + ", ".join(UNCERTAIN_INPUTS)
+        raise SceneError(f"uncertain.{name}", "unknown input", hint=hint)
     try:
         dist = distribution(spec, f"uncertain.{name}")
     except SpecError as exc:

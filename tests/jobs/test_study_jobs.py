@@ -172,7 +172,7 @@ def test_workers_alone_mean_processes(capsys):
 
 
 BAD = [
-    ("[uncertain.velocty]\ndistribution = 'lognormal'\nmean = 9.0\nstd = 1.0\n", "uncertain.velocty: unknown input"),
+    ("[uncertain.velocty]\ndistribution = 'lognormal'\nmean = 9.0\nstd = 1.0\n", "uncertain.velocty: unknown input (did you mean 'velocity'?)"),
     ("[uncertain.velocity]\ndistribution = 'normal'\nmean = 9.0\nstd = 3.0\n",
      "uncertain.velocity: support must lie within [0, inf]"),
     ("[uncertain.velocity]\ndistribution = 'lognormal'\nmean = 9.0\nstd = -1.0\n",
@@ -193,11 +193,14 @@ def test_bad_study_files(tmp_path, capsys, extra, message):
     assert not out_dir.exists() or not any(out_dir.iterdir())
 
 
-def test_sensitivity_needs_an_uncertain_input(tmp_path, capsys):
+@pytest.mark.parametrize("job", ["sensitivity", "simulate", "calibrate"])
+def test_a_study_needs_an_uncertain_input(tmp_path, capsys, job):
+    """docs/inputs.md: a study with no uncertain input is refused; simulate ran it as 10^5
+    identical samples and calibrate gave F = 1.000 (issue 29, item 5)."""
     f = tmp_path / "s.toml"
     f.write_text(STUDY.read_text().split("[uncertain.velocity]")[0] + "[analysis]\nseed = 1\n")
-    code, _, err = run(["sensitivity", f], capsys)
-    assert code == 2 and "sensitivity needs at least one uncertain input" in err
+    code, _, err = run([job, f, "--target", "1e-2"] if job == "calibrate" else [job, f], capsys)
+    assert code == 2 and "uncertain: a study needs at least one uncertain input" in err and err.count("\n") == 1
 
 
 def test_target_outside_unit_interval(capsys):
