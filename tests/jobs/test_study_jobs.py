@@ -172,7 +172,8 @@ def test_workers_alone_mean_processes(capsys):
 
 
 BAD = [
-    ("[uncertain.velocty]\ndistribution = 'lognormal'\nmean = 9.0\nstd = 1.0\n", "uncertain.velocty: unknown input (did you mean 'velocity'?)"),
+    ("[uncertain.velocty]\ndistribution = 'lognormal'\nmean = 9.0\nstd = 1.0\n",
+     "uncertain.velocty: unknown input (did you mean 'velocity'?)"),
     ("[uncertain.velocity]\ndistribution = 'normal'\nmean = 9.0\nstd = 3.0\n",
      "uncertain.velocity: support must lie within [0, inf]"),
     ("[uncertain.velocity]\ndistribution = 'lognormal'\nmean = 9.0\nstd = -1.0\n",
