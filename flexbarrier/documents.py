@@ -272,11 +272,12 @@ def _select_text(doc, title) -> str:
     how = (f" ({METHOD_NAMES[doc['method']]}, {doc['samples']:,} model runs)" if doc.get("method") in METHOD_NAMES
            else f" ({doc['samples']:,} samples)")
     lines = [f"{title}: target P = {doc['target']:.3g}, judged on {doc['judged_on']}{how}",
-             f"{'barrier':24s} {doc['rating'] + ' kJ':>8s} {'H m':>5s} {'P(fail)':>10s} {'upper 95%':>10s}"]
+             f"{'barrier':24s} {doc['rating'] + ' kJ':>8s} {'H m':>5s} {'P(fail)':>10s} {'upper 95%':>10s}  "
+             f"{'mostly by':12s}"]
     for r in doc["candidates"]:
         h = f"{r['height_m']:.1f}" if r["height_m"] else "-"
         lines.append(f"{r['name']:24s} {r['energy_rating_kJ']:8,.0f} {h:>5s} {r['probability']:10.3g} "
-                     f"{r['upper_bound_95']:10.3g}"
+                     f"{r['upper_bound_95']:10.3g}  {_mostly(r):12s}"
                      f"{'  <- selected' if doc['selected'] and r['name'] == doc['selected']['name'] else ''}")
     lines.append("")
     if doc["skipped"]:
@@ -284,6 +285,15 @@ def _select_text(doc, title) -> str:
         lines.append(f"left out (no {doc['rating']} value; {how}): {', '.join(doc['skipped'])}")
     lines.append(f"selected: {doc['selected']['name']}" if doc["selected"] else doc["message"])
     return "\n".join(lines + [doc["caveat"]])
+
+
+def _mostly(row) -> str:
+    """The failure mode with the largest probability, with it (issue 29: why a barrier fails)."""
+    modes = {m: v["probability"] for m, v in (row.get("by_mode") or {}).items() if v and m != "union"}
+    if not modes or max(modes.values()) == 0:
+        return "-"
+    m = max(modes, key=modes.get)
+    return f"{m} {modes[m]:.2g}"
 
 
 def _dem_text(doc, title) -> str:

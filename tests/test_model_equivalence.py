@@ -73,10 +73,18 @@ def check(s, candidates, x):
     new = model(x)
     old = oracle(model, candidates)(x)
     scene_h = model.fixed.get("barrier_height")
-    # the scene's outputs, and the set of names, are the old ones; every name is in the registry
-    assert list(new) == list(old)
+    # the scene's outputs, and the set of names, are the old ones (and the modes issue 29 added, each
+    # candidate's fails_by_*); every name is in the registry
+    assert [k for k in new if not k.startswith("fails_by_")] == list(old)
     for k in new:
         pipeline.spec(k)
+    for i in range(len(candidates)):     # the union of the modes is the failure, wherever all are defined
+        key = model.candidate_key(i)
+        modes = [new[f"{m}:{key}"] for m in ("fails_by_energy", "fails_by_overtopping", "fails_by_capacity",
+                                              "force_exceeded") if f"{m}:{key}" in new]
+        union = np.max(modes, axis=0)
+        ok = ~np.isnan(union)
+        np.testing.assert_array_equal(union[ok], np.asarray(new[f"fail:{key}"])[ok])
     cand = ("fail:", "margin:", "force_exceeded:")
     assert_same(new, old, [k for k in old if not k.startswith(cand)])
     for i, c in enumerate(candidates):

@@ -81,6 +81,7 @@ def select_targets(study: Study, targets, *, catalogue=None, open_rating_kJ=None
     probe = records._nominal_outputs(study, model)
     forced = [i for i in range(len(usable)) if model.force_output(i) in probe]
     levels.update({model.force_output(i): [0.5] for i in forced})
+    levels.update({k: [0.5] for i in range(len(usable)) for k in _mode_outputs(model, i).values() if k in probe})
     if "energy_diagnosed_kJ" in probe:   # [model] mechanism_rule = "diagnosed": P(E_diag > rating) beside
         levels.update(energy_diagnosed_kJ=[c.energy_rating_kJ for c in usable], outside_mechanism_map=[0.5],
                       pileup_probability=[0.5])
@@ -152,7 +153,31 @@ def _row(c, i, forced, est, **extra):
             "probability": float(est["probability"]), "ci_low": float(est["ci_low"]),
             "ci_high": float(est["ci_high"]), "upper_bound_95": float(est["upper_bound"]),
             "overtopping_checked": c.height_m is not None, "force_capacity_kN": c.force_capacity_kN,
-            "force_exceedance": None, "force_checked": i in forced, "undefined": 0, **extra}
+            "force_exceedance": None, "force_checked": i in forced, "undefined": 0,
+            "by_mode": None, **extra}   # by_mode: the sampling method's (a rare-event run is of the union)
+
+
+#: The ways a candidate fails, and the output that indicates each (issue 29: "RX-25000 P(fail)
+#: 0.0386" said nothing of it being nearly all overtopping).
+MODES = ("energy", "overtopping", "force", "capacity")
+
+
+def _mode_outputs(model, i) -> dict:
+    key = model.candidate_key(i)
+    return {m: (model.force_output(i) if m == "force" else f"fails_by_{m}:{key}") for m in MODES}
+
+
+def _by_mode(model, i, res) -> dict:
+    """P of each of candidate ``i``'s failure modes and of their union (its P(fail)), each with its
+    95 % interval, from the same samples; None for a mode it is not judged on."""
+    keys = ("probability", "ci_low", "ci_high")
+    out = {}
+    for mode, name in _mode_outputs(model, i).items():
+        rows = res.exceedance_rows(name) if name in res.outputs else []
+        out[mode] = {k: float(rows[0][k]) for k in keys} if rows else None
+    union = res.exceedance_rows(model.failure_output(i))[0]
+    out["union"] = {k: float(union[k]) for k in keys}
+    return out
 
 
 def _select_rows(model, usable, forced, res):
@@ -166,7 +191,8 @@ def _select_rows(model, usable, forced, res):
         e = e.iloc[0] if isinstance(e, pd.DataFrame) else e
         f = res.exceedance(model.force_output(i)).iloc[0] if i in forced else None
         rows.append(_row(c, i, forced, ex, energy_exceedance=float(e.probability),
-                         force_exceedance=None if f is None else float(f.probability), undefined=int(ex.undefined)))
+                         force_exceedance=None if f is None else float(f.probability), undefined=int(ex.undefined),
+                         by_mode=_by_mode(model, i, res)))
     return rows
 
 
@@ -227,7 +253,10 @@ def _select_docs(study, rows, pbs, runs, judgement, opts, t0, method="sampling")
         docs.append(doc)
     if out is not None:
         out = Path(out)
-        write_tables(out, {"candidates": pd.DataFrame(rows).assign(rating=rating.upper()),
+        flat = [{**{k: v for k, v in r.items() if k != "by_mode"},
+                 **{f"p_{m}": ((r["by_mode"] or {}).get(m) or {}).get("probability") for m in (*MODES, "union")}}
+                for r in rows]
+        write_tables(out, {"candidates": pd.DataFrame(flat).assign(rating=rating.upper()),
                             "selection": pd.DataFrame([{"target": d["target"], "beta": d["beta"],
                                                         "selected": d["selected"]["name"] if d["selected"] else None,
                                                         "rating": rating.upper()} for d in docs])})

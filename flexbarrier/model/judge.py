@@ -67,7 +67,11 @@ def judge_variant(ev, index: int, cache: dict | None = None) -> Verdict:
     run = ev.run(index) if v.own_curve else None
     dyn_fail = largest(run[f"capacity_exceeded:{m}"] for m in dyn) if run is not None else np.zeros(n)
     exceeded = energy > v.rating
-    modes = {"energy": exceeded, "overtopping": over, "capacity": dyn_fail}
+    with np.errstate(invalid="ignore"):
+        modes = {"energy": np.where(np.isnan(energy), np.nan, exceeded.astype(float)),   # NaN stays NaN
+                 "overtopping": np.where(np.isnan(height), np.nan, np.asarray(over, dtype=float))
+                 if v.checks_height else None,
+                 "capacity": np.asarray(dyn_fail, dtype=float) if run is not None else None}
     fail = (exceeded | over | (np.asarray(dyn_fail) > 0)).astype(float)
     ratios = [np.asarray(energy, dtype=float) / v.rating]
     if v.checks_height:

@@ -79,6 +79,12 @@ OUTPUTS: dict[str, Output] = {o.base: o for o in (
     _o("margin", "candidate's margin (> 0: fails)", "-", "margin", "a catalogue", ("candidate",)),
     _o("force_exceeded", "design force above the candidate's force capacity", "-", "indicator",
        "a catalogue with force_capacity_kN", ("candidate",), _HALF),
+    _o("fails_by_energy", "E_B above the candidate's rating", "-", "indicator", "a catalogue", ("candidate",),
+       _HALF),
+    _o("fails_by_overtopping", "the height above the candidate's", "-", "indicator",
+       "a catalogue with heights", ("candidate",), _HALF),
+    _o("fails_by_capacity", "the candidate's own curve past its capacity", "-", "indicator",
+       "the dynamic level, a parametric curve", ("candidate",), _HALF),
 )}
 
 #: The governing impact energy: the output every job reports first and factors by default.

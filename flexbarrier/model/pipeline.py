@@ -69,6 +69,9 @@ def named_outputs(ev: Evaluation, *, direct: bool = True) -> dict:
             out[name("force_exceeded", v.key)] = np.broadcast_to(verdict.force_exceeded, (n,))
         out[name("fail", v.key)] = np.broadcast_to(np.asarray(verdict.fail, dtype=float), (n,))
         out[name("margin", v.key)] = np.broadcast_to(verdict.margin, (n,))
+        for mode in ("energy", "overtopping", "capacity"):    # which way it fails (select's by_mode)
+            if verdict.modes.get(mode) is not None:
+                out[name(f"fails_by_{mode}", v.key)] = np.broadcast_to(verdict.modes[mode], (n,))
     return out
 
 

@@ -545,16 +545,21 @@ def test_resume_after_changing_the_settings_is_one_line(tmp_path, capsys):
     assert code == 2 and "--resume" in err and "other settings" in err and len(err.strip().splitlines()) == 1
 
 
-def test_a_run_projected_beyond_an_hour_needs_max_time_or_yes():
+def test_a_run_projected_beyond_an_hour_needs_max_time_or_yes(monkeypatch):
     """Issue 14, item 15: projected from its first block, 10^11 closed-form runs take hours; the
     job stops there with one line naming --max-time and --yes, and either lets it go on (caught
     here as the cost notice, made an error so that the hours are not spent)."""
     import warnings
 
+    import importlib
+
     from flexbarrier import jobs
     from flexbarrier.errors import CostNotice, SceneError
+    # the rule, not the machine's speed: at 60 s instead of an hour, 10^11 runs at any speed a
+    # core has (>= 10^9 a second would be needed to pass under it) are beyond it
+    monkeypatch.setattr(importlib.import_module("flexbarrier.jobs.engine"), "CONFIRM_ABOVE_S", 60.0)
     study = Study.from_toml(STUDY)
-    with pytest.raises(SceneError, match=r"yes: .*projected.*h"):
+    with pytest.raises(SceneError, match=r"yes: .*projected.*"):
         jobs.simulate(study, samples=10**11)
     with warnings.catch_warnings():
         warnings.simplefilter("error", CostNotice)
