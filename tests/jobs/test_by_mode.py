@@ -18,7 +18,7 @@ def test_by_mode_holds_each_mode_and_their_union(tmp_path):
                    "low,5000,3.0,\ntall,5000,8.0,800\nstrong,20000,8.0,5000\nrated,3000,,\n")
     doc = select(Study.from_toml(STUDY), target=1e-2, catalogue=cat, samples=40_000, seed=3)
     rows = {r["name"]: r for r in doc["candidates"]}
-    for name, r in rows.items():
+    for r in rows.values():
         bm = r["by_mode"]
         assert bm["union"]["probability"] == r["probability"]          # the union is P(fail), one run
         modes = [v["probability"] for m, v in bm.items() if m != "union" and v is not None]
