@@ -549,9 +549,8 @@ def test_a_run_projected_beyond_an_hour_needs_max_time_or_yes(monkeypatch):
     """Issue 14, item 15: projected from its first block, 10^11 closed-form runs take hours; the
     job stops there with one line naming --max-time and --yes, and either lets it go on (caught
     here as the cost notice, made an error so that the hours are not spent)."""
-    import warnings
-
     import importlib
+    import warnings
 
     from flexbarrier import jobs
     from flexbarrier.errors import CostNotice, SceneError
