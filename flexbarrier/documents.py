@@ -225,6 +225,12 @@ def _simulate_text(doc, title) -> str:
              "quantiles [kJ]: " + ", ".join(f"{p}: {v:,.0f}" for p, v in e["quantiles"].items()),
              "", f"P(E_B > level)  {band}"]
     lines += [ex_line(r, "kJ") for r in e["exceedance"]]
+    if doc.get("at_targets"):
+        lines += ["", "design values at the study's targets (95 % interval):"]
+        for r in doc["at_targets"]:
+            what = "E_B" if r["output"] == "energy_kJ" else "design force"
+            lines.append(f"  P = {r['target']:.3g}: {what} {sig(r['value'])} {r['unit']} "
+                         f"[{_bound(r['ci_low'], 'sig')}, {_bound(r['ci_high'], 'sig')}]")
     f = doc["outputs"].get("design_force_kN")
     if f is not None:
         lines += ["", f"design force: mean {f['mean']:,.1f} kN (s.e. {f['mean_se']:.2g}); quantiles [kN]: "
@@ -404,6 +410,7 @@ class SimulateDocument(_Stated, Document):
     stopped: dict = ABSENT     # the run ended early (flexbarrier.jobs.engine.stopped_record)
     domain: dict = ABSENT      # samples outside the model's domain (flexbarrier.jobs.simulate._domain)
     mechanism_rule: dict = ABSENT   # [model] mechanism_rule = "diagnosed"
+    at_targets: list = ABSENT       # the design values at the study's target probabilities (jobs.simulate._at_targets)
     force_capacity: list = ABSENT   # P(design force > each catalogue force capacity)
     warnings: list = ABSENT     # implausible values, each {key, value, rule, message} (flexbarrier.plausibility)
     provenance: dict

@@ -127,7 +127,12 @@ def _energy_panel(ax, res, study, catalogue):
                 clip_on=True, transform=ax.get_xaxis_transform(), va="bottom")
     if low is not None:
         ax.set_xlim(max(low, 10.0), float(c.level.max()) * 1.5)
-    ax.set_ylim(max(1.0 / res.samples, 1e-7), 1.0)
+    floor = max(1.0 / res.samples, 1e-7)
+    shown = [p for p in study.settings.target_probabilities or [] if p >= floor]   # the study's targets
+    for k, p in enumerate(shown):   # (issue 29), named once in the legend: text there would cover the ratings
+        ax.axhline(p, color="C3", lw=0.8, ls=":",
+                   label=("target P = " + ", ".join(f"{t:g}" for t in shown)) if k == 0 else None)
+    ax.set_ylim(floor, 1.0)
     _plain_log_ticks(ax)
     ax.set_xlabel("impact energy E_B [kJ] (grey: ETAG 027 MEL classes)")
     ax.set_ylabel("P(E_B > level) [-]")

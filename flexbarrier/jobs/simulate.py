@@ -50,6 +50,22 @@ def _levels(study, catalogue):
     return products, capacities, e_levels, f_levels, [hb] if hb else [2.0, 3.0, 4.0, 5.0, 6.0, 8.0]
 
 
+def _at_targets(study, outputs, quantile) -> list:
+    """The design value of the governing E_B (and of the design force, where the model gives one)
+    at each of the study's target probabilities, with its 95 % interval: the answer most users run
+    ``simulate`` for (issue 29). ``quantile(name, p)`` is the run's P(Y > y) = p inverted."""
+    from ..model.outputs import GOVERNING, OUTPUTS
+    rows = []
+    for p in study.settings.target_probabilities or []:
+        for name in (GOVERNING, "design_force_kN"):
+            if name in outputs:
+                q = quantile(name, float(p))
+                rows.append({"target": float(p), "output": name, "unit": OUTPUTS[name].unit,
+                             "value": float(q["quantile"]), "ci_low": float(q["ci_low"]),
+                             "ci_high": float(q["ci_high"])})
+    return rows
+
+
 def _level_sources(study, model, e_levels, f_levels, h_levels) -> dict:
     """What the registry's study-dependent levels are read from (model.outputs.levels)."""
     return {"ratings": e_levels, "heights": h_levels, "forces": f_levels,
@@ -85,6 +101,9 @@ def _simulate_subset(study, opts, *, catalogue):
            "mechanisms": {m: records[f"energy_kJ:{m}"] for m in study.scene.mechanisms},
            "nominal_energy_kJ": study.nominal_energy_kJ(), "caveat": RATING_CAVEAT, "inputs": study.echo(),
            "seeds": "output k of outputs + mechanisms runs on seed + k"}
+    targets = _at_targets(study, outputs, lambda name, p: curves[name].quantile(p))
+    if targets:
+        doc["at_targets"] = targets
     if "design_force_kN" in outputs:
         doc["force_capacity"] = [{"name": b.name, "height_m": b.height_m, "force_capacity_kN": b.force_capacity_kN,
                                   **{k: v for k, v in curves["design_force_kN"].exceedance(b.force_capacity_kN).items()
@@ -258,6 +277,9 @@ def _simulate(study, opts: RunOptions, *, catalogue=None):
         doc["domain"] = domain
     if "energy_diagnosed_kJ" in res.outputs:
         doc["mechanism_rule"] = diagnosed_record(res, study.settings)
+    targets = _at_targets(study, outputs, lambda name, p: res.quantile_rows(name, [1 - p])[0])
+    if targets:
+        doc["at_targets"] = targets
     if "design_force_kN" in outputs:
         ex = {r["level"]: r for r in res.exceedance_rows("design_force_kN")}
         doc["force_capacity"] = [

@@ -110,3 +110,18 @@ def test_the_texts_print_numbers_a_designer_can_paste():
     text = SimulateDocument(**dict(sim, provenance={})).text("A2")
     assert "0.9997  [0.9995, 0.9998]" in text
     assert "[0, 0.000184]  (none exceeded: P <= 0.00015 one-sided 95 %)" in text
+
+
+def test_simulate_answers_at_the_studys_targets():
+    """Issue 29: simulate drew none of the study's target probabilities and gave no design value at
+    them. ``at_targets`` holds, per target, the E_B (and design force) quantile with its interval:
+    at P = 0.01 and 0.001 the same numbers as the 0.99 and 0.999 quantiles of the run."""
+    study = Study.from_toml(STUDY)
+    doc = simulate(study, samples=20_000, seed=2)
+    targets = {(r["target"], r["output"]): r for r in doc["at_targets"]}
+    assert sorted({t for t, _ in targets}) == sorted(study.settings.target_probabilities)
+    for p, q in ((0.01, "0.99"), (0.001, "0.999")):
+        r = targets[(p, "energy_kJ")]
+        assert r["value"] == doc["outputs"]["energy_kJ"]["quantiles"][q] and r["unit"] == "kJ"
+        assert [r["ci_low"], r["ci_high"]] == doc["outputs"]["energy_kJ"]["quantile_ci"][q]
+    assert "P = 0.001: E_B " in doc.text()
