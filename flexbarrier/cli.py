@@ -55,10 +55,22 @@ def _assess_exit(a) -> int:
     return EXIT_INCOMPLETE if a.attrs.get("unfinished") or not dem_done else 0
 
 
+def _scene_of(path) -> Scene:
+    """The scene of a scene file, or of a study file its scene at the values it gives, said in a
+    note (a study file was refused by `assess`, issue 29)."""
+    from .io import read_toml
+    if not {"uncertain", "correlation", "analysis"} & set(read_toml(path)):
+        return Scene.from_toml(path)
+    from .study import Study
+    warnings.warn(Notice(f"{path} is a study: assessing its scene at the values it gives; its [uncertain] "
+                         "tables are not sampled (flexbarrier simulate samples them)"), stacklevel=2)
+    return Study.from_toml(path).scene
+
+
 def cmd_assess(args) -> int:
     if args.sheet:
         _output_file(args, "--sheet", args.sheet)
-    scene = Scene.from_toml(args.scene)
+    scene = _scene_of(args.scene)
     if args.strict:
         from .plausibility import refuse, scene_notes
         refuse(scene_notes(scene))
@@ -281,7 +293,8 @@ def cmd_catalogue(args) -> int:
         mel = f"{r.energy_rating_kJ:,.0f} kJ" if r.energy_rating_kJ else "open-ended"
         sel = f", SEL {r.sel_kJ:,.0f} kJ" if r.sel_kJ else ""
         h = f", height {r.height_m:g} m" if r.height_m else ""
-        print(f"{r.name:24s} {mel:>12s}{sel}{h}   {r.source}")
+        f = f", force capacity {r.force_capacity_kN:,.0f} kN" if r.force_capacity_kN else ""
+        print(f"{r.name:24s} {mel:>12s}{sel}{h}{f}   {r.source}")
     from .jobs import RATING_CAVEAT
     print(RATING_CAVEAT)
     return 0

@@ -190,3 +190,19 @@ def test_the_bundled_examples_are_plausible(path):
         assert study_notes(Study.from_toml(path)) == []
     elif "[debris]" in text:
         assert scene_notes(Scene.from_toml(path)) == []
+
+
+def test_assess_of_a_study_file_assesses_its_scene_saying_so(capsys):
+    """Issue 29, item 5: `assess STUDY.toml` was refused; it assesses the study's scene at the
+    values it gives (A.2: pile-up 2,322 kJ governs, Appendix A.2), with a note."""
+    assert main(["assess", str(ROOT / "studies" / "a2_probabilistic" / "a2_study.toml"), "--json"]) == 0
+    captured = capsys.readouterr()
+    doc = json.loads(captured.out)
+    assert round(doc["governing"]["energy_kJ"]) == 2322 and "is a study" in captured.err
+
+
+def test_the_catalogue_lists_force_capacities(tmp_path, capsys):
+    cat = tmp_path / "cat.csv"
+    cat.write_text("name,energy_rating_kJ,force_capacity_kN\nRX,3000,1200\n")
+    assert main(["catalogue", str(cat)]) == 0
+    assert "force capacity 1,200 kN" in capsys.readouterr().out
