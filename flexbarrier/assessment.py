@@ -141,7 +141,10 @@ def assessment(scene: Scene, *, progress=None, threads: int = 1) -> Assessment:
                   if math.isnan(e) or (row["mechanism"] in extras and math.isnan(w))]
     if not np.isnan(energies).any():   # a NaN is not smaller than anything: no governing without all
         rows[int(np.argmax(energies))]["governing"] = True
-    attrs = {"unfinished": unfinished, "energy_height_m": float(ev.derived["energy_height_m"]),
+    run = ev.run(0) if ev.plan.dynamic_mechanisms else None
+    failed = [m for m in unfinished if run is not None and f"failed:{m}" in run
+              and float(np.asarray(run[f"failed:{m}"]).reshape(-1)[0]) > 0]
+    attrs = {"unfinished": unfinished, "failed": failed, "energy_height_m": float(ev.derived["energy_height_m"]),
              "held": scene.held, "fidelity": {**level.describe(), "reason": scene.fidelity_reason},
              "scene": scene.echo(), "warnings": [n.to_dict() for n in scene_notes(scene)]}
     if scene.mechanism_rule == "diagnosed":
@@ -263,7 +266,13 @@ def assessment_record(df) -> dict:
         out["warnings"] = df.attrs["warnings"]
     if df.attrs.get("unfinished"):
         out["unfinished"] = list(df.attrs["unfinished"])
-        out["message"] = (f"{', '.join(df.attrs['unfinished'])} did not finish within model.duration = "
-                          f"{df.attrs['scene']['duration']:g} s: no governing mechanism (raise model.duration)")
+        failed = df.attrs.get("failed") or []
+        late = [m for m in df.attrs["unfinished"] if m not in failed]
+        why = ([f"{', '.join(late)} did not finish within model.duration = {df.attrs['scene']['duration']:g} s "
+                "(raise model.duration)"] if late else []) + \
+              ([f"{', '.join(failed)} could not be integrated on (the integrator failed, or the deposit chatters "
+                "between sticking and sliding: a longer model.duration would not finish it; an extreme damping "
+                "or mass?)"] if failed else [])
+        out["message"] = "; ".join(why) + ": no governing mechanism"
     from .documents import AssessDocument  # here: `flexbarrier assess` without --json does not build the classes
     return AssessDocument(**out)

@@ -182,8 +182,7 @@ def _assess_text(doc, title) -> str:
         lines.append("defaults used: " + ", ".join(f"{d} = {sc[d]}" for d in sc["defaults"]))
     lines += ["", _assess_table(doc), ""]
     if doc.get("unfinished"):
-        lines.append(f"governing: none -- {', '.join(doc['unfinished'])} did not finish within model.duration = "
-                     f"{sc['duration']:g} s (raise model.duration)")
+        lines.append(f"governing: none -- {doc['message']}")
     else:
         lines.append(f"governing (*): {doc['governing']['mechanism']}, E_B = {doc['governing']['energy_kJ']:,.1f} kJ")
     g = doc.get("governing_force")

@@ -52,7 +52,7 @@ class DirectDynamic:
         dyn = plan.dynamic_mechanisms
         for j, r in enumerate(plan.runs):
             runs = {m: stages.dynamic_run(full, m, plan.level, r.curve, r.height) for m in dyn}
-            quantities = SCENE_RUN + (("available_energy_kJ",) if self.energy_check else ()) if j == 0 \
+            quantities = SCENE_RUN + (("available_energy_kJ", "failed") if self.energy_check else ()) if j == 0 \
                 else CANDIDATE_RUN
             for m in dyn:
                 for q in quantities:
@@ -145,7 +145,7 @@ def _runs(plan, raw) -> tuple:
     for j, r in enumerate(plan.runs):
         d = {}
         for m in dyn:
-            for q in SCENE_RUN + ("available_energy_kJ",) if j == 0 else CANDIDATE_RUN:
+            for q in SCENE_RUN + ("available_energy_kJ", "failed") if j == 0 else CANDIDATE_RUN:
                 if f"{q}:{m}{r.suffix}" in raw:
                     d[f"{q}:{m}"] = raw[f"{q}:{m}{r.suffix}"]
             d[f"capacity_exceeded:{m}"], d[f"capacity_ratio:{m}"] = stages.capacity(d[f"max_deflection_m:{m}"], r.curve)

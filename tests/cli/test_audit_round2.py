@@ -206,3 +206,17 @@ def test_the_catalogue_lists_force_capacities(tmp_path, capsys):
     cat.write_text("name,energy_rating_kJ,force_capacity_kN\nRX,3000,1200\n")
     assert main(["catalogue", str(cat)]) == 0
     assert "force capacity 1,200 kN" in capsys.readouterr().out
+
+
+def test_p14_a_run_the_integrator_cannot_carry_is_said_so(tmp_path, capsys):
+    """A damping of 1e15 N s/m ended the job with a RuntimeError from LSODA; it is a sample the
+    model cannot integrate, said as such -- not "raise model.duration", which would not help."""
+    text = (ROOT / "flexbarrier" / "examples" / "a2_dynamic.toml").read_text()
+    import re
+    f = tmp_path / "scene.toml"
+    f.write_text(re.sub(r"(?m)^damping = .*$", "damping = 1e15", text))
+    code = main(["assess", str(f), "--json"])
+    captured = capsys.readouterr()
+    doc = json.loads(captured.out)
+    assert code == 3 and "Traceback" not in captured.err
+    assert "could not be integrated on" in doc["message"] and "raise model.duration" not in doc["message"]
