@@ -107,6 +107,21 @@ def finished(store: Path, opts: RunOptions) -> None:
         shutil.rmtree(store, ignore_errors=True)      # complete: nothing left to resume
 
 
+#: Samples a block at the dynamic level where [analysis] gives no block (issue 29): a block is the
+#: unit of --max-time, --resume and the progress bar, and at ~0.4 ms a sample 2^16 was one block of
+#: 26 s (the whole of a 60,000-sample job). Set by the level, never by a timing: the blocks' seeds
+#: define the random stream, so the same seed gives the same numbers on every machine.
+DYNAMIC_BLOCK = 2**10
+
+
+def block_size(study, model) -> int:
+    """The Monte Carlo block of a study's run: [analysis] block where the study gives it, else the
+    level's (2^16 at the closed forms and the march, :data:`DYNAMIC_BLOCK` at the dynamic level)."""
+    if "block" in study.analysis or model.level.name != "dynamic":
+        return study.settings.block
+    return DYNAMIC_BLOCK
+
+
 def _run(study, model, levels, opts: RunOptions, keep=None):
     """Monte Carlo of the study's model; ``keep``: the outputs the job reads (default: those with
     levels), the only ones the engine accumulates.
@@ -132,7 +147,7 @@ def _run(study, model, levels, opts: RunOptions, keep=None):
             shutil.rmtree(store)
     run_model = _Only(model, list(levels) + [k for k in (keep or ()) if k not in levels])
     sampler = study.settings.sampler
-    block = study.settings.block
+    block = block_size(study, model)
     parallel = workers if executor != "local" else 1
 
     def announce(seconds, blocks):   # block 0, timed at the run's own block size
