@@ -125,3 +125,21 @@ def test_simulate_answers_at_the_studys_targets():
         assert r["value"] == doc["outputs"]["energy_kJ"]["quantiles"][q] and r["unit"] == "kJ"
         assert [r["ci_low"], r["ci_high"]] == doc["outputs"]["energy_kJ"]["quantile_ci"][q]
     assert "P = 0.001: E_B " in doc.text()
+
+
+def test_max_time_stops_the_dynamic_level_at_a_block_of_its_own(tmp_path):
+    """Issue 29, item 4: at the dynamic level one 2^16 block was the whole job, so --max-time 5 ran
+    a 60,000-sample job to its end. The level's block is 2^10: a budget of 0 stops after block 0,
+    with the numbers of --samples 1024."""
+    import tomllib
+
+    from flexbarrier.jobs.engine import DYNAMIC_BLOCK
+    data = tomllib.loads((ROOT / "flexbarrier" / "examples" / "a2_dynamic.toml").read_text())
+    data["uncertain"] = {"velocity": {"distribution": "lognormal", "mean": 9.0, "std": 1.8}}
+    data["analysis"] = {"seed": 5}
+    study = Study.from_dict(data, base=ROOT / "flexbarrier" / "examples")
+    stopped = simulate(study, samples=8 * DYNAMIC_BLOCK, max_time=0.0, out=tmp_path / "a")
+    assert stopped["stopped"]["samples"] == DYNAMIC_BLOCK == stopped["samples"]
+    whole = simulate(study, samples=DYNAMIC_BLOCK, out=tmp_path / "b")
+    strip = ("provenance", "stopped")
+    assert {k: v for k, v in stopped.items() if k not in strip} == {k: v for k, v in whole.items() if k not in strip}
