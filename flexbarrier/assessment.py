@@ -147,6 +147,11 @@ def assessment(scene: Scene, *, progress=None, threads: int = 1) -> Assessment:
     attrs = {"unfinished": unfinished, "failed": failed, "energy_height_m": float(ev.derived["energy_height_m"]),
              "held": scene.held, "fidelity": {**level.describe(), "reason": scene.fidelity_reason},
              "scene": scene.echo(), "warnings": [n.to_dict() for n in scene_notes(scene)]}
+    if scene.hydrograph is not None:     # the energy height is of the hydrograph's own peak (issue 29)
+        hv = scene.hydrograph
+        k = int(np.argmax(hv.velocity))
+        attrs["energy_height_basis"] = (f"the hydrograph's peak velocity, {float(hv.velocity[k]):.4g} m/s at "
+                                        f"t = {float(hv.time[k]):g} s, its data row {k + 1})")
     if scene.mechanism_rule == "diagnosed":
         attrs["mechanism_rule"] = diagnosed(ev, {r["mechanism"]: r["energy_kJ"] for r in rows})
     if level.name == "dem":
@@ -264,6 +269,8 @@ def assessment_record(df) -> dict:
         out["dem"] = df.attrs["dem"]
     if df.attrs.get("warnings"):
         out["warnings"] = df.attrs["warnings"]
+    if df.attrs.get("energy_height_basis"):
+        out["energy_height_basis"] = df.attrs["energy_height_basis"]
     if df.attrs.get("unfinished"):
         out["unfinished"] = list(df.attrs["unfinished"])
         failed = df.attrs.get("failed") or []

@@ -201,7 +201,8 @@ def _assess_text(doc, title) -> str:
         lines.append(f"DEM (Section 4, {d['particles']:,} particles, {d['provenance']['wall_time_s']:.0f} s): "
                      f"{d['diagnosed_mechanism'] or 'no deposit to judge'}; barrier force peak "
                      f"{d['peak_force_kN']:,.1f} kN, at the end {d['final_force_kN']:,.1f} kN; status {d['status']}")
-    lines.append(f"energy height U0^2/2g = {doc['energy_height_m']:.2f} m")
+    lines.append(f"energy height U0^2/2g = {doc['energy_height_m']:.2f} m"
+                 + (f" ({doc['energy_height_basis']})" if doc.get("energy_height_basis") else ""))
     return "\n".join(lines)
 
 
@@ -339,13 +340,14 @@ class AssessDocument(Document):
     mechanisms: list           # one record per mechanism (flexbarrier.assessment._record): energy_kJ, duration_s, ...
     governing: dict | None     # the mechanism record with the largest E_B (null where one is NaN)
     governing_force: dict | None  # the mechanism record with the largest design force (null: none known)
-    energy_height_m: float     # U0^2 / 2g [m]
+    energy_height_m: float     # U0^2 / 2g [m] (with a hydrograph, of its peak velocity)
     held: list                 # the flow quantities the scene holds (the others are derived)
     fidelity: dict             # the level run and why (Level.describe)
     scene: dict                # the scene's inputs as read
     mechanism_rule: dict = ABSENT   # [model] mechanism_rule = "diagnosed" (flexbarrier.assessment.diagnosed)
     dem: dict = ABSENT              # fidelity = "dem": one DEM run's record (flexbarrier.assessment.DEM_FIELDS)
     unfinished: list = ABSENT       # mechanisms whose dynamic run did not finish within model.duration
+    energy_height_basis: str = ABSENT   # with a hydrograph: the row whose velocity the energy height is of
     message: str = ABSENT           # why there is no governing mechanism
     warnings: list = ABSENT     # implausible values, each {key, value, rule, message} (flexbarrier.plausibility)
 

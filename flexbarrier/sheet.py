@@ -215,9 +215,11 @@ def _sheet(scene: Scene, df) -> str:
     else:
         lines += [f"None: {', '.join(df.attrs.get('unfinished', []))} did not finish within model.duration "
                   f"= {scene.duration:g} s.", ""]
+    u_peak = float(np.max(scene.hydrograph.velocity)) if scene.hydrograph is not None else scene.velocity
+    basis = f" ({df.attrs['energy_height_basis']})" if df.attrs.get("energy_height_basis") else ""
     lines += [
               f"Energy height for sizing the barrier (Appendix A): H = U0^2 / 2g = "
-              f"{_f(scene.velocity)}^2 / (2 x {G}) = {df.attrs['energy_height_m']:.2f} m.", "",
+              f"{_f(u_peak)}^2 / (2 x {G}) = {df.attrs['energy_height_m']:.2f} m{basis}.", "",
               "These energies are compared by practice with kJ ratings from rockfall (boulder) tests; "
               "the report (Sections 3 and 8) warns that a boulder rating need not carry over to debris.", ""]
     return "\n".join(lines)

@@ -86,9 +86,28 @@ def check(s, candidates, x):
         ok = ~np.isnan(union)
         np.testing.assert_array_equal(union[ok], np.asarray(new[f"fail:{key}"])[ok])
     cand = ("fail:", "margin:", "force_exceeded:")
-    assert_same(new, old, [k for k in old if not k.startswith(cand)])
+    level = model.level
+    surge = level.hydrograph is not None
+    if surge:
+        # issue 29: with a hydrograph the energy height is of its own peak velocity, scaled as the
+        # sample scales the hydrograph (the old code took the scene's U0): (k_u max U(t))^2 / 2g
+        u = np.asarray(model.inputs(x)["velocity"], dtype=float) / level.nominal_velocity
+        peak = u * float(np.max(level.hydrograph.velocity))
+        np.testing.assert_allclose(new["energy_height_m"], peak**2 / (2 * 9.81), rtol=1e-12, atol=0)
+    assert_same(new, old, [k for k in old if not k.startswith(cand) and not (surge and k == "energy_height_m")])
     for i, c in enumerate(candidates):
         names = [f"{p}{model.candidate_key(i)}" for p in cand if f"{p}{model.candidate_key(i)}" in old]
+        if surge and c.height_m is not None:
+            # overtopping is judged on that energy height: the mode says so, the failure holds it
+            key = model.candidate_key(i)
+            if model.overtopping == "energy":
+                np.testing.assert_array_equal(new[f"fails_by_overtopping:{key}"],
+                                              (np.asarray(new["energy_height_m"]) > c.height_m).astype(float))
+            if f"force_exceeded:{key}" in new:     # the force check does not read the energy height
+                alone = oracle(model, [c], dict(model.fixed, barrier_height=c.height_m))(x)
+                np.testing.assert_allclose(new[f"force_exceeded:{key}"], alone[f"force_exceeded:0:{c.name}"],
+                                           rtol=1e-12, atol=0, equal_nan=True)
+            continue
         if c.height_m is None or c.height_m == scene_h:
             assert_same(new, old, names)
             continue

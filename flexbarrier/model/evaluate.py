@@ -196,7 +196,7 @@ def _forces(plan, full, dynamic) -> tuple:
 
 
 def _derived(plan, full, results, stage) -> dict:
-    d = {"energy_height_m": np.asarray(energy_height(full["velocity"]))}
+    d = {"energy_height_m": np.asarray(energy_height(peak_velocity(full, plan.level)))}
     if plan.mechanism_map is not None:
         energies = {m: np.asarray(results[m].energy)[0] / 1e3 if (len(plan.heights) > 1 and
                                                                  MECHANISMS[m].reads_height)
@@ -213,6 +213,16 @@ def _derived(plan, full, results, stage) -> dict:
     if "discharge" in full and "width" not in full and plan.level.hydrograph is None:
         d["flow_width_m"] = flow_width(full)
     return d
+
+
+def peak_velocity(full, level):
+    """The approach velocity the energy height is of: the scene's (the sample's) U0, or with a
+    hydrograph its own peak, max_t U(t), scaled as the sample scales the hydrograph (issue 29: a
+    surge peaking at 11 m/s was judged on the scene's 9 m/s, 4.13 m against 6.17 m)."""
+    if level.hydrograph is None:
+        return full["velocity"]
+    ku, _ = stages.scales(full, level)
+    return ku * float(np.max(level.hydrograph.velocity))
 
 
 def flow_width(full):

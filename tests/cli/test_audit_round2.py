@@ -220,3 +220,17 @@ def test_p14_a_run_the_integrator_cannot_carry_is_said_so(tmp_path, capsys):
     doc = json.loads(captured.out)
     assert code == 3 and "Traceback" not in captured.err
     assert "could not be integrated on" in doc["message"] and "raise model.duration" not in doc["message"]
+
+
+def test_a_hydrographs_energy_height_is_of_its_own_peak(tmp_path, capsys):
+    """Issue 29, item 5: a surge peaking at 11 m/s was judged on the scene's 9 m/s (energy height
+    4.13 m); it is 11^2 / (2 x 9.81) = 6.17 m, with the row it comes from, and the hydrograph's
+    157 m^3 against the scene's 300 m^3 is noted (march's 1 % rule)."""
+    scene = tmp_path / "s.toml"
+    surge = ROOT / "flexbarrier" / "examples" / "surge.csv"
+    scene.write_text(SCENE.replace("discharge = 13.5", f'width = 3.0\nhydrograph = "{surge}"', 1))
+    assert main(["assess", str(scene), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["energy_height_m"] == pytest.approx(11.0**2 / (2 * 9.81), rel=1e-12)
+    assert "11 m/s at t = 3 s" in doc["energy_height_basis"]
+    assert [w["key"] for w in doc["warnings"]] == ["debris.hydrograph"]
