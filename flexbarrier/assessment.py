@@ -151,7 +151,7 @@ def assessment(scene: Scene, *, progress=None, threads: int = 1) -> Assessment:
         hv = scene.hydrograph
         k = int(np.argmax(hv.velocity))
         attrs["energy_height_basis"] = (f"the hydrograph's peak velocity, {float(hv.velocity[k]):.4g} m/s at "
-                                        f"t = {float(hv.time[k]):g} s, its data row {k + 1})")
+                                        f"t = {float(hv.time[k]):g} s, its data row {k + 1}")
     if scene.mechanism_rule == "diagnosed":
         attrs["mechanism_rule"] = diagnosed(ev, {r["mechanism"]: r["energy_kJ"] for r in rows})
     if level.name == "dem":
