@@ -83,6 +83,7 @@ def test_s08_sites_with_a_zero_mean_name_the_study(tmp_path, capsys):
     assert code == 2 and err.startswith("flexbarrier: error: uncertain.velocity") and "\n" not in err
 
 
+@pytest.mark.slow
 def test_s13_sites_read_the_hydrograph_beside_the_study(tmp_path, capsys, monkeypatch):
     """--sites read a relative hydrograph from the working folder: another h.csv there modelled
     another event (exit 0); none there refused a valid study."""
@@ -162,6 +163,7 @@ def test_an_implausible_value_is_noted_and_refused_with_strict(tmp_path, capsys,
     assert err.startswith(f"flexbarrier: error: {key}: ") and "--strict" in err and "\n" not in err
 
 
+@pytest.mark.slow
 def test_a_nominal_value_outside_its_distribution_is_noted(tmp_path, capsys):
     """A lognormal given on the log scale (mean 2.2, std 0.2 for a 9 m/s velocity) leaves the
     scene's 9 m/s far outside its own distribution: a note in every document, --strict refuses."""

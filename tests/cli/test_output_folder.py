@@ -24,6 +24,7 @@ def run(argv, capsys):
     return code, out, err
 
 
+@pytest.mark.slow
 def test_the_manifest_lists_only_this_runs_files(tmp_path, capsys):
     out = tmp_path / "out"
     out.mkdir()
@@ -81,6 +82,7 @@ def test_an_input_is_never_written_over_and_a_link_is_written_through(tmp_path, 
     assert link.is_symlink() and target.read_text().startswith("# Calculation sheet")
 
 
+@pytest.mark.slow
 def test_a_completed_runs_checkpoint_outlives_a_failed_final_write(tmp_path, capsys):
     """The checkpoint was removed before the tables were written: a kill or a full disk in the
     last write lost every sample. Now it stays (marked complete) until the manifest is written, and

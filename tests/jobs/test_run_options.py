@@ -14,6 +14,7 @@ STUDY = ROOT / "studies" / "a2_probabilistic" / "a2_study.toml"
 GOLDEN = ROOT / "tests" / "golden"
 
 
+@pytest.mark.slow
 def test_keywords_are_the_options_fields():
     """``simulate(study, samples=..., seed=...)`` is ``simulate(study, options=RunOptions(...))``; a
     keyword beside ``options`` overrides its field; a keyword that is not a setting fails."""
@@ -67,6 +68,7 @@ def test_the_library_names_a_keyword_and_the_command_line_its_flag(capsys):
     assert err.startswith("flexbarrier: error: --method: importance sampling gives one probability") and "\n" not in err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("edit", ["correlation", "hydrograph row"])
 def test_resume_after_editing_the_study_or_its_file_is_refused(tmp_path, capsys, edit):
     """Issue 28: the checkpoint's key held the marginals only, so a correlation edited between the
@@ -127,6 +129,7 @@ def test_simulate_answers_at_the_studys_targets():
     assert "P = 0.001: E_B " in doc.text()
 
 
+@pytest.mark.slow
 def test_max_time_stops_the_dynamic_level_at_a_block_of_its_own(tmp_path):
     """Issue 29, item 4: at the dynamic level one 2^16 block was the whole job, so --max-time 5 ran
     a 60,000-sample job to its end. The level's block is 2^10: a budget of 0 stops after block 0,

@@ -157,6 +157,7 @@ for level in ("closed-form", "time-marching", "dynamic-parametric"):
 """
 
 
+@pytest.mark.slow
 def test_the_key_is_the_same_in_another_process():
     """A resume runs in another process, where hash() is salted otherwise: the key must not move
     (sets are hashed sorted; nothing is keyed by id or repr)."""
