@@ -393,7 +393,7 @@ def main(argv=None) -> int:
             warnings.simplefilter("always", Notice)
             warnings.showwarning = note
             if out:
-                folder = OutputFolder(out, args.command, _inputs(args), getattr(args, "overwrite", False)).open()
+                folder = OutputFolder(out, args.command, getattr(args, "overwrite", False)).open()
             code = COMMANDS[args.command](args)
             if folder is not None and code == 0:
                 folder.finish(_manifest_record(args, argv))

@@ -80,15 +80,15 @@ class OutputFolder:
     """One run's hold on its ``--out`` folder (issue 28): one writer, one run, one manifest.
 
     :meth:`open` takes the lock (a second writer is refused in one line), refuses a folder that
-    holds another command's complete output (``overwrite`` removes it first), never a path that is
-    one of the run's ``inputs``, and sets the folder's manifest aside; :meth:`refused` puts it back
-    when the run wrote nothing (a refused run leaves a complete folder as it was);
-    :meth:`finish` writes ``MANIFEST.json`` listing exactly the files this run wrote.
+    holds another command's complete output (``overwrite`` removes it first) and sets the
+    folder's manifest aside; :meth:`refused` puts it back when the run wrote nothing (a refused
+    run leaves a complete folder as it was); :meth:`finish` writes ``MANIFEST.json`` listing
+    exactly the files this run wrote. (That an output file is never one of the run's inputs is
+    checked by the command line for the files it names, ``--sheet`` and ``--csv``.)
     """
 
-    def __init__(self, folder, command: str, inputs=(), overwrite: bool = False):
+    def __init__(self, folder, command: str, overwrite: bool = False):
         self.folder, self.command, self.overwrite = Path(folder), command, overwrite
-        self.inputs = {Path(i).resolve() for i in inputs if i}
         self.before: dict = {}
         self._locked = False
         self._created: list = []
