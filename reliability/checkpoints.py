@@ -66,7 +66,12 @@ class _Checkpoints:
         for k in range(n if self.dir is not None else 0):
             f = self.dir / self.name.format(k)
             if f.exists():
-                done[k] = self._decode(self._read(f, k))
+                arrays = self._read(f, k)
+                try:
+                    done[k] = self._decode(arrays)
+                except (KeyError, IndexError, ValueError, TypeError):    # well-formed, but not this layout
+                    raise CheckpointError(str(f), "holds arrays of another layout: not a chunk of this run", None,
+                                          hint="remove the checkpoint folder, or run without --resume") from None
         return done
 
     def _read(self, path: Path, k: int) -> dict:

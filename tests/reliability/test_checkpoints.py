@@ -190,3 +190,18 @@ def test_an_error_never_echoes_a_line_of_a_file_that_is_not_a_table(tmp_path, re
     if reader == "hydrograph":
         with pytest.raises(SceneError, match="'velocty'"):
             read(f)
+
+
+def test_a_well_formed_chunk_of_another_layout_is_refused(tmp_path):
+    """A chunk with this run's key, index and a matching digest, but arrays of another layout (a
+    hand-made file): refused in one line, not a KeyError."""
+    from reliability.checkpoints import _digest
+    store = tmp_path / "ck"
+    chunks = _stopped_run(store)
+    with np.load(chunks[1], allow_pickle=False) as z:
+        key, index = z["__key__"], z["__index__"]
+    arrays = {"names": np.array(["y"])}
+    with chunks[1].open("wb") as fh:
+        np.savez(fh, **arrays, __key__=key, __index__=index, __digest__=np.array(_digest(arrays)))
+    with pytest.raises(CheckpointError, match="another layout"):
+        monte_carlo(Flaky(10**6), Joint(LN), 10_000, store=store, **KW)
