@@ -33,7 +33,7 @@ class DemRung:
     table: dict
     threads: int = 1
     progress: bool = True
-    runs: list = field(default_factory=list)
+    runs: list = field(default_factory=list, metadata={"fingerprint": False})   # a log of what ran
 
     def __call__(self, x) -> dict:
         sampled = {k: np.asarray(v, dtype=float).reshape(-1) for k, v in x.items() if k in DEM_SAMPLED}

@@ -205,3 +205,16 @@ def test_a_well_formed_chunk_of_another_layout_is_refused(tmp_path):
         np.savez(fh, **arrays, __key__=key, __index__=index, __digest__=np.array(_digest(arrays)))
     with pytest.raises(CheckpointError, match="another layout"):
         monte_carlo(Flaky(10**6), Joint(LN), 10_000, store=store, **KW)
+
+
+def test_a_log_of_what_ran_is_not_part_of_the_key():
+    """The DEM rung logs each run's wall time: a resume of a DEM-rung study was refused as another
+    run's while that log was in the key."""
+    from pathlib import Path
+
+    from flexbarrier.dem import DemRung
+    from flexbarrier.scene import Scene
+    scene = Scene.from_toml(Path(__file__).resolve().parents[2] / "flexbarrier" / "examples" / "section4_dem.toml")
+    a = DemRung(scene, {"particles": 2000})
+    b = DemRung(scene, {"particles": 2000}, runs=[{"wall_time_s": 12.3}])
+    assert fingerprint(a) == fingerprint(b) != fingerprint(DemRung(scene, {"particles": 3000}))
