@@ -135,32 +135,19 @@ def cmd_march(args) -> int:
         write_text_atomic(args.csv, df.to_csv(index=False))
     for w in result.warnings:
         print(f"flexbarrier: warning: {w}", file=sys.stderr)
+    rows = [{k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in rec.items()}
+            for rec in df.to_dict(orient="records")]
+    from .documents import MarchDocument
+    doc = MarchDocument(
+        mechanism=result.mechanism, scheme=result.scheme, dt_s=result.dt, t_max_s=result.t_max, rows=rows,
+        design_energy_kJ=result.design_energy / 1e3, duration_s=result.duration,
+        runup_height_m=result.runup_height, status=result.status, message=result.message,
+        warnings=list(result.warnings), inflow="hydrograph" if hydrograph is not None else "constant")
     if args.json:
-        rows = [{k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in rec.items()}
-                for rec in df.to_dict(orient="records")]
-        from .documents import MarchDocument
-        print(dumps(MarchDocument(
-            mechanism=result.mechanism, scheme=result.scheme, dt_s=result.dt, t_max_s=result.t_max, rows=rows,
-            design_energy_kJ=result.design_energy / 1e3, duration_s=result.duration,
-            runup_height_m=result.runup_height, status=result.status, message=result.message,
-            warnings=list(result.warnings), inflow="hydrograph" if hydrograph is not None else "constant",
-        ).to_dict()))
+        print(dumps(doc))
         return 0
-    shown = df.copy()
-    for c in shown.columns:
-        if c.endswith("_kg"):
-            shown[c] = [f"{v:.0f}" for v in shown[c]]
-        elif c not in ("after_impact",):
-            shown[c] = ["--" if isinstance(v, float) and math.isnan(v) else f"{v:.2f}" for v in shown[c]]
-    shown["after_impact"] = ["after" if v else "" for v in shown["after_impact"]]
-    src = f"hydrograph {args.hydrograph}" if hydrograph is not None else "constant inflow"
-    print(f"{scene.name or args.scene}: {args.mechanism}, {src}, scheme {args.scheme}, dt = {args.dt:g} s")
-    print()
-    print(shown.to_string(index=False))
-    print()
-    print(f"design energy {result.design_energy / 1e3:,.2f} kJ at t = {result.duration:.3f} s"
-          + (f", run-up height {result.runup_height:.2f} m" if result.runup_height is not None else ""))
-    print(f"status: {result.status} ({result.message})")
+    print(doc.text(scene.name or args.scene, source=f"hydrograph {args.hydrograph}" if hydrograph is not None
+                   else None))
     if args.csv:
         print(f"rows written to {args.csv}")
     return 0

@@ -302,6 +302,26 @@ def _mostly(row) -> str:
     return f"{m} {modes[m]:.2g}"
 
 
+def _march_text(doc, title, source=None) -> str:
+    """The march's rows as Tables B1/B2 print them (masses to the kg, the rest to 2 decimals)."""
+    import pandas as pd  # on use (issue 12)
+    shown = pd.DataFrame(doc["rows"])
+    for c in shown.columns:
+        if c.endswith("_kg"):
+            shown[c] = [f"{v:.0f}" for v in shown[c]]
+        elif c != "after_impact":
+            shown[c] = ["--" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.2f}"
+                        for v in shown[c]]
+    shown["after_impact"] = ["after" if v else "" for v in shown["after_impact"]]
+    src = source or ("the hydrograph" if doc["inflow"] == "hydrograph" else "constant inflow")
+    return "\n".join([f"{title}: {doc['mechanism']}, {src}, scheme {doc['scheme']}, dt = {doc['dt_s']:g} s", "",
+                      shown.to_string(index=False), "",
+                      f"design energy {doc['design_energy_kJ']:,.2f} kJ at t = {doc['duration_s']:.3f} s"
+                      + (f", run-up height {doc['runup_height_m']:.2f} m" if doc["runup_height_m"] is not None
+                         else ""),
+                      f"status: {doc['status']} ({doc['message']})"])
+
+
 def _dem_text(doc, title) -> str:
     mech = doc["diagnosed_mechanism"] or "none (no deposit to judge)"
     ang = doc["deposit_surface_angle_deg"]
@@ -383,6 +403,10 @@ class MarchDocument(Document):
     message: str
     warnings: list
     inflow: str                # "constant" or "hydrograph"
+
+    def text(self, title: str | None = None, source: str | None = None) -> str:
+        """What ``flexbarrier march`` prints (``source``: how to name the inflow, e.g. its file)."""
+        return _march_text(self, title or "march", source)
 
     def to_frame(self):
         """The march's rows (the columns of the report's Tables B1/B2)."""
