@@ -6,17 +6,16 @@ A user error (a bad scene, a missing file) prints one line and exits with code 2
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import signal
 import sys
 import warnings
-from collections.abc import Mapping
 from pathlib import Path
 
 from .assessment import assessment, assessment_record
 from .cli_args import EXIT_USER_ERROR, _package_version, build_parser
+from .documents import dumps
 from .errors import InputError, Notice, SceneError
 from .io import OutputFolder, write_text_atomic
 from .scene import MAX_STEPS, Scene
@@ -26,27 +25,6 @@ from .sheet import calculation_sheet
 EXIT_INCOMPLETE = 3
 #: Stopped by Ctrl-C or SIGTERM (128 + SIGINT, as shells report it).
 EXIT_INTERRUPTED = 130
-
-
-def _json_default(o):
-    if hasattr(o, "item"):
-        return o.item()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
-
-
-def _finite(obj):
-    """Replace non-finite floats by None so the JSON is standard."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, Mapping):    # a dict, or a job's document (a mapping over its JSON)
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    return obj
-
-
-def dumps(obj) -> str:
-    return json.dumps(_finite(obj), indent=2, default=_json_default, allow_nan=False)
 
 
 def _assess_exit(a) -> int:
@@ -94,24 +72,6 @@ def cmd_assess(args) -> int:
     return _assess_exit(df)
 
 
-_MARCH_COLUMNS = {
-    "pile-up-lo2000": ["deposit_volume_m3", "deposit_mass_kg", "basal_resistance_kN", "impact_force_kN",
-                       "energy_kJ", "design_energy_kJ"],
-    "run-up": ["deposit_height_m", "deposit_length_m", "impact_velocity_m_s", "energy_step_kJ", "energy_kJ"],
-}
-_MARCH_COLUMNS["pile-up-hubl2009"] = _MARCH_COLUMNS["pile-up-lo2000"]
-
-
-def _march_frame(result):
-    import pandas as pd
-    cols = [c for c in _MARCH_COLUMNS[result.mechanism] if c in result.columns]
-    if result.mechanism == "run-up" and "energy_step_kJ" not in result.columns:
-        cols.insert(3, "energy_rate_kW")
-    df = pd.DataFrame({"time_s": result.time, **{c: result.columns[c] for c in cols}})
-    df["after_impact"] = result.after_impact
-    return df
-
-
 def cmd_march(args) -> int:
     from .io import read_hydrograph
     from .physics.timemarch import march
@@ -130,19 +90,12 @@ def cmd_march(args) -> int:
         raise SceneError("site.basal_friction_angle", f"required by mechanism {args.mechanism!r}")
     result = march(inputs, args.mechanism, dt=args.dt, t_max=args.t_max, hydrograph=hydrograph,
                    scheme=args.scheme, series=True)
-    df = _march_frame(result)
+    from .documents import MarchDocument
+    doc = MarchDocument.of(result, hydrograph is not None)
     if args.csv:
-        write_text_atomic(args.csv, df.to_csv(index=False))
+        write_text_atomic(args.csv, doc.to_frame().to_csv(index=False))
     for w in result.warnings:
         print(f"flexbarrier: warning: {w}", file=sys.stderr)
-    rows = [{k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in rec.items()}
-            for rec in df.to_dict(orient="records")]
-    from .documents import MarchDocument
-    doc = MarchDocument(
-        mechanism=result.mechanism, scheme=result.scheme, dt_s=result.dt, t_max_s=result.t_max, rows=rows,
-        design_energy_kJ=result.design_energy / 1e3, duration_s=result.duration,
-        runup_height_m=result.runup_height, status=result.status, message=result.message,
-        warnings=list(result.warnings), inflow="hydrograph" if hydrograph is not None else "constant")
     if args.json:
         print(dumps(doc))
         return 0

@@ -29,8 +29,31 @@ from functools import cached_property
 
 from reliability.results import Result, jsonable
 
-__all__ = ["ABSENT", "Document", "AssessDocument", "MarchDocument", "SimulateDocument", "SensitivityDocument",
+__all__ = ["ABSENT", "dumps", "Document", "AssessDocument", "MarchDocument", "SimulateDocument", "SensitivityDocument",
            "CalibrateDocument", "SelectDocument", "DemDocument", "DOCUMENTS"]
+
+
+def _json_default(o):
+    if hasattr(o, "item"):
+        return o.item()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def _finite(obj):
+    """Replace non-finite floats by None so the JSON is standard."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, Mapping):    # a dict, or a job's document (a mapping over its JSON)
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def dumps(obj) -> str:
+    """The JSON the commands print and write: standard JSON (a non-finite number is null)."""
+    import json
+    return json.dumps(_finite(obj), indent=2, default=_json_default, allow_nan=False)
 
 
 class _Absent:
@@ -302,6 +325,25 @@ def _mostly(row) -> str:
     return f"{m} {modes[m]:.2g}"
 
 
+#: The columns of the march's rows, per mechanism (those of the report's Tables B1/B2).
+_MARCH_COLUMNS = {
+    "pile-up-lo2000": ["deposit_volume_m3", "deposit_mass_kg", "basal_resistance_kN", "impact_force_kN",
+                       "energy_kJ", "design_energy_kJ"],
+    "run-up": ["deposit_height_m", "deposit_length_m", "impact_velocity_m_s", "energy_step_kJ", "energy_kJ"],
+}
+_MARCH_COLUMNS["pile-up-hubl2009"] = _MARCH_COLUMNS["pile-up-lo2000"]
+
+
+def _march_frame(result):
+    import pandas as pd  # on use (issue 12)
+    cols = [c for c in _MARCH_COLUMNS[result.mechanism] if c in result.columns]
+    if result.mechanism == "run-up" and "energy_step_kJ" not in result.columns:
+        cols.insert(3, "energy_rate_kW")
+    df = pd.DataFrame({"time_s": result.time, **{c: result.columns[c] for c in cols}})
+    df["after_impact"] = result.after_impact
+    return df
+
+
 def _march_text(doc, title, source=None) -> str:
     """The march's rows as Tables B1/B2 print them (masses to the kg, the rest to 2 decimals)."""
     import pandas as pd  # on use (issue 12)
@@ -403,6 +445,16 @@ class MarchDocument(Document):
     message: str
     warnings: list
     inflow: str                # "constant" or "hydrograph"
+
+    @classmethod
+    def of(cls, result, hydrograph: bool) -> "MarchDocument":
+        """The document of a :func:`~flexbarrier.march` result kept with its rows (``series=True``)."""
+        rows = [{k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in rec.items()}
+                for rec in _march_frame(result).to_dict(orient="records")]
+        return cls(mechanism=result.mechanism, scheme=result.scheme, dt_s=result.dt, t_max_s=result.t_max,
+                   rows=rows, design_energy_kJ=result.design_energy / 1e3, duration_s=result.duration,
+                   runup_height_m=result.runup_height, status=result.status, message=result.message,
+                   warnings=list(result.warnings), inflow="hydrograph" if hydrograph else "constant")
 
     def text(self, title: str | None = None, source: str | None = None) -> str:
         """What ``flexbarrier march`` prints (``source``: how to name the inflow, e.g. its file)."""
