@@ -363,6 +363,13 @@ class Scene:
         uh = u * h
         terms = (0.5 * self.density * v * u * u, self.density * u * u * u * u * u / h,
                  v / uh if uh > 0 else (math.inf if u > 0 else 0.0), uh * (self.width or 0.0))
+        if self.hydrograph is not None:     # its own peak enters the march and the energy height (H10)
+            up = float(max(self.hydrograph.velocity))
+            hp = max(float(max(self.hydrograph.depth)), 1e-300)
+            e5 = self.density * up * up * up * up * (up / hp)     # products, not **: inf, never OverflowError
+            if not (math.isfinite(0.5 * self.density * v * up * up) and math.isfinite(e5)):
+                raise SceneError(where("hydrograph"), "has a velocity whose energies leave a float's range "
+                                 "(1/2 rho V U^2, rho U^5 / h)", up)
         if not all(math.isfinite(t) for t in terms):
             name = "velocity" if math.isfinite(terms[2]) and math.isfinite(terms[3]) else "depth"
             raise SceneError(where(name), "with the other flow values gives energies or times beyond a float's "

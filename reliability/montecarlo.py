@@ -581,8 +581,8 @@ def _combine(ordered, plan, n_chunks, done, keep, bar, *, stop, levels, edges, b
     for k, result in ordered:
         if k not in done:
             keep(k, result)
-        if bar:
-            bar.update()
+            if bar:              # the chunks already done (block 0, a resume's) are the bar's start
+                bar.update()
         blocks, hists = result
         for _j, r, accs in blocks:
             for name, acc in accs.items():

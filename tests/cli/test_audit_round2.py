@@ -35,6 +35,7 @@ REFUSED = [
      STUDY + f"\n[correlation.velocity]\ndepth = {BIG}\n", "correlation.velocity.depth"),
     ("T05 velocity 1e308", ["assess"], SCENE.replace("velocity = 9.0", "velocity = 1e308", 1), "debris.velocity"),
     ("T08 subnormal depth", ["assess"], SCENE.replace("depth = 0.5", "depth = 5e-324", 1), "debris.depth"),
+    ("H10 a hydrograph at 1e308 m/s", ["assess"], "HYDROGRAPH", "debris.hydrograph"),
     ("T18 nested arrays", ["assess"], "a = " + "[" * 3000 + "]" * 3000 + "\n", "nested more than"),
     ("P11 time step 1e-9", ["assess"],
      SCENE.replace("[model]", '[model]\nfidelity = "time-marching"\ntime_step = 1e-9', 1), "model.time_step"),
@@ -58,6 +59,9 @@ REFUSED = [
 
 @pytest.mark.parametrize("case, command, text, names", REFUSED, ids=[r[0] for r in REFUSED])
 def test_refused_in_one_line(tmp_path, capsys, case, command, text, names):
+    if text == "HYDROGRAPH":
+        (tmp_path / "h.csv").write_text("time_s,velocity,depth,width\n0,1e308,0.5,3\n10,1e308,0.5,3\n20,0,0,3\n")
+        text = SCENE.replace("discharge = 13.5", 'width = 3.0\nhydrograph = "h.csv"', 1)
     f = tmp_path / "input.toml"
     f.write_text(text)
     out = tmp_path / "out"
