@@ -53,8 +53,10 @@ PILEUP_FORMS = ("pile-up-lo2000", "pile-up-hubl2009")
 #: Default earth-pressure coefficient K of the retained deposit: hydrostatic at the bulk density,
 #: the load measured on a full barrier (docs/decisions.md, "Static load").
 DEFAULT_EARTH_PRESSURE = 1.0
-#: Largest K accepted (Rankine's passive coefficient at phi = 40 deg is 4.6).
-MAX_EARTH_PRESSURE = 5.0
+#: Largest K accepted (issue 26): K is the share of the retained deposit's released potential energy
+#: that its static load passes to the barrier, 1 - K being dissipated inside the deposit; above 1
+#: the load would do work that nothing pays for (up to 5 was accepted, Rankine's passive value).
+MAX_EARTH_PRESSURE = 1.0
 _WHERE = {canon: f"{table}.{key}" for table, keys in SCENE_KEYS.items() for key, canon in keys.items()}
 _ALLOWED_TOP = set(SCENE_KEYS) | {"name", "description", "dem"}
 
@@ -313,7 +315,8 @@ class Scene:
                 k = DEFAULT_EARTH_PRESSURE
                 defaults.append("earth_pressure_coefficient")
             elif not 0.0 < k <= MAX_EARTH_PRESSURE:
-                raise SceneError("model.earth_pressure_coefficient", f"must be within (0, {MAX_EARTH_PRESSURE:g}]", k)
+                raise SceneError("model.earth_pressure_coefficient", f"must be within (0, {MAX_EARTH_PRESSURE:g}] "
+                                 "(the share of the deposit's potential energy its load passes to the barrier)", k)
         elif k is not None:
             raise SceneError("model.earth_pressure_coefficient", f"is for static_load = 'earth' "
                              f"('{kind}' sets it: {'1' if kind == 'hydrostatic' else '0'})", k)

@@ -21,7 +21,7 @@ UNCERTAIN_INPUTS = {
     "basal_friction_angle": (0.0, 90.0), "ramp_friction_angle": (0.0, 90.0),
     "deposit_angle": (0.0, 90.0), "path_angle": (0.0, 90.0),
     "pressure_coefficient": (0.0, math.inf), "barrier_height": (0.0, math.inf),
-    "barrier_width": (0.0, math.inf), "earth_pressure_coefficient": (0.0, 5.0),
+    "barrier_width": (0.0, math.inf), "earth_pressure_coefficient": (0.0, 1.0),
     "wartmann_duration": (0.0, math.inf),
 }
 

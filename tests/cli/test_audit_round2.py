@@ -240,3 +240,16 @@ def test_a_hydrographs_energy_height_is_of_its_own_peak(tmp_path, capsys):
     assert doc["energy_height_m"] == pytest.approx(11.0**2 / (2 * 9.81), rel=1e-12)
     assert "11 m/s at t = 3 s" in doc["energy_height_basis"]
     assert [w["key"] for w in doc["warnings"]] == ["debris.hydrograph"]
+
+
+@pytest.mark.parametrize("where, text", [
+    ("model.earth_pressure_coefficient",
+     SCENE.replace("pressure_coefficient = 1.0", "pressure_coefficient = 1.0\nearth_pressure_coefficient = 3.0", 1)),
+])
+def test_a_static_load_coefficient_above_one_is_refused(tmp_path, capsys, where, text):
+    """Issue 26, item 3: K up to 5 was accepted; K is the share of the deposit's potential energy
+    its load passes to the barrier, so above 1 it creates energy."""
+    f = tmp_path / "s.toml"
+    f.write_text(text + "\n[barrier]\nwidth = 3.0\n")
+    assert main(["assess", str(f)]) == 2
+    assert f"{where}: must be within (0, 1]" in capsys.readouterr().err
