@@ -13,7 +13,7 @@ from reliability.writers import write_tables
 
 from ..documents import CalibrateDocument
 from ..study import Study
-from .engine import _provenance, _require_seed, _run, stopped_record
+from .engine import _provenance, _require_seed, _run, release, stopped_record
 from .options import RunOptions
 from .plots import _figure_calibrate, _preload_figures
 from .rare_routes import _is_estimate, _method, _subset_run
@@ -51,7 +51,9 @@ def calibrate_targets(study: Study, targets, *, output="energy_kJ", method=None,
         return [_calibration_is(study, model, output, (p, b), seed + k, t0, opts=opts)
                 for k, (p, b) in enumerate(pbs)]
     res = _run(study, model, {}, opts, keep=[output])
-    return _calibration(study, model, res, pbs, t0, opts, output)
+    docs = _calibration(study, model, res, pbs, t0, opts, output)
+    release(opts)      # the checkpoint outlives the writes of the table and the figure
+    return docs
 
 
 def _calibration(study, model, res, pbs, t0, opts, output="energy_kJ"):

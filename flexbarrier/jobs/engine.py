@@ -95,16 +95,25 @@ def run_key(study) -> str:
 
 
 def finished(store: Path, opts: RunOptions) -> None:
-    """A completed run's checkpoint: removed, or -- ``keep_checkpoint``, as the command line asks
-    -- marked complete for the caller to remove once the outputs and their manifest are written
-    (a kill or a full disk during those writes then loses no samples, issue 28)."""
+    """A completed run's checkpoint is marked complete, and kept until the job's outputs are
+    written (:func:`release`) -- or, ``keep_checkpoint`` as the command line asks, until their
+    manifest is: a kill or a full disk during those writes then loses no samples (issue 28)."""
+    from ..io import COMPLETE
+    (Path(store) / COMPLETE).touch()
+
+
+def release(opts: RunOptions) -> None:
+    """A job's last step: its completed checkpoint removed (nothing is left to resume) unless the
+    caller keeps it (``keep_checkpoint``: the command line until the manifest, ``report`` until
+    the page)."""
     import shutil
 
     from ..io import COMPLETE
-    if opts.keep_checkpoint:
-        (Path(store) / COMPLETE).touch()
-    else:
-        shutil.rmtree(store, ignore_errors=True)      # complete: nothing left to resume
+    if opts.out is None or opts.keep_checkpoint:
+        return
+    store = Path(opts.out) / opts.checkpoint
+    if (store / COMPLETE).exists():
+        shutil.rmtree(store, ignore_errors=True)
 
 
 #: Samples a block at the dynamic level where [analysis] gives no block (issue 29): a block is the

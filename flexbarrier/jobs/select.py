@@ -118,7 +118,9 @@ def select_targets(study: Study, targets, *, catalogue=None, open_rating_kJ=None
         if res is not None and "energy_diagnosed_kJ" in res.outputs:
             # the blend's exceedance at each candidate's rating, beside the selection on the maximum
             d["mechanism_rule"] = diagnosed_record(res)
-    return [SelectDocument(**records.add_warnings(d, study)) for d in docs]
+    out = [SelectDocument(**records.add_warnings(d, study)) for d in docs]
+    engine.release(opts)      # the checkpoint outlives the writes of the tables and the figure
+    return out
 
 
 def _curve_basis(study, model, usable) -> dict | None:

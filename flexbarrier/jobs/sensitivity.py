@@ -14,7 +14,7 @@ from reliability.writers import write_tables
 from ..documents import SensitivityDocument
 from ..errors import SceneError
 from ..study import Study
-from .engine import _announce_cost, _provenance, _require_seed, check_long_run, finished, run_key
+from .engine import _announce_cost, _provenance, _require_seed, check_long_run, finished, release, run_key
 from .options import RunOptions
 from .plots import TEXT_PT, _plt, _preload_figures, _save_figure, plain_text
 from .records import _check_output, _fidelity, add_warnings
@@ -88,6 +88,7 @@ def sensitivity(study: Study, *, output="energy_kJ", replicates=None, options: R
         write_tables(out, {f"sobol_{output}": df})
         _figure_sobol(df, output, doc["n_calls"], out / f"sobol_{output}.png")
     doc["provenance"] = _provenance(t0, executor, workers)
+    release(opts)      # the scrambles outlive the writes of the table and the figure
     return SensitivityDocument(**add_warnings(doc, study))
 
 

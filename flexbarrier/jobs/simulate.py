@@ -13,7 +13,7 @@ from ..io import load_catalogue
 from ..model.outputs import OUTPUTS
 from ..model.outputs import levels as output_levels
 from ..study import Study
-from .engine import _provenance, _require_seed, _run, stopped_record
+from .engine import _provenance, _require_seed, _run, release, stopped_record
 from .options import RunOptions
 from .plots import _figure_simulate, _figure_subset, _preload_figures
 from .rare_routes import _method, _subset_record, _subset_run
@@ -34,7 +34,9 @@ def simulate(study: Study, *, catalogue=None, method=None, options: RunOptions |
                          "own design point: for curves use subset (calibrate and select take is)", "is")
     if m == "subset":
         return _simulate_subset(study, opts, catalogue=catalogue)
-    return _simulate(study, opts, catalogue=catalogue)[0]
+    doc = _simulate(study, opts, catalogue=catalogue)[0]
+    release(opts)
+    return doc
 
 
 def _levels(study, catalogue):

@@ -116,3 +116,27 @@ def test_a_completed_runs_checkpoint_outlives_a_failed_final_write(tmp_path, cap
     doc = json.loads(stdout)
     assert code == 0 and doc["samples"] == 200_000 and ran == []     # every chunk read back, none run
     assert (out / "MANIFEST.json").exists() and not (out / ".checkpoint").exists()
+
+
+@pytest.mark.slow
+def test_the_library_keeps_a_completed_checkpoint_until_its_tables_are_written(tmp_path):
+    """The same rule without the command line: ``simulate(..., out=)`` removed its checkpoint
+    before writing its tables; it now removes it only after (issue 28, L2)."""
+    from flexbarrier.jobs import simulate
+    from flexbarrier.study import Study
+    study = Study.from_toml(STUDY)
+    sim = importlib.import_module("flexbarrier.jobs.simulate")
+    orig = sim._write
+
+    def full_disk(*a, **k):
+        raise OSError(28, "No space left on device")
+    sim._write = full_disk
+    try:
+        with pytest.raises(OSError):
+            simulate(study, samples=200_000, out=tmp_path)
+    finally:
+        sim._write = orig
+    assert (tmp_path / ".checkpoint" / "complete").exists()
+    doc = simulate(study, samples=200_000, out=tmp_path, resume=True)
+    assert doc["samples"] == 200_000 and not (tmp_path / ".checkpoint").exists()
+    assert (tmp_path / "exceedance.csv").exists()
