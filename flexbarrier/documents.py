@@ -23,6 +23,7 @@ renamed or dropped without a deprecation (CONTRIBUTING.md, CHANGELOG.md).
 from __future__ import annotations
 
 import math
+from abc import abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from functools import cached_property
@@ -120,13 +121,17 @@ class Document(Result, Mapping):
                  (self.get("mechanism_rule") or {}).get("message")]
         return [f"note: {m}" for m in found if m]
 
-    def text(self, title: str | None = None) -> str:
+    def text(self, title: str | None = None, **how) -> str:
         """What ``flexbarrier <command>`` prints without ``--json`` (``title``: the study's name or
-        file), its notes included."""
-        return "\n".join([self._text(title or self.get("study") or "study"), *self.notes()])
+        file, by default the document's own), its notes after it."""
+        return "\n".join([self._text(title or self._title(), **how), *self.notes()])
 
-    def _text(self, title: str) -> str:
-        raise NotImplementedError
+    def _title(self) -> str:
+        return self.get("study") or "study"
+
+    @abstractmethod
+    def _text(self, title: str, **how) -> str:
+        """The document's text without its notes (every command's document has one)."""
 
 
 class _Stated:
@@ -417,10 +422,15 @@ class AssessDocument(Document):
     def status(self) -> str:
         return "unfinished" if self.unfinished else "complete"
 
-    def text(self, title: str | None = None) -> str:
-        """What ``flexbarrier assess`` prints (``title``: default "Scene '<name>'"), its notes after."""
-        return "\n".join([_assess_text(self, title or f"Scene {self['scene'].get('name')!r}"),
-                          *(f"note: {w['message']}" for w in self.get("warnings") or [])])
+    def _title(self) -> str:
+        return f"Scene {self['scene'].get('name')!r}"
+
+    def _text(self, title: str) -> str:
+        return _assess_text(self, title)
+
+    def notes(self) -> list[str]:
+        """Its implausible values (the rest -- the mechanism rule, the DEM run -- is in its text)."""
+        return [f"note: {w['message']}" for w in self.get("warnings") or []]
 
     def to_frame(self):
         """One row per mechanism: E_B, duration, run-up height, design force..."""
@@ -456,9 +466,16 @@ class MarchDocument(Document):
                    runup_height_m=result.runup_height, status=result.status, message=result.message,
                    warnings=list(result.warnings), inflow="hydrograph" if hydrograph else "constant")
 
-    def text(self, title: str | None = None, source: str | None = None) -> str:
-        """What ``flexbarrier march`` prints (``source``: how to name the inflow, e.g. its file)."""
-        return _march_text(self, title or "march", source)
+    def _title(self) -> str:
+        return "march"
+
+    def _text(self, title: str, source: str | None = None) -> str:
+        """``source``: how to name the inflow (e.g. its file)."""
+        return _march_text(self, title, source)
+
+    def notes(self) -> list[str]:
+        """None: the march's warnings go to stderr as they arise."""
+        return []
 
     def to_frame(self):
         """The march's rows (the columns of the report's Tables B1/B2)."""
