@@ -84,9 +84,6 @@ def energies(full, mechanisms, level, heights=(None,)) -> dict:
     return {m: results[m] for m in mechanisms}
 
 
-_FAILED = 4     # physics._kernel.FAILED: the status code of a run that could not go on
-
-
 def dynamic_run(full, mechanism, level, curve, height=None) -> dict:
     """The Section 7 model of one pile-up form against ``curve`` at the barrier ``height`` (None:
     the inputs' own): its outputs, NaN where a sample did not finish."""
@@ -110,7 +107,7 @@ def dynamic_run(full, mechanism, level, curve, height=None) -> dict:
             "available_energy_kJ": nan(available / 1e3),
             # 1 where the run could not go on (the integrator failed, or the deposit chatters): no
             # longer model.duration would finish it, unlike a run still moving at the end
-            "failed": (np.asarray(r.history["status_code"]) == _FAILED).astype(float)}
+            "failed": (np.asarray(r.sample_status) == "failed").astype(float)}
 
 
 def capacity(deflection, curve):
