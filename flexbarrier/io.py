@@ -76,6 +76,17 @@ def _listing(folder: Path) -> dict:
     return out
 
 
+def _write_manifest(folder: Path, files, record: dict) -> Path:
+    """``MANIFEST.json``: ``record`` and each of ``files`` (relative paths) with its size and SHA-256."""
+    import hashlib
+    import json
+    listed = {rel: {"bytes": (folder / rel).stat().st_size,
+                    "sha256": hashlib.sha256((folder / rel).read_bytes()).hexdigest()} for rel in files}
+    path = folder / MANIFEST
+    write_text_atomic(path, json.dumps({**record, "files": listed}, indent=2, default=str) + "\n")
+    return path
+
+
 class OutputFolder:
     """One run's hold on its ``--out`` folder (issue 28): one writer, one run, one manifest.
 
@@ -174,15 +185,8 @@ class OutputFolder:
         """Write ``MANIFEST.json`` last: ``record`` and every file this run wrote, with its size
         and SHA-256; then drop a completed run's checkpoint (kept until now, so that a failure in
         the final writes loses no samples)."""
-        import hashlib
-        import json
         import shutil
-        files = {}
-        for rel in self.written():
-            p = self.folder / rel
-            files[rel] = {"bytes": p.stat().st_size, "sha256": hashlib.sha256(p.read_bytes()).hexdigest()}
-        path = self.folder / MANIFEST
-        write_text_atomic(path, json.dumps({**record, "files": files}, indent=2, default=str) + "\n")
+        path = _write_manifest(self.folder, self.written(), record)
         (self.folder / _PREVIOUS).unlink(missing_ok=True)
         for d in self.folder.glob(".checkpoint*"):
             if (d / COMPLETE).exists():
@@ -201,25 +205,24 @@ class OutputFolder:
 COMPLETE = "complete"
 
 
+def _deprecated(name: str) -> None:
+    import warnings
+    warnings.warn(f"flexbarrier.io.{name} is deprecated: use flexbarrier.io.OutputFolder (a lock, and a "
+                  "manifest of the run's own files)", DeprecationWarning, stacklevel=3)
+
+
 def start_output(folder) -> None:
     """Deprecated (issue 28): :class:`OutputFolder`. Marks a folder as being written (its manifest
     goes first)."""
+    _deprecated("start_output")
     Path(folder, MANIFEST).unlink(missing_ok=True)
 
 
 def finish_output(folder, record: dict) -> Path:
     """Deprecated (issue 28): :meth:`OutputFolder.finish`, which lists only the run's own files.
     Writes ``MANIFEST.json`` of every visible file in ``folder``."""
-    import hashlib
-    import json
-    folder = Path(folder)
-    files = {}
-    for rel in _listing(folder):
-        p = folder / rel
-        files[rel] = {"bytes": p.stat().st_size, "sha256": hashlib.sha256(p.read_bytes()).hexdigest()}
-    path = folder / MANIFEST
-    write_text_atomic(path, json.dumps({**record, "files": files}, indent=2, default=str) + "\n")
-    return path
+    _deprecated("finish_output")
+    return _write_manifest(Path(folder), list(_listing(Path(folder))), record)
 
 
 #: Tables and arrays nested deeper than this are not a study (tomllib recursed into a 3,000-line

@@ -140,3 +140,14 @@ def test_the_library_keeps_a_completed_checkpoint_until_its_tables_are_written(t
     doc = simulate(study, samples=200_000, out=tmp_path, resume=True)
     assert doc["samples"] == 200_000 and not (tmp_path / ".checkpoint").exists()
     assert (tmp_path / "exceedance.csv").exists()
+
+
+def test_the_old_output_functions_warn_and_still_work(tmp_path):
+    """start_output / finish_output stay for scripts (CHANGELOG), deprecated."""
+    from flexbarrier.io import MANIFEST, finish_output, start_output
+    (tmp_path / "a.csv").write_text("x\n1\n")
+    with pytest.warns(DeprecationWarning, match="OutputFolder"):
+        start_output(tmp_path)
+    with pytest.warns(DeprecationWarning, match="OutputFolder"):
+        finish_output(tmp_path, {"command": ["x"]})
+    assert list(json.loads((tmp_path / MANIFEST).read_text())["files"]) == ["a.csv"]
