@@ -175,7 +175,6 @@ def _children(pid):
 def test_a_signal_stops_a_parallel_job_in_one_line_and_leaves_no_worker(tmp_path, sig):
     """Issue 14, item 14: SIGTERM left both workers computing, re-parented to init; Ctrl-C gave a
     30-line KeyboardInterrupt."""
-    import os
     import signal
     import subprocess
     import sys
@@ -197,20 +196,12 @@ def test_a_signal_stops_a_parallel_job_in_one_line_and_leaves_no_worker(tmp_path
     assert proc.returncode == 130 and err.strip().startswith("flexbarrier: interrupted"), err
     assert err.strip().count("\n") == 0 and "Traceback" not in err
     time.sleep(0.5)
-    alive = []
-    for w in workers:
-        try:
-            os.kill(w, 0)
-            with open(f"/proc/{w}/stat") as fh:
-                if fh.read().split()[2] != "Z":
-                    alive.append(w)
-        except (ProcessLookupError, FileNotFoundError):
-            pass
-    assert not alive, f"workers still running: {alive}"
+    assert not _running(workers), f"workers still running: {_running(workers)}"
     assert not (out_dir / "exceedance.png").exists()
 
 
 def _running(pids):
+    """The processes among ``pids`` still running (a zombie has ended)."""
     alive = []
     for w in pids:
         try:

@@ -18,6 +18,15 @@ STUDY = ROOT / "studies" / "a2_probabilistic" / "a2_study.toml"
 SCENE = ROOT / "flexbarrier" / "examples" / "a2.toml"
 
 
+#: The job module (``flexbarrier.jobs.simulate`` the attribute is the function of that name).
+SIMULATE = importlib.import_module("flexbarrier.jobs.simulate")
+
+
+def _full_disk(*args, **kwargs):
+    """A final write that meets a full disk (the fault, injected: no tmpfs mount needed)."""
+    raise OSError(28, "No space left on device")
+
+
 def run(argv, capsys):
     code = main([str(a) for a in argv])
     out, err = capsys.readouterr()
@@ -88,31 +97,22 @@ def test_a_completed_runs_checkpoint_outlives_a_failed_final_write(tmp_path, cap
     last write lost every sample. Now it stays (marked complete) until the manifest is written, and
     --resume finishes from it without running a sample again."""
     out = tmp_path / "out"
-    sim = importlib.import_module("flexbarrier.jobs.simulate")
-    orig = sim._write
-
-    def full_disk(*a, **k):
-        raise OSError(28, "No space left on device")
-    sim._write = full_disk
-    try:
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(SIMULATE, "_write", _full_disk)
         code, _, err = run(["simulate", STUDY, "--samples", "2e5", "--out", out], capsys)
-    finally:
-        sim._write = orig
     assert code == 2 and not (out / "MANIFEST.json").exists()
     assert err.strip() == f"flexbarrier: error: --out {out}: No space left on device"
     chunks = sorted((out / ".checkpoint").glob("chunk-*.npz"))
     assert chunks and (out / ".checkpoint" / "complete").exists()
     mc = importlib.import_module("reliability.montecarlo")
-    ran, orig_blocks = [], mc._run_blocks
+    ran, run_blocks = [], mc._run_blocks
 
     def counting(*a, **k):
         ran.append(1)
-        return orig_blocks(*a, **k)
-    mc._run_blocks = counting
-    try:
+        return run_blocks(*a, **k)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(mc, "_run_blocks", counting)
         code, stdout, _ = run(["simulate", STUDY, "--samples", "2e5", "--out", out, "--resume", "--json"], capsys)
-    finally:
-        mc._run_blocks = orig_blocks
     doc = json.loads(stdout)
     assert code == 0 and doc["samples"] == 200_000 and ran == []     # every chunk read back, none run
     assert (out / "MANIFEST.json").exists() and not (out / ".checkpoint").exists()
@@ -125,17 +125,9 @@ def test_the_library_keeps_a_completed_checkpoint_until_its_tables_are_written(t
     from flexbarrier.jobs import simulate
     from flexbarrier.study import Study
     study = Study.from_toml(STUDY)
-    sim = importlib.import_module("flexbarrier.jobs.simulate")
-    orig = sim._write
-
-    def full_disk(*a, **k):
-        raise OSError(28, "No space left on device")
-    sim._write = full_disk
-    try:
-        with pytest.raises(OSError):
-            simulate(study, samples=200_000, out=tmp_path)
-    finally:
-        sim._write = orig
+    with pytest.MonkeyPatch.context() as mp, pytest.raises(OSError):
+        mp.setattr(SIMULATE, "_write", _full_disk)
+        simulate(study, samples=200_000, out=tmp_path)
     assert (tmp_path / ".checkpoint" / "complete").exists()
     doc = simulate(study, samples=200_000, out=tmp_path, resume=True)
     assert doc["samples"] == 200_000 and not (tmp_path / ".checkpoint").exists()

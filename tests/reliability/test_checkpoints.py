@@ -55,7 +55,7 @@ class Evil:
         self.path = path
 
     def __reduce__(self):
-        return (open(self.path, "w").write if False else os.system, (f"touch {self.path}",))
+        return (os.system, (f"touch {self.path}",))
 
 
 def test_a_pickled_chunk_is_refused_and_runs_nothing(tmp_path):
