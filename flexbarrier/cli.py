@@ -109,8 +109,6 @@ def cmd_march(args) -> int:
 def _run_options(args):
     """The run settings of the command line (:class:`~flexbarrier.jobs.RunOptions`)."""
     from .jobs import RunOptions
-    if args.workers < 1:
-        raise SceneError("--workers", "must be >= 1", args.workers)
     # --workers N alone means N processes; --executor processes with one worker runs here
     executor = args.executor or ("processes" if args.workers > 1 else "local")
     if executor == "processes" and args.workers == 1:

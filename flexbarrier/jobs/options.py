@@ -86,7 +86,7 @@ class RunOptions:
                                           and 0 <= self.seed < 2**128):
             raise SceneError("seed", "must be a whole number >= 0 (below 2^128)", self.seed)
         if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:
-            raise SceneError("workers", "must be a whole number >= 1", self.workers)
+            raise SceneError("workers", "must be >= 1", self.workers)
         if self.max_time is not None and not (finite_number(self.max_time) is not None and self.max_time >= 0):
             raise SceneError("max_time", "must be a finite number of seconds >= 0", self.max_time)
         if self.executor == "processes" and self.workers > _cores():
