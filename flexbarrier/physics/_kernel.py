@@ -34,11 +34,14 @@ from numba import njit, prange
 from ._common import G
 
 # --------------------------------------------------------------------------- the row of a sample
-RHO, SIN_T, MU_C, VOLUME, GAMMA, MB, DAMP, KSTAT, WB, TAN_D, HB, U0, H0, HW, KU, KH, FORM = range(17)
-N_PARAM = 17
+RHO, SIN_T, MU_C, VOLUME, GAMMA, MB, DAMP, KSTAT, WB, TAN_B, HB, U0, H0, HW, KU, KH, FORM, TAN_A = range(18)
+N_PARAM = 18
 #: the state: deflection, velocity, retained volume, largest deflection so far, then the work of
-#: the barrier, damping, friction, gravity, the merge loss, the kinetic energy in, the static load
-N_STATE = 11
+#: the barrier, damping, friction, gravity, the merge budget (the arriving kinetic energy the
+#: impact did not pass on), the kinetic energy in, the static load; the volume that has arrived,
+#: the volume overtopped and the kinetic energy it took away (issue 26)
+N_STATE = 14
+ARRIVED, OVERTOPPED, OVERTOPPED_KE = 11, 12, 13
 #: ``held`` of the inflow: constant (the scene), a hydrograph holding the width, or the discharge
 CONSTANT, HELD_WIDTH, HELD_DISCHARGE = 0, 1, 2
 #: outcome of one sample
@@ -108,44 +111,98 @@ def barrier_force(delta, peak, cd, cf, ku):
 
 
 @njit(cache=True, inline="always")
-def static_force(va, p):
-    """F_s = 1/2 K rho g h_dep^2 w_b of the retained volume (``physics.static.static_load``)."""
+def face_height(vd, delta, p):
+    """h_f of the level-topped deposit of volume vd at deflection delta (``physics.static``)."""
+    tb, ta = p[TAN_B], p[TAN_A]
+    c = tb + ta
+    area = vd / p[WB]
+    if not (area > 0) or not (c > 0):
+        return 0.0
+    d = max(delta, 0.0)
+    toe = math.sqrt(2.0 * area / c)
+    span = toe + d
+    if ta * span * span >= c * toe * toe:
+        h = math.sqrt(2.0 * area * ta)           # a level pool on the sloping bed
+    else:
+        h = c * (tb * toe * toe + ta * span * span) / (c * span + math.sqrt(c * tb * d * (2.0 * toe + d)))
+    return min(h, p[HB])
+
+
+@njit(cache=True, inline="always")
+def capacity_volume(delta, p):
+    """V_cap(Delta), the volume whose face height is H_B (``physics.static.retention_capacity``),
+    and its derivative in Delta; (inf, 0) without a barrier height or width."""
+    hb, wb = p[HB], p[WB]
+    if not (wb > 0) or not (hb < math.inf):
+        return math.inf, 0.0
+    tb, ta = p[TAN_B], p[TAN_A]
+    c = tb + ta
+    if not (c > 0):
+        return math.inf, 0.0
+    d = max(delta, 0.0)
+    root = math.sqrt(max(tb * d * (2.0 * hb - ta * d), 0.0))
+    toe = (hb - ta * d + root) / c
+    if ta * (toe + d) ** 2 >= c * toe * toe or ta * d > 2.0 * hb:
+        return wb * hb * hb / (2.0 * ta), 0.0       # a level pool: its depth is the barrier's
+    if root > 0:
+        slope = (-ta + tb * (hb - ta * d) / root) / c
+    else:
+        slope = math.inf
+    return wb * 0.5 * c * toe * toe, wb * c * toe * slope
+
+
+@njit(cache=True, inline="always")
+def static_force(va, delta, p):
+    """F_s = -K dU/dDelta = 1/2 K rho g h_f^2 w_b of the retained volume (``physics.static.static_load``)."""
     if p[KSTAT] <= 0:
         return 0.0
-    v = min(va, p[VOLUME])
-    h = math.sqrt(max(2.0 * v / p[WB] * p[TAN_D], 0.0))
-    h = min(h, p[HB])
+    h = face_height(min(va, p[VOLUME]), delta, p)
     return 0.5 * p[KSTAT] * p[RHO] * G * h * h * p[WB]
 
 
 @njit(cache=True, inline="always")
 def forces(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b):
     """The terms of the balance at (t, y): F_a, F_s, F_g, F_B, the Coulomb limit and the
-    downstream sliding value of F_D, the flow rate joining the deposit, U0 and U_rel."""
+    downstream sliding value of F_D, the flow rates arriving at the face and joining the deposit
+    (the rest overtops a full barrier), U0 and U_rel.
+
+    The impact force is that of the debris joining the deposit, at most its momentum flux
+    rho q_join U_rel (issue 26: gamma_eff <= 1; the report's gamma and Hubl's form beyond it are the
+    front-impact load case); with a static load gravity is in the deposit's potential energy, so
+    the lumped body's m_d g sin(theta) is dropped (it stays for the report's model, K = 0)."""
     u0, h, hw = inflow(t, p, held, ht, hu, hh, hx)
     u_rel = max(u0 - y[1], 0.0)
     fa = 0.0
     qdot = 0.0
+    join = 0.0
     if arriving:
         qdot = hw * u_rel
-        if p[FORM] == 0.0:
-            fa = p[GAMMA] * p[RHO] * hw * u_rel * u_rel                          # eq. 6.3a
-        elif u_rel > 0 and h > 0:
-            fa = hw * p[RHO] * hubl_c * h ** hubl_a * u_rel ** hubl_b            # eq. 6.3b
+        join = qdot
+        cap, rate = capacity_volume(y[0], p)
+        if y[2] >= cap:
+            join = min(qdot, max(rate * y[1], 0.0))
+        if qdot > 0:
+            if p[FORM] == 0.0:
+                f = p[GAMMA] * p[RHO] * hw * u_rel * u_rel                         # eq. 6.3a
+            elif h > 0:
+                f = hw * p[RHO] * hubl_c * h ** hubl_a * u_rel ** hubl_b           # eq. 6.3b
+            else:
+                f = 0.0
+            fa = min(f * join / qdot, p[RHO] * join * u_rel)
     md = p[RHO] * min(y[2], p[VOLUME])
-    fg = md * G * p[SIN_T]
-    fs = static_force(y[2], p)
+    fg = md * G * p[SIN_T] if p[KSTAT] <= 0 else 0.0
+    fs = static_force(y[2], y[0], p)
     fb = barrier_force(y[0], y[3], cd, cf, ku)
     limit = p[MU_C] * md * G
     down = min(limit, max(fa + fg, 0.0))
-    return fa, fs, fg, fb, limit, down, qdot, u0, u_rel, md
+    return fa, fs, fg, fb, limit, down, qdot, join, u0, u_rel, md
 
 
 @njit(cache=True)
 def slip(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b):
     """The stick test at v = 0: (N_0 - sliding value, -limit - N_0); the deposit slips
     downstream where the first is > 0, upstream where the second is, and is held otherwise."""
-    fa, fs, fg, fb, limit, down, qdot, u0, u_rel, md = forces(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh,
+    fa, fs, fg, fb, limit, down, qdot, join, u0, u_rel, md = forces(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh,
                                                               hx, hubl_c, hubl_a, hubl_b)
     n0 = fa + fs + fg - fb
     return n0 - down, -limit - n0
@@ -165,7 +222,7 @@ def next_mode(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_
 @njit(cache=True)
 def rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, dy):
     """dy/dt of the 11 states in friction mode ``mode`` (written into ``dy``)."""
-    fa, fs, fg, fb, limit, down, qdot, u0, u_rel, md = forces(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh,
+    fa, fs, fg, fb, limit, down, qdot, join, u0, u_rel, md = forces(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh,
                                                               hx, hubl_c, hubl_a, hubl_b)
     v = y[1] if mode != 0 else 0.0
     fc = p[DAMP] * v
@@ -177,16 +234,19 @@ def rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_
         fd = fa + fs + fg - fb          # held: whatever keeps it at rest
     dy[0] = v
     dy[1] = 0.0 if mode == 0 else (fa + fs - fd - fb - fc + fg) / (p[MB] + md)
-    dy[2] = qdot
+    dy[2] = join
     dy[3] = v if (y[0] >= y[3] and v > 0) else 0.0
     dy[4] = fb * v
     dy[5] = fc * v
     dy[6] = fd * v
     dy[7] = fg * v
-    mdot = p[RHO] * qdot
-    dy[8] = 0.5 * mdot * u_rel * u_rel
-    dy[9] = 0.5 * mdot * u0 * u0
+    mdot = p[RHO] * join
+    dy[8] = 0.5 * mdot * u0 * u0 - fa * v - 0.5 * mdot * v * v     # what the impact did not pass on
+    dy[9] = 0.5 * p[RHO] * qdot * u0 * u0
     dy[10] = fs * v
+    dy[ARRIVED] = qdot
+    dy[OVERTOPPED] = qdot - join
+    dy[OVERTOPPED_KE] = 0.5 * p[RHO] * (qdot - join) * u0 * u0
 
 
 # --------------------------------------------------------------------------- Dormand-Prince 5(4)
@@ -250,7 +310,7 @@ def _event(y, mode, arriving, t, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hu
     Arriving: V_d - V (the inflow is spent). Sliding: -mode v (v reaches 0). Held: the stick test."""
     g = -math.inf
     if arriving:
-        g = (y[2] - p[VOLUME]) / p[VOLUME]
+        g = (y[ARRIVED] - p[VOLUME]) / p[VOLUME]
     if mode != 0:
         g = max(g, -mode * y[1] / scale[1])
     else:
@@ -373,8 +433,9 @@ def _record_peaks(t_old, t, d_old, y, out, cap, cd, cf, ku):
 def _after_event(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b):
     """What a located event changes: the inflow spent, the deposit stopped (v = 0), or a held
     deposit letting go. Returns (mode, arriving); ``y`` is changed in place."""
-    if arriving and y[2] >= p[VOLUME] * (1 - 1e-12):
-        y[2] = p[VOLUME]
+    if arriving and y[ARRIVED] >= p[VOLUME] * (1 - 1e-12):
+        y[2] = min(y[2], p[VOLUME])
+        y[ARRIVED] = p[VOLUME]
         arriving = False
     if mode != 0 and -mode * y[1] >= -1e-12:
         y[1] = 0.0
@@ -397,6 +458,7 @@ def _idle(p, held, ht, hu, hh, hx):
 def _inflow_ends(t, y, mode, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b):
     """Nothing arrives from t on: the retained volume is at most the volume. Returns the mode."""
     y[2] = min(y[2], p[VOLUME])
+    y[ARRIVED] = min(y[ARRIVED], p[VOLUME])
     if mode == 0:
         mode = next_mode(t, y, False, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
     return mode

@@ -55,7 +55,7 @@ from reliability.results import Result, jsonable
 from ..errors import BarrierCurveError
 from ._common import G, compiled, numba_threads, tan_deg
 from .barrier import BarrierCurve, capacity_exceeded, first_contact_period, residual_height
-from .static import static_load
+from .static import deposit_potential, static_load
 
 __all__ = ["BarrierCurve", "InteractionResult", "interaction_ivp", "interaction_batch",
            "residual_height", "first_contact_period"]
@@ -80,18 +80,25 @@ class InteractionResult(Result):
     barrier_energy: np.ndarray        # work done on the barrier, int F_B v dt, at its peak [J]
     damping_energy: np.ndarray        # int C v^2 dt [J]
     friction_energy: np.ndarray       # int F_D v dt [J]
-    merge_loss: np.ndarray            # int rho h w U_rel^3 / 2 dt: bringing debris to v [J]
-    gravity_work: np.ndarray          # int m_d g sin(theta) v dt [J]
-    kinetic_in: np.ndarray            # int rho h w U_rel U0^2 / 2 dt [J]
+    merge_loss: np.ndarray            # what the merge of arriving debris dissipated (after lifting it) [J]
+    gravity_work: np.ndarray          # int m_d g sin(theta) v dt (the report's model, K = 0) [J]
+    kinetic_in: np.ndarray            # int rho q U0^2 / 2 dt, all that arrived [J]
     kinetic_left: np.ndarray          # (m_b + m_d) v^2 / 2 at the end [J]
-    static_work: np.ndarray           # int F_s v dt, paid from the deposit's potential energy [J]
+    static_work: np.ndarray           # int F_s v dt = K x the potential released by the deflection [J]
     static_force: np.ndarray          # F_s at the end [N] (0 without a static load)
-    energy_residual: np.ndarray       # the balance, relative to kinetic_in (0 at gamma = 1)
+    energy_residual: np.ndarray       # the ledger's numerical closure, relative to the energy in
     capacity_exceeded: np.ndarray     # bool
     time_capacity: np.ndarray         # first time Delta >= capacity [s] (nan if never)
     duration: np.ndarray              # end of the integration [s]
     final_deflection: np.ndarray      # Delta at the end [m]
     residual_height: np.ndarray       # residual_height(barrier_height, final_deflection) [m] (nan without a height)
+    barrier_work: np.ndarray          # int F_B v dt to the end [J]
+    potential_released: np.ndarray    # the deposit's potential released as the barrier deflects [J]
+    deposition_potential: np.ndarray  # int dU/dV_d dV_d: lifting the debris into the deposit [J]
+    deposit_dissipation: np.ndarray   # (1 - K) x the potential released: dissipated inside the deposit [J]
+    created: np.ndarray               # energy the model made from nothing (>= 0) [J]
+    overtopped_volume: np.ndarray     # inflow beyond the retention capacity [m^3] (nan: no barrier width)
+    overtopped_kinetic: np.ndarray    # the kinetic energy it took over the barrier [J]
     status: str
     message: str
     history: dict = field(default_factory=dict)
@@ -125,24 +132,36 @@ def _barrier_width(inputs):
     return wb
 
 
-def _static_terms(inputs):
-    """F_s(V_d) of the scene's static load (the retained volume capped at the volume, so that a
-    fixed step's overshoot of the last inflow adds nothing), or None where K is 0 everywhere."""
-    k = np.asarray(inputs.get("earth_pressure_coefficient", 0.0), dtype=float)
-    if not np.any(k > 0):
-        return None
-    wb = _barrier_width(inputs)
-    rho = inputs["density"]
-    theta_d = inputs.get("deposit_angle", inputs["basal_friction_angle"])
-    alpha = inputs.get("path_angle", 0.0)
-    hb = inputs.get("barrier_height", np.inf)
-    volume = inputs["volume"]
-    return lambda vd: static_load(np.minimum(vd, volume), rho, wb, theta_d, alpha, hb, k)
+class _Deposit:
+    """The retained deposit's geometry in a run (``physics.static``): its static load and
+    potential energy at (V_d, Delta); the pile-up deposit's rear slope is at the friction angle."""
+
+    def __init__(self, inputs):
+        self.k = np.asarray(inputs.get("earth_pressure_coefficient", 0.0), dtype=float)
+        self.width = inputs.get("barrier_width", inputs.get("width"))
+        if np.any(self.k > 0):
+            self.width = _barrier_width(inputs)
+        self.args = (inputs["basal_friction_angle"], inputs.get("path_angle", 0.0),
+                     inputs.get("barrier_height", np.inf))
+        self.rho, self.volume = inputs["density"], inputs["volume"]
+
+    def load(self, vd, delta):
+        if not np.any(self.k > 0):
+            return np.zeros_like(np.asarray(vd, dtype=float))
+        return static_load(np.minimum(vd, self.volume), self.rho, self.width, *self.args, self.k,
+                           deflection=np.maximum(delta, 0.0))
+
+    def potential(self, vd, delta):
+        """U(V_d, Delta) [J]; 0 for the report's model (K = 0), whose deposit has no potential."""
+        if not np.any(self.k > 0):
+            return np.zeros_like(np.asarray(vd, dtype=float))
+        return np.where(self.k > 0, deposit_potential(np.minimum(vd, self.volume), self.rho, self.width, *self.args,
+                                                      deflection=np.maximum(delta, 0.0)), 0.0)
 
 
 
 
-_N_STATE = 11
+_N_STATE = 14
 #: interaction_ivp integrates one stretch of one friction mode at a time; it gives up after this
 #: many stretches (a deposit chattering between stick and slip) and says so.
 MAX_SEGMENTS = 100_000
@@ -156,21 +175,31 @@ MAX_STEPS = 200_000
 _STATUS = {0: "at rest", 1: "past its peak", 2: "capacity exceeded", 3: "t_max reached", 4: "failed"}
 
 
-def _result(y, t_end, curve, barrier_mass, rho, barrier_height, *, peak, status, message, history, static=None):
+def _result(y, t_end, curve, barrier_mass, rho, barrier_height, *, peak, status, message, history, deposit):
     """The result of a run: ``peak`` is (the peak force, the largest deflection, the barrier's work
-    there, the time capacity was reached or NaN)."""
+    there, the time capacity was reached or NaN); the energy ledger from the final state ``y``."""
     peak_f, peak_d, wb_at_peak, cap_time = peak
     md = rho * y[2]
-    static_force = static(y[2]) if static is not None else np.zeros_like(y[2])
     ke = 0.5 * (barrier_mass + md) * y[1] ** 2
-    wb, wc, wf, wg, loss, kin, ws = y[4], y[5], y[6], y[7], y[8], y[9], y[10]
+    wb, wc, wf, wg, budget, kin, ws = y[4], y[5], y[6], y[7], y[8], y[9], y[10]
+    k = deposit.k
     with np.errstate(divide="ignore", invalid="ignore"):
-        resid = (kin + ws - (wb + wc + wf - wg + loss + ke)) / np.where(kin > 0, kin, 1.0)
+        on = k > 0
+        released = np.where(on, ws / np.where(on, k, 1.0), wg)
+        dissipated = np.where(on, (1.0 - k) * released, 0.0)
+        lifted = np.where(on, deposit.potential(y[2], y[0]) + released, 0.0)
+        merge, created = np.maximum(budget - lifted, 0.0), np.maximum(lifted - budget, 0.0)
+        energy_in = kin + released
+        out = wb + dissipated + wf + wc + merge + lifted + y[13] + ke
+        resid = (energy_in + created - out) / np.where(energy_in > 0, energy_in, 1.0)
+    unknown = (deposit.width is None) & np.isfinite(np.asarray(np.inf if barrier_height is None else barrier_height))
+    over = np.where(unknown, np.nan, y[12])
     exceeded = (capacity_exceeded(peak_d, curve.capacity) > 0) | ~np.isnan(np.asarray(cap_time, dtype=float))
     h_res = residual_height(np.nan if barrier_height is None else barrier_height, y[0])
-    return InteractionResult(peak_f, peak_d, wb_at_peak, wc, wf, loss, wg, kin, ke, ws, static_force, resid,
-                             exceeded if np.ndim(exceeded) else bool(exceeded), cap_time, t_end,
-                             y[0], h_res if np.ndim(h_res) else float(h_res), status, message, history)
+    return InteractionResult(peak_f, peak_d, wb_at_peak, wc, wf, merge, wg, kin, ke, ws, deposit.load(y[2], y[0]),
+                             resid, exceeded if np.ndim(exceeded) else bool(exceeded), cap_time, t_end,
+                             y[0], h_res if np.ndim(h_res) else float(h_res), wb, released, lifted, dissipated,
+                             created, over, y[13], status, message, history)
 
 
 def _check(barrier_mass, damping, t_max):
@@ -219,11 +248,12 @@ def _setup(x, n, curve, barrier_mass, damping, form, *, hydrograph, velocity_sca
     p[:, K.MB] = col(barrier_mass)
     p[:, K.DAMP] = col(damping)
     k_static = col(x.get("earth_pressure_coefficient", 0.0))
-    if np.any(k_static > 0):
-        wb = _barrier_width(x)
+    wb = _barrier_width(x) if np.any(k_static > 0) else x.get("barrier_width", x.get("width"))
+    if wb is not None:    # the deposit's geometry: its static load, and what overtops a full barrier
         p[:, K.KSTAT] = k_static
         p[:, K.WB] = col(wb)
-        p[:, K.TAN_D] = tan_deg(col(x.get("deposit_angle", x["basal_friction_angle"])) + np.rad2deg(theta))
+        p[:, K.TAN_B] = tan_deg(col(x["basal_friction_angle"]))     # a pile-up deposit's rear slope
+        p[:, K.TAN_A] = np.tan(theta)
     p[:, K.HB] = col(x.get("barrier_height", np.inf))
     p[:, K.FORM] = 0.0 if form == "lo2000" else 1.0
     if hydrograph is None:
@@ -252,8 +282,8 @@ def _setup(x, n, curve, barrier_mass, damping, form, *, hydrograph, velocity_sca
 
 
 def _atol(atol):
-    if atol is None:   # metres, m/s, m^3, m, then joules
-        return np.array([1e-9, 1e-9, 1e-9, 1e-9] + [1e-3] * (_N_STATE - 4))
+    if atol is None:   # metres, m/s, m^3, m, then joules; then m^3, m^3 and joules
+        return np.array([1e-9, 1e-9, 1e-9, 1e-9] + [1e-3] * 7 + [1e-9, 1e-9, 1e-3])
     return np.broadcast_to(np.asarray(atol, dtype=float), (_N_STATE,)).copy()
 
 
@@ -282,16 +312,17 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
     x = {k: float(v) for k, v in inputs.items() if v is not None and np.ndim(v) == 0}
     if barrier_height is not None:
         x["barrier_height"] = float(barrier_height)
-    static = _static_terms(x)
+    deposit = _Deposit(x)
     zero = {"time_s": np.zeros(1), "deflection_m": np.zeros(1), "velocity_m_s": np.zeros(1),
-            "deposit_volume_m3": np.zeros(1), "barrier_force_kN": np.zeros(1), "barrier_energy_kJ": np.zeros(1)}
+            "deposit_volume_m3": np.zeros(1), "barrier_force_kN": np.zeros(1), "barrier_energy_kJ": np.zeros(1),
+            "static_work_kJ": np.zeros(1), "state": np.zeros(_N_STATE)}
     s = _setup(x, 0, curve, barrier_mass, damping, form, hydrograph=hydrograph, velocity_scale=velocity_scale,
                depth_scale=depth_scale)
     if bool(s.idle[0]):
         return _result(np.zeros(_N_STATE), 0.0, curve, barrier_mass, x["density"], barrier_height,
                        peak=(0.0, 0.0, 0.0, np.nan), status="at rest",
                        message="no debris arrives (no approach velocity or flow area): no impact", history=zero,
-                       static=static)
+                       deposit=deposit)
     opts = dict(method=method, rtol=rtol, atol=_atol(atol), max_step=max_step)
     if hydrograph is not None:   # keep steps inside the hydrograph's rows, whose kinks it must see
         opts["max_step"] = min(max_step, float(np.min(np.diff(hydrograph.time))))
@@ -302,10 +333,10 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
     message = _ivp_message(status, t, cap_t, t_max)
     history = {"time_s": t_all, "deflection_m": y_all[0], "velocity_m_s": y_all[1],
                "deposit_volume_m3": y_all[2], "barrier_force_kN": forces / 1e3,
-               "barrier_energy_kJ": y_all[4] / 1e3}
+               "barrier_energy_kJ": y_all[4] / 1e3, "static_work_kJ": y_all[10] / 1e3, "state": y.copy()}
     return _result(y, t, curve, barrier_mass, x["density"], barrier_height,
                    peak=(float(forces.max()), float(y_all[0].max()), float(y_all[4][k]), cap_t), status=status,
-                   message=message, history=history, static=static)
+                   message=message, history=history, deposit=deposit)
 
 
 def _ivp_segments(K, s, x, t_max, opts, v_rest, stop_at_capacity):
@@ -378,7 +409,7 @@ def _after_segment(K, fired, t, y, mode, arriving, s, volume):
     p, sh = s.params[0], s.shared
     if "spent" in fired or (arriving and not fired and t >= s.duration):
         arriving = False
-        y[2] = min(y[2], volume)
+        y[2], y[K.ARRIVED] = min(y[2], volume), min(y[K.ARRIVED], volume)
     if "stops" in fired:
         y[1] = 0.0
         mode = 0
@@ -399,7 +430,7 @@ def _segment_events(K, p, sh, f, md, arr, *, capacity_m, volume, scale_f, v_rest
     events = [capacity]
     if arr:
         def spent(t_, y_):
-            return (y_[2] - volume) / volume
+            return (y_[K.ARRIVED] - volume) / volume
         spent.terminal, spent.direction = True, 1
         events.append(spent)
     if md != 0:
@@ -448,10 +479,7 @@ def _batch_message(n, done, chatter, counts, until) -> str:
 
 def _put_ivp(K, y, out, i, r):
     """Sample ``i``'s final state and outputs, in the compiled core's layout, from solve_ivp's result."""
-    hist = r.history
-    y[i] = [r.final_deflection, hist["velocity_m_s"][-1], hist["deposit_volume_m3"][-1], r.max_deflection,
-            hist["barrier_energy_kJ"][-1] * 1e3, r.damping_energy, r.friction_energy, r.gravity_work,
-            r.merge_loss, r.kinetic_in, r.static_work]
+    y[i] = r.history["state"]
     out[i, K.PEAK_F], out[i, K.PEAK_D], out[i, K.WB_PEAK] = r.peak_force, r.max_deflection, r.barrier_energy
     out[i, K.CAP_T], out[i, K.T_END] = r.time_capacity, r.duration
     # a segment limit is not t_max: more time would not finish it (the deposit chatters)
@@ -517,9 +545,9 @@ def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_m
     if stiff.size:
         message += (f"; {stiff.size} sample(s) too stiff for the explicit step (more than {MAX_STEPS:,} steps) "
                     "were integrated with solve_ivp's LSODA")
-    static = _static_terms(x)
+    deposit = _Deposit(x)
     return _result(y.T, out[:, K.T_END], curve, mb, x["density"], barrier_height,
                    peak=(out[:, K.PEAK_F], out[:, K.PEAK_D], out[:, K.WB_PEAK], out[:, K.CAP_T]), status=status,
                    message=message, history={"done": done, "status_code": code,
                                              "steps": out[:, K.STEPS].astype(np.int64),
-                                             "step_evaluations": out[:, K.WORK].astype(np.int64)}, static=static)
+                                             "step_evaluations": out[:, K.WORK].astype(np.int64)}, deposit=deposit)

@@ -286,6 +286,9 @@ def test_stiff_inflow_at_vanishing_velocity_is_integrated_right():
     # Hubl's force with the discharge held at U0 -> 0: the flow width Q0/(U0 h0) makes the inflow
     # terms stiff; RK4 at dt = 5 ms went unstable there (7.3 MJ of barrier work against solve_ivp's
     # 6.9 kJ at U0 = 1 mm/s). The adaptive core's error control follows them. Reference: solve_ivp.
+    # Since issue 26 the force is capped at the momentum flux that arrives, so at U0 = 1 mm/s the
+    # barrier's work is nanojoules: compared to the integrators' absolute tolerance on energies
+    # (1e-3 J, interaction._atol) as well as relatively.
     x = dict(A2, velocity=np.array([1e-3, 1e-2, 9.0]))
     x.pop("width")
     x["discharge"] = 13.5
@@ -295,8 +298,8 @@ def test_stiff_inflow_at_vanishing_velocity_is_integrated_right():
     for i, u in enumerate(x["velocity"]):
         ivp = interaction_ivp(dict(x, velocity=float(u)), curve, barrier_mass=2000.0, damping=2e4, t_max=600.0,
                               form="hubl2009", method="LSODA")
-        assert b.barrier_energy[i] == pytest.approx(ivp.barrier_energy, rel=1e-4)
-        assert b.max_deflection[i] == pytest.approx(ivp.max_deflection, rel=1e-4)
+        assert b.barrier_energy[i] == pytest.approx(ivp.barrier_energy, rel=1e-4, abs=1e-3)
+        assert b.max_deflection[i] == pytest.approx(ivp.max_deflection, rel=1e-4, abs=1e-9)
 
 
 @pytest.mark.parametrize("zeta", [0.05, 0.2])
@@ -337,6 +340,7 @@ def test_a_segment_limit_in_the_fallback_is_not_reported_as_t_max():
     K = _kernel()
     y, out = np.zeros((1, _N_STATE)), np.zeros((1, K.N_OUT))
     hist = {"velocity_m_s": [0.1], "deposit_volume_m3": [1.0], "barrier_energy_kJ": [1.0]}
+    hist["state"] = np.zeros(_N_STATE)
     r = SimpleNamespace(status="segment limit", history=hist, final_deflection=0.1, max_deflection=0.2,
                         damping_energy=0.0, friction_energy=0.0, gravity_work=0.0, merge_loss=0.0, kinetic_in=0.0,
                         static_work=0.0, peak_force=1.0, barrier_energy=1.0, time_capacity=np.nan, duration=5.0)

@@ -7,27 +7,109 @@ import numpy as np
 import pytest
 
 from flexbarrier import BarrierCurve, interaction_batch, interaction_ivp
-from flexbarrier.physics.static import deposit_height, static_load
+from hypothesis import given, settings
+from scipy.integrate import quad
+from hypothesis import strategies as st
+
+from flexbarrier.physics.static import (deposit_height, deposit_potential, earth_pressure_coefficient, polygon_area,
+                                       retention_capacity, static_load)
 
 RHO, G = 1800.0, 9.81
 
 
-def wedge_force(volume, width, angle_deg, height=math.inf, k=1.0):
-    """Independent closed form: a wedge of cross-section h^2 / (2 tan(angle)) holds V / w_b, so
-    h = sqrt(2 V tan(angle) / w_b), capped by the barrier height; the force is 1/2 K rho g h^2 w_b."""
-    h = min(math.sqrt(2 * volume * math.tan(math.radians(angle_deg)) / width), height)
+def wedge_force(volume, width, angle_deg, height=math.inf, k=1.0, path_deg=0.0):
+    """Independent closed form at Delta = 0: a wedge between a bed falling at alpha downstream, a
+    vertical face and a surface rising at beta toward it has area h^2 / (2 (tan beta + tan alpha))
+    (its toe is h / (tan beta + tan alpha) upstream), so h = sqrt(2 V (tan beta + tan alpha) / w_b),
+    capped by the barrier height; the force on the face is 1/2 K rho g h^2 w_b."""
+    c = math.tan(math.radians(angle_deg)) + math.tan(math.radians(path_deg))
+    h = min(math.sqrt(2 * volume * c / width), height)
     return 0.5 * k * RHO * G * h * h * width
 
 
 def test_closed_form_against_the_wedge():
-    for v, w, a, hb, k in [(300, 3, 11, 5, 1.0), (300, 3, 11, math.inf, 0.5), (50, 8, 30, 2, 0.7),
-                           (1e4, 20, 5, 6, 1.0)]:
-        assert static_load(v, RHO, w, a, 0.0, hb, k) == pytest.approx(wedge_force(v, w, a, hb, k), rel=1e-12)
-    # the path angle adds to the surface angle (the wedge of eq. 6.18)
-    assert deposit_height(100, 2, 10, 5) == pytest.approx(deposit_height(100, 2, 15, 0), rel=1e-12)
+    for v, w, a, hb, k, alpha in [(300, 3, 11, 5, 1.0, 0), (300, 3, 11, math.inf, 0.5, 0), (50, 8, 30, 2, 0.7, 0),
+                                  (1e4, 20, 5, 6, 1.0, 0), (100, 2, 10, math.inf, 1.0, 5), (40, 2, 25, 4, 0.3, 12)]:
+        assert static_load(v, RHO, w, a, alpha, hb, k) == pytest.approx(wedge_force(v, w, a, hb, k, alpha), rel=1e-12)
     # vectorised, with NaN for a width that is not > 0
     h = deposit_height(np.array([300.0, 300.0]), np.array([3.0, 0.0]), 11.0)
     assert np.isfinite(h[0]) and np.isnan(h[1])
+    # a level pool on a level bed spreads: no height, no load
+    assert deposit_height(300.0, 3.0, 0.0) == 0.0 and static_load(300.0, RHO, 3.0, 0.0) == 0.0
+
+
+# the issue's ranges: rear slope 2-35 deg, path 0-20 deg, deflection 0-10 m, 1-1000 m^3
+GEOMETRY = st.tuples(st.floats(1.0, 1000.0), st.floats(1.0, 20.0), st.floats(2.0, 35.0), st.floats(0.0, 20.0),
+                     st.floats(0.0, 10.0))
+
+
+@settings(max_examples=200, deadline=None)
+@given(GEOMETRY)
+def test_the_polygon_holds_the_volume_and_its_potential_pays_the_load(case):
+    """The face height is checked against the deposit's polygon (shoelace area = V_d / w_b), and
+    the load against the polygon's potential: F_s = -dU/dDelta at fixed volume (a central
+    difference of U, an independent computation of the virtual work)."""
+    v, w, beta, alpha, d = case
+    assert polygon_area(v, w, beta, alpha, np.inf, d) == pytest.approx(v / w, rel=1e-9)
+    e = 1e-5 * max(d, 1.0)
+    if d > 2 * e:
+        du = (deposit_potential(v, RHO, w, beta, alpha, np.inf, d + e)
+              - deposit_potential(v, RHO, w, beta, alpha, np.inf, d - e)) / (2 * e)
+        assert -du == pytest.approx(static_load(v, RHO, w, beta, alpha, np.inf, 1.0, deflection=d), rel=1e-5)
+
+
+@settings(max_examples=100, deadline=None)
+@given(GEOMETRY, st.floats(2.0, 8.0))
+def test_the_load_never_rises_as_the_net_deflects(case, hb):
+    """At fixed volume and K, F_s does not rise with Delta (issue 26), and on a level bed, where
+    the rear slope holds the deposit, it falls; the integral of F_s over Delta is the polygon's
+    potential released, to 1e-6 (scipy's quad against U at the two ends)."""
+    v, w, beta, alpha, d = case
+    v = min(v, retention_capacity(w, beta, alpha, hb))
+    grid = np.linspace(0.0, max(d, 0.1), 4001)
+    f = static_load(v, RHO, w, beta, alpha, hb, 1.0, deflection=grid)
+    assert np.all(np.diff(f) <= 1e-9 * f[0])
+    if alpha == 0.0:
+        assert f[-1] < f[0]
+    work = quad(lambda x: static_load(v, RHO, w, beta, alpha, hb, 1.0, deflection=x), 0.0, grid[-1],
+                epsrel=1e-10, limit=200)[0]
+    released = (deposit_potential(v, RHO, w, beta, alpha, hb, grid[0])
+                - deposit_potential(v, RHO, w, beta, alpha, hb, grid[-1]))
+    assert work == pytest.approx(released, rel=1e-6, abs=1e-6 * f[0] * grid[-1])
+
+
+def test_a_level_pool_on_a_sloping_bed_keeps_its_load():
+    """A level pool (no rear slope, beta = 0) on a 10 deg bed: the face moves down the bed, the
+    pool keeps its depth sqrt(2 A tan(alpha)) and its load (issue 26)."""
+    f = static_load(100.0, RHO, 2.0, 0.0, 10.0, np.inf, 1.0, deflection=np.array([0.0, 0.5, 3.0]))
+    h = math.sqrt(2 * 50.0 * math.tan(math.radians(10.0)))
+    np.testing.assert_allclose(f, 0.5 * RHO * G * h * h * 2.0, rtol=1e-12)
+
+
+def test_the_capacity_of_a5m_barrier_at_a2():
+    """Issue 26: at a 5 m x 3 m barrier A.2's wedge (11 deg) holds 3 x 25 / (2 tan 11 deg) = 193 m^3;
+    as the net deflects the level-topped deposit holds more, and at that capacity the face is 5 m."""
+    assert retention_capacity(3.0, 11.0, 0.0, 5.0) == pytest.approx(3 * 25 / (2 * math.tan(math.radians(11))),
+                                                                     rel=1e-12)
+    for alpha in (0.0, 8.0):
+        d = np.array([0.0, 0.1, 1.0, 5.0, 30.0])
+        cap = retention_capacity(3.0, 11.0, alpha, 5.0, d)
+        assert np.all(np.diff(cap) >= 0)
+        np.testing.assert_allclose(deposit_height(cap, 3.0, 11.0, alpha, np.inf, d), 5.0, rtol=1e-9)
+
+
+def test_the_active_coefficient_keeps_the_load_level_with_phi():
+    """Issue 26: with K Coulomb's active coefficient and the deposit angle tied to phi, F_s at a
+    fixed volume changes by at most 30 % from phi 11 to 35 deg (K = 1: 3.6x)."""
+    phi = np.linspace(11.0, 35.0, 25)
+    k = earth_pressure_coefficient("active", phi)
+    f = static_load(300.0, RHO, 3.0, phi, 0.0, np.inf, k)
+    assert f.max() / f.min() <= 1.3
+    f1 = static_load(300.0, RHO, 3.0, phi, 0.0, np.inf, 1.0)
+    assert f1[-1] / f1[0] > 3.5
+    # Coulomb's K_a with a level surface is Rankine's tan^2(45 - phi/2) (closed form)
+    assert earth_pressure_coefficient("active", 30.0, 0.0) == pytest.approx(math.tan(math.radians(30)) ** 2,
+                                                                             rel=1e-12)
 
 
 RIGID = BarrierCurve([0.0, 1.0], [0.0, 1e7])        # 10^7 N/m: a rigid wall, to within 0.1 m
@@ -35,27 +117,34 @@ RIGID = BarrierCurve([0.0, 1.0], [0.0, 1e7])        # 10^7 N/m: a rigid wall, to
 
 @pytest.mark.parametrize("k", [1.0, 0.5])
 def test_deposit_at_rest_behind_a_rigid_barrier_carries_the_static_load(k):
-    """Frictionless base (mu = 0) and a level bed: at rest the barrier holds exactly the earth
-    pressure of the wedge (K = 1 is the hydrostatic load at the bulk density)."""
-    x = dict(volume=300.0, density=RHO, velocity=9.0, depth=0.5, width=3.0, basal_friction_angle=0.0,
-             deposit_angle=11.0, path_angle=0.0, earth_pressure_coefficient=k)
+    """A level bed: at rest the barrier holds the earth pressure of the deposit at its final
+    deflection, and at most the basal friction's hold beyond it (the deposit is stuck with
+    nothing arriving: F_s <= F_B <= F_s + mu m_d g); the ledger closes."""
+    x = dict(volume=100.0, density=RHO, velocity=9.0, depth=0.5, width=3.0, basal_friction_angle=11.0,
+             path_angle=0.0, earth_pressure_coefficient=k)
     r = interaction_ivp(x, RIGID, barrier_mass=2000.0, damping=3e6, t_max=60.0, v_rest=1e-7)
     assert r.status == "at rest", r.message
-    expected = wedge_force(300.0, 3.0, 11.0, k=k)
+    expected = static_load(100.0, RHO, 3.0, 11.0, 0.0, np.inf, k, deflection=r.final_deflection)
     assert r.static_force == pytest.approx(expected, rel=1e-9)
-    assert float(RIGID(r.final_deflection)) == pytest.approx(expected, rel=1e-5)
-    # the energy balance closes with the static load's work booked on its own
-    assert r.static_work > 0 and abs(r.energy_residual) < 1e-5
+    hold = math.tan(math.radians(11.0)) * RHO * 100.0 * G
+    assert expected * (1 - 1e-6) <= float(RIGID(r.final_deflection)) <= expected + hold
+    assert r.static_work > 0 and abs(r.energy_residual) < 1e-6 and r.created == 0.0
+    assert r.overtopped_volume == 0.0
 
 
-def test_a_full_barrier_is_capped_at_its_height():
-    """Issue 16: a full 5 m x 3 m barrier at K = 1 takes 1/2 rho g H^2 w_b = 662 kN."""
-    x = dict(volume=300.0, density=RHO, velocity=9.0, depth=0.5, width=3.0, basal_friction_angle=0.0,
-             deposit_angle=11.0, path_angle=0.0, earth_pressure_coefficient=1.0)
+def test_a_full_barrier_is_capped_at_its_height_and_the_rest_overtops():
+    """Issue 26: a full 5 m x 3 m barrier takes 1/2 rho g H^2 w_b = 662 kN at K = 1; what it cannot
+    retain overtops, is counted, and leaves the retained volume at the capacity."""
+    x = dict(volume=300.0, density=RHO, velocity=9.0, depth=0.5, width=3.0, basal_friction_angle=11.0,
+             path_angle=0.0, earth_pressure_coefficient=1.0)
     r = interaction_ivp(x, RIGID, barrier_mass=2000.0, damping=3e6, t_max=60.0, v_rest=1e-7,
                         barrier_height=5.0)
-    assert r.static_force == pytest.approx(0.5 * RHO * G * 25 * 3, rel=1e-9)
-    assert float(RIGID(r.final_deflection)) == pytest.approx(0.5 * RHO * G * 25 * 3, rel=1e-5)
+    assert r.static_force == pytest.approx(0.5 * RHO * G * 25 * 3, rel=1e-6)
+    retained = r.history["deposit_volume_m3"][-1]
+    assert retained == pytest.approx(retention_capacity(3.0, 11.0, 0.0, 5.0, r.final_deflection), rel=1e-6)
+    assert r.overtopped_volume == pytest.approx(300.0 - retained, rel=1e-9)
+    assert r.overtopped_kinetic == pytest.approx(0.5 * RHO * r.overtopped_volume * 81.0, rel=1e-3)
+    assert abs(r.energy_residual) < 1e-6
 
 
 def test_without_k_the_model_is_the_reports():
