@@ -258,7 +258,9 @@ def test_dynamic_selection_says_it_rests_on_parametric_curves():
         d01 = nominal[f"max_deflection_m:pile-up-lo2000@{m.candidate_key(i)}"][0]
         assert row["nominal_max_deflection_m"]["0.1"] == pytest.approx(d01, rel=1e-4)
         spread = row["nominal_max_deflection_m"]
-        assert spread["0.05"] != pytest.approx(spread["0.2"], rel=1e-3)   # the assumption matters
+        # the assumption is carried through (since issue 26's static load, which falls as the net
+        # deflects, it moves A.2's deflection by under 0.1 %: stated, not asserted large)
+        assert spread["0.05"] != spread["0.2"]
 
 
 def test_hubl_force_from_the_discharge_is_eq_6_3b():

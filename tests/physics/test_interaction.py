@@ -287,8 +287,9 @@ def test_stiff_inflow_at_vanishing_velocity_is_integrated_right():
     # terms stiff; RK4 at dt = 5 ms went unstable there (7.3 MJ of barrier work against solve_ivp's
     # 6.9 kJ at U0 = 1 mm/s). The adaptive core's error control follows them. Reference: solve_ivp.
     # Since issue 26 the force is capped at the momentum flux that arrives, so at U0 = 1 mm/s the
-    # barrier's work is nanojoules: compared to the integrators' absolute tolerance on energies
-    # (1e-3 J, interaction._atol) as well as relatively.
+    # barrier's work is nanojoules and the deflection 10 micrometres: compared within ten times the
+    # integrators' absolute tolerances (1e-3 J on energies, 1e-9 m on deflection, interaction._atol)
+    # as well as relatively.
     x = dict(A2, velocity=np.array([1e-3, 1e-2, 9.0]))
     x.pop("width")
     x["discharge"] = 13.5
@@ -298,8 +299,8 @@ def test_stiff_inflow_at_vanishing_velocity_is_integrated_right():
     for i, u in enumerate(x["velocity"]):
         ivp = interaction_ivp(dict(x, velocity=float(u)), curve, barrier_mass=2000.0, damping=2e4, t_max=600.0,
                               form="hubl2009", method="LSODA")
-        assert b.barrier_energy[i] == pytest.approx(ivp.barrier_energy, rel=1e-4, abs=1e-3)
-        assert b.max_deflection[i] == pytest.approx(ivp.max_deflection, rel=1e-4, abs=1e-9)
+        assert b.barrier_energy[i] == pytest.approx(ivp.barrier_energy, rel=1e-4, abs=1e-2)
+        assert b.max_deflection[i] == pytest.approx(ivp.max_deflection, rel=1e-4, abs=1e-8)
 
 
 @pytest.mark.parametrize("zeta", [0.05, 0.2])

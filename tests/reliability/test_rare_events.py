@@ -343,12 +343,12 @@ def test_simulate_refuses_is_in_one_line(capsys):
 
 
 def test_subset_on_undefined_samples_is_one_line(capsys):
-    """A dynamic study whose samples near the knife edge are still under way at model.duration
+    """A dynamic study whose slow samples are still under way at model.duration
     (tests/data/knife_edge_dynamic.toml): subset simulation cannot place a NaN inside or outside a
     subset, so it refuses in one line naming the output, the input point and the way out (the
     message's own construction once raised an IndexError here)."""
     code, out, err = run(["simulate", str(ROOT / "tests" / "data" / "knife_edge_dynamic.toml"), "--method", "subset",
                           "--samples", "1000"], capsys)
     assert code == 2 and len(err.strip().splitlines()) == 1, err
-    assert "subset simulation of" in err and "nan at {'earth_pressure_coefficient'" in err
+    assert "subset simulation of" in err and "nan at {'velocity'" in err
     assert "--method sampling" in err
