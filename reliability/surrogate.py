@@ -241,7 +241,9 @@ def fit_pce(model, output: str, joint: Joint, *, seed: int, samples: int = 512, 
         xv = _design(d, validation, int(np.random.SeedSequence(seed, spawn_key=(1,)).generate_state(1)[0]), kinds)
         yv = np.asarray(model(probe.germ_to_inputs(xv))[output], dtype=float)
         pred = _basis(xv, kinds, idx) @ coef
-        q2 = 1.0 - float(np.mean((yv - pred) ** 2) / np.var(yv))
+        mse, var = float(np.mean((yv - pred) ** 2)), float(np.var(yv))
+        # a constant output (nothing overtops, say) is predicted exactly or not at all
+        q2 = 1.0 - mse / var if var > 0 else (1.0 if mse <= 1e-24 * max(float(np.mean(yv ** 2)), 1.0) else -np.inf)
         nv = validation
     return PCE(joint, output, kinds, idx, coef, p_order, samples, loo, cloo, q2, nv, seed,
                "lars" if sparse else "ols")

@@ -40,12 +40,31 @@ def undefined_note(res, outputs, level) -> dict | None:
     counts = {name: res.undefined(name) for name in outputs if name in res.outputs and res.undefined(name)}
     if not counts:
         return None
-    why = ("outside the model's domain" if level.name == "closed-form" else
-           f"still under way at model.duration = {level.duration:g} s (raise it to finish them)")
     worst = max(counts.values())
+    created = _created_count(res)
+    if level.name == "closed-form":
+        why = "outside the model's domain"
+    elif created and created >= worst:
+        why = _CREATED
+    else:
+        why = f"still under way at model.duration = {level.duration:g} s (raise it to finish them)"
+        if created:
+            why = f"{created:,} {_CREATED}; the others {why}"
     return {"counts": counts, "share": worst / res.samples,
             "message": f"{worst:,} of {res.samples:,} samples undefined ({why}): not averaged in; every "
                        "probability's interval and bound holds them on either side of its level"}
+
+
+_CREATED = ("created energy (issue 26's ledger: the flow's kinetic energy cannot pay for the deposit the model "
+            "builds, outside the model's domain)")
+
+
+def _created_count(res) -> int:
+    """How many samples the dynamic model undefined because they created energy (direct runs)."""
+    if "energy_from_nothing" not in res.outputs:
+        return 0
+    ex = res.exceedance_rows("energy_from_nothing")[0]
+    return int(round(ex["probability"] * (res.samples - res.undefined("energy_from_nothing"))))
 
 
 def _output_record(res, name):

@@ -26,8 +26,10 @@ from .plan import Plan
 __all__ = ["Evaluation", "evaluate", "DirectDynamic", "SurrogateDynamic", "raw_names"]
 
 #: The Section 7 outputs of the scene's run, and of a candidate's run (what a surrogate is fitted to)
-SCENE_RUN = ("barrier_work_kJ", "peak_force_kN", "max_deflection_m")
-CANDIDATE_RUN = ("max_deflection_m", "peak_force_kN")
+SCENE_RUN = ("barrier_work_kJ", "peak_force_kN", "max_deflection_m", "static_force_kN", "overtopped_volume_m3")
+CANDIDATE_RUN = ("max_deflection_m", "peak_force_kN", "static_force_kN", "overtopped_volume_m3")
+#: what a direct run of the scene's barrier adds: the energy ledger (issue 26) and its checks
+CHECKS = ("created_share", "failed") + tuple(f"ledger_{t}_kJ" for t in stages.LEDGER)
 
 
 def raw_names(plan: Plan) -> list[str]:
@@ -42,7 +44,7 @@ def raw_names(plan: Plan) -> list[str]:
 class DirectDynamic:
     """The Section 7 model itself, one :func:`~flexbarrier.interaction_batch` per pile-up form and
     run; with ``energy_check`` also the energy that was available to the barrier of the scene's
-    run (``available_energy_kJ:<m>``)."""
+    run's energy ledger (:data:`CHECKS`)."""
 
     def __init__(self, energy_check: bool = True):
         self.energy_check = energy_check
@@ -52,7 +54,7 @@ class DirectDynamic:
         dyn = plan.dynamic_mechanisms
         for j, r in enumerate(plan.runs):
             runs = {m: stages.dynamic_run(full, m, plan.level, r.curve, r.height) for m in dyn}
-            quantities = SCENE_RUN + (("available_energy_kJ", "failed") if self.energy_check else ()) if j == 0 \
+            quantities = SCENE_RUN + (CHECKS if self.energy_check else ()) if j == 0 \
                 else CANDIDATE_RUN
             for m in dyn:
                 for q in quantities:
@@ -145,7 +147,7 @@ def _runs(plan, raw) -> tuple:
     for j, r in enumerate(plan.runs):
         d = {}
         for m in dyn:
-            for q in SCENE_RUN + ("available_energy_kJ", "failed") if j == 0 else CANDIDATE_RUN:
+            for q in SCENE_RUN + CHECKS if j == 0 else CANDIDATE_RUN:
                 if f"{q}:{m}{r.suffix}" in raw:
                     d[f"{q}:{m}"] = raw[f"{q}:{m}{r.suffix}"]
             d[f"capacity_exceeded:{m}"], d[f"capacity_ratio:{m}"] = stages.capacity(d[f"max_deflection_m:{m}"], r.curve)

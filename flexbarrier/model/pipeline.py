@@ -15,6 +15,7 @@ from .evaluate import Evaluation, SurrogateDynamic, evaluate
 from .judge import judge, largest
 from .outputs import name
 from .plan import Plan
+from .stages import CREATED_TOLERANCE
 
 __all__ = ["run", "named_outputs", "evaluate_level"]
 
@@ -33,11 +34,12 @@ def _dynamic_quantities(ev: Evaluation, direct: bool) -> dict:
     for m in dyn:
         out[name("capacity_exceeded", m)] = run[f"capacity_exceeded:{m}"]
     out["capacity_exceeded"] = capacity_exceeded(out["max_deflection_m"], ev.plan.level.curve.capacity)
-    if direct:   # 1 where the barrier took more than was available (NaN: unfinished)
-        over = [np.where(np.isnan(run[f"barrier_work_kJ:{m}"]), np.nan,
-                         (run[f"barrier_work_kJ:{m}"] > run[f"available_energy_kJ:{m}"] * (1 + 1e-6)
-                          + 1e-9).astype(float)) for m in dyn]
+    if direct:   # deprecated (issue 26): 1 where the run created energy, a sample now undefined
+        over = [np.where(np.isnan(run[f"created_share:{m}"]), np.nan,
+                         (run[f"created_share:{m}"] > CREATED_TOLERANCE).astype(float)) for m in dyn]
         out["energy_from_nothing"] = largest(over)
+        for m in dyn:
+            out[name("overtopped_volume_m3", m)] = run[f"overtopped_volume_m3:{m}"]
     return out
 
 

@@ -93,21 +93,49 @@ def dynamic_run(full, mechanism, level, curve, height=None) -> dict:
     r = interaction_batch(x, curve, barrier_mass=level.barrier_mass, damping=level.damping,
                           max_step=level.max_step, t_max=level.duration, form=MECHANISMS[mechanism].form,
                           until="peak", hydrograph=level.hydrograph, velocity_scale=ku, depth_scale=kh)
-    bad = ~r.history["done"]
+    energy_in = r.kinetic_in + r.potential_released
+    with np.errstate(divide="ignore", invalid="ignore"):
+        created = np.where(energy_in > 0, r.created / np.where(energy_in > 0, energy_in, 1.0), 0.0)
+    # a sample that created more than CREATED_TOLERANCE of its energy in is outside the model's
+    # domain (issue 26): undefined, counted, never judged
+    bad = ~r.history["done"] | (created > CREATED_TOLERANCE)
 
     def nan(a):
         return np.where(bad, np.nan, a)
-    # what the barrier could have been given: the kinetic energy that arrived, the static load's
-    # work (the deposit's potential energy) and gravity's; more than that is energy from nothing,
-    # a sample outside the model's domain (issue 14, item 5: Hübl's thrust at U0 -> 0)
-    available = r.kinetic_in + r.static_work + np.maximum(r.gravity_work, 0.0)
-    return {"barrier_work_kJ": nan(r.barrier_energy / 1e3), "peak_force_kN": nan(r.peak_force / 1e3),
-            "max_deflection_m": nan(r.max_deflection),
-            "capacity_exceeded": nan(np.asarray(r.capacity_exceeded, dtype=float)),
-            "available_energy_kJ": nan(available / 1e3),
-            # 1 where the run could not go on (the integrator failed, or the deposit chatters): no
-            # longer model.duration would finish it, unlike a run still moving at the end
-            "failed": (np.asarray(r.sample_status) == "failed").astype(float)}
+    out = {"barrier_work_kJ": nan(r.barrier_energy / 1e3), "peak_force_kN": nan(r.peak_force / 1e3),
+           "max_deflection_m": nan(r.max_deflection),
+           "capacity_exceeded": nan(np.asarray(r.capacity_exceeded, dtype=float)),
+           "static_force_kN": nan(r.static_force / 1e3), "overtopped_volume_m3": nan(r.overtopped_volume),
+           "created_share": np.where(r.history["done"], created, np.nan),
+           # what the barrier could have been given: the kinetic energy in, the static load's work
+           # and gravity's (kept for the deprecated evaluate_level; the ledger is the check now)
+           "available_energy_kJ": nan((r.kinetic_in + r.static_work + np.maximum(r.gravity_work, 0.0)) / 1e3),
+           # 1 where the run could not go on (the integrator failed, or the deposit chatters): no
+           # longer model.duration would finish it, unlike a run still moving at the end
+           "failed": (np.asarray(r.sample_status) == "failed").astype(float)}
+    for term, value in energy_ledger(r).items():
+        out[f"ledger_{term}_kJ"] = nan(value / 1e3)
+    return out
+
+
+#: the share of a sample's energy in (kinetic energy arrived + potential released) that it may
+#: create before it is undefined (issue 26)
+CREATED_TOLERANCE = 1e-3
+#: the energy ledger's terms, in the order of the identity (docs/inputs.md): what came in, then
+#: where it went; ``created`` closes it
+LEDGER = ("kinetic_arrived", "potential_released", "deposition_potential", "barrier_work", "static_load_work",
+          "deposit_dissipation", "friction", "damping", "merge_loss", "overtopped_kinetic", "remaining_kinetic",
+          "created")
+
+
+def energy_ledger(r) -> dict:
+    """The energy ledger of an :class:`~flexbarrier.physics.interaction.InteractionResult` [J]:
+    kinetic_arrived + potential_released + created = barrier_work + deposit_dissipation + friction
+    + damping + merge_loss + deposition_potential + overtopped_kinetic + remaining_kinetic
+    (static_load_work is the part of potential_released the static load passed to the barrier)."""
+    return dict(zip(LEDGER, (r.kinetic_in, r.potential_released, r.deposition_potential, r.barrier_work,
+                             r.static_work, r.deposit_dissipation, r.friction_energy, r.damping_energy,
+                             r.merge_loss, r.overtopped_kinetic, r.kinetic_left, r.created)))
 
 
 def capacity(deflection, curve):

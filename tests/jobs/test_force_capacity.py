@@ -191,7 +191,9 @@ def test_dynamic_candidate_force_is_its_own_curve_peak():
     cands = (Barrier("soft", 1000.0, None, force_capacity_kN=600.0),
              Barrier("hard", 8000.0, None, force_capacity_kN=600.0))
     m = study.model(cands)
-    u = np.array([6.0, 10.0])
+    # (at 6 m/s the flow's kinetic energy cannot lift a 6 m wedge: since issue 26 such a sample
+    # creates energy and is undefined, so the check is made where the flow pays for its deposit)
+    u = np.array([9.0, 12.0])
     out = m({"velocity": u})
     for i, c in enumerate(cands):
         for j, uj in enumerate(u):
@@ -203,8 +205,11 @@ def test_dynamic_candidate_force_is_its_own_curve_peak():
             peak = float(r.peak_force) / 1e3
             assert abs(peak - 600.0) > 1.0          # not at the threshold, where 1e-4 could flip it
             assert out[m.force_output(i)][j] == float(peak > 600.0)
-    # the soft product locks up (its capacity is passed, the force jumps), the hard one holds below 600 kN
-    assert list(out[m.force_output(0)]) == [1.0, 1.0] and list(out[m.force_output(1)]) == [0.0, 0.0]
+    # the soft product locks up at 9 m/s (its capacity is passed, the force jumps), the hard one holds below
+    # 600 kN; at 12 m/s the soft one holds (6.13 m at 9 m/s, 5.22 m at 12: the faster flow deflects the
+    # net while its deposit is small, so the static load's work falls from 973 to 211 kJ, issue 26's
+    # ledger)
+    assert list(out[m.force_output(0)]) == [1.0, 0.0] and list(out[m.force_output(1)]) == [0.0, 0.0]
 
 
 def test_calibrate_the_design_force(capsys):

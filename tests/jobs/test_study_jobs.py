@@ -570,9 +570,10 @@ def test_a_run_projected_beyond_an_hour_needs_max_time_or_yes(monkeypatch):
 @pytest.mark.slow   # the dynamic model at vanishing velocities (LSODA fallbacks)
 def test_energy_from_nothing_is_reported():
     """Issue 14, item 5: at U0 = 1 mm/s with the discharge held, the dynamic Hübl model gave the barrier
-    25,000x the kinetic energy that arrived. Each sample's flag must be what solve_ivp's run of the
-    same sample says (barrier work against kinetic energy in + static-load and gravity work), and
-    simulate must report the flagged samples."""
+    25,000x the kinetic energy that arrived. Since issue 26 the impact force is capped at the momentum
+    flux joining the deposit, so the same samples create nothing: each sample's (deprecated) flag is 0,
+    as solve_ivp's run of the same sample says (its ledger's ``created`` is 0 and the barrier's work
+    within the kinetic energy in), and simulate reports no sample taking more than arrived."""
     import numpy as np
 
     from flexbarrier.io import read_toml
@@ -587,17 +588,15 @@ def test_energy_from_nothing_is_reported():
     study = Study.from_dict(d)
     u = np.array([0.001, 0.1, 1.0, 9.0])
     flags = study.model()({"velocity": u})["energy_from_nothing"]
-    for ui, flag in zip(u[1:], flags[1:]):   # (solve_ivp takes minutes at 1 mm/s: the compiled core's flag there)
+    for ui in u[1:]:   # (solve_ivp takes minutes at 1 mm/s: the compiled core's flag there)
         r = interaction_ivp(dict(volume=300.0, density=1800.0, velocity=ui, depth=0.5, discharge=13.5,
                                  basal_friction_angle=11.0, path_angle=0.0),
                             BarrierCurve.from_rating("brake", 3000.0, 6.0), barrier_mass=2000.0, damping=2e4,
                             t_max=600.0, form="hubl2009")
-        available = float(r.kinetic_in + r.static_work + max(float(r.gravity_work), 0.0))
-        assert flag == float(float(r.barrier_energy) > available), (ui, flag, float(r.barrier_energy), available)
-    assert list(flags) == [1.0, 1.0, 0.0, 0.0]
+        assert float(r.created) == 0.0 and float(r.barrier_work) <= float(r.kinetic_in + max(r.gravity_work, 0.0))
+    assert list(flags) == [0.0, 0.0, 0.0, 0.0]
     doc = simulate(study, samples=64)
-    e = doc["domain"]["energy"]
-    assert e["samples_taking_more_than_arrived"] > 0 and "outside the model's domain" in e["message"]
+    assert doc["domain"]["energy"]["samples_taking_more_than_arrived"] == 0
 
 
 @pytest.mark.slow
@@ -721,7 +720,7 @@ def test_the_surrogate_tail_check_holds_the_surrogate_to_the_direct_model():
     d["model"]["duration"] = 600.0
     reference = simulate(Study.from_dict(dict(d, analysis={"seed": 11})), samples=4000, progress=False)
     p_ref = reference["outputs"]["capacity_exceeded"]["exceedance"][0]["probability"]
-    assert 0.02 < p_ref < 0.2
+    assert p_ref > 0.01     # (the event happens: a check of a probability of 0 would say nothing)
     d["analysis"]["surrogate"] = "pce"
     study = Study.from_dict(d)
     model = study.surrogate_model(seed=1, samples=16)

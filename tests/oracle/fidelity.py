@@ -158,7 +158,11 @@ def _dynamic(inputs, mechanism, level, curve, ku, kh) -> dict:
     r = interaction_batch(inputs, curve, barrier_mass=level.barrier_mass, damping=level.damping,
                           max_step=level.max_step, t_max=level.duration, form=form, until="peak",
                           hydrograph=level.hydrograph, velocity_scale=ku, depth_scale=kh)
-    bad = ~r.history["done"]
+    # amended for issue 26 (the one change to the frozen code): a sample that created more than 1e-3
+    # of its energy in is undefined, as the pipeline rules, so the numbers are compared everywhere else
+    energy_in = r.kinetic_in + r.potential_released
+    created = r.created / np.where(energy_in > 0, energy_in, 1.0)
+    bad = ~r.history["done"] | (created > 1e-3)
 
     def nan(a):
         return np.where(bad, np.nan, a)
@@ -169,7 +173,8 @@ def _dynamic(inputs, mechanism, level, curve, ku, kh) -> dict:
     return {"barrier_work_kJ": nan(r.barrier_energy / 1e3), "peak_force_kN": nan(r.peak_force / 1e3),
             "max_deflection_m": nan(r.max_deflection),
             "capacity_exceeded": nan(np.asarray(r.capacity_exceeded, dtype=float)),
-            "available_energy_kJ": nan(available / 1e3)}
+            "available_energy_kJ": nan(available / 1e3),
+            "created_share": np.where(r.history["done"], created, np.nan)}
 
 
 def _hydrograph_force_peak(hydrograph, mechanism) -> float:

@@ -124,7 +124,7 @@ class StudyModel:
         _, extras = evaluate_level(full, dyn, self.level, only_dynamic=True)
         for m in dyn:
             for q in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m") + (
-                    ("available_energy_kJ",) if energy_check else ()):
+                    ("available_energy_kJ", "created_share") if energy_check else ()):
                 out[f"{q}:{m}"] = extras[m][q]
         for name, curve in self._own_curves().items():
             _, ex = evaluate_level(full, dyn, self.level, curve=curve, only_dynamic=True)
@@ -192,9 +192,9 @@ class StudyModel:
             out[f"capacity_exceeded:{m}"] = _exceeded(raw[f"max_deflection_m:{m}"], cap)
         out["capacity_exceeded"] = _exceeded(out["max_deflection_m"], cap)
         if not self.surrogates:   # 1 where the barrier took more than was available (NaN: unfinished)
-            over = [np.where(np.isnan(raw[f"barrier_work_kJ:{m}"]), np.nan,
-                             (raw[f"barrier_work_kJ:{m}"] > raw[f"available_energy_kJ:{m}"] * (1 + 1e-6)
-                              + 1e-9).astype(float)) for m in dyn]
+            # amended for issue 26: the indicator is the ledger's created energy (> 1e-3 of the energy in)
+            over = [np.where(np.isnan(raw[f"created_share:{m}"]), np.nan,
+                             (raw[f"created_share:{m}"] > 1e-3).astype(float)) for m in dyn]
             out["energy_from_nothing"] = np.max(over, axis=0)
         return out
 

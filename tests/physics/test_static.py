@@ -5,14 +5,19 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import quad
 
 from flexbarrier import BarrierCurve, interaction_batch, interaction_ivp
-from hypothesis import given, settings
-from scipy.integrate import quad
-from hypothesis import strategies as st
-
-from flexbarrier.physics.static import (deposit_height, deposit_potential, earth_pressure_coefficient, polygon_area,
-                                       retention_capacity, static_load)
+from flexbarrier.physics.static import (
+    deposit_height,
+    deposit_potential,
+    earth_pressure_coefficient,
+    polygon_area,
+    retention_capacity,
+    static_load,
+)
 
 RHO, G = 1800.0, 9.81
 
