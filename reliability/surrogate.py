@@ -215,7 +215,10 @@ def fit_pce(model, output: str, joint: Joint, *, seed: int, samples: int = 512, 
     probe = PCE(joint, output, kinds, np.zeros((1, d), int), np.zeros(1), 0, 0, 0, 0, 0, 0, seed)
     y = np.asarray(model(probe.germ_to_inputs(xi))[output], dtype=float)
     if not np.all(np.isfinite(y)):
-        raise ValueError(f"model output {output!r} is not finite on the PCE design")
+        bad = int(np.count_nonzero(~np.isfinite(y)))
+        raise ValueError(f"model output {output!r} is not finite on the PCE design: undefined in {bad} of {y.size} "
+                         "design runs (samples outside the model's domain), which a PCE cannot be fitted across; "
+                         "use the direct model")
     best = None
     cap = 4 * samples if sparse else samples // 2
     for p_order in ([order] if order is not None else range(1, max_order + 1)):

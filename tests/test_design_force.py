@@ -121,10 +121,12 @@ def test_barrier_work_is_stated_against_the_flow_energy():
 
 @pytest.mark.slow
 def test_a_locked_up_barrier_has_no_design_force_to_offer():
-    """At K = 1 the A.2 deposit's static load (662 kN) passes the 3000 kJ curve's brake plateau (526 kN)
-    and drives the net to lock-up: its peak is then the reaction of a failed barrier, and the basis
-    must say so; at K = 0.5 (331 kN) the barrier holds and the basis is the plain peak."""
-    failed = forces(scene(barrier=dict(BARRIER, height=5.0), model=dict(mechanisms=["pile-up-lo2000"])))
+    """A barrier driven past its capacity offers only the reaction of a failed net, and the basis must
+    say so. Since issue 26 the static load falls as the net deflects, so A.2's 3000 kJ barrier holds
+    (2.7 m); a 1000 kJ curve of the same 6 m (plateau 1000 kJ / 5.7 m = 175 kN, below the
+    662 kN of the full deposit) is driven through; at 3000 kJ and K = 0.5 the basis is the plain peak."""
+    failed = forces(scene(barrier=dict(BARRIER, height=5.0, energy_rating_kJ=1000.0),
+                          model=dict(mechanisms=["pile-up-lo2000"])))
     assert failed["pile-up-lo2000"].capacity_exceeded is True
     assert "capacity was exceeded" in failed["pile-up-lo2000"].design_force_basis
     held = forces(scene(barrier=dict(BARRIER, height=5.0), model=dict(mechanisms=["pile-up-lo2000"],

@@ -157,9 +157,13 @@ def test_cli_assess_says_the_level(capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["fidelity"]["level"] == "dynamic" and doc["fidelity"]["reason"].startswith("auto:")
     lo = next(m for m in doc["mechanisms"] if m["mechanism"] == "pile-up-lo2000")
-    # issue 16: the static load of the full 5 m x 3 m barrier at K = 1 (662 kN) is above the brake
-    # plateau of the 3000 kJ curve (526 kN): the barrier is driven through to lock-up
-    assert lo["capacity_exceeded"] is True and lo["peak_force_kN"] > 662 and lo["max_deflection_m"] > 6
+    # issue 26: the static load of the deposit (662 kN at no deflection, K = 1) falls as the net
+    # deflects, down to the 3000 kJ curve's brake plateau (its curve: 3000 kJ over 0.6-6 m); the net
+    # holds on the plateau short of its 6 m capacity
+    from flexbarrier import BarrierCurve
+    plateau = float(BarrierCurve.from_rating("brake", 3000.0, 6.0)(3.0)) / 1e3
+    assert lo["capacity_exceeded"] is False and lo["max_deflection_m"] < 6
+    assert lo["peak_force_kN"] == pytest.approx(plateau, rel=1e-9)
 
 
 def test_study_file_hydrograph_is_relative_to_the_study_file(tmp_path, monkeypatch):

@@ -76,15 +76,18 @@ def test_fidelity_ladder_quick(tmp_path, monkeypatch, capsys):
     cost = ladder.set_index("level").cost_per_sample_ms
     assert cost["closed-form"] < cost["time-marching"] < cost["dynamic (direct)"]
     # the README's findings, at the quick run's size: the static load (K ~ U(0.5, 1)) sets the
-    # closed-form design force far above the impact force's ~300 kN, and drives the 3000 kJ brake
-    # barrier to its capacity in nearly every direct dynamic sample, which the PCE understates
+    # closed-form design force far above the impact force's ~300 kN; since issue 26 the static load
+    # is paid from the deposit's potential, so the 3000 kJ brake barrier reaches its capacity in a
+    # minority of the direct dynamic samples (it was 98.5 % when the load did unpaid work), and the
+    # samples whose flow cannot pay for lifting its deposit are undefined, counted, never judged
     lv = ladder.set_index("level")
     assert lv.design_force_median_kN["closed-form"] > 1000.0
-    assert lv.P_capacity_3000kJ_barrier["dynamic (direct)"] > 0.9
-    assert lv.P_capacity_3000kJ_barrier["dynamic (PCE)"] < lv.P_capacity_3000kJ_barrier["dynamic (direct)"]
+    assert 0.0 < lv.P_capacity_3000kJ_barrier["dynamic (direct)"] < 0.5
+    assert lv.undefined_samples["dynamic (direct)"] > 0
+    # and a PCE cannot be fitted across those undefined samples: the rung says so instead of a number
+    assert lv.samples["dynamic (PCE)"] == 0 and "undefined in" in lv.not_run["dynamic (PCE)"]
     tail = json.loads((tmp_path / "tail_check.json").read_text())
-    for check in tail.values():
-        assert check["is_model_runs"] == 100 and 0 <= check["is_probability"] < 1
+    assert "not fitted" in tail["not_run"]
     for f in ("ladder.png", "exceedance.png", "surrogate.csv", "selection.csv", "summary.json"):
         assert (tmp_path / f).exists()
 

@@ -139,8 +139,14 @@ def main(argv=None):
         # (16 Section 7 runs each); the PCE selection fits a surrogate per candidate (full runs only)
         n_sel = (200 if q else 2 * 10**4) if name == "dynamic (direct)" else None
         selection = not (q and name == "dynamic (PCE)")
-        row, curve, sel, model, res = run_level(name, study, n, args.seed, with_selection=selection,
-                                                n_selection=n_sel)
+        try:
+            row, curve, sel, model, res = run_level(name, study, n, args.seed, with_selection=selection,
+                                                    n_selection=n_sel)
+        except ValueError as e:   # a PCE cannot be fitted across samples outside the model's domain
+            rows.append({"level": name, "samples": 0, "not_run": str(e),
+                         "fidelity_reason": study.scene.fidelity_reason})
+            print(f"{name:24s} not run: {e}", flush=True)
+            continue
         row["fidelity_reason"] = study.scene.fidelity_reason
         rows.append(row)
         curves[name] = curve
@@ -176,6 +182,11 @@ def _surrogate_checks(kept, out_dir, seed, q):
     direct check cannot see (importance sampling of the model itself). Returns (compare, tail)."""
     # The surrogate against direct runs: hold-out Q^2 of every PCE, and the direct sample's
     # quantiles of the dynamic pile-up energy against the surrogate's.
+    if "dynamic (PCE)" not in kept:
+        why = {"not_run": "the dynamic PCE was not fitted (see ladder.csv, not_run)"}
+        pd.DataFrame([why]).to_csv(out_dir / "surrogate.csv", index=False)
+        (out_dir / "tail_check.json").write_text(json.dumps(why, indent=2))
+        return why, why
     study_pce, model_pce, res_pce = kept["dynamic (PCE)"]
     surr = pd.DataFrame([{"output": k, **v.summary()} for k, v in model_pce.surrogates.items()])
     surr.to_csv(out_dir / "surrogate.csv", index=False)

@@ -134,12 +134,26 @@ def _energy_share(add, with_static, dem):
                 share_verdict(100 * r["barrier_work_kJ"] / kin), "studies/geo309_section4 set-up, not the centrifuge's")
 
 
+def _flexible_over_rigid() -> float:
+    """The A.2 deposit's static load at the end of the Section 7 run on the 3000 kJ brake curve,
+    over the load of the same retained volume against the undeflected face."""
+    from flexbarrier import BarrierCurve, interaction_ivp
+    from flexbarrier.physics.static import static_load
+    x = dict(A2["debris"], **A2["site"], barrier_width=3.0, earth_pressure_coefficient=1.0)
+    r = interaction_ivp(x, BarrierCurve.from_rating("brake", CURVE["energy_rating_kJ"], CURVE["max_deflection"]),
+                        barrier_mass=CURVE["mass"], damping=CURVE["damping"], barrier_height=5.0)
+    retained = float(r.history["deposit_volume_m3"][-1])
+    return float(r.static_force) / float(static_load(retained, 1800.0, 3.0, 11.0, 0.0, 5.0, 1.0))
+
+
 def _forces(add, with_static):
     """V3, V4, V6: the static load of a full barrier."""
-    # V3: static load 39 % lower on a flexible barrier than on a rigid one
-    add("V3", "static load, flexible / rigid", "dynamic", "1.00", "0.61", "-",
-        "static force flexible / rigid", "not represented: F_s = 1/2 K rho g h^2 w_b whatever the barrier",
-        "would need K to follow the barrier's deflection (active state)")
+    # V3: static load 39 % lower on a flexible barrier than on a rigid one; since issue 26 F_s is the
+    # deposit's potential released as the net deflects, so the dynamic rung's final load is lower
+    ratio = _flexible_over_rigid()
+    add("V3", "static load, flexible / rigid", "dynamic", f"{ratio:.2f}", "0.61", "-",
+        "final static force on the 3000 kJ brake curve / the undeflected (rigid) deposit's, K = 1",
+        "lower, as measured" + (", by less" if ratio > 0.61 else ""), A2_NOTE + " in a 5 m x 3 m barrier")
     # V6: a full barrier's total force is hydrostatic; it doubles under overflow
     fs = float(with_static["dynamic"].loc["run-up", "static_force_kN"])
     hydro = 0.5 * 1800.0 * 9.81 * 25.0 * 3.0 / 1e3
