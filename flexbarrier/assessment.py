@@ -19,20 +19,28 @@ DYNAMIC_COLUMNS = ["barrier_work_kJ", "barrier_work_share_of_flow_energy", "peak
                    "capacity_exceeded"]
 #: The design force of every mechanism (issue 16): always present, None where undefined.
 FORCE_COLUMNS = ["design_force_kN", "design_force_basis", "static_force_kN", "earth_pressure_coefficient",
-                 "deposit_height_m", "barrier_width_m"]
+                 "deposit_height_m", "barrier_width_m", "design_load_case", "load_cases_kN"]
+#: what each load case of the design force is (issue 26), for its basis sentence
+LOAD_CASE_TEXT = {"front": "the impact force F_A of the front (eq. 6.3)",
+                  "surge": "a surge on the partly filled barrier, F_A + F_s of what it holds when the surge arrives",
+                  "full": "the static load of the retained deposit",
+                  "overflow": "the full barrier overflowed: its static load, the overflowing layer's weight and "
+                              "momentum"}
 
 
 def design_force(scene: Scene, mechanism: str, level: Level, rec: dict | None, peak_force_kN: float | None = None,
                  capacity_exceeded: bool | None = None) -> dict:
-    """The design force of one mechanism at the scene's level (issue 16), with its basis.
+    """The design force of one mechanism at the scene's level (issues 16, 26), with its basis.
 
-    Pile-up: the larger of the impact force F_A (eq. 6.3; at the time-marching level its largest
-    value over the inflow) and the static load of the retained deposit; at the dynamic level the
-    model's peak barrier force, which carries the static load. Run-up: the static load. The lumped
-    mass and Wartmann & Salzmann give an energy only: None. The static load needs the barrier's
-    width: without one (the discharge held, no ``[barrier] width``) it is None, and so is every
-    design force that rests on it, with a basis that says why. ``rec`` is the mechanism's force
-    record of the scene's :class:`~flexbarrier.model.Evaluation` (the study's model reads the same).
+    The largest of the load cases of :func:`flexbarrier.model.stages.load_cases` (front, surge,
+    full, overflow; at the dynamic level front is the model's peak barrier force, full and overflow
+    at its final deflection), named in ``design_load_case``; each case is in ``load_cases_kN``
+    (None where it does not apply). The lumped mass and Wartmann & Salzmann give an energy only:
+    None. The static load needs the barrier's width: without one (the discharge held, no
+    ``[barrier] width``) only the front case exists, with a basis that says why. A run that
+    exceeded the barrier's capacity gives no design force (None): the peak is then the locked-up
+    net's reaction. ``rec`` is the mechanism's force record of the scene's
+    :class:`~flexbarrier.model.Evaluation` (the study's model reads the same).
     """
     k = scene.earth_pressure_coefficient
     out = dict.fromkeys(FORCE_COLUMNS)
@@ -41,36 +49,39 @@ def design_force(scene: Scene, mechanism: str, level: Level, rec: dict | None, p
         return out
     wb = scene.barrier_width
     out.update(earth_pressure_coefficient=k, barrier_width_m=wb)
-    static = None
     if k > 0 and wb is not None:
         out["deposit_height_m"] = float(rec["deposit_height"])
-        static = float(rec["static_force"])
-        out["static_force_kN"] = static / 1e3
-        why_static = f"static load of the retained deposit, 1/2 K rho g h^2 w_b with K = {k:g}"
+        out["static_force_kN"] = float(rec["static_force"]) / 1e3
+        why_static = f"static load 1/2 K rho g h^2 w_b with K = {k:g}"
     elif k > 0:
         why_static = "no static load: no barrier.width (the discharge is held and a flow width is not a barrier's)"
     else:
         why_static = "no static load (model.static_load = 'none')"
-    if mechanism == "run-up":
-        out["design_force_kN"] = None if static is None else static / 1e3
-        out["design_force_basis"] = why_static if static is None else f"run-up: {why_static}"
+    if rec is None:     # run-up without a static load
+        out["design_force_basis"] = why_static
         return out
-    if level.dynamic(mechanism):
-        out["design_force_kN"] = peak_force_kN
-        out["design_force_basis"] = ("peak barrier force of the Section 7 model"
-                                     + ("" if static is None else ", static load included"))
-        if capacity_exceeded:   # the peak is then the locked-up net's reaction: a failure, not a load to design for
-            out["design_force_basis"] += ("; the barrier's capacity was exceeded, so this is the reaction of the "
-                                          "locked-up net (a failure), not a force this barrier is designed for")
+    cases = {c: _none_if_nan(np.asarray(v).reshape(-1)[0] / 1e3) for c, v in rec["load_cases"].items()}
+    out["load_cases_kN"] = cases
+    if level.dynamic(mechanism) and capacity_exceeded:
+        out["design_force_basis"] = (f"peak barrier force of the Section 7 model ({peak_force_kN:,.1f} kN): the "
+                                     "barrier's capacity was exceeded, so this is the reaction of the locked-up net "
+                                     "(a failure), not a force this barrier is designed for")
         return out
-    f_a = float(rec["impact_force"])
-    when = "largest over the inflow" if scene.hydrograph is not None and level.name != "closed-form" else "eq. 6.3"
-    out["design_force_kN"] = float(rec["design_force"]) / 1e3
-    if static is None:
-        out["design_force_basis"] = f"impact force F_A ({when}); {why_static}"
+    case = str(np.asarray(rec["design_load_case"]).reshape(-1)[0])
+    out["design_force_kN"] = _none_if_nan(np.asarray(rec["design_force"]).reshape(-1)[0] / 1e3)
+    out["design_load_case"] = case or None
+    text = LOAD_CASE_TEXT.get(case, "")
+    if level.dynamic(mechanism) and case == "front":
+        text = "peak barrier force of the Section 7 model" + ("" if out["static_force_kN"] is None
+                                                              else ", static load included")
+    elif case == "front" and scene.hydrograph is not None and level.name != "closed-form":
+        text = "the impact force F_A, largest over the inflow"
+    shown = ", ".join(f"{c} {v:,.1f}" for c, v in cases.items() if v is not None)
+    if out["static_force_kN"] is None and case == "front":    # the one case there is: as before issue 26
+        when = "largest over the inflow" if "largest" in text else "eq. 6.3"
+        out["design_force_basis"] = text if level.dynamic(mechanism) else f"impact force F_A ({when}); {why_static}"
     else:
-        out["design_force_basis"] = (f"the larger of the impact force F_A ({when}, {f_a / 1e3:,.1f} kN) and the "
-                                     f"{why_static} ({static / 1e3:,.1f} kN)")
+        out["design_force_basis"] = f"load case '{case}': {text} (of {shown} kN); {why_static}"
     return out
 
 

@@ -42,24 +42,34 @@ def forces(s):
 
 
 def test_closed_form_full_barrier():
+    """A 5 m x 3 m barrier at K = 1 (issue 26's load cases, by hand): the 300 m^3 event overfills it
+    (V_cap = 193 m^3), so the overflow case governs every force mechanism: the full barrier's
+    1/2 rho g H^2 w_b plus the overflowing layer (h_ov = h0 = 0.5 m), K rho g w_b H h_ov + rho w_b h_ov U0^2."""
+    overflow = FULL + (RHO * G * 3.0 * 5.0 * 0.5 + RHO * 3.0 * 0.5 * 81.0) / 1e3
     f = forces(scene(barrier=dict(height=5.0, width=3.0)))
-    assert f["pile-up-lo2000"].design_force_kN == pytest.approx(max(218.70, FULL), rel=1e-4)
-    assert f["pile-up-hubl2009"].design_force_kN == pytest.approx(FULL, rel=1e-12)
-    assert f["run-up"].design_force_kN == pytest.approx(FULL, rel=1e-12)
+    for m in ("pile-up-lo2000", "pile-up-hubl2009", "run-up"):
+        assert f[m].design_force_kN == pytest.approx(overflow, rel=1e-12) and f[m].design_load_case == "overflow"
+        assert f[m].load_cases_kN["full"] == pytest.approx(FULL, rel=1e-12)
+    assert f["pile-up-lo2000"].load_cases_kN["front"] == pytest.approx(218.70, rel=1e-4)   # rho Q U, eq. 6.3a
+    assert f["run-up"].load_cases_kN["front"] is None and f["run-up"].load_cases_kN["surge"] is None
     assert f["run-up"].deposit_height_m == 5.0 and f["run-up"].static_force_kN == pytest.approx(FULL, rel=1e-12)
     for m in ("lumped-mass", "wartmann-salzmann"):
         assert f[m].design_force_kN is None and f[m].static_force_kN is None
 
 
-def test_closed_form_impact_force_governs_a_part_full_barrier():
-    # K = 0.1 against a 10 m barrier: h = sqrt(2 x 100 x tan 11) = 6.24 m, below the cap;
-    # F_s = 0.1 rho g V tan(11 deg) = 103.0 kN, so Lo's 218.70 kN governs the pile-up
-    static = 0.1 * RHO * G * 300.0 * math.tan(math.radians(11.0)) / 1e3
+def test_closed_form_surge_governs_a_part_full_barrier():
+    # K = 0.1 against a 10 m barrier: h = sqrt(2 x 100 x tan 11) = 6.24 m, below the cap (V_cap =
+    # 3 x 100 / (2 tan 11) = 772 m^3: nothing overflows); F_s = 0.1 rho g V tan(11 deg) = 103.0 kN.
+    # The surge meets the deposit of V - Q0 T_s: F_A + 0.1 rho g (V - Q0 T_s) tan(11 deg) > F_A.
+    tan11 = math.tan(math.radians(11.0))
+    static = 0.1 * RHO * G * 300.0 * tan11 / 1e3
     f = forces(scene(barrier=dict(height=10.0, width=3.0), model=dict(earth_pressure_coefficient=0.1)))
-    assert f["run-up"].design_force_kN == pytest.approx(static, rel=1e-12)
-    assert f["pile-up-lo2000"].design_force_kN == pytest.approx(218.70, rel=1e-4)
-    assert f["pile-up-hubl2009"].design_force_kN == pytest.approx(203.3, rel=1e-3)
-    assert "impact force F_A" in f["pile-up-lo2000"].design_force_basis
+    assert f["run-up"].design_force_kN == pytest.approx(static, rel=1e-12) and f["run-up"].design_load_case == "full"
+    for m, f_a in (("pile-up-lo2000", 218.70), ("pile-up-hubl2009", 203.3)):
+        surge = f_a + 0.1 * RHO * G * (300.0 - 13.5 * f[m].duration_s) * tan11 / 1e3
+        assert f[m].design_force_kN == pytest.approx(surge, rel=1e-3) and f[m].design_load_case == "surge"
+        assert f[m].load_cases_kN["overflow"] is None
+    assert "surge on the partly filled barrier" in f["pile-up-lo2000"].design_force_basis
 
 
 def test_without_a_barrier_width_the_static_load_is_not_invented():
@@ -70,6 +80,7 @@ def test_without_a_barrier_width_the_static_load_is_not_invented():
     assert rec["governing_force"]["mechanism"] == "pile-up-lo2000"
     for m in rec["mechanisms"]:   # the fields are always present
         assert {"design_force_kN", "design_force_basis", "static_force_kN", "earth_pressure_coefficient",
+                "design_load_case", "load_cases_kN",
                 "deposit_height_m", "barrier_width_m"} <= set(m)
 
 
@@ -94,8 +105,8 @@ def test_time_marching_hydrograph_takes_the_largest_impact_force():
     s = scene(debris=dict(hydrograph=str(EXAMPLES / "surge.csv"), volume=100.0),
               model=dict(earth_pressure_coefficient=0.01), barrier=dict(width=3.0))
     f = forces(s)
-    assert f["pile-up-lo2000"].design_force_kN == pytest.approx(RHO * best / 1e3, rel=1e-4)
-    assert "largest over the inflow" in f["pile-up-lo2000"].design_force_basis
+    assert f["pile-up-lo2000"].load_cases_kN["front"] == pytest.approx(RHO * best / 1e3, rel=1e-4)
+    assert f["pile-up-lo2000"].design_force_kN >= f["pile-up-lo2000"].load_cases_kN["front"]
 
 
 @pytest.mark.slow
@@ -104,8 +115,15 @@ def test_dynamic_design_force_is_the_peak_barrier_force():
                                                             earth_pressure_coefficient=0.5))
     f = forces(s)
     lo = f["pile-up-lo2000"]
-    assert lo.design_force_kN == lo.peak_force_kN and lo.peak_force_kN > 0.5 * FULL
-    assert f["run-up"].design_force_kN == pytest.approx(0.5 * FULL, rel=1e-12)
+    # issue 26: front = the peak barrier force; the run overtops its 5 m barrier, so the full load at
+    # the final deflection is K 1/2 rho g H^2 w_b (the face at H) and overflow adds the layer's
+    # K rho g w_b H h0 + rho w_b h0 U0^2 (by hand)
+    overflow = 0.5 * FULL + (0.5 * RHO * G * 3.0 * 5.0 * 0.5 + RHO * 3.0 * 0.5 * 81.0) / 1e3
+    assert lo.load_cases_kN["front"] == lo.peak_force_kN and lo.peak_force_kN > 0.5 * FULL
+    assert lo.load_cases_kN["full"] == pytest.approx(0.5 * FULL, rel=1e-9)
+    assert lo.load_cases_kN["overflow"] == pytest.approx(overflow, rel=1e-9)
+    assert lo.design_force_kN == max(lo.peak_force_kN, overflow) and lo.design_load_case == "overflow"
+    assert f["run-up"].design_force_kN == pytest.approx(overflow, rel=1e-12)
 
 
 @pytest.mark.slow

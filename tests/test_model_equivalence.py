@@ -176,20 +176,24 @@ def test_the_oracle_is_the_old_code_on_the_mechanism_map():
 
 def test_a_candidate_is_judged_with_its_own_height():
     """The regression of issue 25: on the A.2 flow with a 5 m scene barrier (hydrostatic static load,
-    K = 1, 3 m barrier width), a 6 m candidate carries its own static load,
-    1/2 x 1800 x 9.81 x 6^2 x 3 = 953.5 kN (the 300 m^3 wedge at 11 deg stands 6.24 m high, so a 6 m
-    barrier is full), not the scene's 1/2 x 1800 x 9.81 x 5^2 x 3 = 662.2 kN: with an 800 kN force
-    capacity it fails on force (the old code checked it against 662.2 kN and passed it)."""
+    K = 1, 3 m barrier width), a 6 m candidate carries its own loads, not the scene's. Since issue 26
+    the design force is the largest load case, here the overflow of a full barrier (300 m^3 exceeds
+    both capacities, w H^2 / (2 tan 11 deg) = 193 and 278 m^3), by hand: 1/2 rho g H^2 w_b +
+    rho g w_b H h0 + rho w_b h0 U0^2 = 662.2 + 132.4 + 218.7 = 1,013.3 kN at 5 m and
+    953.5 + 158.9 + 218.7 = 1,331.2 kN at 6 m: with a 1,200 kN force capacity the 6 m candidate fails
+    on force (the old code checked it against the scene's 5 m and passed it)."""
     d = copy.deepcopy(A2)
     d["barrier"] = {"height": 5.0, "width": 3.0}
     d["model"] = {"static_load": "hydrostatic"}
     d["uncertain"] = {"velocity": dict(distribution="lognormal", mean=9.0, std=1.8)}
     s = Study.from_dict(d)
-    full = 0.5 * 1800 * 9.81 * 6.0**2 * 3.0 / 1e3
-    scene = 0.5 * 1800 * 9.81 * 5.0**2 * 3.0 / 1e3
-    assert round(full, 1) == 953.5 and round(scene, 1) == 662.2
-    cands = [Barrier("low", 5000.0, 5.0, force_capacity_kN=800.0),
-             Barrier("tall", 5000.0, 6.0, force_capacity_kN=800.0)]
+
+    def overflow(h):
+        return (0.5 * 1800 * 9.81 * h**2 * 3.0 + 1800 * 9.81 * 3.0 * h * 0.5 + 1800 * 3.0 * 0.5 * 81.0) / 1e3
+    full, scene = overflow(6.0), overflow(5.0)
+    assert round(full, 1) == 1331.2 and round(scene, 1) == 1013.3
+    cands = [Barrier("low", 5000.0, 5.0, force_capacity_kN=1200.0),
+             Barrier("tall", 5000.0, 6.0, force_capacity_kN=1200.0)]
     model = s.model(cands)
     x = {"velocity": np.array([9.0])}
     ev = pipeline.evaluate(model.plan, x)

@@ -155,12 +155,13 @@ def _runs(plan, raw) -> tuple:
     return tuple(out)
 
 
-def _forces(plan, full, dynamic) -> tuple:
+def _forces(plan, full, results, dynamic) -> tuple:
     """Per variant (those that are judged on a force, and the scene's) the design forces: one
     record per distinct (barrier height, Section 7 run), shared by the variants that have it."""
     k = np.asarray(full.get("earth_pressure_coefficient", 0.0), dtype=float)
-    static_all, height_all = stages.static_forces(full, plan.heights)
+    statics = {m: stages.static_forces(full, plan.heights, m) for m in plan.mechanisms if m in FORCE_MECHANISMS}
     stacked = len(plan.heights) > 1
+    heights = stages.stack_heights(full, plan.heights)
     impact, shared = {}, {}
     out = []
     for v in plan.variants:
@@ -172,25 +173,30 @@ def _forces(plan, full, dynamic) -> tuple:
         if key in shared:             # a variant at the same height and run as one before: its forces
             out.append(shared[key])
             continue
-        static = None if static_all is None else (static_all[row] if stacked else static_all)
-        height = None if height_all is None else (height_all[row] if stacked else height_all)
+        height = heights[row] if stacked else heights
         recs = {}
-        for m in plan.mechanisms:
-            if m not in FORCE_MECHANISMS or (m == "run-up" and static is None):
+        for m, (static_all, height_all) in statics.items():
+            static = None if static_all is None else (static_all[row] if stacked else static_all)
+            if m == "run-up" and static is None:
                 continue
+            dep = None if height_all is None else (height_all[row] if stacked else height_all)
             nan = np.full(np.shape(static) if static is not None else (), np.nan)
             rec = {"static_force": nan if static is None else np.where(k > 0, static, np.nan),
-                   "deposit_height": nan if height is None else height, "impact_force": nan}
-            if m == "run-up":
-                rec["design_force"] = static
-            elif plan.level.dynamic(m):
+                   "deposit_height": nan if dep is None else dep, "impact_force": nan}
+            if plan.level.dynamic(m):
                 run = dynamic[plan.variant_run[v.index]]
-                rec["design_force"] = np.asarray(np.asarray(run[f"peak_force_kN:{m}"]) * 1e3, dtype=float)
+                rec["load_cases"] = stages.dynamic_load_cases(full, run, m, height)
             else:
-                if m not in impact:
-                    impact[m] = np.asarray(stages.impact_force(full, m, plan.level), dtype=float)
-                rec["impact_force"] = impact[m]
-                rec["design_force"] = impact[m] if static is None else np.maximum(impact[m], static)
+                f_a = None
+                if m != "run-up":
+                    if m not in impact:
+                        impact[m] = np.asarray(stages.impact_force(full, m, plan.level), dtype=float)
+                    rec["impact_force"] = f_a = impact[m]
+                duration = np.asarray(results[m].duration)
+                if stacked and MECHANISMS[m].reads_height:     # run-up's T_s has the heights' axis
+                    duration = duration[row]
+                rec["load_cases"] = stages.load_cases(full, m, height, f_a, duration)
+            rec["design_force"], rec["design_load_case"] = stages.design_load(rec["load_cases"])
             recs[m] = rec
         shared[key] = recs
         out.append(recs)
@@ -261,4 +267,5 @@ def evaluate(plan: Plan, x, dynamic: Any = None) -> Evaluation:
     results = stages.energies(full, plan.mechanisms, plan.level, plan.heights)
     raw = stage(plan, full) if plan.dynamic_mechanisms else {}
     runs = _runs(plan, raw)
-    return Evaluation(plan, full, results, runs, _forces(plan, full, runs), _derived(plan, full, results, stage), raw)
+    forces = _forces(plan, full, results, runs)
+    return Evaluation(plan, full, results, runs, forces, _derived(plan, full, results, stage), raw)

@@ -85,7 +85,9 @@ def judge_variant(ev, index: int, cache: dict | None = None) -> Verdict:
         force = largest(forces.values())
         over_force = np.where(np.isnan(force), np.nan, (force > v.force_capacity).astype(float))
         modes["force"] = over_force
-        fail = np.where(np.isnan(over_force), np.nan, np.fmax(fail, over_force))
+        # no force to judge (a run past its capacity gives none, issue 26): a failure by another
+        # mode stands, anything else is undefined
+        fail = np.where(np.isnan(over_force), np.where(fail == 1.0, 1.0, np.nan), np.fmax(fail, over_force))
         ratios.append(force / v.force_capacity)
     margin = np.broadcast_to(largest(ratios), (n,)) - 1.0
     return Verdict(fail, margin, over_force, modes)

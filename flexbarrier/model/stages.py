@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..physics._common import MechanismResult
+from ..physics._common import G, MechanismResult
 from ..physics.barrier import capacity_exceeded, capacity_ratio
 from ..physics.mechanisms import MECHANISMS, evaluate, flow_discharge
 from ..physics.pileup import (
@@ -20,7 +20,7 @@ from ..physics.pileup import (
     impact_force_hubl2009_discharge,
     impact_force_lo2000,
 )
-from ..physics.static import deposit_height, static_load
+from ..physics.static import deposit_height, retention_capacity, static_load
 
 __all__ = ["scales", "stack_heights", "energies", "dynamic_run", "impact_force", "static_forces"]
 
@@ -199,7 +199,94 @@ def impact_force(inputs, mechanism, level) -> np.ndarray:
     return rho * factor * peak
 
 
-def static_forces(inputs, heights=(None,)):
+#: the load cases of the design force (issue 26), in the order the sheet shows them
+LOAD_CASES = ("front", "surge", "full", "overflow")
+
+
+def rear_angle(inputs, mechanism):
+    """The deposit's rear slope [deg]: the friction angle for a pile-up deposit (as the DEM runs
+    show one), the run-up deposit's angle of eq. 6.18 for run-up (issue 26)."""
+    if mechanism == "run-up":
+        return inputs.get("deposit_angle", inputs["basal_friction_angle"])
+    return inputs["basal_friction_angle"]
+
+
+def load_cases(inputs, mechanism, height, impact, duration) -> dict:
+    """The load cases of one mechanism at a barrier ``height`` [N], NaN where a case does not apply.
+
+    front = F_A (the report's gamma, eq. 6.3); surge on a partly filled barrier (GEO Report 333's
+    multi-phase loading) = F_A + F_s(V_r), V_r = min(V_cap, V - Q0 min(T_s, V/Q0)); full = F_s of
+    the retained deposit, min(V, V_cap); overflow (DEBFLOW's filled and overtopped case; Volkwein
+    et al. 2011) = full + K rho g w_b H_B h_ov + rho w_b h_ov U0^2 with h_ov = h0, where the event
+    overfills the barrier. Run-up has no front or surge case. ``impact`` is F_A (None for run-up),
+    ``duration`` the mechanism's T_s. ``(None)`` where there is no static load (no K or width).
+    """
+    k = np.asarray(inputs.get("earth_pressure_coefficient", 0.0), dtype=float)
+    wb = inputs.get("barrier_width", inputs.get("width"))
+    v, rho = np.asarray(inputs["volume"], dtype=float), np.asarray(inputs["density"], dtype=float)
+    hb = np.asarray(np.inf if height is None else height, dtype=float)
+    shape = np.broadcast(v, hb, k, np.asarray(0.0 if impact is None else impact), np.asarray(inputs["velocity"]),
+                         np.asarray(inputs["depth"]), np.asarray(duration)).shape
+    nan = np.full(shape, np.nan)
+    out = dict.fromkeys(LOAD_CASES, nan)
+    if impact is not None:
+        out["front"] = np.broadcast_to(np.asarray(impact, dtype=float), nan.shape)
+    if wb is None or not np.any(k > 0):
+        return out
+    geometry = (wb, rear_angle(inputs, mechanism), inputs.get("path_angle", 0.0), hb)
+    cap = np.asarray(retention_capacity(*geometry))
+
+    def fs(volume):
+        return np.where(k > 0, static_load(np.minimum(volume, cap), rho, geometry[0], *geometry[1:], k), 0.0)
+    out["full"] = np.broadcast_to(fs(v), shape)
+    if impact is not None:
+        q = np.asarray(flow_discharge(inputs), dtype=float)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            before = v - q * np.minimum(np.asarray(duration, dtype=float), v / q)
+        out["surge"] = out["front"] + fs(np.maximum(np.where(np.isfinite(before), before, 0.0), 0.0))
+    out["overflow"] = np.broadcast_to(np.where(v > cap, out["full"] + overflow_layer(inputs, hb), np.nan), shape)
+    return out
+
+
+def overflow_layer(inputs, height):
+    """What the layer overflowing a full barrier adds to its static load [N] (DEBFLOW's second load
+    case; Volkwein et al. 2011): its weight on the net's face, K rho g w_b H_B h_ov, and its momentum,
+    rho w_b h_ov U0^2, with h_ov = h0 the approaching flow depth."""
+    k = np.asarray(inputs.get("earth_pressure_coefficient", 0.0), dtype=float)
+    wb = np.asarray(inputs.get("barrier_width", inputs.get("width")), dtype=float)
+    rho, h_ov = np.asarray(inputs["density"], dtype=float), np.asarray(inputs["depth"], dtype=float)
+    hb = np.asarray(np.inf if height is None else height, dtype=float)
+    return rho * wb * h_ov * (k * G * hb + np.asarray(inputs["velocity"], dtype=float) ** 2)
+
+
+def dynamic_load_cases(full, run, mechanism, height) -> dict:
+    """The dynamic level's load cases [N]: front = the run's peak barrier force, full and overflow
+    at its final deflection (its own static force; the overflow layer where it overtopped); a run
+    that exceeded the barrier's capacity gives no force to design for (NaN)."""
+    k = np.asarray(full.get("earth_pressure_coefficient", 0.0), dtype=float)
+    ok = ~(np.asarray(run[f"capacity_exceeded:{mechanism}"], dtype=float) > 0)
+    cases = dict.fromkeys(LOAD_CASES, np.where(ok, np.nan, np.nan))
+    cases["front"] = np.where(ok, np.asarray(run[f"peak_force_kN:{mechanism}"], dtype=float) * 1e3, np.nan)
+    if full.get("barrier_width", full.get("width")) is None or not np.any(k > 0):
+        return cases
+    static = np.asarray(run[f"static_force_kN:{mechanism}"], dtype=float) * 1e3
+    cases["full"] = np.where(ok, static, np.nan)
+    over = np.asarray(run[f"overtopped_volume_m3:{mechanism}"], dtype=float) > 0
+    cases["overflow"] = np.where(ok & over, static + overflow_layer(full, height), np.nan)
+    return cases
+
+
+def design_load(cases) -> tuple:
+    """The design force (the largest case that applies, NaN where none does) and its case's name."""
+    stack = np.stack([np.asarray(cases[c], dtype=float) for c in LOAD_CASES])
+    none = np.all(np.isnan(stack), axis=0)
+    with np.errstate(invalid="ignore"):
+        best = np.argmax(np.where(np.isnan(stack), -np.inf, stack), axis=0)
+    force = np.where(none, np.nan, np.take_along_axis(stack, best[None], 0)[0])
+    return force, np.where(none, "", np.asarray(LOAD_CASES, dtype=object)[best])
+
+
+def static_forces(inputs, heights=(None,), mechanism="pile-up"):
     """The static load F_s = 1/2 K rho g h_dep^2 w_b and the deposit height h_dep per sample [N, m],
     at each distinct barrier height (a leading axis where the plan has more than one), or
     ``(None, None)`` where there is none: no barrier width (``barrier_width``, else a held flow
@@ -210,8 +297,7 @@ def static_forces(inputs, heights=(None,)):
     if not (np.any(k > 0) and wb is not None):
         return None, None
     hb = stack_heights(inputs, heights)
-    args = (inputs["volume"], wb, inputs.get("deposit_angle", inputs["basal_friction_angle"]),
-            inputs.get("path_angle", 0.0), hb)
+    args = (inputs["volume"], wb, rear_angle(inputs, mechanism), inputs.get("path_angle", 0.0), hb)
     height = np.where(k > 0, deposit_height(*args), np.nan)
     static = np.where(k > 0, static_load(args[0], inputs["density"], *args[1:], k), 0.0)
     return static, height

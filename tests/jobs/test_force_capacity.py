@@ -50,7 +50,10 @@ def run(args, capsys):
 
 
 def test_study_model_design_force_closed_form():
-    """Per sample: the larger of gamma rho Q U (Lo) and the static load 1/2 K rho g h^2 w_b."""
+    """Per sample the largest of issue 26's load cases, each by hand: front = gamma rho Q U (Lo); full
+    = 1/2 K rho g H^2 w_b (the 300 m^3 wedge overfills 5 m: V_cap = 3 x 25 / (2 tan 11 deg) = 193 m^3);
+    overflow = full + K rho g w_b H h0 + rho w_b h0 U^2 (h_ov = h0); the surge F_A + F_s(V_r) lies
+    between F_A and F_A + full. Run-up: its full and overflow cases (no front or surge)."""
     d = read_toml(EXAMPLES / "a2.toml")
     d["debris"].pop("discharge")
     d["debris"]["width"] = 3.0     # held: the barrier's width too
@@ -61,14 +64,41 @@ def test_study_model_design_force_closed_form():
     study = Study.from_dict(d)
     u = np.array([2.0, 9.0, 20.0, 30.0])
     k = np.array([1.0, 0.05, 0.5, 0.1])
-    out = study.model()({"velocity": u, "earth_pressure_coefficient": k})
+    model = study.model()
+    from flexbarrier.model import evaluate
+    ev = evaluate(model.plan, {"velocity": u, "earth_pressure_coefficient": k})
+    cases = ev.forces[0]["pile-up-lo2000"]["load_cases"]
     f_a = RHO * u * 0.5 * 3.0 * u                                   # gamma = 1, Q = U h w
-    full = 0.5 * k * RHO * 9.81 * 5.0**2 * 3.0                      # the 300 m^3 wedge fills 5 m
-    assert np.allclose(out["design_force_kN:pile-up-lo2000"], np.maximum(f_a, full) / 1e3, rtol=1e-12)
-    assert np.allclose(out["design_force_kN:run-up"], full / 1e3, rtol=1e-12)
-    assert np.allclose(out["design_force_kN"], np.maximum(f_a, full) / 1e3, rtol=1e-12)
+    full = 0.5 * k * RHO * 9.81 * 5.0**2 * 3.0
+    overflow = full + k * RHO * 9.81 * 3.0 * 5.0 * 0.5 + RHO * 3.0 * 0.5 * u**2
+    np.testing.assert_allclose(cases["front"], f_a, rtol=1e-12)
+    np.testing.assert_allclose(cases["full"], full, rtol=1e-12)
+    np.testing.assert_allclose(cases["overflow"], overflow, rtol=1e-12)
+    assert np.all((cases["surge"] >= f_a * (1 - 1e-12)) & (cases["surge"] <= (f_a + full) * (1 + 1e-12)))
+    out = model({"velocity": u, "earth_pressure_coefficient": k})
+    expected = np.max([f_a, cases["surge"], full, overflow], axis=0)
+    assert np.allclose(out["design_force_kN:pile-up-lo2000"], expected / 1e3, rtol=1e-12)
+    assert np.allclose(out["design_force_kN:run-up"], overflow / 1e3, rtol=1e-12)    # run-up: full < overflow
     assert "design_force_kN:lumped-mass" not in out          # an energy method gives no force
     assert np.allclose(full, static_load(300.0, RHO, 3.0, 11.0, 0.0, 5.0, k), rtol=1e-12)
+
+
+def test_the_surge_on_a_partly_filled_barrier_at_a2():
+    """Issue 26's hand computation at A.2 (closed forms, 5 m, width 3 m, K = 1): the lumped inflow
+    lasts V/Q0 = 22.2 s, so before the last surge of T_s the barrier already holds more than it can
+    (V_cap = 193 m^3) and the surge is F_A + F_s(V_cap) = 1800 x 13.5 x 9 + 1/2 x 1800 x 9.81 x 25 x 3
+    = 218.7 + 662.2 = 880.9 kN; the overflow case adds 1800 x 9.81 x 3 x 5 x 0.5 + 1800 x 3 x 0.5 x 81
+    = 132.4 + 218.7 kN to the full load."""
+    d = read_toml(EXAMPLES / "a2.toml")
+    d.setdefault("barrier", {}).update(height=5.0, width=3.0)
+    d["model"]["mechanisms"] = ["pile-up-lo2000"]
+    d["uncertain"] = {"velocity": {"distribution": "lognormal", "mean": 9.0, "std": 1.0}}
+    from flexbarrier.model import evaluate
+    ev = evaluate(Study.from_dict(d).model().plan, {"velocity": np.array([9.0])})
+    rec = ev.forces[0]["pile-up-lo2000"]
+    assert float(rec["load_cases"]["surge"][0]) / 1e3 == pytest.approx(218.7 + 662.175, rel=1e-12)
+    assert float(rec["load_cases"]["overflow"][0]) / 1e3 == pytest.approx(662.175 + 132.4350 + 218.7, rel=1e-12)
+    assert rec["design_load_case"][0] == "overflow"
 
 
 def _largest_over_time(hy, force):
@@ -204,12 +234,16 @@ def test_dynamic_candidate_force_is_its_own_curve_peak():
                                 damping=2e4, t_max=600.0)
             peak = float(r.peak_force) / 1e3
             assert abs(peak - 600.0) > 1.0          # not at the threshold, where 1e-4 could flip it
-            assert out[m.force_output(i)][j] == float(peak > 600.0)
+            if r.capacity_exceeded:     # the locked-up net's reaction is no design force (issue 26):
+                assert np.isnan(out[m.force_output(i)][j]) and out[m.failure_output(i)][j] == 1.0
+            else:
+                assert out[m.force_output(i)][j] == float(peak > 600.0)
     # the soft product locks up at 9 m/s (its capacity is passed, the force jumps), the hard one holds below
     # 600 kN; at 12 m/s the soft one holds (6.13 m at 9 m/s, 5.22 m at 12: the faster flow deflects the
     # net while its deposit is small, so the static load's work falls from 973 to 211 kJ, issue 26's
     # ledger)
-    assert list(out[m.force_output(0)]) == [1.0, 0.0] and list(out[m.force_output(1)]) == [0.0, 0.0]
+    assert np.isnan(out[m.force_output(0)][0]) and list(out[m.failure_output(0)]) == [1.0, 0.0]
+    assert list(out[m.force_output(1)]) == [0.0, 0.0]
 
 
 def test_calibrate_the_design_force(capsys):

@@ -42,7 +42,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from flexbarrier.physics._common import MechanismResult
+from flexbarrier.physics._common import G, MechanismResult
 from flexbarrier.physics.mechanisms import MARCH_MECHANISMS, evaluate, flow_discharge
 from flexbarrier.physics.pileup import (
     HUBL_DEPTH_EXPONENT,
@@ -174,7 +174,9 @@ def _dynamic(inputs, mechanism, level, curve, ku, kh) -> dict:
             "max_deflection_m": nan(r.max_deflection),
             "capacity_exceeded": nan(np.asarray(r.capacity_exceeded, dtype=float)),
             "available_energy_kJ": nan(available / 1e3),
-            "created_share": np.where(r.history["done"], created, np.nan)}
+            "created_share": np.where(r.history["done"], created, np.nan),
+            # amended for issue 26's load cases: the run's final static force and overtopped volume
+            "static_force_kN": nan(r.static_force / 1e3), "overtopped_volume_m3": nan(r.overtopped_volume)}
 
 
 def _hydrograph_force_peak(hydrograph, mechanism) -> float:
@@ -233,7 +235,49 @@ def _impact_force(inputs, mechanism, level) -> np.ndarray:
     return rho * factor * peak
 
 
-def design_forces(inputs: Mapping[str, np.ndarray], mechanisms, level: Level, peak_force=None) -> dict:
+def _issue26_cases(inputs, mechanism, f_a, duration, run):
+    """Amended for issue 26: the design force is the largest of its load cases, written again here
+    from the issue's text (an independent check of ``flexbarrier.model.stages.load_cases``): at
+    Delta = 0 the deposit is the wedge of a vertical face, h = min(sqrt(2 (V/w) c), H), c = tan(beta)
+    + tan(alpha), beta the friction angle for pile-up, the deposit angle for run-up; V_cap = w H^2 / 2c.
+    ``run`` (dynamic level): the run's peak force, static force, overtopped volume and capacity
+    indicator; the cases of a run past capacity are NaN."""
+    k = np.asarray(inputs.get("earth_pressure_coefficient", 0.0), dtype=float)
+    wb = inputs.get("barrier_width", inputs.get("width"))
+    rho, v = np.asarray(inputs["density"], dtype=float), np.asarray(inputs["volume"], dtype=float)
+    hb = np.asarray(inputs.get("barrier_height", np.inf), dtype=float)
+    w_layer = np.asarray(wb if wb is not None else 0.0, dtype=float)
+    with np.errstate(invalid="ignore"):    # (inf x 0 without a barrier height: no overflow there)
+        layer = (k * rho * G * w_layer * hb * inputs["depth"]
+                 + rho * w_layer * inputs["depth"] * np.asarray(inputs["velocity"], dtype=float) ** 2)
+    if run is not None:
+        peak, static, over, cap = run
+        ok = ~(np.asarray(cap) > 0)
+        cases = [np.where(ok, peak, np.nan)]
+        if wb is not None and np.any(k > 0):
+            cases += [np.where(ok, static, np.nan), np.where(ok & (np.asarray(over) > 0), static + layer, np.nan)]
+        return np.fmax.reduce(np.broadcast_arrays(*cases))
+    beta = inputs["basal_friction_angle"] if mechanism != "run-up" else inputs.get(
+        "deposit_angle", inputs["basal_friction_angle"])
+    c = np.tan(np.deg2rad(beta)) + np.tan(np.deg2rad(inputs.get("path_angle", 0.0)))
+    cases = [] if f_a is None else [np.asarray(f_a, dtype=float)]
+    if wb is not None and np.any(k > 0):
+        w = np.asarray(wb, dtype=float)
+        v_cap = w * hb ** 2 / (2 * c)
+
+        def load(vol):
+            h = np.minimum(np.sqrt(2 * np.minimum(vol, v_cap) / w * c), hb)
+            return np.where(k > 0, 0.5 * k * rho * G * h * h * w, 0.0)
+        full = load(v)
+        cases += [full, np.where(v > v_cap, full + layer, np.nan)]
+        if f_a is not None:
+            q = np.asarray(flow_discharge(inputs), dtype=float)
+            cases.append(f_a + load(np.maximum(v - q * np.minimum(duration, v / q), 0.0)))
+    return np.fmax.reduce(np.broadcast_arrays(*cases))
+
+
+def design_forces(inputs: Mapping[str, np.ndarray], mechanisms, level: Level, peak_force=None, *,
+                  durations=None, runs=None) -> dict:
     """The design force of each force-giving mechanism, per sample (issue 16) [N].
 
     Returns a dict mechanism -> dict of arrays: ``design_force`` (pile-up: the larger of the impact
@@ -262,12 +306,12 @@ def design_forces(inputs: Mapping[str, np.ndarray], mechanisms, level: Level, pe
         rec = {"static_force": nan if static is None else np.where(k > 0, static, np.nan),
                "deposit_height": nan if height is None else height, "impact_force": nan}
         if m == "run-up":
-            rec["design_force"] = static
+            rec["design_force"] = _issue26_cases(inputs, m, None, None, None)
         elif level.dynamic(m):
-            rec["design_force"] = np.asarray(peak_force[m], dtype=float)
+            rec["design_force"] = _issue26_cases(inputs, m, None, None, runs[m])
         else:
             f_a = np.asarray(_impact_force(inputs, m, level), dtype=float)
             rec["impact_force"] = f_a
-            rec["design_force"] = f_a if static is None else np.maximum(f_a, static)   # NaN stays NaN
+            rec["design_force"] = _issue26_cases(inputs, m, f_a, durations[m], None)
         out[m] = rec
     return out

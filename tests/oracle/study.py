@@ -123,13 +123,13 @@ class StudyModel:
         dyn = tuple(m for m in self.mechanisms if self.level.dynamic(m))
         _, extras = evaluate_level(full, dyn, self.level, only_dynamic=True)
         for m in dyn:
-            for q in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m") + (
-                    ("available_energy_kJ", "created_share") if energy_check else ()):
+            for q in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m", "static_force_kN",
+                      "overtopped_volume_m3") + (("available_energy_kJ", "created_share") if energy_check else ()):
                 out[f"{q}:{m}"] = extras[m][q]
         for name, curve in self._own_curves().items():
             _, ex = evaluate_level(full, dyn, self.level, curve=curve, only_dynamic=True)
             for m in dyn:
-                for q in ("max_deflection_m", "peak_force_kN"):
+                for q in ("max_deflection_m", "peak_force_kN", "static_force_kN", "overtopped_volume_m3"):
                     out[f"{q}:{m}@{name}"] = ex[m][q]
         return out
 
@@ -167,7 +167,8 @@ class StudyModel:
             out["flow_width_m"] = _flow_width(full)
         if dyn:   # the Section 7 model's own quantities, beside E_B (never maximised with it)
             out.update(self._dynamic_quantities(dyn, raw))
-        forces = self._design_forces(full, dyn, raw)
+        durations = {m: np.asarray(results[m].duration) for m in results}   # (amended for issue 26)
+        forces = self._design_forces(full, dyn, raw, durations)
         for m, f in forces.items():
             out[f"design_force_kN:{m}"] = f
         if forces:
@@ -236,11 +237,12 @@ class StudyModel:
             ratios += [np.asarray(raw[f"max_deflection_m:{m}@{key}"], dtype=float) / dmax for m in dyn]
         res = {}
         if c.force_capacity_kN is not None and forces:
-            own_forces = self._design_forces(full, dyn, raw, at=key) if key in own else forces
+            own_forces = self._design_forces(full, dyn, raw, None, at=key) if key in own else forces
             force = np.max(np.broadcast_arrays(*own_forces.values()), axis=0)
             over_force = np.where(np.isnan(force), np.nan, (force > c.force_capacity_kN).astype(float))
             res[self.force_output(i)] = np.broadcast_to(over_force, (n,))
-            fail = np.where(np.isnan(over_force), np.nan, np.fmax(fail, over_force))
+            # amended for issue 26: with no force to judge, a failure by another mode stands
+            fail = np.where(np.isnan(over_force), np.where(fail == 1.0, 1.0, np.nan), np.fmax(fail, over_force))
             ratios.append(force / c.force_capacity_kN)
         res[self.failure_output(i)] = np.broadcast_to(np.asarray(fail, dtype=float), (n,))
         res[self.margin_output(i)] = np.broadcast_to(np.max(np.broadcast_arrays(*ratios), axis=0) - 1.0, (n,))
@@ -251,13 +253,20 @@ class StudyModel:
         capacity, F/F_capacity) - 1, > 0 where it fails (what ``select --method subset`` samples)."""
         return f"margin:{self.candidate_key(index)}"
 
-    def _design_forces(self, full, dyn, raw, at=None) -> dict:
+    def _design_forces(self, full, dyn, raw, durations, at=None) -> dict:
         """``design_force_kN`` of each force-giving mechanism (:func:`flexbarrier.fidelity.design_forces`);
         at the dynamic level the peak of the scene's curve, or of candidate ``at``'s own."""
         tail = "" if at is None else f"@{at}"
         peaks = {m: np.asarray(raw[f"peak_force_kN:{m}{tail}"]) * 1e3 for m in dyn}
+        runs = {}
+        if dyn:
+            cap = self.level.curve.capacity if at is None else self.parametric[1]
+            runs = {m: (peaks[m], np.asarray(raw[f"static_force_kN:{m}{tail}"]) * 1e3,
+                        raw[f"overtopped_volume_m3:{m}{tail}"], _exceeded(raw[f"max_deflection_m:{m}{tail}"], cap))
+                    for m in dyn}
         return {m: np.asarray(r["design_force"]) / 1e3
-                for m, r in design_forces(full, self.mechanisms, self.level, peaks).items()}
+                for m, r in design_forces(full, self.mechanisms, self.level, peaks, durations=durations,
+                                          runs=runs).items()}
 
 
 def _diagnosed(mmap, full, energies, maximum) -> dict:
