@@ -16,10 +16,10 @@ __all__ = ["assess", "assessment_record", "design_force"]
 COLUMNS = ["mechanism", "title", "equations", "energy_kJ", "duration_s", "runup_height_m",
            "limited_by", "governing"]
 DYNAMIC_COLUMNS = ["barrier_work_kJ", "barrier_work_share_of_flow_energy", "peak_force_kN", "max_deflection_m",
-                   "capacity_exceeded"]
+                   "capacity_exceeded", "energy_ledger_kJ"]
 #: The design force of every mechanism (issue 16): always present, None where undefined.
 FORCE_COLUMNS = ["design_force_kN", "design_force_basis", "static_force_kN", "earth_pressure_coefficient",
-                 "deposit_height_m", "barrier_width_m", "design_load_case", "load_cases_kN"]
+                 "deposit_height_m", "barrier_width_m", "design_load_case", "load_cases_kN", "overtopped_volume_m3"]
 #: what each load case of the design force is (issue 26), for its basis sentence
 LOAD_CASE_TEXT = {"front": "the impact force F_A of the front (eq. 6.3)",
                   "surge": "a surge on the partly filled barrier, F_A + F_s of what it holds when the surge arrives",
@@ -62,6 +62,7 @@ def design_force(scene: Scene, mechanism: str, level: Level, rec: dict | None, p
         return out
     cases = {c: _none_if_nan(np.asarray(v).reshape(-1)[0] / 1e3) for c, v in rec["load_cases"].items()}
     out["load_cases_kN"] = cases
+    out["overtopped_volume_m3"] = _none_if_nan(np.asarray(rec["overtopped_volume"]).reshape(-1)[0])
     if level.dynamic(mechanism) and capacity_exceeded:
         out["design_force_basis"] = (f"peak barrier force of the Section 7 model ({peak_force_kN:,.1f} kN): the "
                                      "barrier's capacity was exceeded, so this is the reaction of the locked-up net "
@@ -106,6 +107,22 @@ class Assessment:
         return df
 
 
+def _dynamic_fields(ev, mechanism) -> dict:
+    """The Section 7 run's fields of one dynamically modelled mechanism in ``assess``'s row: its work
+    (and share of the flow's energy), peak force, deflection, capacity check and energy ledger."""
+    run = ev.run()
+    one = {q: float(np.asarray(run[f"{q}:{mechanism}"]).reshape(-1)[0])
+           for q in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m", "capacity_exceeded")}
+    # against what the measurements divide by: 1/2 rho V U0^2
+    one["barrier_work_share_of_flow_energy"] = one["barrier_work_kJ"] / float(ev.flow_energy_kJ())
+    v = one["capacity_exceeded"]                 # NaN (not finished) is neither yes nor no
+    one["capacity_exceeded"] = None if math.isnan(v) else bool(v)
+    # where the energy went, term by term (issue 26)
+    one["energy_ledger_kJ"] = {t: _none_if_nan(np.asarray(run[f"ledger_{t}_kJ:{mechanism}"]).reshape(-1)[0])
+                               for t in model.LEDGER}
+    return one
+
+
 def assessment(scene: Scene, *, progress=None, threads: int = 1) -> Assessment:
     """The rows of :func:`assess`, as plain dicts (see there for the fields). At ``fidelity =
     "dem"`` one DEM run of the scene (``progress``: its callback) gives ``attrs["dem"]``."""
@@ -118,18 +135,10 @@ def assessment(scene: Scene, *, progress=None, threads: int = 1) -> Assessment:
         from .io import load_mechanism_map
         mmap = load_mechanism_map()
     ev = model.evaluate(model.plan(scene.inputs(), scene.mechanisms, level, mechanism_map=mmap), {})
-    run = ev.run() if ev.plan.dynamic_mechanisms else None
-    extras = {m: {q: run[f"{q}:{m}"] for q in ("barrier_work_kJ", "peak_force_kN", "max_deflection_m",
-                                                "capacity_exceeded")}
-              for m in ev.plan.dynamic_mechanisms}
+    extras = ev.plan.dynamic_mechanisms
     rows = []
     for mech_id, r in ev.results.items():
-        dyn = {k: float(np.asarray(v).reshape(-1)[0]) for k, v in extras.get(mech_id, {}).items()}
-        if "barrier_work_kJ" in dyn:   # against what the measurements divide by: 1/2 rho V U0^2
-            dyn["barrier_work_share_of_flow_energy"] = dyn["barrier_work_kJ"] / float(ev.flow_energy_kJ())
-        if "capacity_exceeded" in dyn:   # NaN (not finished) is neither yes nor no
-            v = dyn["capacity_exceeded"]
-            dyn["capacity_exceeded"] = None if math.isnan(v) else bool(v)
+        dyn = _dynamic_fields(ev, mech_id) if mech_id in extras else {}
         rows.append({**dyn,
             "mechanism": mech_id,
             "title": MECHANISMS[mech_id].title,

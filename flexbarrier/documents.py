@@ -202,6 +202,18 @@ def _assess_table(doc) -> str:
     return _text_table(header, rows)
 
 
+def _ledger_line(mechanism, led) -> str:
+    """One mechanism's energy ledger (issue 26): what came in, where it went, what was created."""
+    def kj(t):
+        v = led.get(t)
+        return "-" if v is None else f"{v:,.0f}"
+    went = ("barrier_work", "deposit_dissipation", "friction", "damping", "merge_loss", "deposition_potential",
+            "overtopped_kinetic", "remaining_kinetic")
+    return (f"energy ledger, {mechanism} [kJ]: in {kj('kinetic_arrived')} kinetic + {kj('potential_released')} "
+            "potential released; to " + ", ".join(f"{t.replace('_', ' ')} {kj(t)}" for t in went)
+            + f"; created {kj('created')}")
+
+
 def _assess_text(doc, title) -> str:
     sc = doc["scene"]
     q0 = sc["discharge"] if sc.get("discharge") is not None else sc["velocity"] * sc["depth"] * sc["width"]
@@ -216,6 +228,10 @@ def _assess_text(doc, title) -> str:
     g = doc.get("governing_force")
     lines.append(f"governing force: {g['mechanism']}, {g['design_force_kN']:,.1f} kN ({g['design_force_basis']})"
                  if g else f"design force: none ({doc['mechanisms'][0]['design_force_basis']})")
+    for r in doc["mechanisms"]:
+        led = r.get("energy_ledger_kJ")
+        if isinstance(led, dict):
+            lines.append(_ledger_line(r["mechanism"], led))
     d = doc.get("mechanism_rule")
     if d and d["pileup_probability"] is None:
         lines.append(f"diagnosed mechanism: none -- {d['message']}")

@@ -151,3 +151,22 @@ def test_a_locked_up_barrier_has_no_design_force_to_offer():
                                                                      earth_pressure_coefficient=0.5)))
     assert held["pile-up-lo2000"].capacity_exceeded is False
     assert "capacity was exceeded" not in held["pile-up-lo2000"].design_force_basis
+
+
+def test_overtopped_volume_and_ledger_in_assess():
+    """Issue 26: at a 5 m x 3 m barrier A.2's run-up wedge (11 deg) holds 3 x 25 / (2 tan 11 deg) =
+    192.9 m^3 of its 300 m^3, so 107.1 m^3 overtops (closed form, Delta = 0); a mechanism without a
+    deposit geometry has none. At the dynamic level each pile-up form carries its energy ledger,
+    whose terms close: in + created = out, to 1e-6 of what came in."""
+    f = forces(scene(barrier=dict(height=5.0, width=3.0)))
+    assert f["run-up"].overtopped_volume_m3 == pytest.approx(300.0 - 75.0 / (2 * math.tan(math.radians(11.0))),
+                                                             rel=1e-12)
+    assert f["lumped-mass"].overtopped_volume_m3 is None
+    lo = forces(scene(barrier=dict(BARRIER, height=5.0), model=dict(mechanisms=["pile-up-lo2000"])))["pile-up-lo2000"]
+    led = lo.energy_ledger_kJ
+    came = led["kinetic_arrived"] + led["potential_released"]
+    went = sum(led[t] for t in ("barrier_work", "deposit_dissipation", "friction", "damping", "merge_loss",
+                                "deposition_potential", "overtopped_kinetic", "remaining_kinetic"))
+    assert abs(came + led["created"] - went) < 1e-6 * came
+    assert led["kinetic_arrived"] == pytest.approx(0.5 * RHO * 300.0 * 81.0 / 1e3, rel=1e-9)   # 1/2 rho V U0^2
+    assert led["static_load_work"] == pytest.approx(led["potential_released"], rel=1e-12)       # K = 1

@@ -17,6 +17,7 @@ from .judge import Verdict, judge
 from .outputs import OUTPUTS, Output, candidate_key, name, spec
 from .pipeline import evaluate_level, named_outputs, run
 from .plan import TIES, DynamicRun, Level, Plan, Variant, plan, untie
+from .stages import LEDGER, LOAD_CASES
 
 #: The mechanism facts (id, title, equations, pile-up form, marchable, gives a force) and the
 #: limit codes' names, for the layers above: they read the registry through the model.
@@ -24,4 +25,4 @@ __all__ = ["MECHANISMS", "FORCE_MECHANISMS", "PILEUP_FORMS", "limit_names",
            "Level", "Variant", "DynamicRun", "Plan", "plan", "TIES", "untie", "full_inputs",
            "Evaluation", "evaluate", "DirectDynamic", "SurrogateDynamic", "raw_names",
            "Verdict", "judge", "OUTPUTS", "Output", "candidate_key", "name", "spec",
-           "named_outputs", "run", "evaluate_level"]
+           "named_outputs", "run", "evaluate_level", "LEDGER", "LOAD_CASES"]

@@ -186,6 +186,7 @@ def _forces(plan, full, results, dynamic) -> tuple:
             if plan.level.dynamic(m):
                 run = dynamic[plan.variant_run[v.index]]
                 rec["load_cases"] = stages.dynamic_load_cases(full, run, m, height)
+                rec["overtopped_volume"] = np.asarray(run[f"overtopped_volume_m3:{m}"], dtype=float)
             else:
                 f_a = None
                 if m != "run-up":
@@ -196,6 +197,7 @@ def _forces(plan, full, results, dynamic) -> tuple:
                 if stacked and MECHANISMS[m].reads_height:     # run-up's T_s has the heights' axis
                     duration = duration[row]
                 rec["load_cases"] = stages.load_cases(full, m, height, f_a, duration)
+                rec["overtopped_volume"] = stages.overtopped_volume(full, m, height)
             rec["design_force"], rec["design_load_case"] = stages.design_load(rec["load_cases"])
             recs[m] = rec
         shared[key] = recs

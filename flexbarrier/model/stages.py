@@ -20,7 +20,7 @@ from ..physics.pileup import (
     impact_force_hubl2009_discharge,
     impact_force_lo2000,
 )
-from ..physics.static import deposit_height, retention_capacity, static_load
+from ..physics.static import deposit_height, rear_angle, retention_capacity, static_load
 
 __all__ = ["scales", "stack_heights", "energies", "dynamic_run", "impact_force", "static_forces"]
 
@@ -199,16 +199,10 @@ def impact_force(inputs, mechanism, level) -> np.ndarray:
     return rho * factor * peak
 
 
+#: the share of the event's volume a run must overtop for its overflow load case to apply
+OVERFLOW_SHARE = 1e-6
 #: the load cases of the design force (issue 26), in the order the sheet shows them
 LOAD_CASES = ("front", "surge", "full", "overflow")
-
-
-def rear_angle(inputs, mechanism):
-    """The deposit's rear slope [deg]: the friction angle for a pile-up deposit (as the DEM runs
-    show one), the run-up deposit's angle of eq. 6.18 for run-up (issue 26)."""
-    if mechanism == "run-up":
-        return inputs.get("deposit_angle", inputs["basal_friction_angle"])
-    return inputs["basal_friction_angle"]
 
 
 def load_cases(inputs, mechanism, height, impact, duration) -> dict:
@@ -219,7 +213,7 @@ def load_cases(inputs, mechanism, height, impact, duration) -> dict:
     the retained deposit, min(V, V_cap); overflow (DEBFLOW's filled and overtopped case; Volkwein
     et al. 2011) = full + K rho g w_b H_B h_ov + rho w_b h_ov U0^2 with h_ov = h0, where the event
     overfills the barrier. Run-up has no front or surge case. ``impact`` is F_A (None for run-up),
-    ``duration`` the mechanism's T_s. ``(None)`` where there is no static load (no K or width).
+    ``duration`` the mechanism's T_s. Without a static load (no K or width) only front applies.
     """
     k = np.asarray(inputs.get("earth_pressure_coefficient", 0.0), dtype=float)
     wb = inputs.get("barrier_width", inputs.get("width"))
@@ -248,6 +242,17 @@ def load_cases(inputs, mechanism, height, impact, duration) -> dict:
     return out
 
 
+def overtopped_volume(inputs, mechanism, height):
+    """What a barrier of ``height`` cannot retain at Delta = 0: max(V - V_cap, 0) [m^3] (0 without a
+    height, NaN without a barrier width)."""
+    wb = inputs.get("barrier_width", inputs.get("width"))
+    if wb is None:
+        return np.full(np.shape(inputs["volume"]), np.nan)
+    cap = retention_capacity(wb, rear_angle(inputs, mechanism), inputs.get("path_angle", 0.0),
+                             np.inf if height is None else height)
+    return np.maximum(np.asarray(inputs["volume"], dtype=float) - cap, 0.0)
+
+
 def overflow_layer(inputs, height):
     """What the layer overflowing a full barrier adds to its static load [N] (DEBFLOW's second load
     case; Volkwein et al. 2011): its weight on the net's face, K rho g w_b H_B h_ov, and its momentum,
@@ -265,14 +270,19 @@ def dynamic_load_cases(full, run, mechanism, height) -> dict:
     that exceeded the barrier's capacity gives no force to design for (NaN)."""
     k = np.asarray(full.get("earth_pressure_coefficient", 0.0), dtype=float)
     ok = ~(np.asarray(run[f"capacity_exceeded:{mechanism}"], dtype=float) > 0)
-    cases = dict.fromkeys(LOAD_CASES, np.where(ok, np.nan, np.nan))
+    cases = dict.fromkeys(LOAD_CASES, np.full(np.shape(ok), np.nan))
     cases["front"] = np.where(ok, np.asarray(run[f"peak_force_kN:{mechanism}"], dtype=float) * 1e3, np.nan)
     if full.get("barrier_width", full.get("width")) is None or not np.any(k > 0):
         return cases
     static = np.asarray(run[f"static_force_kN:{mechanism}"], dtype=float) * 1e3
     cases["full"] = np.where(ok, static, np.nan)
-    over = np.asarray(run[f"overtopped_volume_m3:{mechanism}"], dtype=float) > 0
-    cases["overflow"] = np.where(ok & over, static + overflow_layer(full, height), np.nan)
+    # overflowed: a barrier with a height, past which more than a millionth of the event went (a
+    # surrogate's prediction of "nothing" is a round-off, not an overflow)
+    hb = np.asarray(np.inf if height is None else height, dtype=float)
+    over = np.isfinite(hb) & (np.asarray(run[f"overtopped_volume_m3:{mechanism}"], dtype=float)
+                              > OVERFLOW_SHARE * np.asarray(full["volume"], dtype=float))
+    with np.errstate(invalid="ignore"):
+        cases["overflow"] = np.where(ok & over, static + overflow_layer(full, height), np.nan)
     return cases
 
 

@@ -42,6 +42,10 @@ N_PARAM = 18
 #: the volume overtopped and the kinetic energy it took away (issue 26)
 N_STATE = 14
 ARRIVED, OVERTOPPED, OVERTOPPED_KE = 11, 12, 13
+#: ``arriving``: nothing arrives, debris arrives and joins the deposit, or debris arrives at a full
+#: barrier (the deposit grows only as fast as the capacity; the rest overtops). Full is a state of
+#: the integration, entered and left at located events, so the joining rate has no jump inside a step.
+DONE, FILLING, FULL = 0, 1, 2
 #: ``held`` of the inflow: constant (the scene), a hydrograph holding the width, or the discharge
 CONSTANT, HELD_WIDTH, HELD_DISCHARGE = 0, 1, 2
 #: outcome of one sample
@@ -152,6 +156,40 @@ def capacity_volume(delta, p):
 
 
 @njit(cache=True, inline="always")
+def capacity_growth(y, p):
+    """dV_cap/dt [m^3/s] of the state y. The capacity is that of the largest deflection so far,
+    Delta_p = y[3] (a net that springs back keeps what it held), so it grows only while the net
+    pushes past Delta_p: dV_cap/dDelta_p x v there, 0 otherwise."""
+    if y[1] <= 0 or y[0] < y[3]:
+        return 0.0
+    rate = capacity_volume(y[3], p)[1]
+    return math.inf if rate == math.inf else rate * y[1]
+
+
+@njit(cache=True, inline="always")
+def full_event(t, y, p, held, ht, hu, hh, hx):
+    """> 0 once a full barrier's capacity grows faster than the debris arrives (it fills again)."""
+    u0, h, hw = inflow(t, p, held, ht, hu, hh, hx)
+    grow = capacity_growth(y, p)
+    return 1.0 if grow == math.inf else (grow - hw * max(u0 - y[1], 0.0)) / p[VOLUME]
+
+
+@njit(cache=True, inline="always")
+def fill_state(t, y, arriving, p, held, ht, hu, hh, hx):
+    """FILLING or FULL after a located event (``y`` changed in place): full once the deposit reaches
+    the capacity, unless the capacity then grows faster than the debris arrives; filling again once
+    it does."""
+    if arriving == FILLING:
+        cap = capacity_volume(y[3], p)[0]
+        if y[2] >= cap * (1 - 1e-12) and full_event(t, y, p, held, ht, hu, hh, hx) < 0:
+            y[2] = min(y[2], cap)
+            return FULL
+    elif arriving == FULL and full_event(t, y, p, held, ht, hu, hh, hx) >= 0:
+        return FILLING
+    return arriving
+
+
+@njit(cache=True, inline="always")
 def static_force(va, delta, p):
     """F_s = -K dU/dDelta = 1/2 K rho g h_f^2 w_b of the retained volume (``physics.static.static_load``)."""
     if p[KSTAT] <= 0:
@@ -178,9 +216,8 @@ def forces(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, 
     if arriving:
         qdot = hw * u_rel
         join = qdot
-        cap, rate = capacity_volume(y[0], p)
-        if y[2] >= cap:
-            join = min(qdot, max(rate * y[1], 0.0))
+        if arriving == FULL:
+            join = min(qdot, capacity_growth(y, p))
         if qdot > 0:
             if p[FORM] == 0.0:
                 f = p[GAMMA] * p[RHO] * hw * u_rel * u_rel                         # eq. 6.3a
@@ -311,6 +348,12 @@ def _event(y, mode, arriving, t, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hu
     g = -math.inf
     if arriving:
         g = (y[ARRIVED] - p[VOLUME]) / p[VOLUME]
+        if arriving == FILLING:                        # the barrier fills up
+            cap = capacity_volume(y[3], p)[0]
+            if cap < math.inf:
+                g = max(g, (y[2] - cap) / p[VOLUME])
+        elif arriving == FULL:                         # the capacity outgrows the inflow: filling again
+            g = max(g, full_event(t, y, p, held, ht, hu, hh, hx))
     if mode != 0:
         g = max(g, -mode * y[1] / scale[1])
     else:
@@ -436,7 +479,9 @@ def _after_event(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl
     if arriving and y[ARRIVED] >= p[VOLUME] * (1 - 1e-12):
         y[2] = min(y[2], p[VOLUME])
         y[ARRIVED] = p[VOLUME]
-        arriving = False
+        arriving = DONE
+    else:
+        arriving = fill_state(t, y, arriving, p, held, ht, hu, hh, hx)
     if mode != 0 and -mode * y[1] >= -1e-12:
         y[1] = 0.0
         mode = 0
@@ -492,7 +537,7 @@ def _after_step(t, y, mode, arriving, fired, duration, until, v_rest, rest_time,
         if until == 1 and not arriving and was > 0 and mode <= 0:
             return mode, arriving, PAST_PEAK    # after inflow no energy enters: this peak is the largest
     elif arriving and t >= duration:
-        arriving = False
+        arriving = DONE
         mode = _inflow_ends(t, y, mode, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
     return mode, arriving, _settled(t, y, mode, arriving, until, v_rest, rest_time, p, cd, cf, ku, held, ht, hu,
                                     hh, hx, hubl_c, hubl_a, hubl_b, dy)
@@ -510,7 +555,7 @@ def integrate(p, cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, 
     out[:] = 0.0
     out[CAP_T] = math.nan
     t = 0.0
-    arriving = True
+    arriving = FILLING
     if _idle(p, held, ht, hu, hh, hx):
         out[STATUS] = AT_REST            # nothing arrives: no impact
         return
@@ -527,11 +572,11 @@ def integrate(p, cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, 
         h = min(h, max_step, end - t)
         if h <= 1e-14 * max(1.0, t):
             if arriving and t >= duration:    # the hydrograph has ended before the volume
-                arriving = False
+                arriving = DONE
                 mode = _inflow_ends(t, y, mode, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
                 h = min(1e-3, max_step)
                 continue
-            if end < t_max:
+            if end < t_max or t < t_max * (1 - 1e-12):    # the step collapsed before the end: too stiff
                 status = FAILED
             break
         err, fired, h_acc, tried = _attempt(t, y, h, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c,

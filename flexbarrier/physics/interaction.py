@@ -55,7 +55,7 @@ from reliability.results import Result, jsonable
 from ..errors import BarrierCurveError
 from ._common import G, compiled, numba_threads, tan_deg
 from .barrier import BarrierCurve, capacity_exceeded, first_contact_period, residual_height
-from .static import deposit_potential, static_load
+from .static import deposit_potential, rear_angle, static_load
 
 __all__ = ["BarrierCurve", "InteractionResult", "interaction_ivp", "interaction_batch",
            "residual_height", "first_contact_period"]
@@ -138,11 +138,10 @@ class _Deposit:
 
     def __init__(self, inputs):
         self.k = np.asarray(inputs.get("earth_pressure_coefficient", 0.0), dtype=float)
-        self.width = inputs.get("barrier_width", inputs.get("width"))
-        if np.any(self.k > 0):
-            self.width = _barrier_width(inputs)
-        self.args = (inputs["basal_friction_angle"], inputs.get("path_angle", 0.0),
-                     inputs.get("barrier_height", np.inf))
+        # a static load needs the barrier's own width; without one the geometry (overtopping) uses
+        # the flow width where that is held, else there is none
+        self.width = _barrier_width(inputs) if np.any(self.k > 0) else inputs.get("barrier_width", inputs.get("width"))
+        self.args = (rear_angle(inputs), inputs.get("path_angle", 0.0), inputs.get("barrier_height", np.inf))
         self.rho, self.volume = inputs["density"], inputs["volume"]
 
     def load(self, vd, delta):
@@ -157,8 +156,6 @@ class _Deposit:
             return np.zeros_like(np.asarray(vd, dtype=float))
         return np.where(self.k > 0, deposit_potential(np.minimum(vd, self.volume), self.rho, self.width, *self.args,
                                                       deflection=np.maximum(delta, 0.0)), 0.0)
-
-
 
 
 _N_STATE = 14
@@ -226,6 +223,7 @@ class _Setup:
     capacity: float
     duration: float
     idle: np.ndarray
+    deposit: _Deposit      # the retained deposit's geometry (its load and potential for the ledger)
 
 
 def _setup(x, n, curve, barrier_mass, damping, form, *, hydrograph, velocity_scale, depth_scale) -> _Setup:
@@ -247,12 +245,11 @@ def _setup(x, n, curve, barrier_mass, damping, form, *, hydrograph, velocity_sca
     p[:, K.GAMMA] = col(x.get("pressure_coefficient", 1.0))
     p[:, K.MB] = col(barrier_mass)
     p[:, K.DAMP] = col(damping)
-    k_static = col(x.get("earth_pressure_coefficient", 0.0))
-    wb = _barrier_width(x) if np.any(k_static > 0) else x.get("barrier_width", x.get("width"))
-    if wb is not None:    # the deposit's geometry: its static load, and what overtops a full barrier
-        p[:, K.KSTAT] = k_static
-        p[:, K.WB] = col(wb)
-        p[:, K.TAN_B] = tan_deg(col(x["basal_friction_angle"]))     # a pile-up deposit's rear slope
+    deposit = _Deposit(x)
+    if deposit.width is not None:    # the deposit's geometry: its static load, and what overtops a full barrier
+        p[:, K.KSTAT] = col(deposit.k)
+        p[:, K.WB] = col(deposit.width)
+        p[:, K.TAN_B] = tan_deg(col(deposit.args[0]))
         p[:, K.TAN_A] = np.tan(theta)
     p[:, K.HB] = col(x.get("barrier_height", np.inf))
     p[:, K.FORM] = 0.0 if form == "lo2000" else 1.0
@@ -278,7 +275,7 @@ def _setup(x, n, curve, barrier_mass, damping, form, *, hydrograph, velocity_sca
     ku = curve.unloading_stiffness or 0.0
     shared = (curve.deflection, curve.force, float(ku), held, ht, hu, hh, hx,
               float(HUBL_FACTOR), float(HUBL_DEPTH_EXPONENT), float(HUBL_VELOCITY_EXPONENT))
-    return _Setup(p, shared, float(curve.capacity), float(duration), idle)
+    return _Setup(p, shared, float(curve.capacity), float(duration), idle, deposit)
 
 
 def _atol(atol):
@@ -312,7 +309,6 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
     x = {k: float(v) for k, v in inputs.items() if v is not None and np.ndim(v) == 0}
     if barrier_height is not None:
         x["barrier_height"] = float(barrier_height)
-    deposit = _Deposit(x)
     zero = {"time_s": np.zeros(1), "deflection_m": np.zeros(1), "velocity_m_s": np.zeros(1),
             "deposit_volume_m3": np.zeros(1), "barrier_force_kN": np.zeros(1), "barrier_energy_kJ": np.zeros(1),
             "static_work_kJ": np.zeros(1), "state": np.zeros(_N_STATE)}
@@ -322,7 +318,7 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
         return _result(np.zeros(_N_STATE), 0.0, curve, barrier_mass, x["density"], barrier_height,
                        peak=(0.0, 0.0, 0.0, np.nan), status="at rest",
                        message="no debris arrives (no approach velocity or flow area): no impact", history=zero,
-                       deposit=deposit)
+                       deposit=s.deposit)
     opts = dict(method=method, rtol=rtol, atol=_atol(atol), max_step=max_step)
     if hydrograph is not None:   # keep steps inside the hydrograph's rows, whose kinks it must see
         opts["max_step"] = min(max_step, float(np.min(np.diff(hydrograph.time))))
@@ -336,7 +332,7 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
                "barrier_energy_kJ": y_all[4] / 1e3, "static_work_kJ": y_all[10] / 1e3, "state": y.copy()}
     return _result(y, t, curve, barrier_mass, x["density"], barrier_height,
                    peak=(float(forces.max()), float(y_all[0].max()), float(y_all[4][k]), cap_t), status=status,
-                   message=message, history=history, deposit=deposit)
+                   message=message, history=history, deposit=s.deposit)
 
 
 def _ivp_segments(K, s, x, t_max, opts, v_rest, stop_at_capacity):
@@ -348,14 +344,20 @@ def _ivp_segments(K, s, x, t_max, opts, v_rest, stop_at_capacity):
     p, sh = s.params[0], s.shared
     volume = x["volume"]
     scale_f = max(x["density"] * G * volume, 1.0)
-    t, y, arriving = 0.0, np.zeros(_N_STATE), True
+    t, y, arriving = 0.0, np.zeros(_N_STATE), K.FILLING
     mode = K.next_mode(t, y, arriving, p, *sh)
     ts, ys, cap_times, status = [np.zeros(1)], [y[:, None].copy()], [], "t_max reached"
     stalled = 0
+    dy = np.empty(_N_STATE)
     for _ in range(MAX_SEGMENTS):
         if not arriving and mode == 0:
             status = "at rest"
             break
+        if not arriving:   # slow and staying slow already: the at-rest event fires only on a crossing
+            K.rhs(t, y, mode, arriving, p, *sh, dy)
+            if max(abs(y[1]), abs(dy[1]) * REST_TIME) < v_rest:
+                status = "at rest"
+                break
         if t >= t_max:
             break
         hold = stalled >= 2
@@ -408,8 +410,10 @@ def _after_segment(K, fired, t, y, mode, arriving, s, volume):
         return "at rest", mode, arriving
     p, sh = s.params[0], s.shared
     if "spent" in fired or (arriving and not fired and t >= s.duration):
-        arriving = False
+        arriving = K.DONE
         y[2], y[K.ARRIVED] = min(y[2], volume), min(y[K.ARRIVED], volume)
+    elif "fills" in fired or "refills" in fired:
+        arriving = K.fill_state(t, y, arriving, p, sh[3], *sh[4:8])
     if "stops" in fired:
         y[1] = 0.0
         mode = 0
@@ -433,6 +437,16 @@ def _segment_events(K, p, sh, f, md, arr, *, capacity_m, volume, scale_f, v_rest
             return (y_[K.ARRIVED] - volume) / volume
         spent.terminal, spent.direction = True, 1
         events.append(spent)
+        if arr == K.FILLING and np.isfinite(K.capacity_volume(0.0, p)[0]):
+            def fills(t_, y_):
+                return (y_[2] - K.capacity_volume(y_[3], p)[0]) / volume
+            fills.terminal, fills.direction = True, 1
+            events.append(fills)
+        elif arr == K.FULL:
+            def refills(t_, y_):
+                return K.full_event(t_, y_, p, sh[3], *sh[4:8])
+            refills.terminal, refills.direction = True, 1
+            events.append(refills)
     if md != 0:
         def stops(t_, y_):
             return y_[1]
@@ -543,11 +557,10 @@ def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_m
     status = "at rest" if done.all() else ("failed" if (code == K.FAILED).any() else "t_max reached")
     message = _batch_message(n, done, int((code == K.FAILED).sum()), counts, until)
     if stiff.size:
-        message += (f"; {stiff.size} sample(s) too stiff for the explicit step (more than {MAX_STEPS:,} steps) "
-                    "were integrated with solve_ivp's LSODA")
-    deposit = _Deposit(x)
+        message += (f"; {stiff.size} sample(s) too stiff for the explicit step (more than {MAX_STEPS:,} steps, or "
+                    "a step that collapsed) were integrated with solve_ivp's LSODA")
     return _result(y.T, out[:, K.T_END], curve, mb, x["density"], barrier_height,
                    peak=(out[:, K.PEAK_F], out[:, K.PEAK_D], out[:, K.WB_PEAK], out[:, K.CAP_T]), status=status,
                    message=message, history={"done": done, "status_code": code,
                                              "steps": out[:, K.STEPS].astype(np.int64),
-                                             "step_evaluations": out[:, K.WORK].astype(np.int64)}, deposit=deposit)
+                                             "step_evaluations": out[:, K.WORK].astype(np.int64)}, deposit=s.deposit)

@@ -55,7 +55,7 @@ import numpy as np
 from ._common import G, scalar_or_array, tan_deg
 
 __all__ = ["deposit_height", "static_load", "retention_capacity", "deposit_potential",
-           "earth_pressure_coefficient", "polygon_area", "STATIC_LOADS", "EARTH_PRESSURE_RULES"]
+           "earth_pressure_coefficient", "polygon_area", "rear_angle", "STATIC_LOADS", "EARTH_PRESSURE_RULES"]
 
 #: ``[model] static_load``: how the retained deposit loads the barrier.
 STATIC_LOADS = ("earth", "hydrostatic", "none")
@@ -237,6 +237,15 @@ def polygon_area(volume, width, deposit_angle, path_angle=0.0, barrier_height=np
         xs, zs, area = _polygon(volume, width, deposit_angle, path_angle, barrier_height, deflection)
         total = sum(xs[i] * zs[(i + 1) % 4] - xs[(i + 1) % 4] * zs[i] for i in range(4))
     return scalar_or_array(np.where(area > 0, 0.5 * total, 0.0))
+
+
+def rear_angle(inputs, mechanism="pile-up"):
+    """The deposit's rear slope beta [deg] from a mapping of inputs: the friction angle for a
+    pile-up deposit (as the DEM runs show one; the report gives it no geometry), the run-up
+    deposit's angle of eq. 6.18 (``deposit_angle``, default the friction angle) for run-up."""
+    if mechanism == "run-up":
+        return inputs.get("deposit_angle", inputs["basal_friction_angle"])
+    return inputs["basal_friction_angle"]
 
 
 def earth_pressure_coefficient(rule, friction_angle, deposit_angle=None):

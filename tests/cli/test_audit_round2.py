@@ -216,11 +216,12 @@ def test_the_catalogue_lists_force_capacities(tmp_path, capsys):
 
 def test_p14_a_run_the_integrator_cannot_carry_is_said_so(tmp_path, capsys):
     """A damping of 1e15 N s/m ended the job with a RuntimeError from LSODA; it is a sample the
-    model cannot integrate, said as such -- not "raise model.duration", which would not help."""
+    model cannot integrate, said as such -- not "raise model.duration", which would not help. (Since
+    issue 26's physics LSODA carries 1e15 to rest, a net that does not move; 1e20 it cannot.)"""
     text = (ROOT / "flexbarrier" / "examples" / "a2_dynamic.toml").read_text()
     import re
     f = tmp_path / "scene.toml"
-    f.write_text(re.sub(r"(?m)^damping = .*$", "damping = 1e15", text))
+    f.write_text(re.sub(r"(?m)^damping = .*$", "damping = 1e20", text))
     code = main(["assess", str(f), "--json"])
     captured = capsys.readouterr()
     doc = json.loads(captured.out)

@@ -56,8 +56,10 @@ def test_the_polygon_holds_the_volume_and_its_potential_pays_the_load(case):
     difference of U, an independent computation of the virtual work)."""
     v, w, beta, alpha, d = case
     assert polygon_area(v, w, beta, alpha, np.inf, d) == pytest.approx(v / w, rel=1e-9)
-    e = 1e-5 * max(d, 1.0)
-    if d > 2 * e:
+    # a step relative to Delta: near Delta = 0 the face height goes as sqrt(Delta), whose central
+    # difference has a relative error of order (e / Delta)^2
+    e = 1e-4 * d
+    if d > 1e-4:
         du = (deposit_potential(v, RHO, w, beta, alpha, np.inf, d + e)
               - deposit_potential(v, RHO, w, beta, alpha, np.inf, d - e)) / (2 * e)
         assert -du == pytest.approx(static_load(v, RHO, w, beta, alpha, np.inf, 1.0, deflection=d), rel=1e-5)
@@ -184,3 +186,63 @@ def test_the_largest_step_does_not_change_the_answer():
     for dt in (0.04, 0.1, np.inf):
         b = interaction_batch(x, curve, barrier_mass=2000.0, damping=2e4, t_max=60.0, max_step=dt)
         assert float(b.barrier_energy[0]) == pytest.approx(ref.barrier_energy, rel=1e-4), dt
+
+
+@settings(max_examples=200, deadline=None)
+@given(GEOMETRY, st.floats(2.0, 8.0))
+def test_the_compiled_core_has_the_same_deposit(case, hb):
+    """The compiled core's scalar face height and capacity (physics._kernel) are the vectorised
+    functions of physics.static, to round-off: one geometry, written twice only because numba's
+    scalar loop cannot call the array code."""
+    from flexbarrier.physics.interaction import _kernel
+    K = _kernel()
+    v, w, beta, alpha, d = case
+    p = np.zeros(K.N_PARAM)
+    p[K.WB], p[K.TAN_B], p[K.TAN_A], p[K.HB] = w, math.tan(math.radians(beta)), math.tan(math.radians(alpha)), hb
+    assert K.face_height(v, d, p) == pytest.approx(deposit_height(v, w, beta, alpha, hb, d), rel=1e-12, abs=1e-12)
+    assert K.capacity_volume(d, p)[0] == pytest.approx(retention_capacity(w, beta, alpha, hb, d), rel=1e-12)
+
+
+def test_the_static_load_s_work_is_the_potential_released_during_the_inflow():
+    """Issue 26: along interaction_ivp's history, while debris still arrives, the static load's work
+    (a state of the integration) is a quadrature of F_s(V_d(t), Delta(t)) over the deflection, the
+    closed form of physics.static evaluated on the history (trapezoid rule on its dense steps)."""
+    x = dict(volume=300.0, density=RHO, velocity=9.0, depth=0.5, discharge=13.5, basal_friction_angle=11.0,
+             path_angle=0.0, barrier_width=3.0, earth_pressure_coefficient=1.0)
+    r = interaction_ivp(x, BarrierCurve.from_rating("brake", 3000, 6.0), barrier_mass=2000.0, damping=2e4,
+                        barrier_height=5.0, max_step=0.01)
+    h = r.history
+    inflow = h["time_s"] <= 300.0 / 13.5          # V / Q0: the inflow lasts 22.2 s
+    d, vd = h["deflection_m"][inflow], h["deposit_volume_m3"][inflow]
+    fs = static_load(vd, RHO, 3.0, 11.0, 0.0, 5.0, 1.0, deflection=np.maximum(d, 0.0))
+    work = float(np.sum(0.5 * (fs[1:] + fs[:-1]) * np.diff(d)))
+    assert h["static_work_kJ"][inflow][-1] * 1e3 == pytest.approx(work, rel=1e-3)
+    assert work > 0
+
+
+LEDGER_CASE = st.tuples(st.floats(0.5, 20.0), st.floats(2.0, 35.0), st.floats(0.0, 20.0), st.floats(0.0, 1.0),
+                        st.floats(0.5, 3.0), st.sampled_from(["lo2000", "hubl2009"]),
+                        st.sampled_from(["brake", "elastic"]), st.floats(2.0, 8.0), st.floats(1.0, 1000.0))
+
+
+@pytest.mark.slow
+@settings(max_examples=60, deadline=None)
+@given(LEDGER_CASE)
+def test_the_ledger_closes_over_the_issue_s_ranges(case):
+    """Issue 26's ranges (U 0.5-20 m/s, phi 2-35 deg, path 0-20 deg, K 0-1, gamma 0.5-3, both pile-up
+    forms, brake and elastic curves, 2-8 m barriers, 1-1,000 m^3): every finished sample's ledger closes
+    to 1e-6 of its energy in (energy_residual, from states integrated one by one), created energy is
+    never negative, and the retained volume never exceeds the capacity at the largest deflection (the
+    net's spring-back afterwards does not push debris out: see docs/decisions.md). (The issue's
+    created <= 1e-6 cannot hold: a slow flow cannot pay for lifting its deposit -- decisions.md.)"""
+    u, phi, alpha, k, gamma, form, kind, hb, v = case
+    x = dict(volume=v, density=RHO, velocity=u, depth=0.5, width=3.0, basal_friction_angle=phi, path_angle=alpha,
+             pressure_coefficient=gamma, earth_pressure_coefficient=k)
+    r = interaction_batch(x, BarrierCurve.from_rating(kind, 3000, 6.0), barrier_mass=2000.0, damping=2e4,
+                          t_max=600.0, form=form, barrier_height=hb)
+    if not r.history["done"][0]:
+        return
+    assert abs(float(r.energy_residual[0])) < 1e-6
+    assert float(r.created[0]) >= 0.0
+    retained = v - float(r.overtopped_volume[0])
+    assert retained <= retention_capacity(3.0, phi, alpha, hb, float(r.max_deflection[0])) * (1 + 1e-6) + 1e-9
