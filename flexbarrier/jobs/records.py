@@ -41,30 +41,30 @@ def undefined_note(res, outputs, level) -> dict | None:
     if not counts:
         return None
     worst = max(counts.values())
-    created = _created_count(res)
+    created = created_count(res)
     if level.name == "closed-form":
         why = "outside the model's domain"
     elif created and created >= worst:
-        why = _CREATED
+        why = CREATED
     else:
         why = f"still under way at model.duration = {level.duration:g} s (raise it to finish them)"
         if created:
-            why = f"{created:,} {_CREATED}; the others {why}"
+            why = f"{created:,} {CREATED}; the others {why}"
     return {"counts": counts, "share": worst / res.samples,
             "message": f"{worst:,} of {res.samples:,} samples undefined ({why}): not averaged in; every "
                        "probability's interval and bound holds them on either side of its level"}
 
 
-_CREATED = ("created energy (issue 26's ledger: the flow's kinetic energy cannot pay for the deposit the model "
+CREATED = ("created energy (issue 26's ledger: the flow's kinetic energy cannot pay for the deposit the model "
             "builds, outside the model's domain)")
 
 
-def _created_count(res) -> int:
-    """How many samples the dynamic model undefined because they created energy (direct runs)."""
+def created_count(res) -> int:
+    """How many samples the dynamic model undefined because they created energy (direct runs: the
+    deprecated indicator ``energy_from_nothing`` counts them)."""
     if "energy_from_nothing" not in res.outputs:
         return 0
-    ex = res.exceedance_rows("energy_from_nothing")[0]
-    return int(round(ex["probability"] * (res.samples - res.undefined("energy_from_nothing"))))
+    return int(res.exceedance_rows("energy_from_nothing")[0]["exceedances"])
 
 
 def _output_record(res, name):

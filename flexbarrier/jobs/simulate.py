@@ -17,7 +17,17 @@ from .engine import _provenance, _require_seed, _run, release, stopped_record
 from .options import RunOptions
 from .plots import _figure_simulate, _figure_subset, _preload_figures
 from .rare_routes import _method, _subset_record, _subset_run
-from .records import QUANTILES, RATING_CAVEAT, _fidelity, _nominal_outputs, _output_record, add_warnings, undefined_note
+from .records import (
+    CREATED,
+    QUANTILES,
+    RATING_CAVEAT,
+    _fidelity,
+    _nominal_outputs,
+    _output_record,
+    add_warnings,
+    created_count,
+    undefined_note,
+)
 
 
 def simulate(study: Study, *, catalogue=None, method=None, options: RunOptions | None = None,
@@ -175,19 +185,18 @@ def _write(out, res, study, outputs, products):
 
 def _domain(res, max_flow_width_m) -> dict | None:
     """Samples outside the model's domain (issue 14, item 5): a derived flow width beyond the
-    limit, and at the dynamic level a barrier that took more than arrived; None if neither applies."""
+    limit, and at the dynamic level the samples whose energy ledger created energy (issue 26); None if
+    neither applies."""
     domain = _width_domain(res, max_flow_width_m) if "flow_width_m" in res.outputs else None
     if "energy_from_nothing" not in res.outputs:
         return domain
-    ex = res.exceedance_rows("energy_from_nothing")[0]
-    k = int(ex["exceedances"])
-    rec = {"samples_taking_more_than_arrived": k, "share": float(ex["probability"])}
+    k = created_count(res)
+    rec = {"samples_taking_more_than_arrived": k,
+           "share": float(res.exceedance_rows("energy_from_nothing")[0]["probability"])}
     domain = domain or {}
     domain["energy"] = rec
-    if k:
-        rec["message"] = (f"{k:,} of {res.samples:,} samples give the barrier more work than the kinetic energy "
-                          "that arrived, the static load's and gravity's work together (Hübl's thrust, or "
-                          "gamma > 1, at a slow flow): outside the model's domain; they are in the results")
+    if k:   # (the key's name is kept: the samples the ledger finds creating energy, issue 26)
+        rec["message"] = f"{k:,} of {res.samples:,} samples {CREATED}: undefined, counted, never judged"
         domain["message"] = " ".join(filter(None, (domain.get("message"), rec["message"])))
     return domain
 
