@@ -48,12 +48,15 @@ def design_force(scene: Scene, mechanism: str, level: Level, rec: dict | None, p
         out["design_force_basis"] = "none: an energy method, it gives no force"
         return out
     wb = scene.barrier_width
+    rule = k if isinstance(k, str) else None          # K from the material (issue 26): the scene's value
+    if rule is not None:
+        k = None if rec is None else float(np.asarray(rec["earth_pressure_coefficient"]).reshape(-1)[0])
     out.update(earth_pressure_coefficient=k, barrier_width_m=wb)
-    if k > 0 and wb is not None:
+    if (rule is not None or k > 0) and wb is not None:
         out["deposit_height_m"] = float(rec["deposit_height"])
         out["static_force_kN"] = float(rec["static_force"]) / 1e3
-        why_static = f"static load 1/2 K rho g h^2 w_b with K = {k:g}"
-    elif k > 0:
+        why_static = f"static load 1/2 K rho g h^2 w_b with K = {k:.4g}" + (f" ('{rule}')" if rule else "")
+    elif rule is not None or k > 0:
         why_static = "no static load: no barrier.width (the discharge is held and a flow width is not a barrier's)"
     else:
         why_static = "no static load (model.static_load = 'none')"

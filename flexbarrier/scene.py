@@ -20,7 +20,7 @@ from .errors import CostNotice, SceneError
 from .io import read_hydrograph, read_toml
 from .physics.barrier import BarrierCurve
 from .physics.mechanisms import DEFAULT_MECHANISMS, MARCH_MECHANISMS, MECHANISMS, required_inputs
-from .physics.static import STATIC_LOADS
+from .physics.static import EARTH_PRESSURE_RULES, STATIC_LOADS
 
 __all__ = ["Scene", "SceneError", "CostNotice", "SCENE_KEYS", "FIDELITY_LEVELS"]
 
@@ -124,7 +124,7 @@ class Scene:
     time_step: float | None = None
     duration: float | None = None
     static_load: str | None = None
-    earth_pressure_coefficient: float | None = None
+    earth_pressure_coefficient: float | str | None = None   # K, or a rule: 'at-rest', 'active'
     mechanism_rule: str | None = None
     #: the scene file's ``[dem]`` table (the DEM rung's set-up; validated where fidelity = "dem")
     dem_table: Any = field(default=None, compare=False)
@@ -143,6 +143,8 @@ class Scene:
             if f.name in _OBJECT_FIELDS:
                 continue
             value = getattr(self, f.name)
+            if f.name == "earth_pressure_coefficient" and isinstance(value, str):
+                continue       # a rule by name ("at-rest", "active"): checked with the static load
             if value is not None:
                 set_(self, f.name, _number(f.name, value))
 
@@ -314,6 +316,11 @@ class Scene:
             if k is None:
                 k = DEFAULT_EARTH_PRESSURE
                 defaults.append("earth_pressure_coefficient")
+            elif isinstance(k, str):
+                if k not in EARTH_PRESSURE_RULES:
+                    raise SceneError("model.earth_pressure_coefficient", "must be a number within (0, "
+                                     f"{MAX_EARTH_PRESSURE:g}] or one of " + ", ".join(map(repr, EARTH_PRESSURE_RULES)),
+                                     k)
             elif not 0.0 < k <= MAX_EARTH_PRESSURE:
                 raise SceneError("model.earth_pressure_coefficient", f"must be within (0, {MAX_EARTH_PRESSURE:g}] "
                                  "(the share of the deposit's potential energy its load passes to the barrier)", k)

@@ -161,10 +161,13 @@ def _result_lines(scene: Scene, row, basis) -> list[str]:
     lines += [f"{label}: **E_B = {row['energy_kJ']:,.1f} kJ**  ",
               f"Limit: {_limit_text(row['limited_by'])}  "]
     if row["static_force_kN"] is not None and not _nan(row["static_force_kN"]):
-        lines += [f"Static load: deposit height h = min(sqrt(2 (V/w_b) tan(theta + alpha)), H_B) = "
-                  f"{row['deposit_height_m']:.2f} m against a {row['barrier_width_m']:g} m wide barrier, "
+        lines += [f"Static load: deposit height h = min(sqrt(2 (V/w_b) (tan beta + tan alpha)), H_B) = "
+                  f"{row['deposit_height_m']:.2f} m against a {row['barrier_width_m']:g} m wide barrier (beta the "
+                  "deposit's rear slope: the friction angle for pile-up, the deposit angle for run-up), "
                   f"F_s = 1/2 K rho g h^2 w_b = {row['static_force_kN']:,.1f} kN (K = "
-                  f"{row['earth_pressure_coefficient']:g})  "]
+                  f"{row['earth_pressure_coefficient']:.4g})  "]
+    if row.get("overtopped_volume_m3") is not None and not _nan(row["overtopped_volume_m3"]):
+        lines += [f"Overtopped: {row['overtopped_volume_m3']:,.1f} m^3 the barrier cannot retain  "]
     work = row.get("barrier_work_kJ")
     if work is not None and not _nan(work):
         level = Level.of(scene)
@@ -174,6 +177,10 @@ def _result_lines(scene: Scene, row, basis) -> list[str]:
                   f"(what measured shares divide by); peak force "
                   f"{row['peak_force_kN']:,.1f} kN, largest deflection {row['max_deflection_m']:.2f} m, capacity "
                   f"{'exceeded' if row['capacity_exceeded'] else 'not exceeded'}  "]
+    cases = row.get("load_cases_kN")
+    if isinstance(cases, dict) and any(v is not None for v in cases.values()):   # issue 26's load cases
+        lines += ["Load cases [kN]: " + ", ".join(f"{c} {'-' if v is None else format(v, ',.1f')}"
+                                                  for c, v in cases.items()) + "  "]
     force = row["design_force_kN"]
     lines += [("Design force: none" if force is None or _nan(force) else f"Design force: **{force:,.1f} kN**")
               + f" ({row['design_force_basis']})", ""]

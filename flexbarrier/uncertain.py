@@ -76,6 +76,10 @@ def _check_uncertain(scene, unc):
             raise SceneError("uncertain.basal_friction_angle", "at model.fidelity = 'dem' a sampled friction angle "
                              "sets the DEM's material: it needs [dem] material = 'custom' (with damping_ratio)",
                              material)
+    if "earth_pressure_coefficient" in unc and isinstance(scene.earth_pressure_coefficient, str):
+        raise SceneError("uncertain.earth_pressure_coefficient", "model.earth_pressure_coefficient is a rule that "
+                         "sets K per sample from the friction angle: give a number there, or leave K certain",
+                         scene.earth_pressure_coefficient)
     if "width" in unc and scene.held == "discharge":
         raise SceneError("uncertain.width", "the scene holds the discharge; make the discharge uncertain "
                          "or give the width in the scene")

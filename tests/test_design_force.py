@@ -115,15 +115,20 @@ def test_dynamic_design_force_is_the_peak_barrier_force():
                                                             earth_pressure_coefficient=0.5))
     f = forces(s)
     lo = f["pile-up-lo2000"]
-    # issue 26: front = the peak barrier force; the run overtops its 5 m barrier, so the full load at
-    # the final deflection is K 1/2 rho g H^2 w_b (the face at H) and overflow adds the layer's
-    # K rho g w_b H h0 + rho w_b h0 U0^2 (by hand)
-    overflow = 0.5 * FULL + (0.5 * RHO * G * 3.0 * 5.0 * 0.5 + RHO * 3.0 * 0.5 * 81.0) / 1e3
+    # issue 26: front = the peak barrier force; the run overtops its 5 m barrier, so the full load is
+    # the static load of what it retains at its final (largest: until the peak) deflection,
+    # physics.static's closed form, and overflow adds the layer's K rho g w_b H h0 + rho w_b h0 U0^2
+    from flexbarrier.physics.static import static_load
+    retained = 300.0 - lo.overtopped_volume_m3
+    full = static_load(retained, RHO, 3.0, 11.0, 0.0, 5.0, 0.5, deflection=lo.max_deflection_m) / 1e3
+    layer = (0.5 * RHO * G * 3.0 * 5.0 * 0.5 + RHO * 3.0 * 0.5 * 81.0) / 1e3
+    assert lo.overtopped_volume_m3 > 0 and full == pytest.approx(0.5 * FULL, rel=1e-4)   # nearly full: h_f ~ H
     assert lo.load_cases_kN["front"] == lo.peak_force_kN and lo.peak_force_kN > 0.5 * FULL
-    assert lo.load_cases_kN["full"] == pytest.approx(0.5 * FULL, rel=1e-9)
-    assert lo.load_cases_kN["overflow"] == pytest.approx(overflow, rel=1e-9)
-    assert lo.design_force_kN == max(lo.peak_force_kN, overflow) and lo.design_load_case == "overflow"
-    assert f["run-up"].design_force_kN == pytest.approx(overflow, rel=1e-12)
+    assert lo.load_cases_kN["full"] == pytest.approx(full, rel=1e-9)
+    assert lo.load_cases_kN["overflow"] == pytest.approx(full + layer, rel=1e-9)
+    assert lo.design_force_kN == pytest.approx(max(lo.peak_force_kN, full + layer), rel=1e-9)
+    assert lo.design_load_case == "overflow"
+    assert f["run-up"].design_force_kN == pytest.approx(0.5 * FULL + layer, rel=1e-12)
 
 
 @pytest.mark.slow
@@ -170,3 +175,34 @@ def test_overtopped_volume_and_ledger_in_assess():
     assert abs(came + led["created"] - went) < 1e-6 * came
     assert led["kinetic_arrived"] == pytest.approx(0.5 * RHO * 300.0 * 81.0 / 1e3, rel=1e-9)   # 1/2 rho V U0^2
     assert led["static_load_work"] == pytest.approx(led["potential_released"], rel=1e-12)       # K = 1
+
+
+def test_k_from_the_material_per_sample():
+    """Issue 26: `earth_pressure_coefficient = "at-rest"` is Jaky's 1 - sin(phi), `"active"` Coulomb's
+    K_a (vertical face, no wall friction, the surface falling away at the deposit angle), per sample of
+    the sampled friction angle; a rule cannot also be uncertain, and another name is refused in one line."""
+    from flexbarrier.errors import SceneError
+    from flexbarrier.model import evaluate
+    from flexbarrier.study import Study
+    phi = np.array([11.0, 20.0, 35.0])
+    for rule, k_of in (("at-rest", lambda p: 1 - np.sin(np.radians(p))),
+                       ("active", lambda p: np.cos(np.radians(p)) ** 2 / (1 + np.sqrt(
+                           np.sin(np.radians(p)) * np.sin(np.radians(2 * p)) / np.cos(np.radians(p)))) ** 2)):
+        d = copy.deepcopy(A2)
+        d["site"].pop("deposit_angle", None)
+        d["barrier"] = {"width": 3.0}
+        d["model"] = {"earth_pressure_coefficient": rule, "mechanisms": ["run-up"]}
+        d["uncertain"] = {"basal_friction_angle": dict(distribution="uniform", lower=8.0, upper=35.0)}
+        study = Study.from_dict(d)
+        ev = evaluate(study.model().plan, {"basal_friction_angle": phi})
+        rec = ev.forces[0]["run-up"]
+        np.testing.assert_allclose(rec["earth_pressure_coefficient"], k_of(phi), rtol=1e-12)
+        # the run-up wedge at the deposit angle (tied to phi): h = sqrt(2 (V / w) tan(phi)) on a level bed
+        h = np.sqrt(2 * 100.0 * np.tan(np.radians(phi)))
+        np.testing.assert_allclose(rec["load_cases"]["full"], k_of(phi) * 0.5 * RHO * G * h**2 * 3.0, rtol=1e-12)
+        d["uncertain"]["earth_pressure_coefficient"] = dict(distribution="uniform", lower=0.5, upper=1.0)
+        with pytest.raises(SceneError, match="uncertain.earth_pressure_coefficient: model.earth_pressure_coefficient "
+                                             "is a rule"):
+            Study.from_dict(d)
+    with pytest.raises(SceneError, match="one of 'at-rest', 'active', got 'passive'"):
+        scene(model=dict(earth_pressure_coefficient="passive"))

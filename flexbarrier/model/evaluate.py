@@ -20,6 +20,7 @@ from ..physics.diagnosis import diagnosed_energy, froude_number
 from ..physics.existing import lumped_mass_energy
 from ..physics.mechanisms import FORCE_MECHANISMS, MECHANISMS, PILEUP_FORMS
 from ..physics.runup import energy_height
+from ..physics.static import earth_pressure_coefficient
 from . import stages
 from .plan import Plan
 
@@ -182,6 +183,7 @@ def _forces(plan, full, results, dynamic) -> tuple:
             dep = None if height_all is None else (height_all[row] if stacked else height_all)
             nan = np.full(np.shape(static) if static is not None else (), np.nan)
             rec = {"static_force": nan if static is None else np.where(k > 0, static, np.nan),
+                   "earth_pressure_coefficient": k,
                    "deposit_height": nan if dep is None else dep, "impact_force": nan}
             if plan.level.dynamic(m):
                 run = dynamic[plan.variant_run[v.index]]
@@ -254,6 +256,10 @@ def full_inputs(plan: Plan, x) -> dict:
     for tied, source in plan.ties:
         if tied not in full and source in full:
             full[tied] = full[source]
+    rule = full.get("earth_pressure_coefficient")
+    if isinstance(rule, str):      # K from the material, per sample (issue 26): at rest, or Coulomb's active
+        full["earth_pressure_coefficient"] = np.asarray(earth_pressure_coefficient(
+            rule, full["basal_friction_angle"], full.get("deposit_angle")), dtype=float)
     return full
 
 
