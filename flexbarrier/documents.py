@@ -276,6 +276,12 @@ def _simulate_text(doc, title) -> str:
             lines.append(f"  P = {r['target']:.3g}: {what} {sig(r['value'])} {r['unit']} "
                          f"[{_bound(r['ci_low'], 'sig')}, {_bound(r['ci_high'], 'sig')}]")
     f = doc["outputs"].get("design_force_kN")
+    cap = doc["outputs"].get("capacity_exceeded")
+    if f is not None and cap is not None and cap["exceedance"]:   # said first (issue 26)
+        r = cap["exceedance"][0]
+        lines += ["", f"capacity exceeded in {r['probability']:.4g} of samples [{r['ci_low']:.4g}, "
+                      f"{r['ci_high']:.4g}]: those have no design force (a locked-up net's reaction is a failure, "
+                      "not a load to design for)"]
     if f is not None:
         lines += ["", f"design force: mean {f['mean']:,.1f} kN (s.e. {f['mean_se']:.2g}); quantiles [kN]: "
                   + ", ".join(f"{p}: {v:,.0f}" for p, v in f["quantiles"].items())]

@@ -741,3 +741,19 @@ def test_the_surrogate_tail_check_holds_the_surrogate_to_the_direct_model():
     assert check["surrogate_probability"] == doc["outputs"]["max_deflection_m"]["exceedance"][0]["probability"]
     if not check["agrees"]:
         assert check["message"] in doc["fidelity"]["surrogate_warning"]
+
+
+def test_simulate_says_capacity_exceeded_before_any_design_force(capsys):
+    """Issue 26: a force from a run past its capacity is never printed as a design force: the text
+    says in how many samples the capacity was exceeded first, and those samples' design force is
+    undefined (counted: the design force is undefined at least as often as the capacity was passed)."""
+    from flexbarrier.cli import main
+    assert main(["simulate", str(DATA / "knife_edge_dynamic.toml"), "--samples", "200"]) == 0
+    text = capsys.readouterr().out
+    cap, force = text.index("capacity exceeded in "), text.index("design force: mean")
+    assert cap < force
+    assert main(["simulate", str(DATA / "knife_edge_dynamic.toml"), "--samples", "200", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    p = doc["outputs"]["capacity_exceeded"]["exceedance"][0]["probability"]
+    defined = 200 - doc["outputs"]["capacity_exceeded"]["undefined"]
+    assert doc["outputs"]["design_force_kN"]["undefined"] >= round(p * defined) > 0
