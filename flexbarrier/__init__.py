@@ -36,7 +36,7 @@ _LAZY = {
     "read_toml": "io", "read_hydrograph": "io", "read_catalogue": "io", "load_catalogue": "io",
     "Barrier": "io", "write_text_atomic": "io",
     "simulate": "jobs", "sensitivity": "jobs", "calibrate": "jobs", "calibrate_targets": "jobs",
-    "select": "jobs", "select_targets": "jobs", "report": "jobs", "batch": "jobs",
+    "select": "jobs", "select_targets": "jobs", "report": "jobs", "batch": "jobs", "risk": "jobs",
     "confirm_tail": "jobs", "RATING_CAVEAT": "jobs", "RunOptions": "jobs",
     "calculation_sheet": "sheet",
     "InteractionResult": "physics.interaction", "interaction_batch": "physics.interaction",

@@ -182,6 +182,20 @@ def cmd_select(args) -> int:
     return 0
 
 
+def cmd_risk(args) -> int:
+    """Hazard x fragility at a site (issue 27): the study file is read by the job (its [risk] too)."""
+    from .jobs import risk
+    opts = _run_options(args)
+    if getattr(args, "strict", False):
+        from .plausibility import refuse, study_notes
+        from .study import Study
+        refuse(study_notes(Study.from_toml(args.study)))
+    doc = risk(args.study, hazard=args.hazard, catalogue=args.catalogue, exposure=args.exposure, options=opts)
+    args.seed_used = doc["seed"]
+    _print_doc(args, doc, doc["study"] or args.study, "tables and figure")
+    return 0
+
+
 def cmd_report(args) -> int:
     from .jobs import report
     if not args.out:
@@ -240,7 +254,7 @@ def cmd_catalogue(args) -> int:
 
 #: What each command of :func:`~flexbarrier.cli_args.build_parser` does.
 COMMANDS = {"assess": cmd_assess, "march": cmd_march, "simulate": cmd_simulate, "sensitivity": cmd_sensitivity,
-            "calibrate": cmd_calibrate, "select": cmd_select, "report": cmd_report, "dem": cmd_dem,
+            "calibrate": cmd_calibrate, "select": cmd_select, "report": cmd_report, "dem": cmd_dem, "risk": cmd_risk,
             "catalogue": cmd_catalogue}
 
 
@@ -262,7 +276,8 @@ def _manifest_record(args, argv) -> dict:
 FLAGS = {"method": "--method", "max_time": "--max-time", "resume": "--resume", "yes": "--yes",
          "output": "--output", "rating": "--rating", "catalogue": "--catalogue", "target": "--target",
          "target/beta": "--target/--beta", "samples": "--samples", "seed": "--seed", "workers": "--workers",
-         "scheduler": "--scheduler", "out": "--out", "executor": "--executor"}
+         "scheduler": "--scheduler", "out": "--out", "executor": "--executor", "hazard": "--hazard",
+         "exposure": "--exposure"}
 
 
 def _as_flag(exc: InputError) -> InputError:
@@ -273,7 +288,8 @@ def _as_flag(exc: InputError) -> InputError:
 
 def _inputs(args) -> list[str]:
     """The files a command reads (none may be written over)."""
-    return [getattr(args, k, None) for k in ("study", "scene", "catalogue", "sites", "hydrograph")]
+    return [getattr(args, k, None) for k in ("study", "scene", "catalogue", "sites", "hydrograph", "hazard",
+                                             "exposure")]
 
 
 def _output_file(args, flag: str, path) -> None:

@@ -184,6 +184,15 @@ def _add_study_commands(sub):
                                 "(needs a catalogue with sel_kJ)")
             j.add_argument("--open-rating", type=positive, metavar="KJ",
                            help="value to use for an open-ended class (> 4500 kJ)")
+    k = _add_study_job(sub, "risk", "annual failure rate, costs and risk of each barrier from a site's hazard curve")
+    k.add_argument("--hazard", metavar="HAZARD.csv",
+                   help="volume_m3 and annual_exceedance_rate (or return_period_years)[, velocity, depth, "
+                        "discharge/width]; or [risk.hazard] in the study")
+    k.add_argument("--catalogue", metavar="FILE.csv",
+                   help="the products, with optional cost_* and life_years columns")
+    k.add_argument("--exposure", metavar="EXPOSURE.toml", help="[[element]] tables: people, presence, value, "
+                   "reach and vulnerability against the passed volume")
+    _add_long_run(k)
     r = _add_study_job(sub, "report", "one self-contained HTML report of every job")
     r.add_argument("--catalogue", metavar="FILE.csv")
     r.add_argument("--rating", choices=["mel", "sel"], default="mel", help="as for select")

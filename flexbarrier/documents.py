@@ -31,7 +31,7 @@ from functools import cached_property
 from reliability.results import Result, jsonable
 
 __all__ = ["ABSENT", "dumps", "Document", "AssessDocument", "MarchDocument", "SimulateDocument", "SensitivityDocument",
-           "CalibrateDocument", "SelectDocument", "DemDocument", "DOCUMENTS"]
+           "CalibrateDocument", "SelectDocument", "DemDocument", "RiskDocument", "DOCUMENTS"]
 
 
 def _json_default(o):
@@ -705,6 +705,108 @@ class DemDocument(Document):
 
 
 #: The document class of each command that prints JSON.
+@dataclass(frozen=True, kw_only=True, eq=False)
+class RiskDocument(Document):
+    """``flexbarrier risk --json``: each barrier's annual failure rate, costs and risk at a site."""
+
+    SUCCESS = ("complete", "stopped", "none feasible")
+
+    study: str
+    hazard: dict
+    tail: str
+    scaling: str
+    volumes_m3: list
+    runs: int
+    samples_per_volume: int
+    seed: int
+    fidelity: dict
+    discretisation: dict
+    target_annual_failure: float | None
+    service_life_years: float
+    discounting: str
+    discount_rate: float
+    candidates: list
+    selected: dict | None
+    selection_basis: str
+    risk_targeted_rating_kJ: float | None
+    criteria: dict
+    skipped: list
+    warnings: list
+    stopped: dict | None
+    caveat: str
+    provenance: dict
+
+    @property
+    def status(self) -> str:
+        if self.selected is None:
+            return "none feasible"
+        return "stopped" if self.stopped else "complete"
+
+    def notes(self) -> list[str]:
+        return [f"note: {w['message']}" for w in self.get("warnings") or []] + (
+            [f"note: {self['stopped']['message']}"] if self.get("stopped") else [])
+
+    def to_frame(self):
+        """One row per candidate: its annual failure rate with its interval, return period, costs."""
+        return _frame([{"name": d["name"], "energy_rating_kJ": d["energy_rating_kJ"], "height_m": d["height_m"],
+                        "failure_rate_per_year": d["annual_rate"]["failure"]["estimate"],
+                        "failure_rate_ci_low": d["annual_rate"]["failure"]["ci_low"],
+                        "failure_rate_ci_high": d["annual_rate"]["failure"]["ci_high"],
+                        "return_period_failure_years": d["return_period_failure_years"]["estimate"],
+                        "life_cycle_cost": (d["life_cycle_cost"] or {}).get("estimate"),
+                        "feasible": d["feasible"]} for d in self["candidates"]])
+
+    def _text(self, title: str) -> str:
+        return _risk_text(self, title)
+
+
+def _years(rate) -> str:
+    return "never in the samples" if rate <= 0 else f"once in {sig(1.0 / rate, 3)} years"
+
+
+def _risk_text(doc, title) -> str:
+    by_key = {d["key"]: d for d in doc["candidates"]}
+    sel = doc["selected"]
+    life = doc["service_life_years"]
+    if sel is not None:
+        d = by_key[sel["key"]]
+        f = d["annual_rate"]["failure"]
+        first = (f"at this site, {d['name']} fails {_years(f['estimate'])} "
+                 f"[{_years(f['ci_high']).replace('once in ', '')} to {_years(f['ci_low']).replace('once in ', '')}]")
+        if d["life_cycle_cost"] is not None:
+            first += f"; cheapest over {life:g} years: {d['name']} ({sig(d['life_cycle_cost']['estimate'], 3)})"
+        else:
+            first += f"; selected: {d['name']} ({sel['basis']})"
+    else:
+        first = "at this site, no candidate meets the criteria (reasons below)"
+    lines = [first, f"{title}: {doc['runs']:,} model runs ({doc['samples_per_volume']:,} samples at each of "
+                    f"{len(doc['volumes_m3'])} volumes, {doc['volumes_m3'][0]:g} to {doc['volumes_m3'][-1]:g} m^3), "
+                    f"seed {doc['seed']}, {doc['fidelity']['level']} level",
+             f"{'barrier':24s} {'MEL kJ':>8s} {'H m':>5s} {'failures/yr':>11s} {'95 % interval':>21s} "
+             f"{'P in ' + format(life, 'g') + ' yr':>10s} {'life-cycle cost':>15s}  feasible"]
+    for d in doc["candidates"]:
+        f = d["annual_rate"]["failure"]
+        h = f"{d['height_m']:.1f}" if d["height_m"] else "-"
+        lcc = sig(d["life_cycle_cost"]["estimate"], 3) if d["life_cycle_cost"] else "-"
+        lines.append(f"{d['name']:24s} {d['energy_rating_kJ']:8,.0f} {h:>5s} {f['estimate']:11.3g} "
+                     f"[{f['ci_low']:9.3g}, {f['ci_high']:9.3g}] {d['lifetime_probability_failure']['estimate']:10.3g} "
+                     f"{lcc:>15s}  {'yes' if d['feasible'] else 'no'}"
+                     f"{'  <- selected' if sel and d['key'] == sel['key'] else ''}")
+    lines.append("")
+    for d in doc["candidates"]:
+        if d["reasons"]:
+            lines.append(f"{d['name']}: " + "; ".join(d["reasons"]))
+        top = max(d["deaggregation"], key=lambda r: r["rate_per_year"])
+        if top["rate_per_year"] > 0:
+            lines.append(f"{d['name']}: failures mostly from {top['volume_low_m3']:.3g}-{top['volume_high_m3']:.3g} "
+                         f"m^3 ({100 * top['share']:.0f} % of its rate)")
+    if doc["target_annual_failure"] is not None:
+        r = doc["risk_targeted_rating_kJ"]
+        lines.append(f"risk-targeted rating (failures <= {doc['target_annual_failure']:g}/yr on the 95 % bound): "
+                     + (f"{r:,.0f} kJ" if r is not None else "none in the catalogue"))
+    return "\n".join(lines + [doc["caveat"]])
+
+
 DOCUMENTS = {"assess": AssessDocument, "march": MarchDocument, "simulate": SimulateDocument,
              "sensitivity": SensitivityDocument, "calibrate": CalibrateDocument, "select": SelectDocument,
-             "dem": DemDocument}
+             "dem": DemDocument, "risk": RiskDocument}

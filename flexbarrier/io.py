@@ -338,6 +338,8 @@ class Barrier:
     source: str = ""
     sel_kJ: float | None = None
     force_capacity_kN: float | None = None
+    #: the catalogue's cost columns (``risk``, issue 27) as (column, value) pairs
+    costs: tuple = ()
 
 
 def _read_text(path: Path, error=SceneError) -> str:
@@ -396,8 +398,12 @@ def read_catalogue(path) -> list[Barrier]:
     for i, r in enumerate(rows, start=2):
         if not r["name"]:
             raise SceneError(f"{path.name}: name, row {i}", "must not be blank")
+        costs = tuple((k, x) for k in COST_COLUMNS if (x := _nonnegative(r, k, path, i)) is not None)
+        if dict(costs).get("life_years") == 0:
+            raise SceneError(f"{path.name}: life_years, row {i}", "must be > 0 years", 0)
         b = Barrier(r["name"], _positive(r, "energy_rating_kJ", path, i), _positive(r, "height_m", path, i),
-                    r.get("source", ""), _positive(r, "sel_kJ", path, i), _positive(r, "force_capacity_kN", path, i))
+                    r.get("source", ""), _positive(r, "sel_kJ", path, i), _positive(r, "force_capacity_kN", path, i),
+                    costs)
         if b.sel_kJ is not None and b.energy_rating_kJ is not None and b.sel_kJ > b.energy_rating_kJ:
             raise SceneError(f"{path.name}: sel_kJ, row {i}", "must not exceed energy_rating_kJ (the MEL)", b.sel_kJ)
         key = (b.name, b.height_m)
@@ -408,8 +414,25 @@ def read_catalogue(path) -> list[Barrier]:
     return out
 
 
+#: The catalogue's optional cost columns (``risk``: currency units of the user's choice, issue 27).
+COST_COLUMNS = ("cost_construction", "cost_maintenance_per_year", "cost_clearing_per_m3", "cost_clearing_fixed",
+                "cost_repair", "cost_replacement", "life_years")
 #: Columns a catalogue CSV may have.
-CATALOGUE_COLUMNS = ("name", "energy_rating_kJ", "height_m", "sel_kJ", "force_capacity_kN", "source")
+CATALOGUE_COLUMNS = ("name", "energy_rating_kJ", "height_m", "sel_kJ", "force_capacity_kN", "source", *COST_COLUMNS)
+
+
+def _nonnegative(row, key, path, lineno):
+    """A cell that must be a finite number >= 0, or blank (None)."""
+    v = row.get(key, "")
+    if not v:
+        return None
+    try:
+        x = float(v)
+    except ValueError:
+        raise SceneError(f"{path.name}: {key}, row {lineno}", "must be a number", v) from None
+    if not (math.isfinite(x) and x >= 0):
+        raise SceneError(f"{path.name}: {key}, row {lineno}", "must be a finite number >= 0", v)
+    return x
 
 
 def _positive(row, key, path, lineno):

@@ -76,6 +76,8 @@ class StudyModel:
     dem: Any = None
     #: the tied defaults that follow a sampled input (:func:`flexbarrier.model.plan.untie`)
     ties: tuple = ()
+    #: each candidate's ``overtopped_volume_m3:<key>`` beside its verdict (``risk``, issue 27)
+    overtopped: bool = False
 
     def __post_init__(self):
         object.__setattr__(self, "plan", model.plan(self.fixed, self.mechanisms, self.level, self.candidates,
@@ -125,7 +127,8 @@ class StudyModel:
         return model.DirectDynamic(energy_check=False)(self.plan, self.inputs(x))
 
     def __call__(self, x):
-        return model.run(self.plan, x, model.SurrogateDynamic(self.surrogates) if self.surrogates else None)
+        return model.run(self.plan, x, model.SurrogateDynamic(self.surrogates) if self.surrogates else None,
+                         overtopped=self.overtopped)
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,11 +141,16 @@ class Study:
     analysis: dict = field(default_factory=dict)     # the table as given (echoed in outputs)
     name: str = ""
     settings: AnalysisSettings = field(default_factory=AnalysisSettings)   # the table, validated
+    risk: dict = field(default_factory=dict)     # [risk] as given (validated; read by `flexbarrier risk` only)
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any], base=None) -> "Study":
-        """``base``: the folder a hydrograph file name is relative to (see Scene.from_dict)."""
+    def from_dict(cls, data: Mapping[str, Any], base=None, *, fixed_ok: bool = False) -> "Study":
+        """``base``: the folder a hydrograph file name is relative to (see Scene.from_dict);
+        ``fixed_ok``: accept a study with no uncertain input (``risk``: a 0/1 fragility)."""
+        from .risk_inputs import RiskSettings
         data = dict(data)
+        risk = data.pop("risk", {}) or {}
+        RiskSettings.from_dict(risk)     # accepted by every study reader, refused when wrong (issue 27)
         unc = data.pop("uncertain", {}) or {}
         corr = data.pop("correlation", {}) or {}
         analysis = data.pop("analysis", {}) or {}
@@ -158,12 +166,12 @@ class Study:
             joint = Joint(marginals, _pairs(corr, marginals), kind=corr.get("kind", "linear"))
         except SpecError as exc:
             raise _spec_error(exc) from None
-        if joint.dimension == 0:     # "simulated" as 10^5 identical samples, "calibrated" to F = 1 (issue 29)
+        if joint.dimension == 0 and not fixed_ok:   # "simulated" as 10^5 identical samples (issue 29); risk: 0/1
             raise SceneError("uncertain", "a study needs at least one uncertain input ([uncertain.NAME] with a "
                              "distribution that is not fixed): a scene without any is `flexbarrier assess`")
         if settings.overtopping_height == "deposit" and "run-up" not in scene.mechanisms:
             raise SceneError("analysis.overtopping_height", "'deposit' needs the run-up mechanism")
-        return cls(scene, dict(unc), joint, dict(analysis), str(data.get("name", "")), settings)
+        return cls(scene, dict(unc), joint, dict(analysis), str(data.get("name", "")), settings, dict(risk))
 
     @classmethod
     def from_toml(cls, path) -> "Study":

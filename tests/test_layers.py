@@ -18,7 +18,7 @@ LAYERS = [
     ("reliability", "reliability"),
     ("errors", ("flexbarrier.errors", "flexbarrier._version", "flexbarrier.documents")),   # leaves
     ("physics", "flexbarrier.physics"),
-    ("io", "flexbarrier.io"),
+    ("io", ("flexbarrier.io", "flexbarrier.risk_inputs")),   # files read: scenes, catalogues, hazard, exposure
     ("scene", ("flexbarrier.scene", "flexbarrier.analysis", "flexbarrier.plausibility")),
     ("dem", "flexbarrier.dem"),          # the DEM job's driver, figure and the engine's own script
     ("model", "flexbarrier.model"),      # the model pipeline: plan, evaluate, judge, outputs (issue 25)

@@ -18,12 +18,13 @@ from .calibrate import calibrate, calibrate_targets
 from .options import RunOptions
 from .records import QUANTILES, RATING_CAVEAT, undefined_note
 from .report import report
+from .risk import risk
 from .select import select, select_targets
 from .sensitivity import _sensitivity_sentence, confirm_tail, sensitivity
 from .simulate import FORCE_LEVELS_KN, simulate
 
 __all__ = ["CostNotice", "RunOptions", "simulate", "sensitivity", "calibrate", "calibrate_targets", "select",
-           "select_targets", "batch", "report", "confirm_tail", "RATING_CAVEAT", "QUANTILES", "FORCE_LEVELS_KN",
+           "select_targets", "batch", "report", "risk", "confirm_tail", "RATING_CAVEAT", "QUANTILES", "FORCE_LEVELS_KN",
            "undefined_note"]
 
 

@@ -20,7 +20,7 @@ if TYPE_CHECKING:
     import pandas as pd
 
 
-def _site_study(base: dict, row: dict, index: int, folder=None):
+def _site_study(base: dict, row: dict, index: int, folder=None, fixed_ok: bool = False):
     """The study of one site: the base study's tables with the row's scene inputs in them.
 
     A row value for an input the study marks uncertain moves that distribution so that its
@@ -57,7 +57,7 @@ def _site_study(base: dict, row: dict, index: int, folder=None):
             spec["mean"], spec["std"] = value, abs(value * cov)
     data["name"] = name
     try:
-        return name, Study.from_dict(data, base=folder)
+        return name, Study.from_dict(data, base=folder, fixed_ok=fixed_ok)
     except SceneError as exc:     # the site's values broke a scene rule: say which site
         raise SceneError(f"sites: {name}: {exc.field}", exc.rule, exc.value, exc.hint) from None
 

@@ -274,3 +274,66 @@ def _figure_select(rows, docs, rating, samples, study, path):
     fig.suptitle(_wrapped(RATING_CAVEAT, fig), fontsize=TEXT_PT, color="0.3")
     _save_figure(fig, path)
     plt.close(fig)
+
+
+def _figure_risk(doc, path):
+    """Four panels a designer pastes: the hazard curve, each candidate's fragility with its 95 %
+    interval, the annual failure rate by volume (deaggregation) and the life-cycle cost (or the F-N
+    curves with the criterion's lines where an exposure is given); the answer is the title."""
+    from reliability.hazard import HazardCurve
+    plt = _plt()
+    fig, axes = plt.subplots(2, 2, figsize=(11, 8), constrained_layout=True)
+    hz = doc["hazard"]
+    c = HazardCurve(*(np.array(x) for x in zip(*[(r["volume_m3"], r["annual_exceedance_rate"])
+                                                   for r in hz["rows"]])), hz["model"]) if "rows" in hz else \
+        HazardCurve.power_law(**hz["parameters"])
+    v = np.geomspace(*c.support, 200) if c.kind != "scenarios" else c.volumes
+    ax = axes[0, 0]
+    ax.plot(v, c.rate(v), "k-" if c.kind != "scenarios" else "ko-", drawstyle="steps-pre" if c.kind == "scenarios"
+            else "default")
+    ax.set(xscale="log", yscale="log", xlabel="debris volume reaching the barrier v [m$^3$]",
+           ylabel="annual rate of events >= v [1/yr]", title=f"hazard ({hz['model']}, tail '{doc['tail']}')")
+    ax = axes[0, 1]
+    for k, d in enumerate(doc["candidates"]):
+        vol = [r["volume_m3"] for r in d["fragility"]]
+        p = np.array([r["probability"] for r in d["fragility"]])
+        ax.fill_between(vol, [r["ci_low"] for r in d["fragility"]], [r["ci_high"] for r in d["fragility"]],
+                        color=f"C{k % 10}", alpha=0.15, lw=0)
+        ax.plot(vol, p, "o-", color=f"C{k % 10}", ms=3, label=f"{d['name']} ({d['energy_rating_kJ']:,.0f} kJ)")
+    ax.set(xscale="log", xlabel="debris volume v [m$^3$]", ylabel="P(failure | v) [-]", ylim=(-0.02, 1.02),
+           title="fragility, 95 % intervals")
+    ax.legend(fontsize=TEXT_PT, loc="upper left")
+    ax = axes[1, 0]
+    for k, d in enumerate(doc["candidates"]):
+        mids = [math.sqrt(r["volume_low_m3"] * r["volume_high_m3"]) for r in d["deaggregation"]]
+        ax.plot(mids, [r["rate_per_year"] for r in d["deaggregation"]], "o-", color=f"C{k % 10}", ms=3)
+    ax.set(xscale="log", xlabel="debris volume v [m$^3$]", ylabel="failures a year from the bin [1/yr]",
+           title="which volumes drive failure (deaggregation)")
+    ax.set_yscale("symlog", linthresh=1e-7)
+    ax = axes[1, 1]
+    fn = [d for d in doc["candidates"] if d["fn_curve"]]
+    if fn:
+        n = np.geomspace(1, 1000, 50)
+        cr = doc["criteria"]
+        ax.plot(n, cr["unacceptable"] / n, "r--", label="unacceptable above")
+        ax.plot(n, cr["acceptable"] / n, "g--", label="acceptable below")
+        ax.axvline(cr["cutoff_N"], color="r", lw=0.8)
+        for k, d in enumerate(doc["candidates"]):
+            if d["fn_curve"]:
+                ax.step([r["N"] for r in d["fn_curve"]], [r["F"] for r in d["fn_curve"]], where="post",
+                        color=f"C{k % 10}", label=f"{d['name']}: {d['fn_verdict']}")
+        ax.set(xscale="log", yscale="log", xlabel="fatalities N [-]", ylabel="rate of events with >= N [1/yr]",
+               title=f"F-N against '{cr['name']}'")
+        ax.legend(fontsize=TEXT_PT, loc="lower left")
+    else:
+        names = [d["name"] for d in doc["candidates"]]
+        lcc = [(d["life_cycle_cost"] or {}).get("estimate", 0.0) or 0.0 for d in doc["candidates"]]
+        ax.bar(range(len(names)), lcc, color=["C2" if d["feasible"] else "0.7" for d in doc["candidates"]])
+        ax.set_xticks(range(len(names)), names, rotation=30, ha="right", fontsize=TEXT_PT)
+        ax.set(ylabel=f"life-cycle cost over {doc['service_life_years']:g} yr [currency]",
+               title="life-cycle cost (green: feasible)")
+    sel = doc["selected"]
+    head = (doc.text().splitlines()[0] if sel else "no candidate meets the criteria")
+    fig.suptitle(_wrapped(head, fig, pt=10), fontsize=10)
+    _save_figure(fig, path)
+    plt.close(fig)

@@ -55,7 +55,7 @@ def _rated(barriers, rating, open_rating_kJ, study):
                 continue
             value = float(open_rating_kJ)
         usable.append(Barrier(c.name, value, c.height_m if c.height_m is not None else height, c.source, c.sel_kJ,
-                              c.force_capacity_kN))
+                              c.force_capacity_kN, c.costs))
     if not usable:
         raise SceneError("catalogue", f"no barrier with an energy rating ({rating.upper()})")
     return usable, skipped

@@ -22,6 +22,7 @@ from ..physics.mechanisms import FORCE_MECHANISMS, MECHANISMS, PILEUP_FORMS
 from ..physics.runup import energy_height
 from ..physics.static import earth_pressure_coefficient
 from . import stages
+from .judge import largest
 from .plan import Plan
 
 __all__ = ["Evaluation", "evaluate", "DirectDynamic", "SurrogateDynamic", "raw_names"]
@@ -137,6 +138,23 @@ class Evaluation:
         if id(f) not in self._kN:
             self._kN[id(f)] = {m: np.asarray(r["design_force"]) / 1e3 for m, r in f.items()}
         return dict(self._kN[id(f)])
+
+    def overtopped_m3(self, variant: int = 0) -> np.ndarray:
+        """The debris volume a variant's barrier cannot retain [m^3], largest over the mechanisms
+        that leave a deposit (issue 27: its overtopping is this > 0, not the energy height): its
+        Section 7 run's where it has one, else max(V - V_cap(H), 0) at its height (0 without one)."""
+        f = self.forces[variant]
+        if f:
+            return largest(np.asarray(r["overtopped_volume"], dtype=float) for r in f.values())
+        plan = self.plan
+        heights = stages.stack_heights(self.inputs, plan.heights)
+        height = heights[plan.variant_height[variant]] if len(plan.heights) > 1 else heights
+        run = self.run(variant)
+        vols = [np.asarray(run[f"overtopped_volume_m3:{m}"], dtype=float)
+                if run is not None and f"overtopped_volume_m3:{m}" in run else stages.overtopped_volume(self.inputs, m,
+                                                                                                         height)
+                for m in plan.mechanisms if m in FORCE_MECHANISMS]
+        return largest(vols) if vols else np.zeros(np.shape(self.inputs["volume"]))
 
 
 _DIRECT = DirectDynamic()

@@ -70,7 +70,7 @@ OUTPUTS: dict[str, Output] = {o.base: o for o in (
     _o("energy_from_nothing", "deprecated: the run created energy (such a sample is now undefined)", "-",
        "indicator", "the dynamic level, direct runs", levels=_HALF),
     _o("overtopped_volume_m3", "debris volume overtopping the barrier", "m^3", "volume",
-       "the dynamic level, direct runs", ("mechanism",)),
+       "the dynamic level, direct runs; per candidate in `risk`", ("mechanism", "candidate")),
     _o("energy_diagnosed_kJ", "diagnosed impact energy p E_pile-up + (1 - p) E_run-up", "kJ", "energy",
        "mechanism_rule = 'diagnosed'", levels="ratings"),
     _o("outside_mechanism_map", "outside the mechanism map", "-", "indicator", "mechanism_rule = 'diagnosed'",

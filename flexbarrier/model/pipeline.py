@@ -43,8 +43,10 @@ def _dynamic_quantities(ev: Evaluation, direct: bool) -> dict:
     return out
 
 
-def named_outputs(ev: Evaluation, *, direct: bool = True) -> dict:
-    """The named outputs of an evaluation: the scene's barrier, then each candidate's verdict."""
+def named_outputs(ev: Evaluation, *, direct: bool = True, overtopped: bool = False) -> dict:
+    """The named outputs of an evaluation: the scene's barrier, then each candidate's verdict
+    (``overtopped``: with each candidate's ``overtopped_volume_m3:<key>``, what ``risk`` judges
+    overtopping on)."""
     plan = ev.plan
     mechs = plan.mechanisms
     energies = {m: ev.energy_kJ(m) for m in mechs}
@@ -74,14 +76,17 @@ def named_outputs(ev: Evaluation, *, direct: bool = True) -> dict:
         for mode in ("energy", "overtopping", "capacity"):    # which way it fails (select's by_mode)
             if verdict.modes.get(mode) is not None:
                 out[name(f"fails_by_{mode}", v.key)] = np.broadcast_to(verdict.modes[mode], (n,))
+        if overtopped:
+            out[name("overtopped_volume_m3", v.key)] = np.broadcast_to(ev.overtopped_m3(v.index), (n,))
     return out
 
 
-def run(plan: Plan, x, dynamic=None) -> dict:
+def run(plan: Plan, x, dynamic=None, *, overtopped: bool = False) -> dict:
     """One batch: the named outputs of ``plan`` at the sampled inputs ``x`` (``dynamic``: the
-    Section 7 stage, :class:`~flexbarrier.model.DirectDynamic` by default)."""
+    Section 7 stage, :class:`~flexbarrier.model.DirectDynamic` by default; ``overtopped``: each
+    candidate's overtopped volume beside its verdict)."""
     ev = evaluate(plan, x, dynamic)
-    return named_outputs(ev, direct=not isinstance(dynamic, SurrogateDynamic))
+    return named_outputs(ev, direct=not isinstance(dynamic, SurrogateDynamic), overtopped=overtopped)
 
 
 def evaluate_level(inputs, mechanisms, level, *, curve=None, only_dynamic: bool = False, dynamic: bool = True):
