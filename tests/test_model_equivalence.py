@@ -149,9 +149,18 @@ def _inputs(n, seed):
     return {"velocity": rng.uniform(2.0, 14.0, n), "basal_friction_angle": rng.uniform(8.0, 30.0, n)}
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(cases(["closed-form", "time-marching"]))
 def test_pipeline_equals_the_old_model_at_the_closed_forms_and_marched(case):
+    level, mech, static, rule, scene_h, hold, cands, n, seed = case
+    check(study(level, mech, static, rule, scene_h, hold), cands, _inputs(n, seed))
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(cases(["closed-form", "time-marching"]))
+def test_pipeline_equals_the_old_model_on_a_few_cases(case):
+    """The edit-test loop's share of the test above (the full suite draws 60 cases)."""
     level, mech, static, rule, scene_h, hold, cands, n, seed = case
     check(study(level, mech, static, rule, scene_h, hold), cands, _inputs(n, seed))
 

@@ -233,17 +233,17 @@ def test_text_answers_first(tmp_path, capsys):
 
 def test_max_time_then_resume_gives_the_uninterrupted_numbers(tmp_path, capsys):
     cat = catalogue(tmp_path)
-    text = LUMPED.replace("samples = 4000", "samples = 4000\nblock = 1000")
+    text = LUMPED.replace("samples = 4000", "samples = 2000\nblock = 500")
     study = write(tmp_path, text)
     out = tmp_path / "out"
     assert main(["risk", str(study), "--catalogue", str(cat), "--json", "--out", str(out), "--max-time", "0"]) == 0
     stopped = json.loads(capsys.readouterr().out)
-    assert stopped["stopped"]["samples"] == 1000
+    assert stopped["stopped"]["samples"] == 500
     assert main(["risk", str(study), "--catalogue", str(cat), "--json", "--out", str(out), "--resume",
                  "--overwrite"]) == 0
     resumed = json.loads(capsys.readouterr().out)
     whole = risk(study, catalogue=cat)
-    assert resumed["stopped"] is None and resumed["samples_per_volume"] == 4000
+    assert resumed["stopped"] is None and resumed["samples_per_volume"] == 2000
     assert resumed["candidates"][0]["annual_rate"] == whole["candidates"][0]["annual_rate"]
 
 
