@@ -760,8 +760,13 @@ class RiskDocument(Document):
         return _risk_text(self, title)
 
 
-def _years(rate) -> str:
-    return "never in the samples" if rate <= 0 else f"once in {sig(1.0 / rate, 3)} years"
+def _once_in(f) -> str:
+    """'fails once in T years [T_low, T_high]' from an annual rate's interval."""
+    if f["estimate"] <= 0:
+        return ("never failed in the samples" + (f" (at most once in {sig(1.0 / f['ci_high'], 3)} years, 95 %)"
+                                                 if f["ci_high"] > 0 else ""))
+    hi = sig(1.0 / f["ci_low"], 3) if f["ci_low"] > 0 else "open"
+    return f"fails once in {sig(1.0 / f['estimate'], 3)} years [{sig(1.0 / f['ci_high'], 3)}, {hi}]"
 
 
 def _risk_text(doc, title) -> str:
@@ -771,12 +776,11 @@ def _risk_text(doc, title) -> str:
     if sel is not None:
         d = by_key[sel["key"]]
         f = d["annual_rate"]["failure"]
-        first = (f"at this site, {d['name']} fails {_years(f['estimate'])} "
-                 f"[{_years(f['ci_high']).replace('once in ', '')} to {_years(f['ci_low']).replace('once in ', '')}]")
+        first = f"at this site, {d['name']} {_once_in(f)}"
         if d["life_cycle_cost"] is not None:
             first += f"; cheapest over {life:g} years: {d['name']} ({sig(d['life_cycle_cost']['estimate'], 3)})"
         else:
-            first += f"; selected: {d['name']} ({sel['basis']})"
+            first += f"; selected: {d['name']}, the {sel['basis']}"
     else:
         first = "at this site, no candidate meets the criteria (reasons below)"
     lines = [first, f"{title}: {doc['runs']:,} model runs ({doc['samples_per_volume']:,} samples at each of "

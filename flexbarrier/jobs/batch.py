@@ -20,7 +20,7 @@ if TYPE_CHECKING:
     import pandas as pd
 
 
-def _site_study(base: dict, row: dict, index: int, folder=None, fixed_ok: bool = False):
+def _site_study(base: dict, row: dict, index: int, folder=None, fixed_ok: bool = False, label: str = "sites"):
     """The study of one site: the base study's tables with the row's scene inputs in them.
 
     A row value for an input the study marks uncertain moves that distribution so that its
@@ -59,7 +59,7 @@ def _site_study(base: dict, row: dict, index: int, folder=None, fixed_ok: bool =
     try:
         return name, Study.from_dict(data, base=folder, fixed_ok=fixed_ok)
     except SceneError as exc:     # the site's values broke a scene rule: say which site
-        raise SceneError(f"sites: {name}: {exc.field}", exc.rule, exc.value, exc.hint) from None
+        raise SceneError(f"{label}: {name}: {exc.field}", exc.rule, exc.value, exc.hint) from None
 
 
 def _site_row(name, study, samples, seed):

@@ -306,10 +306,11 @@ def _figure_risk(doc, path):
     ax = axes[1, 0]
     for k, d in enumerate(doc["candidates"]):
         mids = [math.sqrt(r["volume_low_m3"] * r["volume_high_m3"]) for r in d["deaggregation"]]
-        ax.plot(mids, [r["rate_per_year"] for r in d["deaggregation"]], "o-", color=f"C{k % 10}", ms=3)
-    ax.set(xscale="log", xlabel="debris volume v [m$^3$]", ylabel="failures a year from the bin [1/yr]",
-           title="which volumes drive failure (deaggregation)")
-    ax.set_yscale("symlog", linthresh=1e-7)
+        rate = np.array([r["rate_per_year"] for r in d["deaggregation"]])
+        ax.plot(np.array(mids)[rate > 0], rate[rate > 0], "o-", color=f"C{k % 10}", ms=3)
+    ax.set(xscale="log", yscale="log", xlabel="debris volume v [m$^3$]",
+           ylabel="failures a year from the bin [1/yr]", title="which volumes drive failure (deaggregation; "
+           "the last bin holds the tail)")
     ax = axes[1, 1]
     fn = [d for d in doc["candidates"] if d["fn_curve"]]
     if fn:
@@ -323,7 +324,7 @@ def _figure_risk(doc, path):
                 ax.step([r["N"] for r in d["fn_curve"]], [r["F"] for r in d["fn_curve"]], where="post",
                         color=f"C{k % 10}", label=f"{d['name']}: {d['fn_verdict']}")
         ax.set(xscale="log", yscale="log", xlabel="fatalities N [-]", ylabel="rate of events with >= N [1/yr]",
-               title=f"F-N against '{cr['name']}'")
+               title=f"F-N against '{cr['name']}' (judged from N = 1)")
         ax.legend(fontsize=TEXT_PT, loc="lower left")
     else:
         names = [d["name"] for d in doc["candidates"]]

@@ -124,8 +124,8 @@ def _node_studies(base, folder, nodes, hz, scaling):
     data = {k: v for k, v in base.items() if k != "risk"}
     out = []
     for i, v in enumerate(nodes):
-        row = {"site": f"{v:.6g} m^3", "volume": v, **(hz.scaled(v) if scaling == "table" else {})}
-        out.append(_site_study(data, row, i, folder, fixed_ok=True)[1])
+        row = {"site": f"volume {v:.6g} m^3", "volume": v, **(hz.scaled(v) if scaling == "table" else {})}
+        out.append(_site_study(data, row, i, folder, fixed_ok=True, label="risk")[1])
     return out
 
 
@@ -497,7 +497,8 @@ def _consequences(doc, c, tot, m, cov, k, ub, *, costs, info):
     f_rates = fn @ fine.linear
     rows = fn_curve(info["fn_levels"], f_rates)
     doc["fn_curve"] = [{"N": float(a), "F": float(b)} for a, b in rows]
-    verdicts = hk_phi_verdict(rows[:, 0], rows[:, 1], rs.criteria_lines()) if len(rows) else np.array([])
+    judged = rows[rows[:, 0] >= 1.0] if len(rows) else rows     # the criterion's lines start at N = 1
+    verdicts = hk_phi_verdict(judged[:, 0], judged[:, 1], rs.criteria_lines()) if len(judged) else np.array([])
     doc["fn_verdict"] = ("unacceptable" if "unacceptable" in verdicts else "ALARP" if "ALARP" in verdicts
                          else "acceptable")
     if costs.get("cost_construction"):
@@ -688,6 +689,9 @@ def _warnings(hz, rs, scaling, fixed, dynamic, usable, elements):
     if dynamic:
         w.append({"key": "serviceability", "message": "serviceability is not modelled at the dynamic level (as "
                   "select --rating sel): its rate is null"})
+    if rs.target_annual_failure is None:
+        w.append({"key": "target", "message": "no [risk] target_annual_failure: no candidate is refused on its "
+                  "failure rate, and no risk-targeted rating is given"})
     if not elements:
         w.append({"key": "exposure", "message": "no --exposure: no loss, loss of life, individual risk or F-N"})
     if not any(c.costs for c in usable):

@@ -163,7 +163,7 @@ return_period_years = [10.0, 100.0]
     exp = tmp_path / "exposure.toml"
     exp.write_text("""[[element]]
 name = "house"
-people = 4
+people = 40
 presence = 0.5
 value = 1000
 reach = {passed_volume_m3 = [0, 1000], probability = [1, 1]}
@@ -186,16 +186,22 @@ vulnerability = {passed_volume_m3 = [0, 100, 1000], fatality = [0, 0.1, 0.5], lo
     assert by["mid"]["life_cycle_cost"]["estimate"] == pytest.approx(300 + pvf * eac, rel=1e-12)
     # consequences: a breach passes the whole volume; fatality 0.1 + 0.4 (400/900) at 500 m^3
     fat500 = 0.1 + 0.4 * 400 / 900
-    assert by["mid"]["potential_loss_of_life_per_year"]["estimate"] == pytest.approx(lam2 * 4 * 0.5 * fat500)
+    assert by["mid"]["potential_loss_of_life_per_year"]["estimate"] == pytest.approx(lam2 * 40 * 0.5 * fat500)
     assert by["mid"]["individual_risk_per_year"]["estimate"] == pytest.approx(lam2 * 0.5 * fat500)
     loss500, loss50 = 1000 * (0.5 + 0.5 * 400 / 900), 1000 * 0.25
     assert by["mid"]["expected_annual_loss"]["estimate"] == pytest.approx(lam2 * loss500)
     eal_none = lam1 * loss50 + lam2 * loss500
     assert by["mid"]["bcr"]["estimate"] == pytest.approx((eal_none - lam2 * loss500) * pvf / 300)
-    assert by["big"]["fn_verdict"] == "acceptable" and by["small"]["fn_verdict"] in ("ALARP", "unacceptable")
+    # F-N: N = 40 x 0.5 x fatality = 5.6 at 500 m^3 (F = 0.01 for mid: F N = 0.056 > 1e-3), 2.0 at 50 m^3
+    # (small: F(N >= 2) = 0.1); big passes nothing
+    assert by["mid"]["fn_verdict"] == by["small"]["fn_verdict"] == "unacceptable"
+    assert by["big"]["fn_verdict"] == "acceptable" and by["big"]["fn_curve"] == []
+    rows = by["mid"]["fn_curve"]
+    assert rows and all(r["N"] <= 40 * 0.5 * fat500 and r["F"] == pytest.approx(lam2) for r in rows)
     # selection: least life-cycle cost among those meeting 0.05/yr and the individual risk 1e-5/yr
     assert not by["small"]["feasible"] and any("target" in r for r in by["small"]["reasons"])
     assert not by["mid"]["feasible"] and any("individual risk" in r for r in by["mid"]["reasons"])
+    assert any("F-N" in r for r in by["mid"]["reasons"])
     assert doc["selected"]["name"] == "big"
     assert doc["risk_targeted_rating_kJ"] == 5000.0
 
