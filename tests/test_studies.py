@@ -130,3 +130,25 @@ def test_rare_events_quick(tmp_path, monkeypatch, capsys):
     cost = json.loads((tmp_path / "summary.json").read_text())["cost"]
     assert cost["subset simulation"]["model_runs"] * 50 < cost["Monte Carlo"]["model_runs"]
     assert (tmp_path / "rare_events.png").exists() and (tmp_path / "curve.csv").exists()
+
+
+def test_risk_hk_example_reproduces_its_summary_and_readme(tmp_path, monkeypatch, capsys):
+    """studies/risk_hk_example: the committed summary.json is the script's output (same seed, same
+    numbers), and its README quotes that summary."""
+    import json
+    import math
+    folder = STUDIES / "risk_hk_example"
+    committed = json.loads((folder / "summary.json").read_text())
+    run_study(folder / "run.py", ["--out", tmp_path], monkeypatch)
+    fresh = json.loads((tmp_path / "summary.json").read_text())
+    assert fresh["first_line"] == committed["first_line"]
+    assert fresh["risk_selected"] == committed["risk_selected"] and fresh["tail_selected"] == committed["tail_selected"]
+    for name, c in committed["candidates"].items():
+        assert math.isclose(fresh["candidates"][name]["failure_rate"], c["failure_rate"], rel_tol=1e-9)
+    readme = (folder / "README.md").read_text()
+    assert committed["first_line"] in readme
+    for name, c in committed["candidates"].items():
+        lo, hi = c["failure_rate_ci"]
+        row = f"| {name} | {c['failure_rate']:.3g} [{lo:.3g}, {hi:.3g}] | {c['p_fail_design_event']:.3f} |"
+        assert row in readme, row
+    assert committed["design_event_selected"] is None and "finds *no* product" in readme

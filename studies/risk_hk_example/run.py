@@ -11,7 +11,8 @@
    risk-based choice is compared with.
 4. Moves the hazard's tail -- v_max and b -- and reruns the risk (output/tail_sensitivity.csv).
 
-Writes output/summary.json: the numbers README.md quotes.
+Writes output/summary.json, and without --quick summary.json beside this file: the numbers README.md
+quotes (tests/test_studies.py reruns the script and compares).
 """
 
 from __future__ import annotations
@@ -121,6 +122,8 @@ def main(argv=None):
                                                                                                  sort=False)},
                "first_line": text.splitlines()[0]}
     (args.out / "summary.json").write_text(json.dumps(summary, indent=1))
+    if not args.quick and args.out == HERE / "output":       # the numbers README.md quotes, committed beside it
+        (HERE / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     print(tails.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     return summary
 
