@@ -718,6 +718,7 @@ class RiskDocument(Document):
     volumes_m3: list
     runs: int
     samples_per_volume: int
+    allocation: str
     seed: int
     fidelity: dict
     discretisation: dict
@@ -783,7 +784,9 @@ def _risk_text(doc, title) -> str:
             first += f"; selected: {d['name']}, the {sel['basis']}"
     else:
         first = "at this site, no candidate meets the criteria (reasons below)"
-    lines = [first, f"{title}: {doc['runs']:,} model runs ({doc['samples_per_volume']:,} samples at each of "
+    each = ("samples at each of" if doc["allocation"] == "equal" else
+            "samples a volume on average, in proportion to its rate, over")
+    lines = [first, f"{title}: {doc['runs']:,} model runs ({doc['samples_per_volume']:,} {each} "
                     f"{len(doc['volumes_m3'])} volumes, {doc['volumes_m3'][0]:g} to {doc['volumes_m3'][-1]:g} m^3), "
                     f"seed {doc['seed']}, {doc['fidelity']['level']} level",
              f"{'barrier':24s} {'MEL kJ':>8s} {'H m':>5s} {'failures/yr':>11s} {'95 % interval':>21s} "

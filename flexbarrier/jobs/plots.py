@@ -282,7 +282,7 @@ def _figure_risk(doc, path):
     curves with the criterion's lines where an exposure is given); the answer is the title."""
     from reliability.hazard import HazardCurve
     plt = _plt()
-    fig, axes = plt.subplots(2, 2, figsize=(11, 8), constrained_layout=True)
+    fig, axes = plt.subplots(2, 3, figsize=(15, 8), constrained_layout=True)
     hz = doc["hazard"]
     c = HazardCurve(*(np.array(x) for x in zip(*[(r["volume_m3"], r["annual_exceedance_rate"])
                                                    for r in hz["rows"]])), hz["model"]) if "rows" in hz else \
@@ -309,8 +309,9 @@ def _figure_risk(doc, path):
         rate = np.array([r["rate_per_year"] for r in d["deaggregation"]])
         ax.plot(np.array(mids)[rate > 0], rate[rate > 0], "o-", color=f"C{k % 10}", ms=3)
     ax.set(xscale="log", yscale="log", xlabel="debris volume v [m$^3$]",
-           ylabel="failures a year from the bin [1/yr]", title="which volumes drive failure (deaggregation; "
-           "the last bin holds the tail)")
+           ylabel="failures a year from the bin [1/yr]", title="deaggregation (the last bin holds the tail)")
+    _rate_panel(axes[0, 2], doc)
+    _cost_panel(axes[1, 2], doc)
     ax = axes[1, 1]
     fn = [d for d in doc["candidates"] if d["fn_curve"]]
     if fn:
@@ -327,14 +328,49 @@ def _figure_risk(doc, path):
                title=f"F-N against '{cr['name']}' (judged from N = 1)")
         ax.legend(fontsize=TEXT_PT, loc="lower left")
     else:
-        names = [d["name"] for d in doc["candidates"]]
-        lcc = [(d["life_cycle_cost"] or {}).get("estimate", 0.0) or 0.0 for d in doc["candidates"]]
-        ax.bar(range(len(names)), lcc, color=["C2" if d["feasible"] else "0.7" for d in doc["candidates"]])
-        ax.set_xticks(range(len(names)), names, rotation=30, ha="right", fontsize=TEXT_PT)
-        ax.set(ylabel=f"life-cycle cost over {doc['service_life_years']:g} yr [currency]",
-               title="life-cycle cost (green: feasible)")
+        ax.text(0.5, 0.5, "no exposure (--exposure): no F-N curve", ha="center", va="center",
+                transform=ax.transAxes, fontsize=TEXT_PT)
+        ax.set_axis_off()
     sel = doc["selected"]
     head = (doc.text().splitlines()[0] if sel else "no candidate meets the criteria")
     fig.suptitle(_wrapped(head, fig, pt=10), fontsize=10)
     _save_figure(fig, path)
     plt.close(fig)
+
+
+def _rate_panel(ax, doc):
+    """Each candidate's annual failure rate with its 95 % interval, against the target."""
+    cands = doc["candidates"]
+    x = np.arange(len(cands))
+    f = [d["annual_rate"]["failure"] for d in cands]
+    est = np.array([r["estimate"] for r in f])
+    floor = max(min([r["ci_high"] for r in f if r["ci_high"] > 0] or [1e-6]) * 1e-2, 1e-12)
+    shown = np.maximum(est, floor)
+    lo = np.maximum([r["ci_low"] for r in f], floor)
+    hi = np.maximum([r["ci_high"] for r in f], floor)
+    ax.errorbar(x, shown, yerr=[shown - lo, hi - shown], fmt="o", capsize=3, color="C0",
+                label="failures a year, 95 % interval")
+    if doc["target_annual_failure"] is not None:
+        ax.axhline(doc["target_annual_failure"], color="0.4", ls="--", lw=0.8,
+                   label=f"target {doc['target_annual_failure']:g}/yr")
+    ax.set_yscale("log")
+    ax.set_xticks(x, [d["name"] for d in cands], rotation=30, ha="right", fontsize=TEXT_PT)
+    ax.set(ylabel="annual failure rate [1/yr]", title="how often each fails at the site")
+    ax.legend(fontsize=TEXT_PT, loc="upper right")
+
+
+def _cost_panel(ax, doc):
+    """The life-cycle cost of each candidate (green: feasible), or a note where no costs are given."""
+    cands = doc["candidates"]
+    if not any(d["life_cycle_cost"] for d in cands):
+        ax.text(0.5, 0.5, "no cost columns in the catalogue: no life-cycle cost", ha="center", va="center",
+                transform=ax.transAxes, fontsize=TEXT_PT)
+        ax.set_axis_off()
+        return
+    lcc = [(d["life_cycle_cost"] or {}).get("estimate") or 0.0 for d in cands]
+    ax.bar(range(len(cands)), lcc, color=["C2" if d["feasible"] else "0.7" for d in cands])
+    ax.set_xticks(range(len(cands)), [d["name"] for d in cands], rotation=30, ha="right", fontsize=TEXT_PT)
+    ax.set(ylabel=f"life-cycle cost over {doc['service_life_years']:g} yr [catalogue currency]",
+           title="life-cycle cost (green: feasible)")
+    from matplotlib.ticker import FuncFormatter
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:,.0f}"))

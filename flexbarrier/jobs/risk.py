@@ -51,6 +51,7 @@ class _Node:
     volume: float
     model: object
     joint: object
+    blocks: int | None = None      # the blocks this volume runs (None: all; [risk] allocation = "rate")
 
 
 @dataclass
@@ -178,7 +179,11 @@ def _block(j, size, ctx: _Ctx) -> dict:
     and the counts of fatalities >= each F-N level; arrays only (a checkpoint unit)."""
     nn, nq = len(ctx.nodes), len(ctx.quantities)
     ys = []
-    for node in ctx.nodes:
+    runs = np.array([0.0 if node.blocks is not None and j >= node.blocks else float(size) for node in ctx.nodes])
+    for node, ran in zip(ctx.nodes, runs):
+        if not ran:          # this volume's share of the runs is spent: its columns stay undefined
+            ys.append(None)
+            continue
         rng = np.random.default_rng(np.random.SeedSequence(ctx.seed, spawn_key=(j,)))
         x = node.joint.draw(rng, size) if node.joint.dimension else {}
         y = node.model(x)
@@ -189,6 +194,10 @@ def _block(j, size, ctx: _Ctx) -> dict:
         hits = np.zeros((len(MODES), nn))
         fn = np.zeros((ctx.fn_levels.size, nn))
         for i, node in enumerate(ctx.nodes):
+            if ys[i] is None:
+                Y[:, i::nn] = np.nan
+                hits[:, i] = 0.0
+                continue
             q, modes = _per_sample(ys[i], node.volume, cand, ctx.exposure, ctx.quantities)
             for a, name in enumerate(ctx.quantities):
                 Y[:, a * nn + i] = q[name]
@@ -202,6 +211,7 @@ def _block(j, size, ctx: _Ctx) -> dict:
         out.update({f"{c}:{k}": a for k, a in sums(Y).items()})
         out.update({f"{c}:hits": hits, f"{c}:fn": fn})
     out["size"] = np.array(size)
+    out["runs"] = runs
     return out
 
 
@@ -232,6 +242,26 @@ def _add(total, part):
     return total
 
 
+#: allocation = "rate": an equal share is this many blocks, and no volume gets under a quarter of it
+_SHARES = 16
+
+
+def _allocate(job, samples):
+    """Runs in proportion to each volume's rate mass (the bins between neighbours): the small,
+    frequent volumes -- where a failure unseen in few samples widens the interval most through its
+    carried bound -- get more, the rare large ones fewer, never under a quarter of an equal share.
+    In blocks of samples / 16, each volume running the first ``blocks`` of the common stream (so
+    the volumes still share their samples); returns (samples of the longest volume, block)."""
+    nodes = job["nodes"]
+    block = max(64, -(-samples // _SHARES))
+    mass = job["hazard"].curve.coarse(nodes)
+    total = _SHARES * nodes.size
+    blocks = np.maximum(-(-_SHARES // 4), np.round(total * mass / mass.sum())).astype(int)
+    for node, b in zip(job["ctx"].nodes, blocks):
+        node.blocks = int(b)
+    return int(blocks.max()) * block, block
+
+
 def _run_blocks(ctx, samples, block, opts, key):
     """The blocks in order (checkpointed under ``out``, stopped by ``max_time`` at a block
     boundary), summed; returns (sums, samples used, stopped record)."""
@@ -248,7 +278,7 @@ def _run_blocks(ctx, samples, block, opts, key):
         if not opts.resume and store.exists():
             shutil.rmtree(store)
     names = [k for c in range(len(ctx.candidates)) for k in (f"{c}:S", f"{c}:M", f"{c}:C", f"{c}:D", f"{c}:hits",
-                                                               f"{c}:fn")] + ["size"]
+                                                               f"{c}:fn")] + ["size", "runs"]
     ck = _Checkpoints(store, key, "risk-{:08d}.npz", lambda r: {k: r[k] for k in names}, lambda a: {k: a[k] for k in
                                                                                                     names})
     done = ck.load(n_blocks) if opts.resume else {}
@@ -350,10 +380,9 @@ def _fragility_rows(tot, c, nodes, quantities, modes_given):
     nn = len(nodes)
     S, M = tot[f"{c}:S"][:nn], tot[f"{c}:M"][:nn]
     hits = tot[f"{c}:hits"]
-    n_all = float(tot["size"])
     rows = []
     for i, v in enumerate(nodes):
-        k, n = int(round(S[i])), int(round(M[i]))
+        k, n, ran = int(round(S[i])), int(round(M[i])), int(round(tot["runs"][i]))
         lo, hi = _cp(k, n) if n else (math.nan, math.nan)
         by = {}
         for a, mode in enumerate(MODES):
@@ -364,8 +393,13 @@ def _fragility_rows(tot, c, nodes, quantities, modes_given):
             ml, mh = _cp(int(round(h)), n)
             by[mode] = {"probability": h / n, "ci_low": ml, "ci_high": mh}
         by["union"] = {"probability": k / n if n else math.nan, "ci_low": lo, "ci_high": hi}
-        rows.append({"volume_m3": float(v), "probability": k / n if n else math.nan, "ci_low": lo, "ci_high": hi,
-                     "runs": n, "method": "sampling", "undefined": int(n_all - n), "by_mode": by})
+        row = {"volume_m3": float(v), "probability": k / n if n else math.nan, "ci_low": lo, "ci_high": hi,
+               "runs": ran, "method": "sampling", "undefined": ran - n, "by_mode": by,
+               "retained_probability": 1 - k / n if n else math.nan}
+        if "service" in quantities:      # P(SEL < E_B <= MEL, no failure | v)
+            sv = _block_of(quantities, nn, "service")
+            row["serviceability_probability"] = float(tot[f"{c}:S"][sv][i] / tot[f"{c}:M"][sv][i]) if n else math.nan
+        rows.append(row)
     return rows
 
 
@@ -586,6 +620,8 @@ def risk(study_file, *, hazard=None, catalogue=None, exposure=None, options: Run
     fixed = job["study"].joint.dimension == 0
     samples = 1 if fixed else int(opts.samples or job["study"].settings.samples)
     block = min(engine.block_size(job["study"], job["probe"]), samples)
+    if job["settings"].allocation == "rate" and not fixed:
+        samples, block = _allocate(job, samples)
     key = engine.run_key((job["study"], job["hazard"].describe(), [e.name for e in job["exposure"]],
                           job["ctx"].candidates, job["nodes"].tolist(), job["ctx"].quantities, job["scaling"],
                           block)) if opts.out is not None else ""
@@ -662,7 +698,9 @@ def _document(job, tot, used, fixed) -> dict:
     targeted = next((d["energy_rating_kJ"] for d in docs if target is not None
                      and d["annual_rate"]["failure"]["ci_high"] <= target), None)
     return {"study": job["study"].name, "hazard": hz.describe(), "tail": rs.tail, "scaling": job["scaling"],
-            "volumes_m3": nodes.tolist(), "runs": used * len(nodes), "samples_per_volume": used, "seed": ctx.seed,
+            "volumes_m3": nodes.tolist(), "runs": int(tot["runs"].sum()),
+            "samples_per_volume": int(round(tot["runs"].sum() / len(nodes))), "allocation": rs.allocation,
+            "seed": ctx.seed,
             "fidelity": {"level": probe.level.name}, "discretisation": {
                 "method": rs.discretisation,
                 **{k: {d["key"]: d["discretisation"][k] for d in docs} for k in ("fine", "coarse")}},

@@ -314,3 +314,33 @@ def test_overtopping_is_the_overtopped_volume(tmp_path):
         assert r["probability"] == (1.0 if r["volume_m3"] > cap else 0.0), (r["volume_m3"], cap)
         assert r["by_mode"]["energy"]["probability"] == 0.0
         assert r["by_mode"]["overtopping"]["probability"] == r["probability"]
+
+
+def test_rate_allocation_gives_the_frequent_volumes_more_runs(tmp_path):
+    truth, _ = lumped_truth()
+    text = LUMPED.replace("[risk.hazard]", '[risk]\nallocation = "rate"\n[risk.hazard]')
+    doc = risk(write(tmp_path, text), catalogue=catalogue(tmp_path), options=RunOptions(samples=4000))
+    frag = doc["candidates"][0]["fragility"]
+    runs = [r["runs"] for r in frag]
+    curve = HazardCurve.power_law(0.2, 20.0, 2000.0, 0.7)
+    mass = curve.coarse(np.geomspace(20.0, 2000.0, 16))
+    block = 4000 // 16
+    # in blocks of samples / 16: round(16 x 16 x mass share), at least 4 blocks (a quarter of an equal share)
+    expect = np.maximum(4, np.round(256 * mass / mass.sum())) * block
+    assert runs == expect.astype(int).tolist() and doc["runs"] == sum(runs) and doc["allocation"] == "rate"
+    assert runs[0] > 4000 > runs[-2]          # the frequent small volumes get more, the rare ones fewer
+    f = doc["candidates"][0]["annual_rate"]["failure"]
+    assert f["ci_low"] <= truth <= f["ci_high"]
+
+
+def test_openquake_discretisation_is_its_binning_of_the_nodes(tmp_path):
+    # discretisation = "openquake": lambda = sum of OpenQuake's occurrences at the grid volumes x P there
+    from reliability.hazard import openquake_occurrences
+    text = LUMPED.replace("[risk.hazard]", '[risk]\ndiscretisation = "openquake"\n[risk.hazard]')
+    doc = risk(write(tmp_path, text), catalogue=catalogue(tmp_path), options=RunOptions(samples=3000))
+    d = doc["candidates"][0]
+    nodes = np.array(doc["volumes_m3"])
+    occ = openquake_occurrences(HazardCurve.power_law(0.2, 20.0, 2000.0, 0.7).rate(nodes))
+    p = np.array([r["probability"] for r in d["fragility"]])
+    assert d["annual_rate"]["failure"]["estimate"] == pytest.approx(float(occ @ p), rel=1e-12)
+    assert doc["discretisation"]["method"] == "openquake"
