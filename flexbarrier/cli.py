@@ -201,7 +201,8 @@ def cmd_report(args) -> int:
     if not args.out:
         raise SceneError("--out", "is required: the folder for report.html")
     study, opts = _study_common(args)
-    path = report(study, args.out, catalogue=args.catalogue, rating=args.rating, options=opts)
+    path = report(study, args.out, catalogue=args.catalogue, rating=args.rating, hazard=args.hazard,
+                  exposure=args.exposure, options=opts)
     print(dumps({"report": str(path)}) if args.json else f"report written to {path}")
     return 0
 

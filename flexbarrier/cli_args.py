@@ -196,6 +196,9 @@ def _add_study_commands(sub):
     r = _add_study_job(sub, "report", "one self-contained HTML report of every job")
     r.add_argument("--catalogue", metavar="FILE.csv")
     r.add_argument("--rating", choices=["mel", "sel"], default="mel", help="as for select")
+    r.add_argument("--hazard", metavar="HAZARD.csv", help="as for risk: the report ends with the risk section "
+                   "(also where the study has [risk])")
+    r.add_argument("--exposure", metavar="EXPOSURE.toml", help="as for risk")
     _add_long_run(r, "S seconds in all (each part takes what the ones before it left; the report says which "
                      "it stopped)", where="DIR/.checkpoint-<part>/")
 

@@ -175,7 +175,9 @@ class Study:
 
     @classmethod
     def from_toml(cls, path) -> "Study":
-        return cls.from_dict(read_toml(path), base=Path(path).parent)
+        study = cls.from_dict(read_toml(path), base=Path(path).parent)
+        object.__setattr__(study, "source", str(Path(path)))   # the file (``report`` runs its [risk] from it)
+        return study
 
     # ----------------------------------------------------------------- views
     def nominal(self) -> dict:

@@ -25,8 +25,8 @@ _UNITS = {"volume": "m^3", "density": "kg/m^3", "velocity": "m/s", "depth": "m",
           "barrier_damping": "N s/m"}
 
 
-def report(study: Study, out, *, catalogue=None, rating="mel", options: RunOptions | None = None,
-           **settings) -> Path:
+def report(study: Study, out, *, catalogue=None, rating="mel", hazard=None, exposure=None,
+           options: RunOptions | None = None, **settings) -> Path:
     """One self-contained HTML report (figures embedded) of simulate, sensitivity, calibrate
     and select (against ``rating``, MEL or SEL), with the inputs, seed, sample counts,
     accuracy and software version.
@@ -35,7 +35,9 @@ def report(study: Study, out, *, catalogue=None, rating="mel", options: RunOptio
     that ``resume`` takes a finished part whole and continues the interrupted one with the numbers
     of an uninterrupted run); ``max_time`` [s] is the budget of the whole report, each part taking
     what the ones before it left (at least one block or two scrambles), and the report says which
-    parts it stopped. The page is ``flexbarrier/data/report.html`` filled in. How it runs:
+    parts it stopped. With ``[risk]`` in the study (read from its file: a Study from ``Study.from_toml``)
+    the report ends with the risk section (``hazard``/``exposure`` as for ``risk``). The page is
+    ``flexbarrier/data/report.html`` filled in. How it runs:
     ``options`` (:class:`~flexbarrier.jobs.RunOptions`; its ``out`` is this ``out``), or its
     fields as keywords."""
     import shutil
@@ -47,13 +49,14 @@ def report(study: Study, out, *, catalogue=None, rating="mel", options: RunOptio
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     parts = _run_parts(study, opts.with_(seed=seed, out=out), catalogue=catalogue, rating=rating)
-    body = _page(study, out, seed, rating, parts)
+    risk_doc = _risk_part(study, opts.with_(seed=seed, out=out), catalogue, hazard, exposure, parts)
+    body = _page(study, out, seed, rating, parts, risk_doc)
     path = out / "report.html"
     tmp = out / ".report.html.part"
     tmp.write_text(body, encoding="utf-8")
     os.replace(tmp, path)
     if not parts[-1]:     # nothing stopped: nothing left to resume
-        for part in ("simulate", "sobol", "select"):
+        for part in ("simulate", "sobol", "select", "risk"):
             shutil.rmtree(out / f".checkpoint-{part}", ignore_errors=True)
     return path
 
@@ -82,6 +85,52 @@ def _run_parts(study, opts, *, catalogue, rating):
     stops = [f"{name}: {d['stopped']['message']}" for name, d in (("curves", sim), ("Sobol indices", sens),
                                                                   ("selection", sel[0])) if d.get("stopped")]
     return sim, sens, cal, sel, stops
+
+
+def _risk_part(study, opts, catalogue, hazard, exposure, parts):
+    """``risk`` on the study's file where it has ``[risk]`` (or a hazard is given); None otherwise."""
+    source = getattr(study, "source", None)
+    if not (study.risk or hazard):
+        return None
+    if source is None:
+        from ..errors import SceneError
+        raise SceneError("report", "a study with [risk] needs its file for the risk section: build it with "
+                         "Study.from_toml")
+    from .risk import risk
+    spent = opts.max_time is not None and bool(parts[-1])     # the parts before stopped: no time is left
+    doc = risk(source, hazard=hazard, catalogue=catalogue, exposure=exposure,
+               options=opts.with_(checkpoint=".checkpoint-risk", keep_checkpoint=True,
+                                  max_time=0.0 if spent else opts.max_time))
+    if doc["stopped"]:
+        parts[-1].append(f"risk: {doc['stopped']['message']}")
+    return doc
+
+
+def _risk_section(doc) -> str:
+    """The risk section: the answer, the figure and a table of every candidate with units."""
+    import html
+
+    import pandas as pd
+    if doc is None:
+        return ""
+    rows = []
+    for d in doc["candidates"]:
+        f = d["annual_rate"]["failure"]
+        rows.append({"barrier": d["name"], "MEL [kJ]": d["energy_rating_kJ"], "height [m]": d["height_m"],
+                     "failures a year [1/yr]": f["estimate"], "CI low [1/yr]": f["ci_low"],
+                     "CI high [1/yr]": f["ci_high"],
+                     f"P(fail) in {doc['service_life_years']:g} yr [-]": d["lifetime_probability_failure"]["estimate"],
+                     "life-cycle cost [currency]": (d["life_cycle_cost"] or {}).get("estimate"),
+                     "individual risk [1/yr]": (d["individual_risk_per_year"] or {}).get("estimate"),
+                     "F-N": d["fn_verdict"] or "-", "feasible": "yes" if d["feasible"] else "no",
+                     "why not": "; ".join(d["reasons"]) or "-"})
+    table = pd.DataFrame(rows).to_html(index=False, float_format=lambda v: f"{v:.4g}", border=0, classes="t",
+                                       na_rep="-")
+    first = doc.text().splitlines()[0]
+    return (f"<h2>Risk per year at the site</h2><p><b>{html.escape(first)}</b></p>"
+            f"<p>{doc['runs']:,} model runs over {len(doc['volumes_m3'])} volumes of the hazard curve "
+            f"({html.escape(doc['hazard']['model'])}, tail '{html.escape(doc['tail'])}').</p>"
+            f"RISK_PNG{table}<p class=\"caveat\">{html.escape(doc['caveat'])}</p>")
 
 
 def _answer(cal, sel, rating) -> str:
@@ -167,7 +216,7 @@ def _diagnosed_paragraph(sim) -> str:
     return f"<p>{html.escape(text)}</p>"
 
 
-def _page(study, out, seed, rating, parts) -> str:
+def _page(study, out, seed, rating, parts, risk_doc=None) -> str:
     """The report's HTML: ``flexbarrier/data/report.html`` with every field filled in; ``parts``:
     what :func:`_run_parts` gives (simulate, sensitivity, calibration, selection, what stopped)."""
     sim, sens, cal, sel, stops = parts
@@ -206,6 +255,7 @@ def _page(study, out, seed, rating, parts) -> str:
         "selection_messages": "".join(f'<p>{html.escape(s["message"])}</p>' for s in sel if s.get("message")),
         "sobol_ci": html.escape(sens.get("ci_method", "-")),
         "diagnosed": _diagnosed_paragraph(sim),
+        "risk": _risk_section(risk_doc).replace("RISK_PNG", img("risk.png") if risk_doc is not None else ""),
     }
     page = (resources.files("flexbarrier") / "data" / "report.html").read_text(encoding="utf-8")
     return Template(page).substitute(fields)

@@ -344,3 +344,15 @@ def test_openquake_discretisation_is_its_binning_of_the_nodes(tmp_path):
     p = np.array([r["probability"] for r in d["fragility"]])
     assert d["annual_rate"]["failure"]["estimate"] == pytest.approx(float(occ @ p), rel=1e-12)
     assert doc["discretisation"]["method"] == "openquake"
+
+
+@pytest.mark.slow
+def test_report_ends_with_the_risk_section(tmp_path, capsys):
+    study, cat = write(tmp_path, LUMPED), catalogue(tmp_path)
+    out = tmp_path / "rep"
+    code = main(["report", str(study), "--catalogue", str(cat), "--samples", "1024", "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    page = (out / "report.html").read_text()
+    first = risk(study, catalogue=cat, options=RunOptions(samples=1024)).text().splitlines()[0]
+    assert "Risk per year at the site" in page and first in page and 'alt="risk.png"' in page
+    assert not (out / ".checkpoint-risk").exists() and (out / "risk_candidates.csv").exists()
