@@ -184,7 +184,8 @@ def assessment(scene: Scene, *, progress=None, threads: int = 1) -> Assessment:
 
 #: The fields of a DEM run that ``assess`` carries at the dem rung (the whole document is
 #: ``flexbarrier dem --json``'s).
-DEM_FIELDS = ("status", "diagnosed_mechanism", "criterion", "deposit_surface_angle_deg", "peak_force_kN",
+DEM_FIELDS = ("status", "diagnosed_mechanism", "criterion", "deposit_surface_angle_deg", "diagnosis_margin_deg",
+              "deposit_depth_at_barrier_m", "fitted_bins", "diagnosis_status", "force_basis", "peak_force_kN",
               "final_force_kN", "force_filter", "max_deflection_m", "barrier_work_kJ", "retained_volume_m3",
               "overtopped_volume_m3", "front_velocity_m_s", "front_depth_m", "front_window", "particles",
               "material", "friction_angle_deg", "seed", "predictions", "provenance")

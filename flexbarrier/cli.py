@@ -221,9 +221,9 @@ def cmd_dem(args) -> int:
     dem.engine()
     bar = None if args.json else dem.main_progress()
     try:
-        doc = dem.run(scene, table, material=args.material, particles=args.particles, barrier=args.barrier,
-                      seed=args.seed, out=args.out, time_limit=args.time_limit, progress=bar,
-                      threads=args.threads)
+        job = dem.convergence if args.convergence else dem.run
+        doc = job(scene, table, material=args.material, particles=args.particles, barrier=args.barrier,
+                  seed=args.seed, out=args.out, time_limit=args.time_limit, progress=bar, threads=args.threads)
     finally:
         if bar is not None:
             bar.close()

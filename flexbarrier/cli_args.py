@@ -215,6 +215,9 @@ def _add_dem_command(sub):
     d.add_argument("--seed", type=seed_value, help="seed of the packing (default: dem.seed, else 309)")
     d.add_argument("--time-limit", type=positive, metavar="S", help="wall time the engine may take [s]")
     d.add_argument("--threads", type=count, default=1, help="engine threads (OpenMP)")
+    d.add_argument("--convergence", action="store_true",
+                   help="also run at a quarter and half the particles: the force is 'converged in particle "
+                        "number' when the top two peak forces agree within 10 %% (three runs: about 1.75x the time)")
     d.add_argument("--out", metavar="DIR", help="write dem.json, dem.png and the engine's files here")
     d.add_argument("--overwrite", action="store_true", help="replace another job's output in --out")
     d.add_argument("--json", action="store_true", help="print JSON instead of a summary")

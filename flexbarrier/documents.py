@@ -396,12 +396,19 @@ def _dem_text(doc, title) -> str:
     ang = doc["deposit_surface_angle_deg"]
     shown = "n/a" if ang is None else f"{ang:+.1f}"
     u, h = doc["front_velocity_m_s"], doc["front_depth_m"]
+    status = doc.get("diagnosis_status")
+    if status == "marginal":
+        m, d = doc["diagnosis_margin_deg"], doc["deposit_depth_at_barrier_m"]
+        mech += (f" -- MARGINAL: {m:+.1f} deg from the criterion's line, the deposit "
+                 f"{'n/a' if d is None else f'{d:.2f} m'} deep at the barrier, its surface fitted over "
+                 f"{doc['fitted_bins']} bins of 0.5 m (within 2 deg, under 3 particle diameters deep or under 5 "
+                 "bins long is too close to tell)")
     lines = [f"diagnosed mechanism: {mech} (deposit surface {shown} deg from the horizontal; {doc['criterion']})",
              f"status: {doc['status']}; {doc['particles']} particles of {doc['material']} debris, seed {doc['seed']}, "
              f"{doc['provenance']['wall_time_s']:.0f} s of wall time",
              f"front at the gauge: U = {u if u is None else round(u, 2)} m/s, h = {h if h is None else round(h, 2)} m",
              f"barrier force: peak {doc['peak_force_kN']:,.1f} kN, at the end {doc['final_force_kN']:,.1f} kN "
-             f"({doc['force_filter']})"]
+             f"({doc['force_filter']}); {doc['force_basis']}"]
     pr = doc.get("predictions")
     if pr:
         dyn = pr.get("dynamic_peak_force_kN")
@@ -668,6 +675,11 @@ class DemDocument(Document):
     diagnosed_mechanism: str | None   # "pile-up" / "run-up" (flexbarrier.dem.diagnose); null: no deposit
     criterion: str
     deposit_surface_angle_deg: float | None
+    diagnosis_margin_deg: float | None        # theta_s + max(3, phi/2): > 0 pile-up side (issue 26)
+    deposit_depth_at_barrier_m: float | None
+    fitted_bins: int                          # 0.5 m bins the surface is fitted through
+    diagnosis_status: str | None              # "clear" / "marginal" (near the line, or a thin deposit)
+    force_basis: str                          # converged in particle number or not (dem --convergence)
     peak_force_kN: float | None
     final_force_kN: float | None
     force_filter: str
@@ -690,6 +702,7 @@ class DemDocument(Document):
     profiles: dict
     force_history: dict
     predictions: dict | None = ABSENT   # the closed forms' and the dynamic model's forces for the measured front
+    convergence: dict = ABSENT          # dem --convergence: peak force at three particle counts
 
     @property
     def message(self) -> str:

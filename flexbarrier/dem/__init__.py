@@ -31,12 +31,13 @@ model of sampled inputs), ``figure``.
 from __future__ import annotations
 
 from .diagnosis import diagnose, rediagnose, surface_angle
-from .document import run
+from .document import convergence, run
 from .engine import collision_restitution, engine, main_progress
 from .rung import DEM_OUTPUTS, DEM_SAMPLED, DemRung
 from .setup import DEM_DEFAULTS, MATERIALS, dem_spec, no_tension_restitution
 
 __all__ = ["MATERIALS", "DEM_DEFAULTS", "DEM_OUTPUTS", "DEM_SAMPLED", "DemRung", "engine", "dem_spec", "run",
+           "convergence",
            "diagnose", "rediagnose", "surface_angle", "collision_restitution", "no_tension_restitution",
            "main_progress"]
 

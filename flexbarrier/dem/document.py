@@ -12,9 +12,13 @@ from pathlib import Path
 import numpy as np
 
 from ..documents import DemDocument
-from .diagnosis import _CRITERION, _lowpass, diagnose, surface_angle
+from .diagnosis import _CRITERION, _lowpass, diagnose, honesty_fields, surface_angle
 from .engine import _run_engine, engine
 from .setup import dem_spec
+
+#: What a DEM force rests on until ``dem --convergence`` says otherwise (issue 26: peak forces moved
+#: 2-4x from 2,000 to 8,000 spheres).
+NOT_CONVERGED = "not converged in particle number (flexbarrier dem --convergence checks it)"
 
 
 def run(scene, table=None, *, material=None, particles=None, barrier="rigid", seed=None, out=None,
@@ -52,6 +56,9 @@ def _document(scene, spec, raw, series) -> dict:
         "friction_angle_deg": spec["friction_deg"], "damping_ratio": spec["damping_ratio"],
         "particles": spec["particles"], "diagnosed_mechanism": mech, "criterion": _CRITERION,
         "deposit_surface_angle_deg": None if not math.isfinite(angle) else angle,
+        **honesty_fields(raw["profiles"].get("end", []), angle, spec["friction_deg"], spec["radius"],
+                         spec["barrier_height"]),
+        "force_basis": NOT_CONVERGED,
         "peak_force_kN": float(smooth.max() / 1e3) if len(smooth) else None,
         "final_force_kN": float(np.mean(f[t >= t[-1] - 0.05]) / 1e3) if len(f) else None,
         "force_filter": "moving mean over 0.05 s",
@@ -112,3 +119,30 @@ def _predictions(scene, spec, u0, h0) -> dict | None:
         out["dynamic_peak_force_kN"] = None
         out["dynamic_note"] = f"not computed: {exc}"
     return out
+
+
+#: dem --convergence: the peak forces of the top two particle counts within this share of each other.
+CONVERGED_WITHIN = 0.10
+
+
+def convergence(scene, table=None, *, particles=None, progress=None, **kw) -> DemDocument:
+    """The run at the chosen particle count N and at N/4 and N/2 (three counts a factor 2 apart): its
+    document with ``convergence`` (the counts, their peak forces and diagnoses) and ``force_basis``
+    saying whether the top two peak forces agree within 10 %."""
+    spec_kw = {k: kw[k] for k in ("material", "barrier", "seed", "time_limit") if k in kw}
+    n = int(particles) if particles else int(dem_spec(scene, table, **spec_kw)["particles"])
+    counts = [max(n // 4, 1), max(n // 2, 1), n]
+    lower = {k: v for k, v in kw.items() if k != "out"}     # only the full run keeps its engine files
+    docs = [run(scene, table, particles=c, progress=progress, **lower) for c in counts[:-1]]
+    docs.append(run(scene, table, particles=n, progress=progress, **kw))
+    peaks = [d["peak_force_kN"] for d in docs]
+    change = (abs(peaks[2] - peaks[1]) / abs(peaks[2]) if None not in peaks[1:] and peaks[2] else None)
+    ok = change is not None and change < CONVERGED_WITHIN
+    record = {"particles": counts, "peak_force_kN": peaks, "final_force_kN": [d["final_force_kN"] for d in docs],
+              "diagnosed_mechanism": [d["diagnosed_mechanism"] for d in docs],
+              "relative_change_top_two": change, "converged": ok,
+              "rule": f"converged when the peak forces at N/2 and N differ by under {CONVERGED_WITHIN:.0%}"}
+    basis = (f"converged in particle number (peak force {change:.1%} apart at {counts[1]:,} and {counts[2]:,})"
+             if ok else "not converged in particle number (peak force "
+             + ("not measured" if change is None else f"{change:.0%} apart") + f" at {counts[1]:,} and {counts[2]:,})")
+    return DemDocument(**{**dict(docs[-1]), "convergence": record, "force_basis": basis})

@@ -154,6 +154,48 @@ def test_force_at_rest_on_a_rigid_wall_is_the_net_downslope_weight(viscous_small
     assert d["final_force_kN"] == pytest.approx(expected, rel=0.05)
 
 
+def test_how_sure_a_diagnosis_is():
+    """issue 26: margin = theta_s + max(3 deg, phi/2), > 0 on the pile-up side; "marginal" within 2 deg
+    of the line, under three particle diameters deep at the barrier or fitted over under five bins."""
+    from flexbarrier.dem.diagnosis import diagnosis_margin, diagnosis_status, honesty_fields
+    assert diagnosis_margin(-11.2, 14.0) == pytest.approx(-4.2)            # the probe's frictional wedge: run-up
+    assert diagnosis_margin(0.8, 0.1) == pytest.approx(3.8)                # its viscous pool: pile-up
+    assert diagnosis_margin(float("nan"), 14.0) is None
+    r = 0.135                                                               # 3 diameters = 0.81 m
+    assert diagnosis_status(3.8, 2.0, r, bins=8) == "clear"
+    assert diagnosis_status(1.9, 2.0, r, bins=8) == "marginal" == diagnosis_status(-1.9, 2.0, r, bins=8)
+    assert diagnosis_status(3.8, 0.80, r, bins=8) == "marginal"            # thin at the barrier
+    assert diagnosis_status(3.8, 2.0, r, bins=4) == "marginal"             # a heap under 2.5 m long
+    assert diagnosis_status(None, 2.0, r) is None
+    # a level pool 1 m deep over 10 bins of a 30 deg bed: clear, its depth the last bin's
+    level = [[float(x), 1.0 + x * math.tan(math.radians(30))] for x in range(10)]
+    f = honesty_fields(level, dem.surface_angle(level, 30.0, r), 0.1, r)
+    assert f["diagnosis_status"] == "clear" and f["fitted_bins"] == 10
+    assert f["deposit_depth_at_barrier_m"] == pytest.approx(1.0 + 9 * math.tan(math.radians(30)))
+
+
+@needs_engine
+@pytest.mark.slow
+def test_a_small_heap_is_marginal_and_its_force_unconverged():
+    """250 frictional spheres at A.2's set-up come to rest as a heap three bins long against the wall:
+    the criterion reads a rising surface ("pile-up"), which the document must call marginal."""
+    from flexbarrier.scene import Scene as _Scene
+    a2 = _Scene.from_toml(Path(__file__).resolve().parents[2] / "flexbarrier" / "examples" / "a2.toml")
+    doc = dem.run(a2, {}, material="frictional", particles=250, threads=2)
+    assert doc["fitted_bins"] < 5 and doc["diagnosis_status"] == "marginal", doc["fitted_bins"]
+    assert doc["force_basis"].startswith("not converged") and "MARGINAL" in doc.text()
+
+
+@needs_engine
+@pytest.mark.slow
+def test_convergence_runs_three_particle_counts():
+    doc = dem.convergence(scene(), dict(RUNG["dem"], particles=240), threads=2)
+    c = doc["convergence"]
+    assert c["particles"] == [60, 120, 240] and doc["particles"] == 240 and len(c["peak_force_kN"]) == 3
+    change = abs(c["peak_force_kN"][2] - c["peak_force_kN"][1]) / c["peak_force_kN"][2]
+    assert c["relative_change_top_two"] == pytest.approx(change) and c["converged"] == (change < 0.1)
+    assert doc["force_basis"].startswith("converged" if change < 0.1 else "not converged")
+
 @needs_engine
 @pytest.mark.slow
 def test_the_two_materials_give_the_two_mechanisms(tmp_path):
