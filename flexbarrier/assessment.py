@@ -8,6 +8,7 @@ import numpy as np
 
 from . import model
 from .model import FORCE_MECHANISMS, MECHANISMS, Level, limit_names
+from .model.stages import CREATED_TOLERANCE
 from .plausibility import scene_notes
 from .scene import Scene
 
@@ -73,6 +74,10 @@ def design_force(scene: Scene, mechanism: str, level: Level, rec: dict | None, p
         return out
     case = str(np.asarray(rec["design_load_case"]).reshape(-1)[0])
     out["design_force_kN"] = _none_if_nan(np.asarray(rec["design_force"]).reshape(-1)[0] / 1e3)
+    if out["design_force_kN"] is None:      # no load case: the run gave none (unfinished, or outside its domain)
+        out["design_force_basis"] = ("the Section 7 run gave no force (the message says why)" if
+                                     level.dynamic(mechanism) else "no load case could be computed")
+        return out
     out["design_load_case"] = case or None
     text = LOAD_CASE_TEXT.get(case, "")
     if level.dynamic(mechanism) and case == "front":
@@ -126,6 +131,27 @@ def _dynamic_fields(ev, mechanism) -> dict:
     return one
 
 
+#: Hübl's gamma_H = 5 Fr^-1.2 is above 1 below this Froude number (5^(1/1.2)).
+HUBL_UNIT_FROUDE = 5.0 ** (1 / 1.2)
+
+
+def _hubl_equals_lo(ev, scene) -> str | None:
+    """At the dynamic level the impact is capped at the momentum flux joining the deposit (gamma_eff <=
+    1, issue 26): below Fr = 3.82 Hübl's form is capped to it, and equals Lo's at gamma >= 1 -- the two
+    rows are then one model run twice, which the reader is told rather than left to find."""
+    dyn = ev.plan.dynamic_mechanisms
+    if not {"pile-up-lo2000", "pile-up-hubl2009"} <= set(dyn):
+        return None
+    fr = float(np.asarray(ev.froude_number()).reshape(-1)[0])
+    if not fr < HUBL_UNIT_FROUDE:
+        return None
+    gamma = float(scene.pressure_coefficient)
+    same = "and so are the two rows" if gamma >= 1.0 else f"Lo's at gamma = {gamma:g} < 1 stays below it"
+    return (f"at the dynamic level both pile-up forms push with the momentum flux of the debris joining the deposit "
+            f"where theirs is larger; below Fr = {HUBL_UNIT_FROUDE:.2f} (here {fr:.2f}) Hübl's gamma_H = 5 Fr^-1.2 "
+            f"= {5 * fr ** -1.2:.2f} > 1 is capped to it, {same}")
+
+
 def assessment(scene: Scene, *, progress=None, threads: int = 1) -> Assessment:
     """The rows of :func:`assess`, as plain dicts (see there for the fields). At ``fidelity =
     "dem"`` one DEM run of the scene (``progress``: its callback) gives ``attrs["dem"]``."""
@@ -167,9 +193,17 @@ def assessment(scene: Scene, *, progress=None, threads: int = 1) -> Assessment:
     run = ev.run(0) if ev.plan.dynamic_mechanisms else None
     failed = [m for m in unfinished if run is not None and f"failed:{m}" in run
               and float(np.asarray(run[f"failed:{m}"]).reshape(-1)[0]) > 0]
-    attrs = {"unfinished": unfinished, "failed": failed, "energy_height_m": float(ev.derived["energy_height_m"]),
+    # outside the model's domain: the run finished but created more than the tolerance of its energy
+    created = {m: float(np.asarray(run[f"created_share:{m}"]).reshape(-1)[0]) for m in unfinished
+               if run is not None and f"created_share:{m}" in run
+               and float(np.asarray(run[f"created_share:{m}"]).reshape(-1)[0]) > CREATED_TOLERANCE}
+    attrs = {"unfinished": unfinished, "failed": failed, "created": created,
+             "energy_height_m": float(ev.derived["energy_height_m"]),
              "held": scene.held, "fidelity": {**level.describe(), "reason": scene.fidelity_reason},
              "scene": scene.echo(), "warnings": [n.to_dict() for n in scene_notes(scene)]}
+    same = _hubl_equals_lo(ev, scene)
+    if same:
+        attrs["fidelity"]["hubl_equals_lo"] = same
     if scene.hydrograph is not None:     # the energy height is of the hydrograph's own peak (issue 29)
         hv = scene.hydrograph
         k = int(np.argmax(hv.velocity))
@@ -298,12 +332,16 @@ def assessment_record(df) -> dict:
     if df.attrs.get("unfinished"):
         out["unfinished"] = list(df.attrs["unfinished"])
         failed = df.attrs.get("failed") or []
-        late = [m for m in df.attrs["unfinished"] if m not in failed]
+        created = df.attrs.get("created") or {}
+        late = [m for m in df.attrs["unfinished"] if m not in failed and m not in created]
         why = ([f"{', '.join(late)} did not finish within model.duration = {df.attrs['scene']['duration']:g} s "
                 "(raise model.duration)"] if late else []) + \
               ([f"{', '.join(failed)} could not be integrated on (the integrator failed, or the deposit chatters "
                 "between sticking and sliding: a longer model.duration would not finish it; an extreme damping "
-                "or mass?)"] if failed else [])
+                "or mass?)"] if failed else []) + \
+              ([f"{', '.join(created)} created {', '.join(f'{s:.1%}' for s in created.values())} of the energy "
+                "in (the flow cannot pay for lifting the deposit it builds: outside the Section 7 model's domain, "
+                "undefined; energy_ledger_kJ shows the shortfall)"] if created else [])
         out["message"] = "; ".join(why) + ": no governing mechanism"
     from .documents import AssessDocument  # here: `flexbarrier assess` without --json does not build the classes
     return AssessDocument(**out)

@@ -458,8 +458,10 @@ class AssessDocument(Document):
         return _assess_text(self, title)
 
     def notes(self) -> list[str]:
-        """Its implausible values (the rest -- the mechanism rule, the DEM run -- is in its text)."""
-        return [f"note: {w['message']}" for w in self.get("warnings") or []]
+        """Its implausible values and what the dynamic level says of its two pile-up forms (the rest --
+        the mechanism rule, the DEM run -- is in its text)."""
+        same = (self.get("fidelity") or {}).get("hubl_equals_lo")
+        return [f"note: {w['message']}" for w in self.get("warnings") or []] + ([f"note: {same}"] if same else [])
 
     def to_frame(self):
         """One row per mechanism: E_B, duration, run-up height, design force..."""

@@ -206,3 +206,39 @@ def test_k_from_the_material_per_sample():
             Study.from_dict(d)
     with pytest.raises(SceneError, match="one of 'at-rest', 'active', got 'passive'"):
         scene(model=dict(earth_pressure_coefficient="passive"))
+
+
+def _slow_flow(velocity, depth):
+    d = copy.deepcopy(A2)
+    d["debris"].update(velocity=velocity, depth=depth, width=3.0)
+    d["debris"].pop("discharge")
+    d["model"] = {"fidelity": "dynamic", "pressure_coefficient": 1.0,
+                  "mechanisms": ["pile-up-lo2000", "pile-up-hubl2009"]}
+    d["barrier"] = dict(BARRIER)
+    return Scene.from_dict(d)
+
+
+def test_a_run_that_creates_energy_says_so_and_shows_its_ledger():
+    # A.2's 300 m^3 at 6 m/s, 0.5 m deep, 3 m wide, no barrier height: lifting 540 t into a 6.2 m wedge
+    # costs more than its 9,720 kJ of kinetic energy (1/2 x 540,000 kg x 36 m^2/s^2) can pay
+    doc = assessment_record(assess(_slow_flow(6.0, 0.5)))
+    assert "created" in doc["message"] and "did not finish" not in doc["message"]
+    led = doc["mechanisms"][0]["energy_ledger_kJ"]
+    assert led["kinetic_arrived"] == pytest.approx(0.5 * 300 * RHO * 36 / 1e3, rel=1e-6)
+    into = led["kinetic_arrived"] + led["potential_released"]
+    out = sum(led[k] for k in ("barrier_work", "deposit_dissipation", "friction", "damping", "merge_loss",
+                               "deposition_potential", "overtopped_kinetic", "remaining_kinetic"))
+    assert led["created"] == pytest.approx(out - into, rel=1e-6) and led["created"] > 1e-3 * into
+    assert doc["mechanisms"][0]["design_force_kN"] is None
+
+
+def test_below_froude_3_82_the_dynamic_hubl_run_is_said_to_equal_lo():
+    # gamma_H = 5 Fr^-1.2 > 1 below Fr = 5^(1/1.2) = 3.82: capped at the joining momentum flux like Lo's gamma = 1
+    slow = assessment_record(assess(_slow_flow(9.0, 1.0)))           # Fr = 9 / sqrt(9.81) = 2.87
+    note = slow["fidelity"]["hubl_equals_lo"]
+    assert "2.87" in note and f"{5 * (9 / math.sqrt(9.81)) ** -1.2:.2f}" in note
+    a, b = slow["mechanisms"]
+    assert a["barrier_work_kJ"] == pytest.approx(b["barrier_work_kJ"], rel=1e-9)
+    assert a["peak_force_kN"] == pytest.approx(b["peak_force_kN"], rel=1e-9)
+    fast = assessment_record(assess(_slow_flow(9.0, 0.5)))           # Fr = 4.06: Hubl's gamma_H < 1, its own run
+    assert "hubl_equals_lo" not in fast["fidelity"]

@@ -113,8 +113,8 @@ def dynamic_run(full, mechanism, level, curve, height=None) -> dict:
            # 1 where the run could not go on (the integrator failed, or the deposit chatters): no
            # longer model.duration would finish it, unlike a run still moving at the end
            "failed": (np.asarray(r.sample_status) == "failed").astype(float)}
-    for term, value in energy_ledger(r).items():
-        out[f"ledger_{term}_kJ"] = nan(value / 1e3)
+    for term, value in energy_ledger(r).items():   # kept where the run created energy: it shows by how much
+        out[f"ledger_{term}_kJ"] = np.where(r.history["done"], value / 1e3, np.nan)
     return out
 
 
