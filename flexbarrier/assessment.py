@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from . import model
-from .model import FORCE_MECHANISMS, MECHANISMS, Level, limit_names
+from .model import FORCE_MECHANISMS, MECHANISMS, PILEUP_FORMS, Level, limit_names
 from .model.stages import CREATED_TOLERANCE
 from .plausibility import scene_notes
 from .scene import Scene
@@ -250,7 +250,12 @@ def diagnosed(ev, energies: dict) -> dict:
            if math.isnan(lo) else [lo, hi], "energy_diagnosed_kJ": e, "energy_maximum_kJ": maximum,
            "inputs": {"friction_angle_deg": float(args[0]), "froude_number": float(ev.froude_number()),
                       "path_angle_deg": float(args[3])},
-           "region": mmap.region, "source": mmap.source}
+           "region": mmap.region, "source": mmap.source, "map_error": mmap.error}
+    if not math.isnan(p):    # one event has one mechanism: the two energies it may have, and how likely each is
+        pile = max(float(np.asarray(ev.energy_kJ(m)).reshape(-1)[0]) for m in PILEUP_FORMS if m in energies)
+        rec["mixture"] = {"pile-up": {"probability": p, "energy_kJ": pile},
+                          "run-up": {"probability": 1.0 - p, "energy_kJ": float(energies["run-up"])},
+                          "note": "the event is one or the other; energy_diagnosed_kJ (their blend) is deprecated"}
     if math.isnan(p):
         r = mmap.region
         rec["message"] = ("outside the mechanism map (fitted on phi {0[0]:g}-{0[1]:g} deg, Fr {1[0]:.2g}-{1[1]:.2g}, "

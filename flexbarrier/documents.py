@@ -237,8 +237,13 @@ def _assess_text(doc, title) -> str:
         lines.append(f"diagnosed mechanism: none -- {d['message']}")
     elif d:
         lo, hi = d["pileup_probability_band_90"] or (math.nan, math.nan)
-        lines.append(f"diagnosed (DEM mechanism map): p(pile-up) = {d['pileup_probability']:.2f} [90 %: {lo:.2f}, "
-                     f"{hi:.2f}], E_diag = {d['energy_diagnosed_kJ']:,.1f} kJ beside the maximum "
+        mix = d.get("mixture")
+        err = d.get("map_error") or {}
+        either = (f"the event piles up ({mix['pile-up']['energy_kJ']:,.1f} kJ) or runs up "
+                  f"({mix['run-up']['energy_kJ']:,.1f} kJ)" if mix else f"E_diag = {d['energy_diagnosed_kJ']:,.1f} kJ")
+        lines.append(f"diagnosed (DEM mechanism map, {err.get('misclassified_leave_one_out', '?')} of "
+                     f"{err.get('runs', '?')} runs misclassified in leave-one-out): p(pile-up) = "
+                     f"{d['pileup_probability']:.2f} [90 %: {lo:.2f}, {hi:.2f}]: {either}; the maximum "
                      f"{d['energy_maximum_kJ']:,.1f} kJ")
     d = doc.get("dem")
     if d:

@@ -131,6 +131,11 @@ class StudyModel:
                          overtopped=self.overtopped)
 
 
+#: The hidden uniform input of a study with ``mechanism_rule = "diagnosed"``: which mechanism the
+#: sampled event has (``energy_mixture_kJ``; a Sobol input of its own).
+MECHANISM_DRAW = "mechanism_draw"
+
+
 @dataclass(frozen=True, eq=False)
 class Study:
     """A scene with uncertain inputs, validated on construction."""
@@ -169,6 +174,12 @@ class Study:
         if joint.dimension == 0 and not fixed_ok:   # "simulated" as 10^5 identical samples (issue 29); risk: 0/1
             raise SceneError("uncertain", "a study needs at least one uncertain input ([uncertain.NAME] with a "
                              "distribution that is not fixed): a scene without any is `flexbarrier assess`")
+        if scene.mechanism_rule == "diagnosed" and joint.dimension:
+            # each sampled event's own mechanism, pile-up where its uniform falls below p (issue 26): drawn
+            # last, so the other inputs' samples are those of the study without it
+            from reliability.distributions import distribution
+            draw = distribution({"distribution": "uniform", "lower": 0.0, "upper": 1.0}, MECHANISM_DRAW)
+            joint = Joint({**marginals, MECHANISM_DRAW: draw}, _pairs(corr, marginals), kind=corr.get("kind", "linear"))
         if settings.overtopping_height == "deposit" and "run-up" not in scene.mechanisms:
             raise SceneError("analysis.overtopping_height", "'deposit' needs the run-up mechanism")
         return cls(scene, dict(unc), joint, dict(analysis), str(data.get("name", "")), settings, dict(risk))

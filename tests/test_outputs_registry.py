@@ -27,6 +27,8 @@ def _old_levels(study, model, probe, e, f, h):
         lv["energy_from_nothing"] = [0.5]
     if "energy_diagnosed_kJ" in probe:
         lv.update(energy_diagnosed_kJ=e, outside_mechanism_map=[0.5], pileup_probability=[0.5])
+    if "energy_mixture_kJ" in probe:      # issue 26's mixture, amended in: levelled at the ratings as the blend
+        lv["energy_mixture_kJ"] = e
     return outs, {k: v for k, v in lv.items() if k in probe}
 
 

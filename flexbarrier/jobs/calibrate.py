@@ -43,6 +43,13 @@ def calibrate_targets(study: Study, targets, *, output="energy_kJ", method=None,
     _preload_figures(opts.out)
     model = study.job_model(seed=seed)
     _check_output(output, _nominal_outputs(study, model))
+    if output == "energy_diagnosed_kJ":     # issue 26: the blend is an energy no event has
+        import warnings
+
+        from ..errors import Notice
+        warnings.warn(Notice("calibrate --output energy_diagnosed_kJ is deprecated: the blend p E_pile-up + "
+                             "(1 - p) E_run-up is an energy no event has; --output energy_mixture_kJ factors the "
+                             "mixture (each event pile-up with probability p, else run-up)"), stacklevel=2)
     m = _method(study, method)
     if m == "subset":
         curve = _subset_run(study, model, output, seed, p_min=min(p for p, _ in pbs), opts=opts)

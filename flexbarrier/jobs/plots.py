@@ -114,11 +114,11 @@ def _energy_panel(ax, res, study, catalogue):
         cm = res.curve(f"energy_kJ:{m}", points=200)
         ax.loglog(cm.level, cm.probability, lw=0.8, ls="--", label=m)
     low = float(c.level.min()) if len(c) else None
-    if "energy_diagnosed_kJ" in res.outputs:   # [model] mechanism_rule = "diagnosed" (issue 15)
-        cd = res.curve("energy_diagnosed_kJ", points=300)
+    if "energy_mixture_kJ" in res.outputs:   # [model] mechanism_rule = "diagnosed" (issues 15, 26)
+        cd = res.curve("energy_mixture_kJ", points=300)
         ax.loglog(cd.level, cd.probability, color="k", lw=1.4, ls="-.",
-                  label="diagnosed: p E_pile-up + (1-p) E_run-up (DEM map)")
-        if low is not None and len(cd):   # the blend reaches below the maximum
+                  label="diagnosed mixture: each event pile-up with p (DEM map), else run-up")
+        if low is not None and len(cd):   # the mixture reaches below the maximum
             low = min(low, float(cd.level.min()))
     for b in catalogue:
         ax.axvline(b.energy_rating_kJ, color="0.6", lw=0.6)

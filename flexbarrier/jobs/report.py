@@ -206,10 +206,14 @@ def _diagnosed_paragraph(sim) -> str:
     rec = sim.get("mechanism_rule")
     if not rec:
         return ""
-    qd, qm = rec["energy_diagnosed_kJ"]["quantiles"], sim["outputs"]["energy_kJ"]["quantiles"]
+    mix = rec.get("energy_mixture_kJ") or rec["energy_diagnosed_kJ"]
+    qd, qm = mix["quantiles"], sim["outputs"]["energy_kJ"]["quantiles"]
     p = rec["pileup_probability_mean"]
-    text = (f"Diagnosed by the DEM's mechanism map (mechanism_rule = diagnosed): E_diag = p E_pile-up + (1 - p) "
-            f"E_run-up has a median of {qd['0.5']:,.0f} kJ and a 99th percentile of {qd['0.99']:,.0f} kJ, beside "
+    err = rec.get("map_error") or {}
+    text = (f"Diagnosed by the DEM's mechanism map (mechanism_rule = diagnosed; it misclassifies "
+            f"{err.get('misclassified_leave_one_out', '?')} of its {err.get('runs', '?')} runs in leave-one-out): "
+            f"each event pile-up with probability p, else run-up -- the mixture has a median of {qd['0.5']:,.0f} kJ "
+            f"and a 99th percentile of {qd['0.99']:,.0f} kJ, beside "
             f"the maximum's {qm['0.5']:,.0f} and {qm['0.99']:,.0f} kJ; mean p(pile-up) "
             + ("-" if p is None else f"{p:.2f}") + f"; {rec['share_outside_map']:.1%} of the samples lie outside "
             "the map and take the maximum. The design values above are on the maximum.")

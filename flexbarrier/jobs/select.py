@@ -85,6 +85,8 @@ def select_targets(study: Study, targets, *, catalogue=None, open_rating_kJ=None
     if "energy_diagnosed_kJ" in probe:   # [model] mechanism_rule = "diagnosed": P(E_diag > rating) beside
         levels.update(energy_diagnosed_kJ=[c.energy_rating_kJ for c in usable], outside_mechanism_map=[0.5],
                       pileup_probability=[0.5])
+        if "energy_mixture_kJ" in probe:
+            levels["energy_mixture_kJ"] = [c.energy_rating_kJ for c in usable]
     m = rare_routes._method(study, method)
     if m in ("subset", "is"):
         rows, runs = (_select_rows_subset if m == "subset" else _select_rows_is)(

@@ -158,11 +158,19 @@ def diagnosed_record(res, settings=None) -> dict:
     ex = res.exceedance_rows("outside_mechanism_map")[0]
     k = int(ex["exceedances"])
     p = res.moments("pileup_probability")
-    rec = {"rule": "diagnosed", "basis": ("E_diag = p E_pile-up + (1 - p) E_run-up, p = p(pile-up | phi, Fr, theta) "
-                                          "of the DEM's mechanism map (flexbarrier/data/mechanism_map.json); "
+    from ..io import load_mechanism_map
+    rec = {"rule": "diagnosed", "basis": ("energy_mixture_kJ: each sampled event has one mechanism, pile-up with "
+                                          "probability p = p(pile-up | phi, Fr, theta) of the DEM's mechanism map "
+                                          "(flexbarrier/data/mechanism_map.json; the input mechanism_draw), else "
+                                          "run-up: P(E > e) = E[p 1(E_pile-up > e) + (1 - p) 1(E_run-up > e)]; "
                                           "E_pile-up the larger pile-up form asked for; the maximum where the "
                                           "sample lies outside the map's region"),
+           "energy_mixture_kJ": (_output_record(res, "energy_mixture_kJ") if "energy_mixture_kJ" in res.outputs
+                                 else None),
+           "map_error": load_mechanism_map().error, "map_region": load_mechanism_map().region,
            "energy_diagnosed_kJ": _output_record(res, "energy_diagnosed_kJ"),
+           "energy_diagnosed_note": ("deprecated: the blend p E_pile-up + (1 - p) E_run-up is an energy no event has "
+                                     "(10-15 % below the mixture's upper percentiles); use energy_mixture_kJ"),
            "pileup_probability_mean": p["mean"] if res.samples > k else None,
            "samples_outside_map": k, "share_outside_map": float(ex["probability"])}
     if k:
@@ -175,7 +183,7 @@ def _write(out, res, study, outputs, products):
     """The tables (exceedance, quantiles, the E_B curve) and the figure of a simulate run."""
     import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
     curves = outputs + [f"energy_kJ:{m}" for m in study.scene.mechanisms] + (
-        ["energy_diagnosed_kJ"] if "energy_diagnosed_kJ" in res.outputs else [])
+        [k for k in ("energy_mixture_kJ", "energy_diagnosed_kJ") if k in res.outputs])
     tables = {"exceedance": pd.concat([res.exceedance(n) for n in curves], ignore_index=True),
               "quantiles": pd.concat([res.quantiles(n, QUANTILES) for n in outputs], ignore_index=True),
               "curve_energy": res.curve("energy_kJ")}

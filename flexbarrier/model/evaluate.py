@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..physics.diagnosis import diagnosed_energy, froude_number
+from ..physics.diagnosis import diagnosed_energy, froude_number, mixture_energy
 from ..physics.existing import lumped_mass_energy
 from ..physics.mechanisms import FORCE_MECHANISMS, MECHANISMS, PILEUP_FORMS
 from ..physics.runup import energy_height
@@ -238,6 +238,8 @@ def _derived(plan, full, results, stage) -> dict:
         maximum = np.max([energies[m] for m in plan.mechanisms], axis=0)
         d.update(pileup_probability=p, outside_mechanism_map=np.isnan(p).astype(float),
                  energy_diagnosed_kJ=diagnosed_energy(p, pile, energies["run-up"], maximum))
+        if "mechanism_draw" in full:     # a study's sample: the event's own mechanism (issue 26)
+            d["energy_mixture_kJ"] = mixture_energy(p, full["mechanism_draw"], pile, energies["run-up"], maximum)
     if plan.dem is not None and isinstance(stage, SurrogateDynamic):   # the DEM's forces, beside E_B
         d.update(stage(plan, full))
     if "discharge" in full and "width" not in full and plan.level.hydrograph is None:

@@ -71,8 +71,10 @@ OUTPUTS: dict[str, Output] = {o.base: o for o in (
        "indicator", "the dynamic level, direct runs", levels=_HALF),
     _o("overtopped_volume_m3", "debris volume overtopping the barrier", "m^3", "volume",
        "the dynamic level, direct runs; per candidate in `risk`", ("mechanism", "candidate")),
-    _o("energy_diagnosed_kJ", "diagnosed impact energy p E_pile-up + (1 - p) E_run-up", "kJ", "energy",
-       "mechanism_rule = 'diagnosed'", levels="ratings"),
+    _o("energy_diagnosed_kJ", "deprecated: the blend p E_pile-up + (1 - p) E_run-up (an energy no event has; "
+       "use energy_mixture_kJ)", "kJ", "energy", "mechanism_rule = 'diagnosed'", levels="ratings"),
+    _o("energy_mixture_kJ", "E_B of the event's diagnosed mechanism: pile-up with probability p, else run-up", "kJ",
+       "energy", "mechanism_rule = 'diagnosed', a study", levels="ratings"),
     _o("outside_mechanism_map", "outside the mechanism map", "-", "indicator", "mechanism_rule = 'diagnosed'",
        levels=_HALF),
     _o("pileup_probability", "probability of pile-up (mechanism map)", "-", "probability",

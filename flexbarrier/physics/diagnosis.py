@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["MechanismMap", "froude_number", "diagnosed_energy"]
+__all__ = ["MechanismMap", "froude_number", "diagnosed_energy", "mixture_energy"]
 
 G = 9.81
 
@@ -56,12 +56,16 @@ class MechanismMap:
     region: dict
     bootstrap: np.ndarray | None = None
     source: str = ""
+    #: how well it classifies its own 64 runs: in sample and leave-one-out (issue 26)
+    error: dict | None = None
 
     @classmethod
     def from_dict(cls, doc: dict) -> "MechanismMap":
         boot = doc.get("bootstrap")
+        error = {k: doc[k] for k in ("runs", "runs_pile_up", "misclassified_at_0.5", "misclassified_leave_one_out")
+                 if k in doc}
         return cls(float(doc["intercept"]), tuple(float(c) for c in doc["coef"]), dict(doc["region"]),
-                   None if boot is None else np.asarray(boot, dtype=float), str(doc.get("source", "")))
+                   None if boot is None else np.asarray(boot, dtype=float), str(doc.get("source", "")), error or None)
 
     def inside(self, friction_angle, velocity, depth, path_angle):
         """True where (phi, Fr, theta) lies in the region the classifier was fitted on."""
@@ -105,6 +109,22 @@ class MechanismMap:
         lo, hi = np.quantile(ps, [(1 - level) / 2, (1 + level) / 2], axis=0)
         inside = self.inside(phi, velocity, depth, theta)
         return np.where(inside, lo, np.nan), np.where(inside, hi, np.nan)
+
+
+def mixture_energy(p, draw, pileup_energy, runup_energy, maximum):
+    """An event's E_B under the diagnosed mechanism (issue 26): the pile-up energy where the event's
+    own uniform ``draw`` falls below p = p(pile-up), the run-up energy otherwise, the ``maximum``
+    outside the map (NaN p). A sample of the mixture P(E > e) = E[p 1(E_pu > e) + (1 - p) 1(E_ru > e)]:
+    an energy some event has, where the blend p E_pu + (1 - p) E_ru is one none has.
+
+    >>> [float(e) for e in mixture_energy(np.array([0.25, 0.25, np.nan]), np.array([0.1, 0.9, 0.5]),
+    ...                                   400.0, 200.0, 500.0)]
+    [400.0, 200.0, 500.0]
+    """
+    p = np.asarray(p, dtype=float)
+    pick = np.where(np.asarray(draw, dtype=float) < p, np.asarray(pileup_energy, dtype=float),
+                    np.asarray(runup_energy, dtype=float))
+    return np.where(np.isnan(p), maximum, pick)
 
 
 def diagnosed_energy(p, pileup_energy, runup_energy, maximum):

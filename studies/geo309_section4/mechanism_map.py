@@ -119,6 +119,13 @@ def fit(df, n_boot=400, seed=309):
         if 0 < y[i].sum() < len(i):       # a resample with one class has no boundary
             boot.append(coefficients(X[i], y[i]))
     p_hat = 1 / (1 + np.exp(-(beta[0] + X @ beta[1:])))
+    # leave-one-out (issue 26): each run predicted by the fit of the other 63 -- the error a new run
+    # meets, where the in-sample count flatters the map
+    loo = 0
+    for k in range(len(y)):
+        keep = np.arange(len(y)) != k
+        b = coefficients(X[keep], y[keep])
+        loo += int((1 / (1 + np.exp(-(b[0] + X[k] @ b[1:]))) >= 0.5) != (y[k] == 1))
     return {
         "model": "p(pile-up) = 1 / (1 + exp(-(intercept + sum(coef[k] * feature[k]))))",
         "features": list(FEATURES),
@@ -131,6 +138,7 @@ def fit(df, n_boot=400, seed=309):
                    "froude_number": [math.floor(X[:, 1].min() * 20) / 20, math.ceil(X[:, 1].max() * 20) / 20]},
         "runs": int(len(y)), "runs_pile_up": int(y.sum()), "runs_dropped": int(len(df) - len(ok)),
         "misclassified_at_0.5": int(((p_hat >= 0.5) != (y == 1)).sum()),
+        "misclassified_leave_one_out": loo,
         "source": "studies/geo309_section4/mechanism_map.py (Yade, 2,000 spheres a run, Table 4.1 balls, "
                   "a rigid 4 m barrier on a 2 m channel)",
         "criterion": "the DEM's diagnosis: run-up when the deposit surface falls toward the barrier by more "

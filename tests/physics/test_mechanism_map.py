@@ -165,8 +165,11 @@ def test_bad_rules_are_refused_in_one_line(model, message):
     assert str(e.value).startswith(message)
 
 
-def test_the_study_model_blends_per_sample_with_no_extra_draw():
-    from flexbarrier.study import Study
+def test_the_study_model_draws_each_events_mechanism():
+    """issue 26: a diagnosed study samples one more input, mechanism_draw ~ U(0, 1), drawn last (the other
+    inputs' samples are those of the study without it); energy_mixture_kJ is the pile-up energy where the
+    draw is below p, the run-up energy otherwise, the maximum outside the map; the deprecated blend stays."""
+    from flexbarrier.study import MECHANISM_DRAW, Study
     # phi above 20 deg lies outside the map on a 30 deg path (theta - phi >= 10 deg): both kinds of sample
     base = dict(SLOPE_SCENE, analysis=dict(samples=2000, seed=7),
                 uncertain={"basal_friction_angle": {"distribution": "uniform", "lower": 1.0, "upper": 25.0},
@@ -175,19 +178,23 @@ def test_the_study_model_blends_per_sample_with_no_extra_draw():
     plain = json.loads(json.dumps(base))
     del plain["model"]["mechanism_rule"]
     ref = Study.from_dict(plain)
-    assert study.joint.dimension == ref.joint.dimension       # no extra random input
+    assert study.joint.dimension == ref.joint.dimension + 1 and study.joint.uncertain[-1] == MECHANISM_DRAW
     x = study.joint.draw(np.random.default_rng(3), 500)
-    y, y0 = study.model()(x), ref.model()(x)
+    x0 = ref.joint.draw(np.random.default_rng(3), 500)
+    for k in ref.joint.uncertain:                                          # the same samples of the others
+        np.testing.assert_array_equal(x[k], x0[k])
+    y, y0 = study.model()(x), ref.model()(x0)
     np.testing.assert_array_equal(y["energy_kJ"], y0["energy_kJ"])     # the maximum is untouched
     m = load_mechanism_map()
     p = m.probability(x["basal_friction_angle"], x["velocity"], 0.5, 30.0)
     assert np.isfinite(p).any() and np.isnan(p).any()
     np.testing.assert_allclose(y["pileup_probability"], p, rtol=1e-12)
     pile = np.maximum(y["energy_kJ:pile-up-lo2000"], y["energy_kJ:pile-up-hubl2009"])
-    want = np.where(np.isnan(p), y["energy_kJ"], p * pile + (1 - p) * y["energy_kJ:run-up"])
-    np.testing.assert_allclose(y["energy_diagnosed_kJ"], want, rtol=1e-12)
+    want = np.where(np.isnan(p), y["energy_kJ"], np.where(x[MECHANISM_DRAW] < p, pile, y["energy_kJ:run-up"]))
+    np.testing.assert_array_equal(y["energy_mixture_kJ"], want)
+    blend = np.where(np.isnan(p), y["energy_kJ"], p * pile + (1 - p) * y["energy_kJ:run-up"])
+    np.testing.assert_allclose(y["energy_diagnosed_kJ"], blend, rtol=1e-12)
     np.testing.assert_array_equal(y["outside_mechanism_map"], np.isnan(p).astype(float))
-    assert (y["energy_diagnosed_kJ"] <= y["energy_kJ"] * (1 + 1e-12)).all()   # a weighted mean never exceeds the max
 
 
 def test_simulate_carries_the_diagnosed_curve_and_counts_samples_outside(tmp_path):
@@ -223,24 +230,49 @@ def test_simulate_with_the_diagnosed_rule_and_a_constant_force_writes_its_figure
     assert (tmp_path / "exceedance.png").stat().st_size > 10_000
 
 
-def test_select_and_calibrate_carry_the_diagnosed_energy_beside_the_maximum():
-    """select judges on the maximum and reports P(E_diag > rating) beside it; calibrate factors the
-    blend when asked (--output energy_diagnosed_kJ). The blend never exceeds the maximum, so its
-    exceedance at a rating is at most the maximum's, and its design value at most the maximum's."""
+def test_the_mixture_is_the_two_population_monte_carlo_and_calibrate_factors_it():
+    """issue 26: P(E_mix > e) = E[p 1(E_pu > e) + (1 - p) 1(E_ru > e)]. The reference is that expectation
+    computed directly on the same input samples (the two populations weighted by p, no draw); select's
+    mixture exceedance at each rating must hold it within its 99.9 % normal band, and calibrate's design
+    value of the mixture must be where the reference crosses the target."""
+    from scipy.stats import norm
+
     from flexbarrier.jobs import calibrate, select
     from flexbarrier.study import Study
-    d = dict(SLOPE_SCENE, analysis=dict(samples=20000, seed=7),
+    n = 40000
+    d = dict(SLOPE_SCENE, analysis=dict(samples=n, seed=7, block=n),
              uncertain={"basal_friction_angle": {"distribution": "uniform", "lower": 1.0, "upper": 19.0},
                         "velocity": {"distribution": "uniform", "lower": 4.0, "upper": 8.0}})
     study = Study.from_dict(d)
     doc = select(study, target=1e-2)
-    rec = doc["mechanism_rule"]
-    diag = {r["level"]: r["probability"] for r in rec["energy_diagnosed_kJ"]["exceedance"]}
-    for c in doc["candidates"]:
-        assert diag[c["energy_rating_kJ"]] <= c["probability"] + 1e-12
-    e_max = calibrate(study, target=1e-2)["design_value"]
-    e_diag = calibrate(study, target=1e-2, output="energy_diagnosed_kJ")
-    assert e_diag["output"] == "energy_diagnosed_kJ" and e_diag["design_value"] <= e_max
+    mix = {r["level"]: r for r in doc["mechanism_rule"]["energy_mixture_kJ"]["exceedance"]}
+    # the reference: the engine's block 0 of the same seed (one block of n), its inputs re-drawn here
+    x = study.joint.draw(np.random.default_rng(np.random.SeedSequence(7, spawn_key=(0,))), n)
+    y = study.model()(x)
+    p = y["pileup_probability"]
+    pile = np.maximum(y["energy_kJ:pile-up-lo2000"], y["energy_kJ:pile-up-hubl2009"])
+    run_up = y["energy_kJ:run-up"]
+
+    def reference(e):
+        w = np.where(np.isnan(p), (y["energy_kJ"] > e).astype(float), p * (pile > e) + (1 - p) * (run_up > e))
+        return float(w.mean())
+    checked = 0
+    for level, r in mix.items():
+        ref = reference(level)
+        se = math.sqrt(max(r["probability"] * (1 - r["probability"]), 1.0 / n) / n)
+        assert abs(r["probability"] - ref) <= norm.ppf(0.9995) * se, (level, r["probability"], ref)
+        checked += 0 < ref < 1
+    assert checked >= 2
+    cal = calibrate(study, target=1e-2, output="energy_mixture_kJ")
+    lo, hi = cal["design_value_ci"]
+    # the reference's own 1e-2 exceedance level, by bisection (the reference falls with e)
+    a, b = float(np.nanmin(run_up)), float(np.nanmax(y["energy_kJ"]))
+    for _ in range(60):
+        a, b = ((a + b) / 2, b) if reference((a + b) / 2) > 1e-2 else (a, (a + b) / 2)
+    assert lo <= (a + b) / 2 <= hi, (lo, (a + b) / 2, hi)
+    assert cal["design_value"] <= calibrate(study, target=1e-2)["design_value"] * (1 + 1e-9)   # never above the max
+    with pytest.warns(UserWarning, match="deprecated"):
+        calibrate(study, target=1e-2, output="energy_diagnosed_kJ")
 
 
 @pytest.mark.slow
@@ -252,5 +284,6 @@ def test_the_report_states_the_diagnosed_energy_beside_the_maximum(tmp_path):
                         "velocity": {"distribution": "uniform", "lower": 4.0, "upper": 8.0}})
     html = report(Study.from_dict(d), tmp_path / "r", samples=20000).read_text()
     sim = simulate(Study.from_dict(d), samples=20000)       # the same seed: the same numbers
-    q99 = sim["mechanism_rule"]["energy_diagnosed_kJ"]["quantiles"]["0.99"]
+    q99 = sim["mechanism_rule"]["energy_mixture_kJ"]["quantiles"]["0.99"]
     assert "Diagnosed by the DEM" in html and f"99th percentile of {q99:,.0f} kJ" in html
+    assert "leave-one-out" in html
