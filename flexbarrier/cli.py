@@ -190,7 +190,8 @@ def cmd_risk(args) -> int:
         from .plausibility import refuse, study_notes
         from .study import Study
         refuse(study_notes(Study.from_toml(args.study)))
-    doc = risk(args.study, hazard=args.hazard, catalogue=args.catalogue, exposure=args.exposure, options=opts)
+    doc = risk(args.study, hazard=args.hazard, catalogue=args.catalogue, exposure=args.exposure, method=args.method,
+               options=opts)
     args.seed_used = doc["seed"]
     _print_doc(args, doc, doc["study"] or args.study, "tables and figure")
     return 0

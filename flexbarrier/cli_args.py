@@ -192,6 +192,9 @@ def _add_study_commands(sub):
                    help="the products, with optional cost_* and life_years columns")
     k.add_argument("--exposure", metavar="EXPOSURE.toml", help="[[element]] tables: people, presence, value, "
                    "reach and vulnerability against the passed volume")
+    k.add_argument("--method", choices=["sampling", "subset"],
+                   help="sampling (default, [risk] method) or subset: subset simulation of each volume's failure "
+                        "(the closed forms; the failure rate only; --samples is then per level)")
     _add_long_run(k)
     r = _add_study_job(sub, "report", "one self-contained HTML report of every job")
     r.add_argument("--catalogue", metavar="FILE.csv")

@@ -404,7 +404,8 @@ def _dem_text(doc, title) -> str:
     status = doc.get("diagnosis_status")
     if status == "marginal":
         m, d = doc["diagnosis_margin_deg"], doc["deposit_depth_at_barrier_m"]
-        mech += (f" -- MARGINAL: {m:+.1f} deg from the criterion's line, the deposit "
+        where = "no surface could be fitted" if m is None else f"{m:+.1f} deg from the criterion's line"
+        mech += (f" -- MARGINAL: {where}, the deposit "
                  f"{'n/a' if d is None else f'{d:.2f} m'} deep at the barrier, its surface fitted over "
                  f"{doc['fitted_bins']} bins of 0.5 m (within 2 deg, under 3 particle diameters deep or under 5 "
                  "bins long is too close to tell)")
@@ -804,8 +805,8 @@ def _risk_text(doc, title) -> str:
             first += f"; selected: {d['name']}, the {sel['basis']}"
     else:
         first = "at this site, no candidate meets the criteria (reasons below)"
-    each = ("samples at each of" if doc["allocation"] == "equal" else
-            "samples a volume on average, in proportion to its rate, over")
+    each = {"equal": "samples at each of", "rate": "samples a volume on average, in proportion to its rate, over",
+            "subset": "runs a volume and candidate on average (subset simulation), over"}[doc["allocation"]]
     lines = [first, f"{title}: {doc['runs']:,} model runs ({doc['samples_per_volume']:,} {each} "
                     f"{len(doc['volumes_m3'])} volumes, {doc['volumes_m3'][0]:g} to {doc['volumes_m3'][-1]:g} m^3), "
                     f"seed {doc['seed']}, {doc['fidelity']['level']} level",

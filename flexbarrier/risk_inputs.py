@@ -26,6 +26,7 @@ SCALED_COLUMNS = ("velocity", "depth", "discharge", "width")
 
 _KEYS = {"volumes": "number of log-spaced volumes of the fragility (default 16)",
          "allocation": "equal or rate (runs in proportion to each volume's rate)",
+         "method": "sampling or subset (subset simulation of each volume's failure, the closed forms)",
          "tail": "last or drop", "scaling": "table or held", "discretisation": "fine or openquake",
          "target_annual_failure": "rate [1/yr]", "service_life_years": "years", "discount_rate": "per year",
          "discounting": "annual or continuous", "criteria": "hk-phi or user", "hazard": "table",
@@ -59,6 +60,7 @@ class RiskSettings:
     scaling: str | None = None          # None: "table" where the hazard gives scene columns, else "held"
     discretisation: str = "fine"
     allocation: str = "equal"
+    method: str = "sampling"
     target_annual_failure: float | None = None
     service_life_years: float = 50.0
     discount_rate: float = 0.0
@@ -83,7 +85,7 @@ class RiskSettings:
             n = _number("risk.volumes", data["volumes"], "a whole number >= 2", lambda x: x >= 2 and x == int(x))
             kw["volumes"] = int(n)
         for k, choices in (("tail", TAILS), ("scaling", ("table", "held")), ("discretisation", ("fine", "openquake")),
-                           ("allocation", ("equal", "rate")),
+                           ("allocation", ("equal", "rate")), ("method", ("sampling", "subset")),
                            ("discounting", DISCOUNTING), ("criteria", ("hk-phi", "user"))):
             if k in data:
                 kw[k] = _choice(f"risk.{k}", data[k], choices)

@@ -66,8 +66,8 @@ def diagnosis_status(margin_deg, depth_m, radius, bins=MIN_FITTED_BINS):
     """``"clear"``, or ``"marginal"`` within :data:`MARGINAL_DEG` of the line, where the deposit at the
     barrier is under :data:`THIN_DIAMETERS` particle diameters deep, or where the surface was fitted
     over fewer than :data:`MIN_FITTED_BINS` bins; None with nothing to judge."""
-    if margin_deg is None:
-        return None
+    if margin_deg is None:       # no surface to fit: a deposit too small for one, or none at all
+        return "marginal" if depth_m is not None and depth_m > 2.5 * radius else None
     thin = depth_m is None or depth_m < THIN_DIAMETERS * 2.0 * radius
     return "marginal" if abs(margin_deg) < MARGINAL_DEG or thin or bins < MIN_FITTED_BINS else "clear"
 

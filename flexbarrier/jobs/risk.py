@@ -602,14 +602,16 @@ def _fn_levels(exposure):
     return np.unique(np.concatenate([grid, [1.0, 10.0, 100.0, 1000.0, 1001.0]]))
 
 
-def risk(study_file, *, hazard=None, catalogue=None, exposure=None, options: RunOptions | None = None,
+def risk(study_file, *, hazard=None, catalogue=None, exposure=None, method=None, options: RunOptions | None = None,
          **settings):
     """Annual failure rate, costs and risk of each catalogue barrier at a site (issue 27).
 
     ``study_file``: the study (TOML) with its ``[risk]`` settings; ``hazard``: a HAZARD.csv (or
     ``[risk.hazard]``); ``catalogue``: the products (with optional cost columns); ``exposure``: an
-    EXPOSURE.toml. How it runs: ``options`` (:class:`~flexbarrier.jobs.RunOptions`), or its fields as
-    keywords; ``samples`` is per volume of the grid. Returns a :class:`~flexbarrier.documents.RiskDocument`.
+    EXPOSURE.toml; ``method``: "sampling" (default: ``[risk] method``) or "subset" (subset simulation of
+    each volume's failure: the failure rate only). How it runs: ``options``
+    (:class:`~flexbarrier.jobs.RunOptions`), or its fields as keywords; ``samples`` is per volume of the
+    grid (per level with "subset"). Returns a :class:`~flexbarrier.documents.RiskDocument`.
     """
     from ..documents import RiskDocument
     opts = RunOptions.of(options, settings)
@@ -618,6 +620,13 @@ def risk(study_file, *, hazard=None, catalogue=None, exposure=None, options: Run
     job = _prepare(study_file, hazard, catalogue, exposure, opts)
     opts = opts.with_(seed=job["ctx"].seed)
     fixed = job["study"].joint.dimension == 0
+    if (method or job["settings"].method) == "subset":
+        doc = _subset_document(job, opts, fixed)
+        doc["provenance"] = engine._provenance(t0, opts.executor, opts.workers)
+        out = RiskDocument(**doc)
+        if opts.out is not None:
+            _write(out, Path(opts.out))
+        return out
     samples = 1 if fixed else int(opts.samples or job["study"].settings.samples)
     block = min(engine.block_size(job["study"], job["probe"]), samples)
     if job["settings"].allocation == "rate" and not fixed:
@@ -671,7 +680,8 @@ def _prepare(study_file, hazard, catalogue, exposure, opts) -> dict:
     ctx = _Ctx([_Node(float(v), m, st.joint) for v, m, st in zip(nodes, models, studies)], cand_info, elements,
                _fn_levels(elements) if elements else np.zeros(0), quantities, seed)
     return {"study": study, "settings": rs, "hazard": hz, "scaling": scaling, "exposure": elements,
-            "usable": usable, "skipped": skipped, "dynamic": dynamic, "nodes": nodes, "probe": probe, "ctx": ctx}
+            "usable": usable, "skipped": skipped, "dynamic": dynamic, "nodes": nodes, "probe": probe, "ctx": ctx,
+            "node_studies": studies}
 
 
 def _document(job, tot, used, fixed) -> dict:
@@ -757,7 +767,8 @@ def _write(doc, out: Path):
         cands.append(row)
         for r in d["fragility"]:
             frag.append({"key": d["key"], "name": d["name"], **{k: v for k, v in r.items() if k != "by_mode"},
-                         **{f"p_{m}": (r["by_mode"].get(m) or {}).get("probability") for m in (*MODES, "union")}})
+                         **{f"p_{m}": ((r["by_mode"] or {}).get(m) or {}).get("probability")
+                            for m in (*MODES, "union")}})
         deag += [{"key": d["key"], "name": d["name"], **r} for r in d["deaggregation"]]
         fn += [{"key": d["key"], "name": d["name"], **r} for r in d["fn_curve"] or []]
     tables = {"risk_candidates": pd.DataFrame(cands), "fragility": pd.DataFrame(frag),
@@ -767,3 +778,81 @@ def _write(doc, out: Path):
     write_tables(out, tables)
     from .plots import _figure_risk
     _figure_risk(doc, out / "risk.png")
+
+
+# ------------------------------------------------------------------------------ subset simulation
+
+def _subset_document(job, opts, fixed) -> dict:
+    """The failure rate from a subset simulation of each candidate's risk margin at each volume
+    (issue 27: small P where plain sampling sees no failure). The volumes are independent runs (their
+    own seeds), so lambda's variance is the sum of the nodes' (delta method on their CoV); a volume whose
+    deepest level saw no failure carries its bound into ci_high. Costs and consequences need the
+    per-sample quantities subset simulation does not keep: null, and a warning says so."""
+    from .rare_routes import _subset_run
+    if fixed:
+        raise SceneError("method", "subset simulation needs at least one uncertain input", "subset")
+    if job["probe"].level.name != "closed-form":
+        raise SceneError("method", "subset at risk is for the closed forms: at the dynamic level the overtopped "
+                         "volume is the run's, not V - V_cap (use sampling)", "subset")
+    rs, hz, nodes, ctx = job["settings"], job["hazard"], job["nodes"], job["ctx"]
+    fine = _Integral(hz.curve, nodes, "openquake" if rs.discretisation == "openquake" else "fine")
+    coarse = _Integral(hz.curve, nodes, "coarse")
+    target = rs.target_annual_failure
+    p_min = 1e-6 if target is None else min(1e-6, 0.1 * target / float(fine.masses.sum()))
+    docs, runs = [], 0
+    for c, (cand, barrier) in enumerate(zip(ctx.candidates, job["usable"])):
+        rows = []
+        for i, node in enumerate(ctx.nodes):
+            study = job["node_studies"][i]
+            curve = _subset_run(study, node.model, f"risk_margin:{cand[0]}", ctx.seed + 1 + 1000 * c + i,
+                                p_min=p_min, level=0.0, opts=opts.with_(progress=False))
+            e = curve.exceedance(0.0)
+            runs += curve.n_calls
+            rows.append({"volume_m3": float(node.volume), "probability": e["probability"], "ci_low": e["ci_low"],
+                         "ci_high": e["ci_high"], "cov": None if not math.isfinite(e["cov"]) else e["cov"],
+                         "runs": curve.n_calls, "method": "subset", "undefined": 0, "by_mode": None})
+        docs.append(_subset_candidate(cand, barrier, rows, fine, coarse, nodes, hz, rs))
+    selected, basis = _select(docs, rs, [])
+    targeted = next((d["energy_rating_kJ"] for d in docs if target is not None
+                     and d["annual_rate"]["failure"]["ci_high"] <= target), None)
+    warnings = _warnings(hz, rs, job["scaling"], False, job["dynamic"], job["usable"], job["exposure"])
+    warnings.append({"key": "method", "message": "subset simulation gives each volume's failure probability only: "
+                     "no serviceability, costs, losses or F-N (run method 'sampling' for them)"})
+    return {"study": job["study"].name, "hazard": hz.describe(), "tail": rs.tail, "scaling": job["scaling"],
+            "volumes_m3": nodes.tolist(), "runs": runs, "samples_per_volume": int(round(runs / max(len(docs), 1)
+                                                                                          / len(nodes))),
+            "allocation": "subset", "seed": ctx.seed, "fidelity": {"level": job["probe"].level.name},
+            "discretisation": {"method": rs.discretisation,
+                               **{k: {d["key"]: d["discretisation"][k] for d in docs} for k in ("fine", "coarse")}},
+            "target_annual_failure": target, "service_life_years": rs.service_life_years,
+            "discounting": rs.discounting, "discount_rate": rs.discount_rate, "candidates": docs,
+            "selected": selected, "selection_basis": basis, "risk_targeted_rating_kJ": targeted,
+            "criteria": {"name": rs.criteria, **rs.criteria_lines()}, "skipped": job["skipped"],
+            "warnings": warnings, "stopped": None, "caveat": CAVEAT}
+
+
+def _subset_candidate(cand, barrier, rows, fine, coarse, nodes, hz, rs) -> dict:
+    """A candidate's record from its subset-simulated fragility (independent volumes)."""
+    p = np.array([r["probability"] for r in rows])
+    probit = (p > 0) & (p < 1)
+    lam = fine.indicator(p, probit)
+    g = fine.indicator_gradient(p, probit)
+    var = sum((g[i] * r["probability"] * r["cov"]) ** 2 for i, r in enumerate(rows) if r["cov"] is not None)
+    carry = sum(g[i] * r["ci_high"] for i, r in enumerate(rows) if r["probability"] == 0)
+    # lognormal, as each volume's subset interval (a rare rate's estimate is skewed: a normal interval
+    # around a low draw misses the truth above it)
+    s = math.sqrt(math.log1p(var / lam**2)) if lam > 0 else 0.0
+    f = {"estimate": lam, "ci_low": lam * math.exp(-Z95 * s), "ci_high": lam * math.exp(Z95 * s) + carry,
+         "conservative_high": fine.indicator(np.array([r["ci_high"] for r in rows]), np.zeros(len(rows), bool))}
+    life = rs.service_life_years
+    none = dict.fromkeys(("expected_annual_cost", "life_cycle_cost", "bcr", "expected_annual_loss",
+                          "potential_loss_of_life_per_year", "individual_risk_per_year", "fn_curve", "fn_verdict",
+                          "retained_volume_m3_per_year"))
+    return {"key": cand[0], "name": barrier.name, "energy_rating_kJ": barrier.energy_rating_kJ,
+            "height_m": barrier.height_m, "force_capacity_kN": barrier.force_capacity_kN, "fragility": rows,
+            "annual_rate": {"failure": f, "serviceability": None, "retained": None},
+            "annual_probability_failure": _transform(f, lambda x: -math.expm1(-x)),
+            "lifetime_probability_failure": _transform(f, lambda x: -math.expm1(-x * life)),
+            "return_period_failure_years": _transform(f, _period), **none,
+            "discretisation": {"fine": lam, "coarse": coarse.indicator(p, probit)},
+            "deaggregation": _deaggregation(fine, p, probit, nodes, hz.curve)}

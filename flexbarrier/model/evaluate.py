@@ -139,6 +139,16 @@ class Evaluation:
             self._kN[id(f)] = {m: np.asarray(r["design_force"]) / 1e3 for m, r in f.items()}
         return dict(self._kN[id(f)])
 
+    def retention_ratio(self, variant: int = 0) -> np.ndarray:
+        """V / V_cap(H) at a variant's height, largest over the mechanisms that leave a deposit: > 1
+        exactly where the closed forms' overtopped volume is > 0 (``risk``'s continuous limit state)."""
+        plan = self.plan
+        heights = stages.stack_heights(self.inputs, plan.heights)
+        height = heights[plan.variant_height[variant]] if len(plan.heights) > 1 else heights
+        v = np.asarray(self.inputs["volume"], dtype=float)
+        out = [v / stages.capacity_volume(self.inputs, m, height) for m in plan.mechanisms if m in FORCE_MECHANISMS]
+        return largest(out) if out else np.zeros(np.shape(v))
+
     def overtopped_m3(self, variant: int = 0) -> np.ndarray:
         """The debris volume a variant's barrier cannot retain [m^3], largest over the mechanisms
         that leave a deposit (issue 27: its overtopping is this > 0, not the energy height): its

@@ -29,10 +29,12 @@ class Verdict:
     and modes: ``energy`` and ``overtopping`` (bool per sample), ``capacity`` and ``force`` (0/1, NaN
     where the sample is undefined); ``fail`` is 1 where any mode is."""
 
-    __slots__ = ("fail", "margin", "force_exceeded", "modes")
+    __slots__ = ("fail", "margin", "force_exceeded", "modes", "ratios")
 
-    def __init__(self, fail, margin, force_exceeded, modes):
+    def __init__(self, fail, margin, force_exceeded, modes, ratios=None):
         self.fail, self.margin, self.force_exceeded, self.modes = fail, margin, force_exceeded, modes
+        #: demand over capacity of each mode (``energy``, ``height``, ``capacity:<m>``, ``force``)
+        self.ratios = ratios or {}
 
 
 def largest(arrays):
@@ -73,12 +75,12 @@ def judge_variant(ev, index: int, cache: dict | None = None) -> Verdict:
                  if v.checks_height else None,
                  "capacity": np.asarray(dyn_fail, dtype=float) if run is not None else None}
     fail = (exceeded | over | (np.asarray(dyn_fail) > 0)).astype(float)
-    ratios = [np.asarray(energy, dtype=float) / v.rating]
+    ratios = {"energy": np.asarray(energy, dtype=float) / v.rating}
     if v.checks_height:
-        ratios.append(np.asarray(height, dtype=float) / v.height)
+        ratios["height"] = np.asarray(height, dtype=float) / v.height
     if run is not None:   # a sample the dynamic model could not finish stays NaN
         fail = np.where(np.isnan(dyn_fail), np.nan, fail)
-        ratios += [np.asarray(run[f"capacity_ratio:{m}"], dtype=float) for m in dyn]
+        ratios.update({f"capacity:{m}": np.asarray(run[f"capacity_ratio:{m}"], dtype=float) for m in dyn})
     over_force = None
     forces = ev.design_forces_kN(index)
     if v.force_capacity is not None and forces:
@@ -88,9 +90,9 @@ def judge_variant(ev, index: int, cache: dict | None = None) -> Verdict:
         # no force to judge (a run past its capacity gives none, issue 26): a failure by another
         # mode stands, anything else is undefined
         fail = np.where(np.isnan(over_force), np.where(fail == 1.0, 1.0, np.nan), np.fmax(fail, over_force))
-        ratios.append(force / v.force_capacity)
-    margin = np.broadcast_to(largest(ratios), (n,)) - 1.0
-    return Verdict(fail, margin, over_force, modes)
+        ratios["force"] = force / v.force_capacity
+    margin = np.broadcast_to(largest(ratios.values()), (n,)) - 1.0
+    return Verdict(fail, margin, over_force, modes, ratios)
 
 
 def judge(ev, cache: dict | None = None) -> list[Verdict]:

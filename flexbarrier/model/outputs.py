@@ -81,6 +81,8 @@ OUTPUTS: dict[str, Output] = {o.base: o for o in (
        "mechanism_rule = 'diagnosed'", levels=_HALF),
     _o("fail", "candidate fails", "-", "indicator", "a catalogue", ("candidate",), _HALF),
     _o("margin", "candidate's margin (> 0: fails)", "-", "margin", "a catalogue", ("candidate",)),
+    _o("risk_margin", "candidate's margin with overtopping as V / V_cap (> 0: fails, risk's event)", "-", "margin",
+       "`risk`", ("candidate",)),
     _o("force_exceeded", "design force above the candidate's force capacity", "-", "indicator",
        "a catalogue with force_capacity_kN", ("candidate",), _HALF),
     _o("fails_by_energy", "E_B above the candidate's rating", "-", "indicator", "a catalogue", ("candidate",),

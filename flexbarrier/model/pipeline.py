@@ -76,8 +76,12 @@ def named_outputs(ev: Evaluation, *, direct: bool = True, overtopped: bool = Fal
         for mode in ("energy", "overtopping", "capacity"):    # which way it fails (select's by_mode)
             if verdict.modes.get(mode) is not None:
                 out[name(f"fails_by_{mode}", v.key)] = np.broadcast_to(verdict.modes[mode], (n,))
-        if overtopped:
+        if overtopped:     # risk (issue 27): overtopping is the overtopped volume, and its limit state V / V_cap
             out[name("overtopped_volume_m3", v.key)] = np.broadcast_to(ev.overtopped_m3(v.index), (n,))
+            ratios = [r for k, r in verdict.ratios.items() if k != "height"]
+            if v.checks_height:
+                ratios.append(ev.retention_ratio(v.index))
+            out[name("risk_margin", v.key)] = np.broadcast_to(largest(ratios), (n,)) - 1.0
     return out
 
 

@@ -242,15 +242,20 @@ def load_cases(inputs, mechanism, height, impact, duration) -> dict:
     return out
 
 
-def overtopped_volume(inputs, mechanism, height):
-    """What a barrier of ``height`` cannot retain at Delta = 0: max(V - V_cap, 0) [m^3] (0 without a
-    height, NaN without a barrier width)."""
+def capacity_volume(inputs, mechanism, height):
+    """The volume a barrier of ``height`` retains at Delta = 0, V_cap [m^3] (inf without a height, NaN
+    without a barrier width)."""
     wb = inputs.get("barrier_width", inputs.get("width"))
     if wb is None:
         return np.full(np.shape(inputs["volume"]), np.nan)
-    cap = retention_capacity(wb, rear_angle(inputs, mechanism), inputs.get("path_angle", 0.0),
-                             np.inf if height is None else height)
-    return np.maximum(np.asarray(inputs["volume"], dtype=float) - cap, 0.0)
+    return retention_capacity(wb, rear_angle(inputs, mechanism), inputs.get("path_angle", 0.0),
+                              np.inf if height is None else height)
+
+
+def overtopped_volume(inputs, mechanism, height):
+    """What a barrier of ``height`` cannot retain at Delta = 0: max(V - V_cap, 0) [m^3] (0 without a
+    height, NaN without a barrier width)."""
+    return np.maximum(np.asarray(inputs["volume"], dtype=float) - capacity_volume(inputs, mechanism, height), 0.0)
 
 
 def overflow_layer(inputs, height):

@@ -166,7 +166,8 @@ def test_how_sure_a_diagnosis_is():
     assert diagnosis_status(1.9, 2.0, r, bins=8) == "marginal" == diagnosis_status(-1.9, 2.0, r, bins=8)
     assert diagnosis_status(3.8, 0.80, r, bins=8) == "marginal"            # thin at the barrier
     assert diagnosis_status(3.8, 2.0, r, bins=4) == "marginal"             # a heap under 2.5 m long
-    assert diagnosis_status(None, 2.0, r) is None
+    assert diagnosis_status(None, 2.0, r) == "marginal"                   # a deposit too small to fit a surface to
+    assert diagnosis_status(None, 0.0, r) is None                          # no deposit: nothing to judge
     # a level pool 1 m deep over 10 bins of a 30 deg bed: clear, its depth the last bin's
     level = [[float(x), 1.0 + x * math.tan(math.radians(30))] for x in range(10)]
     f = honesty_fields(level, dem.surface_angle(level, 30.0, r), 0.1, r)
@@ -182,7 +183,7 @@ def test_a_small_heap_is_marginal_and_its_force_unconverged():
     from flexbarrier.scene import Scene as _Scene
     a2 = _Scene.from_toml(Path(__file__).resolve().parents[2] / "flexbarrier" / "examples" / "a2.toml")
     doc = dem.run(a2, {}, material="frictional", particles=250, threads=2)
-    assert doc["fitted_bins"] < 5 and doc["diagnosis_status"] == "marginal", doc["fitted_bins"]
+    assert doc["fitted_bins"] < 5 and doc["diagnosis_status"] == "marginal", doc["fitted_bins"]   # 2-3 bins
     assert doc["force_basis"].startswith("not converged") and "MARGINAL" in doc.text()
 
 

@@ -47,10 +47,10 @@ b = 0.7
 RATING = 5000.0        # kJ
 
 
-def lumped_truth():
+def lumped_truth(rating=RATING):
     s2 = math.log1p((2.0 / 8.0) ** 2)
     mu, beta = math.log(8.0) - s2 / 2, 2 * math.sqrt(s2)
-    ln_theta = math.log(RATING * 1e3) - math.log(2000.0 / 2) - 2 * mu
+    ln_theta = math.log(rating * 1e3) - math.log(2000.0 / 2) - 2 * mu
 
     def frag(v):
         return special.ndtr((math.log(v) - ln_theta) / beta)
@@ -356,3 +356,25 @@ def test_report_ends_with_the_risk_section(tmp_path, capsys):
     first = risk(study, catalogue=cat, options=RunOptions(samples=1024)).text().splitlines()[0]
     assert "Risk per year at the site" in page and first in page and 'alt="risk.png"' in page
     assert not (out / ".checkpoint-risk").exists() and (out / "risk_candidates.csv").exists()
+
+
+def test_subset_simulation_reaches_a_rare_failure_rate(tmp_path):
+    # an 800,000 kJ "product": E = 1000 V U^2 exceeds it at 2,000 m^3 only above U = 20 m/s, 3.9 sd up U's
+    # lognormal (P = 6e-5, far less below), where 2,000 plain samples a volume see nothing; subset
+    # simulation of the risk margin at each volume
+    truth, frag = lumped_truth(800_000.0)
+    study, cat = write(tmp_path, LUMPED), catalogue(tmp_path, "name,energy_rating_kJ\nR,800000\n")
+    covered, top_covered = 0, 0
+    for seed in range(10):          # 95 % intervals: >= 8 of 10 seeds (P(<= 7 | 0.95) = 1 %)
+        c = risk(study, catalogue=cat, method="subset", options=RunOptions(samples=1000, seed=seed))["candidates"][0]
+        f, top = c["annual_rate"]["failure"], c["fragility"][-1]
+        covered += f["ci_low"] <= truth <= f["ci_high"]
+        top_covered += top["ci_low"] <= frag(top["volume_m3"]) <= top["ci_high"]
+    assert covered >= 8 and top_covered >= 8
+    doc = risk(study, catalogue=cat, method="subset", options=RunOptions(samples=1000))
+    d = doc["candidates"][0]
+    f = d["annual_rate"]["failure"]
+    assert all(r["method"] == "subset" for r in d["fragility"]) and doc["allocation"] == "subset"
+    assert d["expected_annual_cost"] is None and any(w["key"] == "method" for w in doc["warnings"])
+    plain = risk(study, catalogue=cat, options=RunOptions(samples=2000))["candidates"][0]["annual_rate"]["failure"]
+    assert plain["estimate"] == 0.0 and plain["ci_high"] > 10 * f["ci_high"]      # what plain sampling cannot see
