@@ -811,14 +811,15 @@ def _risk_text(doc, title) -> str:
                     f"{len(doc['volumes_m3'])} volumes, {doc['volumes_m3'][0]:g} to {doc['volumes_m3'][-1]:g} m^3), "
                     f"seed {doc['seed']}, {doc['fidelity']['level']} level",
              f"{'barrier':24s} {'MEL kJ':>8s} {'H m':>5s} {'failures/yr':>11s} {'95 % interval':>21s} "
-             f"{'P in ' + format(life, 'g') + ' yr':>10s} {'life-cycle cost':>15s}  feasible"]
+             f"{'P in ' + format(life, 'g') + ' yr':>10s} {'life-cycle cost [95 %]':>28s}  feasible"]
     for d in doc["candidates"]:
         f = d["annual_rate"]["failure"]
         h = f"{d['height_m']:.1f}" if d["height_m"] else "-"
-        lcc = sig(d["life_cycle_cost"]["estimate"], 3) if d["life_cycle_cost"] else "-"
+        c = d["life_cycle_cost"]
+        lcc = f"{sig(c['estimate'], 4)} [{sig(c['ci_low'], 4)}, {sig(c['ci_high'], 4)}]" if c else "-"
         lines.append(f"{d['name']:24s} {d['energy_rating_kJ']:8,.0f} {h:>5s} {f['estimate']:11.3g} "
                      f"[{f['ci_low']:9.3g}, {f['ci_high']:9.3g}] {d['lifetime_probability_failure']['estimate']:10.3g} "
-                     f"{lcc:>15s}  {'yes' if d['feasible'] else 'no'}"
+                     f"{lcc:>28s}  {'yes' if d['feasible'] else 'no'}"
                      f"{'  <- selected' if sel and d['key'] == sel['key'] else ''}")
     lines.append("")
     for d in doc["candidates"]:
