@@ -173,9 +173,15 @@ def _force_panel(ax, res, catalogue):
                     clip_on=True)
     ax.set_ylim(max(1.0 / res.samples, 1e-7), 1.0)
     _plain_log_ticks(ax, x=False)
-    ax.set_xlabel("design force [kN] (dashed: catalogue force capacities)")
+    ax.set_xlabel("design force [kN]" + (" (dashed: catalogue force capacities)"
+                                         if any(b.force_capacity_kN for b in catalogue) else ""))
     ax.set_ylabel("P(design force > level) [-]")
     ax.legend(fontsize=TEXT_PT, loc="upper right")
+    if "capacity_exceeded" in res.outputs:     # said first (issue 26): those samples have no design force
+        r = res.exceedance_rows("capacity_exceeded")[0]
+        ax.set_title(f"capacity exceeded in {r['probability']:.3g} of samples [{r['ci_low']:.3g}, "
+                     f"{r['ci_high']:.3g}]:\nno design force there (a locked-up net is a failure)",
+                     fontsize=TEXT_PT + 1, color="C3")
 
 
 @plain_text
@@ -293,6 +299,7 @@ def _figure_risk(doc, path):
             else "default")
     ax.set(xscale="log", yscale="log", xlabel="debris volume reaching the barrier v [m$^3$]",
            ylabel="annual rate of events >= v [1/yr]", title=f"hazard ({hz['model']}, tail '{doc['tail']}')")
+    _plain_log_ticks(ax)
     ax = axes[0, 1]
     for k, d in enumerate(doc["candidates"]):
         vol = [r["volume_m3"] for r in d["fragility"]]
@@ -302,6 +309,7 @@ def _figure_risk(doc, path):
         ax.plot(vol, p, "o-", color=f"C{k % 10}", ms=3, label=f"{d['name']} ({d['energy_rating_kJ']:,.0f} kJ)")
     ax.set(xscale="log", xlabel="debris volume v [m$^3$]", ylabel="P(failure | v) [-]", ylim=(-0.02, 1.02),
            title="fragility, 95 % intervals")
+    _plain_log_ticks(ax, y=False)
     ax.legend(fontsize=TEXT_PT, loc="upper left")
     ax = axes[1, 0]
     for k, d in enumerate(doc["candidates"]):
@@ -310,6 +318,7 @@ def _figure_risk(doc, path):
         ax.plot(np.array(mids)[rate > 0], rate[rate > 0], "o-", color=f"C{k % 10}", ms=3)
     ax.set(xscale="log", yscale="log", xlabel="debris volume v [m$^3$]",
            ylabel="failures a year from the bin [1/yr]", title="deaggregation (the last bin holds the tail)")
+    _plain_log_ticks(ax)
     _rate_panel(axes[0, 2], doc)
     _cost_panel(axes[1, 2], doc)
     ax = axes[1, 1]
@@ -326,6 +335,7 @@ def _figure_risk(doc, path):
                         color=f"C{k % 10}", label=f"{d['name']}: {d['fn_verdict']}")
         ax.set(xscale="log", yscale="log", xlabel="fatalities N [-]", ylabel="rate of events with >= N [1/yr]",
                title=f"F-N against '{cr['name']}' (judged from N = 1)")
+        _plain_log_ticks(ax)
         ax.legend(fontsize=TEXT_PT, loc="lower left")
     else:
         ax.text(0.5, 0.5, "no exposure (--exposure): no F-N curve", ha="center", va="center",
@@ -354,6 +364,7 @@ def _rate_panel(ax, doc):
         ax.axhline(doc["target_annual_failure"], color="0.4", ls="--", lw=0.8,
                    label=f"target {doc['target_annual_failure']:g}/yr")
     ax.set_yscale("log")
+    _plain_log_ticks(ax, x=False)
     ax.set_xticks(x, [d["name"] for d in cands], rotation=30, ha="right", fontsize=TEXT_PT)
     ax.set(ylabel="annual failure rate [1/yr]", title="how often each fails at the site")
     ax.legend(fontsize=TEXT_PT, loc="upper right")

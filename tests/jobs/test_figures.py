@@ -92,10 +92,32 @@ def test_every_figure_is_readable_at_page_size(saved, tmp_path):
     calibrate(study, target=1e-3, samples=20_000, out=tmp_path / "cal")
     select(study, target=1e-2, samples=20_000, out=tmp_path / "sel")
     simulate(study, samples=1000, out=tmp_path / "sus", method="subset")
+    from flexbarrier.jobs import risk
+    hk = ROOT / "studies" / "risk_hk_example"
+    risk(hk / "study.toml", hazard=hk / "hazard.csv", catalogue=hk / "catalogue.csv", exposure=hk / "exposure.toml",
+         samples=2000, out=tmp_path / "risk")
     names = [n for n, _ in saved]
-    assert {"exceedance.png", "design_factor.png", "selection.png"} <= set(names) and len(saved) >= 5
+    assert {"exceedance.png", "design_factor.png", "selection.png", "risk.png"} <= set(names) and len(saved) >= 6
     for name, (small, unitless, outside, over) in saved:
         assert not over, (name, "legend over the tail of", over)
         assert not small, (name, small)
         assert not unitless, (name, unitless)
         assert not outside, (name, outside)
+
+
+
+@pytest.mark.slow
+def test_the_force_panel_says_first_how_often_the_capacity_was_exceeded(monkeypatch, tmp_path):
+    """issue 26: a force from a run past its capacity is no design force; the figure says in how many
+    samples that happened, above the force curve."""
+    titles = []
+    real = plots._save_figure
+
+    def keep(fig, path):
+        titles.extend(ax.get_title() for ax in fig.axes)
+        real(fig, path)
+    monkeypatch.setattr(plots, "_save_figure", keep)
+    study = Study.from_toml(ROOT / "tests" / "data" / "knife_edge_dynamic.toml")
+    doc = simulate(study, samples=256, out=tmp_path)
+    r = doc["outputs"]["capacity_exceeded"]["exceedance"][0]
+    assert any(t.startswith(f"capacity exceeded in {r['probability']:.3g} of samples") for t in titles), titles
