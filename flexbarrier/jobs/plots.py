@@ -364,7 +364,7 @@ def _rate_panel(ax, doc):
         ax.axhline(doc["target_annual_failure"], color="0.4", ls="--", lw=0.8,
                    label=f"target {doc['target_annual_failure']:g}/yr")
     ax.set_yscale("log")
-    _plain_log_ticks(ax, x=False)
+    _plain_log_ticks(ax, x=False, minor_y=float(hi.max()) / float(lo.min()) < 100)   # labels within two decades
     ax.set_xticks(x, [d["name"] for d in cands], rotation=30, ha="right", fontsize=TEXT_PT)
     ax.set(ylabel="annual failure rate [1/yr]", title="how often each fails at the site")
     ax.legend(fontsize=TEXT_PT, loc="upper right")
