@@ -40,7 +40,8 @@ def _inspect(fig):
     renderer = fig.canvas.get_renderer()
     box = fig.bbox
     # tick labels of ticks beyond the view limits exist as artists but are not drawn
-    ticks = {id(t) for ax in fig.axes for t in ax.get_xticklabels() + ax.get_yticklabels()}
+    ticks = {id(t) for ax in fig.axes for minor in (False, True)
+             for t in ax.get_xticklabels(minor=minor) + ax.get_yticklabels(minor=minor)}
     for t in fig.findobj(Text):
         if not t.get_visible() or not t.get_text().strip():
             continue
