@@ -378,3 +378,11 @@ def test_subset_simulation_reaches_a_rare_failure_rate(tmp_path):
     assert d["expected_annual_cost"] is None and any(w["key"] == "method" for w in doc["warnings"])
     plain = risk(study, catalogue=cat, options=RunOptions(samples=2000))["candidates"][0]["annual_rate"]["failure"]
     assert plain["estimate"] == 0.0 and plain["ci_high"] > 10 * f["ci_high"]      # what plain sampling cannot see
+
+
+@pytest.mark.slow
+def test_two_worker_processes_give_the_same_numbers(tmp_path):
+    study, cat = write(tmp_path, LUMPED.replace("samples = 4000", "samples = 4000\nblock = 1000")), catalogue(tmp_path)
+    one = risk(study, catalogue=cat)
+    two = risk(study, catalogue=cat, workers=2, executor="processes")
+    assert one["candidates"] == two["candidates"] and one["runs"] == two["runs"]
