@@ -204,7 +204,10 @@ def cmd_report(args) -> int:
     study, opts = _study_common(args)
     path = report(study, args.out, catalogue=args.catalogue, rating=args.rating, hazard=args.hazard,
                   exposure=args.exposure, options=opts)
-    print(dumps({"report": str(path)}) if args.json else f"report written to {path}")
+    if args.json:     # the answer and the figures' paths (report.json), not only the page's path
+        print((Path(path).parent / "report.json").read_text().strip())
+    else:
+        print(f"report written to {path}")
     return 0
 
 

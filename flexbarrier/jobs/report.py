@@ -55,6 +55,7 @@ def report(study: Study, out, *, catalogue=None, rating="mel", hazard=None, expo
     tmp = out / ".report.html.part"
     tmp.write_text(body, encoding="utf-8")
     os.replace(tmp, path)
+    _summary(out, path, parts, rating, risk_doc)
     if not parts[-1]:     # nothing stopped: nothing left to resume
         for part in ("simulate", "sobol", "select", "risk"):
             shutil.rmtree(out / f".checkpoint-{part}", ignore_errors=True)
@@ -85,6 +86,19 @@ def _run_parts(study, opts, *, catalogue, rating):
     stops = [f"{name}: {d['stopped']['message']}" for name, d in (("curves", sim), ("Sobol indices", sens),
                                                                   ("selection", sel[0])) if d.get("stopped")]
     return sim, sens, cal, sel, stops
+
+
+def _summary(out, path, parts, rating, risk_doc):
+    """``report.json`` beside the page (issue 29: ``report --json`` printed only the path): the answer,
+    the risk answer where there is one, what stopped, and the figures embedded in the page."""
+    import json
+
+    from ..io import write_text_atomic
+    sim, sens, cal, sel, stops = parts
+    doc = {"report": str(path), "answer": _answer(cal, sel, rating),
+           "risk_answer": None if risk_doc is None else risk_doc.text().splitlines()[0],
+           "stopped": list(stops), "figures": sorted(str(p) for p in Path(out).glob("*.png"))}
+    write_text_atomic(Path(out) / "report.json", json.dumps(doc, indent=1) + "\n")
 
 
 def _risk_part(study, opts, catalogue, hazard, exposure, parts):

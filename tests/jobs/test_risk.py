@@ -356,6 +356,12 @@ def test_report_ends_with_the_risk_section(tmp_path, capsys):
     first = risk(study, catalogue=cat, options=RunOptions(samples=1024)).text().splitlines()[0]
     assert "Risk per year at the site" in page and first in page and 'alt="risk.png"' in page
     assert not (out / ".checkpoint-risk").exists() and (out / "risk_candidates.csv").exists()
+    # report --json: the answers and the figures, not only the page's path (issue 29)
+    code = main(["report", str(study), "--catalogue", str(cat), "--samples", "1024", "--out", str(out), "--json",
+                 "--overwrite"])
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 0 and summary["risk_answer"] == first and summary["answer"].startswith("At P = ")
+    assert summary["report"] == str(out / "report.html") and str(out / "risk.png") in summary["figures"]
 
 
 def test_subset_simulation_reaches_a_rare_failure_rate(tmp_path):
