@@ -351,7 +351,8 @@ def test_report_ends_with_the_risk_section(tmp_path, capsys):
     study, cat = write(tmp_path, LUMPED), catalogue(tmp_path)
     out = tmp_path / "rep"
     code = main(["report", str(study), "--catalogue", str(cat), "--samples", "1024", "--out", str(out)])
-    assert code == 0, capsys.readouterr().err
+    printed = capsys.readouterr()
+    assert code == 0 and printed.out.startswith("report written to"), printed.err
     page = (out / "report.html").read_text()
     first = risk(study, catalogue=cat, options=RunOptions(samples=1024)).text().splitlines()[0]
     assert "Risk per year at the site" in page and first in page and 'alt="risk.png"' in page
@@ -359,7 +360,9 @@ def test_report_ends_with_the_risk_section(tmp_path, capsys):
     # report --json: the answers and the figures, not only the page's path (issue 29)
     code = main(["report", str(study), "--catalogue", str(cat), "--samples", "1024", "--out", str(out), "--json",
                  "--overwrite"])
-    summary = json.loads(capsys.readouterr().out)
+    printed = capsys.readouterr()
+    assert code == 0, printed.err
+    summary = json.loads(printed.out)
     assert code == 0 and summary["risk_answer"] == first and summary["answer"].startswith("At P = ")
     assert summary["report"] == str(out / "report.html") and str(out / "risk.png") in summary["figures"]
 
