@@ -287,6 +287,10 @@ def _simulate_text(doc, title) -> str:
         lines += ["", f"capacity exceeded in {r['probability']:.4g} of samples [{r['ci_low']:.4g}, "
                       f"{r['ci_high']:.4g}]: those have no design force (a locked-up net's reaction is a failure, "
                       "not a load to design for)"]
+    for m, rec in (doc.get("energy_ledger_kJ") or {}).items():   # where the energy went, on average (issue 26)
+        means = {t: (v["mean"] if rec["samples"] else None) for t, v in rec["terms"].items()}
+        lines.append(_ledger_line(m, means).replace("energy ledger,", f"mean energy ledger over {rec['samples']:,} "
+                                                    "defined samples,", 1))
     if f is not None:
         lines += ["", f"design force: mean {f['mean']:,.1f} kN (s.e. {f['mean_se']:.2g}); quantiles [kN]: "
                   + ", ".join(f"{p}: {v:,.0f}" for p, v in f["quantiles"].items())]
@@ -543,6 +547,7 @@ class SimulateDocument(_Stated, Document):
     mechanism_rule: dict = ABSENT   # [model] mechanism_rule = "diagnosed"
     at_targets: list = ABSENT       # the design values at the study's target probabilities (jobs.simulate._at_targets)
     force_capacity: list = ABSENT   # P(design force > each catalogue force capacity)
+    energy_ledger_kJ: dict = ABSENT   # the dynamic level: each ledger term's mean per mechanism (issue 26)
     warnings: list = ABSENT     # implausible values, each {key, value, rule, message} (flexbarrier.plausibility)
     provenance: dict
 

@@ -242,3 +242,21 @@ def test_below_froude_3_82_the_dynamic_hubl_run_is_said_to_equal_lo():
     assert a["peak_force_kN"] == pytest.approx(b["peak_force_kN"], rel=1e-9)
     fast = assessment_record(assess(_slow_flow(9.0, 0.5)))           # Fr = 4.06: Hubl's gamma_H < 1, its own run
     assert "hubl_equals_lo" not in fast["fidelity"]
+
+
+def test_simulate_carries_the_mean_ledger_which_closes():
+    """issue 26: the ledger as a job output -- each term's mean over the defined samples; the identity
+    holds for each sample, so for the means: in (kinetic + potential) + created = what went out."""
+    from flexbarrier import Study
+    from flexbarrier.jobs import simulate
+    study = Study.from_toml(Path(__file__).resolve().parent / "data" / "knife_edge_dynamic.toml")
+    doc = simulate(study, samples=256)
+    rec = doc["energy_ledger_kJ"]["pile-up-lo2000"]
+    t = {k: v["mean"] for k, v in rec["terms"].items()}
+    # the samples a ledger is averaged over are those whose barrier work is defined (the same runs)
+    undefined = (doc.get("undefined") or {}).get("counts", {}).get("barrier_work_kJ", 0)
+    assert 0 < rec["samples"] == 256 - undefined
+    went = sum(t[k] for k in ("barrier_work", "deposit_dissipation", "friction", "damping", "merge_loss",
+                              "deposition_potential", "overtopped_kinetic", "remaining_kinetic"))
+    assert t["kinetic_arrived"] + t["potential_released"] + t["created"] == pytest.approx(went, rel=1e-6)
+    assert t["created"] <= 1e-3 * (t["kinetic_arrived"] + t["potential_released"])   # the defined samples only

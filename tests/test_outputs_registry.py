@@ -58,3 +58,9 @@ def test_continuous_outputs_leave_out_indicators_and_candidates():
     assert outputs.levels(names, {"ratings": [1.0], "capacity": [6.0]}) == {
         "energy_kJ": [1.0], "energy_kJ:run-up": [1.0], "capacity_exceeded": [0.5],
         "max_deflection_m": [6.0], "energy_from_nothing": [0.5]}
+
+
+def test_the_ledger_outputs_are_the_ledgers_terms():
+    # outputs.py lists the terms itself (the registry imports no physics): they must be stages.LEDGER's
+    from flexbarrier.model.stages import LEDGER
+    assert tuple(k[len("ledger_"):-len("_kJ")] for k in outputs.OUTPUTS if k.startswith("ledger_")) == LEDGER

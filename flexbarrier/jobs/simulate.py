@@ -151,6 +151,19 @@ def _width_domain(res, limit) -> dict:
     return rec
 
 
+def _ledger_record(res, names) -> dict:
+    """Per dynamically modelled mechanism, each ledger term's mean over the samples that are defined
+    (a sample that created energy is undefined: not averaged in), with its standard error, and the
+    samples behind them (issue 26: the ledger as a job output)."""
+    out = {}
+    for name in names:
+        term, m = name[len("ledger_"):].rsplit("_kJ:", 1)
+        mo = res.moments(name)
+        rec = out.setdefault(m, {"samples": res.samples - res.undefined(name), "terms": {}})
+        rec["terms"][term] = {"mean": mo["mean"], "mean_se": mo["mean_se"]}
+    return out
+
+
 def diagnosed_record(res, settings=None) -> dict:
     """The diagnosed mechanism rule's part of a job's JSON (issue 15): E_diag's curve beside the
     maximum's, the mean p(pile-up) over the samples inside the mechanism map, and how many fell
@@ -277,7 +290,8 @@ def _simulate(study, opts: RunOptions, *, catalogue=None):
     # the outputs with a curve, and the levels of every output the model gives: from the registry
     outputs = [k for k, o in OUTPUTS.items() if o.curve and k in probe]
     levels = output_levels(probe, _level_sources(study, model, e_levels, f_levels, h_levels))
-    res = _run(study, model, levels, opts, keep=outputs)
+    ledger = [k for k in probe if k.startswith("ledger_")]      # the dynamic level's, direct runs (issue 26)
+    res = _run(study, model, levels, opts, keep=outputs + ledger)
     doc = {"study": study.name, "method": "sampling", "samples": res.samples, "seed": seed,
            "sampler": res.plan.sampler, "held": study.scene.held, "fidelity": _fidelity(study, model),
            "outputs": {name: _output_record(res, name) for name in outputs},
@@ -296,6 +310,8 @@ def _simulate(study, opts: RunOptions, *, catalogue=None):
         doc["domain"] = domain
     if "energy_diagnosed_kJ" in res.outputs:
         doc["mechanism_rule"] = diagnosed_record(res, study.settings)
+    if ledger:
+        doc["energy_ledger_kJ"] = _ledger_record(res, ledger)
     targets = _at_targets(study, outputs, lambda name, p: res.quantile_rows(name, [1 - p])[0])
     if targets:
         doc["at_targets"] = targets

@@ -91,6 +91,11 @@ OUTPUTS: dict[str, Output] = {o.base: o for o in (
        "a catalogue with heights", ("candidate",), _HALF),
     _o("fails_by_capacity", "the candidate's own curve past its capacity", "-", "indicator",
        "the dynamic level, a parametric curve", ("candidate",), _HALF),
+    # the energy ledger's terms, per sample (issue 26; model.stages.LEDGER, the identity in docs/inputs.md)
+    *(_o(f"ledger_{t}_kJ", f"energy ledger: {t.replace('_', ' ')}", "kJ", "energy", "the dynamic level, direct runs",
+         ("mechanism",)) for t in ("kinetic_arrived", "potential_released", "deposition_potential", "barrier_work",
+                                   "static_load_work", "deposit_dissipation", "friction", "damping", "merge_loss",
+                                   "overtopped_kinetic", "remaining_kinetic", "created")),
 )}
 
 #: The governing impact energy: the output every job reports first and factors by default.

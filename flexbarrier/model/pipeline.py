@@ -15,7 +15,7 @@ from .evaluate import Evaluation, SurrogateDynamic, evaluate
 from .judge import judge, largest
 from .outputs import name
 from .plan import Plan
-from .stages import CREATED_TOLERANCE
+from .stages import CREATED_TOLERANCE, LEDGER
 
 __all__ = ["run", "named_outputs", "evaluate_level"]
 
@@ -40,6 +40,9 @@ def _dynamic_quantities(ev: Evaluation, direct: bool) -> dict:
         out["energy_from_nothing"] = largest(over)
         for m in dyn:
             out[name("overtopped_volume_m3", m)] = run[f"overtopped_volume_m3:{m}"]
+            created = run[f"created_share:{m}"] > CREATED_TOLERANCE     # undefined: its ledger is not averaged in
+            for t in LEDGER:
+                out[name(f"ledger_{t}_kJ", m)] = np.where(created, np.nan, run[f"ledger_{t}_kJ:{m}"])
     return out
 
 
