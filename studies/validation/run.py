@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import math
 from pathlib import Path
 
 import numpy as np
@@ -146,6 +147,17 @@ def _flexible_over_rigid() -> float:
     return float(r.static_force) / float(static_load(retained, 1800.0, 3.0, 11.0, 0.0, 5.0, 1.0))
 
 
+def _overflow_at_froude(fr, depth=1.0):
+    """The overflow / full load cases of A.2's volume in its 5 m x 3 m barrier for a flow of Froude
+    number ``fr`` and depth ``depth`` (Huo et al.'s flume ran at Fr 0.9-2)."""
+    d = copy.deepcopy(A2)
+    u = fr * math.sqrt(9.81 * depth)
+    d["debris"].update(velocity=u, depth=depth, discharge=u * depth * 3.0)
+    d["model"].update(static_load="earth", earth_pressure_coefficient=1.0)
+    cases = assess(Scene.from_dict(d)).set_index("mechanism").loc["pile-up-lo2000", "load_cases_kN"]
+    return cases["overflow"] / cases["full"]
+
+
 def _forces(add, with_static):
     """V3, V4, V6: the static load of a full barrier."""
     # V3: static load 39 % lower on a flexible barrier than on a rigid one; since issue 26 F_s is the
@@ -160,9 +172,17 @@ def _forces(add, with_static):
     add("V6", "total force on a full barrier / hydrostatic", "all rungs (design force of run-up)", f"{fs / hydro:.2f}",
         "1.00", "-", "static force / (1/2 rho g H^2 w_b), H = 5 m, w_b = 3 m",
         "calibrated on (the default K = 1 rests on V6)", A2_NOTE + " in a 5 m x 3 m barrier")
-    add("V6", "force under overflow / full", "all rungs", "1.00", "about 2", "-", "force overflowed / force full",
-        "not represented: the deposit is capped at the barrier height, overflow not tracked",
-        "would need the overflowing layer's momentum and weight on the net")
+    # since issue 26 the 'overflow' load case adds the overflowing layer's weight and momentum
+    # (DEBFLOW, Volkwein et al. 2011): K rho g w_b H_B h0 + rho w_b h0 U0^2, beside the full case
+    cases = with_static["closed-form"].loc["pile-up-lo2000", "load_cases_kN"]
+    add("V6", "force under overflow / full", "closed forms, A.2 (Fr 4.1)", f"{cases['overflow'] / cases['full']:.2f}",
+        "about 2", "-", "'overflow' load case / 'full' load case",
+        "lower: the layer's weight and momentum add about half the measured doubling",
+        A2_NOTE + "; h_ov = h0, stated, not fitted to the case")
+    slow = _overflow_at_froude(1.5)
+    add("V6", "force under overflow / full", "closed forms, Fr 1.5 (h0 = 1 m)", f"{slow:.2f}", "about 2", "-",
+        "'overflow' load case / 'full' load case", "lower, as at A.2",
+        "the case's Froude range 0.9-2: A.2's volume and barrier, U0 = 1.5 sqrt(g h0)")
     add("V4", "static load builds up during the impact", "dynamic", "yes (F_s grows with the retained volume)",
         "yes", "-", "qualitative", "agrees (by construction of F_s(V_d(t)))", "")
 
