@@ -279,8 +279,12 @@ def _run_blocks(ctx, samples, block, opts, key):
             shutil.rmtree(store)
     names = [k for c in range(len(ctx.candidates)) for k in (f"{c}:S", f"{c}:M", f"{c}:C", f"{c}:D", f"{c}:hits",
                                                                f"{c}:fn")] + ["size", "runs"]
-    ck = _Checkpoints(store, key, "risk-{:08d}.npz", lambda r: {k: r[k] for k in names}, lambda a: {k: a[k] for k in
-                                                                                                    names})
+    try:
+        ck = _Checkpoints(store, key, "risk-{:08d}.npz", lambda r: {k: r[k] for k in names},
+                          lambda a: {k: a[k] for k in names})
+    except ValueError:        # the folder holds another run's checkpoint: one line, as the other jobs say it
+        raise SceneError("resume", f"{store} holds a run with other settings (study, a file it reads, seed, "
+                         "--samples or the grid changed): run without --resume to start afresh") from None
     done = ck.load(n_blocks) if opts.resume else {}
     todo = [(j, sizes[j], ctx) for j in range(n_blocks) if j not in done]
     total, used, stopped, t0 = None, 0, None, time.perf_counter()
@@ -631,9 +635,7 @@ def risk(study_file, *, hazard=None, catalogue=None, exposure=None, method=None,
     block = min(engine.block_size(job["study"], job["probe"]), samples)
     if job["settings"].allocation == "rate" and not fixed:
         samples, block = _allocate(job, samples)
-    key = engine.run_key((job["study"], job["hazard"].describe(), [e.name for e in job["exposure"]],
-                          job["ctx"].candidates, job["nodes"].tolist(), job["ctx"].quantities, job["scaling"],
-                          block)) if opts.out is not None else ""
+    key = _run_key(job, (study_file, hazard, catalogue, exposure), block) if opts.out is not None else ""
     tot, used, stopped = _run_blocks(job["ctx"], samples, block, opts, key)
     doc = _document(job, tot, used, fixed)
     doc["stopped"] = stopped
@@ -643,6 +645,17 @@ def risk(study_file, *, hazard=None, catalogue=None, exposure=None, method=None,
         _write(out, Path(opts.out))
     engine.release(opts)
     return out
+
+
+def _run_key(job, files, block) -> str:
+    """What a risk checkpoint depends on (issue 28): the study, the bytes of every file the run
+    read (study, hazard, catalogue, exposure), the candidates as judged (ratings, heights, capacities,
+    costs), the grid, the quantities and the allocation of each volume."""
+    import hashlib
+    digests = [None if f is None else hashlib.sha256(Path(f).read_bytes()).hexdigest() for f in files]
+    return engine.run_key((job["study"], digests, [repr(c) for c in job["usable"]], job["ctx"].candidates,
+                           job["nodes"].tolist(), job["ctx"].quantities, job["scaling"], block,
+                           [n.blocks for n in job["ctx"].nodes]))
 
 
 def _prepare(study_file, hazard, catalogue, exposure, opts) -> dict:

@@ -395,3 +395,16 @@ def test_two_worker_processes_give_the_same_numbers(tmp_path):
     one = risk(study, catalogue=cat)
     two = risk(study, catalogue=cat, workers=2, executor="processes")
     assert one["candidates"] == two["candidates"] and one["runs"] == two["runs"]
+
+
+def test_resume_after_editing_a_named_file_is_refused(tmp_path, capsys):
+    # issue 28: a checkpoint is keyed by the bytes of every file the run read, the catalogue's included
+    text = LUMPED.replace("samples = 4000", "samples = 2000\nblock = 500")
+    study, cat = write(tmp_path, text), catalogue(tmp_path)
+    out = tmp_path / "out"
+    assert main(["risk", str(study), "--catalogue", str(cat), "--out", str(out), "--max-time", "0"]) == 0
+    cat.write_text("name,energy_rating_kJ\nR,5001\n")
+    capsys.readouterr()
+    code = main(["risk", str(study), "--catalogue", str(cat), "--out", str(out), "--resume", "--overwrite"])
+    err = capsys.readouterr().err
+    assert code == 2 and "other settings" in err and len(err.strip().splitlines()) == 1, err
