@@ -37,12 +37,12 @@ def _scene_of(path) -> Scene:
     """The scene of a scene file, or of a study file its scene at the values it gives, said in a
     note (a study file was refused by `assess`, issue 29)."""
     from .io import read_toml
-    if not {"uncertain", "correlation", "analysis"} & set(read_toml(path)):
+    if not {"uncertain", "correlation", "analysis", "risk"} & set(read_toml(path)):
         return Scene.from_toml(path)
     from .study import Study
     warnings.warn(Notice(f"{path} is a study: assessing its scene at the values it gives; its [uncertain] "
                          "tables are not sampled (flexbarrier simulate samples them)"), stacklevel=2)
-    return Study.from_toml(path).scene
+    return Study.from_toml(path, fixed_ok=True).scene
 
 
 def cmd_assess(args) -> int:

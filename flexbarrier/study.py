@@ -185,8 +185,8 @@ class Study:
         return cls(scene, dict(unc), joint, dict(analysis), str(data.get("name", "")), settings, dict(risk))
 
     @classmethod
-    def from_toml(cls, path) -> "Study":
-        study = cls.from_dict(read_toml(path), base=Path(path).parent)
+    def from_toml(cls, path, *, fixed_ok: bool = False) -> "Study":
+        study = cls.from_dict(read_toml(path), base=Path(path).parent, fixed_ok=fixed_ok)
         object.__setattr__(study, "source", str(Path(path)))   # the file (``report`` runs its [risk] from it)
         return study
 

@@ -408,3 +408,10 @@ def test_resume_after_editing_a_named_file_is_refused(tmp_path, capsys):
     code = main(["risk", str(study), "--catalogue", str(cat), "--out", str(out), "--resume", "--overwrite"])
     err = capsys.readouterr().err
     assert code == 2 and "other settings" in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_assess_takes_a_study_with_only_a_risk_table(tmp_path, capsys):
+    # [risk] is accepted by every study reader (issue 27), assess's included, with no uncertain input
+    study = write(tmp_path, LUMPED.split("[uncertain.velocity]")[0] + "[risk]\nvolumes = 8\n")
+    assert main(["assess", str(study)]) == 0
+    assert "is a study" in capsys.readouterr().err
