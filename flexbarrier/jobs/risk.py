@@ -104,20 +104,19 @@ def _scaling(rs, hz, study):
 
 
 def _candidates(study, catalogue):
+    """The catalogue's candidates (sorted as select sorts them), those left out, their SEL twins
+    (closed forms only) and whether the study is at the dynamic level."""
     from ..io import Barrier, load_catalogue, read_catalogue
     from .select import _rated
     barriers = read_catalogue(catalogue) if catalogue else load_catalogue()
     usable, skipped = _rated(barriers, "mel", None, study)
     usable.sort(key=lambda c: (c.energy_rating_kJ, c.height_m or 0))
-    dynamic = study.scene.fidelity != "closed-form" and Level_is_dynamic(study)
+    from ..model import Level
+    dynamic = Level.of(study.scene).name == "dynamic"
     shadows = []
     if not dynamic:      # the service energy level: a twin of the product rated at its SEL
         shadows = [Barrier(f"{c.name} (SEL)", c.sel_kJ, c.height_m, c.source) if c.sel_kJ else None for c in usable]
     return usable, skipped, shadows, dynamic
-
-
-def Level_is_dynamic(study) -> bool:   # noqa: N802 (reads as the question it asks)
-    return study.model().level.name == "dynamic"
 
 
 def _node_studies(base, folder, nodes, hz, scaling):
