@@ -421,32 +421,30 @@ COST_COLUMNS = ("cost_construction", "cost_maintenance_per_year", "cost_clearing
 CATALOGUE_COLUMNS = ("name", "energy_rating_kJ", "height_m", "sel_kJ", "force_capacity_kN", "source", *COST_COLUMNS)
 
 
-def _nonnegative(row, key, path, lineno):
-    """A cell that must be a finite number >= 0, or blank (None)."""
+def number_cell(row, key, path, lineno, *, zero_ok=False, required=False):
+    """A CSV cell that must be a finite number > 0 (>= 0 with ``zero_ok``); blank is None unless
+    ``required``. One line naming the file, the column and the row otherwise."""
     v = row.get(key, "")
-    if not v:
+    if not v and not required:
         return None
     try:
         x = float(v)
     except ValueError:
-        raise SceneError(f"{path.name}: {key}, row {lineno}", "must be a number", v) from None
-    if not (math.isfinite(x) and x >= 0):
-        raise SceneError(f"{path.name}: {key}, row {lineno}", "must be a finite number >= 0", v)
+        raise SceneError(f"{Path(path).name}: {key}, row {lineno}", "must be a number", v) from None
+    if not (math.isfinite(x) and (x >= 0 if zero_ok else x > 0)):
+        raise SceneError(f"{Path(path).name}: {key}, row {lineno}",
+                         f"must be a finite number {'>=' if zero_ok else '>'} 0", v)
     return x
+
+
+def _nonnegative(row, key, path, lineno):
+    """A cell that must be a finite number >= 0, or blank (None)."""
+    return number_cell(row, key, path, lineno, zero_ok=True)
 
 
 def _positive(row, key, path, lineno):
     """A cell that must be a finite number > 0, or blank (None)."""
-    v = row.get(key, "")
-    if not v:
-        return None
-    try:
-        x = float(v)
-    except ValueError:
-        raise SceneError(f"{path.name}: {key}, row {lineno}", "must be a number", v) from None
-    if not (math.isfinite(x) and x > 0):
-        raise SceneError(f"{path.name}: {key}, row {lineno}", "must be a finite number > 0", v)
-    return x
+    return number_cell(row, key, path, lineno)
 
 
 @functools.lru_cache(maxsize=1)

@@ -174,7 +174,7 @@ def _checked_curve(name, volumes, rates, tail, kind="table", rows=None):
 def read_hazard(path, tail: str = "last") -> Hazard:
     """``HAZARD.csv``: ``volume_m3`` and ``annual_exceedance_rate`` (or ``return_period_years``),
     optional ``velocity``, ``depth``, ``discharge``/``width``."""
-    from .io import read_csv_rows, shown
+    from .io import number_cell, read_csv_rows, shown
     path = Path(path)
     rows = read_csv_rows(path, "has no rows (expected volume_m3, annual_exceedance_rate)")
     header = list(rows[0])
@@ -192,14 +192,7 @@ def read_hazard(path, tail: str = "last") -> Hazard:
         raise SceneError(f"{path.name}: column 'width'", "give discharge or width, not both (the other is derived)")
 
     def cell(r, k, i):
-        v = r[k]
-        try:
-            x = float(v)
-        except ValueError:
-            raise SceneError(f"{path.name}: {k}, row {i}", "must be a number", v) from None
-        if not (math.isfinite(x) and x > 0):
-            raise SceneError(f"{path.name}: {k}, row {i}", "must be a finite number > 0", v)
-        return x
+        return number_cell(r, k, path, i, required=True)
     lines = list(range(2, len(rows) + 2))
     vol = [cell(r, "volume_m3", i) for r, i in zip(rows, lines)]
     rate = [cell(r, given[0], i) for r, i in zip(rows, lines)]
