@@ -197,6 +197,36 @@ def compiled(module: str):
     return import_module(f"{__package__}.{module}")
 
 
+#: The compiled cores already entered in this process (the compile notice is said once).
+_ENTERED: set = set()
+
+
+@contextmanager
+def first_call_notice(what: str, after_s: float = 5.0):
+    """Around a compiled core's call: if the first call of ``what`` in this process is still running
+    after ``after_s`` seconds -- numba compiling it, not loading it from its cache -- say so in one
+    Notice (issue 29: the first run compiled silently for about 40 s). Later calls pass through."""
+    if what in _ENTERED:
+        yield
+        return
+    _ENTERED.add(what)
+    import threading
+    import warnings
+
+    from reliability.errors import Notice
+
+    def say():
+        warnings.warn(Notice(f"compiling the {what} (numba, the first run of this install: up to about a "
+                             "minute; cached for the next runs)"), stacklevel=2)
+    timer = threading.Timer(after_s, say)
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()
+
+
 @contextmanager
 def numba_threads(threads=None):
     """Cap numba's threads inside the block: ``threads`` (default: all), one inside a worker

@@ -53,7 +53,7 @@ import numpy as np
 from reliability.results import Result, jsonable
 
 from ..errors import BarrierCurveError
-from ._common import G, compiled, numba_threads, tan_deg
+from ._common import G, compiled, first_call_notice, numba_threads, tan_deg
 from .barrier import BarrierCurve, capacity_exceeded, first_contact_period, residual_height
 from .static import deposit_potential, rear_angle, static_load
 
@@ -540,7 +540,7 @@ def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_m
             REST_TIME, MAX_STEPS, y, out)
     # (one thread or many: the prange loop compiles to code 2.4x faster per sample than the
     # same loop without it, measured; so there is no serial twin)
-    with numba_threads(threads):
+    with numba_threads(threads), first_call_notice("dynamic model (Section 7)"):
         K.integrate_batch(*args)
     stiff = np.flatnonzero(out[:, K.STATUS].astype(int) == K.FAILED)
     for i in stiff:   # too stiff for the explicit step: solve_ivp's LSODA, on the same right-hand side

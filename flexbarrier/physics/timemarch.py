@@ -78,7 +78,7 @@ import numpy as np
 
 from reliability.results import Result, frame
 
-from ._common import G, compiled, numba_threads
+from ._common import G, compiled, first_call_notice, numba_threads
 from .hydrograph import Hydrograph
 from .mechanisms import MARCH_MECHANISMS, SCHEMES, flow_discharge
 from .pileup import hubl2009_coefficient, net_resistance_factor
@@ -398,7 +398,7 @@ def _march_compiled(kernel, mechanism, scheme, time, t_stop):
         (stop_a, stop_b), d, code = (kernel.rate_on(at_stop), 0.0), kernel.d, K.PILEUP
     out = K.zeros(n)
     scheme_code = {"product": K.PRODUCT, "trapezoid": K.TRAPEZOID, "report": K.REPORT}[scheme]
-    with numba_threads():
+    with numba_threads(), first_call_notice("time-marching solver (Appendix B)"):
         K.march_batch(code, scheme_code, bool(kernel.inflow.constant), full(kernel.P), full(kernel.R),
                       full(t_stop), full(stop_a), full(stop_b), full(d), alpha, beta, time, out)
     return out[:, K.DESIGN], out[:, K.T_DESIGN], out[:, K.RATE]

@@ -151,3 +151,24 @@ def test_arrays_of_a_million_samples():
               runup(300.0, 1800.0, U, 0.5, 13.5, phi, 5.0, phi, 3.0)):
         assert r.energy.shape == (n,) and np.isfinite(r.energy).all()
         assert np.isfinite(r.duration).all() and r.limit.dtype == np.int8
+
+
+def test_a_slow_first_call_of_a_compiled_core_is_said_once():
+    """issue 29: the first run compiled silently for about 40 s. A first call still running after the
+    threshold gives one Notice; a quick one and any later call give none."""
+    import time
+    import warnings
+
+    from flexbarrier.physics._common import _ENTERED, first_call_notice
+    from reliability.errors import Notice
+    _ENTERED.discard("test core")
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        with first_call_notice("test core", after_s=0.05):
+            time.sleep(0.3)
+        with first_call_notice("test core", after_s=0.05):
+            time.sleep(0.3)
+        with first_call_notice("quick core", after_s=5.0):
+            pass
+    said = [str(w.message) for w in got if issubclass(w.category, Notice)]
+    assert len(said) == 1 and said[0].startswith("compiling the test core")
