@@ -367,6 +367,7 @@ def test_report_ends_with_the_risk_section(tmp_path, capsys):
     assert summary["report"] == str(out / "report.html") and str(out / "risk.png") in summary["figures"]
 
 
+@pytest.mark.slow
 def test_subset_simulation_reaches_a_rare_failure_rate(tmp_path):
     # an 800,000 kJ "product": E = 1000 V U^2 exceeds it at 2,000 m^3 only above U = 20 m/s, 3.9 sd up U's
     # lognormal (P = 6e-5, far less below), where 2,000 plain samples a volume see nothing; subset
@@ -397,6 +398,7 @@ def test_two_worker_processes_give_the_same_numbers(tmp_path):
     assert one["candidates"] == two["candidates"] and one["runs"] == two["runs"]
 
 
+@pytest.mark.slow
 def test_resume_after_editing_a_named_file_is_refused(tmp_path, capsys):
     # issue 28: a checkpoint is keyed by the bytes of every file the run read, the catalogue's included
     text = LUMPED.replace("samples = 4000", "samples = 2000\nblock = 500")

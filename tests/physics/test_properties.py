@@ -164,10 +164,10 @@ def test_a_slow_first_call_of_a_compiled_core_is_said_once():
     _ENTERED.discard("test core")
     with warnings.catch_warnings(record=True) as got:
         warnings.simplefilter("always")
-        with first_call_notice("test core", after_s=0.05):
-            time.sleep(0.3)
-        with first_call_notice("test core", after_s=0.05):
-            time.sleep(0.3)
+        with first_call_notice("test core", after_s=0.02):
+            time.sleep(0.12)
+        with first_call_notice("test core", after_s=0.02):
+            time.sleep(0.12)
         with first_call_notice("quick core", after_s=5.0):
             pass
     said = [str(w.message) for w in got if issubclass(w.category, Notice)]
