@@ -25,6 +25,15 @@ _UNITS = {"volume": "m^3", "density": "kg/m^3", "velocity": "m/s", "depth": "m",
           "barrier_damping": "N s/m"}
 
 
+#: The inputs as the report names them (issue 29: code names such as basal_friction_angle read as code).
+_LABELS = {"volume": "volume V", "density": "density rho", "velocity": "velocity U0", "depth": "depth h0",
+           "width": "flow width w", "discharge": "discharge Q0", "basal_friction_angle": "basal friction angle phi",
+           "ramp_friction_angle": "ramp friction angle", "deposit_angle": "deposit angle theta_d",
+           "path_angle": "path angle", "pressure_coefficient": "pressure coefficient gamma",
+           "barrier_height": "barrier height H_B", "barrier_width": "barrier width w_b",
+           "earth_pressure_coefficient": "earth pressure coefficient K", "mechanism_draw": "mechanism draw (diagnosed)"}
+
+
 def report(study: Study, out, *, catalogue=None, rating="mel", hazard=None, exposure=None,
            options: RunOptions | None = None, **settings) -> Path:
     """One self-contained HTML report (figures embedded) of simulate, sensitivity, calibrate
@@ -200,7 +209,9 @@ def _input_tables(study):
     import json as _json
 
     import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
-    inputs = pd.DataFrame([{"input": k, **{kk: (str(vv) if isinstance(vv, list) else vv) for kk, vv in v.items()}}
+    # (issue 29: names a reader knows and units on every column of numbers)
+    inputs = pd.DataFrame([{"input": _LABELS.get(k, k.replace("_", " ")), "unit": _UNITS.get(k, "-"),
+                            **{kk.replace("_", " "): (str(vv) if isinstance(vv, list) else vv) for kk, vv in v.items()}}
                            for k, v in study.joint.describe().items()])
 
     def shown(v):
@@ -209,7 +220,7 @@ def _input_tables(study):
         if isinstance(v, (list, tuple)):
             return ", ".join(map(str, v))
         return _json.dumps(v, default=str) if isinstance(v, dict) else v
-    scene = pd.DataFrame([{"input": k, "value": shown(v), "unit": _UNITS.get(k, "")}
+    scene = pd.DataFrame([{"input": _LABELS.get(k, k.replace("_", " ")), "value": shown(v), "unit": _UNITS.get(k, "")}
                           for k, v in study.scene.echo().items()])
     return inputs, scene
 
@@ -255,7 +266,11 @@ def _page(study, out, seed, rating, parts, risk_doc=None) -> str:
     ex, q = _energy_tables(e)
     calt, selt = _design_tables(cal, sel, rating)
     inputs, scene_rows = _input_tables(study)
-    sobol = pd.DataFrame(sens["indices"]) if sens["indices"] else pd.DataFrame({"note": [sens["summary"]]})
+    sobol = (pd.DataFrame([{"input": _LABELS.get(r["input"], r["input"].replace("_", " ")),
+                            "first-order S1 [-]": r["S1"], "S1 95 % half-width [-]": r["S1_conf"],
+                            "total ST [-]": r["ST"], "ST 95 % half-width [-]": r["ST_conf"]}
+                           for r in sens["indices"]])
+             if sens["indices"] else pd.DataFrame({"note": [sens["summary"]]}))
     fields = {
         "title": html.escape(study.name or "flexbarrier study"), "answer": html.escape(_answer(cal, sel, rating)),
         "stops": "".join(f'<p class="caveat">Stopped by --max-time -- {html.escape(s)}</p>' for s in stops),

@@ -227,6 +227,9 @@ def test_report_renders(tmp_path, capsys):
     assert "seed 4" in text and "rockfall" in text and "flexbarrier 0.1.0" in text
     assert "<h2>Design factors</h2>" in text and "<h2>Barrier selection</h2>" in text
     assert "maximum energy level (MEL)" in text and "MEL [kJ]" in text       # the basis compared
+    # issue 29: names a reader knows, units on the inputs, the Sobol half-widths labelled
+    assert "velocity U0" in text and "<th>unit</th>" in text and "S1 95 % half-width [-]" in text
+    assert "S1_conf" not in stripped and "basal_friction_angle" not in stripped.split("<h2>Inputs</h2>")[1]
     # issue 14, item 8: --samples is the Sobol budget too (it was always 2 x 10^6): 20,000 runs
     # in 10 scrambles of a power-of-two base N over 2 inputs, N (d + 2) each, at most the budget
     sobol = re.search(r"([\d,]+) model runs for the Sobol indices", text)
