@@ -32,13 +32,13 @@ from ..errors import SceneError
 from ..risk_inputs import SCALED_COLUMNS, RiskSettings, hazard_from_table, read_exposure, read_hazard
 from . import engine
 from .options import RunOptions
+from .select import MODES  # the ways a candidate fails, as select names them (its by_mode shape)
 
 #: A candidate's overtopped volume counts as overtopping above this share of the event's volume
 #: (the dynamic kernel's located fill leaves ~1e-12 m^3 of round-off; the closed form is exact 0).
 OVERTOPPED_SHARE = 1e-6
 #: Two-sided normal quantile of the 95 % intervals.
 Z95 = 1.959963984540054
-MODES = ("energy", "overtopping", "force", "capacity")
 
 CAVEAT = ("each event meets an empty barrier (cleared between events); the intervals are sampling error only, "
           "not the hazard's (its v_max, b or rows); nothing below the hazard's first volume is counted; "
