@@ -787,6 +787,11 @@ class RiskDocument(Document):
         return _risk_text(self, title)
 
 
+def _triple(r) -> str:
+    """An estimate with its 95 % interval, three significant figures each."""
+    return f"{r['estimate']:.3g} [{r['ci_low']:.3g}, {r['ci_high']:.3g}]"
+
+
 def _once_in(f) -> str:
     """'fails once in T years [T_low, T_high]' from an annual rate's interval."""
     if f["estimate"] <= 0:
@@ -816,14 +821,14 @@ def _risk_text(doc, title) -> str:
                     f"{len(doc['volumes_m3'])} volumes, {doc['volumes_m3'][0]:g} to {doc['volumes_m3'][-1]:g} m^3), "
                     f"seed {doc['seed']}, {doc['fidelity']['level']} level",
              f"{'barrier':24s} {'MEL kJ':>8s} {'H m':>5s} {'failures/yr':>11s} {'95 % interval':>21s} "
-             f"{'P in ' + format(life, 'g') + ' yr':>10s} {'life-cycle cost [95 %]':>28s}  feasible"]
+             f"{'P(fail) in ' + format(life, 'g') + ' yr [95 %]':>26s} {'life-cycle cost [95 %]':>28s}  feasible"]
     for d in doc["candidates"]:
         f = d["annual_rate"]["failure"]
         h = f"{d['height_m']:.1f}" if d["height_m"] else "-"
         c = d["life_cycle_cost"]
         lcc = f"{sig(c['estimate'], 4)} [{sig(c['ci_low'], 4)}, {sig(c['ci_high'], 4)}]" if c else "-"
         lines.append(f"{d['name']:24s} {d['energy_rating_kJ']:8,.0f} {h:>5s} {f['estimate']:11.3g} "
-                     f"[{f['ci_low']:9.3g}, {f['ci_high']:9.3g}] {d['lifetime_probability_failure']['estimate']:10.3g} "
+                     f"[{f['ci_low']:9.3g}, {f['ci_high']:9.3g}] {_triple(d['lifetime_probability_failure']):>26s} "
                      f"{lcc:>28s}  {'yes' if d['feasible'] else 'no'}"
                      f"{'  <- selected' if sel and d['key'] == sel['key'] else ''}")
     lines.append("")
