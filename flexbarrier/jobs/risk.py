@@ -584,8 +584,8 @@ def _select(cands, rs, exposure):
         basis = "least life-cycle cost among the feasible"
     else:
         best = ok[0]
-        basis = ("smallest rating among the feasible (no life-cycle cost for each: it needs the catalogue's "
-                 "cost_construction and method 'sampling')")
+        basis = ("smallest rating among the feasible (no life-cycle cost for each: it needs cost_construction "
+                 "in the catalogue and method sampling)")
     sel = {k: best[k] for k in ("key", "name", "energy_rating_kJ", "height_m")}
     sel["basis"] = basis
     if best["fn_verdict"] == "ALARP":

@@ -355,7 +355,8 @@ def test_report_ends_with_the_risk_section(tmp_path, capsys):
     assert code == 0 and printed.out.startswith("report written to"), printed.err
     page = (out / "report.html").read_text()
     first = risk(study, catalogue=cat, options=RunOptions(samples=1024)).text().splitlines()[0]
-    assert "Risk per year at the site" in page and first in page and 'alt="risk.png"' in page
+    import html
+    assert "Risk per year at the site" in page and html.escape(first) in page and 'alt="risk.png"' in page
     assert not (out / ".checkpoint-risk").exists() and (out / "risk_candidates.csv").exists()
     # report --json: the answers and the figures, not only the page's path (issue 29)
     code = main(["report", str(study), "--catalogue", str(cat), "--samples", "1024", "--out", str(out), "--json",
