@@ -5,6 +5,7 @@
 set -e
 out=$(mktemp -d)
 flexbarrier report studies/a2_probabilistic/a2_study.toml --out "$out" --samples 200000
-chromium --headless --no-sandbox --disable-gpu --hide-scrollbars --window-size=1280,1400 \
+chromium --headless --no-sandbox --disable-gpu --disable-background-networking --disable-component-update \
+    --no-first-run --disable-sync --user-data-dir="$out/chromium" --hide-scrollbars --window-size=1280,1400 \
     --screenshot=docs/img/report_1280.png "file://$out/report.html"
 rm -rf "$out"
