@@ -189,7 +189,7 @@ def cmd_risk(args) -> int:
     if getattr(args, "strict", False):
         from .plausibility import refuse, study_notes
         from .study import Study
-        refuse(study_notes(Study.from_toml(args.study)))
+        refuse(study_notes(Study.from_toml(args.study, fixed_ok=True)))    # risk takes a study with none uncertain
     doc = risk(args.study, hazard=args.hazard, catalogue=args.catalogue, exposure=args.exposure, method=args.method,
                options=opts)
     args.seed_used = doc["seed"]
