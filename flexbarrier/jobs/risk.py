@@ -27,6 +27,7 @@ from reliability.hazard import (
     openquake_occurrences,
     present_value_factor,
 )
+from reliability.intervals import _cp
 
 from ..errors import SceneError
 from ..risk_inputs import SCALED_COLUMNS, RiskSettings, hazard_from_table, read_exposure, read_hazard
@@ -195,7 +196,6 @@ def _block(j, size, ctx: _Ctx) -> dict:
         for i, node in enumerate(ctx.nodes):
             if ys[i] is None:
                 Y[:, i::nn] = np.nan
-                hits[:, i] = 0.0
                 continue
             q, modes = _per_sample(ys[i], node.volume, cand, ctx.exposure, ctx.quantities)
             for a, name in enumerate(ctx.quantities):
@@ -379,7 +379,6 @@ def _means(tot, c):
 
 
 def _fragility_rows(tot, c, nodes, quantities, modes_given):
-    from reliability.intervals import _cp
     nn = len(nodes)
     S, M = tot[f"{c}:S"][:nn], tot[f"{c}:M"][:nn]
     hits = tot[f"{c}:hits"]
@@ -444,7 +443,7 @@ def _linear_est(integral, m, quantities, name, carry=None):
     return _Est(float(integral.linear @ m[sl]), g, 0.0 if carry is None else float(integral.linear @ carry))
 
 
-def _costs(costs: dict, lam_total, fail, service, retained, rs):
+def _costs(costs: dict, lam_total, fail, service, retained, pvf):
     """Expected annual cost: maintenance, clearing after every event (fixed + per m^3 retained), a
     repair per serviceability event, a replacement per failure and every life_years; its present
     value over the service life with the construction (None without a construction cost)."""
@@ -457,7 +456,6 @@ def _costs(costs: dict, lam_total, fail, service, retained, rs):
         eac = eac + service * costs["cost_repair"]
     if costs.get("life_years"):
         eac = eac + repl / costs["life_years"]
-    pvf = present_value_factor(rs.discount_rate, rs.service_life_years, rs.discounting)
     return eac, eac * pvf + costs["cost_construction"]
 
 
@@ -486,7 +484,7 @@ def _candidate(c, cand, barrier, tot, ctx_info):
     retained = _linear_est(fine, m, quantities, "retained_m3")
     rate_fail = fail.interval(cov)
     ub = _one_sided(n, exact)
-    hi2 = m[:len(nodes)] if exact else np.array([_cp_pair(int(a), int(b))[1] for a, b in zip(k, n)])
+    hi2 = m[:len(nodes)] if exact else np.array([_cp(int(a), int(b))[1] if b else 1.0 for a, b in zip(k, n)])
     conservative = fine.indicator(np.asarray(hi2), np.zeros(len(nodes), bool))
     rate_fail["conservative_high"] = conservative
     rates = {"failure": rate_fail, "serviceability": None if service is None else service.interval(cov),
@@ -497,7 +495,7 @@ def _candidate(c, cand, barrier, tot, ctx_info):
            "lifetime_probability_failure": _transform(rate_fail, lambda x: -math.expm1(-x * life)),
            "return_period_failure_years": _transform(rate_fail, _period)}
     costs = dict(barrier.costs) if getattr(barrier, "costs", None) else {}
-    eac, lcc = _costs(costs, lam_total, fail, service, retained, rs)
+    eac, lcc = _costs(costs, lam_total, fail, service, retained, ctx_info["pvf"])
     doc["expected_annual_cost"] = None if eac is None else eac.interval(cov)
     doc["life_cycle_cost"] = None if lcc is None else lcc.interval(cov)
     doc.update(expected_annual_loss=None, potential_loss_of_life_per_year=None, individual_risk_per_year=None,
@@ -508,11 +506,6 @@ def _candidate(c, cand, barrier, tot, ctx_info):
     doc["discretisation"] = {"fine": fail.value, "coarse": coarse_fail}
     doc["deaggregation"] = _deaggregation(fine, m[:len(nodes)], (k > 0) & (k < n), nodes, hz.curve)
     return doc
-
-
-def _cp_pair(k, n):
-    from reliability.intervals import _cp
-    return _cp(k, n) if n else (0.0, 1.0)
 
 
 def _consequences(doc, c, tot, m, cov, k, ub, *, costs, info):
@@ -539,8 +532,7 @@ def _consequences(doc, c, tot, m, cov, k, ub, *, costs, info):
     doc["fn_verdict"] = ("unacceptable" if "unacceptable" in verdicts else "ALARP" if "ALARP" in verdicts
                          else "acceptable")
     if costs.get("cost_construction"):
-        pvf = present_value_factor(rs.discount_rate, rs.service_life_years, rs.discounting)
-        doc["bcr"] = ((loss * -1.0) + info["eal_no_barrier"]).__mul__(pvf / costs["cost_construction"]).interval(
+        doc["bcr"] = ((loss * -1.0 + info["eal_no_barrier"]) * (info["pvf"] / costs["cost_construction"])).interval(
             cov, floor=None)
 
 
@@ -703,7 +695,8 @@ def _document(job, tot, used, fixed) -> dict:
     elements = job["exposure"]
     info = {"nodes": nodes, "quantities": ctx.quantities, "hazard": hz, "settings": rs, "exposure": elements,
             "fine": _Integral(hz.curve, nodes, "openquake" if rs.discretisation == "openquake" else "fine"),
-            "coarse": _Integral(hz.curve, nodes, "coarse"), "fn_levels": ctx.fn_levels, "exact": fixed}
+            "coarse": _Integral(hz.curve, nodes, "coarse"), "fn_levels": ctx.fn_levels, "exact": fixed,
+            "pvf": present_value_factor(rs.discount_rate, rs.service_life_years, rs.discounting)}
     if elements:
         pts, mass = info["fine"].points, info["fine"].masses
         info["eal_no_barrier"] = float(mass @ sum(e.loss(pts) for e in elements))
@@ -716,23 +709,29 @@ def _document(job, tot, used, fixed) -> dict:
              "fragility": _fragility_rows(tot, c, nodes, ctx.quantities, given)}
         d.update(_candidate(c, cand, barrier, tot, info))
         docs.append(d)
-    selected, basis = _select(docs, rs, elements)
+    runs = int(tot["runs"].sum())
+    return _top_level(job, docs, runs, int(round(runs / len(nodes))), rs.allocation,
+                      _warnings(hz, rs, job["scaling"], fixed, job["dynamic"], job["usable"], elements))
+
+
+def _top_level(job, docs, runs, per_volume, allocation, warnings) -> dict:
+    """The document around the candidates' records (both methods): the selection, the risk-targeted
+    rating and what the run was (every field but ``stopped`` and ``provenance``)."""
+    rs, hz, nodes = job["settings"], job["hazard"], job["nodes"]
+    selected, basis = _select(docs, rs, job["exposure"])
     target = rs.target_annual_failure
     targeted = next((d["energy_rating_kJ"] for d in docs if target is not None
                      and d["annual_rate"]["failure"]["ci_high"] <= target), None)
     return {"study": job["study"].name, "hazard": hz.describe(), "tail": rs.tail, "scaling": job["scaling"],
-            "volumes_m3": nodes.tolist(), "runs": int(tot["runs"].sum()),
-            "samples_per_volume": int(round(tot["runs"].sum() / len(nodes))), "allocation": rs.allocation,
-            "seed": ctx.seed,
-            "fidelity": {"level": probe.level.name}, "discretisation": {
-                "method": rs.discretisation,
-                **{k: {d["key"]: d["discretisation"][k] for d in docs} for k in ("fine", "coarse")}},
+            "volumes_m3": nodes.tolist(), "runs": runs, "samples_per_volume": per_volume, "allocation": allocation,
+            "seed": job["ctx"].seed, "fidelity": {"level": job["probe"].level.name},
+            "discretisation": {"method": rs.discretisation,
+                               **{k: {d["key"]: d["discretisation"][k] for d in docs} for k in ("fine", "coarse")}},
             "target_annual_failure": target, "service_life_years": rs.service_life_years,
             "discounting": rs.discounting, "discount_rate": rs.discount_rate, "candidates": docs,
             "selected": selected, "selection_basis": basis, "risk_targeted_rating_kJ": targeted,
             "criteria": {"name": rs.criteria, **rs.criteria_lines()}, "skipped": job["skipped"],
-            "warnings": _warnings(hz, rs, job["scaling"], fixed, job["dynamic"], job["usable"], elements),
-            "caveat": CAVEAT}
+            "warnings": warnings, "caveat": CAVEAT}
 
 
 def _warnings(hz, rs, scaling, fixed, dynamic, usable, elements):
@@ -825,23 +824,12 @@ def _subset_document(job, opts, fixed) -> dict:
                          "ci_high": e["ci_high"], "cov": None if not math.isfinite(e["cov"]) else e["cov"],
                          "runs": curve.n_calls, "method": "subset", "undefined": 0, "by_mode": None})
         docs.append(_subset_candidate(cand, barrier, rows, fine, coarse, nodes, hz, rs))
-    selected, basis = _select(docs, rs, [])
-    targeted = next((d["energy_rating_kJ"] for d in docs if target is not None
-                     and d["annual_rate"]["failure"]["ci_high"] <= target), None)
     warnings = _warnings(hz, rs, job["scaling"], False, job["dynamic"], job["usable"], job["exposure"])
     warnings.append({"key": "method", "message": "subset simulation gives each volume's failure probability only: "
                      "no serviceability, costs, losses or F-N (run method 'sampling' for them)"})
-    return {"study": job["study"].name, "hazard": hz.describe(), "tail": rs.tail, "scaling": job["scaling"],
-            "volumes_m3": nodes.tolist(), "runs": runs, "samples_per_volume": int(round(runs / max(len(docs), 1)
-                                                                                          / len(nodes))),
-            "allocation": "subset", "seed": ctx.seed, "fidelity": {"level": job["probe"].level.name},
-            "discretisation": {"method": rs.discretisation,
-                               **{k: {d["key"]: d["discretisation"][k] for d in docs} for k in ("fine", "coarse")}},
-            "target_annual_failure": target, "service_life_years": rs.service_life_years,
-            "discounting": rs.discounting, "discount_rate": rs.discount_rate, "candidates": docs,
-            "selected": selected, "selection_basis": basis, "risk_targeted_rating_kJ": targeted,
-            "criteria": {"name": rs.criteria, **rs.criteria_lines()}, "skipped": job["skipped"],
-            "warnings": warnings, "stopped": None, "caveat": CAVEAT}
+    doc = _top_level(job, docs, runs, int(round(runs / max(len(docs), 1) / len(nodes))), "subset", warnings)
+    doc["stopped"] = None
+    return doc
 
 
 def _subset_candidate(cand, barrier, rows, fine, coarse, nodes, hz, rs) -> dict:
