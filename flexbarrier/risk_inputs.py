@@ -14,6 +14,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from reliability.errors import finite_number
 from reliability.hazard import DISCOUNTING, HK_PHI, TAILS, HazardCurve
 
 from .errors import SceneError
@@ -34,13 +35,13 @@ _KEYS = {"volumes": "number of log-spaced volumes of the fragility (default 16)"
 
 
 def _number(where, value, rule, ok) -> float:
+    """A TOML number through the one converter of every number a user gives (issue 28), then its rule."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise SceneError(where, "must be a number", value)
-    try:
-        x = float(value)
-    except OverflowError:
-        raise SceneError(where, "must be a finite number", value) from None
-    if not (math.isfinite(x) and ok(x)):
+    x = finite_number(value)
+    if x is None:
+        raise SceneError(where, "must be a finite number", value)
+    if not ok(x):
         raise SceneError(where, f"must be {rule}", value)
     return x
 
