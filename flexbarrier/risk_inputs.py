@@ -72,9 +72,9 @@ class RiskSettings:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any] | None) -> "RiskSettings":
+        if not isinstance(data or {}, Mapping):       # (checked before dict(): `risk = 5` was a TypeError)
+            raise SceneError("risk", "must be a table", data)
         data = dict(data or {})
-        if not isinstance(data, Mapping):
-            raise SceneError("risk", "must be a table")
         for k in data:
             if k not in _KEYS:
                 from difflib import get_close_matches

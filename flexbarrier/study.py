@@ -152,10 +152,11 @@ class Study:
     def from_dict(cls, data: Mapping[str, Any], base=None, *, fixed_ok: bool = False) -> "Study":
         """``base``: the folder a hydrograph file name is relative to (see Scene.from_dict);
         ``fixed_ok``: accept a study with no uncertain input (``risk``: a 0/1 fragility)."""
-        from .risk_inputs import RiskSettings
         data = dict(data)
         risk = data.pop("risk", {}) or {}
-        RiskSettings.from_dict(risk)     # accepted by every study reader, refused when wrong (issue 27)
+        if risk:      # accepted by every study reader, refused when wrong (issue 27); read only where given
+            from .risk_inputs import RiskSettings
+            RiskSettings.from_dict(risk)
         unc = data.pop("uncertain", {}) or {}
         corr = data.pop("correlation", {}) or {}
         analysis = data.pop("analysis", {}) or {}

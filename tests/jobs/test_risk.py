@@ -292,7 +292,8 @@ def test_risk_refusals(tmp_path, capsys):
     cases = [(LUMPED, ["--hazard", str(both)], "both given"),
              (LUMPED + '[uncertain.volume]\ndistribution = "lognormal"\nmean = 100\nstd = 10\n', [],
               "uncertain.volume"),
-             (LUMPED.replace("[risk.hazard]", "[risk]\ntial = 'drop'\n[risk.hazard]"), [], "did you mean 'tail'")]
+             (LUMPED.replace("[risk.hazard]", "[risk]\ntial = 'drop'\n[risk.hazard]"), [], "did you mean 'tail'"),
+             ('risk = "x"\n' + LUMPED.split("[risk.hazard]")[0], [], "risk: must be a table")]
     for text, extra, words in cases:
         code = main(["risk", str(write(tmp_path, text)), "--catalogue", str(catalogue(tmp_path)), *extra])
         err = capsys.readouterr().err
