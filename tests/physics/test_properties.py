@@ -155,20 +155,27 @@ def test_arrays_of_a_million_samples():
 
 def test_a_slow_first_call_of_a_compiled_core_is_said_once():
     """issue 29: the first run compiled silently for about 40 s. A first call still running after the
-    threshold gives one Notice; a quick one and any later call give none."""
+    threshold gives one Notice; a quick one and any later call give none. (No race on a loaded
+    machine: the slow call waits until the notice has been given, at most 10 s.)"""
     import time
     import warnings
 
     from flexbarrier.physics._common import _ENTERED, first_call_notice
     from reliability.errors import Notice
     _ENTERED.discard("test core")
+    _ENTERED.discard("quick core")
+
+    def notices():
+        return [str(w.message) for w in got if issubclass(w.category, Notice)]
     with warnings.catch_warnings(record=True) as got:
         warnings.simplefilter("always")
-        with first_call_notice("test core", after_s=0.02):
-            time.sleep(0.12)
-        with first_call_notice("test core", after_s=0.02):
-            time.sleep(0.12)
+        with first_call_notice("test core", after_s=0.0):
+            deadline = time.monotonic() + 10.0
+            while not notices() and time.monotonic() < deadline:
+                time.sleep(0.01)
+        with first_call_notice("test core", after_s=0.0):
+            time.sleep(0.05)
         with first_call_notice("quick core", after_s=5.0):
             pass
-    said = [str(w.message) for w in got if issubclass(w.category, Notice)]
+    said = notices()
     assert len(said) == 1 and said[0].startswith("compiling the test core")
