@@ -208,7 +208,7 @@ def _ledger_line(mechanism, led) -> str:
         v = led.get(t)
         return "-" if v is None else f"{v:,.0f}"
     went = ("barrier_work", "deposit_dissipation", "friction", "damping", "merge_loss", "deposition_potential",
-            "overtopped_kinetic", "remaining_kinetic")
+            "overtopped_kinetic", "spilled_potential", "remaining_kinetic")
     return (f"energy ledger, {mechanism} [kJ]: in {kj('kinetic_arrived')} kinetic + {kj('potential_released')} "
             "potential released; to " + ", ".join(f"{t.replace('_', ' ')} {kj(t)}" for t in went)
             + f"; created {kj('created')}")

@@ -95,7 +95,7 @@ OUTPUTS: dict[str, Output] = {o.base: o for o in (
     *(_o(f"ledger_{t}_kJ", f"energy ledger: {t.replace('_', ' ')}", "kJ", "energy", "the dynamic level, direct runs",
          ("mechanism",)) for t in ("kinetic_arrived", "potential_released", "deposition_potential", "barrier_work",
                                    "static_load_work", "deposit_dissipation", "friction", "damping", "merge_loss",
-                                   "overtopped_kinetic", "remaining_kinetic", "created")),
+                                   "overtopped_kinetic", "spilled_potential", "remaining_kinetic", "created")),
 )}
 
 #: The governing impact energy: the output every job reports first and factors by default.

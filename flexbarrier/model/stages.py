@@ -124,18 +124,18 @@ CREATED_TOLERANCE = 1e-3
 #: the energy ledger's terms, in the order of the identity (docs/inputs.md): what came in, then
 #: where it went; ``created`` closes it
 LEDGER = ("kinetic_arrived", "potential_released", "deposition_potential", "barrier_work", "static_load_work",
-          "deposit_dissipation", "friction", "damping", "merge_loss", "overtopped_kinetic", "remaining_kinetic",
-          "created")
+          "deposit_dissipation", "friction", "damping", "merge_loss", "overtopped_kinetic", "spilled_potential",
+          "remaining_kinetic", "created")
 
 
 def energy_ledger(r) -> dict:
     """The energy ledger of an :class:`~flexbarrier.physics.interaction.InteractionResult` [J]:
     kinetic_arrived + potential_released + created = barrier_work + deposit_dissipation + friction
-    + damping + merge_loss + deposition_potential + overtopped_kinetic + remaining_kinetic
-    (static_load_work is the part of potential_released the static load passed to the barrier)."""
+    + damping + merge_loss + deposition_potential + overtopped_kinetic + spilled_potential
+    + remaining_kinetic (static_load_work is the part of potential_released the static load passed to the barrier)."""
     return dict(zip(LEDGER, (r.kinetic_in, r.potential_released, r.deposition_potential, r.barrier_work,
                              r.static_work, r.deposit_dissipation, r.friction_energy, r.damping_energy,
-                             r.merge_loss, r.overtopped_kinetic, r.kinetic_left, r.created)))
+                             r.merge_loss, r.overtopped_kinetic, r.spilled_potential, r.kinetic_left, r.created)))
 
 
 def capacity(deflection, curve):

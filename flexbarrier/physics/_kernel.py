@@ -39,13 +39,16 @@ N_PARAM = 18
 #: the state: deflection, velocity, retained volume, largest deflection so far, then the work of
 #: the barrier, damping, friction, gravity, the merge budget (the arriving kinetic energy the
 #: impact did not pass on), the kinetic energy in, the static load; the volume that has arrived,
-#: the volume overtopped and the kinetic energy it took away (issue 26)
-N_STATE = 14
-ARRIVED, OVERTOPPED, OVERTOPPED_KE = 11, 12, 13
-#: ``arriving``: nothing arrives, debris arrives and joins the deposit, or debris arrives at a full
-#: barrier (the deposit grows only as fast as the capacity; the rest overtops). Full is a state of
-#: the integration, entered and left at located events, so the joining rate has no jump inside a step.
-DONE, FILLING, FULL = 0, 1, 2
+#: the volume overtopped and the kinetic energy it took away (issue 26); the potential energy the
+#: deposit spilled over the barrier as the net sprang back
+N_STATE = 15
+ARRIVED, OVERTOPPED, OVERTOPPED_KE, SPILLED_PE = 11, 12, 13, 14
+#: ``arriving``: nothing arrives, debris arrives and joins the deposit, debris arrives at a full
+#: barrier (the deposit follows the capacity: it grows only as fast as the capacity, the rest
+#: overtops, and spills as a net springing back shrinks the space), or nothing arrives at a full
+#: barrier (SPILLING: the deposit spills while the net springs back). Full is a state of the
+#: integration, entered and left at located events, so the joining rate has no jump inside a step.
+DONE, FILLING, FULL, SPILLING = 0, 1, 2, 3
 #: ``held`` of the inflow: constant (the scene), a hydrograph holding the width, or the discharge
 CONSTANT, HELD_WIDTH, HELD_DISCHARGE = 0, 1, 2
 #: outcome of one sample
@@ -71,6 +74,12 @@ def _interp(t, xs, ys):
     if xs[hi] == xs[lo]:
         return ys[lo]
     return ys[lo] + (ys[hi] - ys[lo]) * (t - xs[lo]) / (xs[hi] - xs[lo])
+
+
+@njit(cache=True, inline="always")
+def inflowing(arriving):
+    """Whether debris still arrives (FILLING or FULL); DONE and SPILLING: nothing arrives."""
+    return arriving == FILLING or arriving == FULL
 
 
 @njit(cache=True, inline="always")
@@ -145,10 +154,13 @@ def capacity_volume(delta, p):
         return math.inf, 0.0
     d = max(delta, 0.0)
     root = math.sqrt(max(tb * d * (2.0 * hb - ta * d), 0.0))
+    flat = delta < 0                                # the face upstream of its rest: the space is V_cap(0)
     toe = (hb - ta * d + root) / c
     if ta * (toe + d) ** 2 >= c * toe * toe or ta * d > 2.0 * hb:
         return wb * hb * hb / (2.0 * ta), 0.0       # a level pool: its depth is the barrier's
-    if root > 0:
+    if flat:
+        slope = 0.0
+    elif root > 0:
         slope = (-ta + tb * (hb - ta * d) / root) / c
     else:
         slope = math.inf
@@ -156,14 +168,54 @@ def capacity_volume(delta, p):
 
 
 @njit(cache=True, inline="always")
-def capacity_growth(y, p):
-    """dV_cap/dt [m^3/s] of the state y. The capacity is that of the largest deflection so far,
-    Delta_p = y[3] (a net that springs back keeps what it held), so it grows only while the net
-    pushes past Delta_p: dV_cap/dDelta_p x v there, 0 otherwise."""
-    if y[1] <= 0 or y[0] < y[3]:
+def _moment(area, delta, p):
+    """int z dA per unit width [m^3] of the deposit of ``area`` per width (at most the capacity's)
+    at deflection delta: the shoelace moment of ``physics.static``'s polygon."""
+    tb, ta = p[TAN_B], p[TAN_A]
+    c = tb + ta
+    if not (area > 0) or not (c > 0):
         return 0.0
-    rate = capacity_volume(y[3], p)[1]
-    return math.inf if rate == math.inf else rate * y[1]
+    d = max(delta, 0.0)
+    h = face_height(area * p[WB], d, p)
+    toe = math.sqrt(2.0 * area / c)
+    top = h - d * ta
+    if ta * (toe + d) ** 2 >= c * toe * toe:       # a level pool on the sloping bed
+        x0, z0, x3 = -top / ta, top, d
+    else:
+        x0, z0, x3 = -toe, toe * ta, -toe + (top - toe * ta) / tb
+    xs = (x0, d, d, x3)
+    zs = (z0, -d * ta, top, top)
+    m = 0.0
+    for i in range(4):
+        j = (i + 1) % 4
+        m += (zs[i] + zs[j]) * (xs[i] * zs[j] - xs[j] * zs[i])
+    return m / 6.0
+
+
+@njit(cache=True, inline="always")
+def spill_potential(vd, delta, p):
+    """dU/dV_d [J/m^3] at fixed deflection: the potential energy a unit of spilled deposit takes
+    over the barrier. A second-order backward difference of :func:`_moment` (the deposit is at
+    its capacity, beyond which the polygon holds no more)."""
+    a = vd / p[WB]
+    e = 1e-5 * a
+    if not (e > 0):
+        return 0.0
+    dm = (3.0 * _moment(a, delta, p) - 4.0 * _moment(a - e, delta, p) + _moment(a - 2.0 * e, delta, p)) / (2.0 * e)
+    return p[RHO] * G * dm
+
+
+@njit(cache=True, inline="always")
+def capacity_growth(y, p):
+    """dV_cap/dt [m^3/s] of the state y, signed: the capacity is that of the deflection now, so
+    it grows as the net deflects and shrinks as it springs back (a full deposit then spills over
+    the top: the retained volume never exceeds V_cap(Delta), issue 26)."""
+    if y[1] == 0:
+        return 0.0
+    rate = capacity_volume(y[0], p)[1]
+    if rate == math.inf:
+        return math.inf if y[1] > 0 else -math.inf
+    return rate * y[1]
 
 
 @njit(cache=True, inline="always")
@@ -171,22 +223,48 @@ def full_event(t, y, p, held, ht, hu, hh, hx):
     """> 0 once a full barrier's capacity grows faster than the debris arrives (it fills again)."""
     u0, h, hw = inflow(t, p, held, ht, hu, hh, hx)
     grow = capacity_growth(y, p)
-    return 1.0 if grow == math.inf else (grow - hw * max(u0 - y[1], 0.0)) / p[VOLUME]
+    if grow == math.inf:
+        return 1.0
+    if grow == -math.inf:
+        return -1.0
+    return (grow - hw * max(u0 - y[1], 0.0)) / p[VOLUME]
 
 
 @njit(cache=True, inline="always")
 def fill_state(t, y, arriving, p, held, ht, hu, hh, hx):
     """FILLING or FULL after a located event (``y`` changed in place): full once the deposit reaches
-    the capacity, unless the capacity then grows faster than the debris arrives; filling again once
-    it does."""
+    the capacity (of the deflection now), unless the capacity then grows faster than the debris
+    arrives; filling again once it does."""
     if arriving == FILLING:
-        cap = capacity_volume(y[3], p)[0]
+        cap = capacity_volume(y[0], p)[0]
         if y[2] >= cap * (1 - 1e-12) and full_event(t, y, p, held, ht, hu, hh, hx) < 0:
             y[2] = min(y[2], cap)
             return FULL
     elif arriving == FULL and full_event(t, y, p, held, ht, hu, hh, hx) >= 0:
         return FILLING
     return arriving
+
+
+@njit(cache=True, inline="always")
+def spill_state(y, arriving, mode, p):
+    """DONE or SPILLING once the friction mode is known (nothing arriving): a deposit at the
+    capacity spills while the net springs back (mode -1) and stops spilling once it is held or
+    moves downstream (the capacity then grows away from it)."""
+    if arriving == SPILLING and mode >= 0:
+        return DONE
+    if arriving == DONE and mode < 0:
+        cap = capacity_volume(y[0], p)[0]
+        if y[2] >= cap * (1 - 1e-12):
+            y[2] = min(y[2], cap)
+            return SPILLING
+    return arriving
+
+
+@njit(cache=True, inline="always")
+def after_inflow(y, arriving):
+    """The arriving state once the inflow is spent: SPILLING from a full barrier whose net springs
+    back, else DONE (:func:`spill_state` settles it once the friction mode is known)."""
+    return SPILLING if arriving == FULL and y[1] < 0 else DONE
 
 
 @njit(cache=True, inline="always")
@@ -202,7 +280,8 @@ def static_force(va, delta, p):
 def forces(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b):
     """The terms of the balance at (t, y): F_a, F_s, F_g, F_B, the Coulomb limit and the
     downstream sliding value of F_D, the flow rates arriving at the face and joining the deposit
-    (the rest overtops a full barrier), U0 and U_rel.
+    (the rest overtops a full barrier), U0 and U_rel, the deposit's mass, and the rate at which a
+    full deposit spills as the net springs back [m^3/s].
 
     The impact force is that of the debris joining the deposit, at most its momentum flux
     rho q_join U_rel (issue 26: gamma_eff <= 1; the report's gamma and Hubl's form beyond it are the
@@ -213,11 +292,16 @@ def forces(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, 
     fa = 0.0
     qdot = 0.0
     join = 0.0
-    if arriving:
+    spill = 0.0
+    grow = 0.0
+    if arriving == FULL or arriving == SPILLING:
+        grow = capacity_growth(y, p)
+        spill = max(-grow, 0.0)
+    if inflowing(arriving):
         qdot = hw * u_rel
         join = qdot
         if arriving == FULL:
-            join = min(qdot, capacity_growth(y, p))
+            join = max(min(qdot, grow), 0.0)
         if qdot > 0:
             if p[FORM] == 0.0:
                 f = p[GAMMA] * p[RHO] * hw * u_rel * u_rel                         # eq. 6.3a
@@ -232,15 +316,15 @@ def forces(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, 
     fb = barrier_force(y[0], y[3], cd, cf, ku)
     limit = p[MU_C] * md * G
     down = min(limit, max(fa + fg, 0.0))
-    return fa, fs, fg, fb, limit, down, qdot, join, u0, u_rel, md
+    return fa, fs, fg, fb, limit, down, qdot, join, u0, u_rel, md, spill
 
 
 @njit(cache=True)
 def slip(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b):
     """The stick test at v = 0: (N_0 - sliding value, -limit - N_0); the deposit slips
     downstream where the first is > 0, upstream where the second is, and is held otherwise."""
-    fa, fs, fg, fb, limit, down, qdot, join, u0, u_rel, md = forces(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh,
-                                                              hx, hubl_c, hubl_a, hubl_b)
+    fa, fs, fg, fb, limit, down, qdot, join, u0, u_rel, md, spill = forces(t, y, arriving, p, cd, cf, ku, held, ht,
+                                                                     hu, hh, hx, hubl_c, hubl_a, hubl_b)
     n0 = fa + fs + fg - fb
     return n0 - down, -limit - n0
 
@@ -258,9 +342,9 @@ def next_mode(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_
 
 @njit(cache=True)
 def rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, dy):
-    """dy/dt of the 11 states in friction mode ``mode`` (written into ``dy``)."""
-    fa, fs, fg, fb, limit, down, qdot, join, u0, u_rel, md = forces(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh,
-                                                              hx, hubl_c, hubl_a, hubl_b)
+    """dy/dt of the N_STATE states in friction mode ``mode`` (written into ``dy``)."""
+    fa, fs, fg, fb, limit, down, qdot, join, u0, u_rel, md, spill = forces(t, y, arriving, p, cd, cf, ku, held, ht,
+                                                                     hu, hh, hx, hubl_c, hubl_a, hubl_b)
     v = y[1] if mode != 0 else 0.0
     fc = p[DAMP] * v
     if mode > 0:
@@ -271,7 +355,7 @@ def rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_
         fd = fa + fs + fg - fb          # held: whatever keeps it at rest
     dy[0] = v
     dy[1] = 0.0 if mode == 0 else (fa + fs - fd - fb - fc + fg) / (p[MB] + md)
-    dy[2] = join
+    dy[2] = join - spill
     dy[3] = v if (y[0] >= y[3] and v > 0) else 0.0
     dy[4] = fb * v
     dy[5] = fc * v
@@ -282,8 +366,11 @@ def rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_
     dy[9] = 0.5 * p[RHO] * qdot * u0 * u0
     dy[10] = fs * v
     dy[ARRIVED] = qdot
-    dy[OVERTOPPED] = qdot - join
-    dy[OVERTOPPED_KE] = 0.5 * p[RHO] * (qdot - join) * u0 * u0
+    # over the top: the debris a full barrier cannot take (at U0), and what a springing-back net
+    # spills (at the deposit's velocity, with its potential energy)
+    dy[OVERTOPPED] = qdot - join + spill
+    dy[OVERTOPPED_KE] = 0.5 * p[RHO] * ((qdot - join) * u0 * u0 + spill * v * v)
+    dy[SPILLED_PE] = spill_potential(y[2], y[0], p) * spill if spill > 0 else 0.0
 
 
 # --------------------------------------------------------------------------- Dormand-Prince 5(4)
@@ -344,16 +431,19 @@ def _step(t, y, h, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, 
 @njit(cache=True)
 def _event(y, mode, arriving, t, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, scale):
     """The largest of the active event functions, each made dimensionless: < 0 before every event.
-    Arriving: V_d - V (the inflow is spent). Sliding: -mode v (v reaches 0). Held: the stick test."""
+    Arriving: V_d - V (the inflow is spent). Filling, or done: the deposit reaches the capacity.
+    Full: the capacity outgrows the inflow. Sliding: -mode v (v reaches 0; spilling ends with it).
+    Held: the stick test."""
     g = -math.inf
-    if arriving:
+    if inflowing(arriving):
         g = (y[ARRIVED] - p[VOLUME]) / p[VOLUME]
-        if arriving == FILLING:                        # the barrier fills up
-            cap = capacity_volume(y[3], p)[0]
-            if cap < math.inf:
-                g = max(g, (y[2] - cap) / p[VOLUME])
-        elif arriving == FULL:                         # the capacity outgrows the inflow: filling again
-            g = max(g, full_event(t, y, p, held, ht, hu, hh, hx))
+    if arriving == FILLING or (arriving == DONE and mode < 0):   # it fills up, or springs back onto the deposit
+        cap = capacity_volume(y[0], p)[0]
+        if cap < math.inf:
+            g = max(g, (y[2] - cap) / p[VOLUME])
+    elif arriving == FULL:                         # the capacity outgrows the inflow: filling again
+        g = max(g, full_event(t, y, p, held, ht, hu, hh, hx))
+
     if mode != 0:
         g = max(g, -mode * y[1] / scale[1])
     else:
@@ -476,10 +566,10 @@ def _record_peaks(t_old, t, d_old, y, out, cap, cd, cf, ku):
 def _after_event(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b):
     """What a located event changes: the inflow spent, the deposit stopped (v = 0), or a held
     deposit letting go. Returns (mode, arriving); ``y`` is changed in place."""
-    if arriving and y[ARRIVED] >= p[VOLUME] * (1 - 1e-12):
+    if inflowing(arriving) and y[ARRIVED] >= p[VOLUME] * (1 - 1e-12):
         y[2] = min(y[2], p[VOLUME])
         y[ARRIVED] = p[VOLUME]
-        arriving = DONE
+        arriving = after_inflow(y, arriving)
     else:
         arriving = fill_state(t, y, arriving, p, held, ht, hu, hh, hx)
     if mode != 0 and -mode * y[1] >= -1e-12:
@@ -487,6 +577,8 @@ def _after_event(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl
         mode = 0
     if mode == 0:
         mode = next_mode(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
+    if not inflowing(arriving):
+        arriving = spill_state(y, arriving, mode, p)
     return mode, arriving
 
 
@@ -500,13 +592,15 @@ def _idle(p, held, ht, hu, hh, hx):
 
 
 @njit(cache=True, inline="always")
-def _inflow_ends(t, y, mode, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b):
-    """Nothing arrives from t on: the retained volume is at most the volume. Returns the mode."""
+def _inflow_ends(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b):
+    """Nothing arrives from t on: the retained volume is at most the volume. Returns the mode and
+    the arriving state (DONE, or SPILLING from a full barrier springing back)."""
     y[2] = min(y[2], p[VOLUME])
     y[ARRIVED] = min(y[ARRIVED], p[VOLUME])
+    arriving = after_inflow(y, arriving)
     if mode == 0:
-        mode = next_mode(t, y, False, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
-    return mode
+        mode = next_mode(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
+    return mode, spill_state(y, arriving, mode, p)
 
 
 @njit(cache=True, inline="always")
@@ -514,9 +608,9 @@ def _settled(t, y, mode, arriving, until, v_rest, rest_time, p, cd, cf, ku, held
              hubl_a, hubl_b, dy):
     """After an accepted step: PAST_PEAK (``until`` = 1 and past the peak with nothing arriving),
     AT_REST (nothing arriving, slow and staying slow), or -1 to go on."""
-    if until == 1 and not arriving and y[1] <= 0:
+    if until == 1 and not inflowing(arriving) and y[1] <= 0:
         return PAST_PEAK
-    if not arriving and mode != 0:
+    if not inflowing(arriving) and mode != 0:
         # frictionless or slipping with nothing arriving: at rest once slow and staying slow
         rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, dy)
         if abs(y[1]) < v_rest and abs(dy[1]) * rest_time < v_rest:
@@ -534,11 +628,11 @@ def _after_step(t, y, mode, arriving, fired, duration, until, v_rest, rest_time,
         was = mode
         mode, arriving = _after_event(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c,
                                       hubl_a, hubl_b)
-        if until == 1 and not arriving and was > 0 and mode <= 0:
+        if until == 1 and not inflowing(arriving) and was > 0 and mode <= 0:
             return mode, arriving, PAST_PEAK    # after inflow no energy enters: this peak is the largest
-    elif arriving and t >= duration:
-        arriving = DONE
-        mode = _inflow_ends(t, y, mode, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
+    elif inflowing(arriving) and t >= duration:
+        mode, arriving = _inflow_ends(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a,
+                                      hubl_b)
     return mode, arriving, _settled(t, y, mode, arriving, until, v_rest, rest_time, p, cd, cf, ku, held, ht, hu,
                                     hh, hx, hubl_c, hubl_a, hubl_b, dy)
 
@@ -565,15 +659,15 @@ def integrate(p, cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, 
     work = 0
     status = T_MAX
     while t < t_max:
-        if not arriving and mode == 0:
+        if not inflowing(arriving) and mode == 0:
             status = AT_REST              # held with nothing arriving: at rest for good
             break
-        end = t_max if not arriving else min(t_max, duration)
+        end = t_max if not inflowing(arriving) else min(t_max, duration)
         h = min(h, max_step, end - t)
         if h <= 1e-14 * max(1.0, t):
-            if arriving and t >= duration:    # the hydrograph has ended before the volume
-                arriving = DONE
-                mode = _inflow_ends(t, y, mode, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
+            if inflowing(arriving) and t >= duration:    # the hydrograph has ended before the volume
+                mode, arriving = _inflow_ends(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c,
+                                              hubl_a, hubl_b)
                 h = min(1e-3, max_step)
                 continue
             if end < t_max or t < t_max * (1 - 1e-12):    # the step collapsed before the end: too stiff

@@ -97,8 +97,10 @@ class InteractionResult(Result):
     deposition_potential: np.ndarray  # int dU/dV_d dV_d: lifting the debris into the deposit [J]
     deposit_dissipation: np.ndarray   # (1 - K) x the potential released: dissipated inside the deposit [J]
     created: np.ndarray               # energy the model made from nothing (>= 0) [J]
-    overtopped_volume: np.ndarray     # inflow beyond the retention capacity [m^3] (nan: no barrier width)
+    overtopped_volume: np.ndarray     # inflow beyond the retention capacity, and what a springing-back net
+    #                                   spilled [m^3] (nan: no barrier width)
     overtopped_kinetic: np.ndarray    # the kinetic energy it took over the barrier [J]
+    spilled_potential: np.ndarray     # the potential energy of the deposit a springing-back net spilled [J]
     status: str
     message: str
     history: dict = field(default_factory=dict)
@@ -158,7 +160,7 @@ class _Deposit:
                                                       deflection=np.maximum(delta, 0.0)), 0.0)
 
 
-_N_STATE = 14
+_N_STATE = 15
 #: interaction_ivp integrates one stretch of one friction mode at a time; it gives up after this
 #: many stretches (a deposit chattering between stick and slip) and says so.
 MAX_SEGMENTS = 100_000
@@ -185,9 +187,10 @@ def _result(y, t_end, curve, barrier_mass, rho, barrier_height, *, peak, status,
         released = np.where(on, ws / np.where(on, k, 1.0), wg)
         dissipated = np.where(on, (1.0 - k) * released, 0.0)
         lifted = np.where(on, deposit.potential(y[2], y[0]) + released, 0.0)
-        merge, created = np.maximum(budget - lifted, 0.0), np.maximum(lifted - budget, 0.0)
+        spilled = y[14]             # what the deposit spilled took away of the lift
+        merge, created = np.maximum(budget - lifted - spilled, 0.0), np.maximum(lifted + spilled - budget, 0.0)
         energy_in = kin + released
-        out = wb + dissipated + wf + wc + merge + lifted + y[13] + ke
+        out = wb + dissipated + wf + wc + merge + lifted + spilled + y[13] + ke
         resid = (energy_in + created - out) / np.where(energy_in > 0, energy_in, 1.0)
     unknown = (deposit.width is None) & np.isfinite(np.asarray(np.inf if barrier_height is None else barrier_height))
     over = np.where(unknown, np.nan, y[12])
@@ -196,7 +199,7 @@ def _result(y, t_end, curve, barrier_mass, rho, barrier_height, *, peak, status,
     return InteractionResult(peak_f, peak_d, wb_at_peak, wc, wf, merge, wg, kin, ke, ws, deposit.load(y[2], y[0]),
                              resid, exceeded if np.ndim(exceeded) else bool(exceeded), cap_time, t_end,
                              y[0], h_res if np.ndim(h_res) else float(h_res), wb, released, lifted, dissipated,
-                             created, over, y[13], status, message, history)
+                             created, over, y[13], spilled, status, message, history)
 
 
 def _check(barrier_mass, damping, t_max):
@@ -279,8 +282,8 @@ def _setup(x, n, curve, barrier_mass, damping, form, *, hydrograph, velocity_sca
 
 
 def _atol(atol):
-    if atol is None:   # metres, m/s, m^3, m, then joules; then m^3, m^3 and joules
-        return np.array([1e-9, 1e-9, 1e-9, 1e-9] + [1e-3] * 7 + [1e-9, 1e-9, 1e-3])
+    if atol is None:   # metres, m/s, m^3, m, then joules; then m^3, m^3 and joules, joules
+        return np.array([1e-9, 1e-9, 1e-9, 1e-9] + [1e-3] * 7 + [1e-9, 1e-9, 1e-3, 1e-3])
     return np.broadcast_to(np.asarray(atol, dtype=float), (_N_STATE,)).copy()
 
 
@@ -350,10 +353,10 @@ def _ivp_segments(K, s, x, t_max, opts, v_rest, stop_at_capacity):
     stalled = 0
     dy = np.empty(_N_STATE)
     for _ in range(MAX_SEGMENTS):
-        if not arriving and mode == 0:
+        if not K.inflowing(arriving) and mode == 0:
             status = "at rest"
             break
-        if not arriving:   # slow and staying slow already: the at-rest event fires only on a crossing
+        if not K.inflowing(arriving):   # slow and staying slow already: the at-rest event fires only on a crossing
             K.rhs(t, y, mode, arriving, p, *sh, dy)
             if max(abs(y[1]), abs(dy[1]) * REST_TIME) < v_rest:
                 status = "at rest"
@@ -374,7 +377,7 @@ def _ivp_segments(K, s, x, t_max, opts, v_rest, stop_at_capacity):
 
         events = _segment_events(K, p, sh, f, md, arr, capacity_m=s.capacity, volume=volume, scale_f=scale_f,
                                  v_rest=v_rest, stop_at_capacity=stop_at_capacity)
-        end = min(t_max, s.duration) if arr else t_max
+        end = min(t_max, s.duration) if K.inflowing(arr) else t_max
         if hold:
             events, end = events[:1], min(end, t + 1e-6)
         with warnings.catch_warnings():     # LSODA's own complaints: the status below says it
@@ -394,7 +397,7 @@ def _ivp_segments(K, s, x, t_max, opts, v_rest, stop_at_capacity):
         if final:
             status = final
             break
-        if not fired and not hold and not (arr and t >= s.duration):
+        if not fired and not hold and not (K.inflowing(arr) and t >= s.duration):
             break                                   # reached t_max
     else:
         status = "segment limit"
@@ -409,8 +412,8 @@ def _after_segment(K, fired, t, y, mode, arriving, s, volume):
     if "at_rest" in fired:
         return "at rest", mode, arriving
     p, sh = s.params[0], s.shared
-    if "spent" in fired or (arriving and not fired and t >= s.duration):
-        arriving = K.DONE
+    if "spent" in fired or (K.inflowing(arriving) and not fired and t >= s.duration):
+        arriving = K.after_inflow(y, arriving)
         y[2], y[K.ARRIVED] = min(y[2], volume), min(y[K.ARRIVED], volume)
     elif "fills" in fired or "refills" in fired:
         arriving = K.fill_state(t, y, arriving, p, sh[3], *sh[4:8])
@@ -420,8 +423,10 @@ def _after_segment(K, fired, t, y, mode, arriving, s, volume):
     if "lets_go" in fired:   # located where the stick test crosses 0: slip the way it points
         g_down, g_up = K.slip(t, y, arriving, p, *sh)
         mode = 1 if g_down >= g_up else -1
-    elif mode == 0 and ("stops" in fired or not arriving):
+    elif mode == 0 and ("stops" in fired or not K.inflowing(arriving)):
         mode = K.next_mode(t, y, arriving, p, *sh)
+    if not K.inflowing(arriving):   # a full deposit spills while the net springs back
+        arriving = K.spill_state(y, arriving, mode, p)
     return None, mode, arriving
 
 
@@ -432,21 +437,21 @@ def _segment_events(K, p, sh, f, md, arr, *, capacity_m, volume, scale_f, v_rest
         return y_[0] - capacity_m
     capacity.terminal, capacity.direction = bool(stop_at_capacity), 1
     events = [capacity]
-    if arr:
+    if K.inflowing(arr):
         def spent(t_, y_):
             return (y_[K.ARRIVED] - volume) / volume
         spent.terminal, spent.direction = True, 1
         events.append(spent)
-        if arr == K.FILLING and np.isfinite(K.capacity_volume(0.0, p)[0]):
-            def fills(t_, y_):
-                return (y_[2] - K.capacity_volume(y_[3], p)[0]) / volume
-            fills.terminal, fills.direction = True, 1
-            events.append(fills)
-        elif arr == K.FULL:
-            def refills(t_, y_):
-                return K.full_event(t_, y_, p, sh[3], *sh[4:8])
-            refills.terminal, refills.direction = True, 1
-            events.append(refills)
+    if (arr == K.FILLING or (arr == K.DONE and md < 0)) and np.isfinite(K.capacity_volume(0.0, p)[0]):
+        def fills(t_, y_):   # the deposit reaches the capacity (of the deflection now)
+            return (y_[2] - K.capacity_volume(y_[0], p)[0]) / volume
+        fills.terminal, fills.direction = True, 1
+        events.append(fills)
+    elif arr == K.FULL:
+        def refills(t_, y_):
+            return K.full_event(t_, y_, p, sh[3], *sh[4:8])
+        refills.terminal, refills.direction = True, 1
+        events.append(refills)
     if md != 0:
         def stops(t_, y_):
             return y_[1]
@@ -457,7 +462,7 @@ def _segment_events(K, p, sh, f, md, arr, *, capacity_m, volume, scale_f, v_rest
             return max(K.slip(t_, y_, arr, p, *sh)) / scale_f
         lets_go.terminal, lets_go.direction = True, 1
         events.append(lets_go)
-    if not arr and md != 0:
+    if not K.inflowing(arr) and md != 0:
         def at_rest(t_, y_):   # slow and staying slow: |v| and |dv/dt| x 1 s both below v_rest
             return max(abs(y_[1]), abs(f(t_, y_)[1]) * REST_TIME) - v_rest
         at_rest.terminal, at_rest.direction = True, -1

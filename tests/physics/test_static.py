@@ -154,6 +154,39 @@ def test_a_full_barrier_is_capped_at_its_height_and_the_rest_overtops():
     assert abs(r.energy_residual) < 1e-6
 
 
+def test_a_net_that_springs_back_spills_what_it_can_no_longer_hold():
+    """Issue 26: "the retained mass never exceeds V_cap(Delta)". A soft elastic net behind a low
+    barrier (2.67 m) fills, then springs back while full: the deposit spills over the top. Checked
+    against code the kernel does not share: along solve_ivp's history V_d <= V_cap(Delta) of
+    ``physics.static``; the volume that left is arrived - retained; the spilled potential is the
+    quadrature of dU/dV_d (a difference of ``physics.static.deposit_potential``, the numpy polygon)
+    over the volume lost on the history's own steps; the ledger closes with it; the compiled batch
+    agrees. (Before, the capacity was the largest deflection's: this run ended holding 104.8 m^3
+    against a capacity of 84.0 m^3 at its final deflection, 21.9 m^3 overtopped instead of 45.2.)"""
+    x = dict(volume=126.709, density=RHO, velocity=6.92, depth=1.514, width=3.0, basal_friction_angle=5.222,
+             path_angle=4.852, pressure_coefficient=1.0, earth_pressure_coefficient=0.287)
+    hb, curve = 2.67, BarrierCurve.from_rating("elastic", 3000, 6.0)
+    r = interaction_ivp(x, curve, barrier_mass=2000.0, damping=2e4, t_max=200.0, barrier_height=hb)
+    assert r.status == "at rest" and not r.capacity_exceeded
+    h = r.history
+    d, vd = np.maximum(h["deflection_m"], 0.0), h["deposit_volume_m3"]
+    cap = retention_capacity(3.0, 5.222, 4.852, hb, deflection=d)
+    assert np.all(vd <= cap * (1 + 1e-9))
+    assert r.overtopped_volume == pytest.approx(126.709 - vd[-1], rel=1e-9)
+    lost = np.diff(vd) < 0
+    assert lost.sum() > 3                                     # it spilled, on several stretches
+    mid_v, mid_d = 0.5 * (vd[1:] + vd[:-1]), 0.5 * (d[1:] + d[:-1])
+    e = 1e-4 * mid_v
+    du_dv = (deposit_potential(mid_v, RHO, 3.0, 5.222, 4.852, hb, deflection=mid_d)
+             - deposit_potential(mid_v - e, RHO, 3.0, 5.222, 4.852, hb, deflection=mid_d)) / e
+    quadrature = float(np.sum(np.where(lost, -np.diff(vd) * du_dv, 0.0)))
+    assert r.spilled_potential == pytest.approx(quadrature, rel=1e-3) and r.spilled_potential > 0.1 * 1e6
+    assert abs(r.energy_residual) < 1e-8 and r.created == 0.0
+    b = interaction_batch(x, curve, barrier_mass=2000.0, damping=2e4, t_max=200.0, barrier_height=hb)
+    assert float(b.spilled_potential[0]) == pytest.approx(r.spilled_potential, rel=1e-3)
+    assert float(b.overtopped_volume[0]) == pytest.approx(r.overtopped_volume, rel=1e-5)
+
+
 def test_without_k_the_model_is_the_reports():
     x = dict(volume=300.0, density=RHO, velocity=9.0, depth=0.5, discharge=13.5, basal_friction_angle=11.0,
              path_angle=0.0)
@@ -232,9 +265,9 @@ def test_the_ledger_closes_over_the_issue_s_ranges(case):
     """Issue 26's ranges (U 0.5-20 m/s, phi 2-35 deg, path 0-20 deg, K 0-1, gamma 0.5-3, both pile-up
     forms, brake and elastic curves, 2-8 m barriers, 1-1,000 m^3): every finished sample's ledger closes
     to 1e-6 of its energy in (energy_residual, from states integrated one by one), created energy is
-    never negative, and the retained volume never exceeds the capacity at the largest deflection (the
-    net's spring-back afterwards does not push debris out: see docs/decisions.md). (The issue's
-    created <= 1e-6 cannot hold: a slow flow cannot pay for lifting its deposit -- decisions.md.)"""
+    never negative, and the retained volume never exceeds the capacity at the final deflection (a net
+    that springs back spills what it can no longer hold). (The issue's created <= 1e-6 cannot hold: a
+    slow flow cannot pay for lifting its deposit -- decisions.md.)"""
     u, phi, alpha, k, gamma, form, kind, hb, v = case
     x = dict(volume=v, density=RHO, velocity=u, depth=0.5, width=3.0, basal_friction_angle=phi, path_angle=alpha,
              pressure_coefficient=gamma, earth_pressure_coefficient=k)
@@ -245,4 +278,5 @@ def test_the_ledger_closes_over_the_issue_s_ranges(case):
     assert abs(float(r.energy_residual[0])) < 1e-6
     assert float(r.created[0]) >= 0.0
     retained = v - float(r.overtopped_volume[0])
-    assert retained <= retention_capacity(3.0, phi, alpha, hb, float(r.max_deflection[0])) * (1 + 1e-6) + 1e-9
+    final = max(float(r.final_deflection[0]), 0.0)
+    assert retained <= retention_capacity(3.0, phi, alpha, hb, final) * (1 + 1e-6) + 1e-9
