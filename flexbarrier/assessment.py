@@ -8,7 +8,7 @@ import numpy as np
 
 from . import model
 from .model import FORCE_MECHANISMS, MECHANISMS, PILEUP_FORMS, Level, limit_names
-from .model.stages import CREATED_TOLERANCE
+from .model.stages import CREATED_TOLERANCE, HUBL_UNIT_FROUDE
 from .plausibility import scene_notes
 from .scene import Scene
 
@@ -131,14 +131,11 @@ def _dynamic_fields(ev, mechanism) -> dict:
     return one
 
 
-#: Hübl's gamma_H = 5 Fr^-1.2 is above 1 below this Froude number (5^(1/1.2)).
-HUBL_UNIT_FROUDE = 5.0 ** (1 / 1.2)
-
-
 def _hubl_equals_lo(ev, scene) -> str | None:
     """At the dynamic level the impact is capped at the momentum flux joining the deposit (gamma_eff <=
     1, issue 26): below Fr = 3.82 Hübl's form is capped to it, and equals Lo's at gamma >= 1 -- the two
-    rows are then one model run twice, which the reader is told rather than left to find."""
+    rows are then one model run (``stages.dynamic_runs`` runs it once), which the reader is told
+    rather than left to find."""
     dyn = ev.plan.dynamic_mechanisms
     if not {"pile-up-lo2000", "pile-up-hubl2009"} <= set(dyn):
         return None

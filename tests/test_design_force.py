@@ -171,7 +171,8 @@ def test_overtopped_volume_and_ledger_in_assess():
     led = lo.energy_ledger_kJ
     came = led["kinetic_arrived"] + led["potential_released"]
     went = sum(led[t] for t in ("barrier_work", "deposit_dissipation", "friction", "damping", "merge_loss",
-                                "deposition_potential", "overtopped_kinetic", "remaining_kinetic"))
+                                "deposition_potential", "overtopped_kinetic", "spilled_potential",
+                               "remaining_kinetic"))
     assert abs(came + led["created"] - went) < 1e-6 * came
     assert led["kinetic_arrived"] == pytest.approx(0.5 * RHO * 300.0 * 81.0 / 1e3, rel=1e-9)   # 1/2 rho V U0^2
     assert led["static_load_work"] == pytest.approx(led["potential_released"], rel=1e-12)       # K = 1
@@ -227,7 +228,8 @@ def test_a_run_that_creates_energy_says_so_and_shows_its_ledger():
     assert led["kinetic_arrived"] == pytest.approx(0.5 * 300 * RHO * 36 / 1e3, rel=1e-6)
     into = led["kinetic_arrived"] + led["potential_released"]
     out = sum(led[k] for k in ("barrier_work", "deposit_dissipation", "friction", "damping", "merge_loss",
-                               "deposition_potential", "overtopped_kinetic", "remaining_kinetic"))
+                               "deposition_potential", "overtopped_kinetic", "spilled_potential",
+                               "remaining_kinetic"))
     assert led["created"] == pytest.approx(out - into, rel=1e-6) and led["created"] > 1e-3 * into
     assert doc["mechanisms"][0]["design_force_kN"] is None
 
@@ -244,6 +246,36 @@ def test_below_froude_3_82_the_dynamic_hubl_run_is_said_to_equal_lo():
     assert "hubl_equals_lo" not in fast["fidelity"]
 
 
+def test_the_dynamic_hubl_run_is_not_run_again_where_it_is_lo_s(monkeypatch):
+    """Issue 26: "say so rather than run it twice". Where gamma >= 1 and Fr0 <= 3.82 (constant inflow)
+    the compiled core caps both forms to rho q_join U_rel by one expression, so Hübl's run is Lo's bit
+    for bit: ``dynamic_runs`` takes Lo's outputs there and runs Hübl on the other samples only. The
+    reference is Hübl's own run of every sample (``dynamic_run``), compared with array_equal."""
+    from flexbarrier import model
+    from flexbarrier.model import Level, stages
+    scene = _slow_flow(9.0, 1.0)
+    level = Level.of(scene)
+    plan = model.plan(scene.inputs(), scene.mechanisms, level)
+    u = np.array([9.0, 6.0, 14.0, 11.0, 9.0, 5.0])      # Fr at 1 m: 2.87, 1.92, 4.47, 3.51, 2.87, 1.60
+    gamma = np.array([1.0, 1.5, 1.0, 1.0, 0.8, 1.0])     # the fifth: Lo at gamma 0.8 is not capped
+    full = dict(plan.fixed, velocity=u, pressure_coefficient=gamma)
+    own = stages.dynamic_run(full, "pile-up-hubl2009", level, level.curve)
+    seen = []
+    real = stages.dynamic_run
+
+    def counting(full_, mechanism, *args, **kw):
+        seen.append((mechanism, np.size(full_["velocity"])))
+        return real(full_, mechanism, *args, **kw)
+    monkeypatch.setattr(stages, "dynamic_run", counting)
+    runs = stages.dynamic_runs(full, ["pile-up-hubl2009", "pile-up-lo2000"], level, level.curve)
+    assert list(runs) == ["pile-up-hubl2009", "pile-up-lo2000"]
+    assert seen == [("pile-up-lo2000", 6), ("pile-up-hubl2009", 2)]       # Fr 4.47 and gamma 0.8
+    for k, v in own.items():
+        np.testing.assert_array_equal(runs["pile-up-hubl2009"][k], v, err_msg=k)
+    same = stages.same_as_lo(full, ["pile-up-lo2000", "pile-up-hubl2009"], level)
+    assert same.tolist() == [True, True, False, True, False, True]
+
+
 def test_simulate_carries_the_mean_ledger_which_closes():
     """issue 26: the ledger as a job output -- each term's mean over the defined samples; the identity
     holds for each sample, so for the means: in (kinetic + potential) + created = what went out."""
@@ -257,6 +289,7 @@ def test_simulate_carries_the_mean_ledger_which_closes():
     undefined = (doc.get("undefined") or {}).get("counts", {}).get("barrier_work_kJ", 0)
     assert 0 < rec["samples"] == 256 - undefined
     went = sum(t[k] for k in ("barrier_work", "deposit_dissipation", "friction", "damping", "merge_loss",
-                              "deposition_potential", "overtopped_kinetic", "remaining_kinetic"))
+                              "deposition_potential", "overtopped_kinetic", "spilled_potential",
+                              "remaining_kinetic"))
     assert t["kinetic_arrived"] + t["potential_released"] + t["created"] == pytest.approx(went, rel=1e-6)
     assert t["created"] <= 1e-3 * (t["kinetic_arrived"] + t["potential_released"])   # the defined samples only

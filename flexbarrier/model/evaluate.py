@@ -55,7 +55,7 @@ class DirectDynamic:
         out = {}
         dyn = plan.dynamic_mechanisms
         for j, r in enumerate(plan.runs):
-            runs = {m: stages.dynamic_run(full, m, plan.level, r.curve, r.height) for m in dyn}
+            runs = stages.dynamic_runs(full, dyn, plan.level, r.curve, r.height)
             quantities = SCENE_RUN + (CHECKS if self.energy_check else ()) if j == 0 \
                 else CANDIDATE_RUN
             for m in dyn:

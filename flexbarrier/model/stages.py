@@ -22,7 +22,8 @@ from ..physics.pileup import (
 )
 from ..physics.static import deposit_height, rear_angle, retention_capacity, static_load
 
-__all__ = ["scales", "stack_heights", "energies", "dynamic_run", "impact_force", "static_forces"]
+__all__ = ["scales", "stack_heights", "energies", "dynamic_run", "dynamic_runs", "same_as_lo", "impact_force",
+           "static_forces"]
 
 
 def scales(x, level):
@@ -115,6 +116,57 @@ def dynamic_run(full, mechanism, level, curve, height=None) -> dict:
            "failed": (np.asarray(r.sample_status) == "failed").astype(float)}
     for term, value in energy_ledger(r).items():   # kept where the run created energy: it shows by how much
         out[f"ledger_{term}_kJ"] = np.where(r.history["done"], value / 1e3, np.nan)
+    return out
+
+
+#: Hübl's gamma_H = 5 Fr^-1.2 is 1 at Fr = 5^(1/1.2) = 3.82: below it the dynamic level caps both
+#: pile-up forms to the momentum flux joining the deposit (issue 26)
+HUBL_UNIT_FROUDE = 5.0 ** (1 / 1.2)
+
+
+def same_as_lo(full, mechanisms, level):
+    """Where the dynamic Hübl run is Lo's, bit for bit: a constant inflow (no hydrograph), Lo's
+    gamma >= 1 and Hübl's gamma_H = 5 Fr0^-1.2 >= 1 at the approach (it only grows as the deposit
+    moves, U_rel <= U0), so that the compiled core caps both forms to rho q_join U_rel with one
+    expression. None where the question does not arise (one form only, or a hydrograph)."""
+    if not {"pile-up-lo2000", "pile-up-hubl2009"} <= set(mechanisms) or level.hydrograph is not None:
+        return None
+    u, h = (np.asarray(full[k], dtype=float) for k in ("velocity", "depth"))
+    gamma = np.asarray(full.get("pressure_coefficient", 1.0), dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        froude = u / np.sqrt(G * h)
+    # a margin of 1e-9 below Fr 3.82 keeps the kernel's own rounding of gamma_H on the capped side
+    return (gamma >= 1.0) & (froude <= HUBL_UNIT_FROUDE * (1 - 1e-9)) & (u > 0) & (h > 0)
+
+
+def dynamic_runs(full, mechanisms, level, curve, height=None) -> dict:
+    """:func:`dynamic_run` of each pile-up form in ``mechanisms``; the Hübl run is not run again
+    where it is Lo's (:func:`same_as_lo`): those samples take Lo's outputs, the others run."""
+    same = same_as_lo(full, mechanisms, level)
+    runs = {m: dynamic_run(full, m, level, curve, height) for m in mechanisms
+            if m != "pile-up-hubl2009" or same is None or not np.any(same)}
+    if "pile-up-hubl2009" not in runs and "pile-up-hubl2009" in mechanisms:
+        runs["pile-up-hubl2009"] = _hubl_from_lo(runs["pile-up-lo2000"], same, full, level, curve, height)
+    return {m: runs[m] for m in mechanisms}
+
+
+def _hubl_from_lo(lo, same, full, level, curve, height) -> dict:
+    """Hübl's outputs: Lo's where ``same``, its own run of the other samples."""
+    n = np.shape(next(iter(lo.values())))
+    same = np.broadcast_to(same, n)
+    if same.all():
+        return {k: np.array(v, copy=True) for k, v in lo.items()}
+    rest = ~same
+
+    def take(v):
+        return v[rest] if np.shape(v) == n else v
+    sub = dynamic_run({k: take(v) for k, v in full.items()}, "pile-up-hubl2009", level, curve,
+                      None if height is None else take(height))
+    out = {}
+    for k, v in lo.items():
+        a = np.array(v, dtype=float, copy=True)
+        a[rest] = sub[k]
+        out[k] = a
     return out
 
 

@@ -216,8 +216,15 @@ def first_call_notice(what: str, after_s: float = 5.0):
     from reliability.errors import Notice
 
     def say():
-        warnings.warn(Notice(f"compiling the {what} (numba, the first run of this install: up to about a "
-                             "minute; cached for the next runs)"), stacklevel=2)
+        # from the timer's thread: no caller's line to point at (the default would print a line of
+        # threading.py), and a warnings filter of "error" must not raise in a thread nobody joins
+        # (it did, under pytest's filterwarnings = error, on a first compile)
+        try:
+            warnings.warn_explicit(Notice(f"compiling the {what} (numba, the first run of this install: up to "
+                                          "about a minute; cached for the next runs)"), Notice, "flexbarrier", 0,
+                                   module="flexbarrier")
+        except Warning:
+            pass
     timer = threading.Timer(after_s, say)
     timer.daemon = True
     timer.start()

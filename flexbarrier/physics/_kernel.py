@@ -261,6 +261,22 @@ def spill_state(y, arriving, mode, p):
 
 
 @njit(cache=True, inline="always")
+def clip_to_capacity(y, p):
+    """A full deposit follows the capacity by integrating dV_cap/dt, so it drifts off V_cap(Delta) by
+    the integration's error; after each accepted step (and each stretch of solve_ivp) the drift
+    above it is spilled, with its kinetic and potential energy, so that V_d <= V_cap(Delta) holds
+    to rounding and the ledger still closes. ``y`` changed in place."""
+    cap = capacity_volume(y[0], p)[0]
+    excess = y[2] - cap
+    if excess > 0:
+        y[2] = cap
+        y[OVERTOPPED] += excess
+        y[OVERTOPPED_KE] += 0.5 * p[RHO] * excess * y[1] * y[1]
+        if p[KSTAT] > 0:
+            y[SPILLED_PE] += spill_potential(cap, y[0], p) * excess
+
+
+@njit(cache=True, inline="always")
 def after_inflow(y, arriving):
     """The arriving state once the inflow is spent: SPILLING from a full barrier whose net springs
     back, else DONE (:func:`spill_state` settles it once the friction mode is known)."""
@@ -303,13 +319,15 @@ def forces(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, 
         if arriving == FULL:
             join = max(min(qdot, grow), 0.0)
         if qdot > 0:
+            # the form's force over the momentum flux arriving, rho q U_rel (qdot = h w U_rel > 0)
             if p[FORM] == 0.0:
-                f = p[GAMMA] * p[RHO] * hw * u_rel * u_rel                         # eq. 6.3a
+                ratio = p[GAMMA]                                                   # eq. 6.3a
             elif h > 0:
-                f = hw * p[RHO] * hubl_c * h ** hubl_a * u_rel ** hubl_b           # eq. 6.3b
+                ratio = hubl_c * h ** hubl_a * u_rel ** (hubl_b - 2.0)             # eq. 6.3b: 5 Fr^-1.2
             else:
-                f = 0.0
-            fa = min(f * join / qdot, p[RHO] * join * u_rel)
+                ratio = 0.0
+            # capped at 1 (the flux joining); both forms capped are then one expression, bit for bit
+            fa = p[RHO] * join * u_rel * min(ratio, 1.0)
     md = p[RHO] * min(y[2], p[VOLUME])
     fg = md * G * p[SIN_T] if p[KSTAT] <= 0 else 0.0
     fs = static_force(y[2], y[0], p)
@@ -370,7 +388,8 @@ def rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_
     # spills (at the deposit's velocity, with its potential energy)
     dy[OVERTOPPED] = qdot - join + spill
     dy[OVERTOPPED_KE] = 0.5 * p[RHO] * ((qdot - join) * u0 * u0 + spill * v * v)
-    dy[SPILLED_PE] = spill_potential(y[2], y[0], p) * spill if spill > 0 else 0.0
+    # (the report's model, K = 0, has no deposit potential: gravity is on the lumped body)
+    dy[SPILLED_PE] = spill_potential(y[2], y[0], p) * spill if spill > 0 and p[KSTAT] > 0 else 0.0
 
 
 # --------------------------------------------------------------------------- Dormand-Prince 5(4)
@@ -687,6 +706,8 @@ def integrate(p, cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, 
         for i in range(N_STATE):
             y[i] = ynew[i]
         t = t + h_acc
+        if arriving == FULL or arriving == SPILLING:
+            clip_to_capacity(y, p)
         if _record_peaks(t_old, t, d_old, y, out, cap, cd, cf, ku) and stop_at_capacity:
             status = CAPACITY
             break

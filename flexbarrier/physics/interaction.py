@@ -390,7 +390,7 @@ def _ivp_segments(K, s, x, t_max, opts, v_rest, stop_at_capacity):
         ys.append(sol.y[:, 1:])
         cap_times += list(sol.t_events[0])
         stalled = stalled + 1 if float(sol.t[-1]) <= t + 1e-12 * max(1.0, t) else 0
-        t, y = float(sol.t[-1]), sol.y[:, -1].copy()
+        t, y = _stretch_end(K, sol, arr, p, ys[-1])
         fired = [ev.__name__ for ev, te in zip(events, sol.t_events) if len(te) and ev.terminal
                  and te[-1] >= t - 1e-12 * max(1.0, t)]
         final, mode, arriving = _after_segment(K, fired, t, y, mode, arr, s, volume)
@@ -402,6 +402,17 @@ def _ivp_segments(K, s, x, t_max, opts, v_rest, stop_at_capacity):
     else:
         status = "segment limit"
     return t, y, status, np.concatenate(ts), np.concatenate(ys, axis=1), cap_times
+
+
+def _stretch_end(K, sol, arriving, p, stretch):
+    """The time and state at the end of a stretch; a full deposit's drift above V_cap(Delta) is
+    spilled there (``_kernel.clip_to_capacity``), in the state and in the stretch's last column."""
+    t, y = float(sol.t[-1]), sol.y[:, -1].copy()
+    if arriving == K.FULL or arriving == K.SPILLING:
+        K.clip_to_capacity(y, p)
+        if stretch.shape[1]:
+            stretch[:, -1] = y
+    return t, y
 
 
 def _after_segment(K, fired, t, y, mode, arriving, s, volume):

@@ -179,3 +179,34 @@ def test_a_slow_first_call_of_a_compiled_core_is_said_once():
             pass
     said = notices()
     assert len(said) == 1 and said[0].startswith("compiling the test core")
+
+
+def test_the_compile_notice_never_raises_in_its_thread():
+    """Under a warnings filter of "error" (pytest's filterwarnings = error here) the notice, given from
+    a timer thread, raised there -- an unhandled thread exception that failed whichever test first
+    compiled the kernel. It is dropped instead; and it names no line of threading.py."""
+    import threading
+    import time
+    import warnings
+
+    from flexbarrier.physics._common import _ENTERED, first_call_notice
+    _ENTERED.discard("strict core")
+    raised = []
+    old_hook = threading.excepthook
+    threading.excepthook = lambda args: raised.append(args.exc_value)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            with first_call_notice("strict core", after_s=0.0):
+                time.sleep(0.2)
+    finally:
+        threading.excepthook = old_hook
+    assert raised == []
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        _ENTERED.discard("strict core")
+        with first_call_notice("strict core", after_s=0.0):
+            deadline = time.monotonic() + 10.0
+            while not got and time.monotonic() < deadline:
+                time.sleep(0.01)
+    assert got and got[0].filename == "flexbarrier" and "threading" not in got[0].filename

@@ -171,7 +171,9 @@ def test_a_net_that_springs_back_spills_what_it_can_no_longer_hold():
     h = r.history
     d, vd = np.maximum(h["deflection_m"], 0.0), h["deposit_volume_m3"]
     cap = retention_capacity(3.0, 5.222, 4.852, hb, deflection=d)
-    assert np.all(vd <= cap * (1 + 1e-9))
+    # inside a stretch of solve_ivp the deposit follows the capacity by integrating dV_cap/dt, so to
+    # its tolerance (rtol 1e-8); the drift above it is spilled at each stretch's end
+    assert np.all(vd <= cap * (1 + 10 * 1e-8))
     assert r.overtopped_volume == pytest.approx(126.709 - vd[-1], rel=1e-9)
     lost = np.diff(vd) < 0
     assert lost.sum() > 3                                     # it spilled, on several stretches
@@ -185,6 +187,11 @@ def test_a_net_that_springs_back_spills_what_it_can_no_longer_hold():
     b = interaction_batch(x, curve, barrier_mass=2000.0, damping=2e4, t_max=200.0, barrier_height=hb)
     assert float(b.spilled_potential[0]) == pytest.approx(r.spilled_potential, rel=1e-3)
     assert float(b.overtopped_volume[0]) == pytest.approx(r.overtopped_volume, rel=1e-5)
+    # the compiled core spills the drift after every accepted step; V - overtopped carries the volume
+    # balance's integration error (rtol 1e-7), so to 1e-6 (before: 104.8 m^3 held in 84.0)
+    retained = 126.709 - float(b.overtopped_volume[0])
+    final = retention_capacity(3.0, 5.222, 4.852, hb, deflection=max(float(b.final_deflection[0]), 0.0))
+    assert retained <= final * (1 + 1e-6)
 
 
 def test_without_k_the_model_is_the_reports():
@@ -279,4 +286,5 @@ def test_the_ledger_closes_over_the_issue_s_ranges(case):
     assert float(r.created[0]) >= 0.0
     retained = v - float(r.overtopped_volume[0])
     final = max(float(r.final_deflection[0]), 0.0)
+    # (V - overtopped carries the volume balance's integration error, rtol 1e-7: 1e-6 of it)
     assert retained <= retention_capacity(3.0, phi, alpha, hb, final) * (1 + 1e-6) + 1e-9
