@@ -91,6 +91,11 @@ def test_dynamic_study_model_is_the_interaction_model():
                                  deposit_angle=11.0, barrier_width=3.0, earth_pressure_coefficient=1.0),
                             BarrierCurve.from_rating("brake", 3000.0, 6.0), barrier_mass=2000.0, damping=2e4,
                             t_max=600.0)
+        if r.created > 1e-3 * (r.kinetic_in + r.potential_released):
+            # 7 m/s: lifting the last debris onto the 6 m wedge costs more than it brings, at those
+            # instants (3.9 % of the energy in, judged instant by instant): undefined, never judged
+            assert ui == 7.0 and np.isnan(out["barrier_work_kJ:pile-up-lo2000"][i])
+            continue
         assert out["barrier_work_kJ:pile-up-lo2000"][i] == pytest.approx(r.barrier_energy / 1e3, rel=1e-4)
         assert out["max_deflection_m"][i] == pytest.approx(r.max_deflection, rel=1e-4)
     # E_B stays the report's at the dynamic level (issue 16: like with like): the closed form,

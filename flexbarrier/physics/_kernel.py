@@ -40,9 +40,11 @@ N_PARAM = 18
 #: the barrier, damping, friction, gravity, the merge budget (the arriving kinetic energy the
 #: impact did not pass on), the kinetic energy in, the static load; the volume that has arrived,
 #: the volume overtopped and the kinetic energy it took away (issue 26); the potential energy the
-#: deposit spilled over the barrier as the net sprang back
-N_STATE = 15
-ARRIVED, OVERTOPPED, OVERTOPPED_KE, SPILLED_PE = 11, 12, 13, 14
+#: deposit spilled over the barrier as the net sprang back; the energy created, instant by instant
+#: (where lifting the joining debris into the deposit costs more than the impact left of its
+#: kinetic energy: a heat already dissipated cannot pay for a later lift)
+N_STATE = 16
+ARRIVED, OVERTOPPED, OVERTOPPED_KE, SPILLED_PE, CREATED = 11, 12, 13, 14, 15
 #: ``arriving``: nothing arrives, debris arrives and joins the deposit, debris arrives at a full
 #: barrier (the deposit follows the capacity: it grows only as fast as the capacity, the rest
 #: overtops, and spills as a net springing back shrinks the space), or nothing arrives at a full
@@ -193,10 +195,10 @@ def _moment(area, delta, p):
 
 
 @njit(cache=True, inline="always")
-def spill_potential(vd, delta, p):
-    """dU/dV_d [J/m^3] at fixed deflection: the potential energy a unit of spilled deposit takes
-    over the barrier. A second-order backward difference of :func:`_moment` (the deposit is at
-    its capacity, beyond which the polygon holds no more)."""
+def lift_potential(vd, delta, p):
+    """dU/dV_d [J/m^3] at fixed deflection: the potential energy a unit of debris joining the
+    deposit costs, or a unit of spilled deposit takes over the barrier. A second-order backward
+    difference of :func:`_moment` (valid up to the capacity, beyond which the polygon holds no more)."""
     a = vd / p[WB]
     e = 1e-5 * a
     if not (e > 0):
@@ -273,7 +275,7 @@ def clip_to_capacity(y, p):
         y[OVERTOPPED] += excess
         y[OVERTOPPED_KE] += 0.5 * p[RHO] * excess * y[1] * y[1]
         if p[KSTAT] > 0:
-            y[SPILLED_PE] += spill_potential(cap, y[0], p) * excess
+            y[SPILLED_PE] += lift_potential(cap, y[0], p) * excess
 
 
 @njit(cache=True, inline="always")
@@ -381,6 +383,10 @@ def rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_
     dy[7] = fg * v
     mdot = p[RHO] * join
     dy[8] = 0.5 * mdot * u0 * u0 - fa * v - 0.5 * mdot * v * v     # what the impact did not pass on
+    # the lift of the joining debris, paid from that budget at each instant: what it cannot pay is
+    # created (the report's model, K = 0, has no deposit potential)
+    lift = lift_potential(y[2], y[0], p) * join if join > 0 and p[KSTAT] > 0 else 0.0
+    dy[CREATED] = max(lift - dy[8], 0.0)
     dy[9] = 0.5 * p[RHO] * qdot * u0 * u0
     dy[10] = fs * v
     dy[ARRIVED] = qdot
@@ -389,7 +395,7 @@ def rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_
     dy[OVERTOPPED] = qdot - join + spill
     dy[OVERTOPPED_KE] = 0.5 * p[RHO] * ((qdot - join) * u0 * u0 + spill * v * v)
     # (the report's model, K = 0, has no deposit potential: gravity is on the lumped body)
-    dy[SPILLED_PE] = spill_potential(y[2], y[0], p) * spill if spill > 0 and p[KSTAT] > 0 else 0.0
+    dy[SPILLED_PE] = lift_potential(y[2], y[0], p) * spill if spill > 0 and p[KSTAT] > 0 else 0.0
 
 
 # --------------------------------------------------------------------------- Dormand-Prince 5(4)

@@ -96,7 +96,7 @@ class InteractionResult(Result):
     potential_released: np.ndarray    # the deposit's potential released as the barrier deflects [J]
     deposition_potential: np.ndarray  # int dU/dV_d dV_d: lifting the debris into the deposit [J]
     deposit_dissipation: np.ndarray   # (1 - K) x the potential released: dissipated inside the deposit [J]
-    created: np.ndarray               # energy the model made from nothing (>= 0) [J]
+    created: np.ndarray               # energy the model made from nothing, instant by instant (>= 0) [J]
     overtopped_volume: np.ndarray     # inflow beyond the retention capacity, and what a springing-back net
     #                                   spilled [m^3] (nan: no barrier width)
     overtopped_kinetic: np.ndarray    # the kinetic energy it took over the barrier [J]
@@ -160,7 +160,7 @@ class _Deposit:
                                                       deflection=np.maximum(delta, 0.0)), 0.0)
 
 
-_N_STATE = 15
+_N_STATE = 16
 #: interaction_ivp integrates one stretch of one friction mode at a time; it gives up after this
 #: many stretches (a deposit chattering between stick and slip) and says so.
 MAX_SEGMENTS = 100_000
@@ -188,7 +188,10 @@ def _result(y, t_end, curve, barrier_mass, rho, barrier_height, *, peak, status,
         dissipated = np.where(on, (1.0 - k) * released, 0.0)
         lifted = np.where(on, deposit.potential(y[2], y[0]) + released, 0.0)
         spilled = y[14]             # what the deposit spilled took away of the lift
-        merge, created = np.maximum(budget - lifted - spilled, 0.0), np.maximum(lifted + spilled - budget, 0.0)
+        # created instant by instant (the kernel's state): where the lift outran the budget; the merge
+        # loss is the rest of the budget, int max(budget rate - lift rate, 0) dt
+        created = np.maximum(y[15], 0.0)
+        merge = budget - lifted - spilled + created
         energy_in = kin + released
         out = wb + dissipated + wf + wc + merge + lifted + spilled + y[13] + ke
         resid = (energy_in + created - out) / np.where(energy_in > 0, energy_in, 1.0)
@@ -282,8 +285,8 @@ def _setup(x, n, curve, barrier_mass, damping, form, *, hydrograph, velocity_sca
 
 
 def _atol(atol):
-    if atol is None:   # metres, m/s, m^3, m, then joules; then m^3, m^3 and joules, joules
-        return np.array([1e-9, 1e-9, 1e-9, 1e-9] + [1e-3] * 7 + [1e-9, 1e-9, 1e-3, 1e-3])
+    if atol is None:   # metres, m/s, m^3, m, then joules; then m^3, m^3 and joules, joules, joules
+        return np.array([1e-9, 1e-9, 1e-9, 1e-9] + [1e-3] * 7 + [1e-9, 1e-9, 1e-3, 1e-3, 1e-3])
     return np.broadcast_to(np.asarray(atol, dtype=float), (_N_STATE,)).copy()
 
 

@@ -194,6 +194,35 @@ def test_a_net_that_springs_back_spills_what_it_can_no_longer_hold():
     assert retained <= final * (1 + 1e-6)
 
 
+def test_created_energy_is_judged_instant_by_instant():
+    """A heat already dissipated cannot pay for a later lift. Lifting the joining debris into the
+    deposit costs dU/dV_d per m^3; the impact leaves 1/2 rho U_rel^2 of it (gamma_eff = 1): where the
+    first is larger, energy is created then, whatever the run's total. This scene's merge loss over
+    the whole run is 35x its creation (the whole-run rule, used until this round, saw none); created
+    is the quadrature of max(dU/dV_d - 1/2 rho U_rel^2, 0) over the volume joined on solve_ivp's
+    history, dU/dV_d a difference of ``physics.static.deposit_potential`` (code the kernel does not
+    share); and it is over 1e-3 of the energy in, so the jobs leave the sample undefined."""
+    x = dict(volume=102.0, density=RHO, velocity=7.897, depth=0.5, width=3.0, basal_friction_angle=10.342,
+             path_angle=9.13, pressure_coefficient=1.0, earth_pressure_coefficient=0.674)
+    curve, hb = BarrierCurve.from_rating("brake", 3000, 6.0), 4.28
+    r = interaction_ivp(x, curve, barrier_mass=2000.0, damping=2e4, t_max=600.0, barrier_height=hb)
+    assert r.status == "at rest" and abs(r.energy_residual) < 1e-8
+    energy_in = r.kinetic_in + r.potential_released
+    assert r.merge_loss > 10 * r.created and r.created > 1e-3 * energy_in
+    h = r.history
+    d, v, vd = np.maximum(h["deflection_m"], 0.0), h["velocity_m_s"], h["deposit_volume_m3"]
+    joined = np.diff(vd)
+    mid_v, mid_d, mid_u = 0.5 * (vd[1:] + vd[:-1]), 0.5 * (d[1:] + d[:-1]), 0.5 * (v[1:] + v[:-1])
+    e = 1e-4 * mid_v
+    du_dv = (deposit_potential(mid_v, RHO, 3.0, 10.342, 9.13, hb, deflection=mid_d)
+             - deposit_potential(mid_v - e, RHO, 3.0, 10.342, 9.13, hb, deflection=mid_d)) / e
+    short = du_dv - 0.5 * RHO * np.maximum(7.897 - mid_u, 0.0) ** 2
+    quadrature = float(np.sum(np.where((joined > 0) & (short > 0), short * joined, 0.0)))
+    assert r.created == pytest.approx(quadrature, rel=1e-3)
+    b = interaction_batch(x, curve, barrier_mass=2000.0, damping=2e4, t_max=600.0, barrier_height=hb)
+    assert float(b.created[0]) == pytest.approx(r.created, rel=1e-3)
+
+
 def test_without_k_the_model_is_the_reports():
     x = dict(volume=300.0, density=RHO, velocity=9.0, depth=0.5, discharge=13.5, basal_friction_angle=11.0,
              path_angle=0.0)
