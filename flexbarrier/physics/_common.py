@@ -234,6 +234,15 @@ def first_call_notice(what: str, after_s: float = 5.0):
         timer.cancel()
 
 
+def in_calls(n: int, size: int) -> list:
+    """The slices of at most ``size`` samples that cover ``range(n)``, one compiled call each.
+
+    A numba call cannot be interrupted: Ctrl-C (SIGINT, SIGTERM) raises only once the call under
+    way returns, so a batch is split into calls of bounded work (issue 28: Ctrl-C took 12-15 s on a
+    dynamic block); between them Python sees the signal."""
+    return [slice(i, min(n, i + size)) for i in range(0, n, size)] or [slice(0, 0)]
+
+
 @contextmanager
 def numba_threads(threads=None):
     """Cap numba's threads inside the block: ``threads`` (default: all), one inside a worker

@@ -53,7 +53,7 @@ import numpy as np
 from reliability.results import Result, jsonable
 
 from ..errors import BarrierCurveError
-from ._common import G, compiled, first_call_notice, numba_threads, tan_deg
+from ._common import G, compiled, first_call_notice, in_calls, numba_threads, tan_deg
 from .barrier import BarrierCurve, capacity_exceeded, first_contact_period, residual_height
 from .static import deposit_potential, rear_angle, static_load
 
@@ -171,6 +171,9 @@ REST_TIME = 1.0
 #: steps after which the compiled core gives a sample up as stiff (A.2 takes about 60); solve_ivp's
 #: LSODA takes it over (the Hubl force with the discharge held at U0 -> 0, issue 12)
 MAX_STEPS = 200_000
+#: samples per call of the compiled core (``_common.in_calls``): about 0.1 s of work at A.2's 0.3 ms a
+#: sample, so that Ctrl-C is seen between calls (a sample at MAX_STEPS takes about a second itself)
+CALL_SAMPLES = 256
 _STATUS = {0: "at rest", 1: "past its peak", 2: "capacity exceeded", 3: "t_max reached", 4: "failed"}
 
 
@@ -554,13 +557,14 @@ def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_m
     K = _kernel()
     y = np.zeros((n, _N_STATE))
     out = np.zeros((n, K.N_OUT))
-    args = (s.params, *s.shared[:3], s.capacity, *s.shared[3:], s.duration, float(t_max), float(max_step),
+    args = (*s.shared[:3], s.capacity, *s.shared[3:], s.duration, float(t_max), float(max_step),
             float(rtol), _atol(atol), 1 if until == "peak" else 0, bool(stop_at_capacity), float(v_rest),
-            REST_TIME, MAX_STEPS, y, out)
+            REST_TIME, MAX_STEPS)
     # (one thread or many: the prange loop compiles to code 2.4x faster per sample than the
     # same loop without it, measured; so there is no serial twin)
     with numba_threads(threads), first_call_notice("dynamic model (Section 7)"):
-        K.integrate_batch(*args)
+        for part in in_calls(n, CALL_SAMPLES):
+            K.integrate_batch(s.params[part], *args, y[part], out[part])
     stiff = np.flatnonzero(out[:, K.STATUS].astype(int) == K.FAILED)
     for i in stiff:   # too stiff for the explicit step: solve_ivp's LSODA, on the same right-hand side
         xi = {k: float(v[i]) for k, v in x.items()}

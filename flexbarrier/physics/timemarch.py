@@ -78,7 +78,7 @@ import numpy as np
 
 from reliability.results import Result, frame
 
-from ._common import G, compiled, first_call_notice, numba_threads
+from ._common import G, compiled, first_call_notice, in_calls, numba_threads
 from .hydrograph import Hydrograph
 from .mechanisms import MARCH_MECHANISMS, SCHEMES, flow_discharge
 from .pileup import hubl2009_coefficient, net_resistance_factor
@@ -88,6 +88,9 @@ __all__ = ["march", "MarchResult", "SCHEMES", "MARCH_MECHANISMS"]
 
 
 COMPLETE, T_MAX = "complete", "t_max reached"
+#: samples per call of the compiled march (``_common.in_calls``): about 0.1-0.3 s of work at the
+#: ladder's 38 us a sample, so that Ctrl-C is seen between calls
+CALL_SAMPLES = 4096
 
 
 @dataclass(frozen=True, eq=False)
@@ -398,9 +401,11 @@ def _march_compiled(kernel, mechanism, scheme, time, t_stop):
         (stop_a, stop_b), d, code = (kernel.rate_on(at_stop), 0.0), kernel.d, K.PILEUP
     out = K.zeros(n)
     scheme_code = {"product": K.PRODUCT, "trapezoid": K.TRAPEZOID, "report": K.REPORT}[scheme]
+    rows = [full(v) for v in (kernel.P, kernel.R, t_stop, stop_a, stop_b, d)]
     with numba_threads(), first_call_notice("time-marching solver (Appendix B)"):
-        K.march_batch(code, scheme_code, bool(kernel.inflow.constant), full(kernel.P), full(kernel.R),
-                      full(t_stop), full(stop_a), full(stop_b), full(d), alpha, beta, time, out)
+        for part in in_calls(n, CALL_SAMPLES):    # bounded calls: Ctrl-C is seen between them
+            K.march_batch(code, scheme_code, bool(kernel.inflow.constant), *(r[part] for r in rows), alpha, beta,
+                          time, out[part])
     return out[:, K.DESIGN], out[:, K.T_DESIGN], out[:, K.RATE]
 
 

@@ -395,3 +395,71 @@ def test_every_good_distribution_spec_runs(tmp_path, capsys):
             assert code == 2 and "uncertain.velocity: support must lie within [0, inf]" in err, (kind, err)
         else:
             assert code == 0, (kind, err)
+
+
+A2_STUDY = Path(__file__).resolve().parents[2] / "studies" / "a2_probabilistic" / "a2_study.toml"
+
+
+def _dynamic_study(tmp_path):
+    """A.2's probabilistic study at the dynamic level (the bundled a2_dynamic scene's barrier)."""
+    model = '[model]\nfidelity = "dynamic"\nmechanisms = ["pile-up-lo2000"]\n'
+    text = A2_STUDY.read_text().replace("[model]", model, 1)
+    text += ('\n[barrier]\ncurve = "brake"\nenergy_rating_kJ = 3000.0\nmax_deflection = 6.0\nmass = 2000.0\n'
+             'damping = 2.0e4\nwidth = 3.0\n')
+    path = tmp_path / "dynamic.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("level", ["closed-form", "time-marching", "dynamic"])
+def test_ctrl_c_after_the_first_progress_tick_stops_the_run_in_one_line(tmp_path, level):
+    """Issue 28: Ctrl-C took 12-15 s at the dynamic level (a numba call cannot be interrupted, and
+    one call ran a whole block). Each compiled call is now bounded (``_common.in_calls``); here, at
+    every level, SIGINT once the progress bar has ticked (stderr a terminal, so the bar shows) ends
+    the run with exit 130 and one line. No stopwatch: only a generous timeout, against a hang."""
+    import fcntl
+    import os
+    import pty
+    import signal
+    import struct
+    import subprocess
+    import sys
+    import termios
+    import time
+    study = A2_STUDY
+    if level == "time-marching":
+        study = tmp_path / "tm.toml"
+        study.write_text(A2_STUDY.read_text().replace("[model]", '[model]\nfidelity = "time-marching"\n', 1))
+    elif level == "dynamic":
+        study = _dynamic_study(tmp_path)
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))   # a terminal's size: the bar draws
+    proc = subprocess.Popen([sys.executable, "-m", "flexbarrier", "simulate", str(study), "--samples", "1e9",
+                             "--yes", "--out", str(tmp_path / "out")], stdout=subprocess.DEVNULL, stderr=slave)
+    os.close(slave)
+    seen, deadline = b"", time.monotonic() + 240
+    try:
+        while b"chunk" not in seen and proc.poll() is None and time.monotonic() < deadline:
+            try:
+                seen += os.read(master, 4096)
+            except OSError:
+                break
+        assert b"chunk" in seen, seen.decode(errors="replace")     # the bar has ticked: the run is under way
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=120)
+        try:
+            while True:
+                chunk = os.read(master, 4096)
+                if not chunk:
+                    break
+                seen += chunk
+        except OSError:
+            pass
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        os.close(master)
+    text = seen.decode(errors="replace")
+    assert proc.returncode == 130, text
+    assert "flexbarrier: interrupted" in text and "Traceback" not in text

@@ -365,3 +365,27 @@ def test_the_continuous_extension_ends_at_the_step_and_integrates_cubics_exactly
     for theta in (0.0, 0.13, 0.5, 0.87, 1.0):
         K._dense(np.zeros(K.N_STATE), h, k, theta, out)
         assert out[0] == pytest.approx(exact(t0 + theta * h) - exact(t0), rel=1e-13, abs=1e-15)
+
+
+def test_a_batch_runs_in_bounded_calls_with_the_numbers_of_one(monkeypatch):
+    """Issue 28: a numba call cannot be interrupted, so Ctrl-C waited for a whole block. The batch
+    is split into calls of at most CALL_SAMPLES samples (Ctrl-C is seen between them); each sample
+    is integrated on its own, so the numbers are those of one call, bit for bit."""
+    from flexbarrier.physics import interaction
+    K = interaction._kernel()
+    rng = np.random.default_rng(4)
+    x = dict(A2, velocity=rng.uniform(6, 12, 600), basal_friction_angle=rng.uniform(8, 30, 600))
+    curve = BarrierCurve.from_rating("brake", 2000, 5.0)
+    sizes, real = [], K.integrate_batch
+
+    def counting(params, *args):
+        sizes.append(params.shape[0])
+        return real(params, *args)
+    monkeypatch.setattr(K, "integrate_batch", counting)
+    parts = interaction_batch(x, curve, barrier_mass=2000.0, damping=2e4, t_max=40.0, until="peak")
+    assert sizes == [256, 256, 88]
+    monkeypatch.setattr(interaction, "CALL_SAMPLES", 10**9)
+    whole = interaction_batch(x, curve, barrier_mass=2000.0, damping=2e4, t_max=40.0, until="peak")
+    assert sizes[-1] == 600
+    for name in ("peak_force", "max_deflection", "barrier_energy", "created", "overtopped_volume"):
+        np.testing.assert_array_equal(getattr(parts, name), getattr(whole, name), err_msg=name)

@@ -82,3 +82,26 @@ def test_time_of_inverts_the_cumulative_like_brentq(hyd, which):
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
     assert np.all(hyd.time_of(which, [0.0, -1.0]) == 0.0)
     assert np.isinf(hyd.time_of(which, 1.01 * total)[0])
+
+
+def test_the_compiled_march_runs_in_bounded_calls_with_the_numbers_of_one(monkeypatch):
+    """Issue 28: Ctrl-C is seen only between numba calls, so a batch marches in calls of at most
+    CALL_SAMPLES samples; the samples are independent, so the numbers are one call's, bit for bit."""
+    from flexbarrier.physics import _common, timemarch
+    K = _common.compiled("_march_kernel")
+    x = _samples(n=300)
+    sizes, real = [], K.march_batch
+
+    def counting(*args):
+        sizes.append(args[3].shape[0])
+        return real(*args)
+    monkeypatch.setattr(K, "march_batch", counting)
+    monkeypatch.setattr(timemarch, "CALL_SAMPLES", 128)
+    parts = march(x, "pile-up-hubl2009", dt=0.1, t_max=25.0, series=False, hydrograph=SURGE,
+                  velocity_scale=x["velocity"] / 9.0, depth_scale=x["depth"] / 0.5)
+    assert sizes == [128, 128, 44]
+    monkeypatch.setattr(timemarch, "CALL_SAMPLES", 10**9)
+    whole = march(x, "pile-up-hubl2009", dt=0.1, t_max=25.0, series=False, hydrograph=SURGE,
+                  velocity_scale=x["velocity"] / 9.0, depth_scale=x["depth"] / 0.5)
+    np.testing.assert_array_equal(parts.design_energy, whole.design_energy)
+    np.testing.assert_array_equal(parts.duration, whole.duration)
