@@ -12,6 +12,7 @@ import os
 import signal
 import sys
 from collections import deque
+from contextlib import contextmanager
 from itertools import islice
 from typing import Callable, Iterable, Iterator
 
@@ -43,27 +44,104 @@ def ordered_map(fn: Callable, items: Iterable[tuple], *, workers: int = 1, execu
     else:
         if not items:
             return
-        from distributed import Client
-        client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+        yield from _dask_ordered(fn, items, workers, scheduler)
+
+
+#: multiprocessing's resource tracker (a process of its own, on the user's terminal) warns of the
+#: semaphores of a cluster interrupted while it started, which it then cleans up itself
+_TRACKER_WARNING = "ignore:resource_tracker:UserWarning"
+
+
+@contextmanager
+def _held_signals():
+    """SIGINT and SIGTERM held (recorded, not acted on) while a local cluster starts: an interrupt
+    in the middle of spawning a worker left it printing an EOFError traceback on the user's
+    terminal (issue 28). Yields the list of the signals that came; the caller raises them again
+    once the cluster is up, inside the block that closes it. Outside the main thread, nothing held."""
+    import threading
+    if threading.current_thread() is not threading.main_thread():
+        yield []
+        return
+    got = []
+    old = {s: signal.getsignal(s) for s in _STOP_SIGNALS}
+    for s in _STOP_SIGNALS:
+        signal.signal(s, lambda signum, frame: got.append(signum))
+    try:
+        yield got
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+
+
+def _quiet_resource_tracker():
+    """Pass the tracker a warnings filter for that one warning: it is started with the
+    interpreter's ``-W`` options (``sys.warnoptions``), so the filter goes in there, once."""
+    if _TRACKER_WARNING not in sys.warnoptions:
+        sys.warnoptions.append(_TRACKER_WARNING)
+
+
+def _dask_ordered(fn, items, workers, scheduler):
+    """:func:`ordered_map` on Dask: the client (a cluster of our own where ``scheduler`` is None),
+    the function scattered to the workers, then :func:`_dask_map`; the client closed at the end.
+
+    A cluster of our own keeps Dask's log lines off the user's terminal (issue 28: on Ctrl-C, a
+    cancelled task's CancelledError warnings from the workers, and tracebacks that distributed and
+    tornado log in this process while a wait is cut short); a task's error still reaches the job
+    as the future's exception. SIGINT and SIGTERM are held while distributed is imported, the
+    cluster starts and takes the function (an interrupt in the middle of the import, of spawning a
+    worker or of the scatter gave a TypeError from ``_ssl``, a worker's EOFError or the scheduler's
+    KeyError traceback): they act once that is done, inside the block that closes the cluster."""
+    import logging
+    quiet = scheduler is None
+    if quiet:
+        _quiet_resource_tracker()
+    with _quiet_logs(quiet):
+        with _held_signals() as held:
+            from distributed import Client  # (its import takes a second)
+            own = not isinstance(scheduler, Client)
+            if not own:
+                client = scheduler
+            else:
+                client = Client(silence_logs=logging.CRITICAL) if scheduler is None else Client(scheduler)
+            # The function (for a Monte Carlo run: the model and the plan of all blocks) goes to the
+            # workers once; each task names it. Sent with every task, it was unpickled and kept by the
+            # scheduler once per task: the job process, which hosts a local cluster's scheduler, grew
+            # by ~50 MiB from 10^7 to 10^8 samples (issue 12; traced with tracemalloc).
+            shared = client.scatter(fn, broadcast=True, hash=False)
         try:
-            yield from _dask_map(fn, items, workers, client)
+            for signum in held:
+                signal.raise_signal(signum)
+            yield from _dask_map(shared, items, workers, client)
         finally:
-            if client is not scheduler:
+            shared.release()
+            if own:
                 client.close()
 
 
-def _dask_map(fn, items, workers, client):
-    """``fn(*item)`` on Dask, a bounded window in flight (twice the cluster's threads, or
-    ``workers`` if more), yielded in order; each result is let go on the cluster once it is here,
-    so neither the workers nor the scheduler hold finished chunks (issue 12: submitting every chunk
-    at once kept every result on the workers to the end, 320 MiB at 10^8 samples)."""
+@contextmanager
+def _quiet_logs(quiet):
+    """Dask's and tornado's loggers in this process at CRITICAL inside the block (``quiet``), as
+    they were after it."""
+    import logging
+    names = ("distributed", "tornado", "asyncio") if quiet else ()
+    old = {n: logging.getLogger(n).level for n in names}
+    for n in names:
+        logging.getLogger(n).setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        for n, level in old.items():
+            logging.getLogger(n).setLevel(level)
+
+
+def _dask_map(shared, items, workers, client):
+    """``shared(*item)`` on Dask (``shared`` the scattered function), a bounded window in flight
+    (twice the cluster's threads, or ``workers`` if more), yielded in order; each result is let go
+    on the cluster once it is here, so neither the workers nor the scheduler hold finished chunks
+    (issue 12: submitting every chunk at once kept every result on the workers to the end, 320 MiB
+    at 10^8 samples)."""
     window = 2 * max(int(workers), sum(client.nthreads().values()), 1)
     pending, it = deque(), iter(items)
-    # The function (for a Monte Carlo run: the model and the plan of all blocks) goes to the workers
-    # once; each task names it. Sent with every task, it was unpickled and kept by the scheduler
-    # once per task: the job process, which hosts a local cluster's scheduler, grew by ~50 MiB from
-    # 10^7 to 10^8 samples (issue 12; traced with tracemalloc).
-    shared = client.scatter(fn, broadcast=True, hash=False)
     try:
         pending.extend(client.submit(_call, shared, *item, pure=False) for item in islice(it, window))
         while pending:
@@ -75,7 +153,6 @@ def _dask_map(fn, items, workers, client):
     finally:
         if pending:
             client.cancel(list(pending))
-        shared.release()
 
 
 def _call(fn, *args):

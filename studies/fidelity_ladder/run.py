@@ -102,6 +102,9 @@ def run_level(name, study, n, seed, with_selection, n_selection=None):
            "design_force_q99_kN": float(qf["quantile"].iloc[1]),
            "P_design_force_gt_1000kN": float(exf.probability), "P_force_ci": [float(exf.ci_low), float(exf.ci_high)]}
     row["undefined_samples"] = max(res.undefined(k) for k in res.outputs)
+    # per output (summary.json only): the ledger's undefined runs against the force's (which adds
+    # the runs past capacity)
+    row["undefined_by_output"] = {k: res.undefined(k) for k in res.outputs if res.undefined(k)}
     if "capacity_exceeded" in res.outputs:
         m = res.moments("capacity_exceeded")
         row["P_capacity_3000kJ_barrier"] = m["mean"]
@@ -156,7 +159,7 @@ def main(argv=None):
               f"pile-up q99 = {row['pileup_lo_q99_kJ']:8.1f} kJ  "
               f"design force q99 = {row['design_force_q99_kN']:7.1f} kN",
               flush=True)
-    ladder = pd.DataFrame(rows)
+    ladder = pd.DataFrame([{k: v for k, v in r.items() if k != "undefined_by_output"} for r in rows])
     base = ladder.cost_per_sample_ms.iloc[0]
     ladder["cost_vs_closed_form"] = ladder.cost_per_sample_ms / base
     ladder.to_csv(args.out / "ladder.csv", index=False)

@@ -463,3 +463,31 @@ def test_ctrl_c_after_the_first_progress_tick_stops_the_run_in_one_line(tmp_path
     text = seen.decode(errors="replace")
     assert proc.returncode == 130, text
     assert "flexbarrier: interrupted" in text and "Traceback" not in text
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("chunks", [1, 3], ids=["while-the-cluster-starts", "while-it-runs"])
+def test_ctrl_c_to_a_dask_run_is_one_line(tmp_path, chunks):
+    """Issue 28: Ctrl-C to a Dask run printed 66 lines and 4 tracebacks; then still two WARNING lines
+    of the workers' cancelled tasks (distributed's logger), and, while the cluster started, a
+    worker's EOFError or the scheduler's KeyError traceback. Our own local cluster logs at ERROR and
+    starts with SIGINT held: the user sees the one line. SIGINT once block 0 (run here, before the
+    cluster) or the workers' first chunks have been checkpointed."""
+    import signal
+    import subprocess
+    import sys
+    import time
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "flexbarrier", "simulate", str(A2_STUDY), "--samples", "5e7",
+                             "--executor", "dask", "--workers", "2", "--yes", "--out", str(out)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 180
+    def written():
+        return len(list((out / ".checkpoint").glob("*.npz")))
+    while written() < chunks and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert written() >= chunks, "no chunk was checkpointed"
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert err.strip() == "flexbarrier: interrupted: stopped before the end; no output of this run was completed", err
