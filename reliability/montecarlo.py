@@ -226,8 +226,20 @@ def _encode_chunk(result) -> dict:
     for k, rn in enumerate(keys):
         h = np.asarray(hists[rn], dtype=np.int64)
         nz = np.flatnonzero(h)
-        out[f"hist{k}_at"], out[f"hist{k}_count"], out[f"hist{k}_size"] = nz, h[nz], np.array(h.size)
+        # compact (issue 28: a 10^8-sample checkpoint took 0.5 GB): the bins as gaps from the last,
+        # the counts in the narrowest unsigned type that holds them; read back as int64, bit for bit
+        out[f"hist{k}_at"] = np.diff(nz, prepend=0).astype(_narrow(nz.size and int(np.max(np.diff(nz, prepend=0)))))
+        out[f"hist{k}_count"] = h[nz].astype(_narrow(int(h.max()) if h.size else 0))
+        out[f"hist{k}_size"] = np.array(h.size)
     return out
+
+
+def _narrow(largest: int):
+    """The narrowest unsigned integer type that holds 0..largest."""
+    for t in (np.uint8, np.uint16, np.uint32):
+        if largest <= np.iinfo(t).max:
+            return t
+    return np.int64
 
 
 def _decode_chunk(a: dict):
@@ -243,7 +255,7 @@ def _decode_chunk(a: dict):
     hists = {}
     for k, (r, i) in enumerate(zip(a["hist_replicate"].tolist(), a["hist_output"].tolist())):
         h = np.zeros(int(a[f"hist{k}_size"]), dtype=np.int64)
-        h[a[f"hist{k}_at"]] = a[f"hist{k}_count"]
+        h[np.cumsum(a[f"hist{k}_at"], dtype=np.int64)] = a[f"hist{k}_count"].astype(np.int64)
         hists[(r, names[i])] = h
     return blocks, hists
 

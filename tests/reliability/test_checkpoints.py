@@ -122,6 +122,41 @@ def test_a_chunk_round_trips_bit_for_bit(tmp_path):
     assert np.array_equal(a.counts, b.counts) and np.array_equal(out_hists[(0, "y")], hists[(0, "y")])
 
 
+@pytest.mark.parametrize("hist", [np.array([0, 4, 0, 1]), np.zeros(5), np.array([70_000, 0, 3]),
+                                  np.array([0] * 300 + [2] + [0] * 70_000 + [1]), np.array([2**33, 1])],
+                         ids=["small", "empty", "uint32-count", "wide-gap", "int64-count"])
+def test_a_compact_histogram_reads_back_as_int64_bit_for_bit(hist):
+    """Issue 28: histograms stored compactly -- bin gaps and counts in the narrowest unsigned type --
+    read back as the same int64 array (a count beyond uint32 keeps int64)."""
+    from reliability.montecarlo import _decode_chunk, _encode_chunk
+    h = np.asarray(hist, dtype=np.int64)
+    stored = _encode_chunk(([(0, 0, {"y": _acc()})], {(0, "y"): h}))
+    back = _decode_chunk(stored)[1][(0, "y")]
+    assert back.dtype == np.int64 and np.array_equal(back, h)
+    assert stored["hist0_count"].dtype.itemsize <= (8 if h.max() > 2**32 else 4)
+
+
+def _acc():
+    from reliability.montecarlo import _Acc
+    return _Acc(5, 1.5, 2.5, 0.1, 9.0, np.array([3, 1]), None, 0)
+
+
+def test_a_checkpoint_of_the_a2_study_is_tens_of_mb_at_1e8_samples(tmp_path):
+    """Issue 28: 10^8 samples took about 0.5 GB of chunks (335 kB a 2^16-sample block of the A.2
+    study, its eight outputs' sparse histograms as int64). Compressed, gaps and narrow counts: a
+    block's chunk under 50 kB, so 10^8 samples (1,526 blocks) under 80 MB."""
+    from pathlib import Path
+
+    from flexbarrier.jobs import simulate
+    from flexbarrier.study import Study
+    study = Study.from_toml(Path(__file__).resolve().parents[2] / "studies" / "a2_probabilistic" / "a2_study.toml")
+    simulate(study, samples=10**6, max_time=0.0, out=tmp_path / "run")
+    chunks = sorted((tmp_path / "run" / ".checkpoint").glob("chunk-*.npz"))
+    assert chunks
+    size = max(f.stat().st_size for f in chunks)
+    assert size < 50_000 and size * -(-10**8 // 2**16) < 80e6
+
+
 study_values = st.fixed_dictionaries({
     "mean": st.floats(1.0, 5.0), "std": st.floats(0.1, 0.5), "rho": st.floats(-0.5, 0.5),
     "level": st.floats(1.0, 20.0)})
