@@ -156,7 +156,9 @@ METHOD_NAMES = {"subset": "subset simulation", "is": "importance sampling"}
 
 def _bound(x, spec=".3f") -> str:
     """An interval's end; an infinite one is open (the samples cannot see that far)."""
-    return "open" if x is None or not math.isfinite(x) else (sig(x) if spec == "sig" else format(x, spec))
+    if x is None or not math.isfinite(x):
+        return "open"
+    return quantity(x) if spec == "quantity" else (sig(x) if spec == "sig" else format(x, spec))
 
 
 def sig(x, digits: int = 4) -> str:
@@ -170,6 +172,41 @@ def sig(x, digits: int = 4) -> str:
     if -3 <= mag < 9:
         return f"{x:,.{max(digits - 1 - mag, 0)}f}"
     return f"{x:.{digits - 1}e}"
+
+
+def quantity(x) -> str:
+    """An engineering quantity as the texts print it (issue 29): to the unit, grouped, at 1,000 and
+    above (E_B to the kJ, forces to the kN), else 3 significant figures (0.79 kJ is not "1 kJ")."""
+    if x is None or not math.isfinite(x):
+        return "open" if x is not None and x > 0 else str(x)
+    if abs(x) >= 1000:
+        return f"{x:,.0f}"
+    return sig(x, 3)
+
+
+def prob(x, digits: int = 3) -> str:
+    """A probability as the texts print it (issue 29): ``digits`` significant figures, in scientific
+    notation below 10^-3 (4.80e-05, not 0.000048), fixed above (0.293); 0 and 1 as such."""
+    if x is None or not math.isfinite(x):
+        return str(x)
+    if x == 0 or x == 1:
+        return f"{x:.0f}"
+    if abs(x) < 1e-3:
+        return f"{x:.{digits - 1}e}"
+    return f"{x:.{digits}g}"
+
+
+def prob_interval(p, lo, hi) -> tuple:
+    """``p`` and its interval [lo, hi] by :func:`prob`, at 3 significant figures, or more (up to 6)
+    where fewer would print two different numbers alike (0.99965 [0.99951, 0.99978] is "0.9996
+    [0.9995, 0.9998]", not "1.00 [1.00, 1.00]"). Rounding to significant figures is monotone, so
+    the printed estimate is never outside its printed interval."""
+    values = (p, lo, hi)
+    for digits in range(3, 7):
+        out = tuple(prob(v, digits) for v in values)
+        if all(out[i] != out[j] for i, j in ((0, 1), (0, 2), (1, 2)) if values[i] != values[j]):
+            break
+    return out
 
 
 def _text_table(header, rows) -> str:
@@ -263,10 +300,12 @@ def _simulate_text(doc, title) -> str:
     band = "[95 % interval, CoV]" if subset else "[95 % Clopper-Pearson]"
 
     def ex_line(r, unit):
-        # the estimate and its interval to the same precision (".3g" printed 0.9997 in [1, 1], issue 29)
+        # the estimate and its interval by one rule (".3g" printed 0.9997 in [1, 1], issue 29); with no
+        # sample beyond the level, the two-sided interval's end and the one-sided bound, each named
+        p_, lo, hi = prob_interval(r["probability"], r["ci_low"], r["ci_high"])
         cov = f"  CoV {r['cov']:.2f}" if subset and math.isfinite(r["cov"]) else ""
-        return (f"  {r['level']:>8,.0f} {unit}  {r['probability']:.4g}  [{r['ci_low']:.4g}, {r['ci_high']:.4g}]{cov}"
-                + (f"  (none exceeded: P <= {r['upper_bound']:.2g} one-sided 95 %)" if r["probability"] == 0
+        return (f"  {r['level']:>8,.0f} {unit}  {p_}  [{lo}, {hi}]{cov}"
+                + (f"  (none exceeded: P <= {prob(r['upper_bound'])} one-sided 95 %)" if r["probability"] == 0
                    else ""))
     lines = [f"{title}: {how}, seed {doc['seed']}, {doc['held']} held",
              f"governing E_B: mean {e['mean']:,.1f} kJ (s.e. {e['mean_se']:.2g}), std {e['std']:,.1f} kJ; "
@@ -278,14 +317,15 @@ def _simulate_text(doc, title) -> str:
         lines += ["", "design values at the study's targets (95 % interval):"]
         for r in doc["at_targets"]:
             what = "E_B" if r["output"] == "energy_kJ" else "design force"
-            lines.append(f"  P = {r['target']:.3g}: {what} {sig(r['value'])} {r['unit']} "
-                         f"[{_bound(r['ci_low'], 'sig')}, {_bound(r['ci_high'], 'sig')}]")
+            lines.append(f"  P = {prob(r['target'])}: {what} {quantity(r['value'])} {r['unit']} "
+                         f"[{_bound(r['ci_low'], 'quantity')}, {_bound(r['ci_high'], 'quantity')}]")
     f = doc["outputs"].get("design_force_kN")
     cap = doc["outputs"].get("capacity_exceeded")
     if f is not None and cap is not None and cap["exceedance"]:   # said first (issue 26)
         r = cap["exceedance"][0]
-        lines += ["", f"capacity exceeded in {r['probability']:.4g} of samples [{r['ci_low']:.4g}, "
-                      f"{r['ci_high']:.4g}]: those have no design force (a locked-up net's reaction is a failure, "
+        p_, lo, hi = prob_interval(r["probability"], r["ci_low"], r["ci_high"])
+        lines += ["", f"capacity exceeded in {p_} of samples [{lo}, "
+                      f"{hi}]: those have no design force (a locked-up net's reaction is a failure, "
                       "not a load to design for)"]
     for m, rec in (doc.get("energy_ledger_kJ") or {}).items():   # where the energy went, on average (issue 26)
         means = {t: (v["mean"] if rec["samples"] else None) for t, v in rec["terms"].items()}
@@ -326,8 +366,8 @@ def _calibrate_text(doc, title) -> str:
     runs = (f"{METHOD_NAMES[doc['method']]}, {doc['samples']:,} model runs" if doc.get("method") in METHOD_NAMES
             else f"{doc['samples']:,} samples")
     return (f"{title}: target P = {doc['target']:.3g} (beta = {doc['beta']:.3f}), {runs}\n"
-            f"nominal {y} {sig(doc['nominal_value'])} {unit}; design {y} {sig(doc['design_value'])} {unit} "
-            f"[{sig(doc['design_value_ci'][0])}, {_bound(doc['design_value_ci'][1], 'sig')}]\n"
+            f"nominal {y} {quantity(doc['nominal_value'])} {unit}; design {y} {quantity(doc['design_value'])} {unit} "
+            f"[{quantity(doc['design_value_ci'][0])}, {_bound(doc['design_value_ci'][1], 'quantity')}]\n"
             f"design factor F = {doc['design_factor']:.3f} [{doc['ci'][0]:.3f}, {_bound(doc['ci'][1])}]; "
             f"velocity factor k = {doc['velocity_factor']:.3f}"
             + "".join(f"\nwarning: {w['message']}" for w in _own_warnings(doc)))
@@ -341,8 +381,8 @@ def _select_text(doc, title) -> str:
              f"{'mostly by':12s}"]
     for r in doc["candidates"]:
         h = f"{r['height_m']:.1f}" if r["height_m"] else "-"
-        lines.append(f"{r['name']:24s} {r['energy_rating_kJ']:8,.0f} {h:>5s} {r['probability']:10.3g} "
-                     f"{r['upper_bound_95']:10.3g}  {_mostly(r):12s}"
+        lines.append(f"{r['name']:24s} {r['energy_rating_kJ']:8,.0f} {h:>5s} {prob(r['probability']):>10s} "
+                     f"{prob(r['upper_bound_95']):>10s}  {_mostly(r):12s}"
                      f"{'  <- selected' if doc['selected'] and r['name'] == doc['selected']['name'] else ''}")
     lines.append("")
     if doc["skipped"]:
@@ -358,7 +398,7 @@ def _mostly(row) -> str:
     if not modes or max(modes.values()) == 0:
         return "-"
     m = max(modes, key=modes.get)
-    return f"{m} {modes[m]:.2g}"
+    return f"{m} {prob(modes[m])}"
 
 
 #: The columns of the march's rows, per mechanism (those of the report's Tables B1/B2).

@@ -110,8 +110,14 @@ def test_the_texts_print_numbers_a_designer_can_paste():
     rows[0] = dict(rows[0], probability=0.99965, ci_low=0.99951, ci_high=0.99978)
     rows[-1] = dict(rows[-1], probability=0.0, ci_low=0.0, ci_high=1.84e-4, upper_bound=1.5e-4)
     text = SimulateDocument(**dict(sim, provenance={})).text("A2")
-    assert "0.9997  [0.9995, 0.9998]" in text
-    assert "[0, 0.000184]  (none exceeded: P <= 0.00015 one-sided 95 %)" in text
+    assert "0.9997  [0.9995, 0.9998]" in text      # 3 figures would print "1.00 [1.00, 1.00]": 4 here
+    # probabilities below 1e-3 in scientific notation, 3 figures; the two zero-hit bounds each named
+    assert "[0, 1.84e-04]  (none exceeded: P <= 1.50e-04 one-sided 95 %)" in text
+    from flexbarrier.documents import prob, prob_interval, quantity
+    assert [prob(x) for x in (0.0, 1.0, 0.2934, 4.795e-5, 1e-3)] == ["0", "1", "0.293", "4.80e-05", "0.001"]
+    assert prob_interval(0.5, 0.49999, 0.50002) == ("0.5", "0.49999", "0.50002")
+    # quantities: to the unit at 1,000 and above, else 3 significant figures (0.79 kJ is not "1 kJ")
+    assert [quantity(x) for x in (20689.4, 1078.2, 994.04, 716.3, 0.79)] == ["20,689", "1,078", "994", "716", "0.790"]
 
 
 def test_simulate_answers_at_the_studys_targets():
