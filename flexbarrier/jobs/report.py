@@ -17,6 +17,14 @@ from .select import select_targets
 from .sensitivity import sensitivity
 from .simulate import _simulate
 
+
+def _cell(v) -> str:
+    """A number in a report table: 4 significant figures, grouped, with no exponent between 10^-3
+    and 10^9 (``.4g`` printed 20,689 kJ as "2.069e+04", issue 29); a probability below 10^-3 keeps
+    its exponent."""
+    from ..documents import sig
+    return sig(v, 4)
+
 #: Units of the scene's inputs as the report lists them (docs/inputs.md).
 _UNITS = {"volume": "m^3", "density": "kg/m^3", "velocity": "m/s", "depth": "m", "width": "m", "discharge": "m^3/s",
           "basal_friction_angle": "deg", "ramp_friction_angle": "deg", "deposit_angle": "deg", "path_angle": "deg",
@@ -147,7 +155,7 @@ def _risk_section(doc) -> str:
                      "individual risk [1/yr]": (d["individual_risk_per_year"] or {}).get("estimate"),
                      "F-N": d["fn_verdict"] or "-", "feasible": "yes" if d["feasible"] else "no",
                      "why not": "; ".join(d["reasons"]) or "-"})
-    table = pd.DataFrame(rows).to_html(index=False, float_format=lambda v: f"{v:.4g}", border=0, classes="t",
+    table = pd.DataFrame(rows).to_html(index=False, float_format=_cell, border=0, classes="t",
                                        na_rep="-")
     first = doc.text().splitlines()[0]
     return (f"<h2>Risk per year at the site</h2><p><b>{html.escape(first)}</b></p>"
@@ -261,7 +269,7 @@ def _page(study, out, seed, rating, parts, risk_doc=None) -> str:
         return f'<img alt="{name}" src="data:image/png;base64,{data}" style="max-width:100%">'
 
     def table(df):
-        return df.to_html(index=False, float_format=lambda v: f"{v:.4g}", border=0, classes="t", na_rep="-")
+        return df.to_html(index=False, float_format=_cell, border=0, classes="t", na_rep="-")
     e = sim["outputs"]["energy_kJ"]
     ex, q = _energy_tables(e)
     calt, selt = _design_tables(cal, sel, rating)

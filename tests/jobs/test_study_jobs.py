@@ -240,6 +240,9 @@ def test_report_renders(tmp_path, capsys):
     assert text.index('class="answer"') < text.index("<h2>")
     assert "E_B level [kJ]" in text and "P(E_B &gt; level) [-]" in text and "<pre>" not in text
     assert "-inf" not in stripped          # beta at P = 1 is a dash, not -inf
+    # issue 29: no exponent but a probability's (below 1e-3): ".4g" printed 20,689 kJ as "2.069e+04"
+    exponents = re.findall(r"\b\d+(?:\.\d+)?e[+-]\d+", stripped)
+    assert all(float(x) < 1e-3 for x in exponents), exponents
 
 
 def test_a_bad_catalogue_stops_the_report_before_anything_is_written(tmp_path, capsys):
