@@ -248,6 +248,9 @@ def diagnosed(ev, energies: dict) -> dict:
            "inputs": {"friction_angle_deg": float(args[0]), "froude_number": float(ev.froude_number()),
                       "path_angle_deg": float(args[3])},
            "region": mmap.region, "source": mmap.source, "map_error": mmap.error}
+    row = model.peak_row(x, ev.plan.level)[2]
+    if row is not None:       # the hydrograph's own peak, at a stated row (issue 29)
+        rec["inputs"]["froude_basis"] = f"the hydrograph's peak velocity, its data row {row}"
     if not math.isnan(p):    # one event has one mechanism: the two energies it may have, and how likely each is
         pile = max(float(np.asarray(ev.energy_kJ(m)).reshape(-1)[0]) for m in PILEUP_FORMS if m in energies)
         rec["mixture"] = {"pile-up": {"probability": p, "energy_kJ": pile},

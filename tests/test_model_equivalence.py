@@ -74,8 +74,11 @@ def check(s, candidates, x):
     old = oracle(model, candidates)(x)
     scene_h = model.fixed.get("barrier_height")
     # the scene's outputs, and the set of names, are the old ones (and the modes issue 29 added, each
-    # candidate's fails_by_*, and issue 26's overtopped volume and energy ledger); every name is in the registry
-    assert [k for k in new if not k.startswith(("fails_by_", "overtopped_volume_m3", "ledger_"))] == list(old)
+    # candidate's fails_by_*, and issue 26's overtopped volume and energy ledger; and, with a hydrograph
+    # holding the discharge, the flow width at its peak row, issue 29); every name is in the registry
+    surge = model.level.hydrograph is not None
+    assert [k for k in new if not k.startswith(("fails_by_", "overtopped_volume_m3", "ledger_"))
+            and not (surge and k == "flow_width_m")] == list(old)
     for k in new:
         pipeline.spec(k)
     for i in range(len(candidates)):     # the union of the modes is the failure, wherever all are defined

@@ -12,7 +12,7 @@
 
 from ..physics._common import limit_names
 from ..physics.mechanisms import FORCE_MECHANISMS, MECHANISMS, PILEUP_FORMS
-from .evaluate import DirectDynamic, Evaluation, SurrogateDynamic, evaluate, full_inputs, raw_names
+from .evaluate import DirectDynamic, Evaluation, SurrogateDynamic, evaluate, full_inputs, peak_row, raw_names
 from .judge import Verdict, judge
 from .outputs import OUTPUTS, Output, candidate_key, name, spec
 from .pipeline import evaluate_level, named_outputs, run
@@ -23,6 +23,6 @@ from .stages import LEDGER, LOAD_CASES
 #: limit codes' names, for the layers above: they read the registry through the model.
 __all__ = ["MECHANISMS", "FORCE_MECHANISMS", "PILEUP_FORMS", "limit_names",
            "Level", "Variant", "DynamicRun", "Plan", "plan", "TIES", "untie", "full_inputs",
-           "Evaluation", "evaluate", "DirectDynamic", "SurrogateDynamic", "raw_names",
+           "Evaluation", "evaluate", "DirectDynamic", "SurrogateDynamic", "raw_names", "peak_row",
            "Verdict", "judge", "OUTPUTS", "Output", "candidate_key", "name", "spec",
            "named_outputs", "run", "evaluate_level", "LEDGER", "LOAD_CASES"]

@@ -127,8 +127,10 @@ class Evaluation:
         return np.asarray(lumped_mass_energy(x["volume"], x["density"], x["velocity"])) / 1e3
 
     def froude_number(self) -> np.ndarray:
-        """U0 / sqrt(g h0) of the approaching front [-] (the mechanism map's and Hübl's)."""
-        return np.asarray(froude_number(self.inputs["velocity"], self.inputs["depth"]))
+        """U0 / sqrt(g h0) of the approaching front [-] (the mechanism map's and Hübl's); with a
+        hydrograph at its peak-velocity row (:func:`peak_row`)."""
+        u, h, _ = peak_row(self.inputs, self.plan.level)
+        return np.asarray(froude_number(u, h))
 
     def design_forces_kN(self, variant: int = 0) -> dict:
         """Design force of each force-giving mechanism at a variant's barrier [kN]."""
@@ -242,8 +244,8 @@ def _derived(plan, full, results, stage) -> dict:
                                                                  MECHANISMS[m].reads_height)
                     else np.asarray(results[m].energy) / 1e3 for m in plan.mechanisms}
         mmap = plan.mechanism_map
-        p = mmap.probability(full["basal_friction_angle"], full["velocity"], full["depth"],
-                             full.get("path_angle", 0.0))
+        u, h, _ = peak_row(full, plan.level)          # a hydrograph's own peak, not the scene's U0 (issue 29)
+        p = mmap.probability(full["basal_friction_angle"], u, h, full.get("path_angle", 0.0))
         pile = np.max([energies[m] for m in PILEUP_FORMS if m in energies], axis=0)
         maximum = np.max([energies[m] for m in plan.mechanisms], axis=0)
         d.update(pileup_probability=p, outside_mechanism_map=np.isnan(p).astype(float),
@@ -252,9 +254,22 @@ def _derived(plan, full, results, stage) -> dict:
             d["energy_mixture_kJ"] = mixture_energy(p, full["mechanism_draw"], pile, energies["run-up"], maximum)
     if plan.dem is not None and isinstance(stage, SurrogateDynamic):   # the DEM's forces, beside E_B
         d.update(stage(plan, full))
-    if "discharge" in full and "width" not in full and plan.level.hydrograph is None:
-        d["flow_width_m"] = flow_width(full)
+    if "discharge" in full and "width" not in full:
+        d["flow_width_m"] = flow_width(full, plan.level)
     return d
+
+
+def peak_row(full, level):
+    """U, h and the row [1-based, None without a hydrograph] of the approach a sample is judged at:
+    its U0, h0, or with a hydrograph the row of its peak velocity, scaled as the sample scales
+    the hydrograph (issue 29: the mechanism map's Froude number and the flow width were the
+    scene's 9 m/s where the surge peaks at 11 m/s)."""
+    if level.hydrograph is None:
+        return full["velocity"], full["depth"], None
+    ku, kh = stages.scales(full, level)
+    hy = level.hydrograph
+    k = int(np.argmax(hy.velocity))
+    return ku * float(hy.velocity[k]), kh * float(hy.depth[k]), k + 1
 
 
 def peak_velocity(full, level):
@@ -267,12 +282,22 @@ def peak_velocity(full, level):
     return ku * float(np.max(level.hydrograph.velocity))
 
 
-def flow_width(full):
+def flow_width(full, level=None):
     """The flow width the held discharge implies, Q0 / (U0 h0): a sample whose width runs to
-    kilometres has left the channelised flows the report treats (issue 14, item 5). Kept finite
-    (at most the largest float; 0 without a flow) so that the engine can count it."""
-    uh = np.asarray(full["velocity"], dtype=float) * np.asarray(full["depth"], dtype=float)
-    q = np.asarray(full["discharge"], dtype=float)
+    kilometres has left the channelised flows the report treats (issue 14, item 5). With a
+    hydrograph that holds the discharge, Q / (U h) at its peak-velocity row (:func:`peak_row`; a
+    width-held hydrograph gives its widths). Kept finite (at most the largest float; 0 without a
+    flow) so that the engine can count it."""
+    if level is not None and level.hydrograph is not None:
+        hy = level.hydrograph
+        if hy.held == "width":
+            return np.asarray(0.0 * np.asarray(full["velocity"], dtype=float) + float(np.max(hy.width)))
+        u, h, k = peak_row(full, level)
+        uh = np.asarray(u, dtype=float) * np.asarray(h, dtype=float)
+        q = np.broadcast_to(float(hy.discharge[k - 1]), np.shape(uh))
+    else:
+        uh = np.asarray(full["velocity"], dtype=float) * np.asarray(full["depth"], dtype=float)
+        q = np.asarray(full["discharge"], dtype=float)
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
         w = np.where(uh > 0, q / uh, np.where(q > 0, np.inf, 0.0))
     return np.minimum(w, np.finfo(float).max)

@@ -243,6 +243,28 @@ def test_a_hydrographs_energy_height_is_of_its_own_peak(tmp_path, capsys):
     assert [w["key"] for w in doc["warnings"]] == ["debris.hydrograph"]
 
 
+def test_a_hydrographs_froude_number_and_flow_width_are_of_its_own_peak(tmp_path, capsys):
+    """Issue 29: from a hydrograph's own peak, at a stated row, the mechanism map's (and Hübl's)
+    Froude number -- the surge's row 2, 11 m/s at 0.9 m: 11 / sqrt(9.81 x 0.9) = 3.70, not the
+    scene's 9 / sqrt(9.81 x 0.5) = 4.06 -- and the flow width its held discharge implies there,
+    22 / (11 x 0.9) = 2.22 m (the scene's 13.5 / 4.5 = 3 m was used, or none)."""
+    from flexbarrier.model import Level, evaluate, plan
+    from flexbarrier.scene import Scene
+    surge = ROOT / "flexbarrier" / "examples" / "surge.csv"
+    text = SCENE.replace("discharge = 13.5", f'discharge = 13.5\nhydrograph = "{surge}"', 1)
+    text = text.replace("[model]", '[model]\nfidelity = "time-marching"\nmechanism_rule = "diagnosed"', 1)
+    scene = tmp_path / "s.toml"
+    scene.write_text(text)
+    assert main(["assess", str(scene), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    inputs = doc["mechanism_rule"]["inputs"]
+    assert inputs["froude_number"] == pytest.approx(11.0 / (9.81 * 0.9) ** 0.5, rel=1e-12)
+    assert inputs["froude_basis"] == "the hydrograph's peak velocity, its data row 2"
+    s = Scene.from_toml(scene)
+    ev = evaluate(plan(s.inputs(), s.mechanisms, Level.of(s)), {})
+    assert float(ev.derived["flow_width_m"]) == pytest.approx(22.0 / (11.0 * 0.9), rel=1e-12)
+
+
 @pytest.mark.parametrize("where, text", [
     ("model.earth_pressure_coefficient",
      SCENE.replace("pressure_coefficient = 1.0", "pressure_coefficient = 1.0\nearth_pressure_coefficient = 3.0", 1)),
