@@ -13,12 +13,14 @@ from __future__ import annotations
 
 import hashlib
 import os
+import signal
 import zipfile
 from pathlib import Path
 
 import numpy as np
 
 from .errors import InputError
+from .executors import held_signals
 
 __all__ = ["CheckpointError", "_Checkpoints"]
 
@@ -100,12 +102,17 @@ class _Checkpoints:
             return
         arrays = {name: np.asarray(a) for name, a in self._encode(result).items()}
         tmp = self.dir / f".{self.name.format(k)}.{os.getpid()}.part"
-        try:
-            with tmp.open("wb") as fh:
-                # compressed: sparse histograms of small integers take a ninth of their raw bytes
-                np.savez_compressed(fh, **arrays, __key__=np.array(self.key),
-                                    __index__=np.array(k, dtype=np.int64), __digest__=np.array(_digest(arrays)))
-            os.replace(tmp, self.dir / self.name.format(k))
-        except BaseException:           # a full disk, a signal: no half-written chunk is left behind
-            tmp.unlink(missing_ok=True)
-            raise
+        # Ctrl-C and SIGTERM wait for the few milliseconds of the write: numpy's zip writer, cut
+        # by the KeyboardInterrupt, raised a ValueError over it (a traceback and exit 1, not 130)
+        with held_signals() as held:
+            try:
+                with tmp.open("wb") as fh:
+                    # compressed: sparse histograms of small integers take a ninth of their raw bytes
+                    np.savez_compressed(fh, **arrays, __key__=np.array(self.key),
+                                        __index__=np.array(k, dtype=np.int64), __digest__=np.array(_digest(arrays)))
+                os.replace(tmp, self.dir / self.name.format(k))
+            except BaseException:           # a full disk: no half-written chunk is left behind
+                tmp.unlink(missing_ok=True)
+                raise
+        for signum in held:
+            signal.raise_signal(signum)

@@ -53,11 +53,13 @@ _TRACKER_WARNING = "ignore:resource_tracker:UserWarning"
 
 
 @contextmanager
-def _held_signals():
-    """SIGINT and SIGTERM held (recorded, not acted on) while a local cluster starts: an interrupt
-    in the middle of spawning a worker left it printing an EOFError traceback on the user's
-    terminal (issue 28). Yields the list of the signals that came; the caller raises them again
-    once the cluster is up, inside the block that closes it. Outside the main thread, nothing held."""
+def held_signals():
+    """SIGINT and SIGTERM held (recorded, not acted on) inside the block: a local cluster starting
+    (an interrupt in the middle of spawning a worker left it printing an EOFError traceback on the
+    user's terminal, issue 28), a checkpoint being written (numpy's zip writer, cut by the
+    interrupt, raised a ValueError over it). Yields the list of the signals that came; the caller
+    raises them again (``signal.raise_signal``) once that work is done. Outside the main thread,
+    nothing is held."""
     import threading
     if threading.current_thread() is not threading.main_thread():
         yield []
@@ -96,7 +98,7 @@ def _dask_ordered(fn, items, workers, scheduler):
     if quiet:
         _quiet_resource_tracker()
     with _quiet_logs(quiet):
-        with _held_signals() as held:
+        with held_signals() as held:
             from distributed import Client  # (its import takes a second)
             own = not isinstance(scheduler, Client)
             if not own:

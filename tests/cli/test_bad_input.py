@@ -164,6 +164,14 @@ def test_a_correlation_breaking_a_rule_is_one_line(tmp_path, capsys, table, mess
 
 
 # ---------------------------------------------------------------- interruptions
+def _as_at_a_terminal():
+    """``preexec_fn`` of a job a test interrupts: SIGINT at its default, as at a terminal. A shell
+    starts a background job (``.ci/run &``) with SIGINT ignored, and Python then installs no
+    KeyboardInterrupt handler: the job would rightly ignore the test's Ctrl-C."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _children(pid):
     import subprocess
     out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
@@ -182,7 +190,7 @@ def test_a_signal_stops_a_parallel_job_in_one_line_and_leaves_no_worker(tmp_path
     out_dir = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "flexbarrier", "simulate", str(STUDY), "--samples", "5e7",
                              "--workers", "2", "--out", str(out_dir)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_as_at_a_terminal)
     workers = []
     for _ in range(200):               # wait until the pool has started its workers
         workers = [w for c in _children(proc.pid) for w in [c, *_children(c)]]
@@ -436,7 +444,8 @@ def test_ctrl_c_after_the_first_progress_tick_stops_the_run_in_one_line(tmp_path
     master, slave = pty.openpty()
     fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))   # a terminal's size: the bar draws
     proc = subprocess.Popen([sys.executable, "-m", "flexbarrier", "simulate", str(study), "--samples", "1e9",
-                             "--yes", "--out", str(tmp_path / "out")], stdout=subprocess.DEVNULL, stderr=slave)
+                             "--yes", "--out", str(tmp_path / "out")], stdout=subprocess.DEVNULL, stderr=slave,
+                            preexec_fn=_as_at_a_terminal)
     os.close(slave)
     seen, deadline = b"", time.monotonic() + 240
     try:
@@ -459,6 +468,7 @@ def test_ctrl_c_after_the_first_progress_tick_stops_the_run_in_one_line(tmp_path
     finally:
         if proc.poll() is None:
             proc.kill()
+            proc.wait()
         os.close(master)
     text = seen.decode(errors="replace")
     assert proc.returncode == 130, text
@@ -480,7 +490,7 @@ def test_ctrl_c_to_a_dask_run_is_one_line(tmp_path, chunks):
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "flexbarrier", "simulate", str(A2_STUDY), "--samples", "5e7",
                              "--executor", "dask", "--workers", "2", "--yes", "--out", str(out)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, preexec_fn=_as_at_a_terminal)
     deadline = time.monotonic() + 180
     def written():
         return len(list((out / ".checkpoint").glob("*.npz")))
@@ -488,6 +498,11 @@ def test_ctrl_c_to_a_dask_run_is_one_line(tmp_path, chunks):
         time.sleep(0.05)
     assert written() >= chunks, "no chunk was checkpointed"
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
+    try:
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
     assert proc.returncode == 130, err
     assert err.strip() == "flexbarrier: interrupted: stopped before the end; no output of this run was completed", err

@@ -253,3 +253,25 @@ def test_a_log_of_what_ran_is_not_part_of_the_key():
     a = DemRung(scene, {"particles": 2000})
     b = DemRung(scene, {"particles": 2000}, runs=[{"wall_time_s": 12.3}])
     assert fingerprint(a) == fingerprint(b) != fingerprint(DemRung(scene, {"particles": 3000}))
+
+
+def test_ctrl_c_during_a_checkpoint_write_waits_for_it(tmp_path, monkeypatch):
+    """Issue 28: SIGTERM (or Ctrl-C) in the middle of a chunk's write cut numpy's zip writer, whose
+    clean-up then raised a ValueError over the KeyboardInterrupt: a traceback and exit 1, not the one
+    line and 130. The write now holds the signal for its milliseconds: the chunk is whole, and the
+    KeyboardInterrupt comes after it."""
+    import signal
+
+    from reliability import checkpoints
+    real = np.savez_compressed
+
+    def interrupted(fh, **arrays):
+        os.kill(os.getpid(), signal.SIGINT)          # arrives while the zip is being written
+        return real(fh, **arrays)
+    monkeypatch.setattr(checkpoints.np, "savez_compressed", interrupted)
+    store = checkpoints._Checkpoints(tmp_path, "k", "chunk-{:06d}.npz", lambda r: {"a": r}, lambda a: a["a"])
+    with pytest.raises(KeyboardInterrupt):
+        store.keep(0, np.arange(5))
+    monkeypatch.setattr(checkpoints.np, "savez_compressed", real)
+    assert np.array_equal(store.load(1)[0], np.arange(5))
+    assert not list(tmp_path.glob(".*.part"))
