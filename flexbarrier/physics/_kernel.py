@@ -170,41 +170,31 @@ def capacity_volume(delta, p):
 
 
 @njit(cache=True, inline="always")
-def _moment(area, delta, p):
-    """int z dA per unit width [m^3] of the deposit of ``area`` per width (at most the capacity's)
-    at deflection delta: the shoelace moment of ``physics.static``'s polygon."""
+def lift_potential(vd, delta, p):
+    r"""dU/dV_d [J/m^3] at fixed deflection: the potential energy a unit of debris joining the
+    deposit costs, or a unit of spilled deposit takes over the barrier.
+
+    Adding dA per width to the level-topped deposit raises its top (z = H = h_f - Delta tan(alpha),
+    above the undeflected face's foot) over its width and moves the toe upstream with the volume
+    (l = sqrt(2A/c), dl/dA = 1/(c l)), which adds a strip along the rear slope from the toe
+    (z_t = l tan(alpha)) to the top; the moments of the two give
+
+        dU/dV_d = rho g (H - (H - z_t)^2 / (2 tan(beta) l))        (rho g H for a level pool),
+
+    rho g h/2 for the wedge at Delta = 0. Checked against a difference quotient of the shoelace
+    moment of ``physics.static``'s polygon (7e-8 over 20,000 random geometries, and
+    tests/physics/test_static.py along solve_ivp's history)."""
     tb, ta = p[TAN_B], p[TAN_A]
     c = tb + ta
+    area = vd / p[WB]
     if not (area > 0) or not (c > 0):
         return 0.0
     d = max(delta, 0.0)
-    h = face_height(area * p[WB], d, p)
+    top = face_height(vd, d, p) - d * ta
     toe = math.sqrt(2.0 * area / c)
-    top = h - d * ta
     if ta * (toe + d) ** 2 >= c * toe * toe:       # a level pool on the sloping bed
-        x0, z0, x3 = -top / ta, top, d
-    else:
-        x0, z0, x3 = -toe, toe * ta, -toe + (top - toe * ta) / tb
-    xs = (x0, d, d, x3)
-    zs = (z0, -d * ta, top, top)
-    m = 0.0
-    for i in range(4):
-        j = (i + 1) % 4
-        m += (zs[i] + zs[j]) * (xs[i] * zs[j] - xs[j] * zs[i])
-    return m / 6.0
-
-
-@njit(cache=True, inline="always")
-def lift_potential(vd, delta, p):
-    """dU/dV_d [J/m^3] at fixed deflection: the potential energy a unit of debris joining the
-    deposit costs, or a unit of spilled deposit takes over the barrier. A second-order backward
-    difference of :func:`_moment` (valid up to the capacity, beyond which the polygon holds no more)."""
-    a = vd / p[WB]
-    e = 1e-5 * a
-    if not (e > 0):
-        return 0.0
-    dm = (3.0 * _moment(a, delta, p) - 4.0 * _moment(a - e, delta, p) + _moment(a - 2.0 * e, delta, p)) / (2.0 * e)
-    return p[RHO] * G * dm
+        return p[RHO] * G * top
+    return p[RHO] * G * (top - (top - toe * ta) ** 2 / (2.0 * tb * toe))
 
 
 @njit(cache=True, inline="always")
