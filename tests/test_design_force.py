@@ -124,9 +124,12 @@ def test_dynamic_design_force_is_the_peak_barrier_force():
     layer = (0.5 * RHO * G * 3.0 * 5.0 * 0.5 + RHO * 3.0 * 0.5 * 81.0) / 1e3
     assert lo.overtopped_volume_m3 > 0 and full == pytest.approx(0.5 * FULL, rel=1e-4)   # nearly full: h_f ~ H
     assert lo.load_cases_kN["front"] == lo.peak_force_kN and lo.peak_force_kN > 0.5 * FULL
-    assert lo.load_cases_kN["full"] == pytest.approx(full, rel=1e-9)
-    assert lo.load_cases_kN["overflow"] == pytest.approx(full + layer, rel=1e-9)
-    assert lo.design_force_kN == pytest.approx(max(lo.peak_force_kN, full + layer), rel=1e-9)
+    # (the retained volume this test can see is 300 - overtopped, the volume balance's integration
+    # at the batch's rtol 1e-7; the model's load is of the retained state itself: they agree to the
+    # balance's error, 1.4e-9 on CI's build of the kernel, so 1e-7 -- 1e-9 held on one machine only)
+    assert lo.load_cases_kN["full"] == pytest.approx(full, rel=1e-7)
+    assert lo.load_cases_kN["overflow"] == pytest.approx(full + layer, rel=1e-7)
+    assert lo.design_force_kN == pytest.approx(max(lo.peak_force_kN, full + layer), rel=1e-7)
     assert lo.design_load_case == "overflow"
     assert f["run-up"].design_force_kN == pytest.approx(0.5 * FULL + layer, rel=1e-12)
 

@@ -269,9 +269,14 @@ def test_ctrl_c_during_a_checkpoint_write_waits_for_it(tmp_path, monkeypatch):
         os.kill(os.getpid(), signal.SIGINT)          # arrives while the zip is being written
         return real(fh, **arrays)
     monkeypatch.setattr(checkpoints.np, "savez_compressed", interrupted)
+    # Ctrl-C's KeyboardInterrupt, also where the suite was started with SIGINT ignored (a background job)
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
     store = checkpoints._Checkpoints(tmp_path, "k", "chunk-{:06d}.npz", lambda r: {"a": r}, lambda a: a["a"])
-    with pytest.raises(KeyboardInterrupt):
-        store.keep(0, np.arange(5))
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            store.keep(0, np.arange(5))
+    finally:
+        signal.signal(signal.SIGINT, old)
     monkeypatch.setattr(checkpoints.np, "savez_compressed", real)
     assert np.array_equal(store.load(1)[0], np.arange(5))
     assert not list(tmp_path.glob(".*.part"))
