@@ -72,9 +72,11 @@ def test_fidelity_ladder_quick(tmp_path, monkeypatch, capsys):
     ladder = pd.read_csv(tmp_path / "ladder.csv")
     assert list(ladder.level) == ["closed-form", "time-marching", "time-marching + surge", "dynamic (direct)",
                                   "dynamic (PCE)"]
-    # every rung costs more than the closed forms, and the dynamic model most of all
+    # every rung's cost per sample is recorded (compared in the README from the full run, not here:
+    # at the quick run's sizes on a shared host the ordering of wall times is noise -- it failed once
+    # with the closed forms at 6.4 us against time-marching's 3.2 us; timing is not a test's to judge)
     cost = ladder.set_index("level").cost_per_sample_ms
-    assert cost["closed-form"] < cost["time-marching"] < cost["dynamic (direct)"]
+    assert all(cost[k] > 0 for k in ("closed-form", "time-marching", "dynamic (direct)"))
     # the README's findings, at the quick run's size: the static load (K ~ U(0.5, 1)) sets the
     # closed-form design force far above the impact force's ~300 kN; since issue 26 the static load
     # is paid from the deposit's potential, so the 3000 kJ brake barrier reaches its capacity in a
