@@ -65,7 +65,7 @@ OUTPUTS: dict[str, Output] = {o.base: o for o in (
        curve=True),
     _o("dem_final_force_kN", "DEM final barrier force", "kN", "force", "the DEM rung (its PCE)", levels="forces",
        curve=True),
-    _o("flow_width_m", "flow width Q0/(U0 h0)", "m", "width", "the discharge held, no hydrograph",
+    _o("flow_width_m", "flow width Q0/(U0 h0)", "m", "width", "the discharge held (a hydrograph: at its peak row)",
        levels="flow_width_limit"),
     _o("energy_from_nothing", "deprecated: the run created energy (such a sample is now undefined)", "-",
        "indicator", "the dynamic level, direct runs", levels=_HALF),
