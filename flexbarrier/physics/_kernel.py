@@ -126,21 +126,30 @@ def barrier_force(delta, peak, cd, cf, ku):
 
 
 @njit(cache=True, inline="always")
-def face_height(vd, delta, p):
-    """h_f of the level-topped deposit of volume vd at deflection delta (``physics.static``)."""
+def _shape(vd, delta, p):
+    """The level-topped deposit of volume vd at deflection delta (``physics.static``): its face
+    height h_f (at most H_B), its toe l = sqrt(2A/c), the deflection it stands at (>= 0) and
+    whether it is a level pool on the sloping bed; (0, 0, 0, False) with no deposit or rear slope."""
     tb, ta = p[TAN_B], p[TAN_A]
     c = tb + ta
     area = vd / p[WB]
     if not (area > 0) or not (c > 0):
-        return 0.0
+        return 0.0, 0.0, 0.0, False
     d = max(delta, 0.0)
     toe = math.sqrt(2.0 * area / c)
     span = toe + d
-    if ta * span * span >= c * toe * toe:
+    pool = ta * span * span >= c * toe * toe
+    if pool:
         h = math.sqrt(2.0 * area * ta)           # a level pool on the sloping bed
     else:
         h = c * (tb * toe * toe + ta * span * span) / (c * span + math.sqrt(c * tb * d * (2.0 * toe + d)))
-    return min(h, p[HB])
+    return min(h, p[HB]), toe, d, pool
+
+
+@njit(cache=True, inline="always")
+def face_height(vd, delta, p):
+    """h_f of the level-topped deposit of volume vd at deflection delta (``physics.static``)."""
+    return _shape(vd, delta, p)[0]
 
 
 @njit(cache=True, inline="always")
@@ -181,20 +190,17 @@ def lift_potential(vd, delta, p):
 
         dU/dV_d = rho g (H - (H - z_t)^2 / (2 tan(beta) l))        (rho g H for a level pool),
 
-    rho g h/2 for the wedge at Delta = 0. Checked against a difference quotient of the shoelace
-    moment of ``physics.static``'s polygon (7e-8 over 20,000 random geometries, and
-    tests/physics/test_static.py along solve_ivp's history)."""
-    tb, ta = p[TAN_B], p[TAN_A]
-    c = tb + ta
-    area = vd / p[WB]
-    if not (area > 0) or not (c > 0):
+    rho g h/2 for the wedge at Delta = 0. Checked against a difference quotient of
+    ``physics.static.deposit_potential`` (tests/physics/test_static.py, over the geometry
+    property test's ranges, and along solve_ivp's history)."""
+    h, toe, d, pool = _shape(vd, delta, p)
+    if not (toe > 0):
         return 0.0
-    d = max(delta, 0.0)
-    top = face_height(vd, d, p) - d * ta
-    toe = math.sqrt(2.0 * area / c)
-    if ta * (toe + d) ** 2 >= c * toe * toe:       # a level pool on the sloping bed
+    ta = p[TAN_A]
+    top = h - d * ta
+    if pool:
         return p[RHO] * G * top
-    return p[RHO] * G * (top - (top - toe * ta) ** 2 / (2.0 * tb * toe))
+    return p[RHO] * G * (top - (top - toe * ta) ** 2 / (2.0 * p[TAN_B] * toe))
 
 
 @njit(cache=True, inline="always")

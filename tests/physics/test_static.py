@@ -270,6 +270,13 @@ def test_the_compiled_core_has_the_same_deposit(case, hb):
     p[K.WB], p[K.TAN_B], p[K.TAN_A], p[K.HB] = w, math.tan(math.radians(beta)), math.tan(math.radians(alpha)), hb
     assert K.face_height(v, d, p) == pytest.approx(deposit_height(v, w, beta, alpha, hb, d), rel=1e-12, abs=1e-12)
     assert K.capacity_volume(d, p)[0] == pytest.approx(retention_capacity(w, beta, alpha, hb, d), rel=1e-12)
+    # the lift rate dU/dV_d of the kernel's closed form against a second-order backward difference of
+    # physics.static's polygon potential (code the kernel does not share), below the capacity
+    p[K.RHO] = RHO
+    vd = min(v, 0.99 * K.capacity_volume(d, p)[0])
+    e = 1e-4 * vd
+    u = [deposit_potential(vd - k * e, RHO, w, beta, alpha, hb, deflection=d) for k in range(3)]
+    assert K.lift_potential(vd, d, p) == pytest.approx((3 * u[0] - 4 * u[1] + u[2]) / (2 * e), rel=1e-6)
 
 
 def test_the_static_load_s_work_is_the_potential_released_during_the_inflow():
