@@ -8,7 +8,7 @@ import numpy as np
 
 from . import model
 from .model import FORCE_MECHANISMS, MECHANISMS, PILEUP_FORMS, Level, limit_names
-from .model.stages import CREATED_TOLERANCE, HUBL_UNIT_FROUDE
+from .model.stages import CREATED_TOLERANCE, HUBL_UNIT_FROUDE, hubl_capped
 from .plausibility import scene_notes
 from .scene import Scene
 
@@ -133,15 +133,15 @@ def _dynamic_fields(ev, mechanism) -> dict:
 
 def _hubl_equals_lo(ev, scene) -> str | None:
     """At the dynamic level the impact is capped at the momentum flux joining the deposit (gamma_eff <=
-    1, issue 26): below Fr = 3.82 Hübl's form is capped to it, and equals Lo's at gamma >= 1 -- the two
-    rows are then one model run (``stages.dynamic_runs`` runs it once), which the reader is told
-    rather than left to find."""
+    1, issue 26): below Fr = 3.82 Hübl's form is capped to it (``stages.hubl_capped``: at constant
+    inflow; a hydrograph's rows move gamma_H), and equals Lo's at gamma >= 1 -- the two rows are
+    then one model run (``stages.dynamic_runs`` runs it once), which the reader is told rather than
+    left to find."""
     dyn = ev.plan.dynamic_mechanisms
-    if not {"pile-up-lo2000", "pile-up-hubl2009"} <= set(dyn):
+    capped = hubl_capped(ev.inputs, ev.plan.level)     # the rule dynamic_runs acts on
+    if not {"pile-up-lo2000", "pile-up-hubl2009"} <= set(dyn) or capped is None or not np.all(capped):
         return None
     fr = float(np.asarray(ev.froude_number()).reshape(-1)[0])
-    if not fr < HUBL_UNIT_FROUDE:
-        return None
     gamma = float(scene.pressure_coefficient)
     same = "and so are the two rows" if gamma >= 1.0 else f"Lo's at gamma = {gamma:g} < 1 stays below it"
     return (f"at the dynamic level both pile-up forms push with the momentum flux of the debris joining the deposit "

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..physics._common import G, MechanismResult
 from ..physics.barrier import capacity_exceeded, capacity_ratio
+from ..physics.diagnosis import froude_number
 from ..physics.mechanisms import MECHANISMS, evaluate, flow_discharge
 from ..physics.pileup import (
     HUBL_DEPTH_EXPONENT,
@@ -22,8 +23,8 @@ from ..physics.pileup import (
 )
 from ..physics.static import deposit_height, rear_angle, retention_capacity, static_load
 
-__all__ = ["scales", "stack_heights", "energies", "dynamic_run", "dynamic_runs", "same_as_lo", "impact_force",
-           "static_forces"]
+__all__ = ["scales", "stack_heights", "energies", "dynamic_run", "dynamic_runs", "hubl_capped", "same_as_lo",
+           "impact_force", "static_forces"]
 
 
 def scales(x, level):
@@ -124,19 +125,26 @@ def dynamic_run(full, mechanism, level, curve, height=None) -> dict:
 HUBL_UNIT_FROUDE = 5.0 ** (1 / 1.2)
 
 
-def same_as_lo(full, mechanisms, level):
-    """Where the dynamic Hübl run is Lo's, bit for bit: a constant inflow (no hydrograph), Lo's
-    gamma >= 1 and Hübl's gamma_H = 5 Fr0^-1.2 >= 1 at the approach (it only grows as the deposit
-    moves, U_rel <= U0), so that the compiled core caps both forms to rho q_join U_rel with one
-    expression. None where the question does not arise (one form only, or a hydrograph)."""
-    if not {"pile-up-lo2000", "pile-up-hubl2009"} <= set(mechanisms) or level.hydrograph is not None:
+def hubl_capped(full, level):
+    """Where Hübl's gamma_H = 5 Fr0^-1.2 >= 1 throughout a dynamic run, so that the compiled core caps
+    his force to the momentum flux joining the deposit, rho q_join U_rel: a constant inflow with
+    Fr0 <= 3.82 at the approach (gamma_H only grows as the deposit moves, U_rel <= U0). None with a
+    hydrograph, whose rows move gamma_H with h(t) and U(t)."""
+    if level.hydrograph is not None:
         return None
     u, h = (np.asarray(full[k], dtype=float) for k in ("velocity", "depth"))
-    gamma = np.asarray(full.get("pressure_coefficient", 1.0), dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        froude = u / np.sqrt(G * h)
     # a margin of 1e-9 below Fr 3.82 keeps the kernel's own rounding of gamma_H on the capped side
-    return (gamma >= 1.0) & (froude <= HUBL_UNIT_FROUDE * (1 - 1e-9)) & (u > 0) & (h > 0)
+    return (froude_number(u, h) <= HUBL_UNIT_FROUDE * (1 - 1e-9)) & (u > 0) & (h > 0)
+
+
+def same_as_lo(full, mechanisms, level):
+    """Where the dynamic Hübl run is Lo's, bit for bit: both capped (:func:`hubl_capped`, and Lo's
+    gamma >= 1), which the compiled core writes as one expression. None where the question does
+    not arise (one form only, or a hydrograph)."""
+    capped = hubl_capped(full, level)
+    if not {"pile-up-lo2000", "pile-up-hubl2009"} <= set(mechanisms) or capped is None:
+        return None
+    return capped & (np.asarray(full.get("pressure_coefficient", 1.0), dtype=float) >= 1.0)
 
 
 def dynamic_runs(full, mechanisms, level, curve, height=None) -> dict:
