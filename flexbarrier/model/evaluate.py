@@ -276,10 +276,7 @@ def peak_velocity(full, level):
     """The approach velocity the energy height is of: the scene's (the sample's) U0, or with a
     hydrograph its own peak, max_t U(t), scaled as the sample scales the hydrograph (issue 29: a
     surge peaking at 11 m/s was judged on the scene's 9 m/s, 4.13 m against 6.17 m)."""
-    if level.hydrograph is None:
-        return full["velocity"]
-    ku, _ = stages.scales(full, level)
-    return ku * float(np.max(level.hydrograph.velocity))
+    return peak_row(full, level)[0]
 
 
 def flow_width(full, level=None):
