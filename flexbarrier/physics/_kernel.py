@@ -193,7 +193,13 @@ def lift_potential(vd, delta, p):
     rho g h/2 for the wedge at Delta = 0. Checked against a difference quotient of
     ``physics.static.deposit_potential`` (tests/physics/test_static.py, over the geometry
     property test's ranges, and along solve_ivp's history)."""
-    h, toe, d, pool = _shape(vd, delta, p)
+    return _lift(_shape(vd, delta, p), p)
+
+
+@njit(cache=True, inline="always")
+def _lift(shape, p):
+    """:func:`lift_potential` of a deposit shape (:func:`_shape`)."""
+    h, toe, d, pool = shape
     if not (toe > 0):
         return 0.0
     ta = p[TAN_A]
@@ -263,7 +269,7 @@ def clip_to_capacity(y, p):
     """A full deposit follows the capacity by integrating dV_cap/dt, so it drifts off V_cap(Delta) by
     the integration's error; after each accepted step (and each stretch of solve_ivp) the drift
     above it is spilled, with its kinetic and potential energy, so that V_d <= V_cap(Delta) holds
-    to rounding and the ledger still closes. ``y`` changed in place."""
+    to rounding and the ledger still closes. ``y`` changed in place; True where it was."""
     cap = capacity_volume(y[0], p)[0]
     excess = y[2] - cap
     if excess > 0:
@@ -272,6 +278,8 @@ def clip_to_capacity(y, p):
         y[OVERTOPPED_KE] += 0.5 * p[RHO] * excess * y[1] * y[1]
         if p[KSTAT] > 0:
             y[SPILLED_PE] += lift_potential(cap, y[0], p) * excess
+        return True
+    return False
 
 
 @njit(cache=True, inline="always")
@@ -282,11 +290,12 @@ def after_inflow(y, arriving):
 
 
 @njit(cache=True, inline="always")
-def static_force(va, delta, p):
-    """F_s = -K dU/dDelta = 1/2 K rho g h_f^2 w_b of the retained volume (``physics.static.static_load``)."""
+def static_force(shape, p):
+    """F_s = -K dU/dDelta = 1/2 K rho g h_f^2 w_b of the retained volume's shape (:func:`_shape`,
+    ``physics.static.static_load``)."""
     if p[KSTAT] <= 0:
         return 0.0
-    h = face_height(min(va, p[VOLUME]), delta, p)
+    h = shape[0]
     return 0.5 * p[KSTAT] * p[RHO] * G * h * h * p[WB]
 
 
@@ -294,8 +303,9 @@ def static_force(va, delta, p):
 def forces(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b):
     """The terms of the balance at (t, y): F_a, F_s, F_g, F_B, the Coulomb limit and the
     downstream sliding value of F_D, the flow rates arriving at the face and joining the deposit
-    (the rest overtops a full barrier), U0 and U_rel, the deposit's mass, and the rate at which a
-    full deposit spills as the net springs back [m^3/s].
+    (the rest overtops a full barrier), U0 and U_rel, the deposit's mass, the rate at which a
+    full deposit spills as the net springs back [m^3/s], and the potential energy a unit of
+    retained volume costs at this shape (dU/dV_d, :func:`lift_potential`; 0 without a static load).
 
     The impact force is that of the debris joining the deposit, at most its momentum flux
     rho q_join U_rel (issue 26: gamma_eff <= 1; the report's gamma and Hubl's form beyond it are the
@@ -328,19 +338,26 @@ def forces(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, 
             fa = p[RHO] * join * u_rel * min(ratio, 1.0)
     md = p[RHO] * min(y[2], p[VOLUME])
     fg = md * G * p[SIN_T] if p[KSTAT] <= 0 else 0.0
-    fs = static_force(y[2], y[0], p)
+    fs = 0.0
+    dudv = 0.0
+    if p[KSTAT] > 0:         # one deposit shape for the static load and the lift rate
+        shape = _shape(min(y[2], p[VOLUME]), y[0], p)
+        fs = static_force(shape, p)
+        if join > 0 or spill > 0:
+            # (the lift at the integrated volume: beyond V only inside a step that the inflow's end cuts)
+            dudv = _lift(shape if y[2] <= p[VOLUME] else _shape(y[2], y[0], p), p)
     fb = barrier_force(y[0], y[3], cd, cf, ku)
     limit = p[MU_C] * md * G
     down = min(limit, max(fa + fg, 0.0))
-    return fa, fs, fg, fb, limit, down, qdot, join, u0, u_rel, md, spill
+    return fa, fs, fg, fb, limit, down, qdot, join, u0, u_rel, md, spill, dudv
 
 
 @njit(cache=True)
 def slip(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b):
     """The stick test at v = 0: (N_0 - sliding value, -limit - N_0); the deposit slips
     downstream where the first is > 0, upstream where the second is, and is held otherwise."""
-    fa, fs, fg, fb, limit, down, qdot, join, u0, u_rel, md, spill = forces(t, y, arriving, p, cd, cf, ku, held, ht,
-                                                                     hu, hh, hx, hubl_c, hubl_a, hubl_b)
+    fa, fs, fg, fb, limit, down, qdot, join, u0, u_rel, md, spill, dudv = forces(
+        t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
     n0 = fa + fs + fg - fb
     return n0 - down, -limit - n0
 
@@ -359,8 +376,8 @@ def next_mode(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_
 @njit(cache=True)
 def rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, dy):
     """dy/dt of the N_STATE states in friction mode ``mode`` (written into ``dy``)."""
-    fa, fs, fg, fb, limit, down, qdot, join, u0, u_rel, md, spill = forces(t, y, arriving, p, cd, cf, ku, held, ht,
-                                                                     hu, hh, hx, hubl_c, hubl_a, hubl_b)
+    fa, fs, fg, fb, limit, down, qdot, join, u0, u_rel, md, spill, dudv = forces(
+        t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b)
     v = y[1] if mode != 0 else 0.0
     fc = p[DAMP] * v
     if mode > 0:
@@ -381,8 +398,7 @@ def rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_
     dy[8] = 0.5 * mdot * u0 * u0 - fa * v - 0.5 * mdot * v * v     # what the impact did not pass on
     # the lift of the joining debris, paid from that budget at each instant: what it cannot pay is
     # created (the report's model, K = 0, has no deposit potential)
-    lift = lift_potential(y[2], y[0], p) * join if join > 0 and p[KSTAT] > 0 else 0.0
-    dy[CREATED] = max(lift - dy[8], 0.0)
+    dy[CREATED] = max(dudv * join - dy[8], 0.0)
     dy[9] = 0.5 * p[RHO] * qdot * u0 * u0
     dy[10] = fs * v
     dy[ARRIVED] = qdot
@@ -391,7 +407,7 @@ def rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_
     dy[OVERTOPPED] = qdot - join + spill
     dy[OVERTOPPED_KE] = 0.5 * p[RHO] * ((qdot - join) * u0 * u0 + spill * v * v)
     # (the report's model, K = 0, has no deposit potential: gravity is on the lumped body)
-    dy[SPILLED_PE] = lift_potential(y[2], y[0], p) * spill if spill > 0 and p[KSTAT] > 0 else 0.0
+    dy[SPILLED_PE] = dudv * spill
 
 
 # --------------------------------------------------------------------------- Dormand-Prince 5(4)
@@ -423,9 +439,13 @@ _P = np.array([
 
 @njit(cache=True)
 def _step(t, y, h, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
-          k, ytmp, ynew, rtol, atol):
-    """One Dormand-Prince step of size h from (t, y): ynew, and the error norm (<= 1 accepts)."""
-    rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, k[0])
+          k, ytmp, ynew, rtol, atol, fresh):
+    """One Dormand-Prince step of size h from (t, y): ynew, and the error norm (<= 1 accepts).
+
+    ``fresh``: k[0] = f(t, y) is evaluated; else k[0] already holds it (the last stage of the step
+    that ended at (t, y), or an earlier try from it: Dormand-Prince is "first same as last")."""
+    if fresh:
+        rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, k[0])
     for s in range(1, 7):
         for i in range(N_STATE):
             acc = 0.0
@@ -505,7 +525,7 @@ def _illinois(t, y, h, lo, glo, hi, ghi, dense, mode, arriving, p, cd, cf, ku, h
         else:
             work += 1
             _step(t, y, hm, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
-                  k, ytmp, ynew, rtol, atol)
+                  k, ytmp, ynew, rtol, atol, False)
             state = ynew
         gm = _event(state, mode, arriving, t + hm, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
                     scale)
@@ -536,7 +556,7 @@ def _locate_event(t, y, h, g1, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, 
     lo, glo = 0.0, g0
     if hi < h:
         _step(t, y, hi, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
-              k, ytmp, ynew, rtol, atol)
+              k, ytmp, ynew, rtol, atol, False)
         g_hi = _event(ynew, mode, arriving, t + hi, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
                       scale)
         if g_hi > 0:
@@ -545,18 +565,18 @@ def _locate_event(t, y, h, g1, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, 
     _, _, hi, work = _illinois(t, y, h, lo, glo, h, g1, False, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx,
                                hubl_c, hubl_a, hubl_b, k, ytmp, ynew, rtol, atol, scale)
     _step(t, y, hi, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
-          k, ytmp, ynew, rtol, atol)
+          k, ytmp, ynew, rtol, atol, False)
     return hi, 1 + work
 
 
 @njit(cache=True, inline="always")
 def _attempt(t, y, h, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, k, ytmp, ynew,
-             rtol, atol, scale):
-    """One step of size h from (t, y), cut at the first event inside it. Returns (the error norm,
-    whether an event ends the step, the step taken, the steps tried); ``ynew`` holds the state at its
-    end (to be used only when the error norm is <= 1)."""
+             rtol, atol, scale, fresh):
+    """One step of size h from (t, y), cut at the first event inside it (``fresh`` as for
+    :func:`_step`). Returns (the error norm, whether an event ends the step, the step taken, the
+    steps tried); ``ynew`` holds the state at its end (to be used only when the error norm is <= 1)."""
     err = _step(t, y, h, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b,
-                k, ytmp, ynew, rtol, atol)
+                k, ytmp, ynew, rtol, atol, fresh)
     if not (err <= 1.0):
         return err, False, h, 1
     g1 = _event(ynew, mode, arriving, t + h, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, scale)
@@ -565,6 +585,22 @@ def _attempt(t, y, h, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_
                                  hubl_a, hubl_b, k, ytmp, ynew, rtol, atol, scale)
         return err, True, h_acc, 1 + w
     return err, False, h, 1
+
+
+@njit(cache=True, inline="always")
+def _accept(y, ynew, k, fired, arriving, p):
+    """y = ynew, a full deposit's drift above the capacity spilled (:func:`clip_to_capacity`);
+    returns ``fresh`` for the next step (:func:`_step`). First same as last: a step's seventh stage
+    is f(t + h, ynew) exactly (the seventh row of _A is _B), so it is the next step's first, unless
+    an event cut the step (its stages are the locating step's) or the clip changed y."""
+    for i in range(N_STATE):
+        y[i] = ynew[i]
+    if not fired:
+        for i in range(N_STATE):
+            k[0, i] = k[6, i]
+    if (arriving == FULL or arriving == SPILLING) and clip_to_capacity(y, p):
+        return True
+    return fired
 
 
 @njit(cache=True, inline="always")
@@ -626,36 +662,44 @@ def _inflow_ends(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl
 
 @njit(cache=True, inline="always")
 def _settled(t, y, mode, arriving, until, v_rest, rest_time, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c,
-             hubl_a, hubl_b, dy):
+             hubl_a, hubl_b, dy, fresh):
     """After an accepted step: PAST_PEAK (``until`` = 1 and past the peak with nothing arriving),
-    AT_REST (nothing arriving, slow and staying slow), or -1 to go on."""
+    AT_REST (nothing arriving, slow and staying slow), or -1 to go on; and whether ``dy`` is still
+    to be evaluated. ``dy`` holds f(t, y) unless ``fresh`` (then it is evaluated where needed)."""
     if until == 1 and not inflowing(arriving) and y[1] <= 0:
-        return PAST_PEAK
+        return PAST_PEAK, fresh
     if not inflowing(arriving) and mode != 0:
         # frictionless or slipping with nothing arriving: at rest once slow and staying slow
-        rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, dy)
+        if fresh:
+            rhs(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, dy)
         if abs(y[1]) < v_rest and abs(dy[1]) * rest_time < v_rest:
-            return AT_REST if until == 0 else PAST_PEAK
-    return -1
+            return (AT_REST if until == 0 else PAST_PEAK), False
+        return -1, False
+    return -1, fresh
 
 
 @njit(cache=True, inline="always")
-def _after_step(t, y, mode, arriving, fired, duration, until, v_rest, rest_time, p, cd, cf, ku, held, ht, hu, hh,
-                hx, hubl_c, hubl_a, hubl_b, dy):
+def _after_step(t, y, mode, arriving, fired, fresh, duration, until, v_rest, rest_time, p, cd, cf, ku, held, ht, hu,
+                hh, hx, hubl_c, hubl_a, hubl_b, k):
     """What an accepted step changes: the event that ended it (the inflow spent, v = 0, or the held
     deposit let go), or the end of the hydrograph; then whether the sample is done. Returns (mode,
-    arriving, PAST_PEAK or AT_REST when done, else -1); ``y`` is changed in place."""
+    arriving, PAST_PEAK or AT_REST when done, else -1, whether k[0] is to be evaluated); ``y`` is
+    changed in place. ``fresh`` as for :func:`_step`: False when k[0] holds f(t, y) before it."""
+    was_mode, was_arriving, was_state = mode, arriving, (y[0], y[1], y[2], y[3])
     if fired:
         was = mode
         mode, arriving = _after_event(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c,
                                       hubl_a, hubl_b)
         if until == 1 and not inflowing(arriving) and was > 0 and mode <= 0:
-            return mode, arriving, PAST_PEAK    # after inflow no energy enters: this peak is the largest
+            return mode, arriving, PAST_PEAK, True    # after inflow no energy enters: this peak is the largest
     elif inflowing(arriving) and t >= duration:
         mode, arriving = _inflow_ends(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a,
                                       hubl_b)
-    return mode, arriving, _settled(t, y, mode, arriving, until, v_rest, rest_time, p, cd, cf, ku, held, ht, hu,
-                                    hh, hx, hubl_c, hubl_a, hubl_b, dy)
+    if mode != was_mode or arriving != was_arriving or (y[0], y[1], y[2], y[3]) != was_state:
+        fresh = True     # (the right-hand side reads only these states)
+    done, fresh = _settled(t, y, mode, arriving, until, v_rest, rest_time, p, cd, cf, ku, held, ht, hu, hh, hx,
+                           hubl_c, hubl_a, hubl_b, k[0], fresh)
+    return mode, arriving, done, fresh
 
 
 @njit(cache=True)
@@ -664,7 +708,7 @@ def integrate(p, cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, 
     """One sample from t = 0 to rest, past its peak (``until`` = 1), capacity (when asked) or t_max.
 
     ``y`` (N_STATE) receives the final state, ``out`` (N_OUT) the peaks, times and outcome."""
-    k, ytmp, ynew, dy = np.zeros((7, N_STATE)), np.zeros(N_STATE), np.zeros(N_STATE), np.zeros(N_STATE)
+    k, ytmp, ynew = np.zeros((7, N_STATE)), np.zeros(N_STATE), np.zeros(N_STATE)
     scale = np.array([max(p[RHO] * G * p[VOLUME], 1.0), 1e-3])      # newtons, m/s
     y[:] = 0.0
     out[:] = 0.0
@@ -679,6 +723,7 @@ def integrate(p, cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, 
     steps = 0
     work = 0
     status = T_MAX
+    fresh = True                          # k[0] is to be evaluated (see _step)
     while t < t_max:
         if not inflowing(arriving) and mode == 0:
             status = AT_REST              # held with nothing arriving: at rest for good
@@ -690,31 +735,29 @@ def integrate(p, cd, cf, ku, cap, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, 
                 mode, arriving = _inflow_ends(t, y, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c,
                                               hubl_a, hubl_b)
                 h = min(1e-3, max_step)
+                fresh = True
                 continue
             if end < t_max or t < t_max * (1 - 1e-12):    # the step collapsed before the end: too stiff
                 status = FAILED
             break
         err, fired, h_acc, tried = _attempt(t, y, h, mode, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c,
-                                            hubl_a, hubl_b, k, ytmp, ynew, rtol, atol, scale)
+                                            hubl_a, hubl_b, k, ytmp, ynew, rtol, atol, scale, fresh)
         work += tried
         steps += 1
         if steps > max_steps:
             status = FAILED
             break
-        if not (err <= 1.0):              # rejected (or NaN): smaller step
-            h *= max(0.2, 0.9 * err ** -0.2) if err == err else 0.2
+        if not (err <= 1.0):              # rejected (or NaN): smaller step; a retry from (t, y) keeps k[0]
+            h, fresh = h * (max(0.2, 0.9 * err ** -0.2) if err == err else 0.2), False
             continue
-        d_old, t_old = y[0], t            # accept ynew at t + h_acc
-        for i in range(N_STATE):
-            y[i] = ynew[i]
-        t = t + h_acc
-        if arriving == FULL or arriving == SPILLING:
-            clip_to_capacity(y, p)
+        d_old, t_old, t = y[0], t, t + h_acc     # accept ynew at t + h_acc
+        fresh = _accept(y, ynew, k, fired, arriving, p)
         if _record_peaks(t_old, t, d_old, y, out, cap, cd, cf, ku) and stop_at_capacity:
             status = CAPACITY
             break
-        mode, arriving, done = _after_step(t, y, mode, arriving, fired, duration, until, v_rest, rest_time, p, cd, cf,
-                                           ku, held, ht, hu, hh, hx, hubl_c, hubl_a, hubl_b, dy)
+        mode, arriving, done, fresh = _after_step(t, y, mode, arriving, fired, fresh, duration, until, v_rest,
+                                                  rest_time, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a,
+                                                  hubl_b, k)
         if done >= 0:
             status = done
             break
