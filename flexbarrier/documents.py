@@ -174,6 +174,25 @@ def sig(x, digits: int = 4) -> str:
     return f"{x:.{digits - 1}e}"
 
 
+def plain(x, digits: int = 4) -> str:
+    """``x`` to at most ``digits`` significant figures as a calculation writes its substitutions:
+    :func:`sig` without its trailing zeros (0.5, 13.5, 15,000,000; ``.4g`` printed 1.5e+07)."""
+    mantissa, e, exponent = sig(x, digits).partition("e")
+    if "." in mantissa:
+        mantissa = mantissa.rstrip("0").rstrip(".")
+    return mantissa + e + exponent
+
+
+def fixed(x, decimals: int) -> str:
+    """``x`` grouped at the source's ``decimals`` (2,322.5 kJ as Appendix A prints it), with more
+    where fewer would leave under 3 significant figures (0.79 kJ is "0.790", not "0.8")."""
+    if x is None or not math.isfinite(x):
+        return "open" if x is not None and x > 0 else str(x)
+    if x != 0:
+        decimals = max(decimals, 2 - math.floor(math.log10(abs(x))))
+    return f"{x:,.{decimals}f}"
+
+
 def quantity(x) -> str:
     """An engineering quantity as the texts print it (issue 29): to the unit, grouped, at 1,000 and
     above (E_B to the kJ, forces to the kN), else 3 significant figures (0.79 kJ is not "1 kJ")."""
@@ -222,16 +241,16 @@ def _assess_table(doc) -> str:
              if any(c in r for r in rows_in)]
     gov = (doc.get("governing") or {}).get("mechanism")
 
-    def fmt(v, spec):
-        return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, spec)
+    def fmt(v, decimals):
+        return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else fixed(v, decimals)
     header = [" ", "mechanism", "energy_kJ", "duration_s", "runup_height_m", "limited_by", "design_force_kN",
               *extra]
     rows = []
     for r in rows_in:
-        line = ["*" if r["mechanism"] == gov else "", r["mechanism"], fmt(r["energy_kJ"], ",.1f"),
-                fmt(r["duration_s"], ".2f"), fmt(r["runup_height_m"], ".2f"),
-                r["limited_by"] if isinstance(r["limited_by"], str) else "-", fmt(r["design_force_kN"], ",.1f")]
-        line += [fmt(r.get(c), ",.2f") for c in extra[:3]]
+        line = ["*" if r["mechanism"] == gov else "", r["mechanism"], fmt(r["energy_kJ"], 1),
+                fmt(r["duration_s"], 2), fmt(r["runup_height_m"], 2),
+                r["limited_by"] if isinstance(r["limited_by"], str) else "-", fmt(r["design_force_kN"], 1)]
+        line += [fmt(r.get(c), 2) for c in extra[:3]]
         if "capacity_exceeded" in extra:
             v = r.get("capacity_exceeded")
             line.append("-" if not isinstance(v, bool) else ("yes" if v else "no"))
@@ -243,7 +262,7 @@ def _ledger_line(mechanism, led) -> str:
     """One mechanism's energy ledger (issue 26): what came in, where it went, what was created."""
     def kj(t):
         v = led.get(t)
-        return "-" if v is None else f"{v:,.0f}"
+        return "-" if v is None else quantity(v)
     went = ("barrier_work", "deposit_dissipation", "friction", "damping", "merge_loss", "deposition_potential",
             "overtopped_kinetic", "spilled_potential", "remaining_kinetic")
     return (f"energy ledger, {mechanism} [kJ]: in {kj('kinetic_arrived')} kinetic + {kj('potential_released')} "
@@ -254,16 +273,18 @@ def _ledger_line(mechanism, led) -> str:
 def _assess_text(doc, title) -> str:
     sc = doc["scene"]
     q0 = sc["discharge"] if sc.get("discharge") is not None else sc["velocity"] * sc["depth"] * sc["width"]
-    lines = [f"{title}: {doc['held']} held, Q0 = {q0:g} m^3/s", f"fidelity: {sc['fidelity']} ({sc['fidelity_reason']})"]
+    lines = [f"{title}: {doc['held']} held, Q0 = {plain(q0, 6)} m^3/s",
+             f"fidelity: {sc['fidelity']} ({sc['fidelity_reason']})"]
     if sc["defaults"]:
         lines.append("defaults used: " + ", ".join(f"{d} = {sc[d]}" for d in sc["defaults"]))
     lines += ["", _assess_table(doc), ""]
     if doc.get("unfinished"):
         lines.append(f"governing: none -- {doc['message']}")
     else:
-        lines.append(f"governing (*): {doc['governing']['mechanism']}, E_B = {doc['governing']['energy_kJ']:,.1f} kJ")
+        gov = doc["governing"]
+        lines.append(f"governing (*): {gov['mechanism']}, E_B = {fixed(gov['energy_kJ'], 1)} kJ")
     g = doc.get("governing_force")
-    lines.append(f"governing force: {g['mechanism']}, {g['design_force_kN']:,.1f} kN ({g['design_force_basis']})"
+    lines.append(f"governing force: {g['mechanism']}, {fixed(g['design_force_kN'], 1)} kN ({g['design_force_basis']})"
                  if g else f"design force: none ({doc['mechanisms'][0]['design_force_basis']})")
     for r in doc["mechanisms"]:
         led = r.get("energy_ledger_kJ")
@@ -273,21 +294,23 @@ def _assess_text(doc, title) -> str:
     if d and d["pileup_probability"] is None:
         lines.append(f"diagnosed mechanism: none -- {d['message']}")
     elif d:
-        lo, hi = d["pileup_probability_band_90"] or (math.nan, math.nan)
+        p_, lo, hi = prob_interval(d["pileup_probability"], *(d["pileup_probability_band_90"] or (math.nan,) * 2))
         mix = d.get("mixture")
         err = d.get("map_error") or {}
-        either = (f"the event piles up ({mix['pile-up']['energy_kJ']:,.1f} kJ) or runs up "
-                  f"({mix['run-up']['energy_kJ']:,.1f} kJ)" if mix else f"E_diag = {d['energy_diagnosed_kJ']:,.1f} kJ")
+        either = (f"the event piles up ({fixed(mix['pile-up']['energy_kJ'], 1)} kJ) or runs up "
+                  f"({fixed(mix['run-up']['energy_kJ'], 1)} kJ)" if mix
+                  else f"E_diag = {fixed(d['energy_diagnosed_kJ'], 1)} kJ")
         lines.append(f"diagnosed (DEM mechanism map, {err.get('misclassified_leave_one_out', '?')} of "
                      f"{err.get('runs', '?')} runs misclassified in leave-one-out): p(pile-up) = "
-                     f"{d['pileup_probability']:.2f} [90 %: {lo:.2f}, {hi:.2f}]: {either}; the maximum "
-                     f"{d['energy_maximum_kJ']:,.1f} kJ")
+                     f"{p_} [90 %: {lo}, {hi}]: {either}; the maximum "
+                     f"{fixed(d['energy_maximum_kJ'], 1)} kJ")
     d = doc.get("dem")
     if d:
         lines.append(f"DEM (Section 4, {d['particles']:,} particles, {d['provenance']['wall_time_s']:.0f} s): "
                      f"{d['diagnosed_mechanism'] or 'no deposit to judge'}; barrier force peak "
-                     f"{d['peak_force_kN']:,.1f} kN, at the end {d['final_force_kN']:,.1f} kN; status {d['status']}")
-    lines.append(f"energy height U0^2/2g = {doc['energy_height_m']:.2f} m"
+                     f"{quantity(d['peak_force_kN'])} kN, at the end {quantity(d['final_force_kN'])} kN; "
+                     f"status {d['status']}")
+    lines.append(f"energy height U0^2/2g = {fixed(doc['energy_height_m'], 2)} m"
                  + (f" ({doc['energy_height_basis']})" if doc.get("energy_height_basis") else ""))
     return "\n".join(lines)
 
@@ -308,9 +331,9 @@ def _simulate_text(doc, title) -> str:
                 + (f"  (none exceeded: P <= {prob(r['upper_bound'])} one-sided 95 %)" if r["probability"] == 0
                    else ""))
     lines = [f"{title}: {how}, seed {doc['seed']}, {doc['held']} held",
-             f"governing E_B: mean {e['mean']:,.1f} kJ (s.e. {e['mean_se']:.2g}), std {e['std']:,.1f} kJ; "
-             f"nominal {doc['nominal_energy_kJ']:,.1f} kJ",
-             "quantiles [kJ]: " + ", ".join(f"{p}: {v:,.0f}" for p, v in e["quantiles"].items()),
+             f"governing E_B: mean {quantity(e['mean'])} kJ (s.e. {sig(e['mean_se'], 2)}), std {quantity(e['std'])} "
+             f"kJ; nominal {fixed(doc['nominal_energy_kJ'], 1)} kJ",
+             "quantiles [kJ]: " + ", ".join(f"{p}: {quantity(v)}" for p, v in e["quantiles"].items()),
              "", f"P(E_B > level)  {band}"]
     lines += [ex_line(r, "kJ") for r in e["exceedance"]]
     if doc.get("at_targets"):
@@ -332,8 +355,8 @@ def _simulate_text(doc, title) -> str:
         lines.append(_ledger_line(m, means).replace("energy ledger,", f"mean energy ledger over {rec['samples']:,} "
                                                     "defined samples,", 1))
     if f is not None:
-        lines += ["", f"design force: mean {f['mean']:,.1f} kN (s.e. {f['mean_se']:.2g}); quantiles [kN]: "
-                  + ", ".join(f"{p}: {v:,.0f}" for p, v in f["quantiles"].items())]
+        lines += ["", f"design force: mean {quantity(f['mean'])} kN (s.e. {sig(f['mean_se'], 2)}); quantiles [kN]: "
+                  + ", ".join(f"{p}: {quantity(v)}" for p, v in f["quantiles"].items())]
         named = {r["force_capacity_kN"]: r["name"] for r in doc.get("force_capacity", [])}
         lines.append(f"P(design force > level)  {band}")
         for r in f["exceedance"]:
@@ -365,7 +388,7 @@ def _calibrate_text(doc, title) -> str:
     unit = doc["unit"]
     runs = (f"{METHOD_NAMES[doc['method']]}, {doc['samples']:,} model runs" if doc.get("method") in METHOD_NAMES
             else f"{doc['samples']:,} samples")
-    return (f"{title}: target P = {doc['target']:.3g} (beta = {doc['beta']:.3f}), {runs}\n"
+    return (f"{title}: target P = {prob(doc['target'])} (beta = {doc['beta']:.3f}), {runs}\n"
             f"nominal {y} {quantity(doc['nominal_value'])} {unit}; design {y} {quantity(doc['design_value'])} {unit} "
             f"[{quantity(doc['design_value_ci'][0])}, {_bound(doc['design_value_ci'][1], 'quantity')}]\n"
             f"design factor F = {doc['design_factor']:.3f} [{doc['ci'][0]:.3f}, {_bound(doc['ci'][1])}]; "
@@ -376,12 +399,12 @@ def _calibrate_text(doc, title) -> str:
 def _select_text(doc, title) -> str:
     how = (f" ({METHOD_NAMES[doc['method']]}, {doc['samples']:,} model runs)" if doc.get("method") in METHOD_NAMES
            else f" ({doc['samples']:,} samples)")
-    lines = [f"{title}: target P = {doc['target']:.3g}, judged on {doc['judged_on']}{how}",
+    lines = [f"{title}: target P = {prob(doc['target'])}, judged on {doc['judged_on']}{how}",
              f"{'barrier':24s} {doc['rating'] + ' kJ':>8s} {'H m':>5s} {'P(fail)':>10s} {'upper 95%':>10s}  "
              f"{'mostly by':12s}"]
     for r in doc["candidates"]:
-        h = f"{r['height_m']:.1f}" if r["height_m"] else "-"
-        lines.append(f"{r['name']:24s} {r['energy_rating_kJ']:8,.0f} {h:>5s} {prob(r['probability']):>10s} "
+        h = fixed(r["height_m"], 1) if r["height_m"] else "-"
+        lines.append(f"{r['name']:24s} {quantity(r['energy_rating_kJ']):>8s} {h:>5s} {prob(r['probability']):>10s} "
                      f"{prob(r['upper_bound_95']):>10s}  {_mostly(r):12s}"
                      f"{'  <- selected' if doc['selected'] and r['name'] == doc['selected']['name'] else ''}")
     lines.append("")
@@ -457,18 +480,20 @@ def _dem_text(doc, title) -> str:
              f"status: {doc['status']}; {doc['particles']} particles of {doc['material']} debris, seed {doc['seed']}, "
              f"{doc['provenance']['wall_time_s']:.0f} s of wall time",
              f"front at the gauge: U = {u if u is None else round(u, 2)} m/s, h = {h if h is None else round(h, 2)} m",
-             f"barrier force: peak {doc['peak_force_kN']:,.1f} kN, at the end {doc['final_force_kN']:,.1f} kN "
-             f"({doc['force_filter']}); {doc['force_basis']}"]
+             f"barrier force: peak {quantity(doc['peak_force_kN'])} kN, at the end "
+             f"{quantity(doc['final_force_kN'])} kN ({doc['force_filter']}); {doc['force_basis']}"]
     pr = doc.get("predictions")
     if pr:
         dyn = pr.get("dynamic_peak_force_kN")
-        lines.append(f"for the same front: Lo (gamma 1) {pr['lo2000_gamma1_kN']:,.1f} kN, "
-                     f"Hubl {pr['hubl2009_kN']:,.1f} kN, dynamic model {'n/a' if dyn is None else f'{dyn:,.1f} kN'}")
-    lines.append(f"volumes (bulk): released {doc['released_volume_m3']:.1f} m^3, "
-                 f"retained {doc['retained_volume_m3']:.1f}, overtopped {doc['overtopped_volume_m3']:.1f}, "
-                 f"in flight {doc['in_flight_volume_m3']:.1f}")
+        lines.append(f"for the same front: Lo (gamma 1) {quantity(pr['lo2000_gamma1_kN'])} kN, "
+                     f"Hubl {quantity(pr['hubl2009_kN'])} kN, dynamic model "
+                     f"{'n/a' if dyn is None else quantity(dyn) + ' kN'}")
+    lines.append(f"volumes (bulk): released {fixed(doc['released_volume_m3'], 1)} m^3, "
+                 f"retained {fixed(doc['retained_volume_m3'], 1)}, overtopped {fixed(doc['overtopped_volume_m3'], 1)}, "
+                 f"in flight {fixed(doc['in_flight_volume_m3'], 1)}")
     if doc["max_deflection_m"] is not None:
-        lines.append(f"barrier: max deflection {doc['max_deflection_m']:.3f} m, work {doc['barrier_work_kJ']:,.1f} kJ")
+        lines.append(f"barrier: max deflection {doc['max_deflection_m']:.3f} m, "
+                     f"work {quantity(doc['barrier_work_kJ'])} kJ")
     return "\n".join(lines)
 
 
@@ -828,8 +853,10 @@ class RiskDocument(Document):
 
 
 def _triple(r) -> str:
-    """An estimate with its 95 % interval, three significant figures each."""
-    return f"{r['estimate']:.3g} [{r['ci_low']:.3g}, {r['ci_high']:.3g}]"
+    """An estimate with its 95 % interval by one rule (:func:`prob_interval`: a probability or a
+    rate per year, scientific below 1e-3, the estimate never outside its printed interval)."""
+    p_, lo, hi = prob_interval(r["estimate"], r["ci_low"], r["ci_high"])
+    return f"{p_} [{lo}, {hi}]"
 
 
 def _once_in(f) -> str:
@@ -858,17 +885,18 @@ def _risk_text(doc, title) -> str:
     each = {"equal": "samples at each of", "rate": "samples a volume on average, in proportion to its rate, over",
             "subset": "runs a volume and candidate on average (subset simulation), over"}[doc["allocation"]]
     lines = [first, f"{title}: {doc['runs']:,} model runs ({doc['samples_per_volume']:,} {each} "
-                    f"{len(doc['volumes_m3'])} volumes, {doc['volumes_m3'][0]:g} to {doc['volumes_m3'][-1]:g} m^3), "
-                    f"seed {doc['seed']}, {doc['fidelity']['level']} level",
+                    f"{len(doc['volumes_m3'])} volumes, {plain(doc['volumes_m3'][0], 6)} to "
+                    f"{plain(doc['volumes_m3'][-1], 6)} m^3), seed {doc['seed']}, {doc['fidelity']['level']} level",
              f"{'barrier':24s} {'MEL kJ':>8s} {'H m':>5s} {'failures/yr':>11s} {'95 % interval':>21s} "
              f"{'P(fail) in ' + format(life, 'g') + ' yr [95 %]':>26s} {'life-cycle cost [95 %]':>28s}  feasible"]
     for d in doc["candidates"]:
         f = d["annual_rate"]["failure"]
-        h = f"{d['height_m']:.1f}" if d["height_m"] else "-"
+        h = fixed(d["height_m"], 1) if d["height_m"] else "-"
         c = d["life_cycle_cost"]
+        rate = prob_interval(f["estimate"], f["ci_low"], f["ci_high"])
         lcc = f"{sig(c['estimate'], 4)} [{sig(c['ci_low'], 4)}, {sig(c['ci_high'], 4)}]" if c else "-"
-        lines.append(f"{d['name']:24s} {d['energy_rating_kJ']:8,.0f} {h:>5s} {f['estimate']:11.3g} "
-                     f"[{f['ci_low']:9.3g}, {f['ci_high']:9.3g}] {_triple(d['lifetime_probability_failure']):>26s} "
+        lines.append(f"{d['name']:24s} {quantity(d['energy_rating_kJ']):>8s} {h:>5s} {rate[0]:>11s} "
+                     f"[{rate[1]:>9s}, {rate[2]:>9s}] {_triple(d['lifetime_probability_failure']):>26s} "
                      f"{lcc:>28s}  {'yes' if d['feasible'] else 'no'}"
                      f"{'  <- selected' if sel and d['key'] == sel['key'] else ''}")
     lines.append("")
@@ -877,12 +905,12 @@ def _risk_text(doc, title) -> str:
             lines.append(f"{d['name']}: " + "; ".join(d["reasons"]))
         top = max(d["deaggregation"], key=lambda r: r["rate_per_year"])
         if top["rate_per_year"] > 0:
-            lines.append(f"{d['name']}: failures mostly from {top['volume_low_m3']:.3g}-{top['volume_high_m3']:.3g} "
-                         f"m^3 ({100 * top['share']:.0f} % of its rate)")
+            lines.append(f"{d['name']}: failures mostly from {plain(top['volume_low_m3'], 3)}-"
+                         f"{plain(top['volume_high_m3'], 3)} m^3 ({100 * top['share']:.0f} % of its rate)")
     if doc["target_annual_failure"] is not None:
         r = doc["risk_targeted_rating_kJ"]
-        lines.append(f"risk-targeted rating (failures <= {doc['target_annual_failure']:g}/yr on the 95 % bound): "
-                     + (f"{r:,.0f} kJ" if r is not None else "none in the catalogue"))
+        lines.append(f"risk-targeted rating (failures <= {prob(doc['target_annual_failure'])}/yr on the 95 % bound): "
+                     + (f"{quantity(r)} kJ" if r is not None else "none in the catalogue"))
     return "\n".join(lines + [doc["caveat"]])
 
 

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from .documents import fixed, plain
 from .model import Level
 from .physics._common import G
 from .physics.mechanisms import required_inputs
@@ -25,7 +26,8 @@ def _nan(x):
 
 
 def _f(x, digits=4):
-    return f"{x:.{digits}g}"
+    """A substitution's number (documents.plain: no exponent between 1e-3 and 1e9)."""
+    return plain(x, digits)
 
 
 def _limit_text(limited_by):
@@ -47,7 +49,7 @@ def _basis(scene: Scene, mech: str) -> str | None:
     level = Level.of(scene)
     if level.marched(mech):
         inflow = "the scene's hydrograph" if scene.hydrograph is not None else "constant inflow"
-        return f"the time-marching solution (Appendix B) with {inflow}, time step {level.time_step:g} s"
+        return f"the time-marching solution (Appendix B) with {inflow}, time step {_f(level.time_step, 6)} s"
     return None
 
 
@@ -156,33 +158,33 @@ def _result_lines(scene: Scene, row, basis) -> list[str]:
     lines = []
     if row["duration_s"] is not None and not (isinstance(row["duration_s"], float)
                                               and math.isnan(row["duration_s"])):
-        lines += [f"Impact duration used: **T = {row['duration_s']:.2f} s**  "]
+        lines += [f"Impact duration used: **T = {fixed(row['duration_s'], 2)} s**  "]
     label = "Impact energy" if basis is None else f"Impact energy ({basis.split(':')[0]})"
-    lines += [f"{label}: **E_B = {row['energy_kJ']:,.1f} kJ**  ",
+    lines += [f"{label}: **E_B = {fixed(row['energy_kJ'], 1)} kJ**  ",
               f"Limit: {_limit_text(row['limited_by'])}  "]
     if row["static_force_kN"] is not None and not _nan(row["static_force_kN"]):
         lines += [f"Static load: deposit height h = min(sqrt(2 (V/w_b) (tan beta + tan alpha)), H_B) = "
-                  f"{row['deposit_height_m']:.2f} m against a {row['barrier_width_m']:g} m wide barrier (beta the "
-                  "deposit's rear slope: the friction angle for pile-up, the deposit angle for run-up), "
-                  f"F_s = 1/2 K rho g h^2 w_b = {row['static_force_kN']:,.1f} kN (K = "
-                  f"{row['earth_pressure_coefficient']:.4g})  "]
+                  f"{fixed(row['deposit_height_m'], 2)} m against a {_f(row['barrier_width_m'], 6)} m wide barrier "
+                  "(beta the deposit's rear slope: the friction angle for pile-up, the deposit angle for run-up), "
+                  f"F_s = 1/2 K rho g h^2 w_b = {fixed(row['static_force_kN'], 1)} kN (K = "
+                  f"{_f(row['earth_pressure_coefficient'])})  "]
     if row.get("overtopped_volume_m3") is not None and not _nan(row["overtopped_volume_m3"]):
-        lines += [f"Overtopped: {row['overtopped_volume_m3']:,.1f} m^3 the barrier cannot retain  "]
+        lines += [f"Overtopped: {fixed(row['overtopped_volume_m3'], 1)} m^3 the barrier cannot retain  "]
     work = row.get("barrier_work_kJ")
     if work is not None and not _nan(work):
         level = Level.of(scene)
-        lines += [f"Barrier work (Section 7 model against {level.curve.name!r}, time step {level.time_step:g} s; "
-                  f"a different quantity from E_B, not compared with it): **{work:,.1f} kJ**, "
-                  f"{100 * row['barrier_work_share_of_flow_energy']:.2f} % of the flow's kinetic energy rho V U0^2 / 2 "
-                  f"(what measured shares divide by); peak force "
-                  f"{row['peak_force_kN']:,.1f} kN, largest deflection {row['max_deflection_m']:.2f} m, capacity "
+        lines += [f"Barrier work (Section 7 model against {level.curve.name!r}, time step {_f(level.time_step, 6)} s; "
+                  f"a different quantity from E_B, not compared with it): **{fixed(work, 1)} kJ**, "
+                  f"{fixed(100 * row['barrier_work_share_of_flow_energy'], 2)} % of the flow's kinetic energy "
+                  f"rho V U0^2 / 2 (what measured shares divide by); peak force {fixed(row['peak_force_kN'], 1)} kN, "
+                  f"largest deflection {fixed(row['max_deflection_m'], 2)} m, capacity "
                   f"{'exceeded' if row['capacity_exceeded'] else 'not exceeded'}  "]
     cases = row.get("load_cases_kN")
     if isinstance(cases, dict) and any(v is not None for v in cases.values()):   # issue 26's load cases
-        lines += ["Load cases [kN]: " + ", ".join(f"{c} {'-' if v is None else format(v, ',.1f')}"
+        lines += ["Load cases [kN]: " + ", ".join(f"{c} {'-' if v is None else fixed(v, 1)}"
                                                   for c, v in cases.items()) + "  "]
     force = row["design_force_kN"]
-    lines += [("Design force: none" if force is None or _nan(force) else f"Design force: **{force:,.1f} kN**")
+    lines += [("Design force: none" if force is None or _nan(force) else f"Design force: **{fixed(force, 1)} kN**")
               + f" ({row['design_force_basis']})", ""]
     return lines
 
@@ -217,16 +219,16 @@ def _sheet(scene: Scene, df) -> str:
     lines += ["## Governing mechanism", ""]
     if df["governing"].any():
         gov = df[df["governing"]].iloc[0]
-        lines += [f"The largest impact energy is **{gov['energy_kJ']:,.1f} kJ** from {gov['title']} "
+        lines += [f"The largest impact energy is **{fixed(gov['energy_kJ'], 1)} kJ** from {gov['title']} "
                   f"(`{gov['mechanism']}`).", ""]
     else:
         lines += [f"None: {', '.join(df.attrs.get('unfinished', []))} did not finish within model.duration "
-                  f"= {scene.duration:g} s.", ""]
+                  f"= {_f(scene.duration, 6)} s.", ""]
     u_peak = float(np.max(scene.hydrograph.velocity)) if scene.hydrograph is not None else scene.velocity
     basis = f" ({df.attrs['energy_height_basis']})" if df.attrs.get("energy_height_basis") else ""
     lines += [
               f"Energy height for sizing the barrier (Appendix A): H = U0^2 / 2g = "
-              f"{_f(u_peak)}^2 / (2 x {G}) = {df.attrs['energy_height_m']:.2f} m{basis}.", "",
+              f"{_f(u_peak)}^2 / (2 x {G}) = {fixed(df.attrs['energy_height_m'], 2)} m{basis}.", "",
               "These energies are compared by practice with kJ ratings from rockfall (boulder) tests; "
               "the report (Sections 3 and 8) warns that a boulder rating need not carry over to debris.", ""]
     return "\n".join(lines)
