@@ -175,8 +175,11 @@ def sig(x, digits: int = 4) -> str:
 
 
 def plain(x, digits: int = 4) -> str:
-    """``x`` to at most ``digits`` significant figures as a calculation writes its substitutions:
-    :func:`sig` without its trailing zeros (0.5, 13.5, 15,000,000; ``.4g`` printed 1.5e+07)."""
+    """``x`` as a calculation writes its substitutions: :func:`sig` (``digits`` significant figures,
+    the whole integer part above them) without its trailing zeros (0.5, 13.5, 15,000,000, 1,111,111;
+    ``.4g`` printed 1.5e+07 and 1.111e+06); inf and nan as such (V/Q0 = 300 / 0 = inf s)."""
+    if x is None or not math.isfinite(x):
+        return str(x) if x is None else f"{x:g}"
     mantissa, e, exponent = sig(x, digits).partition("e")
     if "." in mantissa:
         mantissa = mantissa.rstrip("0").rstrip(".")

@@ -120,6 +120,29 @@ def test_the_texts_print_numbers_a_designer_can_paste():
     assert [quantity(x) for x in (20689.4, 1078.2, 994.04, 716.3, 0.79)] == ["20,689", "1,078", "994", "716", "0.790"]
 
 
+def test_the_sheet_and_the_tables_keep_the_sources_digits_without_exponents(tmp_path):
+    """Issue 29, item 1, for the sheet and the assess table: the substitutions printed V = 1.5e+07
+    (``.4g``) and a 0.79 kJ energy as "0.8" (``,.1f``). Now the source's decimals (2,322.5 kJ as
+    Appendix A.2 prints it), never under 3 significant figures, and no exponent."""
+    from flexbarrier.cli import main
+    from flexbarrier.documents import fixed, plain
+    assert [plain(x) for x in (0.5, 13.5, 1.5e7, 2322.54, float("inf"))] == ["0.5", "13.5", "15,000,000", "2,323",
+                                                                             "inf"]
+    assert [fixed(x, 1) for x in (2322.54, 799.04, 0.79, 0.0)] == ["2,322.5", "799.0", "0.790", "0.0"]
+    a2 = (ROOT / "flexbarrier" / "examples" / "a2.toml").read_text()
+    assert "volume = 300.0" in a2
+    scene = tmp_path / "big.toml"
+    scene.write_text(a2.replace("volume = 300.0", "volume = 1.5e7", 1))
+    sheet = tmp_path / "sheet.md"
+    assert main(["assess", str(scene), "--sheet", str(sheet)]) == 0
+    text = sheet.read_text()
+    assert "| volume | 15,000,000 | m^3 |" in text and "V/Q0 = 15,000,000 / 13.5 = 1,111,111 s" in text
+    assert "e+" not in text and "e-0" not in text
+    scene.write_text(a2)
+    assert main(["assess", str(scene), "--sheet", str(sheet)]) == 0
+    assert "**E_B = 2,322.5 kJ**" in sheet.read_text()      # Appendix A.2's 2322.5 kJ, its decimals
+
+
 def test_simulate_answers_at_the_studys_targets():
     """Issue 29: simulate drew none of the study's target probabilities and gave no design value at
     them. ``at_targets`` holds, per target, the E_B (and design force) quantile with its interval:
