@@ -16,7 +16,8 @@ ROOT = Path(__file__).resolve().parents[1]
 #: Layer of each module, bottom first; a module may import its own layer and those below.
 LAYERS = [
     ("reliability", "reliability"),
-    ("errors", ("flexbarrier.errors", "flexbarrier._version", "flexbarrier.documents")),   # leaves
+    ("errors", ("flexbarrier.errors", "flexbarrier._version", "flexbarrier.documents",    # leaves
+                "flexbarrier._figure_rules")),
     ("physics", "flexbarrier.physics"),
     ("io", ("flexbarrier.io", "flexbarrier.risk_inputs")),   # files read: scenes, catalogues, hazard, exposure
     ("scene", ("flexbarrier.scene", "flexbarrier.analysis", "flexbarrier.plausibility")),

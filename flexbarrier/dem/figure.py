@@ -1,6 +1,7 @@
 """The figure of ``flexbarrier dem --out``: the deposit behind the barrier at a few instants, and
 the force on the barrier against time with the closed-form and dynamic predictions for the same
-front. The answer (the diagnosed mechanism) is its title's first line."""
+front. The answer (the diagnosed mechanism) is its title's first line. Texts at 9 pt or more and the
+legends below the axes, so that none covers a profile or a force (tests/figure_check.py)."""
 
 from __future__ import annotations
 
@@ -16,9 +17,13 @@ def dem_figure(doc: dict, path) -> Path:
     path = Path(path)
     setup = doc["setup"]
     a = math.radians(setup["slope_deg"])
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4.2), constrained_layout=True)
+    from .._figure_rules import legend_below as _legend_below
+    from ..documents import quantity
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 5.6), constrained_layout=True)
     angle = doc["deposit_surface_angle_deg"]
     mech = doc["diagnosed_mechanism"] or "no deposit to judge"
+    if doc.get("diagnosis_status") == "marginal":     # as the text says it (issue 26)
+        mech += " -- MARGINAL: too thin or too close to the criterion to tell"
     fig.suptitle(f"DEM diagnosis: {mech}"
                  + ("" if angle is None else f" (deposit surface {angle:+.1f}° from the horizontal)")
                  + f"\n{doc['material']} debris, φ = {doc['friction_angle_deg']:g}°, {doc['particles']:,} spheres, "
@@ -39,7 +44,7 @@ def dem_figure(doc: dict, path) -> Path:
     ax1.set_xlabel("horizontal distance from the barrier [m]")
     ax1.set_ylabel("elevation above the barrier's foot [m]")
     ax1.set_aspect("equal", adjustable="datalim")
-    ax1.legend(fontsize=8)
+    _legend_below(ax1)
     ax1.grid(alpha=0.3)
     fh = doc["force_history"]
     ax2.plot(fh["time_s"], fh["force_kN"], color="C0", label=f"DEM ({doc['force_filter']})")
@@ -47,13 +52,14 @@ def dem_figure(doc: dict, path) -> Path:
     for key, text, style in (("lo2000_gamma1_kN", "Lo, γ = 1 (6.3a)", "--"), ("hubl2009_kN", "Hübl (6.3b)", ":"),
                              ("dynamic_peak_force_kN", "Section 7 model, peak", "-.")):
         if pr.get(key) is not None:
-            ax2.axhline(pr[key], ls=style, color="0.3", label=f"{text}: {pr[key]:,.0f} kN")
+            ax2.axhline(pr[key], ls=style, color="0.3", label=f"{text}: {quantity(pr[key])} kN")
     ax2.set_xlabel("time [s]")
     ax2.set_ylabel("force on the barrier [kN]")
-    ax2.legend(fontsize=8)
+    _legend_below(ax2, ncol=1)
     ax2.grid(alpha=0.3)
     tmp = path.with_name(f".{path.stem}.part.png")
     fig.savefig(tmp, dpi=120)
     plt.close(fig)
     os.replace(tmp, path)
     return path
+

@@ -10,10 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .._figure_rules import TEXT_PT
+from .._figure_rules import legend_below as _legend_below
+from ..documents import plain, prob, prob_interval, quantity
 from .records import RATING_CAVEAT, _unit
-
-#: The smallest text on a figure [pt]: readable when the figure is pasted at page width (issue 14).
-TEXT_PT = 9
 
 
 def _wrapped(text, fig, pt=TEXT_PT):
@@ -70,21 +70,51 @@ def _preload_figures(out) -> None:
     threading.Thread(target=load, name="preload-matplotlib", daemon=True).start()
 
 
-def _plain_log_ticks(ax, x=True, y=True, minor_y=False):
+def _plain_log_ticks(ax, x=True, y=True):
     """Tick labels as plain numbers (1,000 and 1e-3) rather than mathtext powers of ten:
     easier to read off against ratings, and no mathtext parser to build (0.1 s).
-    ``minor_y`` labels the minor ticks of y too (for an axis spanning less than a decade or two)."""
+    A log axis with two decades' labels in view when drawn labels its minor ticks at 2 and 5 too,
+    with one or none all of them, so that it has at least three labels (issue 29: the subset
+    figure's force axis had one). Decided when drawn: the view limits are known only then."""
     from matplotlib import ticker
 
-    def prob(v, _):
+    def prob(v, _=None):
         return f"{v:g}" if v >= 1e-2 else f"{v:.0e}".replace("e-0", "e-")
 
-    if x:
-        ax.xaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: f"{v:,.0f}" if v >= 1 else f"{v:g}"))
-        ax.xaxis.set_minor_formatter(ticker.NullFormatter())
-    if y:
-        ax.yaxis.set_major_formatter(ticker.FuncFormatter(prob))
-        ax.yaxis.set_minor_formatter(ticker.FuncFormatter(prob) if minor_y else ticker.NullFormatter())
+    def level(v, _=None):
+        return f"{v:,.0f}" if v >= 1 else f"{v:g}"
+
+    def minor(axis, fmt):
+        def label(v, _):
+            lo, hi = sorted(axis.get_view_interval())
+            majors = sum(lo * (1 - 1e-9) <= m <= hi * (1 + 1e-9) for m in axis.get_majorticklocs())
+            if not v > 0 or majors >= 3:
+                return ""
+            mantissa = round(v / 10 ** math.floor(math.log10(v) + 1e-9), 6)
+            return fmt(v) if majors < 2 or mantissa in (2.0, 5.0) else ""
+        return ticker.FuncFormatter(label)
+
+    for on, axis, fmt in ((x, ax.xaxis, level), (y, ax.yaxis, prob)):
+        if on:
+            axis.set_major_formatter(ticker.FuncFormatter(fmt))
+            axis.set_minor_formatter(minor(axis, fmt) if axis.get_scale() == "log" else ticker.NullFormatter())
+
+
+def _ratings_named(catalogue) -> str:
+    """What the grey rating lines are, said only where some are drawn: the shipped classes by their
+    name, a user's catalogue as its ratings (issue 29: "ETAG 027 MEL classes" over the user's own)."""
+    rated = [b for b in catalogue if b.energy_rating_kJ]
+    if not rated:
+        return ""
+    from ..io import load_catalogue
+    return (" (grey: ETAG 027 MEL classes)" if rated == [b for b in load_catalogue() if b.energy_rating_kJ]
+            else " (grey: the catalogue's ratings)")
+
+
+def _seen(c):
+    """A curve's rows with P > 0: its last level has P = 0, which a log axis drew as a vertical drop
+    to its floor at the largest sample (issue 29); the curve ends at P = 1/N there."""
+    return c[c["probability"] > 0]
 
 
 @plain_text
@@ -93,8 +123,7 @@ def _figure_simulate(res, study, catalogue, path):
     the design force where a mechanism gives one."""
     plt = _plt()
     force = "design_force_kN" in res.outputs
-    fig, axes = plt.subplots(1, 3 if force else 2, figsize=(17 if force else 12.5, 5.2))
-    fig.subplots_adjust(left=0.06 if force else 0.07, right=0.98, bottom=0.13, top=0.86, wspace=0.25)
+    fig, axes = plt.subplots(1, 3 if force else 2, figsize=(17 if force else 12.5, 6.4), layout="constrained")
     _energy_panel(axes[0], res, study, catalogue)
     _height_panel(axes[1], res, study)
     if force:
@@ -107,15 +136,15 @@ def _figure_simulate(res, study, catalogue, path):
 def _energy_panel(ax, res, study, catalogue):
     c = res.curve("energy_kJ", points=400)
     eps = math.sqrt(math.log(2 / 0.05) / (2 * res.samples))   # DKW half-width of the whole curve
-    ax.loglog(c.level, c.probability, color="C0", label="governing E_B")
+    ax.loglog(_seen(c).level, _seen(c).probability, color="C0", label="governing E_B")
     ax.fill_between(c.level, np.maximum(c.ci_low, 1e-12), c.ci_high, color="C0", alpha=0.25,
-                    label=f"95 % pointwise (Wilson); whole curve +-{eps:.1e} (DKW)")
+                    label=f"95 % pointwise (Wilson); whole curve +-{prob(eps)} (DKW)")
     for m in study.scene.mechanisms:
-        cm = res.curve(f"energy_kJ:{m}", points=200)
+        cm = _seen(res.curve(f"energy_kJ:{m}", points=200))
         ax.loglog(cm.level, cm.probability, lw=0.8, ls="--", label=m)
     low = float(c.level.min()) if len(c) else None
     if "energy_mixture_kJ" in res.outputs:   # [model] mechanism_rule = "diagnosed" (issues 15, 26)
-        cd = res.curve("energy_mixture_kJ", points=300)
+        cd = _seen(res.curve("energy_mixture_kJ", points=300))
         ax.loglog(cd.level, cd.probability, color="k", lw=1.4, ls="-.",
                   label="diagnosed mixture: each event pile-up with p (DEM map), else run-up")
         if low is not None and len(cd):   # the mixture reaches below the maximum
@@ -123,20 +152,20 @@ def _energy_panel(ax, res, study, catalogue):
     for b in catalogue:
         ax.axvline(b.energy_rating_kJ, color="0.6", lw=0.6)
         # at the foot of the axes (axes-fraction y), below the curves' tails and clear of the legend
-        ax.text(b.energy_rating_kJ, 0.02, f" {b.energy_rating_kJ:g}", rotation=90, fontsize=TEXT_PT, color="0.4",
-                clip_on=True, transform=ax.get_xaxis_transform(), va="bottom")
+        ax.text(b.energy_rating_kJ, 0.02, f" {quantity(b.energy_rating_kJ)}", rotation=90, fontsize=TEXT_PT,
+                color="0.4", clip_on=True, transform=ax.get_xaxis_transform(), va="bottom")
     if low is not None:
         ax.set_xlim(max(low, 10.0), float(c.level.max()) * 1.5)
     floor = max(1.0 / res.samples, 1e-7)
     shown = [p for p in study.settings.target_probabilities or [] if p >= floor]   # the study's targets
     for k, p in enumerate(shown):   # (issue 29), named once in the legend: text there would cover the ratings
         ax.axhline(p, color="C3", lw=0.8, ls=":",
-                   label=("target P = " + ", ".join(f"{t:g}" for t in shown)) if k == 0 else None)
+                   label=("target P = " + ", ".join(prob(t) for t in shown)) if k == 0 else None)
     ax.set_ylim(floor, 1.0)
     _plain_log_ticks(ax)
-    ax.set_xlabel("impact energy E_B [kJ] (grey: ETAG 027 MEL classes)")
+    ax.set_xlabel("impact energy E_B [kJ]" + _ratings_named(catalogue))
     ax.set_ylabel("P(E_B > level) [-]")
-    ax.legend(fontsize=TEXT_PT, loc="upper right")   # the curves fall from upper left to lower right
+    _legend_below(ax)
     ax.set_title(f"{study.name or 'study'}: {res.samples:,} samples, seed {res.plan.seed}", fontsize=9)
 
 
@@ -145,7 +174,7 @@ def _height_panel(ax, res, study):
                              ("runup_height_m", "C2", "run-up deposit height (eq. 6.18)")):
         if name in res.outputs:
             ch = res.curve(name, points=300)
-            ax.semilogy(ch.level, ch.probability, color=col, label=label)
+            ax.semilogy(_seen(ch).level, _seen(ch).probability, color=col, label=label)
             ax.fill_between(ch.level, np.maximum(ch.ci_low, 1e-12), ch.ci_high, color=col, alpha=0.2)
     if study.scene.barrier_height:
         ax.axvline(study.scene.barrier_height, color="k", lw=1, label="barrier height")
@@ -153,19 +182,21 @@ def _height_panel(ax, res, study):
     _plain_log_ticks(ax, x=False)
     ax.set_xlabel("height [m]")
     ax.set_ylabel("P(height > level) [-]")
-    ax.legend(fontsize=TEXT_PT, loc="upper right")
+    _legend_below(ax)
 
 
 def _force_panel(ax, res, catalogue):
     cf = res.curve("design_force_kN", points=300)
     if (cf.probability > 0).any():
-        ax.semilogy(cf.level, cf.probability, color="C3", label="design force (largest over the mechanisms)")
+        ax.semilogy(_seen(cf).level, _seen(cf).probability, color="C3",
+                    label="design force (largest over the mechanisms)")
         ax.fill_between(cf.level, np.maximum(cf.ci_low, 1e-12), cf.ci_high, color="C3", alpha=0.25,
                         label="95 % pointwise (Wilson)")
     else:   # one value in every sample (a full barrier's static load): a step, not a curve
         f0 = float(cf.level.iloc[0] if hasattr(cf.level, "iloc") else cf.level[0])
         ax.set_yscale("log")
-        ax.semilogy([0.0, f0, f0], [1.0, 1.0, 1e-7], color="C3", label=f"design force: {f0:,.0f} kN in every sample")
+        ax.semilogy([0.0, f0, f0], [1.0, 1.0, 1e-7], color="C3",
+                    label=f"design force: {quantity(f0)} kN in every sample")
     for b in catalogue:
         if b.force_capacity_kN:
             ax.axvline(b.force_capacity_kN, color="0.4", lw=0.8, ls="--")
@@ -176,11 +207,12 @@ def _force_panel(ax, res, catalogue):
     ax.set_xlabel("design force [kN]" + (" (dashed: catalogue force capacities)"
                                          if any(b.force_capacity_kN for b in catalogue) else ""))
     ax.set_ylabel("P(design force > level) [-]")
-    ax.legend(fontsize=TEXT_PT, loc="upper right")
+    _legend_below(ax, ncol=1)
     if "capacity_exceeded" in res.outputs:     # said first (issue 26): those samples have no design force
         r = res.exceedance_rows("capacity_exceeded")[0]
-        ax.set_title(f"capacity exceeded in {r['probability']:.3g} of samples [{r['ci_low']:.3g}, "
-                     f"{r['ci_high']:.3g}]:\nno design force there (a locked-up net is a failure)",
+        p_, lo, hi = prob_interval(r["probability"], r["ci_low"], r["ci_high"])
+        ax.set_title(f"capacity exceeded in {p_} of samples [{lo}, {hi}]:\n"
+                     "no design force there (a locked-up net is a failure)",
                      fontsize=TEXT_PT + 1, color="C3")
 
 
@@ -189,8 +221,8 @@ def _figure_subset(curves, study, catalogue, path):
     """P(E_B > level) and P(design force > level) from subset simulation, with 95 % intervals."""
     plt = _plt()
     force = "design_force_kN" in curves
-    fig, axes = plt.subplots(1, 2 if force else 1, figsize=(13 if force else 8, 5.2), squeeze=False)
-    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.13, top=0.86, wspace=0.25)
+    fig, axes = plt.subplots(1, 2 if force else 1, figsize=(13 if force else 8, 6.0), squeeze=False,
+                             layout="constrained")
     for ax, name, label, unit, lines in ((axes[0][0], "energy_kJ", "governing E_B", "kJ",
                                           [b.energy_rating_kJ for b in catalogue]),
                                          *(((axes[0][1], "design_force_kN", "design force", "kN",
@@ -204,7 +236,7 @@ def _figure_subset(curves, study, catalogue, path):
         ax.set_xlabel(f"{label} [{unit}]" + (" (grey: catalogue ratings)" if lines else ""))
         ax.set_ylabel(f"P({label} > level) [-]")
         _plain_log_ticks(ax)
-        ax.legend(fontsize=TEXT_PT, loc="upper right")
+        _legend_below(ax)
     runs = sum(c.n_calls for c in curves.values())
     fig.suptitle(f"{study.name or 'study'}: subset simulation, {runs:,} model runs\n" + _wrapped(RATING_CAVEAT, fig),
                  fontsize=TEXT_PT)
@@ -226,15 +258,16 @@ def _figure_calibrate(res, study, docs, nominal, path, output="energy_kJ"):
     fig, ax = plt.subplots(figsize=(8, 5), constrained_layout=True)
     c = res.curve(output, points=400)
     f = c.level / nominal
-    ax.loglog(f, c.probability, color="C0", label=f"P({y} > F x nominal {y})")
+    seen = c["probability"] > 0         # (no vertical drop at the largest sample: _seen)
+    ax.loglog(f[seen], c.probability[seen], color="C0", label=f"P({y} > F x nominal {y})")
     ax.fill_between(f, np.maximum(c.ci_low, 1e-12), c.ci_high, color="C0", alpha=0.25, label="95 % pointwise (Wilson)")
     for d in docs:
         ax.axhline(d["target"], color="0.6", lw=0.6)
         ax.errorbar([d["design_factor"]], [d["target"]], xerr=[[d["design_factor"] - d["ci"][0]],
                     [d["ci"][1] - d["design_factor"]]], fmt="o", color="C3", ms=4, capsize=3)
-        ax.annotate(f" F = {d['design_factor']:.2f} at P = {d['target']:g}", (d["design_factor"], d["target"]),
+        ax.annotate(f" F = {d['design_factor']:.2f} at P = {prob(d['target'])}", (d["design_factor"], d["target"]),
                     fontsize=TEXT_PT, va="bottom")
-    ax.axvline(1.0, color="k", lw=0.8, ls=":", label=f"nominal {y} = {nominal:,.3g} {unit}")
+    ax.axvline(1.0, color="k", lw=0.8, ls=":", label=f"nominal {y} = {quantity(nominal)} {unit}")
     if len(c):
         ax.set_xlim(max(float(f.min()), 1e-2), float(f.max()) * 1.5)
     ax.set_ylim(max(1.0 / res.samples, 1e-7), 1.0)
@@ -249,9 +282,11 @@ def _figure_calibrate(res, study, docs, nominal, path, output="energy_kJ"):
 
 @plain_text
 def _figure_select(rows, docs, rating, samples, study, path):
-    """Each candidate's failure probability with its interval and upper bound, against the targets."""
+    """Each candidate's failure probability with its interval and upper bound against the targets,
+    and the probability of each failure mode beside it (issue 29: why a barrier fails)."""
+    import textwrap
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(9, 5.5), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(12, 6), layout="constrained")
     x = np.arange(len(rows))
     p = np.array([r["probability"] for r in rows])
     floor = 0.5 / samples                                  # where P = 0 is drawn on a log axis
@@ -259,24 +294,33 @@ def _figure_select(rows, docs, rating, samples, study, path):
     hi = np.array([max(r["ci_high"], floor) for r in rows])
     shown = np.maximum(p, floor)
     ax.errorbar(x, shown, yerr=[shown - lo, hi - shown], fmt="o", color="C0", capsize=3,
-                label=f"P({docs[0]['failure_event']}), 95 % interval")
+                label=textwrap.fill(f"P({docs[0]['failure_event']}), 95 % interval", 34))
     ax.scatter(x, [max(r["upper_bound_95"], floor) for r in rows], marker="v", color="C3", zorder=3,
-               label="one-sided 95 % upper bound (judged on)")
+               label="one-sided 95 % upper bound\n(judged on)")
+    for k, (mode, marker) in enumerate((("energy", "s"), ("overtopping", "^"), ("force", "D"), ("capacity", "X"))):
+        at = [(i, ((r.get("by_mode") or {}).get(mode) or {}).get("probability")) for i, r in enumerate(rows)]
+        at = [(i, v) for i, v in at if v is not None]
+        if at:    # beside each candidate's P(fail), a mode a marker
+            ax.scatter([i + 0.12 * (k + 1) for i, _ in at], [max(v, floor) for _, v in at], marker=marker, s=22,
+                       facecolors="none", edgecolors=f"C{k + 4}", label=f"P({mode}) of the same samples")
     for d in docs:
         ax.axhline(d["target"], color="0.5", lw=0.8, ls="--")
         label = d["selected"]["name"] if d["selected"] else "none qualifies"
-        ax.annotate(f"target {d['target']:g}: {label}", (len(rows) - 1, d["target"]), fontsize=TEXT_PT,
+        ax.annotate(f"target {prob(d['target'])}: {label}", (len(rows) - 1, d["target"]), fontsize=TEXT_PT,
                     ha="right", va="bottom")
     ax.set_yscale("log")
-    span = max(float(hi.max()), max(d["target"] for d in docs)) / min(float(lo.min()), min(d["target"] for d in docs))
-    _plain_log_ticks(ax, x=False, minor_y=span < 100)
-    ax.set_xticks(x, [f"{r['name']}\n{r['energy_rating_kJ']:,.0f} kJ"
-                      + (f", {r['height_m']:g} m" if r["height_m"] else "")
+    _plain_log_ticks(ax, x=False)
+    ax.set_xticks(x, [f"{r['name']}\n{quantity(r['energy_rating_kJ'])} kJ"
+                      + (f", {plain(r['height_m'])} m" if r["height_m"] else "")
                       for r in rows], rotation=30, ha="right", fontsize=TEXT_PT)
-    ax.set_ylabel("failure probability [-]")
-    ax.set_title(f"{study.name or 'study'}: candidates against their {rating.upper()} ({samples:,} samples)",
-                 fontsize=9)
-    ax.legend(fontsize=TEXT_PT, loc="lower left")
+    ax.set_ylabel(f"failure probability [-] (P = 0 drawn at {prob(floor)})")
+    ax.set_title(_wrapped(f"{study.name or 'study'}: candidates against their {rating.upper()} ({samples:,} "
+                          "samples)", fig, pt=9), fontsize=9)
+    handles, labels = ax.get_legend_handles_labels()     # P(fail) first, then its bound, then the modes
+    order = sorted(range(len(labels)), key=lambda i: (not labels[i].startswith("P(" + docs[0]["failure_event"]),
+                                                      not labels[i].startswith("one-sided"), i))
+    ax.legend([handles[i] for i in order], [labels[i] for i in order], fontsize=TEXT_PT, loc="upper left",
+              bbox_to_anchor=(1.01, 1.0), frameon=False)   # outside the axes: it covers no candidate
     fig.suptitle(_wrapped(RATING_CAVEAT, fig), fontsize=TEXT_PT, color="0.3")
     _save_figure(fig, path)
     plt.close(fig)
@@ -288,7 +332,7 @@ def _figure_risk(doc, path):
     curves with the criterion's lines where an exposure is given); the answer is the title."""
     from reliability.hazard import HazardCurve
     plt = _plt()
-    fig, axes = plt.subplots(2, 3, figsize=(15, 8), constrained_layout=True)
+    fig, axes = plt.subplots(2, 3, figsize=(15, 9), constrained_layout=True)
     hz = doc["hazard"]
     c = HazardCurve(*(np.array(x) for x in zip(*[(r["volume_m3"], r["annual_exceedance_rate"])
                                                    for r in hz["rows"]])), hz["model"]) if "rows" in hz else \
@@ -306,7 +350,7 @@ def _figure_risk(doc, path):
         p = np.array([r["probability"] for r in d["fragility"]])
         ax.fill_between(vol, [r["ci_low"] for r in d["fragility"]], [r["ci_high"] for r in d["fragility"]],
                         color=f"C{k % 10}", alpha=0.15, lw=0)
-        ax.plot(vol, p, "o-", color=f"C{k % 10}", ms=3, label=f"{d['name']} ({d['energy_rating_kJ']:,.0f} kJ)")
+        ax.plot(vol, p, "o-", color=f"C{k % 10}", ms=3, label=f"{d['name']} ({quantity(d['energy_rating_kJ'])} kJ)")
     ax.set(xscale="log", xlabel="debris volume v [m$^3$]", ylabel="P(failure | v) [-]", ylim=(-0.02, 1.02),
            title="fragility, 95 % intervals")
     _plain_log_ticks(ax, y=False)
@@ -336,7 +380,7 @@ def _figure_risk(doc, path):
         ax.set(xscale="log", yscale="log", xlabel="fatalities N [-]", ylabel="rate of events with >= N [1/yr]",
                title=f"F-N against '{cr['name']}' (judged from N = 1)")
         _plain_log_ticks(ax)
-        ax.legend(fontsize=TEXT_PT, loc="lower left")
+        _legend_below(ax, ncol=2)
     else:
         ax.text(0.5, 0.5, "no exposure (--exposure): no F-N curve", ha="center", va="center",
                 transform=ax.transAxes, fontsize=TEXT_PT)
@@ -362,9 +406,9 @@ def _rate_panel(ax, doc):
                 label="failures a year, 95 % interval")
     if doc["target_annual_failure"] is not None:
         ax.axhline(doc["target_annual_failure"], color="0.4", ls="--", lw=0.8,
-                   label=f"target {doc['target_annual_failure']:g}/yr")
+                   label=f"target {prob(doc['target_annual_failure'])}/yr")
     ax.set_yscale("log")
-    _plain_log_ticks(ax, x=False, minor_y=float(hi.max()) / float(lo.min()) < 100)   # labels within two decades
+    _plain_log_ticks(ax, x=False)
     ax.set_xticks(x, [d["name"] for d in cands], rotation=30, ha="right", fontsize=TEXT_PT)
     ax.set(ylabel="annual failure rate [1/yr]", title="how often each fails at the site")
     ax.legend(fontsize=TEXT_PT, loc="upper right")

@@ -9,7 +9,7 @@ import numpy as np
 
 from reliability.writers import write_tables
 
-from ..documents import SelectDocument
+from ..documents import SelectDocument, prob
 from ..errors import SceneError
 from ..io import load_catalogue
 from ..study import Study
@@ -250,9 +250,9 @@ def _select_docs(study, rows, pbs, runs, judgement, opts, t0, method="sampling")
                "overtopping_height": study.settings.overtopping_height,
                "fidelity": dict(judgement["fidelity"]), "caveat": records.RATING_CAVEAT}
         if chosen is None:
-            doc["message"] = (f"no barrier in the catalogue reaches P <= {p:g}: the largest, "
-                              f"{judged[-1]['name']}, has P = {judged[-1]['probability']:.3g} "
-                              f"(upper bound {judged[-1]['upper_bound_95']:.3g})")
+            doc["message"] = (f"no barrier in the catalogue reaches P <= {prob(p)}: the largest, "
+                              f"{judged[-1]['name']}, has P = {prob(judged[-1]['probability'])} "
+                              f"(upper bound {prob(judged[-1]['upper_bound_95'])})")
         doc["provenance"] = engine._provenance(t0, opts.executor, opts.workers)
         docs.append(doc)
     if out is not None:

@@ -230,6 +230,27 @@ def test_the_cli_writes_json_and_figure(tmp_path):
     assert doc["max_deflection_m"] is None and doc["barrier_work_kJ"] is None       # a rigid wall
     assert {"engine", "version", "threads", "wall_time_s"} <= set(doc["provenance"])
     assert (out / "dem.png").stat().st_size > 10_000
+    # the figure as tests/figure_check.py judges the jobs' (issue 29), redrawn from the document: a
+    # 150-sphere deposit is marginal, and the title says so as the text does
+    import matplotlib.figure
+    from figure_check import problems
+    from matplotlib.text import Text
+
+    from flexbarrier.dem.figure import dem_figure
+    seen = []
+    real = matplotlib.figure.Figure.savefig
+
+    def keep(fig, *args, **kwargs):
+        seen.append((problems(fig), fig.get_suptitle()))
+        assert all(t.get_fontsize() >= 9 for t in fig.findobj(Text) if t.get_text().strip())
+        return real(fig, *args, **kwargs)
+    try:
+        matplotlib.figure.Figure.savefig = keep
+        dem_figure(doc, tmp_path / "again.png")
+    finally:
+        matplotlib.figure.Figure.savefig = real
+    assert seen and not seen[0][0], seen
+    assert ("MARGINAL" in seen[0][1]) == (doc["diagnosis_status"] == "marginal"), seen
     # a run that did not come to rest exits 3 and leaves its folder without the manifest of a complete one
     assert (p.returncode == 0) == (doc["status"] == "finished") == (out / "MANIFEST.json").exists()
 

@@ -1,110 +1,104 @@
-"""The jobs' figures as a designer would paste them (issue 14, item 16): every text at least 9 pt
-at the saved size, a label with its unit on every axis, nothing drawn outside the figure.
+"""The jobs' figures as a designer would paste them (issues 14 and 29), checked on their matplotlib
+artists at the saved size by tests/figure_check.py: every text at least 9 pt, inside the figure and
+not cut by its axes; a unit on every axis; no legend over data; no legend entry without data in
+view; three tick labels or more on a numeric axis; labels that name only what is drawn.
 
-Each job is run with ``--out``; the figures are caught as they are saved and their matplotlib
-artists walked.
+Each job is run with ``out``; the figures are caught as they are saved.
 """
 
-import importlib
 from pathlib import Path
 
 import pytest
+from figure_check import problems  # tests/figure_check.py
 
 from flexbarrier import Study
-from flexbarrier.jobs import calibrate, plots, select, sensitivity, simulate
+from flexbarrier.jobs import calibrate, plots, report, select, sensitivity, simulate
 
 ROOT = Path(__file__).resolve().parents[2]
-PRODUCT = ROOT / "tests" / "data" / "study_product.toml"
-MIN_PT = 9.0
+A2 = ROOT / "studies" / "a2_probabilistic" / "a2_study.toml"
 
 
 @pytest.fixture
 def saved(monkeypatch):
+    """Every figure saved while the test runs (by the jobs, sensitivity, the DEM figure: any code
+    that calls ``Figure.savefig``): (its file name, :func:`figure_check.problems` as saved, its texts)."""
+    import matplotlib.figure
+    from matplotlib.text import Text
     figs = []
-    real = plots._save_figure
+    real = matplotlib.figure.Figure.savefig
 
-    def keep(fig, path):
-        fig.canvas.draw()       # lay the text out as it is saved
-        figs.append((Path(path).name, _inspect(fig)))
-        real(fig, path)
-    monkeypatch.setattr(plots, "_save_figure", keep)
-    # (the sensitivity job saves its own figure through the same function, imported by name)
-    monkeypatch.setattr(importlib.import_module("flexbarrier.jobs.sensitivity"), "_save_figure", keep)
+    def keep(fig, path, *args, **kwargs):
+        found = problems(fig)
+        texts = [t.get_text() for t in fig.findobj(Text) if t.get_visible()]
+        figs.append((Path(str(path)).name.replace(".part", "").lstrip("."), found, " | ".join(texts)))
+        return real(fig, path, *args, **kwargs)
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", keep)
     return figs
 
 
-def _inspect(fig):
-    """(texts below MIN_PT, axes without a unit on an axis, texts outside the figure)."""
-    from matplotlib.text import Text
-    small, unitless, outside = [], [], []
-    renderer = fig.canvas.get_renderer()
-    box = fig.bbox
-    # tick labels of ticks beyond the view limits exist as artists but are not drawn
-    ticks = {id(t) for ax in fig.axes for minor in (False, True)
-             for t in ax.get_xticklabels(minor=minor) + ax.get_yticklabels(minor=minor)}
-    for t in fig.findobj(Text):
-        if not t.get_visible() or not t.get_text().strip():
-            continue
-        if t.get_fontsize() < MIN_PT:
-            small.append((t.get_text()[:40], t.get_fontsize()))
-        ext = t.get_window_extent(renderer)
-        beyond = ext.x0 < box.x0 - 1 or ext.x1 > box.x1 + 1 or ext.y0 < box.y0 - 1 or ext.y1 > box.y1 + 1
-        if beyond and id(t) not in ticks:
-            outside.append(t.get_text()[:40])
-    for ax in fig.axes:
-        for label in (ax.get_xlabel(), ax.get_ylabel()):
-            if label and "[" not in label:
-                unitless.append(label)
-        if not ax.get_ylabel():
-            unitless.append(f"(no y label on {ax.get_title()[:30]!r})")
-    return small, unitless, outside, _legend_over_tail(fig, renderer)
-
-
-def _legend_over_tail(fig, renderer):
-    """Legends that cover a curve where it is in the lowest fifth of its axes (the tail)."""
-    import numpy as np
-    from matplotlib.lines import Line2D
-    hits = []
-    for ax in fig.axes:
-        leg = ax.get_legend()
-        if leg is None:
-            continue
-        box = leg.get_window_extent(renderer)
-        y0, y1 = ax.bbox.y0, ax.bbox.y1
-        for line in ax.get_lines():
-            if not isinstance(line, Line2D) or line.get_linestyle() == "None" or len(line.get_xdata()) < 2:
-                continue
-            xd, yd = np.asarray(line.get_xdata(), float), np.asarray(line.get_ydata(), float)
-            if np.ptp(xd) == 0 or np.ptp(yd) == 0:      # a reference line (a target, a rating), not a curve
-                continue
-            xy = ax.transData.transform(np.column_stack([xd, yd]))
-            tail = xy[(xy[:, 1] - y0) < 0.2 * (y1 - y0)]
-            inside = ((tail[:, 0] > box.x0) & (tail[:, 0] < box.x1) & (tail[:, 1] > box.y0) & (tail[:, 1] < box.y1))
-            if inside.any():
-                hits.append(line.get_label())
-    return hits
+#: a user's catalogue: two heights, force capacities on two products, one without a height
+CATALOGUE = ("name,energy_rating_kJ,height_m,force_capacity_kN\n"
+             "low,5000,3.0,\ntall,5000,8.0,800\nstrong,20000,8.0,5000\nrated,3000,,\n")
 
 
 @pytest.mark.slow
-def test_every_figure_is_readable_at_page_size(saved, tmp_path):
-    study = Study.from_toml(PRODUCT)
+def test_every_figure_the_jobs_write_is_fit_to_paste(saved, tmp_path):
+    """Issue 29: every figure of simulate (sampling and subset), sensitivity, calibrate, select,
+    report and risk on the A.2 study, with the shipped classes and with a user's catalogue."""
+    study = Study.from_toml(A2)
+    cat = tmp_path / "catalogue.csv"
+    cat.write_text(CATALOGUE)
     simulate(study, samples=20_000, out=tmp_path / "sim")
+    shipped = saved[-1][2]
+    simulate(study, samples=20_000, out=tmp_path / "simcat", catalogue=cat)
+    own = saved[-1][2]
+    simulate(study, samples=1000, out=tmp_path / "sus", method="subset", catalogue=cat)
     sensitivity(study, samples=4096, out=tmp_path / "sens")
     calibrate(study, target=1e-3, samples=20_000, out=tmp_path / "cal")
-    select(study, target=1e-2, samples=20_000, out=tmp_path / "sel")
-    simulate(study, samples=1000, out=tmp_path / "sus", method="subset")
+    select(study, target=1e-2, samples=20_000, out=tmp_path / "sel", catalogue=cat)
+    report(study, tmp_path / "rep", samples=8192, catalogue=cat)
     from flexbarrier.jobs import risk
     hk = ROOT / "studies" / "risk_hk_example"
     risk(hk / "study.toml", hazard=hk / "hazard.csv", catalogue=hk / "catalogue.csv", exposure=hk / "exposure.toml",
          samples=2000, out=tmp_path / "risk")
-    names = [n for n, _ in saved]
-    assert {"exceedance.png", "design_factor.png", "selection.png", "risk.png"} <= set(names) and len(saved) >= 6
-    for name, (small, unitless, outside, over) in saved:
-        assert not over, (name, "legend over the tail of", over)
-        assert not small, (name, small)
-        assert not unitless, (name, unitless)
-        assert not outside, (name, outside)
+    names = [n for n, _, _ in saved]
+    assert {"exceedance.png", "design_factor.png", "selection.png", "risk.png"} <= set(names) and len(saved) >= 10
+    for name, found, _ in saved:
+        assert not found, (name, found)
+    # the labels name only what is drawn: the shipped classes by name only over them, catalogue
+    # force capacities only where a candidate has one
+    assert "ETAG 027 MEL classes" in shipped and "force capacities" not in shipped
+    assert "ETAG 027" not in own and "the catalogue's ratings" in own and "catalogue force capacities" in own
 
+
+def test_the_checker_finds_what_the_issue_names():
+    """The checks fail where they should, each on a figure built to break one rule: a legend over a
+    curve, a legend entry out of view, a log axis with two tick labels, a text cut by the axes."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.loglog([1, 1000], [1, 1e-3], label="curve")
+    ax.set(xlabel="x [-]", ylabel="y [-]")
+    ax.legend(loc="center", fontsize=9)                      # the curve runs through the centre
+    assert any("legend" in p and "'curve'" in p for p in problems(fig))
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=9)   # outside the axes: passes
+    assert not [p for p in problems(fig) if "legend" in p]
+    ax.plot([5000, 6000], [1, 1], label="beyond the view")
+    ax.set_xlim(1, 1000)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=9)
+    assert any("'beyond the view' has no data in view" in p for p in problems(fig))
+    from matplotlib.ticker import NullFormatter
+    fig2, ax2 = plt.subplots(figsize=(6, 4), layout="constrained")
+    ax2.semilogx([300, 3000], [0, 1])
+    ax2.set(xlabel="x [-]", ylabel="y [-]", xlim=(300, 3000))
+    ax2.xaxis.set_minor_formatter(NullFormatter())           # decades only: 1,000 is the one label
+    ax2.text(2500, 0.5, "a long text that runs out of the axes", clip_on=True, fontsize=9)
+    found = problems(fig2)
+    assert any(p.startswith("x axis") and "1 tick label" in p for p in found), found
+    assert any("cut by the axes" in p for p in found), found
+    plt.close(fig)
+    plt.close(fig2)
 
 
 @pytest.mark.slow
@@ -121,4 +115,6 @@ def test_the_force_panel_says_first_how_often_the_capacity_was_exceeded(monkeypa
     study = Study.from_toml(ROOT / "tests" / "data" / "knife_edge_dynamic.toml")
     doc = simulate(study, samples=256, out=tmp_path)
     r = doc["outputs"]["capacity_exceeded"]["exceedance"][0]
-    assert any(t.startswith(f"capacity exceeded in {r['probability']:.3g} of samples") for t in titles), titles
+    from flexbarrier.documents import prob_interval
+    p_, lo, hi = prob_interval(r["probability"], r["ci_low"], r["ci_high"])
+    assert any(t.startswith(f"capacity exceeded in {p_} of samples [{lo}, {hi}]") for t in titles), titles
