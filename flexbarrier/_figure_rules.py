@@ -5,6 +5,9 @@ from __future__ import annotations
 
 #: The smallest text on a figure [pt]: readable when the figure is pasted at page width (issue 14).
 TEXT_PT = 9
+#: The resolution the figures are saved at [dots per inch]; a page shows one at its size in inches
+#: (jobs.report: 96 CSS pixels an inch) so that TEXT_PT stays TEXT_PT.
+FIGURE_DPI = 120
 
 
 def legend_below(ax, ncol=2, lines=2):

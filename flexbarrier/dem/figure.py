@@ -17,6 +17,7 @@ def dem_figure(doc: dict, path) -> Path:
     path = Path(path)
     setup = doc["setup"]
     a = math.radians(setup["slope_deg"])
+    from .._figure_rules import FIGURE_DPI
     from .._figure_rules import legend_below as _legend_below
     from ..documents import quantity
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 5.6), constrained_layout=True)
@@ -58,7 +59,7 @@ def dem_figure(doc: dict, path) -> Path:
     _legend_below(ax2, ncol=1)
     ax2.grid(alpha=0.3)
     tmp = path.with_name(f".{path.stem}.part.png")
-    fig.savefig(tmp, dpi=120)
+    fig.savefig(tmp, dpi=FIGURE_DPI)
     plt.close(fig)
     os.replace(tmp, path)
     return path

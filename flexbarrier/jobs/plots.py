@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._figure_rules import TEXT_PT
+from .._figure_rules import FIGURE_DPI, TEXT_PT
 from .._figure_rules import legend_below as _legend_below
 from ..documents import plain, prob, prob_interval, quantity
 from .records import RATING_CAVEAT, _unit
@@ -25,7 +25,7 @@ def _wrapped(text, fig, pt=TEXT_PT):
 
 def _save_figure(fig, path: Path):
     tmp = path.with_name(f".{path.stem}.part.png")
-    fig.savefig(tmp, dpi=120)
+    fig.savefig(tmp, dpi=FIGURE_DPI)
     os.replace(tmp, path)
 
 

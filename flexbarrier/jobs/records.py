@@ -124,3 +124,18 @@ def _target(target, beta, study=None):
     if target is None or not 0 < target < 1:
         raise SceneError("target", "must lie within (0, 1)", target)
     return float(target), float(-special.ndtri(target))
+
+
+#: The inputs as the report and the figures name them (issue 29: code names such as
+#: basal_friction_angle read as code).
+_LABELS = {"volume": "volume V", "density": "density rho", "velocity": "velocity U0", "depth": "depth h0",
+           "width": "flow width w", "discharge": "discharge Q0", "basal_friction_angle": "basal friction angle phi",
+           "ramp_friction_angle": "ramp friction angle", "deposit_angle": "deposit angle theta_d",
+           "path_angle": "path angle", "pressure_coefficient": "pressure coefficient gamma",
+           "barrier_height": "barrier height H_B", "barrier_width": "barrier width w_b",
+           "earth_pressure_coefficient": "earth pressure coefficient K", "mechanism_draw": "mechanism draw (diagnosed)"}
+
+
+def input_label(name: str) -> str:
+    """An input by the name a reader knows (``velocity`` is "velocity U0"), else its words."""
+    return _LABELS.get(name, name.replace("_", " "))

@@ -8,11 +8,12 @@ import time
 from pathlib import Path
 
 from .. import __version__
+from .._figure_rules import FIGURE_DPI
 from ..study import Study
 from .calibrate import _calibration
 from .engine import _require_seed
 from .options import RunOptions
-from .records import RATING_CAVEAT, _target
+from .records import RATING_CAVEAT, _target, input_label
 from .select import select_targets
 from .sensitivity import sensitivity
 from .simulate import _simulate
@@ -33,13 +34,6 @@ _UNITS = {"volume": "m^3", "density": "kg/m^3", "velocity": "m/s", "depth": "m",
           "barrier_damping": "N s/m"}
 
 
-#: The inputs as the report names them (issue 29: code names such as basal_friction_angle read as code).
-_LABELS = {"volume": "volume V", "density": "density rho", "velocity": "velocity U0", "depth": "depth h0",
-           "width": "flow width w", "discharge": "discharge Q0", "basal_friction_angle": "basal friction angle phi",
-           "ramp_friction_angle": "ramp friction angle", "deposit_angle": "deposit angle theta_d",
-           "path_angle": "path angle", "pressure_coefficient": "pressure coefficient gamma",
-           "barrier_height": "barrier height H_B", "barrier_width": "barrier width w_b",
-           "earth_pressure_coefficient": "earth pressure coefficient K", "mechanism_draw": "mechanism draw (diagnosed)"}
 
 
 def report(study: Study, out, *, catalogue=None, rating="mel", hazard=None, exposure=None,
@@ -218,7 +212,7 @@ def _input_tables(study):
 
     import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
     # (issue 29: names a reader knows and units on every column of numbers)
-    inputs = pd.DataFrame([{"input": _LABELS.get(k, k.replace("_", " ")), "unit": _UNITS.get(k, "-"),
+    inputs = pd.DataFrame([{"input": input_label(k), "unit": _UNITS.get(k, "-"),
                             **{kk.replace("_", " "): (str(vv) if isinstance(vv, list) else vv) for kk, vv in v.items()}}
                            for k, v in study.joint.describe().items()])
 
@@ -228,7 +222,7 @@ def _input_tables(study):
         if isinstance(v, (list, tuple)):
             return ", ".join(map(str, v))
         return _json.dumps(v, default=str) if isinstance(v, dict) else v
-    scene = pd.DataFrame([{"input": _LABELS.get(k, k.replace("_", " ")), "value": shown(v), "unit": _UNITS.get(k, "")}
+    scene = pd.DataFrame([{"input": input_label(k), "value": shown(v), "unit": _UNITS.get(k, "")}
                           for k, v in study.scene.echo().items()])
     return inputs, scene
 
@@ -265,8 +259,14 @@ def _page(study, out, seed, rating, parts, risk_doc=None) -> str:
     import pandas as pd  # on use: a job that writes no table does not import it (issue 12)
 
     def img(name):
-        data = base64.b64encode((out / name).read_bytes()).decode()
-        return f'<img alt="{name}" src="data:image/png;base64,{data}" style="max-width:100%">'
+        # at its own size (pixels at the figures' 120 dpi as CSS inches), out of the 60em text column
+        # when wider, within the window: max-width 100 % of the column scaled the three-panel
+        # exceedance figure to 0.47, its 9 pt text to 4 pt (issue 29)
+        raw = (out / name).read_bytes()
+        width = int.from_bytes(raw[16:20], "big") * 96 // FIGURE_DPI     # the PNG's IHDR width
+        data = base64.b64encode(raw).decode()
+        return (f'<div class="fig"><img alt="{name}" src="data:image/png;base64,{data}" '
+                f'style="width:{width}px;max-width:calc(100vw - 2em)"></div>')
 
     def table(df):
         return df.to_html(index=False, float_format=_cell, border=0, classes="t", na_rep="-")
@@ -274,7 +274,7 @@ def _page(study, out, seed, rating, parts, risk_doc=None) -> str:
     ex, q = _energy_tables(e)
     calt, selt = _design_tables(cal, sel, rating)
     inputs, scene_rows = _input_tables(study)
-    sobol = (pd.DataFrame([{"input": _LABELS.get(r["input"], r["input"].replace("_", " ")),
+    sobol = (pd.DataFrame([{"input": input_label(r["input"]),
                             "first-order S1 [-]": r["S1"], "S1 95 % half-width [-]": r["S1_conf"],
                             "total ST [-]": r["ST"], "ST 95 % half-width [-]": r["ST_conf"]}
                            for r in sens["indices"]])

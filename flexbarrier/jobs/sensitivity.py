@@ -17,7 +17,7 @@ from ..study import Study
 from .engine import _announce_cost, _provenance, _require_seed, check_long_run, finished, release, run_key
 from .options import RunOptions
 from .plots import TEXT_PT, _plt, _preload_figures, _save_figure, plain_text
-from .records import _check_output, _fidelity, add_warnings
+from .records import _check_output, _fidelity, add_warnings, input_label
 
 
 def sensitivity(study: Study, *, output="energy_kJ", replicates=None, options: RunOptions | None = None,
@@ -100,9 +100,11 @@ def _figure_sobol(df, output, n_calls, path):
     x = np.arange(len(df))
     ax.bar(x - 0.2, df.S1, 0.4, yerr=df.S1_conf, label="first order S1", capsize=3)
     ax.bar(x + 0.2, df.ST, 0.4, yerr=df.ST_conf, label="total ST", capsize=3)
-    ax.set_xticks(x, df.input, rotation=20, fontsize=TEXT_PT)
+    ax.set_xticks(x, [input_label(i) for i in df.input], rotation=20, fontsize=TEXT_PT)
     ax.set_ylabel("Sobol index [-]")
-    ax.set_title(f"Sensitivity of {output} ({n_calls:,} model runs, 95 % intervals)", fontsize=9)
+    from ..model.outputs import spec
+    ax.set_title(f"Sensitivity of the {spec(output).label} [{spec(output).unit}] ({n_calls:,} model runs, 95 % "
+                 "intervals)", fontsize=9)
     ax.legend(fontsize=TEXT_PT)
     _save_figure(fig, path)
     plt.close(fig)

@@ -243,6 +243,14 @@ def test_report_renders(tmp_path, capsys):
     # issue 29: no exponent but a probability's (below 1e-3): ".4g" printed 20,689 kJ as "2.069e+04"
     exponents = re.findall(r"\b\d+(?:\.\d+)?e[+-]\d+", stripped)
     assert all(float(x) < 1e-3 for x in exponents), exponents
+    # issue 29: every figure at its own size (the PNG's width at 120 dpi in CSS inches of 96 px), in a
+    # container wider than the text column, so that its 9 pt text is 9 pt on the page: "max-width:
+    # 100%" of the 60em column scaled the exceedance figure to about half
+    import base64
+    for data, width in re.findall(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)" style="width:(\d+)px', text):
+        png = base64.b64decode(data)
+        assert int(width) == int.from_bytes(png[16:20], "big") * 96 // 120
+    assert text.count('<div class="fig"><img ') == 4 and ".fig{width:100vw" in text
 
 
 def test_a_bad_catalogue_stops_the_report_before_anything_is_written(tmp_path, capsys):
