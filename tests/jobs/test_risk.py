@@ -237,6 +237,7 @@ def test_text_answers_first(tmp_path, capsys):
     assert code == 0 and first.startswith("at this site, R fails once in ") and "years [" in first
 
 
+@pytest.mark.slow
 def test_max_time_then_resume_gives_the_uninterrupted_numbers(tmp_path, capsys):
     cat = catalogue(tmp_path)
     text = LUMPED.replace("samples = 4000", "samples = 2000\nblock = 500")

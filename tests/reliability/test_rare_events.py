@@ -342,6 +342,7 @@ def test_simulate_refuses_is_in_one_line(capsys):
     assert code == 2 and "subset" in err and len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_subset_on_undefined_samples_is_one_line(capsys):
     """A dynamic study whose slow samples are still under way at model.duration
     (tests/data/knife_edge_dynamic.toml): subset simulation cannot place a NaN inside or outside a
