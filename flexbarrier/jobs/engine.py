@@ -13,6 +13,7 @@ from pathlib import Path
 from reliability import ModelError, monte_carlo
 
 from .. import __version__
+from ..documents import quantity
 from ..errors import CostNotice, SceneError
 from .options import RunOptions
 
@@ -56,7 +57,7 @@ def _announce_cost(job, runs, seconds_per_run, workers, model, threshold_s=120.0
                          f"{up}about {span} on {max(1, workers)} worker(s)",
                          hint=f"give --max-time S to cap it, --yes to run it whole, or cut it with {hint}")
     warnings.warn(CostNotice(f"{job}: {runs:,} runs of the {model.level.name} model at {up}"
-                             f"{seconds_per_run * 1e3:.3g} ms each on {max(1, workers)} worker(s): {up}about "
+                             f"{quantity(seconds_per_run * 1e3)} ms each on {max(1, workers)} worker(s): {up}about "
                              f"{span}; {hint} cut it"), stacklevel=3)
 
 
