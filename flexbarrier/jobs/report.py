@@ -9,6 +9,7 @@ from pathlib import Path
 
 from .. import __version__
 from .._figure_rules import FIGURE_DPI
+from ..documents import fixed, prob, quantity, sig
 from ..study import Study
 from .calibrate import _calibration
 from .engine import _require_seed
@@ -23,7 +24,6 @@ def _cell(v) -> str:
     """A number in a report table: 4 significant figures, grouped, with no exponent between 10^-3
     and 10^9 (``.4g`` printed 20,689 kJ as "2.069e+04", issue 29); a probability below 10^-3 keeps
     its exponent."""
-    from ..documents import sig
     return sig(v, 4)
 
 #: Units of the scene's inputs as the report lists them (docs/inputs.md).
@@ -106,7 +106,7 @@ def _summary(out, path, parts, rating, risk_doc):
 
     from ..io import write_text_atomic
     sim, sens, cal, sel, stops = parts
-    doc = {"report": str(path), "answer": _answer(cal, sel, rating),
+    doc = {"report": str(path), "answer": _answer(cal, sel, rating, sim),
            "risk_answer": None if risk_doc is None else risk_doc.text().splitlines()[0],
            "stopped": list(stops), "figures": sorted(str(p) for p in Path(out).glob("*.png"))}
     write_text_atomic(Path(out) / "report.json", json.dumps(doc, indent=1) + "\n")
@@ -158,18 +158,53 @@ def _risk_section(doc) -> str:
             f"RISK_PNG{table}<p class=\"caveat\">{html.escape(doc['caveat'])}</p>")
 
 
-def _answer(cal, sel, rating) -> str:
-    """The answer first (issue 14, item 16): the design E_B and the selection at the first target."""
+def _answer(cal, sel, rating, sim=None) -> str:
+    """The answer first (issue 14, item 16): the design E_B and the selection at the first target,
+    and where no barrier qualifies, why (issue 29)."""
     c0, s0 = cal[0], sel[0]
     hi = c0["design_energy_ci_kJ"][1]
-    text = (f"At P = {c0['target']:g} the design E_B is {c0['design_energy_kJ']:,.0f} kJ "
-            f"[{c0['design_energy_ci_kJ'][0]:,.0f}, {f'{hi:,.0f}' if math.isfinite(hi) else 'open'}] "
-            f"(F = {c0['design_factor']:.2f} on the nominal {c0['nominal_energy_kJ']:,.0f} kJ); ")
+    text = (f"At P = {prob(c0['target'])} the design E_B is {quantity(c0['design_energy_kJ'])} kJ "
+            f"[{quantity(c0['design_energy_ci_kJ'][0])}, {quantity(hi) if math.isfinite(hi) else 'open'}] "
+            f"(F = {c0['design_factor']:.2f} on the nominal {quantity(c0['nominal_energy_kJ'])} kJ); ")
     if not s0["selected"]:
-        return text + "no barrier in the catalogue qualifies."
+        why = _why_none(s0, sim, c0)
+        return text + "no barrier in the catalogue qualifies" + (f": {why}" if why else ".")
     b = s0["selected"]
-    return text + (f"the smallest qualifying barrier is {b['name']} ({b['energy_rating_kJ']:,.0f} kJ "
-                   f"{rating.upper()}, P(fail) upper bound {b['upper_bound_95']:.2g}).")
+    return text + (f"the smallest qualifying barrier is {b['name']} ({quantity(b['energy_rating_kJ'])} kJ "
+                   f"{rating.upper()}, P(fail) upper bound {prob(b['upper_bound_95'])}).")
+
+
+def _why_none(sel, sim, cal=None) -> str:
+    """Why no barrier qualifies at ``sel``'s target (issue 29): the best candidate's likeliest failure
+    mode, and what would meet the target against that mode, read off the same report's runs only
+    (the simulate part's quantile of the height that overtops, the calibration's design E_B, the
+    simulate part's design force at the target); nothing where those runs do not give it."""
+    judged = [r for r in sel["candidates"] if r.get("by_mode")]
+    if not judged:
+        return ""
+    best = min(judged, key=lambda r: r["probability"])
+    modes = {m: v["probability"] for m, v in best["by_mode"].items() if v and m != "union"}
+    if not modes or max(modes.values()) <= 0:
+        return ""
+    mode = max(modes, key=modes.get)
+    p = sel["target"]
+    text = f"{best['name']} fails mostly by {mode}: P = {prob(modes[mode])}"
+    outputs = (sim or {}).get("outputs", {})
+    if mode == "overtopping":
+        name = f"{sel.get('overtopping_height') or 'energy'}_height_m"
+        q = (outputs.get(name) or {}).get("quantiles", {}).get(f"{1 - p:g}")
+        if q is not None:
+            what = "energy height U0^2/2g" if name == "energy_height_m" else "run-up height"
+            text += (f"; P(overtopping) is the target at a height of {fixed(q, 2)} m (the {1 - p:g} quantile of "
+                     f"the {what} in this report's {sim['samples']:,} samples; the selection judges on the 95 % "
+                     "upper bound, which needs a little more)")
+    elif mode == "energy" and cal is not None and cal["target"] == p:
+        text += f"; P(energy) is the target at a rating of {quantity(cal['design_energy_kJ'])} kJ (the design E_B)"
+    elif mode == "force":
+        at = [r for r in (sim or {}).get("at_targets") or [] if r["output"] == "design_force_kN" and r["target"] == p]
+        if at:
+            text += f"; P(force) is the target at a force capacity of {quantity(at[0]['value'])} kN"
+    return text + "."
 
 
 def _energy_tables(e):
@@ -280,7 +315,7 @@ def _page(study, out, seed, rating, parts, risk_doc=None) -> str:
                            for r in sens["indices"]])
              if sens["indices"] else pd.DataFrame({"note": [sens["summary"]]}))
     fields = {
-        "title": html.escape(study.name or "flexbarrier study"), "answer": html.escape(_answer(cal, sel, rating)),
+        "title": html.escape(study.name or "flexbarrier study"), "answer": html.escape(_answer(cal, sel, rating, sim)),
         "stops": "".join(f'<p class="caveat">Stopped by --max-time -- {html.escape(s)}</p>' for s in stops),
         "version": __version__, "seed": seed, "samples": f"{sim['samples']:,}", "sampler": sim["sampler"],
         "sobol_runs": f"{sens.get('n_calls', 0):,}", "design_samples": f"{cal[0]['samples']:,}",
@@ -293,7 +328,9 @@ def _page(study, out, seed, rating, parts, risk_doc=None) -> str:
         "design_png": img("design_factor.png"), "design": table(calt),
         "judged_on": html.escape(sel[0]["judged_on"]), "level_kind": "service" if rating == "sel" else "maximum",
         "rating": rating.upper(), "selection_png": img("selection.png"), "selection": table(selt),
-        "selection_messages": "".join(f'<p>{html.escape(s["message"])}</p>' for s in sel if s.get("message")),
+        "selection_messages": "".join(f'<p>{html.escape(s["message"])}' + (f" {html.escape(_why_none(s, sim))}"
+                                                                            if _why_none(s, sim) else "") + "</p>"
+                                      for s in sel if s.get("message")),
         "sobol_ci": html.escape(sens.get("ci_method", "-")),
         "diagnosed": _diagnosed_paragraph(sim),
         "risk": _risk_section(risk_doc).replace("RISK_PNG", img("risk.png") if risk_doc is not None else ""),

@@ -771,3 +771,26 @@ def test_simulate_says_capacity_exceeded_before_any_design_force(capsys):
     p = doc["outputs"]["capacity_exceeded"]["exceedance"][0]["probability"]
     defined = 200 - doc["outputs"]["capacity_exceeded"]["undefined"]
     assert doc["outputs"]["design_force_kN"]["undefined"] >= round(p * defined) > 0
+
+
+def test_the_report_says_why_no_barrier_qualifies():
+    """Issue 29: "the report repeats 'no barrier qualifies' three times without a reason". The reason
+    is the best candidate's likeliest mode, and what meets the target against it from the same
+    report's runs only: the height from the simulate part's quantile of the height that overtops
+    (here the golden simulate_a2.json's 0.99 quantile of U0^2/2g, 9.734 m), no height where that run
+    has no quantile at the target."""
+    import json
+
+    from flexbarrier.jobs.report import _why_none
+    golden = Path(__file__).resolve().parents[1] / "golden"
+    sim = json.loads((golden / "simulate_a2.json").read_text())
+    sel = json.loads((golden / "select_a2.json").read_text())
+    modes = {"energy": 4.2e-4, "overtopping": 0.0382, "force": 0.0, "capacity": None, "union": 0.0386}
+    cand = dict(sel["candidates"][-1], name="RX-25000", probability=0.0386,
+                by_mode={m: (None if v is None else {"probability": v, "ci_low": 0.0, "ci_high": 1.0})
+                         for m, v in modes.items()})
+    doc = dict(sel, target=0.01, overtopping_height="energy", candidates=[cand])
+    assert sim["outputs"]["energy_height_m"]["quantiles"]["0.99"] == 9.734375
+    assert _why_none(doc, sim).startswith("RX-25000 fails mostly by overtopping: P = 0.0382; P(overtopping) is the "
+                                          "target at a height of 9.73 m (the 0.99 quantile of the energy height")
+    assert _why_none(dict(doc, target=1e-5), sim) == "RX-25000 fails mostly by overtopping: P = 0.0382."
