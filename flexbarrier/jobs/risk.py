@@ -29,6 +29,7 @@ from reliability.hazard import (
 )
 from reliability.intervals import _cp
 
+from ..documents import plain, prob
 from ..errors import SceneError
 from ..risk_inputs import SCALED_COLUMNS, RiskSettings, hazard_from_table, read_exposure, read_hazard
 from . import engine
@@ -558,11 +559,11 @@ def _select(cands, rs, exposure):
         reasons = []
         hi = d["annual_rate"]["failure"]["ci_high"]
         if rs.target_annual_failure is not None and not hi <= rs.target_annual_failure:
-            reasons.append(f"failure rate up to {hi:.3g}/yr (95 % bound) above the target "
-                           f"{rs.target_annual_failure:g}/yr")
+            reasons.append(f"failure rate up to {prob(hi)}/yr (95 % bound) above the target "
+                           f"{prob(rs.target_annual_failure)}/yr")
         ir = d["individual_risk_per_year"]
         if ir is not None and not ir["ci_high"] <= limit:
-            reasons.append(f"individual risk up to {ir['ci_high']:.3g}/yr above {limit:g}/yr")
+            reasons.append(f"individual risk up to {prob(ir['ci_high'])}/yr above {prob(limit)}/yr")
         if d["fn_verdict"] == "unacceptable":
             reasons.append("societal risk unacceptable on the F-N criterion")
         if any(r["undefined"] for r in d["fragility"]):
@@ -737,9 +738,10 @@ def _top_level(job, docs, runs, per_volume, allocation, warnings) -> dict:
 def _warnings(hz, rs, scaling, fixed, dynamic, usable, elements):
     w = []
     lo, hi = hz.curve.support
-    w.append({"key": "hazard", "message": f"events below {lo:g} m^3 are not counted (the hazard's first volume); "
-              + (f"the rate above {hi:g} m^3 ({hz.curve.rates[-1]:.3g}/yr) is placed at {hi:g} m^3 (tail = 'last')"
-                 if rs.tail == "last" else f"the rate above {hi:g} m^3 is dropped (tail = 'drop')")})
+    lo, hi = plain(lo, 6), plain(hi, 6)
+    w.append({"key": "hazard", "message": f"events below {lo} m^3 are not counted (the hazard's first volume); "
+              + (f"the rate above {hi} m^3 ({prob(hz.curve.rates[-1])}/yr) is placed at {hi} m^3 (tail = 'last')"
+                 if rs.tail == "last" else f"the rate above {hi} m^3 is dropped (tail = 'drop')")})
     if scaling == "held":
         w.append({"key": "scaling", "message": "velocity, depth and discharge are the scene's at every volume "
                   "(scaling = 'held'): only the volume changes from event to event"})

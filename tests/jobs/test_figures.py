@@ -48,14 +48,19 @@ def test_every_figure_the_jobs_write_is_fit_to_paste(saved, tmp_path):
     study = Study.from_toml(A2)
     cat = tmp_path / "catalogue.csv"
     cat.write_text(CATALOGUE)
-    simulate(study, samples=20_000, out=tmp_path / "sim")
+    docs = [simulate(study, samples=20_000, out=tmp_path / "sim")]
     shipped = saved[-1][2]
-    simulate(study, samples=20_000, out=tmp_path / "simcat", catalogue=cat)
+    docs.append(simulate(study, samples=20_000, out=tmp_path / "simcat", catalogue=cat))
     own = saved[-1][2]
-    simulate(study, samples=1000, out=tmp_path / "sus", method="subset", catalogue=cat)
+    docs.append(simulate(study, samples=1000, out=tmp_path / "sus", method="subset", catalogue=cat))
     sensitivity(study, samples=4096, out=tmp_path / "sens")
-    calibrate(study, target=1e-3, samples=20_000, out=tmp_path / "cal")
-    select(study, target=1e-2, samples=20_000, out=tmp_path / "sel", catalogue=cat)
+    docs.append(calibrate(study, target=1e-3, samples=20_000, out=tmp_path / "cal"))
+    docs.append(select(study, target=1e-2, samples=20_000, out=tmp_path / "sel", catalogue=cat))
+    # issue 29's done-when: the texts have no exponent outside probabilities (below 1e-3)
+    import re
+    for doc in docs:
+        exponents = re.findall(r"\b\d+(?:\.\d+)?e[+-]\d+", doc.text())
+        assert all(float(x) < 1e-3 for x in exponents), (type(doc).__name__, exponents)
     report(study, tmp_path / "rep", samples=8192, catalogue=cat)
     from flexbarrier.jobs import risk
     hk = ROOT / "studies" / "risk_hk_example"
