@@ -17,6 +17,17 @@ from reliability.results import Result, jsonable
 #: Gravitational acceleration used by GEO Report No. 309 (Tables B1, B2) [m/s^2].
 G = 9.81
 
+#: The dynamic kernel's state (physics._kernel; here, without numba, for the code that reads it):
+#: deflection, velocity, retained volume, largest deflection so far, then the work of
+#: the barrier, damping, friction, gravity, the merge budget (the arriving kinetic energy the
+#: impact did not pass on), the kinetic energy in, the static load; the volume that has arrived,
+#: the volume overtopped and the kinetic energy it took away (issue 26); the potential energy the
+#: deposit spilled over the barrier as the net sprang back; the energy created, instant by instant
+#: (where lifting the joining debris into the deposit costs more than the impact left of its
+#: kinetic energy: a heat already dissipated cannot pay for a later lift)
+N_STATE = 16
+ARRIVED, OVERTOPPED, OVERTOPPED_KE, SPILLED_PE, CREATED = 11, 12, 13, 14, 15
+
 #: Codes of the limit that bound a result, as stored in ``MechanismResult.limit``.
 #: Index 0 means no limit bound. The strings are the ``limited_by`` vocabulary of
 #: docs/inputs.md.

@@ -31,20 +31,11 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._common import G
+from ._common import ARRIVED, CREATED, N_STATE, OVERTOPPED, OVERTOPPED_KE, SPILLED_PE, G
 
 # --------------------------------------------------------------------------- the row of a sample
 RHO, SIN_T, MU_C, VOLUME, GAMMA, MB, DAMP, KSTAT, WB, TAN_B, HB, U0, H0, HW, KU, KH, FORM, TAN_A = range(18)
 N_PARAM = 18
-#: the state: deflection, velocity, retained volume, largest deflection so far, then the work of
-#: the barrier, damping, friction, gravity, the merge budget (the arriving kinetic energy the
-#: impact did not pass on), the kinetic energy in, the static load; the volume that has arrived,
-#: the volume overtopped and the kinetic energy it took away (issue 26); the potential energy the
-#: deposit spilled over the barrier as the net sprang back; the energy created, instant by instant
-#: (where lifting the joining debris into the deposit costs more than the impact left of its
-#: kinetic energy: a heat already dissipated cannot pay for a later lift)
-N_STATE = 16
-ARRIVED, OVERTOPPED, OVERTOPPED_KE, SPILLED_PE, CREATED = 11, 12, 13, 14, 15
 #: ``arriving``: nothing arrives, debris arrives and joins the deposit, debris arrives at a full
 #: barrier (the deposit follows the capacity: it grows only as fast as the capacity, the rest
 #: overtops, and spills as a net springing back shrinks the space), or nothing arrives at a full

@@ -53,7 +53,19 @@ import numpy as np
 from reliability.results import Result, jsonable
 
 from ..errors import BarrierCurveError
-from ._common import G, compiled, first_call_notice, in_calls, numba_threads, tan_deg
+from ._common import (
+    CREATED,
+    N_STATE,
+    OVERTOPPED,
+    OVERTOPPED_KE,
+    SPILLED_PE,
+    G,
+    compiled,
+    first_call_notice,
+    in_calls,
+    numba_threads,
+    tan_deg,
+)
 from .barrier import BarrierCurve, capacity_exceeded, first_contact_period, residual_height
 from .static import deposit_potential, rear_angle, static_load
 
@@ -160,7 +172,7 @@ class _Deposit:
                                                       deflection=np.maximum(delta, 0.0)), 0.0)
 
 
-_N_STATE = 16
+_N_STATE = N_STATE
 #: interaction_ivp integrates one stretch of one friction mode at a time; it gives up after this
 #: many stretches (a deposit chattering between stick and slip) and says so.
 MAX_SEGMENTS = 100_000
@@ -190,22 +202,22 @@ def _result(y, t_end, curve, barrier_mass, rho, barrier_height, *, peak, status,
         released = np.where(on, ws / np.where(on, k, 1.0), wg)
         dissipated = np.where(on, (1.0 - k) * released, 0.0)
         lifted = np.where(on, deposit.potential(y[2], y[0]) + released, 0.0)
-        spilled = y[14]             # what the deposit spilled took away of the lift
+        spilled = y[SPILLED_PE]     # what the deposit spilled took away of the lift
         # created instant by instant (the kernel's state): where the lift outran the budget; the merge
         # loss is the rest of the budget, int max(budget rate - lift rate, 0) dt
-        created = np.maximum(y[15], 0.0)
+        created = np.maximum(y[CREATED], 0.0)
         merge = budget - lifted - spilled + created
         energy_in = kin + released
-        out = wb + dissipated + wf + wc + merge + lifted + spilled + y[13] + ke
+        out = wb + dissipated + wf + wc + merge + lifted + spilled + y[OVERTOPPED_KE] + ke
         resid = (energy_in + created - out) / np.where(energy_in > 0, energy_in, 1.0)
     unknown = (deposit.width is None) & np.isfinite(np.asarray(np.inf if barrier_height is None else barrier_height))
-    over = np.where(unknown, np.nan, y[12])
+    over = np.where(unknown, np.nan, y[OVERTOPPED])
     exceeded = (capacity_exceeded(peak_d, curve.capacity) > 0) | ~np.isnan(np.asarray(cap_time, dtype=float))
     h_res = residual_height(np.nan if barrier_height is None else barrier_height, y[0])
     return InteractionResult(peak_f, peak_d, wb_at_peak, wc, wf, merge, wg, kin, ke, ws, deposit.load(y[2], y[0]),
                              resid, exceeded if np.ndim(exceeded) else bool(exceeded), cap_time, t_end,
                              y[0], h_res if np.ndim(h_res) else float(h_res), wb, released, lifted, dissipated,
-                             created, over, y[13], spilled, status, message, history)
+                             created, over, y[OVERTOPPED_KE], spilled, status, message, history)
 
 
 def _check(barrier_mass, damping, t_max):
