@@ -78,7 +78,7 @@ def _plain_log_ticks(ax, x=True, y=True):
     figure's force axis had one). Decided when drawn: the view limits are known only then."""
     from matplotlib import ticker
 
-    def prob(v, _=None):
+    def p_tick(v, _=None):    # (a tick's own format: decades as 1e-3; documents.prob is for results)
         return f"{v:g}" if v >= 1e-2 else f"{v:.0e}".replace("e-0", "e-")
 
     def level(v, _=None):
@@ -94,7 +94,7 @@ def _plain_log_ticks(ax, x=True, y=True):
             return fmt(v) if majors < 2 or mantissa in (2.0, 5.0) else ""
         return ticker.FuncFormatter(label)
 
-    for on, axis, fmt in ((x, ax.xaxis, level), (y, ax.yaxis, prob)):
+    for on, axis, fmt in ((x, ax.xaxis, level), (y, ax.yaxis, p_tick)):
         if on:
             axis.set_major_formatter(ticker.FuncFormatter(fmt))
             axis.set_minor_formatter(minor(axis, fmt) if axis.get_scale() == "log" else ticker.NullFormatter())

@@ -26,14 +26,13 @@ def _cell(v) -> str:
     its exponent."""
     return sig(v, 4)
 
+
 #: Units of the scene's inputs as the report lists them (docs/inputs.md).
 _UNITS = {"volume": "m^3", "density": "kg/m^3", "velocity": "m/s", "depth": "m", "width": "m", "discharge": "m^3/s",
           "basal_friction_angle": "deg", "ramp_friction_angle": "deg", "deposit_angle": "deg", "path_angle": "deg",
           "pressure_coefficient": "-", "barrier_height": "m", "barrier_width": "m", "wartmann_duration": "s",
           "earth_pressure_coefficient": "-", "time_step": "s", "duration": "s", "barrier_mass": "kg",
           "barrier_damping": "N s/m"}
-
-
 
 
 def report(study: Study, out, *, catalogue=None, rating="mel", hazard=None, exposure=None,
