@@ -128,8 +128,9 @@ HUBL_UNIT_FROUDE = 5.0 ** (1 / 1.2)
 def hubl_capped(full, level):
     """Where Hübl's gamma_H = 5 Fr0^-1.2 >= 1 throughout a dynamic run, so that the compiled core caps
     his force to the momentum flux joining the deposit, rho q_join U_rel: a constant inflow with
-    Fr0 <= 3.82 at the approach (gamma_H only grows as the deposit moves, U_rel <= U0). None with a
-    hydrograph, whose rows move gamma_H with h(t) and U(t)."""
+    Fr0 <= 3.82 at the approach (the kernel's gamma_H is of the arriving flow's Froude number, constant
+    for a constant inflow, whatever the net does). None with a hydrograph, whose rows move gamma_H with
+    h(t) and U(t)."""
     if level.hydrograph is not None:
         return None
     u, h = (np.asarray(full[k], dtype=float) for k in ("velocity", "depth"))

@@ -321,8 +321,13 @@ def forces(t, y, arriving, p, cd, cf, ku, held, ht, hu, hh, hx, hubl_c, hubl_a, 
             # the form's force over the momentum flux arriving, rho q U_rel (qdot = h w U_rel > 0)
             if p[FORM] == 0.0:
                 ratio = p[GAMMA]                                                   # eq. 6.3a
-            elif h > 0:
-                ratio = hubl_c * h ** hubl_a * u_rel ** (hubl_b - 2.0)             # eq. 6.3b: 5 Fr^-1.2
+            elif h > 0 and u0 > 0:
+                # eq. 6.3b: 5 Fr^-1.2 of the arriving flow, Fr = U0 / sqrt(g h) (a property of the flow,
+                # as Hübl et al. fitted it; issue 26: below Fr 3.82 the dynamic form is then Lo's at
+                # gamma = 1 for the whole run). It read Fr of U_rel, which exceeds U0 while the net
+                # springs back: gamma_H then fell below 1 where the skip of stages.same_as_lo assumed
+                # it capped (a 7e-11 difference found by tests/test_model_equivalence.py)
+                ratio = hubl_c * h ** hubl_a * u0 ** (hubl_b - 2.0)
             else:
                 ratio = 0.0
             # capped at 1 (the flux joining); both forms capped are then one expression, bit for bit
