@@ -176,6 +176,16 @@ def test_pipeline_equals_the_old_model_at_the_dynamic_level(case):
     check(study(level, mech, static, rule, scene_h, hold), cands, _inputs(n, seed))
 
 
+@pytest.mark.slow
+def test_the_hubl_skip_is_exact_where_the_net_springs_back_during_the_inflow():
+    """The case the property test above drew on 2026-12-25 (a table curve, no static load, U0 =
+    rng(6)'s 1 sample): the net springs back while debris still arrives, U_rel > U0, and Hübl's
+    coefficient of Fr(U_rel) fell below 1 where the skip (stages.same_as_lo) took Lo's run as Hübl's:
+    7e-11 off the old model's own Hübl run. gamma_H of the arriving flow's Fr0 keeps it exact."""
+    check(study("dynamic-table", ["lumped-mass", "wartmann-salzmann", "pile-up-lo2000", "pile-up-hubl2009"], False,
+                "maximum", None, "discharge"), [], _inputs(1, 6))
+
+
 def test_the_oracle_is_the_old_code_on_the_mechanism_map():
     """The diagnosed rule's outputs need the shipped mechanism map, which the oracle receives as an
     object: the same object as the new model's (a check that the comparison compares something)."""
