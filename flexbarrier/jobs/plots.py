@@ -53,17 +53,23 @@ def _plt():
 def _preload_figures(out) -> None:
     """Import matplotlib in a background thread while a job computes its figure's numbers.
 
-    The import costs about 0.65 s; numpy releases the GIL in its loops, so on a machine with
+    The import costs about 0.6 s; numpy releases the GIL in its loops, so on a machine with
     a second core (or while worker processes run the model) it is hidden. The import lock
     makes the later ``_plt()`` wait for it if it is not finished; a failure here is left for
-    that call to report.
+    that call to report. Not pyplot (20 ms more, left to ``_plt()`` in the job's own thread): it
+    reads matplotlib's style library inside ``warnings.catch_warnings(record=True)``, which swaps
+    the process's warning handlers, so a notice the job raised meanwhile in its own thread was
+    caught there and printed as "In .../seaborn-v0_8-deep.mplstyle: Monte Carlo: ..." (seen in CI).
     """
     if out is None or "matplotlib.pyplot" in sys.modules:
         return
 
     def load():
         try:
-            _plt()
+            import matplotlib
+            matplotlib.use("Agg")
+            import matplotlib.backends.backend_agg  # noqa: F401
+            import matplotlib.figure  # noqa: F401
         except Exception:   # noqa: BLE001 -- reported by the real import in _plt()
             pass
 

@@ -505,4 +505,9 @@ def test_ctrl_c_to_a_dask_run_is_one_line(tmp_path, chunks):
             proc.kill()
             proc.wait()
     assert proc.returncode == 130, err
-    assert err.strip() == "flexbarrier: interrupted: stopped before the end; no output of this run was completed", err
+    # the one line, after at most our own notes (a cost notice where the host is slow enough that
+    # block 0 projects the run beyond 2 minutes): nothing of Dask's, no traceback, no line that
+    # another thread's warnings handler reprinted ("In .../seaborn-v0_8-deep.mplstyle: ...", CI)
+    *before, last = err.strip().splitlines()
+    assert last == "flexbarrier: interrupted: stopped before the end; no output of this run was completed", err
+    assert all(line.startswith("flexbarrier: note: ") for line in before), err

@@ -123,3 +123,20 @@ def test_the_force_panel_says_first_how_often_the_capacity_was_exceeded(monkeypa
     from flexbarrier.documents import prob_interval
     p_, lo, hi = prob_interval(r["probability"], r["ci_low"], r["ci_high"])
     assert any(t.startswith(f"capacity exceeded in {p_} of samples [{lo}, {hi}]") for t in titles), titles
+
+
+@pytest.mark.slow
+def test_the_preloaded_figures_leave_the_warnings_of_the_job_alone():
+    """The background import of matplotlib (plots._preload_figures) stops short of pyplot, whose
+    style library is read inside warnings.catch_warnings(record=True): that swaps the process's
+    warning handlers, and a cost notice the job raised meanwhile was caught in the other thread and
+    reprinted as "In .../seaborn-v0_8-deep.mplstyle: Monte Carlo: ..." (a CI run of 2026-12-25)."""
+    import subprocess
+    import sys
+    code = ("import sys, threading\n"
+            "from flexbarrier.jobs.plots import _preload_figures\n"
+            "_preload_figures('out')\n"
+            "[t.join() for t in threading.enumerate() if t.name == 'preload-matplotlib']\n"
+            "print('matplotlib.figure' in sys.modules, 'matplotlib.style' in sys.modules)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.split() == ["True", "False"], done.stdout + done.stderr
