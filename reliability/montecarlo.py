@@ -228,7 +228,8 @@ def _encode_chunk(result) -> dict:
         nz = np.flatnonzero(h)
         # compact (issue 28: a 10^8-sample checkpoint took 0.5 GB): the bins as gaps from the last,
         # the counts in the narrowest unsigned type that holds them; read back as int64, bit for bit
-        out[f"hist{k}_at"] = np.diff(nz, prepend=0).astype(_narrow(nz.size and int(np.max(np.diff(nz, prepend=0)))))
+        gaps = np.diff(nz, prepend=0)
+        out[f"hist{k}_at"] = gaps.astype(_narrow(int(gaps.max()) if gaps.size else 0))
         out[f"hist{k}_count"] = h[nz].astype(_narrow(int(h.max()) if h.size else 0))
         out[f"hist{k}_size"] = np.array(h.size)
     return out

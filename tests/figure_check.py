@@ -25,7 +25,7 @@ def problems(fig) -> list[str]:
     renderer = fig.canvas.get_renderer()
     out = _texts(fig, renderer) + _labels(fig)
     for ax in fig.axes:
-        out += _legend_over_data(ax, renderer) + _entries_out_of_view(ax) + _few_ticks(ax, renderer)
+        out += _legend_over_data(ax, renderer) + _entries_out_of_view(ax) + _few_ticks(ax)
     return out
 
 
@@ -174,13 +174,10 @@ def _entries_out_of_view(ax) -> list[str]:
             if not seen and h.get_transform() != ax.transData:     # an axhline/axvline: one coordinate in view
                 xy = h.get_transform().transform(np.column_stack([h.get_xdata(), h.get_ydata()]).astype(float))
                 seen = _points_hit(xy, ax.bbox)
-        elif isinstance(h, Collection):
-            pts = [p.vertices for p in h.get_paths()] if h.get_paths() else []
-            if len(h.get_offsets()) and not pts[:1]:
-                pts = [np.asarray(h.get_offsets(), float)]
-            seen = any(_in_view(ax, v[:, 0], v[:, 1]) for v in pts if len(v)) if h.get_transform() == ax.transData \
-                else any(_points_hit(h.get_offset_transform().transform(np.asarray(h.get_offsets(), float)), ax.bbox)
-                         for _ in [0])
+        elif isinstance(h, Collection) and h.get_transform() == ax.transData:     # a band: its vertices
+            seen = any(_in_view(ax, p.vertices[:, 0], p.vertices[:, 1]) for p in h.get_paths() if len(p.vertices))
+        elif isinstance(h, Collection):                                         # markers: their offsets
+            seen = _points_hit(h.get_offset_transform().transform(np.asarray(h.get_offsets(), float)), ax.bbox)
         else:
             continue
         if not seen:
@@ -188,7 +185,7 @@ def _entries_out_of_view(ax) -> list[str]:
     return out
 
 
-def _few_ticks(ax, renderer) -> list[str]:
+def _few_ticks(ax) -> list[str]:
     """A numeric axis with fewer than three tick labels drawn in view (a categorical axis, whose
     ticks are the categories, is left alone)."""
     from matplotlib.ticker import FixedFormatter

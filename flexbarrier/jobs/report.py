@@ -327,8 +327,7 @@ def _page(study, out, seed, rating, parts, risk_doc=None) -> str:
         "design_png": img("design_factor.png"), "design": table(calt),
         "judged_on": html.escape(sel[0]["judged_on"]), "level_kind": "service" if rating == "sel" else "maximum",
         "rating": rating.upper(), "selection_png": img("selection.png"), "selection": table(selt),
-        "selection_messages": "".join(f'<p>{html.escape(s["message"])}' + (f" {html.escape(_why_none(s, sim))}"
-                                                                            if _why_none(s, sim) else "") + "</p>"
+        "selection_messages": "".join(f'<p>{html.escape(" ".join(filter(None, (s["message"], _why_none(s, sim)))))}</p>'
                                       for s in sel if s.get("message")),
         "sobol_ci": html.escape(sens.get("ci_method", "-")),
         "diagnosed": _diagnosed_paragraph(sim),
