@@ -172,7 +172,6 @@ class _Deposit:
                                                       deflection=np.maximum(delta, 0.0)), 0.0)
 
 
-_N_STATE = N_STATE
 #: interaction_ivp integrates one stretch of one friction mode at a time; it gives up after this
 #: many stretches (a deposit chattering between stick and slip) and says so.
 MAX_SEGMENTS = 100_000
@@ -302,7 +301,7 @@ def _setup(x, n, curve, barrier_mass, damping, form, *, hydrograph, velocity_sca
 def _atol(atol):
     if atol is None:   # metres, m/s, m^3, m, then joules; then m^3, m^3 and joules, joules, joules
         return np.array([1e-9, 1e-9, 1e-9, 1e-9] + [1e-3] * 7 + [1e-9, 1e-9, 1e-3, 1e-3, 1e-3])
-    return np.broadcast_to(np.asarray(atol, dtype=float), (_N_STATE,)).copy()
+    return np.broadcast_to(np.asarray(atol, dtype=float), (N_STATE,)).copy()
 
 
 def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping: float,
@@ -332,11 +331,11 @@ def interaction_ivp(inputs, curve: BarrierCurve, *, barrier_mass: float, damping
         x["barrier_height"] = float(barrier_height)
     zero = {"time_s": np.zeros(1), "deflection_m": np.zeros(1), "velocity_m_s": np.zeros(1),
             "deposit_volume_m3": np.zeros(1), "barrier_force_kN": np.zeros(1), "barrier_energy_kJ": np.zeros(1),
-            "static_work_kJ": np.zeros(1), "state": np.zeros(_N_STATE)}
+            "static_work_kJ": np.zeros(1), "state": np.zeros(N_STATE)}
     s = _setup(x, 0, curve, barrier_mass, damping, form, hydrograph=hydrograph, velocity_scale=velocity_scale,
                depth_scale=depth_scale)
     if bool(s.idle[0]):
-        return _result(np.zeros(_N_STATE), 0.0, curve, barrier_mass, x["density"], barrier_height,
+        return _result(np.zeros(N_STATE), 0.0, curve, barrier_mass, x["density"], barrier_height,
                        peak=(0.0, 0.0, 0.0, np.nan), status="at rest",
                        message="no debris arrives (no approach velocity or flow area): no impact", history=zero,
                        deposit=s.deposit)
@@ -365,11 +364,11 @@ def _ivp_segments(K, s, x, t_max, opts, v_rest, stop_at_capacity):
     p, sh = s.params[0], s.shared
     volume = x["volume"]
     scale_f = max(x["density"] * G * volume, 1.0)
-    t, y, arriving = 0.0, np.zeros(_N_STATE), K.FILLING
+    t, y, arriving = 0.0, np.zeros(N_STATE), K.FILLING
     mode = K.next_mode(t, y, arriving, p, *sh)
     ts, ys, cap_times, status = [np.zeros(1)], [y[:, None].copy()], [], "t_max reached"
     stalled = 0
-    dy = np.empty(_N_STATE)
+    dy = np.empty(N_STATE)
     for _ in range(MAX_SEGMENTS):
         if not K.inflowing(arriving) and mode == 0:
             status = "at rest"
@@ -389,7 +388,7 @@ def _ivp_segments(K, s, x, t_max, opts, v_rest, stop_at_capacity):
         md, arr = mode, arriving
 
         def f(t_, y_, md=md, arr=arr):
-            dy = np.empty(_N_STATE)
+            dy = np.empty(N_STATE)
             K.rhs(t_, y_, md, arr, p, *sh, dy)
             return dy
 
@@ -567,7 +566,7 @@ def interaction_batch(inputs, curve: BarrierCurve, *, barrier_mass, damping, t_m
     s = _setup(x, n, curve, mb, damping, form, hydrograph=hydrograph, velocity_scale=velocity_scale,
                depth_scale=depth_scale)
     K = _kernel()
-    y = np.zeros((n, _N_STATE))
+    y = np.zeros((n, N_STATE))
     out = np.zeros((n, K.N_OUT))
     args = (*s.shared[:3], s.capacity, *s.shared[3:], s.duration, float(t_max), float(max_step),
             float(rtol), _atol(atol), 1 if until == "peak" else 0, bool(stop_at_capacity), float(v_rest),

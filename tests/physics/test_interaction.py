@@ -337,11 +337,12 @@ def test_a_segment_limit_in_the_fallback_is_not_reported_as_t_max():
     in the batch, not 't_max reached' (more time would not finish it)."""
     from types import SimpleNamespace
 
-    from flexbarrier.physics.interaction import _N_STATE, _kernel, _put_ivp
+    from flexbarrier.physics._common import N_STATE
+    from flexbarrier.physics.interaction import _kernel, _put_ivp
     K = _kernel()
-    y, out = np.zeros((1, _N_STATE)), np.zeros((1, K.N_OUT))
+    y, out = np.zeros((1, N_STATE)), np.zeros((1, K.N_OUT))
     hist = {"velocity_m_s": [0.1], "deposit_volume_m3": [1.0], "barrier_energy_kJ": [1.0]}
-    hist["state"] = np.zeros(_N_STATE)
+    hist["state"] = np.zeros(N_STATE)
     r = SimpleNamespace(status="segment limit", history=hist, final_deflection=0.1, max_deflection=0.2,
                         damping_energy=0.0, friction_energy=0.0, gravity_work=0.0, merge_loss=0.0, kinetic_in=0.0,
                         static_work=0.0, peak_force=1.0, barrier_energy=1.0, time_capacity=np.nan, duration=5.0)
